@@ -1,0 +1,202 @@
+"""Parameter specifications, validation and ROS 2 parameter-file loading.
+
+One mechanism serves the pure core and the nodes: each concern declares a tuple of
+:class:`Param` (name, default, unit, bounds, description); :func:`validate` checks a mapping
+of values against it (unknown keys, wrong types, NaN, out-of-range, bad choices) and reports
+*every* problem in one :class:`ParamError`; :func:`load_param_file` reads a ROS 2 parameter
+file (``node: {ros__parameters: {...}}``, nested keys flattened with dots, as ROS 2 does).
+The nodes use the same specs to declare their ROS parameters with descriptors and ranges.
+No rclpy import here.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import yaml
+
+__all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file"]
+
+
+class ParamError(ValueError):
+    """A parameter set failed validation; the message lists every problem found."""
+
+    def __init__(self, problems: Sequence[str], source: str = ""):
+        self.problems = list(problems)
+        where = f" in {source}" if source else ""
+        super().__init__(f"invalid parameters{where}:\n  - " + "\n  - ".join(self.problems))
+
+
+@dataclass(frozen=True)
+class Param:
+    """Specification of one parameter.
+
+    ``min``/``max`` are inclusive bounds unless ``min_exclusive``/``max_exclusive``.
+    ``type`` is inferred from ``default`` (float, int, bool, str, or a list of float/str).
+    """
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ""
+    min: float | None = None
+    max: float | None = None
+    min_exclusive: bool = False
+    max_exclusive: bool = False
+    choices: tuple | None = None
+
+    @property
+    def type(self) -> type:
+        return type(self.default)
+
+    def bounds_text(self) -> str:
+        parts = []
+        if self.min is not None:
+            parts.append(f"{'>' if self.min_exclusive else '>='} {self.min:g}")
+        if self.max is not None:
+            parts.append(f"{'<' if self.max_exclusive else '<='} {self.max:g}")
+        if self.choices is not None:
+            parts.append("one of " + ", ".join(map(str, self.choices)))
+        return " and ".join(parts)
+
+    def check(self, value: Any) -> tuple[Any, str | None]:
+        """Return (coerced value, problem or None)."""
+        unit = f" {self.unit}" if self.unit else ""
+        t = self.type
+        if t is bool:
+            if not isinstance(value, bool):
+                return value, f"{self.name} = {value!r}: must be true or false"
+            return value, None
+        if t in (int, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                return value, f"{self.name} = {value!r}: must be a number{unit}"
+            if t is int and isinstance(value, float):
+                if not value.is_integer():
+                    return value, f"{self.name} = {value!r}: must be a whole number"
+                value = int(value)
+            value = t(value)
+            if isinstance(value, float) and not math.isfinite(value):
+                return value, f"{self.name} = {value!r}: must be finite"
+            if self.min is not None and (value < self.min or (self.min_exclusive and value == self.min)):
+                return value, f"{self.name} = {value:g}{unit}: must be {self.bounds_text()}"
+            if self.max is not None and (value > self.max or (self.max_exclusive and value == self.max)):
+                return value, f"{self.name} = {value:g}{unit}: must be {self.bounds_text()}"
+        elif t is str:
+            if not isinstance(value, str):
+                return value, f"{self.name} = {value!r}: must be a string"
+        elif t in (list, tuple):
+            if not isinstance(value, (list, tuple)):
+                return value, f"{self.name} = {value!r}: must be a list"
+            value = list(value)
+            if self.default and isinstance(self.default[0], (int, float)):
+                try:
+                    value = [float(v) for v in value]
+                except (TypeError, ValueError):
+                    return value, f"{self.name} = {value!r}: must be a list of numbers"
+                if not all(math.isfinite(v) for v in value):
+                    return value, f"{self.name}: list entries must be finite"
+                for v in value:
+                    if self.min is not None and v < self.min:
+                        return value, f"{self.name}: entry {v:g} must be {self.bounds_text()}"
+                    if self.max is not None and v > self.max:
+                        return value, f"{self.name}: entry {v:g} must be {self.bounds_text()}"
+        if self.choices is not None and value not in self.choices:
+            return value, f"{self.name} = {value!r}: must be {self.bounds_text()}"
+        return value, None
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten nested mappings into dotted names, as ROS 2 does with parameter files."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def validate(specs: Iterable[Param], values: Mapping[str, Any], source: str = "",
+             allow_unknown: bool = False) -> dict[str, Any]:
+    """Check ``values`` against ``specs``; return the complete set (defaults filled in).
+
+    Raises :class:`ParamError` naming every bad value and every unknown key.
+    """
+    by_name = {p.name: p for p in specs}
+    out = {name: p.default for name, p in by_name.items()}
+    problems = []
+    for name, value in values.items():
+        spec = by_name.get(name)
+        if spec is None:
+            if not allow_unknown:
+                close = [n for n in by_name if n.split(".")[-1] == name.split(".")[-1]]
+                hint = f" (did you mean {close[0]}?)" if close else ""
+                problems.append(f"unknown parameter {name!r}{hint}")
+            continue
+        coerced, problem = spec.check(value)
+        if problem:
+            problems.append(problem)
+        else:
+            out[name] = coerced
+    if problems:
+        raise ParamError(problems, source)
+    return out
+
+
+def read_param_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS 2 parameter file: ``{node_name: {flat parameter dict}}``.
+
+    Node names may be plain (``simulator``), namespaced (``/roller/simulator``) or ``/**``.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParamError([f"cannot read parameter file: {exc.strerror}"], str(path)) from None
+    try:
+        tree = yaml.safe_load(text) or {}
+    except yaml.YAMLError as exc:
+        raise ParamError([f"not valid YAML: {exc}"], str(path)) from None
+    if not isinstance(tree, Mapping):
+        raise ParamError(["top level must map node names to {ros__parameters: ...}"], str(path))
+    nodes: dict[str, dict[str, Any]] = {}
+    problems = []
+    for node, body in tree.items():
+        if not isinstance(body, Mapping) or "ros__parameters" not in body:
+            problems.append(f"node {node!r}: expected a 'ros__parameters' mapping")
+            continue
+        params = body["ros__parameters"] or {}
+        if not isinstance(params, Mapping):
+            problems.append(f"node {node!r}: 'ros__parameters' must be a mapping")
+            continue
+        nodes[str(node)] = flatten(params)
+    if problems:
+        raise ParamError(problems, str(path))
+    return nodes
+
+
+def load_param_file(path: str | Path, node_name: str, specs: Iterable[Param],
+                    required: bool = False) -> dict[str, Any]:
+    """Load and validate the parameters of ``node_name`` from a ROS 2 parameter file.
+
+    Sections ``/**`` and ``node_name`` (with or without a leading namespace) are merged in
+    that order. With ``required``, a file without a matching section is an error.
+    """
+    nodes = read_param_file(path)
+    merged: dict[str, Any] = {}
+    found = False
+    for key in ("/**", "**"):
+        if key in nodes:
+            merged.update(nodes[key])
+            found = True
+    for key, params in nodes.items():
+        if key.split("/")[-1] == node_name:
+            merged.update(params)
+            found = True
+    if required and not found:
+        raise ParamError([f"no section for node {node_name!r} (sections: {', '.join(nodes) or 'none'})"],
+                         str(path))
+    return validate(specs, merged, source=str(path))
