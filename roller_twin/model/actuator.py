@@ -1,0 +1,168 @@
+"""Excitation actuator: how commanded frequency and eccentric moment become actual values.
+
+The vibration motor cannot jump: the actual frequency f (Hz) moves toward the target at most
+``frequency_slew`` Hz/s, the eccentric moment m0e0 (kg*m) at most ``eccentric_moment_rate``
+kg*m/s (adjustable eccentrics), both ramps linear (rate-limited, no overshoot). Targets are
+clamped into ``frequency_bounds`` and ``eccentric_moment_bounds``; NaN or inf commands are
+rejected with ValueError. A slew or rate of 0 means "instantaneous".
+
+For the eccentric phase the simulator needs the exact integral of the frequency over a step:
+after :meth:`ExcitationActuator.update`, ``last_mean_frequency`` is the mean of f over that step
+(theta advances by 2 pi * last_mean_frequency * dt, exact for the piecewise-linear ramp).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any, Mapping
+
+from ..params import Param, ParamError, validate
+
+__all__ = ["ExcitationActuator", "ACTUATOR_PARAMS", "ACTUATOR_PREFIX"]
+
+ACTUATOR_PREFIX = "actuator."
+
+ACTUATOR_PARAMS = (
+    Param("frequency_min", 0.0, "lowest excitation frequency the drive allows (0: vibration off)",
+          "Hz", min=0.0, max=200.0),
+    Param("frequency_max", 45.0, "highest excitation frequency the drive allows", "Hz", min=0.0,
+          max=200.0),
+    Param("eccentric_moment_min", 0.0, "smallest eccentric moment m0e0", "kg*m", min=0.0, max=100.0),
+    Param("eccentric_moment_max", 2.32, "largest eccentric moment m0e0 (DD138 high setting)",
+          "kg*m", min=0.0, max=100.0),
+    Param("frequency_slew", 5.0, "largest rate of change of the frequency (0: instantaneous)",
+          "Hz/s", min=0.0),
+    Param("eccentric_moment_rate", 0.5, "largest rate of change of m0e0 (0: instantaneous)",
+          "kg*m/s", min=0.0),
+    Param("frequency", 30.0, "initial (and initial target) frequency", "Hz", min=0.0, max=200.0),
+    Param("eccentric_moment", 0.98, "initial (and initial target) m0e0 (DD138 low setting)", "kg*m",
+          min=0.0, max=100.0),
+)
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def _approach(actual: float, target: float, rate: float, dt: float) -> tuple[float, float]:
+    """Move ``actual`` toward ``target`` at most ``rate*dt``; return (end value, mean over dt)."""
+    if actual == target:
+        return actual, actual
+    if rate == 0.0 or dt == 0.0:
+        return (target, target) if rate == 0.0 else (actual, actual)
+    gap = target - actual
+    t_reach = abs(gap) / rate
+    sign = 1.0 if gap > 0 else -1.0
+    if t_reach >= dt:
+        end = actual + sign * rate * dt
+        return end, 0.5 * (actual + end)
+    # reaches the target within the step: ramp for t_reach, then hold
+    mean = (0.5 * (actual + target) * t_reach + target * (dt - t_reach)) / dt
+    return target, mean
+
+
+class ExcitationActuator:
+    """Rate-limited, bounded excitation drive (frequency in Hz, eccentric moment in kg*m)."""
+
+    def __init__(self, frequency_bounds: tuple[float, float] = (0.0, 45.0),
+                 eccentric_moment_bounds: tuple[float, float] = (0.0, 2.32),
+                 frequency_slew: float = 5.0, eccentric_moment_rate: float = 0.5,
+                 frequency: float = 30.0, eccentric_moment: float = 0.98):
+        fmin, fmax = (_finite("frequency_bounds", b) for b in frequency_bounds)
+        mmin, mmax = (_finite("eccentric_moment_bounds", b) for b in eccentric_moment_bounds)
+        validate(ACTUATOR_PARAMS, dict(frequency_min=fmin, frequency_max=fmax,
+                                       eccentric_moment_min=mmin, eccentric_moment_max=mmax,
+                                       frequency_slew=frequency_slew,
+                                       eccentric_moment_rate=eccentric_moment_rate,
+                                       frequency=frequency, eccentric_moment=eccentric_moment),
+                 source="ExcitationActuator")
+        problems = []
+        if fmin > fmax:
+            problems.append(f"frequency bounds ({fmin:g}, {fmax:g}) Hz: min must be <= max")
+        if mmin > mmax:
+            problems.append(f"eccentric moment bounds ({mmin:g}, {mmax:g}) kg*m: min must be <= max")
+        if problems:
+            raise ParamError(problems, "ExcitationActuator")
+        if not fmin <= frequency <= fmax:
+            raise ParamError([f"initial frequency {frequency:g} Hz outside bounds "
+                              f"[{fmin:g}, {fmax:g}]"], "ExcitationActuator")
+        if not mmin <= eccentric_moment <= mmax:
+            raise ParamError([f"initial eccentric moment {eccentric_moment:g} kg*m outside bounds "
+                              f"[{mmin:g}, {mmax:g}]"], "ExcitationActuator")
+        self.frequency_bounds = (fmin, fmax)
+        self.eccentric_moment_bounds = (mmin, mmax)
+        self.frequency_slew = float(frequency_slew)
+        self.eccentric_moment_rate = float(eccentric_moment_rate)
+        self.frequency = float(frequency)
+        self.eccentric_moment = float(eccentric_moment)
+        self.target_frequency = self.frequency
+        self.target_eccentric_moment = self.eccentric_moment
+        self.last_mean_frequency = self.frequency
+        self.last_mean_eccentric_moment = self.eccentric_moment
+        #: True when the last set_target had to clamp a value into the bounds
+        self.clamped = False
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], prefix: str = ACTUATOR_PREFIX
+                    ) -> "ExcitationActuator":
+        """Build from flat parameters (keys ``prefix + name``; others ignored, unknown ones under
+        the prefix rejected)."""
+        specs = tuple(replace(s, name=prefix + s.name) for s in ACTUATOR_PARAMS)
+        mine = {k: v for k, v in values.items() if k.startswith(prefix)}
+        p = {k[len(prefix):]: v for k, v in validate(specs, mine, source="actuator parameters").items()}
+        return cls(frequency_bounds=(p["frequency_min"], p["frequency_max"]),
+                   eccentric_moment_bounds=(p["eccentric_moment_min"], p["eccentric_moment_max"]),
+                   frequency_slew=p["frequency_slew"],
+                   eccentric_moment_rate=p["eccentric_moment_rate"],
+                   frequency=p["frequency"], eccentric_moment=p["eccentric_moment"])
+
+    def set_target(self, frequency: float, eccentric_moment: float) -> tuple[float, float]:
+        """Command new targets (Hz, kg*m); values outside the bounds are clamped (``clamped``
+        tells). Returns the (clamped) targets. NaN/inf raise ValueError, state unchanged."""
+        f = _finite("commanded frequency", frequency)
+        m = _finite("commanded eccentric moment", eccentric_moment)
+        fc = min(max(f, self.frequency_bounds[0]), self.frequency_bounds[1])
+        mc = min(max(m, self.eccentric_moment_bounds[0]), self.eccentric_moment_bounds[1])
+        self.clamped = (fc != f) or (mc != m)
+        self.target_frequency, self.target_eccentric_moment = fc, mc
+        return fc, mc
+
+    def update(self, dt: float) -> tuple[float, float]:
+        """Advance ``dt`` s (>= 0): move toward the targets within the rate limits; return the
+        actual (frequency Hz, eccentric moment kg*m) at the end of the step."""
+        dt = _finite("dt", dt)
+        if dt < 0.0:
+            raise ValueError(f"dt must be >= 0, got {dt!r}")
+        self.frequency, self.last_mean_frequency = _approach(
+            self.frequency, self.target_frequency, self.frequency_slew, dt)
+        self.eccentric_moment, self.last_mean_eccentric_moment = _approach(
+            self.eccentric_moment, self.target_eccentric_moment, self.eccentric_moment_rate, dt)
+        return self.frequency, self.eccentric_moment
+
+    def time_to_target(self) -> float:
+        """Seconds until both actual values reach their targets (0 if there)."""
+        t = 0.0
+        for actual, target, rate in ((self.frequency, self.target_frequency, self.frequency_slew),
+                                     (self.eccentric_moment, self.target_eccentric_moment,
+                                      self.eccentric_moment_rate)):
+            if actual != target and rate > 0.0:
+                t = max(t, abs(target - actual) / rate)
+        return t
+
+    @property
+    def at_target(self) -> bool:
+        return (self.frequency == self.target_frequency and
+                self.eccentric_moment == self.target_eccentric_moment)
+
+    def __repr__(self):
+        return (f"ExcitationActuator(frequency={self.frequency:g} Hz -> {self.target_frequency:g}, "
+                f"eccentric_moment={self.eccentric_moment:g} kg*m -> "
+                f"{self.target_eccentric_moment:g})")

@@ -1,0 +1,179 @@
+"""What the roller's accelerometers report: noise, offset, drift, range saturation, quantisation.
+
+Input and output are accelerations in m/s^2, positive **up** (the message-boundary convention,
+REP 103), gravity excluded, sampled at ``sample_rate`` (Hz; the model does not resample — the
+simulator delivers samples at this rate; the rate sets the time step of the drift).
+
+Per channel (drum, frame; independent noise streams), in this order::
+
+    measured = quantise(clip(true + offset + bias(t) + noise, -range, +range))
+
+- ``noise_rms``: white Gaussian noise, absolute RMS in m/s^2 over the full bandwidth
+  (0 .. sample_rate / 2). From a noise density n (m/s^2/sqrt(Hz)): noise_rms = n*sqrt(fs/2).
+- ``offset``: constant bias, m/s^2.
+- ``drift``: bias random walk, m/s^2/sqrt(s): bias(t + dt) = bias(t) + drift*sqrt(dt)*N(0, 1),
+  starting at 0 (so the bias is ``offset + bias``). 0 disables it.
+- ``range``: full scale, m/s^2 (> 0): readings are clipped at +-range and flagged as saturated
+  (``last_saturated``, :meth:`measure_with_flags`). ``0`` means unlimited.
+- ``quantisation``: LSB in m/s^2 (0 disables): readings are rounded to the nearest multiple.
+
+Noise and drift of each channel come from their own generators spawned from ``seed``; generator
+and drift states persist across calls, so splitting a record into consecutive blocks gives the same
+readings as one call (up to rounding of the drift's running sum). Defaults: noise 0.05 m/s^2 RMS, +-50 g range, no offset, drift or quantisation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..params import Param, validate
+
+__all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX"]
+
+STANDARD_GRAVITY = 9.80665
+
+SENSOR_PREFIX = "sensors."
+
+SENSOR_PARAMS = (
+    Param("sample_rate", 2000.0, "accelerometer sample rate", "Hz", min=0.0, min_exclusive=True,
+          max=1.0e6),
+    Param("noise_rms", 0.05, "white noise RMS over the full bandwidth (absolute)", "m/s^2", min=0.0),
+    Param("offset", 0.0, "constant bias (drum and frame)", "m/s^2", min=-1000.0, max=1000.0),
+    Param("drift", 0.0, "bias random walk intensity (bias step = drift*sqrt(dt)*N(0,1))",
+          "m/s^2/sqrt(s)", min=0.0),
+    Param("range", 50.0 * STANDARD_GRAVITY, "full scale: readings clip at +-range (0: unlimited)",
+          "m/s^2", min=0.0),
+    Param("quantisation", 0.0, "resolution (LSB); readings round to multiples (0: ideal)", "m/s^2",
+          min=0.0),
+    Param("seed", 0, "seed of the noise generator", "", min=0),
+)
+
+
+@dataclass
+class Measurement:
+    """One block as measured: readings (m/s^2, up) and saturation masks (True where clipped)."""
+
+    drum: np.ndarray
+    frame: np.ndarray | None
+    drum_saturated: np.ndarray
+    frame_saturated: np.ndarray | None
+
+    @property
+    def any_saturated(self) -> bool:
+        return bool(np.any(self.drum_saturated) or
+                    (self.frame_saturated is not None and np.any(self.frame_saturated)))
+
+
+class SensorModel:
+    """Drum and frame accelerometers (see module docstring for the model and units)."""
+
+    def __init__(self, sample_rate: float = 2000.0, noise_rms: float = 0.05, offset: float = 0.0,
+                 quantisation: float = 0.0, range: float = 50.0 * STANDARD_GRAVITY,
+                 drift: float = 0.0, seed: int = 0):
+        values = validate(SENSOR_PARAMS, dict(sample_rate=sample_rate, noise_rms=noise_rms,
+                                              offset=offset, quantisation=quantisation,
+                                              range=range, drift=drift, seed=seed),
+                          source="SensorModel")
+        self.sample_rate = values["sample_rate"]
+        self.noise_rms = values["noise_rms"]
+        self.offset = values["offset"]
+        self.quantisation = values["quantisation"]
+        self.range = values["range"]
+        self.drift = values["drift"]
+        self.seed = values["seed"]
+        if self.range > 0 and self.quantisation > self.range:
+            raise ValueError(f"SensorModel: quantisation {self.quantisation:g} m/s^2 exceeds the "
+                             f"range {self.range:g} m/s^2")
+        self.reset()
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], prefix: str = SENSOR_PREFIX) -> "SensorModel":
+        """Build from flat parameters: keys ``prefix + name`` (others ignored; unknown ones under
+        the prefix rejected with a :class:`~roller_twin.params.ParamError`)."""
+        specs = tuple(replace(s, name=prefix + s.name) for s in SENSOR_PARAMS)
+        mine = {k: v for k, v in values.items() if k.startswith(prefix)}
+        full = validate(specs, mine, source="sensor parameters")
+        return cls(**{k[len(prefix):]: v for k, v in full.items()})
+
+    def reset(self) -> None:
+        """Restart the noise stream and the drift from the seed."""
+        # one generator per channel and source, so block boundaries do not change the stream
+        seeds = np.random.SeedSequence(self.seed).spawn(4)
+        self._noise_rng = [np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])]
+        self._drift_rng = [np.random.default_rng(seeds[2]), np.random.default_rng(seeds[3])]
+        self._bias = np.zeros(2)  # drift state of (drum, frame), m/s^2
+        self.last_saturated: tuple[np.ndarray, np.ndarray | None] = (np.zeros(0, bool), None)
+
+    @property
+    def dt(self) -> float:
+        """Sample interval, s."""
+        return 1.0 / self.sample_rate
+
+    @property
+    def bias(self) -> tuple[float, float]:
+        """Current total bias (offset + drift state) of (drum, frame), m/s^2."""
+        return (self.offset + float(self._bias[0]), self.offset + float(self._bias[1]))
+
+    def _channel(self, true: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        n = true.size
+        out = true + self.offset
+        if self.drift > 0.0 and n:
+            steps = self.drift * math.sqrt(self.dt) * self._drift_rng[k].standard_normal(n)
+            walk = self._bias[k] + np.cumsum(steps)
+            out = out + walk
+            self._bias[k] = walk[-1]
+        if self.noise_rms > 0.0 and n:
+            out = out + self.noise_rms * self._noise_rng[k].standard_normal(n)
+        if self.range > 0.0:
+            saturated = np.abs(out) >= self.range
+            out = np.clip(out, -self.range, self.range)
+        else:
+            saturated = np.zeros(n, dtype=bool)
+        if self.quantisation > 0.0:
+            q = self.quantisation
+            out = q * np.round(out / q)
+            if self.range > 0.0:  # the largest code inside the range
+                top = q * math.floor(self.range / q + 1e-9)
+                out = np.clip(out, -top, top)
+        return out, saturated
+
+    def measure_with_flags(self, drum_acc_up, frame_acc_up=None) -> Measurement:
+        """Measure one block; ``frame_acc_up`` may be None (no frame sensor)."""
+        drum = self._checked("drum_acc_up", drum_acc_up)
+        frame = None if frame_acc_up is None else self._checked("frame_acc_up", frame_acc_up)
+        if frame is not None and frame.shape != drum.shape:
+            raise ValueError(f"drum and frame accelerations need the same shape, got "
+                             f"{drum.shape} and {frame.shape}")
+        d, ds = self._channel(drum, 0)
+        if frame is not None:
+            f, fs = self._channel(frame, 1)
+        else:
+            f = fs = None
+        self.last_saturated = (ds, fs)
+        return Measurement(d, f, ds, fs)
+
+    def measure(self, drum_acc_up, frame_acc_up=None):
+        """(drum_meas, frame_meas) in m/s^2, up; new arrays. Saturation masks of this block are
+        in ``last_saturated`` (drum, frame)."""
+        m = self.measure_with_flags(drum_acc_up, frame_acc_up)
+        return m.drum, m.frame
+
+    @staticmethod
+    def _checked(name: str, values) -> np.ndarray:
+        try:
+            arr = np.array(values, dtype=float, ndmin=1)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be an array of numbers") from None
+        if arr.ndim != 1:
+            raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} contains NaN or inf")
+        return arr
+
+    def __repr__(self):
+        return (f"SensorModel(sample_rate={self.sample_rate:g}, noise_rms={self.noise_rms:g}, "
+                f"offset={self.offset:g}, quantisation={self.quantisation:g}, "
+                f"range={self.range:g}, drift={self.drift:g}, seed={self.seed})")
