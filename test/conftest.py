@@ -1,0 +1,61 @@
+"""Shared pytest set-up: isolated ROS 2 graphs, headless plots, the venv as ament prefix.
+
+Each test that needs ROS takes the ``ros_context`` fixture: a fresh rclpy Context on a
+ROS domain of its own (loopback discovery only), shut down after the test. Subprocesses
+started by a test should get ``ros_env(domain_id)``.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+import random
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+VENV_PREFIX = Path(sys.prefix)
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# the venv is the ROS prefix (ament index of roller_twin_msgs and roller_twin, see Makefile)
+os.environ.setdefault("AMENT_PREFIX_PATH", str(VENV_PREFIX))
+os.environ.pop("ROS_LOCALHOST_ONLY", None)
+
+# domains 1..200, starting at a random point so concurrent test runs rarely collide
+_domains = itertools.cycle(range(1, 201))
+for _ in range(random.Random(os.getpid()).randrange(200)):
+    next(_domains)
+
+
+def next_domain_id() -> int:
+    return next(_domains)
+
+
+def ros_env(domain_id: int) -> dict:
+    """Environment for a subprocess joining the test's ROS domain."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+@pytest.fixture
+def ros_domain_id() -> int:
+    return next_domain_id()
+
+
+@pytest.fixture
+def ros_context(ros_domain_id):
+    """A fresh rclpy Context on its own ROS domain; shut down afterwards."""
+    import rclpy
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    try:
+        yield ctx
+    finally:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)

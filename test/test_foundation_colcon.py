@@ -1,0 +1,82 @@
+"""A colcon build of both packages (colcon from PyPI, against the venv) succeeds, and every
+executable resolves the way `ros2 run` resolves it: get_package_prefix('roller_twin') +
+lib/roller_twin/<exe> exists, is executable and runs --help."""
+from __future__ import annotations
+
+import ast
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+VENV = Path(sys.prefix)
+
+
+def executables() -> list[str]:
+    tree = ast.parse((REPO / "setup.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "EXECUTABLES":
+            return list(ast.literal_eval(node.value))
+    raise AssertionError("EXECUTABLES not found in setup.py")
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory):
+    colcon = VENV / "bin" / "colcon"
+    assert colcon.exists(), "colcon is part of requirements/base.txt"
+    ws = tmp_path_factory.mktemp("ws")
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
+               PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ['PATH']}")
+    # the user's command from the README, pointed at a scratch build/install/log
+    cmd = [str(colcon), "--log-base", str(ws / "log"), "build", "--base-paths", ".", "msg_defs",
+           "--build-base", str(ws / "build"), "--install-base", str(ws / "install"),
+           "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"]
+    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    out = proc.stdout + proc.stderr
+    assert "Finished <<< roller_twin_msgs" in out and "Finished <<< roller_twin " in out, out[-2000:]
+    yield ws / "install"
+    shutil.rmtree(ws, ignore_errors=True)
+
+
+def in_workspace(install: Path, command: str) -> subprocess.CompletedProcess:
+    """Run a shell command after sourcing the workspace, as a user does."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    env.update(AMENT_PREFIX_PATH=str(VENV), PATH=f"{VENV / 'bin'}{os.pathsep}{env['PATH']}")
+    script = f". '{install}/setup.sh' && {command}"
+    return subprocess.run(["sh", "-c", script], cwd="/", env=env, capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_both_packages_in_the_ament_index(workspace):
+    proc = in_workspace(workspace, "python -c \"from ament_index_python import get_package_prefix as g;"
+                                   "print(g('roller_twin')); print(g('roller_twin_msgs'))\"")
+    assert proc.returncode == 0, proc.stderr
+    prefixes = proc.stdout.split()
+    assert prefixes == [str(workspace / "roller_twin"), str(workspace / "roller_twin_msgs")]
+    share = workspace / "roller_twin" / "share" / "roller_twin"
+    assert (share / "package.xml").is_file()
+    assert {p.name for p in (share / "config").glob("*.yaml")} == {p.name for p in (REPO / "config").glob("*.yaml")}
+
+
+@pytest.mark.parametrize("exe", executables())
+def test_executable_resolves_like_ros2_run(workspace, exe):
+    # what `ros2 run roller_twin <exe> --help` does: prefix of the package + lib/<package>/<exe>
+    lookup = ("python -c \"import os,sys; from ament_index_python import get_package_prefix as g;"
+              f"p=os.path.join(g('roller_twin'),'lib','roller_twin','{exe}');"
+              "assert os.access(p, os.X_OK), p; print(p)\"")
+    proc = in_workspace(workspace, lookup)
+    assert proc.returncode == 0, proc.stderr
+    path = proc.stdout.strip()
+    assert path == str(workspace / "roller_twin" / "lib" / "roller_twin" / exe)
+    proc = in_workspace(workspace, f"'{path}' --help")
+    assert proc.returncode == 0, f"{exe} --help failed:\n{proc.stdout}\n{proc.stderr}"
+    assert "usage" in proc.stdout.lower(), proc.stdout
+    # the workspace copy of the package is the one that ran, not the venv's editable one
+    proc = in_workspace(workspace, "python -c \"import roller_twin, roller_twin_msgs; "
+                                   "print(roller_twin.__file__); print(roller_twin_msgs.__file__)\"")
+    assert str(workspace) in proc.stdout.splitlines()[0] and str(workspace) in proc.stdout.splitlines()[1], proc.stdout
