@@ -1,0 +1,385 @@
+"""roller_twin.streams records <-> CDR bytes and rosbags message objects (no rclpy).
+
+Vertical axis: both sides are REP 103 (z up) — the records already follow the message
+convention, so conversion is a field-by-field copy. Time: records carry integer
+nanoseconds; messages carry ``builtin_interfaces/Time`` (sec, nanosec), sec = floor(ns / 1e9).
+
+RollerVibration is the hot path of replay: :func:`encode_vibration` / :func:`decode_vibration`
+write and read its little-endian CDR directly (checked against rosbags' serializer in the
+tests), and :func:`decode_vibrations` decodes many messages at once with numpy — messages of
+one layout (one sample each, say) become one 2-D array, and runs of consecutive messages
+(contiguous ``first_index``, consistent stamps, same rate/moment/channels) are merged into
+one block. Everything else goes through rosbags' generated (de)serializers.
+"""
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import fields
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
+from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, typestore
+
+__all__ = ["split_stamp", "join_stamp", "encode_vibration", "decode_vibration",
+           "decode_vibrations", "merge_vibrations", "to_message", "from_message",
+           "serialize", "deserialize", "RECORD_TYPES", "CdrError"]
+
+_CDR_LE = b"\x00\x01\x00\x00"  # CDR little-endian encapsulation header
+_VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle",
+               "excitation_frequency", "contact_force")
+
+RECORD_TYPES = {VibrationBlock: VIBRATION, StiffnessEstimate: STIFFNESS,
+                ExcitationCommand: EXCITATION, TruthBlock: TRUTH}
+_TYPE_RECORDS = {v: k for k, v in RECORD_TYPES.items()}
+
+
+class CdrError(ValueError):
+    """A serialized message does not decode (truncated, wrong type, bad encapsulation)."""
+
+
+def split_stamp(stamp_ns: int) -> tuple[int, int]:
+    """Integer nanoseconds -> (sec, nanosec) with 0 <= nanosec < 1e9."""
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return sec, nsec
+
+
+def join_stamp(sec: int, nanosec: int) -> int:
+    """(sec, nanosec) -> integer nanoseconds."""
+    return int(sec) * 1_000_000_000 + int(nanosec)
+
+
+# --------------------------------------------------------------------------- RollerVibration
+def _f64(values) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype="<f8")
+
+
+def encode_vibration(block: VibrationBlock) -> bytes:
+    """CDR bytes of the RollerVibration message for ``block`` (as rclpy would publish it)."""
+    sec, nsec = split_stamp(block.stamp_ns)
+    frame = block.frame_id.encode() + b"\x00"
+    parts = [_CDR_LE, struct.pack("<iiI", sec, nsec, len(frame)), frame]
+    pos = 12 + len(frame)
+    pad = -pos % 8
+    parts.append(b"\x00" * pad + struct.pack("<Qdd", int(block.first_index), float(block.sample_rate),
+                                             float(block.eccentric_moment)))
+    pos += pad + 24
+    for name in _VIB_ARRAYS:
+        arr = _f64(getattr(block, name))
+        pad = -pos % 4
+        parts.append(b"\x00" * pad + struct.pack("<I", arr.size))
+        pos += pad + 4
+        if arr.size:
+            pad = -pos % 8
+            parts.append(b"\x00" * pad)
+            parts.append(arr.tobytes())
+            pos += pad + 8 * arr.size
+    return b"".join(parts)
+
+
+def _check_header(data) -> memoryview:
+    mv = memoryview(data)
+    if len(mv) < 4 or bytes(mv[:2]) != b"\x00\x01":
+        raise CdrError("not little-endian CDR (bad encapsulation header)")
+    return mv[4:]
+
+
+def decode_vibration(data) -> VibrationBlock:
+    """Decode one RollerVibration CDR message into a VibrationBlock (arrays are copies)."""
+    body = _check_header(data)
+    try:
+        sec, nsec, flen = struct.unpack_from("<iII", body, 0)
+        pos = 12 + flen
+        if flen == 0 or pos > len(body):
+            raise CdrError("frame_id runs past the end of the message")
+        frame_id = bytes(body[12:pos - 1]).decode("utf-8", "replace")
+        pos += -pos % 8
+        first_index, rate, moment = struct.unpack_from("<Qdd", body, pos)
+        pos += 24
+        arrays = {}
+        for name in _VIB_ARRAYS:
+            pos += -pos % 4
+            (n,) = struct.unpack_from("<I", body, pos)
+            pos += 4
+            if n:
+                pos += -pos % 8
+                if pos + 8 * n > len(body):
+                    raise CdrError(f"{name} ({n} values) runs past the end of the message")
+                arrays[name] = np.frombuffer(body, "<f8", n, pos).astype(float)
+                pos += 8 * n
+            else:
+                arrays[name] = np.zeros(0)
+    except struct.error as exc:
+        raise CdrError(f"truncated RollerVibration message ({exc})") from None
+    return VibrationBlock(stamp_ns=join_stamp(sec, nsec), first_index=first_index, sample_rate=rate,
+                          eccentric_moment=moment, frame_id=frame_id, **arrays)
+
+
+def _layout(body: memoryview):
+    """(frame_id length, array counts, array offsets, total length) of one message body."""
+    (flen,) = struct.unpack_from("<I", body, 8)
+    pos = 12 + flen
+    pos += -pos % 8
+    pos += 24
+    counts, offsets = [], []
+    for _ in _VIB_ARRAYS:
+        pos += -pos % 4
+        (n,) = struct.unpack_from("<I", body, pos)
+        pos += 4
+        if n:
+            pos += -pos % 8
+        counts.append(n)
+        offsets.append(pos)
+        pos += 8 * n
+    return flen, tuple(counts), tuple(offsets), pos
+
+
+def _decode_uniform(datas: Sequence[bytes], flen: int, counts, offsets, length, merge: bool = False,
+                    stamp_tolerance: float = 0.01) -> list[VibrationBlock]:
+    """Decode messages known to share one layout: one numpy pass over one buffer."""
+    n = len(datas)
+    raw = np.frombuffer(b"".join(datas), np.uint8).reshape(n, length + 4)[:, 4:]
+    sec = raw[:, 0:4].copy().view("<i4")[:, 0].astype(np.int64)
+    nsec = raw[:, 4:8].copy().view("<u4")[:, 0].astype(np.int64)
+    stamps = (sec * 1_000_000_000 + nsec).tolist()
+    p = 12 + flen
+    p += -p % 8
+    scal = raw[:, p:p + 24].copy()
+    first = scal[:, 0:8].view("<u8")[:, 0].tolist()
+    rate = scal[:, 8:16].view("<f8")[:, 0].tolist()
+    moment = scal[:, 16:24].view("<f8")[:, 0].tolist()
+    names = raw[:, 12:12 + flen - 1]
+    if np.all(names == names[0]):
+        frame_ids = [bytes(names[0]).decode("utf-8", "replace")] * n
+    else:
+        frame_ids = [bytes(r).decode("utf-8", "replace") for r in names]
+    empty = np.zeros(0)
+    cols = [(name, raw[:, off:off + 8 * c].copy().view("<f8") if c else None)
+            for name, c, off in zip(_VIB_ARRAYS, counts, offsets)]
+    bounds = _run_bounds(stamps, first, rate, moment, frame_ids, counts, stamp_tolerance) \
+        if merge else [(i, i + 1) for i in range(n)]
+    blocks = []
+    for a, b in bounds:
+        arrays = {name: (col[a:b].reshape(-1) if col is not None else empty) for name, col in cols}
+        blocks.append(VibrationBlock(stamp_ns=stamps[a], first_index=first[a], sample_rate=rate[a],
+                                     eccentric_moment=moment[a], frame_id=frame_ids[a], **arrays))
+    return blocks
+
+
+def _run_bounds(stamps, first, rate, moment, frame_ids, counts, tol) -> list[tuple[int, int]]:
+    """[start, end) index ranges of messages (one layout) that continue each other exactly."""
+    n = len(stamps)
+    present = {c for c in counts if c}
+    if len(present) != 1 or frame_ids[0] != frame_ids[-1] or len(set(frame_ids)) != 1:
+        return [(i, i + 1) for i in range(n)]
+    c = present.pop()
+    st = np.asarray(stamps, dtype=np.int64)
+    fi = np.asarray(first, dtype=np.uint64).astype(np.int64)
+    r = np.asarray(rate)
+    m = np.asarray(moment)
+    cont = np.ones(n, dtype=bool)
+    cont[0] = False
+    cont[1:] = (fi[1:] - fi[:-1] == c) & (r[1:] == r[:-1]) & (m[1:] == m[:-1]) & (r[1:] > 0) \
+        & np.isfinite(r[1:])
+    starts = np.flatnonzero(~cont).tolist() + [n]
+    bounds = []
+    for a, e in zip(starts[:-1], starts[1:]):
+        while a < e:
+            if e - a == 1 or not (r[a] > 0 and math.isfinite(r[a])):
+                bounds.append((a, a + 1))
+                a += 1
+                continue
+            period = 1e9 / r[a]
+            err = (st[a:e] - st[a]) - (fi[a:e] - fi[a]) * period
+            bad = np.flatnonzero(np.abs(err) > tol * period)
+            b = a + int(bad[0]) if bad.size else e
+            bounds.append((a, b))
+            a = b
+    return bounds
+
+
+def _counts_equal(run: Sequence[bytes], flen: int, counts) -> bool:
+    """All messages of ``run`` (equal length and frame_id length) carry the same array counts."""
+    raw = np.frombuffer(b"".join(run), np.uint8).reshape(len(run), -1)[:, 4:]
+    pos = 12 + flen
+    pos += -pos % 8
+    pos += 24
+    for c in counts:
+        pos += -pos % 4
+        if not np.all(raw[:, pos:pos + 4].copy().view("<u4")[:, 0] == c):
+            return False
+        pos += 4
+        if c:
+            pos += -pos % 8
+        pos += 8 * c
+    return True
+
+
+def decode_vibrations(datas: Sequence[bytes], merge: bool = True,
+                      stamp_tolerance: float = 0.01) -> list[VibrationBlock]:
+    """Decode many RollerVibration messages (in order); optionally merge consecutive ones.
+
+    Runs of messages sharing one byte layout (same length, frame_id length and array counts)
+    are decoded together with numpy. With ``merge``, runs of messages that continue each other
+    exactly (see :func:`merge_vibrations`) become one block. Raises :class:`CdrError` for the
+    first message that does not decode.
+    """
+    blocks: list[VibrationBlock] = []
+    i, n = 0, len(datas)
+    while i < n:
+        d = datas[i]
+        j = i + 1
+        key = None
+        try:
+            key = _layout(_check_header(d))
+        except (struct.error, CdrError):
+            pass
+        if key is not None and key[3] == len(d) - 4:
+            size, flen_bytes = len(d), d[12:16]
+            while j < n and len(datas[j]) == size and datas[j][12:16] == flen_bytes:
+                j += 1
+        if j - i > 1 and _counts_equal(datas[i:j], key[0], key[1]):
+            blocks.extend(_decode_uniform(datas[i:j], *key, merge=merge, stamp_tolerance=stamp_tolerance))
+        else:
+            j = i + 1
+            blocks.append(decode_vibration(d))  # raises a clear CdrError on bad bytes
+        i = j
+    return merge_vibrations(blocks, stamp_tolerance) if merge else blocks
+
+
+def _present(block: VibrationBlock) -> tuple[bool, ...]:
+    return tuple(len(getattr(block, name)) > 0 for name in _VIB_ARRAYS)
+
+
+def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance: float = 0.01) -> list[VibrationBlock]:
+    """Merge runs of blocks that continue each other into single blocks.
+
+    Block b continues a iff b.first_index == a.first_index + len(a), same sample_rate,
+    eccentric_moment, frame_id and set of non-empty channels, every channel of a has len(a)
+    samples, and b.stamp_ns is a.stamp_ns + len(a)/rate within ``stamp_tolerance`` sample
+    periods. Anything else (gaps, jitter, time going backwards) is left unmerged for the
+    estimator to see and flag.
+    """
+    out: list[VibrationBlock] = []
+    run: list[VibrationBlock] = []
+
+    def flush():
+        if not run:
+            return
+        if len(run) == 1:
+            out.append(run[0])
+        else:
+            a = run[0]
+            arrays = {name: (np.concatenate([getattr(b, name) for b in run])
+                             if len(getattr(a, name)) else np.zeros(0)) for name in _VIB_ARRAYS}
+            out.append(VibrationBlock(stamp_ns=a.stamp_ns, first_index=a.first_index,
+                                      sample_rate=a.sample_rate, eccentric_moment=a.eccentric_moment,
+                                      frame_id=a.frame_id, **arrays))
+        run.clear()
+
+    run_len = 0
+    for b in blocks:
+        if run:
+            a = run[0]
+            last = run[-1]
+            ok = (b.first_index == last.first_index + len(last) and b.sample_rate == a.sample_rate
+                  and b.eccentric_moment == a.eccentric_moment and b.frame_id == a.frame_id
+                  and _present(b) == _present(a) and _uniform(b) and a.sample_rate > 0)
+            if ok:
+                expected = a.stamp_ns + run_len * 1e9 / a.sample_rate
+                ok = abs(b.stamp_ns - expected) <= stamp_tolerance * 1e9 / a.sample_rate
+            if not ok:
+                flush()
+                run_len = 0
+        if not run and not _uniform(b):
+            out.append(b)
+            continue
+        run.append(b)
+        run_len += len(b)
+    flush()
+    return out
+
+
+def _uniform(b: VibrationBlock) -> bool:
+    n = len(b)
+    return all(len(getattr(b, name)) in (0, n) for name in _VIB_ARRAYS) and n > 0
+
+
+# --------------------------------------------------------------------------- generic messages
+def _header(stamp_ns: int, frame_id: str):
+    t = typestore().types
+    sec, nsec = split_stamp(stamp_ns)
+    return t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
+                                    frame_id=frame_id)
+
+
+def to_message(record) -> Any:
+    """A rosbags message object for a streams record (VibrationBlock, StiffnessEstimate, ...)."""
+    msgtype = RECORD_TYPES.get(type(record))
+    if msgtype is None:
+        raise TypeError(f"no message type for {type(record).__name__}")
+    cls = typestore().types[msgtype]
+    kwargs = {}
+    frame_id = getattr(record, "frame_id", "")
+    for f in fields(record):
+        if f.name in ("stamp_ns", "frame_id"):
+            continue
+        v = getattr(record, f.name)
+        if isinstance(v, np.ndarray):
+            v = np.ascontiguousarray(v, dtype=bool if v.dtype == bool else np.float64)
+        elif isinstance(v, (bool, np.bool_)):
+            v = bool(v)
+        elif isinstance(v, (int, np.integer)):
+            v = int(v)
+        elif isinstance(v, (float, np.floating)):
+            v = float(v)
+        kwargs[f.name] = v
+    return cls(header=_header(record.stamp_ns, frame_id), **kwargs)
+
+
+def from_message(msg, msgtype: str | None = None):
+    """The streams record for a rosbags message object of one of the roller_twin_msgs types."""
+    msgtype = msgtype or msg.__msgtype__
+    cls = _TYPE_RECORDS.get(msgtype)
+    if cls is None:
+        raise TypeError(f"no streams record for message type {msgtype}")
+    stamp = join_stamp(msg.header.stamp.sec, msg.header.stamp.nanosec)
+    kwargs = {"stamp_ns": stamp}
+    for f in fields(cls):
+        if f.name == "stamp_ns":
+            continue
+        if f.name == "frame_id":
+            if "frame_id" in [x.name for x in fields(cls)]:
+                kwargs["frame_id"] = msg.header.frame_id
+            continue
+        v = getattr(msg, f.name)
+        if isinstance(v, np.ndarray):
+            v = v.astype(bool) if f.name == "in_contact" else v.astype(float)
+        kwargs[f.name] = v
+    return cls(**kwargs)
+
+
+def serialize(record) -> tuple[str, bytes]:
+    """(message type, CDR bytes) for a streams record."""
+    if isinstance(record, VibrationBlock):
+        return VIBRATION, encode_vibration(record)
+    msgtype = RECORD_TYPES.get(type(record))
+    if msgtype is None:
+        raise TypeError(f"no message type for {type(record).__name__}")
+    return msgtype, bytes(typestore().serialize_cdr(to_message(record), msgtype))
+
+
+def deserialize(msgtype: str, data):
+    """Streams record from CDR bytes of one of the roller_twin_msgs types."""
+    if msgtype == VIBRATION:
+        return decode_vibration(data)
+    if msgtype not in _TYPE_RECORDS:
+        raise TypeError(f"no streams record for message type {msgtype}")
+    try:
+        msg = typestore().deserialize_cdr(data, msgtype)
+    except Exception as exc:  # rosbags raises assorted errors on bad bytes
+        raise CdrError(f"cannot decode {msgtype}: {exc}") from None
+    return from_message(msg, msgtype)
+

@@ -1,0 +1,274 @@
+"""rosbag2 bag writer: a directory with ``metadata.yaml`` and one MCAP file (no rclpy).
+
+What it writes is what ``ros2 bag record -s mcap`` of ROS 2 Jazzy writes, so ``ros2 bag
+info/play`` accept it:
+
+- ``<dir>/<dir>_0.mcap``: MCAP profile ``ros2``; one schema per type with encoding
+  ``ros2msg`` and the *full* definition (the type's .msg text and every dependency as
+  ``====\\nMSG: pkg/Type`` blocks); channels with ``cdr`` encoding and metadata
+  ``offered_qos_profiles`` / ``topic_type_hash``; zstd-compressed chunks of at most
+  ``chunk_size`` bytes (1 MiB, rosbag2's default) with message indexes, a summary
+  (schemas, channels, statistics, chunk indexes) and a ``rosbag2`` metadata record.
+- ``<dir>/metadata.yaml``: rosbag2 version 9 (Jazzy), storage ``mcap``, per-topic counts and
+  RIHS01 type hashes. (``compression_mode`` is empty: chunk compression is internal to MCAP,
+  as with rosbag2's ``zstd_fast`` storage preset.)
+
+Crash safety: a chunk is closed and flushed to the OS whenever it reaches ``chunk_size`` or
+``flush_period`` seconds (wall clock) have passed since the last flush, so after a SIGKILL
+everything up to the last flushed chunk is readable (:mod:`roller_twin.bag.reader` reads a
+file without summary; :mod:`roller_twin.bag.recover` rebuilds the summary and metadata.yaml).
+Message bytes are CDR (rclpy ``raw=True`` bytes or :mod:`roller_twin.bag.convert` output),
+written unchanged. Timestamps are integer nanoseconds.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mcap.writer import CompressionType, Writer as McapWriter
+
+from .. import __version__
+from .typestore import message_definition, type_hash, typestore
+
+__all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml", "metadata_yaml",
+           "TopicStats", "WriterError"]
+
+ROSBAG2_VERSION = 9
+LIBRARY = f"roller_twin {__version__} (mcap-python)"
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE as rosbag2 writes it
+
+
+class WriterError(OSError):
+    """The bag cannot be created or written (exists already, closed, unknown topic)."""
+
+
+@dataclass(frozen=True)
+class Qos:
+    """Offered QoS of a recorded publisher (rosbag2 v9 YAML names)."""
+
+    reliability: str = "reliable"       # reliable | best_effort
+    durability: str = "volatile"        # volatile | transient_local
+    history: str = "keep_last"
+    depth: int = 10
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"history": self.history, "depth": self.depth, "reliability": self.reliability,
+                "durability": self.durability, "deadline": dict(_INFINITE), "lifespan": dict(_INFINITE),
+                "liveliness": "automatic", "liveliness_lease_duration": dict(_INFINITE),
+                "avoid_ros_namespace_conventions": False}
+
+
+RELIABLE = Qos()
+SENSOR_DATA = Qos(reliability="best_effort", depth=5)
+LATCHED = Qos(durability="transient_local", depth=1)
+
+
+def qos_yaml(profiles: list[Qos]) -> str:
+    """The YAML text rosbag2 stores in the MCAP channel metadata ``offered_qos_profiles``."""
+    return yaml.safe_dump([q.as_dict() for q in profiles], sort_keys=False).strip()
+
+
+@dataclass
+class TopicStats:
+    """One recorded topic: name, type, definition, hash, QoS, message count."""
+
+    name: str
+    msgtype: str
+    channel_id: int
+    type_hash: str = ""
+    qos: list[Qos] = field(default_factory=lambda: [RELIABLE])
+    count: int = 0
+
+
+def metadata_yaml(files: list[dict], topics: list[TopicStats], start_ns: int, end_ns: int,
+                  custom_data: dict[str, str] | None = None) -> str:
+    """rosbag2 v9 ``metadata.yaml`` text for one or more storage files."""
+    count = sum(t.count for t in topics)
+    duration = max(0, end_ns - start_ns) if count else 0
+    start = start_ns if count else 0
+    info = {
+        "version": ROSBAG2_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": t.name, "type": t.msgtype, "serialization_format": "cdr",
+                                "offered_qos_profiles": [q.as_dict() for q in t.qos],
+                                "type_description_hash": t.type_hash},
+             "message_count": t.count}
+            for t in topics],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f["path"] for f in files],
+        "files": files,
+        "custom_data": dict(custom_data) if custom_data else None,
+        "ros_distro": "jazzy",
+    }
+    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+
+
+class BagWriter:
+    """Write a rosbag2 MCAP bag directory. Use as a context manager (closes cleanly).
+
+    ``compression``: "zstd" (default), "lz4" or "none" (per chunk). ``chunk_size`` in bytes
+    (uncompressed). ``flush_period`` in s: the longest time data waits in memory.
+    """
+
+    def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
+                 flush_period: float = 1.0, overwrite: bool = False,
+                 custom_data: dict[str, str] | None = None):
+        self.path = Path(path)
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        if compression not in comp:
+            raise ValueError(f"compression {compression!r}: must be one of zstd, lz4, none")
+        if chunk_size < 1024:
+            raise ValueError(f"chunk_size {chunk_size}: must be >= 1024 bytes")
+        if self.path.exists():
+            if not overwrite:
+                raise WriterError(f"{self.path} exists already (choose another output or remove it)")
+            _remove_bag(self.path)
+        try:
+            self.path.mkdir(parents=True)
+        except OSError as exc:
+            raise WriterError(f"cannot create bag directory {self.path}: {exc.strerror}") from None
+        self.file_name = f"{self.path.name}_0.mcap"
+        self._stream = open(self.path / self.file_name, "wb")
+        self._mcap = McapWriter(self._stream, chunk_size=1 << 62, compression=comp[compression])
+        self._mcap.start(profile="ros2", library=LIBRARY)
+        self.chunk_size = chunk_size
+        self.flush_period = flush_period
+        self.custom_data = dict(custom_data or {})
+        self.topics: dict[str, TopicStats] = {}
+        self._schemas: dict[str, int] = {}
+        self._pending = 0
+        self._last_flush = time.monotonic()
+        self.start_ns = 2**63 - 1
+        self.end_ns = 0
+        self._closed = False
+
+    # ------------------------------------------------------------------ setup
+    def add_topic(self, topic: str, msgtype: str, *, qos: Qos | list[Qos] | None = None,
+                  definition: str | None = None, rihs01: str | None = None) -> TopicStats:
+        """Declare a topic. Known types (roller_twin_msgs, ROS 2 Jazzy) need only the name;
+        foreign types (copied from another bag) pass their ``definition`` (ros2msg text)."""
+        self._check_open()
+        if topic in self.topics:
+            if self.topics[topic].msgtype != msgtype:
+                raise WriterError(f"topic {topic} already declared with type {self.topics[topic].msgtype}")
+            return self.topics[topic]
+        if msgtype not in self._schemas:
+            if definition is None:
+                if msgtype not in typestore().types:
+                    raise WriterError(f"unknown message type {msgtype} for {topic} (no definition given)")
+                definition = message_definition(msgtype)
+            self._schemas[msgtype] = self._mcap.register_schema(msgtype, "ros2msg", definition.encode())
+        if rihs01 is None:
+            rihs01 = type_hash(msgtype) if msgtype in typestore().types else ""
+        profiles = [qos] if isinstance(qos, Qos) else list(qos or [RELIABLE])
+        cid = self._mcap.register_channel(topic, "cdr", self._schemas[msgtype],
+                                          {"offered_qos_profiles": qos_yaml(profiles),
+                                           "topic_type_hash": rihs01})
+        stats = TopicStats(topic, msgtype, cid, rihs01, profiles)
+        self.topics[topic] = stats
+        return stats
+
+    # ------------------------------------------------------------------ data
+    def write(self, topic: str, stamp_ns: int, data: bytes, publish_ns: int | None = None) -> None:
+        """Append one serialized (CDR) message, received at ``stamp_ns`` (ns)."""
+        self._check_open()
+        stats = self.topics.get(topic)
+        if stats is None:
+            raise WriterError(f"topic {topic} was not declared (add_topic first)")
+        stamp_ns = int(stamp_ns)
+        if stamp_ns < 0:
+            raise ValueError(f"{topic}: negative receive time {stamp_ns} ns cannot be stored")
+        self._mcap.add_message(stats.channel_id, stamp_ns, data,
+                               stamp_ns if publish_ns is None else int(publish_ns), stats.count)
+        stats.count += 1
+        if stamp_ns < self.start_ns:
+            self.start_ns = stamp_ns
+        if stamp_ns > self.end_ns:
+            self.end_ns = stamp_ns
+        self._pending += len(data) + 31
+        if self._pending >= self.chunk_size or time.monotonic() - self._last_flush >= self.flush_period:
+            self.flush()
+
+    def write_record(self, topic: str, record, stamp_ns: int | None = None) -> None:
+        """Serialize a streams record (VibrationBlock, StiffnessEstimate, ...) and append it;
+        the receive time defaults to the record's stamp."""
+        from .convert import serialize
+
+        msgtype, data = serialize(record)
+        if topic not in self.topics:
+            self.add_topic(topic, msgtype)
+        self.write(topic, record.stamp_ns if stamp_ns is None else stamp_ns, data)
+
+    def flush(self) -> None:
+        """Close the open chunk and hand everything to the OS (survives a SIGKILL)."""
+        self._check_open()
+        if self._pending:
+            self._mcap.flush()
+        else:
+            self._stream.flush()
+        self._pending = 0
+        self._last_flush = time.monotonic()
+
+    # ------------------------------------------------------------------ closing
+    def metadata_text(self) -> str:
+        files = [{"path": self.file_name,
+                  "starting_time": {"nanoseconds_since_epoch": self.start_ns if self.message_count else 0},
+                  "duration": {"nanoseconds": max(0, self.end_ns - self.start_ns) if self.message_count else 0},
+                  "message_count": self.message_count}]
+        return metadata_yaml(files, list(self.topics.values()), self.start_ns, self.end_ns,
+                             self.custom_data)
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
+    def close(self) -> None:
+        """Finish the MCAP (summary, indexes, rosbag2 metadata record) and write metadata.yaml."""
+        if self._closed:
+            return
+        text = self.metadata_text()
+        info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+        self._mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        self._mcap.finish()
+        self._stream.flush()
+        os.fsync(self._stream.fileno())
+        self._stream.close()
+        tmp = self.path / "metadata.yaml.tmp"
+        tmp.write_text(text)
+        tmp.replace(self.path / "metadata.yaml")
+        self._closed = True
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise WriterError(f"bag {self.path} is closed")
+
+    def __enter__(self) -> "BagWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _remove_bag(path: Path) -> None:
+    """Remove an existing bag directory (only bag files: metadata.yaml and *.mcap)."""
+    if not path.is_dir():
+        raise WriterError(f"{path} exists and is not a bag directory")
+    allowed = {".mcap", ".yaml", ".tmp", ".db3", ".zstd"}
+    others = [p.name for p in path.iterdir() if p.suffix not in allowed]
+    if others:
+        raise WriterError(f"{path} holds files that are not part of a bag ({', '.join(others[:3])}); "
+                          "not overwriting")
+    for p in path.iterdir():
+        p.unlink()
+    path.rmdir()
+
+
