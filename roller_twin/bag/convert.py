@@ -368,7 +368,10 @@ def serialize(record) -> tuple[str, bytes]:
     msgtype = RECORD_TYPES.get(type(record))
     if msgtype is None:
         raise TypeError(f"no message type for {type(record).__name__}")
-    return msgtype, bytes(typestore().serialize_cdr(to_message(record), msgtype))
+    try:
+        return msgtype, bytes(typestore().serialize_cdr(to_message(record), msgtype))
+    except (struct.error, TypeError, ValueError, OverflowError) as exc:
+        raise ValueError(f"cannot serialize {type(record).__name__} as {msgtype}: {exc}") from None
 
 
 def deserialize(msgtype: str, data):

@@ -35,7 +35,7 @@ from .. import __version__
 from .typestore import message_definition, type_hash, typestore
 
 __all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml", "metadata_yaml",
-           "TopicStats", "WriterError"]
+           "TopicStats", "WriterError", "qos_profiles"]
 
 ROSBAG2_VERSION = 9
 LIBRARY = f"roller_twin {__version__} (mcap-python)"
@@ -67,9 +67,25 @@ SENSOR_DATA = Qos(reliability="best_effort", depth=5)
 LATCHED = Qos(durability="transient_local", depth=1)
 
 
-def qos_yaml(profiles: list[Qos]) -> str:
+def qos_profiles(qos) -> list[dict]:
+    """QoS profiles as rosbag2 v9 dicts, from a Qos, a list of Qos/dicts, or stored YAML text."""
+    if qos is None or qos == "" or qos == []:
+        return [RELIABLE.as_dict()]
+    if isinstance(qos, str):
+        try:
+            qos = yaml.safe_load(qos)
+        except yaml.YAMLError:
+            return [RELIABLE.as_dict()]
+        if not isinstance(qos, list) or not all(isinstance(q, dict) for q in qos):
+            return [RELIABLE.as_dict()]
+    if isinstance(qos, (Qos, dict)):
+        qos = [qos]
+    return [q.as_dict() if isinstance(q, Qos) else dict(q) for q in qos]
+
+
+def qos_yaml(profiles) -> str:
     """The YAML text rosbag2 stores in the MCAP channel metadata ``offered_qos_profiles``."""
-    return yaml.safe_dump([q.as_dict() for q in profiles], sort_keys=False).strip()
+    return yaml.safe_dump(qos_profiles(profiles), sort_keys=False).strip()
 
 
 @dataclass
@@ -80,7 +96,7 @@ class TopicStats:
     msgtype: str
     channel_id: int
     type_hash: str = ""
-    qos: list[Qos] = field(default_factory=lambda: [RELIABLE])
+    qos: list[dict] = field(default_factory=lambda: [RELIABLE.as_dict()])
     count: int = 0
 
 
@@ -98,7 +114,7 @@ def metadata_yaml(files: list[dict], topics: list[TopicStats], start_ns: int, en
         "message_count": count,
         "topics_with_message_count": [
             {"topic_metadata": {"name": t.name, "type": t.msgtype, "serialization_format": "cdr",
-                                "offered_qos_profiles": [q.as_dict() for q in t.qos],
+                                "offered_qos_profiles": t.qos,
                                 "type_description_hash": t.type_hash},
              "message_count": t.count}
             for t in topics],
@@ -117,11 +133,12 @@ class BagWriter:
 
     ``compression``: "zstd" (default), "lz4" or "none" (per chunk). ``chunk_size`` in bytes
     (uncompressed). ``flush_period`` in s: the longest time data waits in memory.
+    ``file_name``: the MCAP file's name inside the directory (default ``<dir>_0.mcap``).
     """
 
     def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
                  flush_period: float = 1.0, overwrite: bool = False,
-                 custom_data: dict[str, str] | None = None):
+                 custom_data: dict[str, str] | None = None, file_name: str | None = None):
         self.path = Path(path)
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         if compression not in comp:
@@ -136,7 +153,7 @@ class BagWriter:
             self.path.mkdir(parents=True)
         except OSError as exc:
             raise WriterError(f"cannot create bag directory {self.path}: {exc.strerror}") from None
-        self.file_name = f"{self.path.name}_0.mcap"
+        self.file_name = file_name or f"{self.path.name}_0.mcap"
         self._stream = open(self.path / self.file_name, "wb")
         self._mcap = McapWriter(self._stream, chunk_size=1 << 62, compression=comp[compression])
         self._mcap.start(profile="ros2", library=LIBRARY)
@@ -152,7 +169,7 @@ class BagWriter:
         self._closed = False
 
     # ------------------------------------------------------------------ setup
-    def add_topic(self, topic: str, msgtype: str, *, qos: Qos | list[Qos] | None = None,
+    def add_topic(self, topic: str, msgtype: str, *, qos: Qos | list | str | None = None,
                   definition: str | None = None, rihs01: str | None = None) -> TopicStats:
         """Declare a topic. Known types (roller_twin_msgs, ROS 2 Jazzy) need only the name;
         foreign types (copied from another bag) pass their ``definition`` (ros2msg text)."""
@@ -169,7 +186,7 @@ class BagWriter:
             self._schemas[msgtype] = self._mcap.register_schema(msgtype, "ros2msg", definition.encode())
         if rihs01 is None:
             rihs01 = type_hash(msgtype) if msgtype in typestore().types else ""
-        profiles = [qos] if isinstance(qos, Qos) else list(qos or [RELIABLE])
+        profiles = qos_profiles(qos)
         cid = self._mcap.register_channel(topic, "cdr", self._schemas[msgtype],
                                           {"offered_qos_profiles": qos_yaml(profiles),
                                            "topic_type_hash": rihs01})
@@ -262,7 +279,7 @@ def _remove_bag(path: Path) -> None:
     """Remove an existing bag directory (only bag files: metadata.yaml and *.mcap)."""
     if not path.is_dir():
         raise WriterError(f"{path} exists and is not a bag directory")
-    allowed = {".mcap", ".yaml", ".tmp", ".db3", ".zstd"}
+    allowed = {".mcap", ".yaml", ".tmp", ".db3", ".zstd", ".unfinished"}
     others = [p.name for p in path.iterdir() if p.suffix not in allowed]
     if others:
         raise WriterError(f"{path} holds files that are not part of a bag ({', '.join(others[:3])}); "
