@@ -1,0 +1,190 @@
+"""Accuracy and operating metrics of a run: soil-stiffness estimates against the twin's truth.
+
+Pure numpy. Truth comes from the sample-aligned TwinTruth stream, estimates from SoilStiffness
+(both as :mod:`roller_twin.streams` records). Each estimate is compared with the mean true ks over
+exactly the samples it analysed (``first_sample_index`` … ``+ sample_count``), so a step in the
+soil inside a cycle is compared fairly. Relative errors are (estimate − truth) / truth.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
+
+__all__ = ["TruthSeries", "MethodError", "RunMetrics", "truth_series", "method_errors", "run_metrics",
+           "METHODS"]
+
+# published ks first, then every method's own result
+METHODS = ("ks", "ks_regression", "ks_harmonic", "ks_model_fit")
+
+
+@dataclass
+class TruthSeries:
+    """Truth on a contiguous sample grid starting at ``first_index`` (NaN where no truth was seen)."""
+
+    first_index: int
+    sample_rate: float
+    ks: np.ndarray
+    cs: np.ndarray
+    travel_distance: np.ndarray
+    in_contact: np.ndarray      # float: 1 in contact, 0 separated, NaN unknown
+    stamp0_ns: int = 0          # stamp of sample ``first_index``
+
+    def index_of(self, stamp_ns: int) -> int:
+        """Sample index at a time stamp (ns) of the run."""
+        return self.first_index + int(round((stamp_ns - self.stamp0_ns) * self.sample_rate / 1e9))
+
+    def window(self, start: int, count: int) -> slice:
+        a = max(0, start - self.first_index)
+        b = max(a, min(len(self.ks), start + count - self.first_index))
+        return slice(a, b)
+
+    def mean_ks(self, start: int, count: int) -> float:
+        w = self.ks[self.window(start, count)]
+        w = w[np.isfinite(w)]
+        return float(w.mean()) if len(w) else math.nan
+
+    def distance_at(self, index: int) -> float:
+        i = index - self.first_index
+        if 0 <= i < len(self.travel_distance):
+            return float(self.travel_distance[i])
+        return math.nan
+
+
+def truth_series(blocks: Iterable[TruthBlock]) -> TruthSeries:
+    """Assemble TwinTruth blocks (any order, gaps allowed) into one sample-indexed series."""
+    blocks = sorted((b for b in blocks if len(b)), key=lambda b: b.first_index)
+    if not blocks:
+        empty = np.zeros(0)
+        return TruthSeries(0, math.nan, empty, empty, empty, empty)
+    first = blocks[0].first_index
+    end = max(b.first_index + len(b) for b in blocks)
+    n = end - first
+    out = {k: np.full(n, np.nan) for k in ("ks", "cs", "travel_distance", "in_contact")}
+    for b in blocks:
+        s = slice(b.first_index - first, b.first_index - first + len(b))
+        out["ks"][s] = b.ks
+        out["cs"][s] = b.cs
+        if len(b.travel_distance) == len(b):
+            out["travel_distance"][s] = b.travel_distance
+        if len(b.in_contact) == len(b):
+            out["in_contact"][s] = np.asarray(b.in_contact, dtype=float)
+    return TruthSeries(first, blocks[0].sample_rate, **out, stamp0_ns=blocks[0].stamp_ns)
+
+
+@dataclass
+class MethodError:
+    """Relative-error statistics of one ks method over a run (valid, finite estimates only)."""
+
+    method: str
+    count: int
+    mape_pct: float          # mean |relative error|, %
+    worst_pct: float         # largest |relative error|, %
+    bias_pct: float          # mean relative error, %
+    p95_pct: float           # 95th percentile of |relative error|, %
+
+
+def method_errors(estimates: Sequence[StiffnessEstimate], truth: TruthSeries,
+                  methods: Sequence[str] = METHODS, valid_only: bool = True) -> list[MethodError]:
+    """Per-method ks error statistics against the truth averaged over each analysed interval."""
+    true = np.array([truth.mean_ks(e.first_sample_index, e.sample_count) for e in estimates])
+    ok = np.array([bool(e.valid) or not valid_only for e in estimates], dtype=bool)
+    result = []
+    for m in methods:
+        est = np.array([getattr(e, m) for e in estimates], dtype=float)
+        sel = ok & np.isfinite(est) & np.isfinite(true) & (true > 0)
+        if not sel.any():
+            result.append(MethodError(m, 0, math.nan, math.nan, math.nan, math.nan))
+            continue
+        rel = (est[sel] - true[sel]) / true[sel] * 100.0
+        a = np.abs(rel)
+        result.append(MethodError(m, int(sel.sum()), float(a.mean()), float(a.max()), float(rel.mean()),
+                                  float(np.percentile(a, 95))))
+    return result
+
+
+@dataclass
+class RunMetrics:
+    """What a roller engineer wants to know about a pass."""
+
+    methods: list[MethodError]
+    estimates: int
+    valid_estimates: int
+    contact_loss_share_cycles: float      # fraction of analysed cycles with any loss of contact
+    contact_loss_mean_fraction: float     # mean contact-loss fraction per cycle (estimated)
+    contact_loss_share_truth: float       # fraction of samples separated (truth)
+    frequency_range_hz: tuple[float, float]          # excitation actually applied (vibration stream)
+    commanded_frequency_range_hz: tuple[float, float]
+    eccentric_moment_range: tuple[float, float]      # kg*m, commanded
+    samples: int
+    lost_samples: int
+    gaps: int
+    distance_m: float
+    extra: dict = field(default_factory=dict)
+
+    def table(self) -> str:
+        """Markdown tables: per-method ks accuracy, then the operating summary."""
+        lines = ["| method | estimates | MAPE % | worst % | bias % | p95 % |", "|---|---:|---:|---:|---:|---:|"]
+        for m in self.methods:
+            lines.append(f"| {m.method} | {m.count} | {m.mape_pct:.2f} | {m.worst_pct:.2f} | "
+                         f"{m.bias_pct:+.2f} | {m.p95_pct:.2f} |")
+        fr, cf, em = self.frequency_range_hz, self.commanded_frequency_range_hz, self.eccentric_moment_range
+        lines += ["", "| quantity | value |", "|---|---|",
+                  f"| distance travelled | {self.distance_m:.1f} m |",
+                  f"| estimates (valid) | {self.estimates} ({self.valid_estimates}) |",
+                  f"| cycles with loss of contact | {100 * self.contact_loss_share_cycles:.1f} % |",
+                  f"| mean contact-loss fraction per cycle | {100 * self.contact_loss_mean_fraction:.2f} % |",
+                  f"| time separated (truth) | {100 * self.contact_loss_share_truth:.2f} % |",
+                  f"| excitation frequency applied | {fr[0]:.2f} – {fr[1]:.2f} Hz |",
+                  f"| excitation frequency commanded | {cf[0]:.2f} – {cf[1]:.2f} Hz |",
+                  f"| eccentric moment commanded | {em[0]:.3f} – {em[1]:.3f} kg·m |",
+                  f"| samples | {self.samples} |",
+                  f"| lost samples (gaps) | {self.lost_samples} ({self.gaps}) |"]
+        return "\n".join(lines)
+
+
+def _range(values) -> tuple[float, float]:
+    v = np.asarray([x for x in values if math.isfinite(x)], dtype=float)
+    return (float(v.min()), float(v.max())) if len(v) else (math.nan, math.nan)
+
+
+def stream_gaps(blocks: Sequence[VibrationBlock]) -> tuple[int, int, int]:
+    """(samples, lost samples, gaps) of a vibration stream from its first_index sequence."""
+    samples = lost = gaps = 0
+    expected = None
+    for b in sorted(blocks, key=lambda b: b.first_index):
+        if expected is not None and b.first_index > expected:
+            lost += b.first_index - expected
+            gaps += 1
+        samples += len(b)
+        expected = b.first_index + len(b)
+    return samples, lost, gaps
+
+
+def run_metrics(estimates: Sequence[StiffnessEstimate], truth: TruthSeries,
+                vibration: Sequence[VibrationBlock] = (),
+                commands: Sequence[ExcitationCommand] = ()) -> RunMetrics:
+    valid = [e for e in estimates if e.valid]
+    clf = np.array([e.contact_loss_fraction for e in estimates], dtype=float)
+    clf = clf[np.isfinite(clf)]
+    sep = truth.in_contact[np.isfinite(truth.in_contact)]
+    samples, lost, gaps = stream_gaps(vibration)
+    applied = [float(np.min(b.excitation_frequency)) for b in vibration if len(b.excitation_frequency)]
+    applied += [float(np.max(b.excitation_frequency)) for b in vibration if len(b.excitation_frequency)]
+    dist = truth.travel_distance[np.isfinite(truth.travel_distance)]
+    return RunMetrics(
+        methods=method_errors(estimates, truth),
+        estimates=len(estimates), valid_estimates=len(valid),
+        contact_loss_share_cycles=float((clf > 0).mean()) if len(clf) else math.nan,
+        contact_loss_mean_fraction=float(clf.mean()) if len(clf) else math.nan,
+        contact_loss_share_truth=float(1.0 - sep.mean()) if len(sep) else math.nan,
+        frequency_range_hz=_range(applied),
+        commanded_frequency_range_hz=_range([c.frequency for c in commands]),
+        eccentric_moment_range=_range([c.eccentric_moment for c in commands]),
+        samples=samples, lost_samples=lost, gaps=gaps,
+        distance_m=float(dist.max() - dist.min()) if len(dist) else math.nan,
+    )
