@@ -1,0 +1,45 @@
+# Soil stiffness estimator (node `estimator`). ROS 2 parameter file; nested keys -> dotted names.
+# Specs, units and bounds: roller_twin/estimation/config.py (ESTIMATOR_PARAMS); machine.* keys:
+# roller_twin/model/machine.py (MACHINE_PARAMS, DD138 defaults from van Susante & Mooney 2008).
+estimator:
+  ros__parameters:
+    window:
+      mode: cycle              # 'cycle' (segmented by the eccentric angle) or 'time'
+      cycles: 1                # excitation cycles per estimate
+      context_cycles: 1        # preceding cycles in the harmonic fit (Omega/2 observable)
+      duration: 0.2            # s, window length in time mode
+    harmonics: 8               # harmonics of Omega in the acceleration fit
+    trend_order: 2             # offset/drift/slow-motion polynomial removed before integrating
+    soil_mass:
+      ratio: 0.2               # prior ms/md (paper: ms = 0.2 md)
+      prior_uncertainty: 0.25  # relative 1-sigma of the prior
+      identify: true           # identify ms from loss-of-contact cycles
+      max_relative_error: 0.15 # accept identified ms when sigma(ms) < 0.15 md
+    contact:
+      threshold: 0.05          # contact when Fc > 0.05 * static weight (and > 3 sigma noise)
+      min_fraction: 0.25       # minimum contact part of a cycle for the loop regression
+    steady:
+      frequency_tolerance: 0.02
+    jump:
+      rmv_threshold: 0.15
+      invalidate: true
+    min_frequency: 5.0         # Hz
+    min_amplitude: 2.0e-5      # m
+    saturation_level: 490.3325 # m/s^2 (50 g), 0 disables
+    stamp_tolerance: 0.001     # s
+    fit:
+      min_quality: 0.9         # minimum R^2 of the loop regression
+    frame:
+      missing: model           # 'model' (predict frame through the mounts) or 'invalid'
+    modulus:
+      poisson_ratio: 0.25
+    machine:
+      drum_mass: 2638.0
+      frame_mass: 4565.0
+      mount_stiffness: 3.4e+6
+      mount_loss_factor: 0.16
+      drum_length: 2.13
+      drum_radius: 0.76
+      drum_roll_inertia: 400.0
+      frame_roll_inertia: 600.0
+      gravity: 9.81

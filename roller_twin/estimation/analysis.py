@@ -1,0 +1,197 @@
+"""Analysis of one interval (one or more excitation cycles, or a time window) of clean samples.
+
+Pure function of the samples: the streaming front end (:mod:`.estimator`) cuts the stream and
+calls :func:`analyse_interval`; notebooks can call it on arrays directly. Inputs are message-
+boundary channels (accelerations positive up, m/s^2); everything inside is physics convention
+(z positive down). The window is ``context`` samples followed by the analysed interval: the
+harmonic fit (offset/drift removal, integration, ICMVs, harmonic method) uses the whole window,
+the loop regression and the contact statistics only the interval.
+
+Published ks/cs: the loop regression (method 1) - it is exact for the 3DOF contact law in
+contact *and* in partial loss of contact, while the harmonic method (method 2) assumes
+harmonic, permanently coupled motion. The harmonic result is published instead only when the
+regression has too few contact samples but the drum never left the soil (not expected).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.machine import MachineParams
+from ..streams import STATUS
+from .config import EstimatorConfig
+from .contact_force import contact_force, eccentric_force, frame_transfer
+from .harmonic import corrected_harmonic, phase_lag
+from .icmv import icmv
+from .modulus import loading_branch_stiffness, lundberg_modulus
+from .preprocess import fit_harmonics
+from .regression import loop_regression
+
+__all__ = ["analyse_interval"]
+
+TWO_PI = 2.0 * math.pi
+
+
+def _invalid(status: int, reason: str, **extra) -> dict:
+    out = dict(valid=False, status=status, reason=reason)
+    out.update(extra)
+    return out
+
+
+def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np.ndarray,
+                     frequency: np.ndarray, m0e0: np.ndarray, sample_rate: float, context: int,
+                     cfg: EstimatorConfig, machine: MachineParams,
+                     saturated: np.ndarray | None = None) -> dict:
+    """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
+    :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
+
+    ``frame_up`` None: the frame acceleration is predicted from the drum through the mounts
+    (NO_FRAME). Samples must be finite (the front end flags and cuts non-finite ones).
+    """
+    n = drum_up.size
+    sl = slice(context, n)
+    f_int = frequency[sl]
+    status = 0
+    out: dict = {}
+    if n - context < 3:
+        return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
+    f_mean = float(np.mean(f_int))
+    m_mean = float(np.mean(m0e0[sl]))
+    out.update(frequency=f_mean, eccentric_moment=m_mean)
+    if saturated is not None and np.any(saturated):
+        status |= STATUS["SATURATED"]
+    if frame_up is None:
+        status |= STATUS["NO_FRAME"]
+    if not (f_mean >= cfg.min_frequency) or m_mean <= 0.0:
+        return _invalid(status | STATUS["LOW_AMPLITUDE"],
+                        f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
+                        f"(min_frequency {cfg.min_frequency:g} Hz)", **out)
+    f_win = frequency
+    spread = float(np.max(f_win) - np.min(f_win)) / f_mean
+    m_spread = float(np.max(m0e0) - np.min(m0e0))
+    if spread > cfg.steady_frequency_tolerance or m_spread > 1e-9 * max(m_mean, 1e-12):
+        status |= STATUS["NOT_STEADY"]
+    omega = TWO_PI * f_mean
+
+    # --- harmonic fit of the accelerations over the whole window (trend = offset/drift) -------
+    th = np.unwrap(theta)
+    turns = (th[-1] - th[0]) / TWO_PI
+    half = turns >= 1.9
+    nyq = 0.5 * sample_rate
+    k_max = int(min(cfg.harmonics, math.floor(0.8 * nyq / f_mean)))
+    if k_max < 1 or turns < 0.9:
+        return _invalid(status | STATUS["LOW_AMPLITUDE"],
+                        f"window covers {turns:.2f} revolutions at {f_mean:.3g} Hz / "
+                        f"{sample_rate:g} Hz sampling: not analysable", **out)
+    k_max = max(k_max, 1)
+    signals = drum_up[:, None] if frame_up is None else np.column_stack([drum_up, frame_up])
+    # integration fit: harmonics of Omega only (the Omega/2 family next to a polynomial trend
+    # over two revolutions is ill-conditioned and multiplies displacement noise by ~4); a
+    # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic
+    order = min(cfg.trend_order, 1) if turns < 1.9 else cfg.trend_order
+    fit = fit_harmonics(th, signals, omega, k_max, False, order)
+    vel, disp = fit.integrals(sl)
+    trend = fit.trend(sl)
+    # physics convention (down): z = -z_up
+    zd = -disp[:, 0]
+    vd = -vel[:, 0]
+    ad_down = -(drum_up[sl] - trend[:, 0])
+    if frame_up is not None:
+        af_down = -(frame_up[sl] - trend[:, 1])
+        af1_down = -complex(fit.complex_amplitude(1.0)[1])
+    else:
+        # frame acceleration from the drum harmonics through the mount transfer function
+        h = frame_transfer(fit.orders * omega, omega, machine)
+        c = fit.coef[fit.n_trend::2, 0]
+        s = fit.coef[fit.n_trend + 1::2, 0]
+        xc = (c - 1j * s) * h
+        ph = np.outer(th[sl], fit.orders)
+        af_up = np.cos(ph) @ xc.real - np.sin(ph) @ xc.imag
+        af_down = -af_up
+        af1_down = -complex(xc[np.argmin(np.abs(fit.orders - 1.0))])
+    ad1_down = -complex(fit.complex_amplitude(1.0)[0])
+    fe = eccentric_force(m0e0[sl], TWO_PI * f_int, theta[sl])
+    # Fc = Fe + W - md z''_d - mf z''_f (z'' positive down)
+    fc = contact_force(fe, -ad_down, -af_down, machine)
+
+    # --- contact, drum response ----------------------------------------------------------
+    w = machine.static_weight
+    sigma_fc = math.hypot(machine.drum_mass * float(fit.residual_rms[0]),
+                          machine.frame_mass * float(fit.residual_rms[-1]) if frame_up is not None else 0.0)
+    threshold = max(cfg.contact_threshold * w, 3.0 * sigma_fc)
+    contact = fc > threshold
+    m_int = n - context
+    loss_fraction = 1.0 - np.count_nonzero(contact) / m_int
+    amplitude = 0.5 * float(np.max(zd) - np.min(zd))
+    fe1 = -1j * m_mean * omega**2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
+    zd1 = -ad1_down / omega**2
+    lag = phase_lag(fe1, zd1)
+    # ICMVs: separate fit with the Omega/2 family and only an offset (>= 2 revolutions)
+    spec = fit_harmonics(th, drum_up[:, None], omega, min(k_max, 3), half, 0)
+    cmv, rmv, ccv = icmv(lambda order: float(spec.amplitude(order)[0]))
+    out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=float(loss_fraction),
+               contact_force_max=float(np.max(fc)), contact_force_min=float(np.min(fc)),
+               cmv=cmv, rmv=rmv, ccv=ccv)
+    if loss_fraction > 0.0:
+        status |= STATUS["CONTACT_LOSS"]
+    if half and rmv > cfg.jump_rmv_threshold:
+        status |= STATUS["JUMP_MODE"]
+
+    # --- method 1: loop regression over the contact part ------------------------------------
+    md = machine.drum_mass
+    ms_prior = cfg.soil_mass_ratio * md
+    identify = cfg.soil_mass_identify and loss_fraction > 0.0
+    reg = loop_regression(fc, zd, vd, ad_down, contact, ms_prior, identify_ms=identify,
+                          ms_max_std=cfg.soil_mass_max_relative_error * md,
+                          ms_bounds=(0.0, 2.0 * md),
+                          min_samples=max(8, int(math.ceil(cfg.contact_min_fraction * m_int))))
+    ms_used = reg.ms if math.isfinite(reg.ms) else ms_prior
+    # --- method 2: harmonic method with soil-mass and frame corrections -----------------------
+    ks_h, cs_h = corrected_harmonic(fe1, ad1_down, af1_down, omega, md, machine.frame_mass, ms_used)
+    out.update(ks_regression=reg.ks, cs_regression=reg.cs, ks_harmonic=ks_h, cs_harmonic=cs_h,
+               soil_mass=ms_used, soil_mass_identified=reg.ms_identified)
+    if reg.ms_identified:
+        status |= STATUS["SOIL_MASS_IDENTIFIED"]
+
+    # Evib-like modulus: loading-branch stiffness through Lundberg with the peak contact force
+    k_load = loading_branch_stiffness(fc, zd, vd, contact)
+    out["e_modulus"] = lundberg_modulus(k_load, float(np.max(fc)), machine.drum_length,
+                                        machine.drum_radius, cfg.modulus_poisson_ratio)
+
+    # --- publish ---------------------------------------------------------------------------
+    reasons = []
+    if math.isfinite(reg.ks):
+        ks, cs, method = reg.ks, reg.cs, "regression"
+        ks_std = reg.ks_std
+        if not reg.ms_identified:
+            ks_std = math.hypot(ks_std, omega**2 * cfg.soil_mass_prior_uncertainty * ms_prior)
+        quality = float(min(max(reg.r2, 0.0), 1.0)) if math.isfinite(reg.r2) else 0.0
+        if quality < cfg.fit_min_quality:
+            status |= STATUS["FIT_POOR"]
+            reasons.append(f"loop regression R^2 {quality:.3f} < {cfg.fit_min_quality:g}")
+    elif loss_fraction == 0.0 and math.isfinite(ks_h):
+        ks, cs, method, ks_std, quality = ks_h, cs_h, "harmonic", math.nan, math.nan
+    else:
+        ks = cs = ks_std = quality = math.nan
+        method = ""
+        reasons.append(f"no stiffness: {reg.reason or 'regression failed'} "
+                       f"(contact-loss fraction {loss_fraction:.2f})")
+    out.update(ks=ks, cs=cs, ks_uncertainty=ks_std, quality=quality, method=method)
+
+    if status & STATUS["SATURATED"]:
+        reasons.append("accelerometer saturated")
+    if status & STATUS["NOT_STEADY"]:
+        reasons.append(f"excitation not steady (frequency spread {100 * spread:.1f} %"
+                       + (", eccentric moment changed" if m_spread > 0 else "") + ")")
+    if amplitude < cfg.min_amplitude:
+        status |= STATUS["LOW_AMPLITUDE"]
+        reasons.append(f"drum amplitude {amplitude:.3g} m below min_amplitude {cfg.min_amplitude:g} m")
+    if status & STATUS["JUMP_MODE"] and cfg.jump_invalidate:
+        reasons.append(f"jump mode (RMV {rmv:.2f} > {cfg.jump_rmv_threshold:g})")
+    if status & STATUS["NO_FRAME"] and cfg.frame_missing == "invalid":
+        reasons.append("frame acceleration channel missing")
+    if math.isfinite(ks) and ks <= 0.0:
+        reasons.append(f"non-physical ks {ks:.3g} N/m")
+    out.update(status=status, valid=not reasons, reason="; ".join(reasons))
+    return out

@@ -1,0 +1,114 @@
+"""Tunable parameters of the soil stiffness estimator (specs, validation, config record).
+
+Every tunable is a :class:`roller_twin.params.Param` in :data:`ESTIMATOR_PARAMS` (dotted names
+become nested keys in ``config/estimator.yaml``). Machine constants are not here: they are
+``machine.*`` keys handled by :class:`roller_twin.model.machine.MachineParams`;
+:func:`split_params` separates both from one flat parameter dict (the node's parameter set).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+from ..model.machine import MachineParams
+from ..params import Param, validate
+
+__all__ = ["ESTIMATOR_PARAMS", "EstimatorConfig", "split_params", "MACHINE_PREFIX"]
+
+MACHINE_PREFIX = "machine."
+
+ESTIMATOR_PARAMS: tuple[Param, ...] = (
+    Param("window.mode", "cycle", "analysis interval: one estimate per 'cycle' group (segmented by "
+          "the eccentric angle) or per fixed 'time' window", choices=("cycle", "time")),
+    Param("window.cycles", 1, "excitation cycles per estimate (cycle mode)", "", min=1, max=100),
+    Param("window.context_cycles", 1, "preceding cycles added to the harmonic fit (cycle mode); "
+          ">= 1 makes the Omega/2 subharmonic (RMV, CCV, jump mode) observable", "", min=0, max=20),
+    Param("window.duration", 0.2, "window length (time mode)", "s", min=0.005, max=10.0),
+    Param("harmonics", 8, "harmonics of Omega in the drum/frame acceleration fit (capped below "
+          "0.8 * Nyquist)", "", min=3, max=40),
+    Param("trend_order", 2, "polynomial order of the offset/drift/slow-motion trend removed "
+          "before integrating (0: offset only)", "", min=0, max=4),
+    Param("soil_mass.ratio", 0.2, "prior apparent soil mass ms / md (used where ms is not "
+          "identifiable, e.g. steady contact)", "", min=0.0, max=2.0),
+    Param("soil_mass.prior_uncertainty", 0.25, "relative 1-sigma uncertainty of the ms prior "
+          "(enters ks_uncertainty as Omega^2 * dms)", "", min=0.0, max=2.0),
+    Param("soil_mass.identify", True, "identify ms from loss-of-contact cycles when the data "
+          "resolve it"),
+    Param("soil_mass.max_relative_error", 0.15, "identified ms accepted when its 1-sigma error "
+          "is below this fraction of md", "", min=0.0, max=1.0, min_exclusive=True),
+    Param("contact.threshold", 0.05, "contact when Fc > threshold * static weight (and > 3 "
+          "sigma of the force noise)", "", min=0.0, max=0.5),
+    Param("contact.min_fraction", 0.25, "minimum fraction of the interval in contact for the "
+          "loop regression", "", min=0.05, max=1.0),
+    Param("steady.frequency_tolerance", 0.02, "relative frequency spread above which the "
+          "interval is NOT_STEADY (invalid)", "", min=0.0, max=1.0, min_exclusive=True),
+    Param("jump.rmv_threshold", 0.15, "RMV = A(Omega/2)/A(Omega) above which JUMP_MODE is set",
+          "", min=0.0, max=10.0, min_exclusive=True),
+    Param("jump.invalidate", True, "estimates in jump mode are flagged invalid"),
+    Param("min_frequency", 5.0, "lowest excitation frequency analysed; also bounds the cycle "
+          "length (no wrap of the eccentric angle within 1/min_frequency -> LOW_AMPLITUDE)",
+          "Hz", min=0.5, max=100.0),
+    Param("min_amplitude", 2.0e-5, "drum amplitude below which the vibration is too small to "
+          "analyse (LOW_AMPLITUDE)", "m", min=0.0),
+    Param("saturation_level", 490.3325, "accelerometer range: |a| >= 0.999 * level is SATURATED "
+          "(0 disables)", "m/s^2", min=0.0),
+    Param("stamp_tolerance", 0.001, "tolerated deviation of a block stamp from "
+          "first_index / sample_rate before it counts as a timestamp jump", "s", min=0.0),
+    Param("fit.min_quality", 0.9, "minimum R^2 of the loop regression (else FIT_POOR, invalid)",
+          "", min=0.0, max=1.0),
+    Param("frame.missing", "model", "frame channel missing: 'model' predicts the frame "
+          "acceleration from the drum through the mounts (flag NO_FRAME, still valid), "
+          "'invalid' rejects the estimate", choices=("model", "invalid")),
+    Param("modulus.poisson_ratio", 0.25, "Poisson ratio nu of the soil for the Lundberg "
+          "modulus", "", min=0.0, max=0.49),
+)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Validated estimator settings (attribute names: dots of the parameter names -> '_')."""
+
+    window_mode: str = "cycle"
+    window_cycles: int = 1
+    window_context_cycles: int = 1
+    window_duration: float = 0.2
+    harmonics: int = 8
+    trend_order: int = 2
+    soil_mass_ratio: float = 0.2
+    soil_mass_prior_uncertainty: float = 0.25
+    soil_mass_identify: bool = True
+    soil_mass_max_relative_error: float = 0.15
+    contact_threshold: float = 0.05
+    contact_min_fraction: float = 0.25
+    steady_frequency_tolerance: float = 0.02
+    jump_rmv_threshold: float = 0.15
+    jump_invalidate: bool = True
+    min_frequency: float = 5.0
+    min_amplitude: float = 2.0e-5
+    saturation_level: float = 490.3325
+    stamp_tolerance: float = 0.001
+    fit_min_quality: float = 0.9
+    frame_missing: str = "model"
+    modulus_poisson_ratio: float = 0.25
+
+    def __post_init__(self):
+        validate(ESTIMATOR_PARAMS, self.to_params(), source="EstimatorConfig")
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any] | None = None, source: str = "estimator parameters"
+                    ) -> "EstimatorConfig":
+        """Build from a flat dict of dotted names (unknown keys rejected, defaults filled in)."""
+        full = validate(ESTIMATOR_PARAMS, dict(values or {}), source=source)
+        return cls(**{name.replace(".", "_"): v for name, v in full.items()})
+
+    def to_params(self) -> dict[str, Any]:
+        """Flat dict of dotted parameter names."""
+        by_attr = {p.name.replace(".", "_"): p.name for p in ESTIMATOR_PARAMS}
+        return {by_attr[f.name]: getattr(self, f.name) for f in fields(self)}
+
+
+def split_params(values: Mapping[str, Any]) -> tuple[EstimatorConfig, MachineParams]:
+    """Split one flat parameter dict into (estimator config, machine constants ``machine.*``)."""
+    mine = {k: v for k, v in values.items() if not k.startswith(MACHINE_PREFIX)}
+    machine = MachineParams.from_params(values, prefix=MACHINE_PREFIX)
+    return EstimatorConfig.from_params(mine), machine

@@ -1,0 +1,438 @@
+"""Streaming soil stiffness estimator: RollerVibration records in, SoilStiffness records out.
+
+:class:`SoilStiffnessEstimator` consumes :class:`~roller_twin.streams.VibrationBlock` records of
+any size (one sample per message live, thousands per message in a bag) and returns one
+:class:`~roller_twin.streams.StiffnessEstimate` per completed analysis interval: ``window.cycles``
+excitation cycles (segmented where the eccentric angle wraps), or a fixed ``window.duration``.
+Every decision is taken at a sample index, never at a block boundary, so the estimates are
+bit-identical however the samples are split into blocks.
+
+Continuity and bad data (the estimator never raises on data):
+
+- lost samples (``first_index`` jump), ``first_index`` going back, a stamp off the
+  ``first_index / sample_rate`` time line by more than ``stamp_tolerance``, or a changed sample
+  rate *break* the stream: the unfinished interval is reported invalid (GAP, with the reason) and
+  segmentation restarts after the break (no estimate spans a gap).
+- non-finite samples (NaN/inf) break the stream the same way (BAD_SAMPLES); a run of them gives
+  one invalid record.
+- a malformed block (channel length mismatch, non-positive sample rate, ...) is rejected whole,
+  counted in :attr:`stats`, and reported in an invalid record (BAD_SAMPLES) with the reason.
+- an empty or all-NaN frame channel means "no frame sensor": see ``frame.missing``.
+- no revolution of the eccentric within ``1 / min_frequency`` (excitation off): an invalid
+  LOW_AMPLITUDE record per such stretch.
+
+Units: SI; input accelerations positive up (REP 103); ks N/m, cs N*s/m.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import fields
+
+import numpy as np
+
+from ..model.machine import DD138, MachineParams
+from ..params import Param
+from ..streams import STATUS, StiffnessEstimate, VibrationBlock
+from .analysis import analyse_interval
+from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
+from .cycles import wrap_starts
+from .preprocess import block_problem
+
+__all__ = ["ESTIMATOR_PARAMS", "EstimatorConfig", "SoilStiffnessEstimator", "split_params", "Param"]
+
+_FLOAT_COLS = ("drum", "frame", "theta", "freq", "m0e0")
+_BOOL_COLS = ("frame_ok", "sat")
+_ESTIMATE_FIELDS = {f.name for f in fields(StiffnessEstimate)}
+
+
+class _Buffer:
+    """Growable column store of the samples of the current segment (absolute sample indices)."""
+
+    def __init__(self):
+        self.cap = 4096
+        self.cols = {c: np.empty(self.cap) for c in _FLOAT_COLS}
+        self.cols.update({c: np.empty(self.cap, dtype=bool) for c in _BOOL_COLS})
+        self.n = 0
+        self.base = 0  # absolute index of row 0
+
+    def clear(self, base: int) -> None:
+        self.n = 0
+        self.base = base
+
+    @property
+    def end(self) -> int:
+        """Absolute index one past the last stored sample."""
+        return self.base + self.n
+
+    def append(self, data: dict, a: int, b: int) -> None:
+        m = b - a
+        if self.n + m > self.cap:
+            while self.n + m > self.cap:
+                self.cap *= 2
+            for c, arr in self.cols.items():
+                new = np.empty(self.cap, dtype=arr.dtype)
+                new[: self.n] = arr[: self.n]
+                self.cols[c] = new
+        for c, arr in self.cols.items():
+            arr[self.n: self.n + m] = data[c][a:b]
+        self.n += m
+
+    def drop_before(self, index: int) -> None:
+        k = index - self.base
+        if k <= 0:
+            return
+        k = min(k, self.n)
+        for arr in self.cols.values():
+            arr[: self.n - k] = arr[k: self.n]
+        self.n -= k
+        self.base += k
+
+    def view(self, a: int, b: int) -> dict:
+        i, j = a - self.base, b - self.base
+        return {c: arr[i:j] for c, arr in self.cols.items()}
+
+
+class SoilStiffnessEstimator:
+    """Streaming estimator (see module docstring). Deterministic, block-split independent."""
+
+    def __init__(self, config: EstimatorConfig | None = None, machine: MachineParams = DD138):
+        self.config = config if config is not None else EstimatorConfig()
+        self.machine = machine
+        self.reset()
+
+    @classmethod
+    def from_params(cls, values: dict) -> "SoilStiffnessEstimator":
+        """Build from one flat parameter dict (estimator keys and ``machine.*`` keys)."""
+        cfg, machine = split_params(values)
+        return cls(cfg, machine)
+
+    # ------------------------------------------------------------------ public API
+    def reset(self) -> None:
+        """Forget the stream (buffers, time line, counters)."""
+        self._buf = _Buffer()
+        self._fs: float | None = None
+        self._anchor_stamp = 0
+        self._anchor_index = 0
+        self._next_index: int | None = None
+        self._last_theta = math.nan
+        self._bounds: list[int] = []
+        self._next_est = 0
+        self._unreported = 0      # absolute index of the first sample not yet in any record
+        self._win_start = 0
+        self._pending: dict | None = None
+        self._cycle_index = 0
+        self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
+                           rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
+                           timestamp_jumps=0, index_restarts=0, rate_changes=0,
+                           saturated_samples=0, no_frame_samples=0, excitation_off=0,
+                           estimates_out=0, valid_out=0, invalid_out=0)
+
+    @property
+    def stats(self) -> dict:
+        """Counters: blocks/samples in, empty/rejected blocks, rejected (bad or in rejected
+        blocks) samples, gaps and lost samples, timestamp jumps, index restarts, sample-rate
+        changes, saturated and frame-less samples, excitation-off stretches, estimates out
+        (valid/invalid)."""
+        return dict(self._stats)
+
+    def process(self, block: VibrationBlock) -> list[StiffnessEstimate]:
+        """Consume one record; return the estimates of every interval it completes."""
+        out: list[StiffnessEstimate] = []
+        try:
+            self._process(block, out)
+        except Exception as exc:  # noqa: BLE001 - the contract: never raise on data
+            self._stats["rejected_blocks"] += 1
+            self._break(STATUS["BAD_SAMPLES"], f"internal error on block: {exc!r}", out,
+                        extra=0, stamp_hint=getattr(block, "stamp_ns", 0))
+            self._emit_pending(out)
+            self._fs = None
+        return out
+
+    def flush(self) -> list[StiffnessEstimate]:
+        """End of stream: report the unfinished interval (invalid, 'end of stream')."""
+        out: list[StiffnessEstimate] = []
+        if self._fs is not None and self._buf.end > self._unreported:
+            self._break(0, "end of stream: interval incomplete", out)
+        self._emit_pending(out)
+        self._buf.clear(self._buf.end)
+        self._bounds = []
+        self._last_theta = math.nan
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _time_ns(self, index: int) -> int:
+        return self._anchor_stamp + int(round((index - self._anchor_index) * 1e9 / self._fs))
+
+    def _record(self, first: int, count: int, fields_: dict, stamp: int | None = None
+                ) -> StiffnessEstimate:
+        fs = self._fs
+        if stamp is None:
+            stamp = self._time_ns(first + count) if fs else 0
+        est = StiffnessEstimate(stamp_ns=int(stamp), cycle_index=self._cycle_index,
+                                duration=(count / fs) if fs else math.nan,
+                                first_sample_index=max(int(first), 0), sample_count=int(count))
+        for k, v in fields_.items():
+            if k in _ESTIMATE_FIELDS:
+                setattr(est, k, v)
+        self._cycle_index += 1
+        self._stats["estimates_out"] += 1
+        self._stats["valid_out" if est.valid else "invalid_out"] += 1
+        return est
+
+    def _emit_pending(self, out: list) -> None:
+        p = self._pending
+        if p is None:
+            return
+        self._pending = None
+        reasons = list(dict.fromkeys(p["reasons"]))
+        if p["bad"]:
+            reasons.append(f"{p['bad']} non-finite sample(s) (NaN/inf)")
+        out.append(self._record(p["first"], p["count"],
+                                dict(valid=False, status=p["status"], reason="; ".join(reasons)),
+                                stamp=p["stamp"]))
+
+    def _break(self, status: int, reason: str, out: list, extra: int = 0, bad: int = 0,
+               stamp_hint: int | None = None) -> None:
+        """End the segment: the unreported samples (plus ``extra`` unusable ones) become one
+        invalid record (merged with a pending one when no good sample came in between)."""
+        buf = self._buf
+        count = buf.end - self._unreported
+        if self._pending is not None and count == 0:
+            p = self._pending
+            p["count"] += extra
+            p["status"] |= status
+            p["bad"] += bad
+            if reason:
+                p["reasons"].append(reason)
+            if self._fs:
+                p["stamp"] = self._time_ns(p["first"] + p["count"])
+        else:
+            self._emit_pending(out)
+            if count + extra > 0 or status & STATUS["GAP"]:
+                first = self._unreported
+                stamp = (self._time_ns(first + count + extra) if self._fs
+                         else (stamp_hint or 0))
+                self._pending = dict(first=first, count=count + extra, status=status, bad=bad,
+                                     reasons=[reason] if reason else [], stamp=stamp)
+        end = buf.end + extra
+        buf.clear(end)
+        self._unreported = end
+        self._win_start = end
+        self._bounds = []
+        self._next_est = 0
+        self._last_theta = math.nan
+
+    def _new_anchor(self, block: VibrationBlock, fs: float, first: int) -> None:
+        self._fs = fs
+        self._anchor_stamp = int(block.stamp_ns)
+        self._anchor_index = first
+        self._buf.clear(first)
+        self._unreported = first
+        self._win_start = first
+        self._bounds = []
+        self._next_est = 0
+        self._last_theta = math.nan
+
+    def _process(self, block: VibrationBlock, out: list) -> None:
+        st = self._stats
+        st["blocks_in"] += 1
+        problem = block_problem(block)
+        if problem is not None:
+            n = _safe_len(block.drum_acceleration)
+            st["rejected_blocks"] += 1
+            st["rejected_samples"] += n
+            st["samples_in"] += n
+            if self._fs is None:
+                self._emit_pending(out)
+                self._pending_reject(block, problem, n, out)
+                return
+            self._break(STATUS["BAD_SAMPLES"], f"block rejected: {problem}", out, extra=n,
+                        stamp_hint=_safe_int(block.stamp_ns))
+            try:
+                first = int(block.first_index)
+                if self._next_index is not None and first == self._next_index:
+                    self._next_index = first + n
+                else:
+                    self._fs = None  # unusable time line: re-anchor on the next good block
+            except (TypeError, ValueError):
+                self._fs = None
+            return
+        drum = np.asarray(block.drum_acceleration, dtype=float).reshape(-1)
+        n = drum.size
+        st["samples_in"] += n
+        if n == 0:
+            st["empty_blocks"] += 1
+            return
+        fs = float(block.sample_rate)
+        first = int(block.first_index)
+        stamp = int(block.stamp_ns)
+        cfg = self.config
+        if self._fs is None:
+            self._new_anchor(block, fs, first)
+        else:
+            why = None
+            if abs(fs - self._fs) > 1e-9 * self._fs:
+                st["rate_changes"] += 1
+                why = f"sample rate changed from {self._fs:g} to {fs:g} Hz"
+            elif first < self._next_index:
+                st["index_restarts"] += 1
+                why = (f"first_index went back from {self._next_index} to {first} "
+                       "(stream restart or duplicate)")
+            elif first > self._next_index:
+                lost = first - self._next_index
+                st["gaps"] += 1
+                st["lost_samples"] += lost
+                why = f"{lost} lost sample(s) before index {first}"
+            else:
+                expected = self._time_ns(first)
+                if abs(stamp - expected) > cfg.stamp_tolerance * 1e9:
+                    st["timestamp_jumps"] += 1
+                    why = f"timestamp jump of {(stamp - expected) * 1e-6:.3f} ms at index {first}"
+            if why is not None:
+                self._break(STATUS["GAP"], why, out)
+                self._emit_pending(out)
+                self._new_anchor(block, fs, first)
+        self._next_index = first + n
+
+        frame = block.frame_acceleration
+        frame = (np.zeros(0) if frame is None else np.asarray(frame, dtype=float).reshape(-1))
+        theta = np.asarray(block.eccentric_angle, dtype=float).reshape(-1)
+        freq = np.asarray(block.excitation_frequency, dtype=float).reshape(-1)
+        has_frame = frame.size == n and bool(np.any(np.isfinite(frame)))
+        if not has_frame:
+            frame = np.zeros(n)
+            st["no_frame_samples"] += n
+        good = np.isfinite(drum) & np.isfinite(theta) & np.isfinite(freq)
+        if has_frame:
+            good &= np.isfinite(frame)
+        sat = np.zeros(n, dtype=bool)
+        if cfg.saturation_level > 0:
+            lim = 0.999 * cfg.saturation_level
+            with np.errstate(invalid="ignore"):
+                sat = np.abs(drum) >= lim
+                if has_frame:
+                    sat |= np.abs(frame) >= lim
+            st["saturated_samples"] += int(np.count_nonzero(sat))
+        data = dict(drum=drum, frame=frame, theta=theta, freq=freq,
+                    m0e0=np.full(n, float(block.eccentric_moment)),
+                    frame_ok=np.full(n, has_frame), sat=sat)
+        if good.all():
+            self._good_run(data, 0, n, first, out)
+            return
+        # split into runs of good and bad samples
+        edges = np.nonzero(np.diff(good.astype(np.int8)))[0] + 1
+        starts = np.concatenate(([0], edges))
+        ends = np.concatenate((edges, [n]))
+        for a, b in zip(starts, ends):
+            a, b = int(a), int(b)
+            if good[a]:
+                self._good_run(data, a, b, first, out)
+            else:
+                st["bad_samples"] += b - a
+                st["rejected_samples"] += b - a
+                self._break(STATUS["BAD_SAMPLES"], "", out, extra=b - a, bad=b - a)
+
+    def _pending_reject(self, block, problem: str, n: int, out: list) -> None:
+        """A rejected block with no time line yet: report it on its own."""
+        out.append(self._record(_safe_int(block.first_index), n,
+                                dict(valid=False, status=STATUS["BAD_SAMPLES"],
+                                     reason=f"block rejected: {problem}"),
+                                stamp=_safe_int(block.stamp_ns)))
+
+    def _good_run(self, data: dict, a: int, b: int, first: int, out: list) -> None:
+        """Append samples a:b of the block (absolute first + a ...) and analyse what completes."""
+        self._emit_pending(out)
+        buf = self._buf
+        if self.config.window_mode == "time":
+            length = max(int(round(self.config.window_duration * self._fs)), 3)
+            while a < b:
+                take = min(b - a, self._win_start + length - buf.end)
+                buf.append(data, a, a + take)
+                a += take
+                if buf.end - self._win_start >= length:
+                    self._analyse(self._win_start, self._win_start, self._win_start + length, out)
+                    self._win_start += length
+                    buf.drop_before(self._win_start)
+            self._last_theta = float(data["theta"][b - 1])
+            return
+        max_len = int(math.ceil(self._fs / self.config.min_frequency))
+        theta = data["theta"]
+        seg_a, prev0 = a, self._last_theta   # wrap detection restarts after a break
+        wraps = wrap_starts(theta[a:b], prev0) + a
+        k = 0  # next wrap to handle
+        while a < b:
+            start = self._bounds[-1] if self._bounds else self._unreported
+            limit = start + max_len - buf.end + a   # block position where the guard triggers
+            nxt = int(wraps[k]) if k < wraps.size else b
+            if limit < nxt and limit < b:
+                # no revolution within 1/min_frequency: excitation off or far too slow
+                buf.append(data, a, limit + 1)
+                a = limit + 1
+                self._stats["excitation_off"] += 1
+                self._break(STATUS["LOW_AMPLITUDE"],
+                            f"no eccentric revolution within {max_len / self._fs:.3g} s "
+                            f"(excitation off or below min_frequency "
+                            f"{self.config.min_frequency:g} Hz)", out)
+                self._emit_pending(out)
+                seg_a, prev0 = a, math.nan
+                wraps = wrap_starts(theta[a:b], prev0) + a
+                k = 0
+                continue
+            buf.append(data, a, nxt)
+            a = nxt
+            if k < wraps.size:
+                self._boundary(buf.end, out)
+                k += 1
+        self._last_theta = _last_finite(theta[seg_a:b], prev0)
+
+    def _boundary(self, index: int, out: list) -> None:
+        """A revolution starts at absolute ``index`` (not yet stored)."""
+        B = self._bounds
+        if not B:
+            self._unreported = index  # lead-in (partial revolution) is not analysed
+            self._buf.drop_before(index)
+        B.append(index)
+        cfg = self.config
+        C, N = cfg.window_context_cycles, cfg.window_cycles
+        if self._next_est < C:
+            self._next_est = C
+        j = self._next_est
+        if len(B) > j + N:
+            self._analyse(B[j - C], B[j], B[j + N], out)
+            self._next_est = j + N
+            keep = self._next_est - C
+            self._buf.drop_before(B[keep])
+            del B[:keep]
+            self._next_est -= keep
+
+    def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
+        buf = self._buf
+        v = buf.view(w0, i1)
+        frame_ok = bool(np.all(v["frame_ok"]))
+        try:
+            res = analyse_interval(v["drum"], v["frame"] if frame_ok else None, v["theta"],
+                                   v["freq"], v["m0e0"], self._fs, i0 - w0, self.config,
+                                   self.machine, saturated=v["sat"][i0 - w0:])
+        except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
+            res = dict(valid=False, status=STATUS["FIT_POOR"], reason=f"analysis failed: {exc}")
+        out.append(self._record(i0, i1 - i0, res))
+        self._unreported = i1
+
+
+def _safe_len(x) -> int:
+    try:
+        return len(np.asarray(x).reshape(-1))
+    except Exception:  # noqa: BLE001
+        return 0
+
+
+def _safe_int(x) -> int:
+    try:
+        return int(x)
+    except (TypeError, ValueError, OverflowError):
+        return 0
+
+
+def _last_finite(theta: np.ndarray, default: float) -> float:
+    idx = np.nonzero(np.isfinite(theta))[0]
+    return float(theta[idx[-1]]) if idx.size else default

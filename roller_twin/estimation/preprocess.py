@@ -1,0 +1,140 @@
+"""Input checks and drift-free integration of accelerations.
+
+Drift-free integration: over an analysis window the acceleration is fitted by least squares as a
+polynomial trend in time (accelerometer offset, drift, slow frame bounce; order ``trend_order``)
+plus a Fourier series in the *measured* eccentric angle theta (harmonics of Omega, and of
+Omega/2 when the window spans two revolutions). The trend is removed (the high-pass step); the
+harmonic part is integrated term by term (displacement = -a_k / omega_k^2), so there is no
+integration constant and no drift. Units: m/s^2 in, m/s and m out; the sign is the sign of the
+input (callers convert to z positive down).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..streams import VibrationBlock
+
+__all__ = ["block_problem", "HarmonicFit", "fit_harmonics"]
+
+
+def block_problem(block: VibrationBlock) -> str | None:
+    """Return why a block cannot be used at all (None if it can), without raising."""
+    try:
+        fs = float(block.sample_rate)
+    except (TypeError, ValueError):
+        return f"sample_rate {block.sample_rate!r} is not a number"
+    if not math.isfinite(fs) or fs <= 0.0:
+        return f"sample_rate {fs!r} Hz is not a positive finite number"
+    try:
+        n = len(np.asarray(block.drum_acceleration).reshape(-1))
+    except Exception:  # noqa: BLE001 - any malformed payload is a reason, not a crash
+        return "drum_acceleration is not an array"
+    for name in ("eccentric_angle", "excitation_frequency"):
+        try:
+            m = len(np.asarray(getattr(block, name)).reshape(-1))
+        except Exception:  # noqa: BLE001
+            return f"{name} is not an array"
+        if m != n:
+            return f"{name} has {m} samples, drum_acceleration {n}"
+    frame = block.frame_acceleration
+    m = 0 if frame is None else len(np.asarray(frame).reshape(-1))
+    if m not in (0, n):
+        return f"frame_acceleration has {m} samples, drum_acceleration {n}"
+    try:
+        m0e0 = float(block.eccentric_moment)
+    except (TypeError, ValueError):
+        return f"eccentric_moment {block.eccentric_moment!r} is not a number"
+    if not math.isfinite(m0e0) or m0e0 < 0.0:
+        return f"eccentric_moment {m0e0!r} kg*m is not a finite non-negative number"
+    try:
+        int(block.first_index), int(block.stamp_ns)
+    except (TypeError, ValueError, OverflowError):
+        return "first_index/stamp_ns are not integers"
+    return None
+
+
+@dataclass
+class HarmonicFit:
+    """Least-squares fit of one or more signals: trend(t) + sum_k c_k cos(k theta/s) + d_k sin(...).
+
+    ``coef`` has shape (n_trend + 2 * n_terms, n_signals); ``orders`` are the harmonic orders
+    (multiples of Omega, 0.5 steps when ``half``), ``omega`` the mean circular frequency (rad/s).
+    """
+
+    theta: np.ndarray
+    tau: np.ndarray
+    orders: np.ndarray
+    omega: float
+    n_trend: int
+    coef: np.ndarray
+    residual_rms: np.ndarray
+
+    def _phases(self, sl=slice(None)):
+        return np.outer(self.theta[sl], self.orders)
+
+    def trend(self, sl=slice(None)) -> np.ndarray:
+        """Polynomial (offset/drift) part at the samples, shape (n, n_signals)."""
+        v = np.vander(self.tau[sl], self.n_trend, increasing=True)
+        return v @ self.coef[: self.n_trend]
+
+    def _cs(self):
+        c = self.coef[self.n_trend::2]
+        s = self.coef[self.n_trend + 1::2]
+        return c, s
+
+    def harmonic(self, sl=slice(None)) -> np.ndarray:
+        """Harmonic part of the signals at the samples, shape (n, n_signals)."""
+        ph = self._phases(sl)
+        c, s = self._cs()
+        return np.cos(ph) @ c + np.sin(ph) @ s
+
+    def integrals(self, sl=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """(velocity, displacement) of the harmonic part, each (n, n_signals), same sign."""
+        ph = self._phases(sl)
+        w = (self.orders * self.omega)[:, None]
+        c, s = self._cs()
+        cos, sin = np.cos(ph), np.sin(ph)
+        vel = sin @ (c / w) - cos @ (s / w)
+        disp = -(cos @ (c / w**2) + sin @ (s / w**2))
+        return vel, disp
+
+    def complex_amplitude(self, order: float) -> np.ndarray:
+        """Complex amplitude X (signal = Re(X exp(i order theta))) per signal; NaN if not fitted."""
+        hit = np.nonzero(np.isclose(self.orders, order))[0]
+        if hit.size == 0:
+            return np.full(self.coef.shape[1], complex(math.nan, math.nan))
+        c, s = self._cs()
+        k = hit[0]
+        return c[k] - 1j * s[k]
+
+    def amplitude(self, order: float) -> np.ndarray:
+        """Amplitude |X| of a harmonic order per signal (NaN if not fitted)."""
+        return np.abs(self.complex_amplitude(order))
+
+
+def fit_harmonics(theta: np.ndarray, signals: np.ndarray, omega: float, n_harmonics: int,
+                  half: bool, trend_order: int) -> HarmonicFit:
+    """Fit ``signals`` (n, n_signals) on the unwrapped eccentric angle ``theta`` (rad, n).
+
+    ``half`` adds the Omega/2 family (orders 0.5, 1.5, ...): only when theta spans >= 2 turns.
+    """
+    n = theta.size
+    step = 0.5 if half else 1.0
+    orders = np.arange(1, int(round(n_harmonics / step)) + 1) * step
+    n_trend = trend_order + 1
+    tau = np.linspace(-1.0, 1.0, n) if n > 1 else np.zeros(n)
+    cols = n_trend + 2 * orders.size
+    X = np.empty((n, cols))
+    X[:, :n_trend] = np.vander(tau, n_trend, increasing=True)
+    ph = np.outer(theta, orders)
+    X[:, n_trend::2] = np.cos(ph)
+    X[:, n_trend + 1::2] = np.sin(ph)
+    coef, *_ = np.linalg.lstsq(X, signals, rcond=None)
+    resid = signals - X @ coef
+    dof = max(n - cols, 1)
+    rms = np.sqrt(np.sum(resid**2, axis=0) / dof)
+    return HarmonicFit(theta=theta, tau=tau, orders=orders, omega=omega, n_trend=n_trend,
+                       coef=coef, residual_rms=rms)
