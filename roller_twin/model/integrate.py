@@ -1,0 +1,289 @@
+"""Python front end of the compiled integrator: model set-up, segment runs, whole-run API.
+
+Units SI, physics convention inside (z positive DOWN from each body's unloaded position).
+:func:`simulate` returns a :class:`Trajectory` (dense arrays at the output instants + the exact
+contact-switch times); :func:`run_segments` is the low-level call shared with the stepping
+simulator and the steady-state solver. The paper's fixed-step RK4 (0.5 ms) is available as a
+reference scheme (:func:`simulate_rk4`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..params import ParamError
+from . import kernel as K
+from .machine import DD138, MachineParams
+from .soil import SoilParams
+
+__all__ = ["MODELS", "ModelSetup", "SegmentResult", "Trajectory", "run_segments", "simulate",
+           "simulate_rk4", "static_equilibrium", "wrap_angle"]
+
+MODELS = {"3dof": 0, "2dof": 1}
+TWO_PI = 2.0 * math.pi
+OMEGA_FLOOR = TWO_PI * 1.0  # rad/s: cdf = kdf·η/max(Ω, 2π·1 Hz) so a stopped eccentric stays finite
+
+
+def wrap_angle(theta):
+    """Angle(s) wrapped into [0, 2π)."""
+    out = np.mod(theta, TWO_PI)
+    return np.where(out >= TWO_PI, 0.0, out) if np.ndim(out) else (0.0 if out >= TWO_PI else float(out))
+
+
+class ModelSetup:
+    """Machine + soil + model choice turned into the kernel's parameter vector (validated)."""
+
+    def __init__(self, machine: MachineParams = DD138, soil: SoilParams | None = None,
+                 model: str = "3dof"):
+        soil = SoilParams() if soil is None else soil
+        if not isinstance(machine, MachineParams):
+            raise ParamError([f"machine must be a MachineParams, got {type(machine).__name__}"])
+        if not isinstance(soil, SoilParams):
+            raise ParamError([f"soil must be a SoilParams, got {type(soil).__name__}"])
+        if model not in MODELS:
+            raise ParamError([f"model = {model!r}: must be one of {', '.join(MODELS)}"])
+        if model == "3dof" and soil.ms_ratio == 0.0 and soil.cs == 0.0:
+            raise ParamError(["3dof with ms_ratio = 0 needs cs > 0 (a massless soil must relax "
+                              "through its dashpot after lift-off)"])
+        self.machine, self.soil, self.model = machine, soil, model
+        md, mf = machine.drum_mass, machine.frame_mass
+        ms = soil.soil_mass(machine)
+        self.W = soil.static_load(machine)
+        self.z0 = soil.static_deflection(machine)
+        p = np.zeros(K.N_PARAMS)
+        p[K.P_MD], p[K.P_MF], p[K.P_MS] = md, mf, ms
+        p[K.P_KDF], p[K.P_ETA], p[K.P_G] = machine.mount_stiffness, machine.mount_loss_factor, machine.gravity
+        p[K.P_LAW], p[K.P_K2], p[K.P_W] = soil.law_code, soil.k2, self.W
+        p[K.P_MODEL], p[K.P_OMFLOOR] = MODELS[model], OMEGA_FLOOR
+        p[K.P_FSCALE], p[K.P_ZSCALE] = self.W, self.z0
+        self.p = p
+
+    def atol(self, rtol: float, omega: float = TWO_PI * 30.0) -> np.ndarray:
+        """Absolute tolerances: rtol × (static deflection, static deflection × Ω)."""
+        z, v = self.z0, self.z0 * omega
+        return rtol * np.array([z, v, z, v, z, v])
+
+    def soil_coefficients(self, ks):
+        """Per-segment Lundberg coefficients (la, lc) for stiffness values ks (zeros otherwise)."""
+        ks = np.asarray(ks, float)
+        _, _, la, lc = self.soil.law_coefficients(self.machine, ks)
+        return np.broadcast_to(np.asarray(la, float), ks.shape).copy(), \
+            np.broadcast_to(np.asarray(lc, float), ks.shape).copy()
+
+    def static_state(self, ks: float | None = None) -> np.ndarray:
+        """Static equilibrium [zd, vd, zf, vf, zs, vs] (m, m/s; z down): soil carries
+        W = (md+mf+ms) g, mounts carry mf g."""
+        z0 = self.soil.static_deflection(self.machine, ks)
+        zf = z0 + self.machine.frame_mass * self.machine.gravity / self.machine.mount_stiffness
+        return np.array([z0, 0.0, zf, 0.0, z0, 0.0])
+
+
+def static_equilibrium(machine: MachineParams = DD138, soil: SoilParams | None = None,
+                       model: str = "3dof") -> np.ndarray:
+    """Static state [zd, vd, zf, vf, zs, vs] in m and m/s (z positive down)."""
+    return ModelSetup(machine, soil, model).static_state()
+
+
+@dataclass
+class SegmentResult:
+    """Outputs of one :func:`run_segments` call (physics convention, z down)."""
+
+    y: np.ndarray          # (m, 6) states at the output times
+    acc: np.ndarray        # (m, 3) accelerations z̈d, z̈f, z̈s (m/s^2, down, gravity included in dynamics)
+    fc: np.ndarray         # (m,) contact force N
+    mode: np.ndarray       # (m,) 1 contact / 0 separated
+    y_end: np.ndarray      # (6,) final state
+    mode_end: int
+    event_t: np.ndarray    # event times (s, same clock as tseg)
+    event_kind: np.ndarray  # 1 lift-off, 2 impact (re-contact), 3 touch without sticking
+    n_steps: int
+    n_rejected: int
+    h_last: float
+
+
+def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
+                 *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
+                 max_steps: int = 50_000_000, gap_state: np.ndarray | None = None) -> SegmentResult:
+    """Integrate with inputs piecewise constant on [tseg[i], tseg[i+1]).
+
+    omega (rad/s), theta (eccentric angle at each segment start, rad), m0e0 (kg·m), ks (N/m),
+    cs (N·s/m): arrays of len(tseg) − 1. tout: sorted output times inside [tseg[0], tseg[-1]].
+    ``gap_state``: 1-element array carrying the re-contact arming state between calls (the
+    stepping simulator keeps one); None = armed.
+    """
+    tseg = np.ascontiguousarray(tseg, float)
+    n = len(tseg) - 1
+    arrs = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (n,))) for a in
+            (omega, theta, m0e0, ks, cs)]
+    om, th, me, kk, cc = arrs
+    la, lc = setup.soil_coefficients(kk)
+    tout = np.ascontiguousarray(tout, float)
+    m = len(tout)
+    y = np.array(y0, float).copy()
+    if y.shape != (6,) or not np.all(np.isfinite(y)):
+        raise ValueError("initial state must be 6 finite numbers [zd, vd, zf, vf, zs, vs]")
+    yout = np.empty((m, 6))
+    aout = np.empty((m, 3))
+    fout = np.empty(m)
+    mout = np.empty(m, dtype=np.int64)
+    cap = int(event_capacity)
+    evt = np.empty(cap)
+    evk = np.empty(cap, dtype=np.int64)
+    if h0 is None:
+        h0 = min(TWO_PI / max(float(np.max(om)) if n else 1.0, 1.0) / 64.0, 1e-3)
+    mode, nev, status, h, nsteps, nrej = K.integrate(
+        y, int(mode0), tseg, om, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol), float(rtol),
+        float(h0), tout, yout, aout, fout, mout, evt, evk, int(max_steps),
+        np.zeros(1) if gap_state is None else gap_state)
+    if status != 0:
+        why = {1: "too many steps", 2: "step size underflow", 3: "state became non-finite"}[status]
+        raise RuntimeError(f"integration failed ({why}) — check the parameters")
+    nev_kept = min(nev, cap)
+    return SegmentResult(yout, aout, fout, mout, y, int(mode), evt[:nev_kept].copy(),
+                         evk[:nev_kept].copy(), int(nsteps), int(nrej), float(h))
+
+
+@dataclass
+class Trajectory:
+    """A whole run, physics convention (z, velocities, accelerations positive DOWN; SI).
+
+    Accelerations are the true ones from the equations of motion at the output instants.
+    ``events_t``/``events_kind``: exact contact-switch instants (1 lift-off, 2 impact, 3 touch).
+    """
+
+    t: np.ndarray
+    zd: np.ndarray
+    vd: np.ndarray
+    zf: np.ndarray
+    vf: np.ndarray
+    zs: np.ndarray
+    vs: np.ndarray
+    ad: np.ndarray
+    af: np.ndarray
+    as_: np.ndarray
+    fc: np.ndarray
+    contact: np.ndarray
+    theta: np.ndarray
+    frequency: np.ndarray
+    eccentric_moment: np.ndarray
+    ks: np.ndarray
+    cs: np.ndarray
+    x: np.ndarray
+    events_t: np.ndarray
+    events_kind: np.ndarray
+    n_steps: int = 0
+    n_rejected: int = 0
+    final_state: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    final_contact: bool = True
+
+    @property
+    def eccentric_force(self) -> np.ndarray:
+        """Fe = m0e0 Ω² sin θ in N (positive down)."""
+        om = TWO_PI * self.frequency
+        return self.eccentric_moment * om * om * np.sin(self.theta)
+
+
+def _as_input(v, t, name):
+    if callable(v):
+        out = np.asarray(v(t), float) * np.ones_like(t)
+    else:
+        out = np.asarray(v, float) * np.ones_like(t)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{name}: values must be finite")
+    return out
+
+
+def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, model: str = "3dof",
+             t_end: float, frequency: float | Callable = 30.0, eccentric_moment: float | Callable = 0.98,
+             travel_speed: float = 0.0, profile=None, initial="static", theta0: float = 0.0,
+             output_rate: float = 2000.0, t_eval=None, input_rate: float = 2000.0,
+             rtol: float = 1e-10) -> Trajectory:
+    """Whole run from t = 0 to ``t_end`` (s).
+
+    ``frequency`` (Hz) and ``eccentric_moment`` (kg·m) are constants or callables f(t) sampled
+    (piecewise constant) at ``input_rate``; θ integrates Ω continuously from ``theta0``.
+    With a ``profile`` (object with ``ks_cs(x)``), ks/cs follow x = travel_speed·t, sampled at
+    ``input_rate``. ``initial``: "static" (static equilibrium, at rest) or a 6-vector
+    [zd, vd, zf, vf, zs, vs] (contact assumed if zs ≥ zd − 1e-12 m).
+    Outputs at ``t_eval`` or on a grid at ``output_rate``.
+    """
+    setup = ModelSetup(machine, soil, model)
+    soil = setup.soil
+    if not (t_end > 0 and math.isfinite(t_end)):
+        raise ValueError(f"t_end = {t_end!r} s: must be > 0")
+    varying = callable(frequency) or callable(eccentric_moment) or profile is not None
+    if varying:
+        nseg = max(1, int(math.ceil(t_end * input_rate - 1e-9)))
+        tseg = np.minimum(np.arange(nseg + 1) / input_rate, t_end)
+    else:
+        tseg = np.array([0.0, t_end])
+    ts = tseg[:-1]
+    f = _as_input(frequency, ts, "frequency")
+    if np.any(f <= 0):
+        raise ValueError("frequency: must be > 0 Hz")
+    me = _as_input(eccentric_moment, ts, "eccentric_moment")
+    if np.any(me < 0):
+        raise ValueError("eccentric_moment: must be >= 0 kg*m")
+    om = TWO_PI * f
+    theta = theta0 + np.concatenate([[0.0], np.cumsum(om[:-1] * np.diff(ts))])
+    x_seg = travel_speed * ts
+    if profile is not None:
+        ks, cs = profile.ks_cs(x_seg)
+        ks = np.broadcast_to(np.asarray(ks, float), ts.shape)
+        cs = np.broadcast_to(np.asarray(cs, float), ts.shape)
+    else:
+        ks = np.full(ts.shape, soil.ks)
+        cs = np.full(ts.shape, soil.cs)
+    if isinstance(initial, str):
+        if initial != "static":
+            raise ValueError(f"initial = {initial!r}: must be 'static' or a state vector")
+        y0 = setup.static_state(float(ks[0]))
+        mode0 = 1
+    else:
+        y0 = np.asarray(initial, float)
+        mode0 = 1 if (model == "2dof" or y0[4] >= y0[0] - 1e-12) else 0
+    tout = np.asarray(t_eval, float) if t_eval is not None else \
+        np.arange(int(math.floor(t_end * output_rate + 1e-9)) + 1) / output_rate
+    res = run_segments(setup, y0, mode0, tseg, om, theta, me, ks, cs, tout, rtol=rtol)
+    idx = np.clip(np.searchsorted(tseg, tout, side="right") - 1, 0, len(ts) - 1)
+    th_out = wrap_angle(theta[idx] + om[idx] * (tout - ts[idx]))
+    y = res.y
+    return Trajectory(tout, y[:, 0], y[:, 1], y[:, 2], y[:, 3], y[:, 4], y[:, 5], res.acc[:, 0],
+                      res.acc[:, 1], res.acc[:, 2], res.fc, res.mode == 1, th_out, f[idx], me[idx],
+                      ks[idx], cs[idx], travel_speed * tout, res.event_t, res.event_kind,
+                      res.n_steps, res.n_rejected, res.y_end, res.mode_end == 1)
+
+
+def simulate_rk4(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
+                 model: str = "3dof", t_end: float, frequency: float = 30.0,
+                 eccentric_moment: float = 0.98, dt: float = 0.5e-3, initial="static",
+                 theta0: float = 0.0) -> Trajectory:
+    """The paper's reference scheme: fixed-step RK4 (default 0.5 ms), switching tested at step
+    ends only, re-contact merged by Eqs. 7–8. Constant inputs; outputs at every step."""
+    setup = ModelSetup(machine, soil, model)
+    if not (dt > 0 and t_end > 0):
+        raise ValueError("dt and t_end must be > 0")
+    if not frequency > 0:
+        raise ValueError("frequency: must be > 0 Hz")
+    n = int(round(t_end / dt))
+    y = setup.static_state() if isinstance(initial, str) else np.asarray(initial, float).copy()
+    mode = 1 if (model == "2dof" or y[4] >= y[0] - 1e-12) else 0
+    om = TWO_PI * frequency
+    la, lc = setup.soil_coefficients(np.array([setup.soil.ks]))
+    yout = np.empty((n + 1, 6))
+    aout = np.empty((n + 1, 3))
+    fout = np.empty(n + 1)
+    mout = np.empty(n + 1, dtype=np.int64)
+    mode = K.rk4_fixed(y, mode, float(dt), n, om, float(theta0), float(eccentric_moment),
+                       setup.soil.ks, setup.soil.cs, float(la[0]), float(lc[0]), setup.p,
+                       yout, aout, fout, mout)
+    t = np.arange(n + 1) * dt
+    ones = np.ones(n + 1)
+    return Trajectory(t, yout[:, 0], yout[:, 1], yout[:, 2], yout[:, 3], yout[:, 4], yout[:, 5],
+                      aout[:, 0], aout[:, 1], aout[:, 2], fout, mout == 1,
+                      wrap_angle(theta0 + om * t), frequency * ones, eccentric_moment * ones,
+                      setup.soil.ks * ones, setup.soil.cs * ones, 0.0 * t, np.zeros(0),
+                      np.zeros(0, dtype=np.int64), n, 0, y, mode == 1)

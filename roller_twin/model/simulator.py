@@ -1,0 +1,254 @@
+"""Stepping roller–soil simulator for the ROS node (and for closed-loop studies).
+
+:class:`RollerSimulator` advances the 3DOF (or 2DOF) model sample by sample at ``sample_rate``
+and returns :class:`~roller_twin.streams.VibrationBlock` / :class:`~roller_twin.streams.TruthBlock`
+records (REP 103: positive UP, SI). Sample k of a block is the exact state at
+t_k = (first_index + k) / sample_rate; accelerations are the true ones from the equations of
+motion at those instants (gravity excluded, i.e. kinematic accelerations), not differences.
+
+Inputs on the interval [t_k, t_{k+1}) are held constant: excitation Ω and m0e0 (from the
+commands, through the actuator's rate limits if one is given — its mean frequency over the
+interval, so θ = ∫Ω dt is exact at the samples and never jumps), and soil ks/cs taken from the
+profile at x_k = x_0 + v·k/sample_rate. Contact switches inside an interval are located
+exactly by the event-locating integrator (:mod:`.kernel`).
+"""
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+
+from ..params import ParamError
+from ..streams import TruthBlock, VibrationBlock
+from .integrate import TWO_PI, ModelSetup, run_segments, wrap_angle
+from .machine import DD138, MachineParams
+from .soil import SoilParams
+
+__all__ = ["RollerSimulator"]
+
+
+def _number(name, value, *, positive=False, nonneg=False):
+    if isinstance(value, bool):
+        raise ParamError([f"{name} = {value!r}: must be a number"])
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParamError([f"{name} = {value!r}: must be a number"]) from None
+    if not math.isfinite(v):
+        raise ParamError([f"{name} = {value!r}: must be finite"])
+    if positive and v <= 0:
+        raise ParamError([f"{name} = {v:g}: must be > 0"])
+    if nonneg and v < 0:
+        raise ParamError([f"{name} = {v:g}: must be >= 0"])
+    return v
+
+
+class RollerSimulator:
+    """Roller on soil, advanced in blocks of samples.
+
+    machine, soil: constants; model "3dof" (loss of contact) or "2dof" (contact only).
+    frequency (Hz, > 0) and eccentric_moment (kg·m, ≥ 0): initial excitation (with an
+    ``actuator`` these are its initial targets; its own current values are the start values).
+    travel_speed (m/s) with an optional ``profile`` (``ks_cs(x)``); ``sensors`` (``measure``)
+    distorts the VibrationBlock accelerations (the TruthBlock stays exact). settle=True starts on
+    the periodic steady state of the initial excitation (shooting, :mod:`.steady_state`) at
+    eccentric angle 0, so the first samples are already steady; settle=False starts from static
+    equilibrium at rest. rtol: integrator tolerance.
+    """
+
+    def __init__(self, machine: MachineParams = DD138, soil: SoilParams | None = None, *,
+                 model: str = "3dof", sample_rate: float = 2000.0, frequency: float = 30.0,
+                 eccentric_moment: float = 0.98, travel_speed: float = 0.0, profile=None,
+                 sensors=None, actuator=None, start_time_ns: int = 0, settle: bool = True,
+                 rtol: float = 1e-10):
+        self._setup = ModelSetup(machine, SoilParams() if soil is None else soil, model)
+        self.sample_rate = _number("sample_rate", sample_rate, positive=True)
+        f = _number("frequency", frequency, positive=True)
+        me = _number("eccentric_moment", eccentric_moment, nonneg=True)
+        self.travel_speed = _number("travel_speed", travel_speed)
+        if isinstance(start_time_ns, bool) or not isinstance(start_time_ns, (int, np.integer)):
+            raise ParamError([f"start_time_ns = {start_time_ns!r}: must be an integer (ns)"])
+        self.start_time_ns = int(start_time_ns)
+        self.rtol = _number("rtol", rtol, positive=True)
+        if profile is not None and not callable(getattr(profile, "ks_cs", None)):
+            raise ParamError(["profile must provide ks_cs(x) -> (ks, cs)"])
+        if sensors is not None and not callable(getattr(sensors, "measure", None)):
+            raise ParamError(["sensors must provide measure(drum_acc_up, frame_acc_up)"])
+        if actuator is not None and not (callable(getattr(actuator, "set_target", None)) and
+                                         callable(getattr(actuator, "update", None))):
+            raise ParamError(["actuator must provide set_target(f, m0e0) and update(dt)"])
+        self.profile, self.sensors, self.actuator = profile, sensors, actuator
+        self.model = model
+        self._dt = 1.0 / self.sample_rate
+        self._ns_per_sample = Fraction(10 ** 9) / Fraction(self.sample_rate)
+        self._index = 0
+        self._x = 0.0
+        self._theta = 0.0
+        self._gap = np.zeros(1)
+        if actuator is not None:
+            actuator.set_target(f, me)
+            self._freq, self._me = float(actuator.frequency), float(actuator.eccentric_moment)
+        else:
+            self._freq, self._me = f, me
+        ks0, cs0 = self._soil_at(np.array([0.0]))
+        self._y = self._setup.static_state(float(ks0[0]))
+        self._mode = 1
+        if settle and self._freq > 0 and self._me > 0:
+            self._settle(float(ks0[0]), float(cs0[0]))
+
+    # ------------------------------------------------------------------ inputs
+    def set_excitation(self, frequency: float, eccentric_moment: float) -> None:
+        """Command the excitation (Hz ≥ 0, 0 = vibration off; kg·m ≥ 0). Applied from the next
+        sample on (through the actuator's limits if any); θ stays continuous."""
+        f = _number("frequency", frequency, nonneg=True)
+        me = _number("eccentric_moment", eccentric_moment, nonneg=True)
+        if self.actuator is not None:
+            self.actuator.set_target(f, me)
+        else:
+            self._freq, self._me = f, me
+
+    def set_travel_speed(self, speed: float) -> None:
+        """Travel speed v in m/s (x = ∫v dt selects ks/cs from the profile)."""
+        self.travel_speed = _number("travel_speed", speed)
+
+    def _soil_at(self, x):
+        if self.profile is None:
+            s = self._setup.soil
+            return np.full(x.shape, s.ks), np.full(x.shape, s.cs)
+        ks, cs = self.profile.ks_cs(x)
+        ks = np.broadcast_to(np.asarray(ks, float), x.shape).copy()
+        cs = np.broadcast_to(np.asarray(cs, float), x.shape).copy()
+        if not (np.all(np.isfinite(ks)) and np.all(ks > 0) and np.all(np.isfinite(cs)) and np.all(cs >= 0)):
+            raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
+        return ks, cs
+
+    def _settle(self, ks, cs):
+        from .steady_state import _orbit  # local import: steady_state imports integrate
+
+        orbit = _orbit(self._setup, self._freq, self._me, ks, cs, self.rtol, 1e-8, 25, 200.0)
+        om = TWO_PI * self._freq
+        if orbit is None:
+            # documented fallback: long run-in from static equilibrium (30 s)
+            r = run_segments(self._setup, self._y, 1, np.array([0.0, 30.0]), om, 0.0, self._me, ks,
+                             cs, np.zeros(0), rtol=self.rtol, gap_state=self._gap)
+            theta_end = (om * 30.0) % TWO_PI
+            t_more = ((-theta_end) % TWO_PI) / om
+            y, mode, th = r.y_end, r.mode_end, theta_end
+        else:
+            t_more = ((0.0 - orbit.theta_start) % TWO_PI) / om
+            y, mode, th = orbit.y_start, 1, orbit.theta_start
+        if t_more > 0:
+            r = run_segments(self._setup, y, mode, np.array([0.0, t_more]), om, th, self._me, ks,
+                             cs, np.zeros(0), rtol=self.rtol, gap_state=self._gap)
+            y, mode = r.y_end, r.mode_end
+        self._y, self._mode, self._theta = y.copy(), int(mode), 0.0
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, n_samples: int) -> tuple[VibrationBlock, TruthBlock]:
+        """Integrate n samples; return the records of samples first_index .. first_index+n−1
+        (sample 0 is the current state, the state after the last interval starts the next block)."""
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 0:
+            raise ValueError(f"n_samples = {n_samples!r}: must be a whole number >= 0")
+        n = int(n_samples)
+        dt = self._dt
+        i0 = self._index
+        f_s = np.empty(n)
+        me_s = np.empty(n)
+        om = np.empty(n)
+        me = np.empty(n)
+        act = self.actuator
+        if act is not None:
+            for k in range(n):
+                f_s[k] = act.frequency
+                me_s[k] = act.eccentric_moment
+                act.update(dt)
+                om[k] = TWO_PI * act.last_mean_frequency
+                me[k] = act.last_mean_eccentric_moment
+        else:
+            f_s[:] = self._freq
+            me_s[:] = self._me
+            om[:] = TWO_PI * self._freq
+            me[:] = self._me
+        steps = om * dt
+        th = self._theta + np.concatenate([[0.0], np.cumsum(steps[:-1])]) if n else np.zeros(0)
+        v = self.travel_speed
+        x = self._x + v * dt * np.arange(n)
+        ks, cs = self._soil_at(x)
+        tloc = np.arange(n + 1) * dt
+        if n:
+            change = np.ones(n, dtype=bool)
+            change[1:] = (om[1:] != om[:-1]) | (me[1:] != me[:-1]) | (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
+            starts = np.flatnonzero(change)
+            tseg = np.concatenate([tloc[starts], [tloc[n]]])
+            res = run_segments(self._setup, self._y, self._mode, tseg, om[starts], th[starts],
+                               me[starts], ks[starts], cs[starts], tloc[:n], rtol=self.rtol,
+                               gap_state=self._gap)
+            self._y, self._mode = res.y_end.copy(), res.mode_end
+            y, acc, fc, mode = res.y, res.acc, res.fc, res.mode
+            self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
+        else:
+            y, acc, fc, mode = np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
+        self._index += n
+        self._x += v * dt * n
+        stamp = self.start_time_ns + round(i0 * self._ns_per_sample)
+        drum_up = -acc[:, 0]
+        frame_up = -acc[:, 1]
+        if self.sensors is not None and n:
+            drum_meas, frame_meas = self.sensors.measure(drum_up, frame_up)
+        else:
+            drum_meas, frame_meas = drum_up.copy(), frame_up.copy()
+        block_me = float(np.mean(me_s)) if n else (self._me if act is None else float(act.eccentric_moment))
+        vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
+                             eccentric_moment=block_me,
+                             drum_acceleration=np.asarray(drum_meas, float),
+                             frame_acceleration=np.asarray(frame_meas, float),
+                             eccentric_angle=wrap_angle(th), excitation_frequency=f_s,
+                             contact_force=fc.copy())
+        truth = TruthBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
+                           model=self.model, ks=self._reported_ks(ks), cs=cs,
+                           soil_mass=np.full(n, self._setup.soil.soil_mass(self._setup.machine)),
+                           drum_displacement=-y[:, 0], soil_displacement=-y[:, 4],
+                           frame_displacement=-y[:, 2], drum_velocity=-y[:, 1],
+                           contact_force=fc.copy(), in_contact=mode == 1,
+                           drum_roll=np.zeros(0), frame_roll=np.zeros(0),
+                           travel_distance=x, travel_speed=np.full(n, v))
+        return vib, truth
+
+    def _reported_ks(self, ks):
+        """Stiffness in force: ks for linear/power (power: the secant at the static point);
+        Lundberg: secant W/z0 at the static point for the local (profile-scaled) modulus."""
+        s = self._setup.soil
+        if s.law != "lundberg" or len(ks) == 0:
+            return ks.copy()
+        W = self._setup.W
+        uniq, inv = np.unique(ks, return_inverse=True)
+        sec = np.array([W / s.static_deflection(self._setup.machine, k) for k in uniq])
+        return sec[inv]
+
+    # ------------------------------------------------------------------ state
+    @property
+    def time(self) -> float:
+        """Simulated time in s (of the next sample to be produced)."""
+        return self._index * self._dt
+
+    @property
+    def sample_index(self) -> int:
+        """Index of the next sample to be produced (samples since start)."""
+        return self._index
+
+    def state(self) -> dict:
+        """Current state, REP 103 (positive up, m, m/s) plus the physics vector (z down)."""
+        y = self._y
+        f = self._freq if self.actuator is None else float(self.actuator.frequency)
+        me = self._me if self.actuator is None else float(self.actuator.eccentric_moment)
+        return {
+            "time": self.time, "sample_index": self._index,
+            "drum_displacement": -y[0], "drum_velocity": -y[1],
+            "frame_displacement": -y[2], "frame_velocity": -y[3],
+            "soil_displacement": -y[4], "soil_velocity": -y[5],
+            "in_contact": self._mode == 1, "travel_distance": self._x,
+            "travel_speed": self.travel_speed, "eccentric_angle": self._theta,
+            "frequency": f, "eccentric_moment": me,
+            "physics_state": y.copy(),  # [zd, vd, zf, vf, zs, vs], z positive down
+        }
