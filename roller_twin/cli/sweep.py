@@ -1,0 +1,81 @@
+"""`roller-twin sweep`: steady-state frequency response of the roller on soil, to CSV (+ PNG).
+
+Example (paper Fig. 5, low eccentric):
+  roller-twin sweep --model 3dof --ks 58e6 --cs 210e3 --m0e0 0.98 --freq 10:45:1 --out sweep.csv
+Columns: frequency_hz, top_mm, bottom_mm, phase_bot_deg, separated_fraction, fc_min_kn,
+fc_max_kn (top/bottom = max downward/upward drum acceleration / Ω² in mm; phase_bot = lag of
+the drum's lowest point behind the eccentric's lowest point, deg; separated_fraction = part of
+the cycle with Fc <= 0). Every point is a verified periodic steady state (shooting).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+from ..model.machine import MachineParams
+from ..model.soil import SoilParams
+from ..model.sweep import frequency_sweep, parse_frequencies, plot_sweep, write_csv
+
+NAME = "sweep"
+HELP = "steady-state frequency response (top/bottom amplitude, phase, contact loss) to CSV"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--model", choices=("3dof", "2dof"), default="3dof",
+                        help="3dof: drum-frame-soil with loss of contact; 2dof: contact only")
+    parser.add_argument("--ks", type=float, default=58e6, help="soil stiffness, N/m (default 58e6)")
+    parser.add_argument("--cs", type=float, default=210e3, help="soil damping, N*s/m (default 210e3)")
+    parser.add_argument("--m0e0", type=float, default=0.98, help="eccentric moment, kg*m (default 0.98)")
+    parser.add_argument("--freq", default="10:45:1", help="start:stop:step or comma list, Hz (default 10:45:1)")
+    parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass (default 0.2)")
+    parser.add_argument("--soil", choices=("linear", "power", "lundberg"), default="linear",
+                        help="soil spring law (default linear)")
+    parser.add_argument("--k2", type=float, default=1.0, help="power-law exponent (--soil power)")
+    parser.add_argument("--E", type=float, default=100e6, help="soil modulus, Pa (--soil lundberg)")
+    parser.add_argument("--nu", type=float, default=0.25, help="Poisson's ratio (--soil lundberg)")
+    parser.add_argument("--drum-length", type=float, default=None, help="drum length L, m (default 2.13)")
+    parser.add_argument("--drum-radius", type=float, default=None, help="drum radius R, m (default 0.76)")
+    parser.add_argument("--out", required=True, help="CSV file to write")
+    parser.add_argument("--plot", metavar="FILE.png", default=None, help="also write a PNG plot")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def run(args) -> int:
+    soil = SoilParams(ks=args.ks, cs=args.cs, ms_ratio=args.ms_ratio, law=args.soil, k2=args.k2,
+                      E=args.E, nu=args.nu)
+    mkw = {}
+    if args.drum_length is not None:
+        mkw["drum_length"] = args.drum_length
+    if args.drum_radius is not None:
+        mkw["drum_radius"] = args.drum_radius
+    machine = MachineParams(**mkw)
+    freqs = parse_frequencies(args.freq)
+    t0 = time.perf_counter()
+    tty = sys.stderr.isatty()
+    not_steady = []
+
+    def progress(i, n, r):
+        if not r.steady:
+            not_steady.append(r.frequency_hz)
+        if args.quiet:
+            return
+        line = (f"sweep: {i}/{n}  {r.frequency_hz:g} Hz  top {r.top_mm:.3f} mm  "
+                f"sep {r.separated_fraction:.2f}  ({time.perf_counter() - t0:.1f} s)")
+        if tty:
+            print("\r" + line.ljust(78), end="" if i < n else "\n", file=sys.stderr, flush=True)
+        elif i == n or i % max(1, n // 10) == 0:
+            print(line, file=sys.stderr, flush=True)
+
+    rows = frequency_sweep(machine, soil, model=args.model, frequencies=freqs,
+                           eccentric_moment=args.m0e0, progress=progress)
+    write_csv(rows, args.out)
+    if not_steady:
+        print(f"sweep: warning: no verified steady state at {', '.join(f'{f:g}' for f in not_steady)} Hz "
+              f"(values from the best orbit found)", file=sys.stderr)
+    if args.plot:
+        plot_sweep({f"m0e0 {args.m0e0:g} kg·m": rows}, args.plot,
+                   title=f"{args.model}, ks {args.ks:.3g} N/m, cs {args.cs:.3g} N·s/m, {args.soil}")
+    if not args.quiet:
+        print(f"sweep: wrote {args.out} ({len(rows)} frequencies)"
+              + (f" and {args.plot}" if args.plot else ""), file=sys.stderr)
+    return 0
