@@ -30,6 +30,7 @@ __all__ = ["split_stamp", "join_stamp", "encode_vibration", "decode_vibration",
 _CDR_LE = b"\x00\x01\x00\x00"  # CDR little-endian encapsulation header
 _VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle",
                "excitation_frequency", "contact_force")
+_MERGE_FINITE = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency")
 
 RECORD_TYPES = {VibrationBlock: VIBRATION, StiffnessEstimate: STIFFNESS,
                 ExcitationCommand: EXCITATION, TruthBlock: TRUTH}
@@ -137,7 +138,7 @@ def _layout(body: memoryview):
 
 
 def _decode_uniform(datas: Sequence[bytes], flen: int, counts, offsets, length, merge: bool = False,
-                    stamp_tolerance: float = 0.01) -> list[VibrationBlock]:
+                    stamp_tolerance_ns: float = 1.0) -> list[VibrationBlock]:
     """Decode messages known to share one layout: one numpy pass over one buffer."""
     n = len(datas)
     raw = np.frombuffer(b"".join(datas), np.uint8).reshape(n, length + 4)[:, 4:]
@@ -158,8 +159,8 @@ def _decode_uniform(datas: Sequence[bytes], flen: int, counts, offsets, length, 
     empty = np.zeros(0)
     cols = [(name, raw[:, off:off + 8 * c].copy().view("<f8") if c else None)
             for name, c, off in zip(_VIB_ARRAYS, counts, offsets)]
-    bounds = _run_bounds(stamps, first, rate, moment, frame_ids, counts, stamp_tolerance) \
-        if merge else [(i, i + 1) for i in range(n)]
+    bounds = _run_bounds(stamps, first, rate, moment, frame_ids, counts, dict(cols),
+                         stamp_tolerance_ns) if merge else [(i, i + 1) for i in range(n)]
     blocks = []
     for a, b in bounds:
         arrays = {name: (col[a:b].reshape(-1) if col is not None else empty) for name, col in cols}
@@ -168,32 +169,36 @@ def _decode_uniform(datas: Sequence[bytes], flen: int, counts, offsets, length, 
     return blocks
 
 
-def _run_bounds(stamps, first, rate, moment, frame_ids, counts, tol) -> list[tuple[int, int]]:
-    """[start, end) index ranges of messages (one layout) that continue each other exactly."""
+def _run_bounds(stamps, first, rate, moment, frame_ids, counts, cols, tol_ns) -> list[tuple[int, int]]:
+    """[start, end) index ranges of messages (one layout) that continue each other exactly
+    (rules of :func:`merge_vibrations`), vectorised."""
     n = len(stamps)
-    present = {c for c in counts if c}
-    if len(present) != 1 or frame_ids[0] != frame_ids[-1] or len(set(frame_ids)) != 1:
-        return [(i, i + 1) for i in range(n)]
-    c = present.pop()
+    singles = [(i, i + 1) for i in range(n)]
+    c = counts[0]
+    if (not c or counts[2] != c or counts[3] != c or counts[1] not in (0, c) or counts[4] not in (0, c)
+            or len(set(frame_ids)) != 1):
+        return singles
     st = np.asarray(stamps, dtype=np.int64)
     fi = np.asarray(first, dtype=np.uint64).astype(np.int64)
     r = np.asarray(rate)
     m = np.asarray(moment)
-    cont = np.ones(n, dtype=bool)
-    cont[0] = False
-    cont[1:] = (fi[1:] - fi[:-1] == c) & (r[1:] == r[:-1]) & (m[1:] == m[:-1]) & (r[1:] > 0) \
-        & np.isfinite(r[1:])
+    usable = np.isfinite(r) & (r > 0) & np.isfinite(m) & (m >= 0)
+    for name in _MERGE_FINITE:
+        col = cols[name]
+        if col is not None:
+            usable &= np.isfinite(col).all(axis=1)
+    cont = np.zeros(n, dtype=bool)
+    cont[1:] = (fi[1:] - fi[:-1] == c) & (r[1:] == r[:-1]) & (m[1:] == m[:-1]) \
+        & usable[1:] & usable[:-1]
     starts = np.flatnonzero(~cont).tolist() + [n]
     bounds = []
     for a, e in zip(starts[:-1], starts[1:]):
         while a < e:
-            if e - a == 1 or not (r[a] > 0 and math.isfinite(r[a])):
-                bounds.append((a, a + 1))
-                a += 1
-                continue
-            period = 1e9 / r[a]
-            err = (st[a:e] - st[a]) - (fi[a:e] - fi[a]) * period
-            bad = np.flatnonzero(np.abs(err) > tol * period)
+            if e - a == 1:
+                bounds.append((a, e))
+                break
+            err = (st[a:e] - st[a]) - (fi[a:e] - fi[a]) * (1e9 / r[a])
+            bad = np.flatnonzero(np.abs(err) > tol_ns)
             b = a + int(bad[0]) if bad.size else e
             bounds.append((a, b))
             a = b
@@ -218,7 +223,7 @@ def _counts_equal(run: Sequence[bytes], flen: int, counts) -> bool:
 
 
 def decode_vibrations(datas: Sequence[bytes], merge: bool = True,
-                      stamp_tolerance: float = 0.01) -> list[VibrationBlock]:
+                      stamp_tolerance_ns: float = 1.0) -> list[VibrationBlock]:
     """Decode many RollerVibration messages (in order); optionally merge consecutive ones.
 
     Runs of messages sharing one byte layout (same length, frame_id length and array counts)
@@ -241,36 +246,60 @@ def decode_vibrations(datas: Sequence[bytes], merge: bool = True,
             while j < n and len(datas[j]) == size and datas[j][12:16] == flen_bytes:
                 j += 1
         if j - i > 1 and _counts_equal(datas[i:j], key[0], key[1]):
-            blocks.extend(_decode_uniform(datas[i:j], *key, merge=merge, stamp_tolerance=stamp_tolerance))
+            blocks.extend(_decode_uniform(datas[i:j], *key, merge=merge,
+                                          stamp_tolerance_ns=stamp_tolerance_ns))
         else:
             j = i + 1
             blocks.append(decode_vibration(d))  # raises a clear CdrError on bad bytes
         i = j
-    return merge_vibrations(blocks, stamp_tolerance) if merge else blocks
+    return merge_vibrations(blocks, stamp_tolerance_ns) if merge else blocks
 
 
-def _present(block: VibrationBlock) -> tuple[bool, ...]:
-    return tuple(len(getattr(block, name)) > 0 for name in _VIB_ARRAYS)
+def _mergeable(b: VibrationBlock) -> bool:
+    """A block the estimator takes whole: drum, angle and frequency channels of one length
+    n > 0, frame empty or of length n, every value finite, rate > 0, moment >= 0."""
+    n = len(b.drum_acceleration)
+    if n == 0 or len(b.eccentric_angle) != n or len(b.excitation_frequency) != n:
+        return False
+    if len(b.frame_acceleration) not in (0, n) or len(b.contact_force) not in (0, n):
+        return False
+    if not (math.isfinite(b.sample_rate) and b.sample_rate > 0 and math.isfinite(b.eccentric_moment)
+            and b.eccentric_moment >= 0):
+        return False
+    return all(bool(np.isfinite(getattr(b, name)).all()) for name in _MERGE_FINITE)
 
 
-def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance: float = 0.01) -> list[VibrationBlock]:
+def _continues(a: VibrationBlock, run_len: int, last: VibrationBlock, b: VibrationBlock,
+               tol_ns: float) -> bool:
+    if not (b.first_index == last.first_index + len(last) and b.sample_rate == a.sample_rate
+            and b.eccentric_moment == a.eccentric_moment and b.frame_id == a.frame_id
+            and len(b.frame_acceleration) == len(b) * (len(a.frame_acceleration) > 0)
+            and len(b.contact_force) == len(b) * (len(a.contact_force) > 0)):
+        return False
+    # integer difference first: ns stamps near 1e18 do not survive a float64 sum
+    return abs((int(b.stamp_ns) - int(a.stamp_ns)) - run_len * 1e9 / a.sample_rate) <= tol_ns
+
+
+def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance_ns: float = 1.0
+                     ) -> list[VibrationBlock]:
     """Merge runs of blocks that continue each other into single blocks.
 
-    Block b continues a iff b.first_index == a.first_index + len(a), same sample_rate,
-    eccentric_moment, frame_id and set of non-empty channels, every channel of a has len(a)
-    samples, and b.stamp_ns is a.stamp_ns + len(a)/rate within ``stamp_tolerance`` sample
-    periods. Anything else (gaps, jitter, time going backwards) is left unmerged for the
-    estimator to see and flag.
+    The estimator gives bit-identical results however samples are split into blocks *as long
+    as the split does not change how a block is judged*, so only blocks it takes whole are
+    merged (:func:`_mergeable`: consistent channel lengths, all values finite), and block b
+    continues the run a.. only if b.first_index follows on, rate, moment, frame_id and the set
+    of channels are unchanged, and b's stamp is on the run's time line (a.stamp_ns +
+    samples / rate) within ``stamp_tolerance_ns`` (1 ns: integer rounding). Gaps, jitter,
+    time going backwards, NaNs stay in separate blocks for the estimator to see and flag.
     """
     out: list[VibrationBlock] = []
     run: list[VibrationBlock] = []
+    run_len = 0
 
     def flush():
-        if not run:
-            return
         if len(run) == 1:
             out.append(run[0])
-        else:
+        elif run:
             a = run[0]
             arrays = {name: (np.concatenate([getattr(b, name) for b in run])
                              if len(getattr(a, name)) else np.zeros(0)) for name in _VIB_ARRAYS}
@@ -279,32 +308,17 @@ def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance: float = 
                                       frame_id=a.frame_id, **arrays))
         run.clear()
 
-    run_len = 0
     for b in blocks:
-        if run:
-            a = run[0]
-            last = run[-1]
-            ok = (b.first_index == last.first_index + len(last) and b.sample_rate == a.sample_rate
-                  and b.eccentric_moment == a.eccentric_moment and b.frame_id == a.frame_id
-                  and _present(b) == _present(a) and _uniform(b) and a.sample_rate > 0)
-            if ok:
-                expected = a.stamp_ns + run_len * 1e9 / a.sample_rate
-                ok = abs(b.stamp_ns - expected) <= stamp_tolerance * 1e9 / a.sample_rate
-            if not ok:
-                flush()
-                run_len = 0
-        if not run and not _uniform(b):
+        if run and not (_mergeable(b) and _continues(run[0], run_len, run[-1], b, stamp_tolerance_ns)):
+            flush()
+            run_len = 0
+        if not run and not _mergeable(b):
             out.append(b)
             continue
         run.append(b)
         run_len += len(b)
     flush()
     return out
-
-
-def _uniform(b: VibrationBlock) -> bool:
-    n = len(b)
-    return all(len(getattr(b, name)) in (0, n) for name in _VIB_ARRAYS) and n > 0
 
 
 # --------------------------------------------------------------------------- generic messages

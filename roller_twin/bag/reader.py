@@ -222,7 +222,15 @@ class _McapFile:
             if n > left or op == 0 or 0x10 <= op < 0x80:
                 nxt = self._resync(at + 1)
                 if nxt is None:
-                    if n > left and op in _KNOWN:
+                    if n > left and op == _OP_CHUNK:
+                        self.fh.seek(at + 9)
+                        msgs = self._partial_chunk(self.fh.read(left), at)
+                        if msgs:
+                            if loose:
+                                yield loose
+                                loose = []
+                            yield msgs
+                    elif n > left and op in _KNOWN:
                         self.problems.append(f"{self.path.name}: truncated at byte {self.size} (the record "
                                              f"at byte {at} needs {n} bytes, {left} left)")
                     else:
@@ -245,6 +253,9 @@ class _McapFile:
                     yield msgs
             elif op == _OP_MESSAGE:
                 body = self._read(n)
+                if len(body) < 22:
+                    self.problems.append(f"{self.path.name}: damaged message record at byte {at} skipped")
+                    continue
                 cid, _, log_time, _ = struct.unpack_from("<HIQQ", body, 0)
                 loose.append((cid, log_time, body[22:]))
                 if len(loose) >= 4096:
@@ -265,6 +276,33 @@ class _McapFile:
         if loose:
             yield loose
 
+    def _partial_chunk(self, body: bytes, at: int):
+        """Messages of a chunk the file ends inside (as far as its data decompresses)."""
+        kept = []
+        try:
+            _, _, usize, _ = struct.unpack_from("<QQQI", body, 0)
+            comp, p = _str(body, 28)
+            data = body[p + 8:]
+            if comp == "zstd":
+                import zstandard
+                buf = zstandard.ZstdDecompressor().decompressobj().decompress(data)
+            elif comp == "lz4":
+                import lz4.frame
+                dec = lz4.frame.LZ4FrameDecompressor()
+                buf = dec.decompress(data)
+            elif comp == "":
+                buf = data
+            else:
+                raise ValueError(f"unsupported chunk compression {comp!r}")
+            kept = self._records(memoryview(buf)[:usize], at, partial=True)
+        except Exception as exc:  # noqa: BLE001 - whatever the decompressor says, report it
+            self.problems.append(f"{self.path.name}: truncated at byte {self.size} inside the chunk at byte "
+                                 f"{at}; its data is unreadable ({exc})")
+            return []
+        self.problems.append(f"{self.path.name}: truncated at byte {self.size} inside the chunk at byte {at}; "
+                             f"kept its first {len(kept)} messages")
+        return kept
+
     def _chunk(self, body: bytes, at: int):
         try:
             _, _, usize, crc = struct.unpack_from("<QQQI", body, 0)
@@ -281,10 +319,15 @@ class _McapFile:
         except Exception as exc:  # zstd/lz4 raise their own error types on garbage
             self.problems.append(f"{self.path.name}: damaged chunk at byte {at} skipped ({exc})")
             return None
+        return self._records(memoryview(buf), at)
+
+    def _records(self, mv: memoryview, at: int, partial: bool = False):
+        """(channel, log_time, data) of the message records in decompressed chunk data;
+        schema/channel records are registered. A record cut short ends the list."""
+        buf = mv
         out = []
         pos, end = 0, len(buf)
         unpack = struct.unpack_from
-        mv = memoryview(buf)
         try:
             while pos + 9 <= end:
                 op, n = unpack("<BQ", buf, pos)
@@ -298,8 +341,9 @@ class _McapFile:
                 elif op in (_OP_SCHEMA, _OP_CHANNEL):
                     self._record(op, mv[start:pos])
         except (struct.error, ValueError) as exc:
-            self.problems.append(f"{self.path.name}: damaged chunk at byte {at} "
-                                 f"({exc}); kept its first {len(out)} messages")
+            if not partial:
+                self.problems.append(f"{self.path.name}: damaged chunk at byte {at} "
+                                     f"({exc}); kept its first {len(out)} messages")
         return out
 
     def close(self) -> None:

@@ -19,6 +19,7 @@ SUBCOMMANDS = {
     "play": "play",
     "import-csv": "import_csv",
     "record": "record",
+    "recover": "recover",
     "demo": "demo",
 }
 

@@ -1,0 +1,406 @@
+"""Offline replay: stream a bag's vibration through the soil stiffness estimator (no rclpy).
+
+The input (rosbag2 directory or bare .mcap, see :mod:`roller_twin.bag.reader`) is read one
+chunk at a time; RollerVibration messages are decoded with numpy and runs of consecutive
+messages merged into large blocks (the estimator is block-split independent, and only blocks
+it would judge identically are merged, see :func:`roller_twin.bag.convert.merge_vibrations`),
+so a bag with one message per sample replays as fast as one with blocks. sensor_msgs/Imu +
+JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
+are written as they come (output bag, CSV): memory stays flat however long the bag.
+
+Bad input: undecodable messages are skipped (the estimator then sees the lost samples and
+flags GAP); damage found by the reader is collected in :attr:`ReplayResult.problems`; what
+cannot be replayed at all (no such topic, wrong message type, not a bag) raises
+``ValueError``/``OSError`` with a one-line message.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterator
+
+from ..streams import StiffnessEstimate, VibrationBlock, status_text
+from .adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
+from .convert import CdrError, decode_vibration, decode_vibrations, serialize
+from .reader import BagReader, RawMessage
+from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, typestore
+from .writer import BagWriter
+
+__all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
+           "estimate_row", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
+
+DEFAULT_TOPIC = "/roller/vibration"
+DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
+CSV_COLUMNS = ["stamp_ns", "time_s"] + StiffnessEstimate.field_names() + ["status_text", "frame_id"]
+
+
+@dataclass
+class ReplayResult:
+    """What a replay did. Times in s; ``realtime_factor`` = bag seconds per wall second."""
+
+    input: Path
+    output: Path | None = None
+    csv: Path | None = None
+    messages: int = 0
+    samples: int = 0
+    estimates: int = 0
+    valid: int = 0
+    undecodable: int = 0
+    bag_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    problems: list[str] = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf
+
+    def summary(self) -> str:
+        return (f"{self.messages} messages, {self.samples} samples ({self.bag_seconds:.1f} s of data) -> "
+                f"{self.estimates} estimates ({self.valid} valid) in {self.wall_seconds:.2f} s "
+                f"({self.realtime_factor:.0f}x real time)")
+
+
+def estimate_row(e: StiffnessEstimate) -> list:
+    """One CSV row (CSV_COLUMNS) of an estimate."""
+    sec, nsec = divmod(int(e.stamp_ns), 1_000_000_000)
+    row = [e.stamp_ns, f"{sec}.{nsec:09d}"]
+    for name in StiffnessEstimate.field_names():
+        v = getattr(e, name)
+        row.append(int(v) if isinstance(v, bool) else v)
+    return row + [status_text(e.status), e.frame_id]
+
+
+# --------------------------------------------------------------------------- input streams
+def _check_topics(reader: BagReader, topic: str, adapter: AdapterConfig | None) -> None:
+    """Fail early (one line) when the bag's topic list shows the input is not there."""
+    if not reader.topics:
+        return  # unfinished bare MCAP: topics appear while reading
+    listing = ", ".join(f"{t.name} [{t.msgtype}]" for t in reader.topics.values())
+    if adapter is None:
+        info = reader.topics.get(topic)
+        if info is None:
+            raise ValueError(f"{reader.path}: no topic {topic} (topics: {listing}); choose one with --topic")
+        if info.msgtype != VIBRATION:
+            hint = (" — for Imu/JointState input use --imu-drum/--imu-frame/--joint"
+                    if info.msgtype in (IMU, JOINT_STATE) else "")
+            raise ValueError(f"{reader.path}: {topic} has message type {info.msgtype}; replay reads "
+                             f"{VIBRATION}{hint}")
+        return
+    wanted = {adapter.drum_topic: IMU, adapter.frame_topic: IMU, adapter.joint_topic: JOINT_STATE}
+    for t, msgtype in wanted.items():
+        if not t:
+            continue
+        info = reader.topics.get(t)
+        if info is None:
+            raise ValueError(f"{reader.path}: no topic {t} (topics: {listing})")
+        if info.msgtype != msgtype:
+            raise ValueError(f"{reader.path}: {t} has message type {info.msgtype}, expected {msgtype}")
+
+
+class _Decoder:
+    """RollerVibration batches -> blocks, skipping (and counting) undecodable messages."""
+
+    def __init__(self, topic: str, merge: bool, problems: list[str]):
+        self.topic, self.merge, self.problems = topic, merge, problems
+        self.bad = 0
+        self.first_bad: str | None = None
+        self.wrong_type: str | None = None
+
+    def __call__(self, batch: list[RawMessage]) -> list[VibrationBlock]:
+        datas = []
+        for m in batch:
+            if m.msgtype != VIBRATION:
+                self.wrong_type = m.msgtype
+                raise ValueError(f"{self.topic} has message type {m.msgtype}; replay reads {VIBRATION}")
+            datas.append(m.data)
+        try:
+            return decode_vibrations(datas, merge=self.merge)
+        except (CdrError, ValueError):
+            pass
+        good = []
+        for m in batch:
+            try:
+                good.append(decode_vibration(m.data))
+            except CdrError as exc:
+                self.bad += 1
+                if self.first_bad is None:
+                    self.first_bad = f"at t={m.log_time * 1e-9:.6f} s: {exc}"
+        if not self.merge:
+            return good
+        from .convert import merge_vibrations
+        return merge_vibrations(good)
+
+    def report(self) -> None:
+        if self.bad:
+            self.problems.append(f"{self.bad} message(s) on {self.topic} did not decode and were skipped "
+                                 f"(first {self.first_bad})")
+
+
+class _AdapterFeed:
+    """Imu/JointState batches -> blocks through ImuJointAdapter."""
+
+    def __init__(self, config: AdapterConfig, problems: list[str]):
+        self.config = config
+        self.adapter = ImuJointAdapter(config)
+        self.problems = problems
+        self.bad = 0
+        self.missing_joint = False
+
+    def __call__(self, batch: list[RawMessage]) -> list[VibrationBlock]:
+        c = self.config
+        by_topic: dict[str, list[RawMessage]] = {}
+        for m in batch:
+            by_topic.setdefault(m.topic, []).append(m)
+        for topic, msgs in by_topic.items():
+            if topic in (c.drum_topic, c.frame_topic):
+                try:
+                    stamps, acc = decode_imu_accels([m.data for m in msgs])
+                except ValueError:
+                    stamps, acc = self._imu_slow(msgs)
+                (self.adapter.add_drum if topic == c.drum_topic else self.adapter.add_frame)(stamps, acc)
+            elif topic == c.joint_topic:
+                self._joints(msgs)
+        return self.adapter.pop_blocks()
+
+    def _imu_slow(self, msgs):
+        import numpy as np
+        ts = typestore()
+        stamps, acc = [], []
+        for m in msgs:
+            try:
+                msg = ts.deserialize_cdr(m.data, IMU)
+            except Exception:  # rosbags raises assorted errors on bad bytes
+                self.bad += 1
+                continue
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            a = msg.linear_acceleration
+            acc.append((a.x, a.y, a.z))
+        return np.asarray(stamps, dtype=np.int64), np.asarray(acc, dtype=float).reshape(-1, 3)
+
+    def _joints(self, msgs):
+        import numpy as np
+        ts = typestore()
+        stamps, pos, vel = [], [], []
+        for m in msgs:
+            try:
+                msg = ts.deserialize_cdr(m.data, JOINT_STATE)
+            except Exception:  # rosbags raises assorted errors on bad bytes
+                self.bad += 1
+                continue
+            names = list(msg.name)
+            if self.config.joint_name:
+                if self.config.joint_name not in names:
+                    self.missing_joint = True
+                    continue
+                k = names.index(self.config.joint_name)
+            else:
+                k = 0
+            if len(msg.position) <= k:
+                self.bad += 1
+                continue
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            pos.append(msg.position[k])
+            vel.append(msg.velocity[k] if len(msg.velocity) > k else math.nan)
+        if stamps:
+            v = np.asarray(vel)
+            self.adapter.add_joint(np.asarray(stamps, dtype=np.int64), np.asarray(pos),
+                                   None if np.all(np.isnan(v)) else v)
+
+    def finish(self) -> list[VibrationBlock]:
+        return self.adapter.flush()
+
+    def report(self) -> None:
+        if self.bad:
+            self.problems.append(f"{self.bad} Imu/JointState message(s) did not decode and were skipped")
+        if self.missing_joint:
+            self.problems.append(f"joint {self.config.joint_name!r} missing from some JointState messages "
+                                 "(those were skipped)")
+
+
+def vibration_blocks(reader: BagReader, topic: str = DEFAULT_TOPIC, adapter: AdapterConfig | None = None,
+                     merge: bool = True, problems: list[str] | None = None
+                     ) -> Iterator[tuple[list[RawMessage], list[VibrationBlock]]]:
+    """Yield (raw batch of the input topics, VibrationBlocks decoded from it), chunk by chunk."""
+    problems = reader.problems if problems is None else problems
+    _check_topics(reader, topic, adapter)
+    if adapter is None:
+        feed = _Decoder(topic, merge, problems)
+        topics = [topic]
+    else:
+        feed = _AdapterFeed(adapter, problems)
+        topics = adapter.topics
+    for batch in reader.batches(topics):
+        yield batch, feed(batch)
+    if adapter is not None:
+        yield [], feed.finish()
+    feed.report()
+
+
+# --------------------------------------------------------------------------- replay
+def _default_estimator():
+    from ..estimation.estimator import SoilStiffnessEstimator
+    return SoilStiffnessEstimator()
+
+
+def estimate_bag(path, estimator=None, topic: str = DEFAULT_TOPIC, adapter: AdapterConfig | None = None,
+                 merge: bool = True) -> list[StiffnessEstimate]:
+    """All estimates for a bag (in memory; for notebooks and tests). See :func:`replay`."""
+    est = estimator or _default_estimator()
+    out: list[StiffnessEstimate] = []
+    with BagReader(path) as reader:
+        for _, blocks in vibration_blocks(reader, topic, adapter, merge):
+            for b in blocks:
+                out.extend(est.process(b))
+    out.extend(est.flush())
+    return out
+
+
+def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT_TOPIC,
+           output_topic: str = DEFAULT_OUTPUT_TOPIC, copy_input: bool = False, csv_path=None,
+           adapter: AdapterConfig | None = None, merge: bool = True, overwrite: bool = False,
+           progress: Callable[[float, float, int], None] | None = None,
+           progress_period: float = 0.5) -> ReplayResult:
+    """Replay ``input_path`` through ``estimator`` (default: SoilStiffnessEstimator()).
+
+    Writes ``output_path`` (rosbag2 MCAP bag: ``output_topic`` estimates, plus every input
+    topic with ``copy_input``) and ``csv_path`` (one row per estimate, CSV_COLUMNS) when
+    given. ``progress(fraction of input bytes, bag seconds done, estimates)`` is called every
+    ``progress_period`` s of wall time. Returns a :class:`ReplayResult`.
+    """
+    t_wall = time.perf_counter()
+    est = estimator or _default_estimator()
+    result = ReplayResult(input=Path(input_path))
+    reader = BagReader(input_path)
+    result.problems = reader.problems
+    _check_topics(reader, topic, adapter)
+    if output_path is not None and Path(output_path).resolve() == Path(input_path).resolve():
+        raise ValueError("output bag must differ from the input")
+    writer = None
+    csv_file = csv_out = None
+    first_stamp = last_stamp = None
+    last_progress = time.perf_counter()
+
+    def open_outputs():
+        nonlocal writer, csv_file, csv_out
+        if output_path is not None and writer is None:
+            writer = BagWriter(output_path, overwrite=overwrite,
+                               custom_data={"replayed_from": str(Path(input_path).name)})
+            writer.add_topic(output_topic, STIFFNESS)
+            if copy_input:
+                _SKIPPED[id(writer)] = {output_topic}  # the replayed estimates replace recorded ones
+                for info in reader.topics.values():
+                    _copy_topic(writer, info, result.problems)
+        if csv_path is not None and csv_file is None:
+            csv_file = open(csv_path, "w", newline="")
+            csv_out = csv.writer(csv_file)
+            csv_out.writerow(CSV_COLUMNS)
+
+    def emit(estimates):
+        for e in estimates:
+            result.estimates += 1
+            result.valid += bool(e.valid)
+            if writer is not None:
+                _, data = serialize(e)
+                writer.write(output_topic, max(int(e.stamp_ns), 0), data)
+            if csv_out is not None:
+                csv_out.writerow(estimate_row(e))
+
+    try:
+        if reader.topics:
+            open_outputs()
+        copy_all = copy_input and output_path is not None
+        batches = reader.batches() if copy_all else None
+        source = _with_copy(reader, batches, topic, adapter, merge) if copy_all else \
+            vibration_blocks(reader, topic, adapter, merge)
+        for raw, blocks in source:
+            if writer is None and (raw or blocks):
+                open_outputs()
+            if copy_all:
+                for m in raw:
+                    if m.topic not in writer.topics:
+                        _copy_topic(writer, reader.topics.get(m.topic), result.problems, m)
+                    if m.topic in writer.topics:
+                        writer.write(m.topic, m.log_time, m.data)
+            n_in = sum(1 for m in raw if _is_input(m.topic, topic, adapter))
+            result.messages += n_in
+            for b in blocks:
+                n = len(b)
+                result.samples += n
+                if n and b.sample_rate > 0 and math.isfinite(b.sample_rate):
+                    end = b.stamp_ns + n * 1e9 / b.sample_rate
+                    first_stamp = b.stamp_ns if first_stamp is None else min(first_stamp, b.stamp_ns)
+                    last_stamp = end if last_stamp is None else max(last_stamp, end)
+                emit(est.process(b))
+            now = time.perf_counter()
+            if progress is not None and now - last_progress >= progress_period:
+                last_progress = now
+                frac = reader.bytes_done / reader.bytes_total if reader.bytes_total else 0.0
+                progress(frac, (last_stamp - first_stamp) * 1e-9 if first_stamp is not None else 0.0,
+                         result.estimates)
+        emit(est.flush())
+        if result.messages == 0:
+            where = f" (problems: {reader.problems[0]})" if reader.problems else ""
+            raise ValueError(f"{reader.path}: no messages on "
+                             f"{topic if adapter is None else ', '.join(adapter.topics)}{where}")
+    except BaseException:
+        if writer is not None:
+            writer.close()  # keep what was written: a valid bag up to the failure
+            _SKIPPED.pop(id(writer), None)
+        raise
+    finally:
+        if csv_file is not None:
+            csv_file.close()
+    if writer is not None:
+        writer.close()
+        _SKIPPED.pop(id(writer), None)
+        result.output = Path(output_path)
+    result.csv = Path(csv_path) if csv_path is not None else None
+    result.bag_seconds = (last_stamp - first_stamp) * 1e-9 if first_stamp is not None else 0.0
+    result.wall_seconds = time.perf_counter() - t_wall
+    result.stats = dict(getattr(est, "stats", {}))
+    return result
+
+
+def _is_input(name: str, topic: str, adapter: AdapterConfig | None) -> bool:
+    return name == topic if adapter is None else name in adapter.topics
+
+
+def _with_copy(reader: BagReader, batches, topic, adapter, merge):
+    """Like vibration_blocks, but reading every topic (for --copy-input) in one pass."""
+    problems = reader.problems
+    if adapter is None:
+        feed = _Decoder(topic, merge, problems)
+    else:
+        feed = _AdapterFeed(adapter, problems)
+    for batch in batches:
+        mine = [m for m in batch if _is_input(m.topic, topic, adapter)]
+        yield batch, (feed(mine) if mine else [])
+    if adapter is not None:
+        yield [], feed.finish()
+    feed.report()
+
+
+_SKIPPED: dict[int, set] = {}
+
+
+def _copy_topic(writer: BagWriter, info, problems: list[str], msg: RawMessage | None = None) -> None:
+    if info is None:
+        if msg is None:
+            return
+        from .reader import TopicInfo
+        info = TopicInfo(msg.topic, msg.msgtype)
+    if info.name in writer.topics or info.name in _SKIPPED.setdefault(id(writer), set()):
+        return
+    known = info.msgtype in typestore().types
+    if not known and not info.definition:
+        _SKIPPED[id(writer)].add(info.name)
+        problems.append(f"--copy-input: {info.name} [{info.msgtype}] not copied (no message definition "
+                        "in the input bag)")
+        return
+    writer.add_topic(info.name, info.msgtype, qos=info.qos or None,
+                     definition=None if known else info.definition,
+                     rihs01=info.type_hash or None)

@@ -1,0 +1,137 @@
+"""`roller-twin replay IN -o OUT`: run the soil stiffness estimator over a bag, offline.
+
+Exit status: 0 done; 1 the input cannot be replayed (one-line error); 3 the input is damaged
+(truncated/corrupt parts, undecodable messages): everything readable was processed and
+written, each problem is reported on one warning line.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "replay"
+HELP = ("run the soil stiffness estimator over a recorded or measured bag (rosbag2 dir or .mcap), "
+        "as fast as possible; write the estimates as a bag and/or CSV")
+
+EXIT_DAMAGED = 3
+
+
+def add_adapter_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of the sensor_msgs/Imu + JointState input (shared with `play`-free tools)."""
+    g = p.add_argument_group("measured input: sensor_msgs/Imu + sensor_msgs/JointState instead of "
+                             "RollerVibration (REP 145: gravity included)")
+    g.add_argument("--imu-drum", metavar="TOPIC", help="drum accelerometer Imu topic (enables this input)")
+    g.add_argument("--imu-frame", metavar="TOPIC", default="", help="frame accelerometer Imu topic")
+    g.add_argument("--joint", metavar="TOPIC", default="/eccentric/joint_states",
+                   help="eccentric JointState topic (default %(default)s)")
+    g.add_argument("--joint-name", default="", help="eccentric joint name (default: first joint)")
+    g.add_argument("--drum-axis", choices=("x", "y", "z"), default="z", help="vertical axis of the drum IMU")
+    g.add_argument("--drum-sign", type=int, choices=(-1, 1), default=1, help="+1 axis points up, -1 down")
+    g.add_argument("--frame-axis", choices=("x", "y", "z"), default="z")
+    g.add_argument("--frame-sign", type=int, choices=(-1, 1), default=1)
+    g.add_argument("--no-gravity", action="store_true",
+                   help="the IMUs already removed gravity (not REP 145)")
+    g.add_argument("--gravity", type=float, default=9.81, help="m/s^2 subtracted (default %(default)s)")
+    g.add_argument("--angle-sign", type=int, choices=(-1, 1), default=1)
+    g.add_argument("--angle-offset", type=float, default=0.0,
+                   help="rad: theta = sign*position + offset; eccentric lowest at theta = pi/2")
+    g.add_argument("--eccentric-moment", type=float, default=0.98, help="m0e0 in kg*m (default %(default)s)")
+    g.add_argument("--sample-rate", type=float, default=0.0, help="Hz (default: from the drum stamps)")
+
+
+def adapter_config(args):
+    """AdapterConfig from the options, or None without --imu-drum."""
+    if not getattr(args, "imu_drum", None):
+        return None
+    from ..bag.adapters import AdapterConfig
+    return AdapterConfig.from_params(dict(
+        drum_topic=args.imu_drum, frame_topic=args.imu_frame, joint_topic=args.joint,
+        joint_name=args.joint_name, drum_axis=args.drum_axis, drum_sign=args.drum_sign,
+        frame_axis=args.frame_axis, frame_sign=args.frame_sign, gravity_included=not args.no_gravity,
+        gravity=args.gravity, angle_sign=args.angle_sign, angle_offset=args.angle_offset,
+        eccentric_moment=args.eccentric_moment, sample_rate=args.sample_rate))
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", metavar="IN", help="rosbag2 bag directory or bare .mcap file")
+    p.add_argument("-o", "--output", metavar="OUT", help="output rosbag2 MCAP bag directory")
+    p.add_argument("--csv", metavar="FILE", help="also write the estimates as CSV")
+    p.add_argument("--copy-input", action="store_true", help="copy the input topics into OUT")
+    p.add_argument("--topic", default="/roller/vibration",
+                   help="RollerVibration input topic (default %(default)s)")
+    p.add_argument("--output-topic", default="/roller/soil_stiffness",
+                   help="estimate topic in OUT (default %(default)s)")
+    p.add_argument("--params", metavar="FILE",
+                   help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
+    p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
+    p.add_argument("--no-merge", action="store_true",
+                   help="feed messages to the estimator one by one (same result, slower)")
+    p.add_argument("--progress", action="store_true", help="show progress even when not on a terminal")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
+    add_adapter_arguments(p)
+
+
+def make_estimator(params_file: str | None, warn=lambda s: None):
+    """SoilStiffnessEstimator from the 'estimator' section of a parameter file (or defaults).
+    Keys that are not estimator or machine.* parameters (node settings) are ignored, with a
+    warning naming them."""
+    from ..estimation.config import ESTIMATOR_PARAMS
+    from ..estimation.estimator import SoilStiffnessEstimator
+    from ..params import read_param_file
+
+    if not params_file:
+        return SoilStiffnessEstimator()
+    nodes = read_param_file(params_file)
+    values: dict = {}
+    found = False
+    for key, params in nodes.items():
+        if key in ("/**", "**") or key.split("/")[-1] == "estimator":
+            values.update(params)
+            found = True
+    if not found:
+        raise ValueError(f"{params_file}: no 'estimator' section (sections: {', '.join(nodes) or 'none'})")
+    names = {p.name for p in ESTIMATOR_PARAMS}
+    mine = {k: v for k, v in values.items() if k in names or k.startswith("machine.")}
+    other = sorted(set(values) - set(mine))
+    if other:
+        warn(f"ignoring parameters that are not estimator settings: {', '.join(other)}")
+    return SoilStiffnessEstimator.from_params(mine)
+
+
+def run(args) -> int:
+    from ..bag.replay import replay
+
+    def warn(msg: str) -> None:
+        print(f"roller-twin replay: warning: {msg}", file=sys.stderr)
+
+    if args.copy_input and not args.output:
+        raise ValueError("--copy-input needs -o OUT")
+    estimator = make_estimator(args.params, warn)
+    show = not args.quiet and (args.progress or sys.stderr.isatty())
+    shown = [False]
+
+    def progress(frac: float, seconds: float, estimates: int) -> None:
+        shown[0] = True
+        end = "\r" if sys.stderr.isatty() else "\n"
+        print(f"replay: {100 * frac:5.1f}%  {seconds:9.1f} s of data  {estimates} estimates",
+              end=end, file=sys.stderr, flush=True)
+
+    result = replay(args.input, args.output, estimator=estimator, topic=args.topic,
+                    output_topic=args.output_topic, copy_input=args.copy_input, csv_path=args.csv,
+                    adapter=adapter_config(args), merge=not args.no_merge, overwrite=args.overwrite,
+                    progress=progress if show else None)
+    if shown[0] and sys.stderr.isatty():
+        print(file=sys.stderr)
+    for problem in result.problems:
+        warn(problem)
+    if not args.quiet:
+        print(result.summary())
+        if result.output:
+            print(f"wrote {result.output}")
+        if result.csv:
+            print(f"wrote {result.csv}")
+    if result.problems:
+        print(f"roller-twin replay: error: input damaged ({len(result.problems)} problem(s)); everything "
+              "readable was processed and written", file=sys.stderr)
+        return EXIT_DAMAGED
+    return 0
