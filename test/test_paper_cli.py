@@ -1,0 +1,98 @@
+"""`roller-twin paper` and `roller-twin transient` end to end (quick grids), via the dispatcher."""
+import csv
+import re
+
+import numpy as np
+import pytest
+
+from roller_twin.cli.main import main
+
+
+@pytest.fixture(scope="module")
+def paper_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert main(["paper", "--out", str(out), "--quick"]) == 0
+    return out
+
+
+def _read(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_every_figure_has_png_and_csv(paper_dir):
+    for fig in ("3", "4", "5", "7", "9", "12"):
+        png = paper_dir / f"fig{fig}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        csvs = list(paper_dir.glob(f"fig{fig}*.csv"))
+        assert csvs
+        for c in csvs:
+            header, data = _read(c)
+            assert data.shape[0] > 3 and data.shape[1] == len(header)
+            assert np.all(np.isfinite(data))
+
+
+def test_figure_data_follow_the_paper(paper_dir):
+    # Fig. 3: more apparent soil mass -> lower resonance and lower peak
+    header, d = _read(paper_dir / "fig3.csv")
+    f = d[:, 0]
+    peaks = [(f[np.argmax(d[:, header.index(f"amplitude_mm_ms{r}")])],
+              np.max(d[:, header.index(f"amplitude_mm_ms{r}")])) for r in ("0", "0.2", "0.62")]
+    assert peaks[0][0] > peaks[1][0] > peaks[2][0] and peaks[0][1] > peaks[1][1] > peaks[2][1]
+    # Fig. 4: Fe = m0e0 Omega^2 (17 / 65 kN in the paper), contact kept / lost
+    for name, amp, lost in (("contact", 17.06, False), ("loss", 66.77, True)):
+        header, d = _read(paper_dir / f"fig4_{name}.csv")
+        assert np.max(d[:, header.index("eccentric_force_kN")]) == pytest.approx(amp, rel=2e-3)
+        fc = d[:, header.index("contact_force_kN")]
+        assert (np.min(fc) <= 1e-9) == lost
+        np.testing.assert_allclose(fc, d[:, header.index("contact_force_eq3_kN")], atol=1e-6)
+    # Fig. 5: low m0e0 stays in contact, high m0e0 loses contact; phase rises 10 -> 45 Hz
+    header, d = _read(paper_dir / "fig5.csv")
+    assert np.all(d[:, header.index("separated_fraction_low")] == 0)
+    assert np.any(d[:, header.index("separated_fraction_high")] > 0)
+    ph = d[:, header.index("phase_bot_deg_low")]
+    assert ph[0] < 40 and ph[-1] > 150 and np.all(np.diff(ph) > 0)
+
+
+def test_summary_compares_with_the_paper(paper_dir):
+    text = (paper_dir / "summary.md").read_text()
+    for fig in ("Fig. 3", "Fig. 4", "Fig. 5", "Fig. 7", "Fig. 9", "Fig. 12"):
+        assert f"## {fig}" in text
+    assert "resonance falls with ms: **yes**" in text
+    m = re.search(r"Rocking resonance ([\d.]+) Hz vs paper 29 Hz", text)
+    assert m and 27.0 < float(m.group(1)) < 34.0
+    m = re.search(r"transient (\d+)–(\d+) % \(paper 20–150 %\), settling ([\d.]+)–([\d.]+) cycles",
+                  text)
+    assert m and 10 <= float(m.group(1)) <= 30 and 90 <= float(m.group(2)) <= 160
+
+
+def test_paper_rejects_unknown_figure(tmp_path, capsys):
+    assert main(["paper", "--out", str(tmp_path), "--figures", "3,8"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown 8" in err[0]
+
+
+def test_transient_cli_table_csv_and_plot(tmp_path, capsys):
+    csv_path, png = tmp_path / "t.csv", tmp_path / "t.png"
+    rc = main(["transient", "--steps=-50,50", "--phases", "4", "--cycles", "15",
+               "--csv", str(csv_path), "--plot", str(png)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "(paper 20-150 %)" in out
+    header, d = _read(csv_path)
+    assert d.shape == (8, len(header))
+    assert sorted(set(d[:, 0])) == [-50.0, 50.0] and sorted(set(d[:, 1])) == [0, 90, 180, 270]
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["transient", "--steps", "abc"], "not a number"),
+    (["transient", "--steps", "0"], "not 0"),
+    (["transient", "--ks", "-1"], "ks"),
+    (["transient", "--tolerance", "0"], "tolerance"),
+])
+def test_transient_cli_errors_are_clear(argv, words, capsys):
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
