@@ -8,12 +8,12 @@ estimator:
       cycles: 1                # excitation cycles per estimate
       context_cycles: 1        # preceding cycles in the harmonic fit (Omega/2 observable)
       duration: 0.2            # s, window length in time mode
-    harmonics: 8               # harmonics of Omega in the acceleration fit
+    harmonics: 12              # harmonics of Omega in the acceleration fit
     trend_order: 2             # offset/drift/slow-motion polynomial removed before integrating
     soil_mass:
       ratio: 0.2               # prior ms/md (paper: ms = 0.2 md)
       prior_uncertainty: 0.25  # relative 1-sigma of the prior
-      identify: true           # identify ms from loss-of-contact cycles
+      identify: false          # try to identify ms in loss-of-contact cycles
       max_relative_error: 0.15 # accept identified ms when sigma(ms) < 0.15 md
     contact:
       threshold: 0.05          # contact when Fc > 0.05 * static weight (and > 3 sigma noise)

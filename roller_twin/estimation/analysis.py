@@ -21,7 +21,8 @@ import numpy as np
 from ..model.machine import MachineParams
 from ..streams import STATUS
 from .config import EstimatorConfig
-from .contact_force import contact_force, eccentric_force, frame_transfer
+from .contact_force import (contact_force, detect_impact, eccentric_force, frame_transfer,
+                            impact_shape)
 from .harmonic import corrected_harmonic, phase_lag
 from .icmv import icmv
 from .modulus import loading_branch_stiffness, lundberg_modulus
@@ -91,14 +92,18 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic
     order = min(cfg.trend_order, 1) if turns < 1.9 else cfg.trend_order
     fit = fit_harmonics(th, signals, omega, k_max, False, order)
-    vel, disp = fit.integrals(sl)
-    trend = fit.trend(sl)
-    # physics convention (down): z = -z_up
+    vel, disp = fit.integrals()
+    trend = fit.trend()
+    harm = fit.harmonic()
+    md = machine.drum_mass
+    # physics convention (down): z = -z_up; whole window first, the interval is [context:]
     zd = -disp[:, 0]
     vd = -vel[:, 0]
-    ad_down = -(drum_up[sl] - trend[:, 0])
+    ad_down = -(drum_up - trend[:, 0])
     if frame_up is not None:
-        af_down = -(frame_up[sl] - trend[:, 1])
+        # the frame is mount-filtered (no impacts): its fitted harmonic part is exact and
+        # carries less noise than the raw samples (frame noise x mf dominates Fc noise)
+        af_down = -harm[:, 1]
         af1_down = -complex(fit.complex_amplitude(1.0)[1])
     else:
         # frame acceleration from the drum harmonics through the mount transfer function
@@ -106,23 +111,43 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         c = fit.coef[fit.n_trend::2, 0]
         s = fit.coef[fit.n_trend + 1::2, 0]
         xc = (c - 1j * s) * h
-        ph = np.outer(th[sl], fit.orders)
-        af_up = np.cos(ph) @ xc.real - np.sin(ph) @ xc.imag
-        af_down = -af_up
+        af_down = -(fit.cos @ xc.real - fit.sin @ xc.imag)
         af1_down = -complex(xc[np.argmin(np.abs(fit.orders - 1.0))])
     ad1_down = -complex(fit.complex_amplitude(1.0)[0])
-    fe = eccentric_force(m0e0[sl], TWO_PI * f_int, theta[sl])
+    fe = eccentric_force(m0e0, TWO_PI * frequency, theta)
     # Fc = Fe + W - md z''_d - mf z''_f (z'' positive down)
     fc = contact_force(fe, -ad_down, -af_down, machine)
+    fc_smooth = contact_force(fe, harm[:, 0], -af_down, machine)
+
+    # --- re-contact impacts: the samples miss the impulse (velocity jump dv) ------------------
+    w = machine.static_weight
+    sigma_fc = md * float(fit.residual_rms[0])  # raw drum samples in Fc
+    impact = detect_impact(fc, sigma_fc, w, start=max(context - 1, 3))
+    if impact is not None:
+        i_imp, f_off, _ = impact
+        T = TWO_PI / omega
+        dv = -f_off * T / md            # down-positive velocity jump of the drum at impact
+        th_imp = 0.5 * (th[i_imp - 1] + th[i_imp])
+        hz, hv = impact_shape(th, th_imp, omega)
+        zd = zd + dv * hz
+        vd = vd + dv * hv
+        ad_down = ad_down - dv / T
+        fc = fc - f_off
+        fc_smooth = fc_smooth - f_off
+        ad1_down = ad1_down + dv * (2.0 / T) * np.exp(-1j * th_imp)
+    # interval only from here on
+    zd, vd, ad_down, fc, fc_smooth = zd[sl], vd[sl], ad_down[sl], fc[sl], fc_smooth[sl]
 
     # --- contact, drum response ----------------------------------------------------------
-    w = machine.static_weight
-    sigma_fc = math.hypot(machine.drum_mass * float(fit.residual_rms[0]),
-                          machine.frame_mass * float(fit.residual_rms[-1]) if frame_up is not None else 0.0)
     threshold = max(cfg.contact_threshold * w, 3.0 * sigma_fc)
     contact = fc > threshold
     m_int = n - context
-    loss_fraction = 1.0 - np.count_nonzero(contact) / m_int
+    if impact is not None:
+        # flight: the corrected force is zero up to the noise
+        loss_fraction = float(np.count_nonzero(fc <= 3.0 * sigma_fc)) / m_int
+    else:
+        # grazing or none: the de-noised force (harmonic part of the drum fit) reaches zero
+        loss_fraction = float(np.count_nonzero(fc_smooth <= 0.0)) / m_int
     amplitude = 0.5 * float(np.max(zd) - np.min(zd))
     fe1 = -1j * m_mean * omega**2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
     zd1 = -ad1_down / omega**2
@@ -139,7 +164,6 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         status |= STATUS["JUMP_MODE"]
 
     # --- method 1: loop regression over the contact part ------------------------------------
-    md = machine.drum_mass
     ms_prior = cfg.soil_mass_ratio * md
     identify = cfg.soil_mass_identify and loss_fraction > 0.0
     reg = loop_regression(fc, zd, vd, ad_down, contact, ms_prior, identify_ms=identify,

@@ -24,7 +24,7 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     Param("window.context_cycles", 1, "preceding cycles added to the harmonic fit (cycle mode); "
           ">= 1 makes the Omega/2 subharmonic (RMV, CCV, jump mode) observable", "", min=0, max=20),
     Param("window.duration", 0.2, "window length (time mode)", "s", min=0.005, max=10.0),
-    Param("harmonics", 8, "harmonics of Omega in the drum/frame acceleration fit (capped below "
+    Param("harmonics", 12, "harmonics of Omega in the drum/frame acceleration fit (capped below "
           "0.8 * Nyquist)", "", min=3, max=40),
     Param("trend_order", 2, "polynomial order of the offset/drift/slow-motion trend removed "
           "before integrating (0: offset only)", "", min=0, max=4),
@@ -32,8 +32,9 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "identifiable, e.g. steady contact)", "", min=0.0, max=2.0),
     Param("soil_mass.prior_uncertainty", 0.25, "relative 1-sigma uncertainty of the ms prior "
           "(enters ks_uncertainty as Omega^2 * dms)", "", min=0.0, max=2.0),
-    Param("soil_mass.identify", True, "identify ms from loss-of-contact cycles when the data "
-          "resolve it"),
+    Param("soil_mass.identify", False, "try to identify ms by the loop regression in "
+          "loss-of-contact cycles (off by default: the integrated displacement's small "
+          "systematic errors leak into ms, see the report)"),
     Param("soil_mass.max_relative_error", 0.15, "identified ms accepted when its 1-sigma error "
           "is below this fraction of md", "", min=0.0, max=1.0, min_exclusive=True),
     Param("contact.threshold", 0.05, "contact when Fc > threshold * static weight (and > 3 "
@@ -72,11 +73,11 @@ class EstimatorConfig:
     window_cycles: int = 1
     window_context_cycles: int = 1
     window_duration: float = 0.2
-    harmonics: int = 8
+    harmonics: int = 12
     trend_order: int = 2
     soil_mass_ratio: float = 0.2
     soil_mass_prior_uncertainty: float = 0.25
-    soil_mass_identify: bool = True
+    soil_mass_identify: bool = False
     soil_mass_max_relative_error: float = 0.15
     contact_threshold: float = 0.05
     contact_min_fraction: float = 0.25

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..model.machine import MachineParams
 
-__all__ = ["eccentric_force", "contact_force", "frame_transfer"]
+__all__ = ["eccentric_force", "contact_force", "frame_transfer", "detect_impact", "impact_shape"]
 
 
 def eccentric_force(m0e0, omega, theta) -> np.ndarray:
@@ -34,3 +34,52 @@ def frame_transfer(omega_k, omega_exc: float, machine: MachineParams) -> np.ndar
     w = np.asarray(omega_k, dtype=float)
     kc = machine.mount_stiffness + 1j * w * machine.mount_damping(omega_exc)
     return kc / (kc - machine.frame_mass * w**2)
+
+
+def detect_impact(fc0: np.ndarray, sigma: float, weight: float, pre: int = 3, start: int = 3
+                  ) -> tuple[int, float, np.ndarray] | None:
+    """Find a re-contact impact after a flight phase in a sampled contact force.
+
+    At re-contact the drum and soil masses merge: the sampled force jumps from its flight
+    value (exactly 0 in truth) to a large compression, while the flight samples before are flat.
+    ``fc0`` is the force computed with the drum acceleration's mean removed (N); because the
+    sampled acceleration misses the impact impulse, its flight plateau sits at
+    F_off = -md dv / T instead of 0 (dv the drum's velocity jump, T the period).
+    Returns (index of the first sample after the impact, F_off, flight mask) or None when
+    there is no clear impact (jump > max(8 sigma, 0.1 W) and > 4x the mean |step| before it).
+    Only impacts at index >= ``start`` + 1 are searched (flight samples may lie before).
+    """
+    if fc0.size < pre + 3:
+        return None
+    d = np.diff(fc0)
+    first = max(pre, start)
+    if first >= d.size:
+        return None
+    k = int(np.argmax(d[first:])) + first
+    jump = float(d[k])
+    before = float(np.mean(np.abs(d[k - pre:k])))
+    if jump < max(8.0 * sigma, 0.1 * weight) or jump < 4.0 * before:
+        return None
+    i = k + 1
+    level = float(np.mean(fc0[i - pre:i]))
+    tol = max(4.0 * sigma, 0.02 * weight)
+    # extend the flight backwards over the contiguous flat samples
+    j = i - 1
+    while j > 0 and abs(fc0[j - 1] - level) < tol:
+        j -= 1
+    f_off = float(np.mean(fc0[j:i]))
+    flight = np.zeros(fc0.size, dtype=bool)
+    flight[j:i] = True
+    return i, f_off, flight
+
+
+def impact_shape(theta: np.ndarray, theta_impact: float, omega: float) -> tuple[np.ndarray, np.ndarray]:
+    """Periodic (h, h') with h'' = delta_T(t - t_impact) - 1/T and zero mean, T = 2 pi / omega:
+    h(s) = -s^2/(2T) + s/2 - T/12, s = time since the last impact (s). The displacement and
+    velocity missed by integrating samples that skip an impact impulse dv are dv*h, dv*h'."""
+    T = TWO_PI_ / omega
+    s = np.mod(np.asarray(theta) - theta_impact, TWO_PI_) / omega
+    return -s**2 / (2.0 * T) + 0.5 * s - T / 12.0, 0.5 - s / T
+
+
+TWO_PI_ = 2.0 * np.pi

@@ -58,56 +58,51 @@ def block_problem(block: VibrationBlock) -> str | None:
 
 @dataclass
 class HarmonicFit:
-    """Least-squares fit of one or more signals: trend(t) + sum_k c_k cos(k theta/s) + d_k sin(...).
+    """Least-squares fit of one or more signals: trend(t) + sum_k c_k cos(k theta) + d_k sin(k theta).
 
     ``coef`` has shape (n_trend + 2 * n_terms, n_signals); ``orders`` are the harmonic orders
     (multiples of Omega, 0.5 steps when ``half``), ``omega`` the mean circular frequency (rad/s).
+    Evaluations are at the fitted samples (``cos``/``sin`` of order * theta are kept).
     """
 
     theta: np.ndarray
     tau: np.ndarray
     orders: np.ndarray
+    step: float
     omega: float
     n_trend: int
     coef: np.ndarray
     residual_rms: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
+    vander: np.ndarray
 
-    def _phases(self, sl=slice(None)):
-        return np.outer(self.theta[sl], self.orders)
-
-    def trend(self, sl=slice(None)) -> np.ndarray:
+    def trend(self) -> np.ndarray:
         """Polynomial (offset/drift) part at the samples, shape (n, n_signals)."""
-        v = np.vander(self.tau[sl], self.n_trend, increasing=True)
-        return v @ self.coef[: self.n_trend]
+        return self.vander @ self.coef[: self.n_trend]
 
     def _cs(self):
-        c = self.coef[self.n_trend::2]
-        s = self.coef[self.n_trend + 1::2]
-        return c, s
+        return self.coef[self.n_trend::2], self.coef[self.n_trend + 1::2]
 
-    def harmonic(self, sl=slice(None)) -> np.ndarray:
+    def harmonic(self) -> np.ndarray:
         """Harmonic part of the signals at the samples, shape (n, n_signals)."""
-        ph = self._phases(sl)
         c, s = self._cs()
-        return np.cos(ph) @ c + np.sin(ph) @ s
+        return self.cos @ c + self.sin @ s
 
-    def integrals(self, sl=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    def integrals(self) -> tuple[np.ndarray, np.ndarray]:
         """(velocity, displacement) of the harmonic part, each (n, n_signals), same sign."""
-        ph = self._phases(sl)
         w = (self.orders * self.omega)[:, None]
         c, s = self._cs()
-        cos, sin = np.cos(ph), np.sin(ph)
-        vel = sin @ (c / w) - cos @ (s / w)
-        disp = -(cos @ (c / w**2) + sin @ (s / w**2))
+        vel = self.sin @ (c / w) - self.cos @ (s / w)
+        disp = -(self.cos @ (c / w**2) + self.sin @ (s / w**2))
         return vel, disp
 
     def complex_amplitude(self, order: float) -> np.ndarray:
         """Complex amplitude X (signal = Re(X exp(i order theta))) per signal; NaN if not fitted."""
-        hit = np.nonzero(np.isclose(self.orders, order))[0]
-        if hit.size == 0:
+        k = int(round(order / self.step)) - 1
+        if k < 0 or k >= self.orders.size or abs(self.orders[k] - order) > 1e-9:
             return np.full(self.coef.shape[1], complex(math.nan, math.nan))
         c, s = self._cs()
-        k = hit[0]
         return c[k] - 1j * s[k]
 
     def amplitude(self, order: float) -> np.ndarray:
@@ -120,21 +115,29 @@ def fit_harmonics(theta: np.ndarray, signals: np.ndarray, omega: float, n_harmon
     """Fit ``signals`` (n, n_signals) on the unwrapped eccentric angle ``theta`` (rad, n).
 
     ``half`` adds the Omega/2 family (orders 0.5, 1.5, ...): only when theta spans >= 2 turns.
+    Solved by normal equations (the design is well conditioned: cond < 10 for the supported
+    choices; callers keep the quadratic trend to windows of >= 2 revolutions).
     """
     n = theta.size
     step = 0.5 if half else 1.0
     orders = np.arange(1, int(round(n_harmonics / step)) + 1) * step
     n_trend = trend_order + 1
     tau = np.linspace(-1.0, 1.0, n) if n > 1 else np.zeros(n)
+    vander = np.vander(tau, n_trend, increasing=True)
+    ph = np.outer(theta, orders)
+    cos, sin = np.cos(ph), np.sin(ph)
     cols = n_trend + 2 * orders.size
     X = np.empty((n, cols))
-    X[:, :n_trend] = np.vander(tau, n_trend, increasing=True)
-    ph = np.outer(theta, orders)
-    X[:, n_trend::2] = np.cos(ph)
-    X[:, n_trend + 1::2] = np.sin(ph)
-    coef, *_ = np.linalg.lstsq(X, signals, rcond=None)
+    X[:, :n_trend] = vander
+    X[:, n_trend::2] = cos
+    X[:, n_trend + 1::2] = sin
+    try:
+        coef = np.linalg.solve(X.T @ X, X.T @ signals)
+    except np.linalg.LinAlgError:
+        coef, *_ = np.linalg.lstsq(X, signals, rcond=None)
     resid = signals - X @ coef
     dof = max(n - cols, 1)
     rms = np.sqrt(np.sum(resid**2, axis=0) / dof)
-    return HarmonicFit(theta=theta, tau=tau, orders=orders, omega=omega, n_trend=n_trend,
-                       coef=coef, residual_rms=rms)
+    return HarmonicFit(theta=theta, tau=tau, orders=orders, step=step, omega=omega,
+                       n_trend=n_trend, coef=coef, residual_rms=rms, cos=cos, sin=sin,
+                       vander=vander)

@@ -33,15 +33,22 @@ class LoopFit:
 
 
 def _solve(X: np.ndarray, y: np.ndarray):
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-    resid = y - X @ coef
+    """Least squares on column-scaled regressors via the normal equations (with the
+    covariance); falls back to SVD when singular."""
     n, p = X.shape
+    A = X.T @ X
+    try:
+        inv = np.linalg.inv(A)
+        coef = inv @ (X.T @ y)
+    except np.linalg.LinAlgError:
+        inv = None
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    resid = y - X @ coef
     dof = max(n - p, 1)
     s2 = float(resid @ resid) / dof
-    try:
-        cov = s2 * np.linalg.inv(X.T @ X)
-        std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    except np.linalg.LinAlgError:
+    if inv is not None:
+        std = np.sqrt(np.clip(np.diag(inv) * s2, 0.0, None))
+    else:
         std = np.full(p, math.inf)
     yc = y - y.mean()
     tss = float(yc @ yc)
