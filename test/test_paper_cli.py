@@ -96,3 +96,25 @@ def test_transient_cli_errors_are_clear(argv, words, capsys):
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert words in err and "Traceback" not in err
+
+
+def test_fig9_nonlinear_soil_makes_the_bottom_peak_larger(paper_dir):
+    # a constant ks gives equal peaks in contact; a soil that stiffens with deflection (power law
+    # k2 > 1, Lundberg curved drum) makes the upward (bottom) peak exceed the downward (top) one
+    # near and above resonance (paper Fig. 9). Far below resonance the response is quasi-static,
+    # z = P^-1(W + Fe): the acceleration at the bottom is -f'(1) Omega^2 with f' the compliance,
+    # smaller where the soil is stiffer, so there the bottom peak is the smaller one.
+    header, d = _read(paper_dir / "fig9_low.csv")
+    col = lambda name: d[:, header.index(name)]
+    f = col("frequency_hz")
+    np.testing.assert_allclose(col("bottom_mm_constant"), col("top_mm_constant"), rtol=1e-6)
+    for law in ("hardening", "curved_drum"):
+        assert np.all(col(f"separated_fraction_{law}") == 0)
+        ratio = col(f"bottom_mm_{law}") / col(f"top_mm_{law}")
+        assert np.all(ratio[f >= 20.0] > 1.0) and np.all(ratio[f <= 10.0] < 1.0)
+    # loss of contact: the nonlinear laws raise the bottom peak over the constant-ks model
+    header, d = _read(paper_dir / "fig9_high.csv")
+    lost = col("separated_fraction_constant") > 0
+    assert np.any(lost)
+    for law in ("hardening", "curved_drum"):
+        assert np.max(col(f"bottom_mm_{law}")) > np.max(col("bottom_mm_constant"))

@@ -317,9 +317,11 @@ def fig9(out: Path, quick: bool, progress) -> str:
              "~25 %; the curved drum (Lundberg, E 100 MN/m², ν 0.25) helps slightly; curved drum + "
              "mild hardening (k2 1.03 contact / 1.06 loss of contact) matches the bottom.", "",
              "Available here: constant ks, power-law hardening and the Lundberg curved drum, each "
-             "alone (the soil laws do not combine curved drum and hardening).", "",
-             "| m0e0 | soil | resonance (Hz) | peak bottom (mm) | peak top (mm) | mean bottom/top "
-             "| bottom vs constant at its resonance |", "|---|---|---|---|---|---|---|"]
+             "alone (the soil laws do not combine curved drum and hardening). A stiffening soil "
+             "makes the bottom peak the larger one near and above resonance; far below resonance "
+             "(quasi-static) it is the smaller one.", "",
+             "| m0e0 | soil | resonance (Hz) | peak bottom (mm) | peak top (mm) | bottom/top at "
+             "resonance | bottom vs constant at its resonance |", "|---|---|---|---|---|---|---|"]
     for ax, me in zip(axes, (LOW, HIGH)):
         tag = "low" if me == LOW else "high"
         cols, header, base = [freqs], ["frequency_hz"], None
@@ -333,7 +335,7 @@ def fig9(out: Path, quick: bool, progress) -> str:
                 base, base_at = fr, at
             change = "(reference)" if name == "constant" else f"{100 * (at / base_at - 1):+.1f} %"
             lines.append(f"| {me:g} | {name} | {fr:.1f} | {pk:.3f} | {np.max(top):.3f} | "
-                         f"{np.mean(bot / top):.3f} | {change} |")
+                         f"{float(np.interp(fr, freqs, bot / top)):.3f} | {change} |")
             line, = ax.plot(freqs, bot, label=f"{name} bottom")
             ax.plot(freqs, top, "--", color=line.get_color(), label=f"{name} top")
             progress(f"fig 9: m0e0 {me:g} {name} done")
