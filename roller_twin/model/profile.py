@@ -39,7 +39,7 @@ from dataclasses import replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from scipy.signal import fftconvolve
+from scipy.signal import fftconvolve, lfilter
 
 from ..params import Param, ParamError, validate
 
@@ -311,7 +311,6 @@ class RandomFieldProfile(SoilProfile):
             g[0] = e[0]
             b = math.sqrt(1.0 - a * a)
             # AR(1): exact sampling of the Ornstein-Uhlenbeck process on a regular grid
-            from scipy.signal import lfilter
             g[1:] = lfilter([b], [1.0, -a], e[1:], zi=[a * g[0]])[0]
             return g
         # white noise convolved with h(d) = exp(-d^2 / (2 s^2)) has autocorrelation

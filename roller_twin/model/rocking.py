@@ -30,7 +30,7 @@ periodic steady state) with scipy's DOP853.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -158,9 +158,8 @@ class RockingModel:
         return np.array([1.0, self.eccentric_offset, 0.0, 0.0])
 
     def gravity_load(self) -> np.ndarray:
-        m, g = self.machine, self.machine.gravity
-        M = self.mass_matrix()
-        return g * M @ np.array([1.0, 0.0, 1.0, 0.0])
+        """Weight of drum + soil and frame as a generalised load (N, N*m; down positive)."""
+        return self.machine.gravity * self.mass_matrix() @ np.array([1.0, 0.0, 1.0, 0.0])
 
     def acceleration(self, q, qd, fe: float, omega: float) -> np.ndarray:
         """q'' (m/s^2, rad/s^2) for state (q, qd), eccentric force fe (N, down) and mount
