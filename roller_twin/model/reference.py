@@ -22,10 +22,12 @@ __all__ = ["reference_trajectory"]
 
 def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
                          frequency: float, eccentric_moment: float, y0, t_end: float, t_eval,
-                         theta0: float = 0.0, rtol: float = 1e-10, atol: float | None = None):
+                         theta0: float = 0.0, rtol: float = 1e-10, atol: float | None = None,
+                         max_step: float = np.inf):
     """3DOF with loss of contact. Returns (t_eval, states (n, 6), contact (n,), event times,
     number of right-hand-side evaluations). y0 = [zd, vd, zf, vf, zs, vs]; contact at the start
-    if zs == zd."""
+    if zs == zd. ``max_step`` bounds the step so that short switching episodes cannot be
+    stepped over (solve_ivp only tests events at step ends)."""
     soil = SoilParams() if soil is None else soil
     md, mf, g = machine.drum_mass, machine.frame_mass, machine.gravity
     ms = soil.ms_ratio * md
@@ -76,11 +78,11 @@ def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None
             u0 = y[:4]
             sol = solve_ivp(contact_rhs, (t, t_end), u0, method="DOP853", rtol=rtol,
                             atol=(atol if atol is not None else rtol * sc[:4]), events=contact_force,
-                            dense_output=True)
+                            dense_output=True, max_step=max_step)
         else:
             sol = solve_ivp(sep_rhs, (t, t_end), y, method="DOP853", rtol=rtol,
                             atol=(atol if atol is not None else rtol * sc), events=gap,
-                            dense_output=True)
+                            dense_output=True, max_step=max_step)
         nfev += sol.nfev
         t_stop = sol.t[-1]
         sel = mask & (t_eval <= t_stop)

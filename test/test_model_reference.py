@@ -1,0 +1,124 @@
+"""The event-located kernel against independent integrations: SciPy solve_ivp (DOP853 with
+terminal events, rtol 1e-10), brute-force contact-only sampling, and the paper's RK4."""
+import math
+
+import numpy as np
+import pytest
+
+from roller_twin.model.integrate import simulate, simulate_rk4
+from roller_twin.model.reference import reference_trajectory
+from roller_twin.model.simulator import RollerSimulator
+from roller_twin.model.soil import SoilParams
+from roller_twin.model.steady_state import periodic_orbit, steady_response
+
+
+def _states(tr):
+    return np.column_stack([tr.zd, tr.vd, tr.zf, tr.vf, tr.zs, tr.vs])
+
+
+def test_matches_solve_ivp_through_loss_of_contact():
+    soil = SoilParams(ks=72e6, cs=230e3)
+    f, me = 27.0, 2.32
+    o = periodic_orbit(soil=soil, frequency=f, eccentric_moment=me)
+    t_end = 10 / f
+    te = np.linspace(0, t_end, 3001)
+    _, ref, ref_contact, ref_events, _ = reference_trajectory(
+        soil=soil, frequency=f, eccentric_moment=me, y0=o.y_start, theta0=o.theta_start,
+        t_end=t_end, t_eval=te)
+    tr = simulate(soil=soil, frequency=f, eccentric_moment=me, initial=o.y_start,
+                  theta0=o.theta_start, t_end=t_end, t_eval=te)
+    assert len(ref_events) == 20 and np.array_equal(np.sort(tr.events_t), tr.events_t)
+    np.testing.assert_allclose(tr.events_t, ref_events, atol=1e-10)
+    assert np.array_equal(tr.contact, ref_contact)
+    err = np.max(np.abs(_states(tr) - ref), axis=0)
+    assert np.all(err[[0, 2, 4]] < 1e-11)     # m   (amplitudes ~1e-3 m)
+    assert np.all(err[[1, 3, 5]] < 1e-9)      # m/s (amplitudes ~0.3 m/s)
+
+
+def test_matches_solve_ivp_with_lundberg_soil_from_rest():
+    soil = SoilParams(law="lundberg", E=100e6, nu=0.25, cs=210e3)
+    f, me = 26.0, 2.32
+    t_end = 0.25
+    te = np.linspace(0, t_end, 1001)
+    y0 = simulate(soil=soil, t_end=1e-3, eccentric_moment=0.0, t_eval=[0.0]).final_state
+    _, ref, ref_contact, ref_events, _ = reference_trajectory(
+        soil=soil, frequency=f, eccentric_moment=me, y0=y0, t_end=t_end, t_eval=te)
+    tr = simulate(soil=soil, frequency=f, eccentric_moment=me, initial=y0, t_end=t_end, t_eval=te)
+    assert len(ref_events) >= 6
+    np.testing.assert_allclose(tr.events_t, ref_events, atol=1e-9)
+    err = np.max(np.abs(_states(tr) - ref), axis=0)
+    assert np.all(err[[0, 2, 4]] < 1e-10) and np.all(err[[1, 3, 5]] < 1e-8)
+
+
+def test_short_lift_off_is_not_stepped_over():
+    # on the 30.1 Hz orbit Fc just stays positive (min 0.12 kN); 0.19 % more eccentric moment
+    # makes it dip below zero for ~25 µs in the first cycle
+    f = 30.1
+    o = periodic_orbit(frequency=f, eccentric_moment=2.32)
+    me = 2.32 * 1.001904
+    T = 1 / f
+    grid = np.arange(0.0160, 0.0172, 1e-7)
+    # independent expectation: contact-only model sampled every 0.1 µs (identical while in contact)
+    contact_only = simulate(model="2dof", frequency=f, eccentric_moment=me, initial=o.y_start,
+                            theta0=o.theta_start, t_end=T, t_eval=grid)
+    neg = grid[contact_only.fc <= 0]
+    assert 10e-6 < neg[-1] - neg[0] < 40e-6
+    tr = simulate(frequency=f, eccentric_moment=me, initial=o.y_start, theta0=o.theta_start,
+                  t_end=T, t_eval=[T])
+    assert list(tr.events_kind) == [1, 2]
+    assert tr.events_t[0] == pytest.approx(neg[0], abs=2e-7)
+    # same through the stepping simulator's per-sample segments (2 kHz)
+    sim = RollerSimulator(frequency=f, eccentric_moment=me, settle=False, sample_rate=2000.0)
+    sim._y, sim._theta = o.y_start.copy(), o.theta_start
+    _, truth = sim.advance(int(T * 2000))
+    # (samples every 0.5 ms need not land inside the 25 µs flight; the state after it must
+    # still agree with the continuous run, which it would not if the flight were missed)
+    end = simulate(frequency=f, eccentric_moment=me, initial=o.y_start, theta0=o.theta_start,
+                   t_end=(int(T * 2000)) / 2000.0, t_eval=[(int(T * 2000)) / 2000.0])
+    np.testing.assert_allclose(sim.state()["physics_state"][:4], end.final_state[:4], atol=1e-9)
+
+
+def test_paper_rk4_bias_is_from_contact_switching():
+    om2 = lambda f: (2 * math.pi * f) ** 2  # noqa: E731
+
+    def per_cycle_bias(soil, f, me):
+        exact = steady_response(soil=soil, frequency=f, eccentric_moment=me)
+        o = exact.orbit
+        rk = simulate_rk4(soil=soil, frequency=f, eccentric_moment=me, initial=o.y_start,
+                          theta0=o.theta_start, t_end=3.0, dt=0.5e-3)
+        cyc = np.floor(rk.t * f).astype(int)
+        worst = 0.0
+        for c in range(10, int(3.0 * f) - 1):
+            s = cyc == c
+            top = rk.ad[s].max() / om2(f) * 1e3
+            bot = -rk.ad[s].min() / om2(f) * 1e3
+            worst = max(worst, abs(top / exact.top_mm - 1), abs(bot / exact.bottom_mm - 1))
+        return worst, exact.separated_fraction
+
+    contact, sep0 = per_cycle_bias(SoilParams(ks=72e6, cs=230e3), 21.0, 0.98)
+    loss, sep1 = per_cycle_bias(SoilParams(ks=72e6, cs=230e3), 27.0, 2.32)
+    assert sep0 == 0 and sep1 > 0.2
+    assert contact < 1e-3              # in contact RK4 at 0.5 ms is fine (sampling only)
+    assert 0.005 < loss < 0.05         # loss of contact: 1–2 % peak errors, as the paper's scheme
+
+
+def test_whole_run_and_stepping_agree_and_theta_is_continuous():
+    soil = SoilParams(ks=58e6, cs=210e3)
+
+    def freq(t):
+        return np.where(t < 0.1, 24.0, 24.0 + 20.0 * (t - 0.1))   # ramp from 0.1 s
+
+    tr = simulate(soil=soil, t_end=0.5, frequency=freq, eccentric_moment=2.32, output_rate=2000.0)
+    dth = np.diff(np.unwrap(tr.theta))
+    f_seg = freq(tr.t[:-1])
+    np.testing.assert_allclose(dth, 2 * math.pi * f_seg / 2000.0, atol=1e-12)
+    fe = tr.eccentric_force
+    assert np.max(np.abs(np.diff(fe))) < 2.32 * (2 * math.pi * 34) ** 2 * 2 * math.pi * 34 / 2000 * 1.01
+    sim = RollerSimulator(soil=soil, frequency=24.0, eccentric_moment=2.32, settle=False)
+    accs = []
+    accs.append(sim.advance(200)[0].drum_acceleration)      # 0 .. 0.1 s at 24 Hz
+    for _ in range(800):                                     # the ramp, commanded per sample
+        sim.set_excitation(float(freq(np.array(sim.time))), 2.32)
+        accs.append(sim.advance(1)[0].drum_acceleration)
+    acc = -np.concatenate(accs)  # stepping records are positive up
+    np.testing.assert_allclose(acc, tr.ad[:1000], atol=1e-7 * np.max(np.abs(tr.ad)))
