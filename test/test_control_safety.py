@@ -113,3 +113,16 @@ def test_safety_disabled_never_falls_back():
     ctl = ExcitationController({**BASE, "strategy": "fixed", "safety.enabled": False})
     for t, cmd, mode in drive(ctl, 0.0, 10.0, dt=0.05, estimates=False):
         assert mode == "normal" and cmd.frequency == 30.0 and cmd.eccentric_moment == 2.0
+
+
+def test_reconfigure_is_bumpless_and_keeps_the_envelope():
+    ctl = ExcitationController(BASE)
+    drive(ctl, 0.0, 2.0)
+    before = ctl.command
+    ctl.reconfigure({**BASE, "strategy": "fixed", "nominal.frequency": 35.0})
+    t = 2.0 + 1 / 30
+    cmd = ctl.update(t, est(t))
+    assert abs(cmd.frequency - before.frequency) <= 2.0 / 30 + 1e-9 and cmd.frequency > before.frequency
+    ctl.reconfigure({**BASE, "envelope.frequency_max": 24.0, "safety.frequency": 22.0,
+                     "nominal.frequency": 22.0})
+    assert ctl.command.frequency <= 24.0

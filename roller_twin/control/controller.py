@@ -91,6 +91,22 @@ class ExcitationController:
         self._stamp_ns = int(round(now * 1e9))
         return self.command
 
+    def reconfigure(self, config: ControllerConfig | Mapping[str, Any]) -> None:
+        """Switch to new settings (e.g. a ROS parameter change) without a bump: the command in
+        force is kept (clipped into the new envelope if that excludes it), the supervisor keeps
+        its state, the new strategy starts from the current command."""
+        if not isinstance(config, ControllerConfig):
+            config = ControllerConfig.from_params(config or {})
+        self.config = config
+        self.envelope = Envelope.from_config(config)
+        self.strategy = make_strategy(config, self.envelope)
+        sup = self.supervisor
+        sup.stale_timeout, sup.hold_time = config.stale_timeout, config.hold_time
+        sup.recover_count, sup.enabled = config.recover_count, config.safety_enabled
+        self._command = self.envelope.clip(*self._command)
+        if self._now is not None:
+            self.strategy.reset(self._now, self._command)
+
     def diagnostics(self) -> dict:
         """Flat status for /diagnostics: mode, reason, command, counters, strategy state."""
         sup = self.supervisor

@@ -1,0 +1,194 @@
+"""Shared plumbing of the roller_twin nodes: parameters from Param specs, QoS, executors, main().
+
+- :func:`declare_params` declares every :class:`~roller_twin.params.Param` as a ROS parameter
+  with a ParameterDescriptor (description with unit and bounds, floating-point / integer range)
+  and returns the values validated by :func:`roller_twin.params.validate`; any bad value,
+  from ``--ros-args -p`` or ``--params-file``, raises one ParamError naming the parameter and bound.
+- :func:`run_main` wraps a node's ``main``: ROS arguments are handled by rclpy, bad parameters
+  and user errors print one line and exit non-zero, Ctrl-C exits 0; never a traceback for those.
+- :func:`make_executor`: "single" (rclpy SingleThreadedExecutor: regular timers, also on
+  simulated time) or "events" (rclpy.experimental.EventsExecutor: ~1/3 of the CPU for
+  subscription-heavy nodes; its spin calls are always given timeouts here).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..params import Param, ParamError, validate
+
+__all__ = ["TOPICS", "sensor_qos", "event_qos", "declare_params", "params_callback", "make_executor",
+           "run_main", "split_args", "EXECUTORS"]
+
+# node topics (CONTRACT)
+TOPICS = {
+    "vibration": "/roller/vibration",
+    "truth": "/twin/truth",
+    "command": "/roller/excitation_command",
+    "estimate": "/roller/soil_stiffness",
+    "diagnostics": "/diagnostics",
+    "clock": "/clock",
+}
+
+EXECUTORS = ("single", "events")
+
+_BIG = 1.0e300
+
+
+def sensor_qos(depth: int = 2000) -> QoSProfile:
+    """Reliable, keep-last ``depth`` (default: 1 s of 2 kHz per-sample messages), volatile."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def event_qos(depth: int = 100) -> QoSProfile:
+    """Reliable, keep-last, volatile: estimates and commands."""
+    return sensor_qos(depth)
+
+
+def descriptor(spec: Param, read_only: bool = False) -> ParameterDescriptor:
+    """A ROS ParameterDescriptor for ``spec``: description (unit, bounds, choices) and range.
+
+    Dynamic typing is on so that ``2000`` is accepted for a float parameter and ``[]`` for a
+    list; the type and every bound are then checked by the spec (clear message)."""
+    text = spec.description + (f" [{spec.unit}]" if spec.unit else "")
+    bounds = spec.bounds_text()
+    d = ParameterDescriptor(description=text, additional_constraints=bounds, read_only=read_only,
+                            dynamic_typing=True)
+    if spec.type is float and (spec.min is not None or spec.max is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.min if spec.min is not None else -_BIG),
+            to_value=float(spec.max if spec.max is not None else _BIG), step=0.0)]
+    elif spec.type is int and (spec.min is not None or spec.max is not None):
+        d.integer_range = [IntegerRange(from_value=int(spec.min if spec.min is not None else -2 ** 62),
+                                        to_value=int(spec.max if spec.max is not None else 2 ** 62), step=0)]
+    return d
+
+
+def _ros_default(value: Any) -> Any:
+    if isinstance(value, tuple):
+        value = list(value)
+    return value
+
+
+def declare_params(node, specs: Iterable[Param], defaults: Mapping[str, Any] | None = None,
+                   read_only: bool = False, source: str | None = None, check_unknown: bool = True,
+                   known: Iterable[str] = ()) -> dict[str, Any]:
+    """Declare ``specs`` on ``node`` (defaults from ``defaults`` over the spec defaults) and
+    return the validated values. ROS overrides (-p, --params-file) win over both.
+
+    Raises ParamError listing every bad value, and (``check_unknown``) every override that is
+    not a parameter of this node (nor in ``known``: names other nodes of the same process own,
+    since ``-p`` applies to every node of a process)."""
+    specs = tuple(specs)
+    defaults = dict(defaults or {})
+    by_name = {p.name: p for p in specs}
+    problems = [f"unknown parameter {k!r}" for k in defaults if k not in by_name]
+    values: dict[str, Any] = {}
+    overrides = getattr(node, "_parameter_overrides", {})
+    for spec in specs:
+        default = _ros_default(defaults.get(spec.name, spec.default))
+        try:
+            p = node.declare_parameter(spec.name, default, descriptor(spec, read_only))
+            value = p.value
+        except (InvalidParameterValueException, ParameterException, TypeError, ValueError):
+            # out of the descriptor's range (or not representable): report in our words
+            value = overrides[spec.name].value if spec.name in overrides else default
+        if isinstance(spec.default, (list, tuple)) and value is not None and not isinstance(value, list):
+            value = list(value)
+        values[spec.name] = value
+    problems += [f"unknown parameter {name!r} (not declared by this node)"
+                 for name in overrides if check_unknown and name not in by_name
+                 and name not in known and not node.has_parameter(name)
+                 and not name.startswith("qos_overrides.")]
+    source = source or f"node {node.get_name()}"
+    try:
+        checked = validate(specs, values, source=source)
+    except ParamError as exc:
+        problems += exc.problems
+    if problems:
+        raise ParamError(problems, source)
+    return checked
+
+
+def params_callback(specs: Iterable[Param], current: Callable[[], Mapping[str, Any]],
+                    apply: Callable[[dict[str, Any]], None] | None = None):
+    """An on-set-parameters callback: validates the whole new set against ``specs`` (and
+    ``apply``, which may raise ValueError to reject); rejects with the validation message."""
+    specs = tuple(specs)
+    names = {p.name for p in specs}
+
+    def callback(parameters) -> SetParametersResult:
+        new = dict(current())
+        for p in parameters:
+            if p.name in names:
+                new[p.name] = p.value
+        try:
+            values = validate(specs, new)
+            if apply is not None:
+                apply(values)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    return callback
+
+
+def make_executor(kind: str, context=None):
+    """'single' -> SingleThreadedExecutor, 'events' -> rclpy.experimental.EventsExecutor."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
+
+
+def split_args(argv: Sequence[str] | None) -> tuple[list[str], list[str]]:
+    """(full argv for rclpy.init, the non-ROS arguments after the program name)."""
+    from rclpy.utilities import remove_ros_args
+    argv = list(sys.argv if argv is None else argv)
+    if not argv or argv[0].startswith("-"):
+        argv = ["roller_twin"] + argv
+    return argv, remove_ros_args(args=argv)[1:]
+
+
+def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentParser,
+             body: Callable[[argparse.Namespace, Any], int | None]) -> int:
+    """Parse, rclpy.init, run ``body(args, context)``, shut down. Returns the exit code.
+
+    ParamError / ValueError / OSError from ``body`` print ``prog: error: ...`` (exit 2);
+    Ctrl-C or an external shutdown exit 0."""
+    full, rest = split_args(argv)
+    args = parser.parse_args(rest)
+    context = rclpy.Context()
+    try:
+        rclpy.init(args=full, context=context)
+    except Exception as exc:  # malformed --ros-args (rclpy raises its own error types)
+        print(f"{prog}: error: {exc}".strip(), file=sys.stderr)
+        return 2
+    code = 0
+    try:
+        code = int(body(args, context) or 0)
+    except KeyboardInterrupt:
+        code = 0
+    except ExternalShutdownException:
+        code = 0
+    except (ParamError, ValueError, OSError) as exc:
+        msg = str(exc).strip() or exc.__class__.__name__
+        print(f"{prog}: error: {msg}", file=sys.stderr)
+        code = 2
+    finally:
+        try:
+            if context.ok():
+                rclpy.shutdown(context=context)
+        except Exception:
+            pass
+    return code

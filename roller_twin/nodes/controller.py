@@ -1,0 +1,121 @@
+"""ROS 2 node ``controller``: /roller/soil_stiffness -> /roller/excitation_command.
+
+A thin shell over :class:`roller_twin.control.ExcitationController`: every estimate is fed to
+it and the resulting command published at once; a timer (``command_rate``) feeds the passage of
+time (staleness, slews) and republishes. The node clock is used (``use_sim_time`` follows
+/clock); while simulated time has not started (t = 0) nothing is published. Parameters are
+``roller_twin.control.CONTROLLER_PARAMS`` (+ ``diagnostics_period``) and may be changed at run
+time (``ros2 param set``): the new set is validated as a whole and applied bumplessly.
+/diagnostics carries mode (normal/hold/fallback), reason, command and counters.
+
+Executor: SingleThreadedExecutor by default — a 30 Hz estimate stream costs little CPU and
+its timers stay regular on simulated time (measured: the EventsExecutor skips sim-time timer
+periods).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rclpy.node import Node
+
+from ..control import CONTROLLER_PARAMS, ControllerConfig, ExcitationController
+from ..params import Param
+from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, params_callback, run_main
+from .convert import command_to_msg, estimate_from_msg, time_msg
+from .stats import ERROR, OK, WARN, diagnostic_array
+
+__all__ = ["ControllerNode", "CONTROLLER_NODE_PARAMS", "main"]
+
+CONTROLLER_NODE_PARAMS = CONTROLLER_PARAMS + (
+    Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
+)
+
+_LEVEL = {"normal": OK, "hold": WARN, "fallback": ERROR}
+
+
+class ControllerNode(Node):
+    """Excitation controller node (see module docstring)."""
+
+    def __init__(self, context=None, defaults: dict | None = None, name: str = "controller",
+                 known: tuple = (), **kwargs):
+        super().__init__(name, context=context, **kwargs)
+        self.values = declare_params(self, CONTROLLER_NODE_PARAMS, defaults, known=known)
+        core = {k: v for k, v in self.values.items() if k != "diagnostics_period"}
+        self.controller = ExcitationController(ControllerConfig.from_params(core))
+        self.add_on_set_parameters_callback(params_callback(CONTROLLER_NODE_PARAMS, lambda: self.values,
+                                                            self._apply))
+        from roller_twin_msgs.msg import ExcitationCommand, SoilStiffness
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.pub = self.create_publisher(ExcitationCommand, TOPICS["command"], event_qos(10))
+        self.diag_pub = self.create_publisher(DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
+        self.sub = self.create_subscription(SoilStiffness, TOPICS["estimate"], self._on_estimate,
+                                            event_qos(100))
+        self.timer = self.create_timer(1.0 / self.values["command_rate"], self._on_timer)
+        self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)
+        self.published = 0
+
+    def _apply(self, values: dict) -> None:
+        core = {k: v for k, v in values.items() if k != "diagnostics_period"}
+        cfg = ControllerConfig.from_params(core)  # raises ParamError (a ValueError) -> rejected
+        self.controller.reconfigure(cfg)
+        if values["command_rate"] != self.values["command_rate"]:
+            self.timer.timer_period_ns = int(1e9 / values["command_rate"])
+        self.values = dict(values)
+
+    def _now(self) -> float | None:
+        ns = self.get_clock().now().nanoseconds
+        if ns == 0:
+            return None  # simulated time not started
+        return ns * 1e-9
+
+    def _publish(self, cmd) -> None:
+        self.pub.publish(command_to_msg(cmd))
+        self.published += 1
+
+    def _on_estimate(self, msg) -> None:
+        now = self._now()
+        if now is None:
+            return
+        self._publish(self.controller.update(now, estimate_from_msg(msg)))
+
+    def _on_timer(self) -> None:
+        now = self._now()
+        if now is None:
+            return
+        self._publish(self.controller.update(now))
+
+    def _on_diagnostics(self) -> None:
+        d = self.controller.diagnostics()
+        d["commands_published"] = self.published
+        mode = d["mode"]
+        message = mode if not d["reason"] else f"{mode}: {d['reason']}"
+        self.diag_pub.publish(diagnostic_array(self.get_clock().now().to_msg(), f"{self.get_name()}: excitation",
+                                               _LEVEL.get(mode, WARN), message, d))
+
+
+def build_parser(prog: str = "controller") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description="roller_twin excitation controller node "
+                                "(parameters via --ros-args -p NAME:=VALUE / --params-file FILE)")
+    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
+    return p
+
+
+def main(argv=None) -> int:
+    def body(args, context):
+        node = ControllerNode(context=context)
+        executor = make_executor(args.executor, context)
+        executor.add_node(node)
+        try:
+            while context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            executor.shutdown(timeout_sec=1.0) if args.executor == "single" else None
+            node.destroy_node()
+        return 0
+
+    return run_main("controller", argv, build_parser(), body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

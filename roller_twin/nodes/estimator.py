@@ -1,0 +1,137 @@
+"""ROS 2 node ``estimator``: /roller/vibration -> /roller/soil_stiffness (+ /diagnostics).
+
+A thin shell over :class:`roller_twin.estimation.estimator.SoilStiffnessEstimator`: each
+RollerVibration message is converted (bit for bit) and processed; every completed cycle's
+estimate is published at once. Parameters: the estimator's ``ESTIMATOR_PARAMS``, the machine
+constants as ``machine.*`` and ``diagnostics_period`` / ``input_depth``; read-only (restart to
+change). /diagnostics: input message and sample rates, gaps and lost samples (first_index
+jumps), input latency (receipt - time of the block's last sample), estimate latency (publish -
+end of the analysed cycle) p50/p99/max, processing time per message, estimator counters.
+
+Executor: EventsExecutor by default — the node does nothing but react to a 2 kHz stream, where
+it costs about a third of the SingleThreadedExecutor's CPU (its spin calls get timeouts).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+
+from rclpy.node import Node
+
+from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
+from ..estimation.estimator import SoilStiffnessEstimator
+from ..model.machine import MACHINE_PARAMS
+from ..params import Param
+from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos
+from .convert import estimate_to_msg, vibration_from_msg
+from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
+
+__all__ = ["EstimatorNode", "ESTIMATOR_NODE_PARAMS", "main"]
+
+_NODE_ONLY = (
+    Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
+    Param("input_depth", 2000, "QoS history depth of the vibration subscription (messages)", "",
+          min=1, max=1000000),
+)
+ESTIMATOR_NODE_PARAMS = ESTIMATOR_PARAMS + tuple(replace(p, name=MACHINE_PREFIX + p.name)
+                                                 for p in MACHINE_PARAMS) + _NODE_ONLY
+
+
+class EstimatorNode(Node):
+    """Soil stiffness estimator node (see module docstring)."""
+
+    def __init__(self, context=None, defaults: dict | None = None, name: str = "estimator",
+                 known: tuple = (), **kwargs):
+        super().__init__(name, context=context, **kwargs)
+        self.values = declare_params(self, ESTIMATOR_NODE_PARAMS, defaults, read_only=True, known=known)
+        core = {k: v for k, v in self.values.items() if k not in ("diagnostics_period", "input_depth")}
+        self.estimator = SoilStiffnessEstimator.from_params(core)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from roller_twin_msgs.msg import RollerVibration, SoilStiffness
+        self.pub = self.create_publisher(SoilStiffness, TOPICS["estimate"], event_qos(100))
+        self.diag_pub = self.create_publisher(DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
+        self.sub = self.create_subscription(RollerVibration, TOPICS["vibration"], self._on_vibration,
+                                            sensor_qos(self.values["input_depth"]))
+        self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)
+        self.index = IndexTracker()
+        self.input_latency = Window()
+        self.estimate_latency = Window()
+        self.processing = Window()
+        self.published = 0
+        self._window_start = (time.monotonic(), 0, 0)  # (t, messages, samples)
+        self._last_input_wall = None
+        #: optional hook for tests/benchmarks: called with each published StiffnessEstimate
+        self.on_estimate = None
+
+    def _on_vibration(self, msg) -> None:
+        t0 = time.perf_counter()
+        now_ns = self.get_clock().now().nanoseconds
+        block = vibration_from_msg(msg)
+        n = len(block)
+        self.index.add(block.first_index, n)
+        self._last_input_wall = time.monotonic()
+        if n and block.sample_rate > 0 and now_ns:
+            self.input_latency.add((now_ns - block.stamp_ns) * 1e-9 - (n - 1) / block.sample_rate)
+        estimates = self.estimator.process(block)
+        for est in estimates:
+            self.pub.publish(estimate_to_msg(est))
+            self.published += 1
+            if now_ns:
+                self.estimate_latency.add(self.get_clock().now().nanoseconds * 1e-9 - est.stamp_ns * 1e-9)
+            if self.on_estimate is not None:
+                self.on_estimate(est)
+        self.processing.add(time.perf_counter() - t0)
+
+    def diagnostics(self) -> tuple[int, str, dict]:
+        """(level, message, values) of the current state."""
+        t, m0, s0 = self._window_start
+        now = time.monotonic()
+        dt = max(now - t, 1e-9)
+        values = {"input_message_rate": (self.index.messages - m0) / dt,
+                  "input_sample_rate": (self.index.samples - s0) / dt,
+                  "messages_in": self.index.messages, "samples_in": self.index.samples,
+                  "gaps": self.index.gaps, "lost_samples": self.index.lost,
+                  "index_restarts": self.index.restarts, "estimates_published": self.published}
+        values.update(self.input_latency.summary("input_latency", 1e3, "_ms"))
+        values.update(self.estimate_latency.summary("estimate_latency", 1e3, "_ms"))
+        values.update(self.processing.summary("processing", 1e3, "_ms"))
+        values.update({f"estimator_{k}": v for k, v in self.estimator.stats.items()})
+        self._window_start = (now, self.index.messages, self.index.samples)
+        if self._last_input_wall is None or now - self._last_input_wall > 2 * self.values["diagnostics_period"]:
+            return ERROR, "no vibration input", values
+        if self.index.gaps:
+            return WARN, f"{self.index.lost} samples lost in {self.index.gaps} gaps", values
+        return OK, "ok", values
+
+    def _on_diagnostics(self) -> None:
+        level, message, values = self.diagnostics()
+        self.diag_pub.publish(diagnostic_array(self.get_clock().now().to_msg(),
+                                               f"{self.get_name()}: soil stiffness", level, message, values))
+
+
+def build_parser(prog: str = "estimator") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description="roller_twin soil stiffness estimator node "
+                                "(parameters via --ros-args -p NAME:=VALUE / --params-file FILE)")
+    p.add_argument("--executor", choices=EXECUTORS, default="events", help="rclpy executor (default: events)")
+    return p
+
+
+def main(argv=None) -> int:
+    def body(args, context):
+        node = EstimatorNode(context=context)
+        executor = make_executor(args.executor, context)
+        executor.add_node(node)
+        try:
+            while context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            node.destroy_node()
+        return 0
+
+    return run_main("estimator", argv, build_parser(), body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,143 @@
+"""Simulator parameters and scenarios (no rclpy import: usable from a notebook or a benchmark).
+
+A *scenario* is a ROS 2 parameter file for the ``simulator`` node (section ``simulator`` or
+``/**``): soil profile (``soil.profile.*``), soil law (``soil.*``), travel speed, initial
+excitation (``actuator.frequency`` / ``actuator.eccentric_moment``), actuator limits, sensors,
+machine constants, duration. It can be passed as ``--ros-args --params-file FILE`` or named by
+the ``scenario`` parameter (its values then become the defaults that ``-p`` overrides).
+``config/scenarios/*.yaml`` ships examples.
+
+:data:`SIMULATOR_PARAMS` is the node's full parameter set; :func:`build_simulator` turns
+validated values into a :class:`~roller_twin.model.simulator.RollerSimulator`.
+The soil profile's reference ``soil.profile.ks`` / ``cs`` is also the soil law's reference
+(``SoilParams.ks``, against which a Lundberg soil's modulus is scaled along the path).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from ..model.actuator import ACTUATOR_PARAMS, ACTUATOR_PREFIX, ExcitationActuator
+from ..model.machine import MACHINE_PARAMS, MachineParams
+from ..model.profile import PROFILE_PARAMS, PROFILE_PREFIX, profile_from_params
+from ..model.sensors import SENSOR_PARAMS, SENSOR_PREFIX, SensorModel
+from ..model.simulator import RollerSimulator
+from ..model.soil import SOIL_PARAMS, SoilParams
+from ..params import Param, ParamError, read_param_file, validate
+
+__all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
+           "scenario_dir", "chunk_samples"]
+
+CLOCKS = ("real_time", "sim_time")
+
+SCENARIO_PARAM = Param("scenario", "", "scenario file (ROS 2 parameter file, section 'simulator' or "
+                       "'/**') whose values become this node's defaults; '' for none")
+
+
+def _prefixed(prefix: str, specs, skip=()) -> tuple[Param, ...]:
+    return tuple(replace(p, name=prefix + p.name) for p in specs if p.name not in skip)
+
+
+_OWN = (
+    Param("clock", "real_time", "'real_time': paced by the wall clock, stamps on the system clock; "
+          "'sim_time': as fast as possible (see sim_time.*), publishes /clock", choices=CLOCKS),
+    Param("sample_rate", 2000.0, "sensor sample rate", "Hz", min=100.0, max=100000.0),
+    Param("samples_per_message", 1, "samples per RollerVibration / TwinTruth message (1: one "
+          "message per sample)", "", min=1, max=1000000),
+    Param("model", "3dof", "roller-soil model: '3dof' (loss of contact) or '2dof' (contact only)",
+          choices=("3dof", "2dof")),
+    Param("settle", True, "start on the periodic steady state of the initial excitation (else from "
+          "rest: the frame needs tens of seconds to settle)"),
+    Param("travel_speed", 0.0, "roller travel speed along the path (selects ks, cs from the "
+          "profile)", "m/s", min=-10.0, max=10.0),
+    Param("duration", 0.0, "stop after this much simulated time (0: run until shut down)", "s",
+          min=0.0, max=1.0e7),
+    Param("rtol", 1e-10, "integrator relative tolerance", "", min=1e-14, max=1e-3),
+    Param("publish_truth", True, "publish /twin/truth (what only the simulator knows)"),
+    Param("chunk_duration", 0.01, "physics step between command updates (real time: how far "
+          "ahead samples are computed; sim time: /clock period)", "s", min=0.0005, max=1.0),
+    Param("output_depth", 2000, "QoS history depth of the vibration/truth publishers (messages)",
+          "", min=1, max=1000000),
+    Param("diagnostics_period", 1.0, "period of /diagnostics messages (wall clock)", "s",
+          min=0.05, max=3600.0),
+    Param("sim_time.max_lead", 0.05, "sim_time pacing: run at most this far beyond the end of the "
+          "next expected estimate (last SoilStiffness stamp + its duration); 0 disables pacing",
+          "s", min=0.0, max=100.0),
+    Param("sim_time.startup_lead", 0.5, "sim_time pacing: how far to run before the first estimate",
+          "s", min=0.0, max=100.0),
+    Param("sim_time.lead_timeout", 1.0, "sim_time pacing: wall time to wait for an estimate before "
+          "running free (until estimates resume)", "s", min=0.01, max=600.0),
+    Param("sim_time.real_time_factor", 0.0, "sim_time: cap on simulated / wall time (0: as fast as "
+          "possible)", "", min=0.0, max=10000.0),
+)
+
+SIMULATOR_PARAMS: tuple[Param, ...] = (
+    _OWN
+    + _prefixed("machine.", MACHINE_PARAMS)
+    + _prefixed("soil.", SOIL_PARAMS, skip=("ks", "cs"))
+    + _prefixed(PROFILE_PREFIX, PROFILE_PARAMS)
+    + _prefixed(SENSOR_PREFIX, SENSOR_PARAMS, skip=("sample_rate",))
+    + _prefixed(ACTUATOR_PREFIX, ACTUATOR_PARAMS)
+)
+
+
+def scenario_dir() -> Path:
+    """The scenarios shipped with the package: ``config/scenarios`` of the source tree, else the
+    installed ``share/roller_twin/config/scenarios``."""
+    here = Path(__file__).resolve().parents[2] / "config" / "scenarios"
+    if here.is_dir():
+        return here
+    import sys
+    return Path(sys.prefix) / "share" / "roller_twin" / "config" / "scenarios"
+
+
+def load_scenario(path: str | Path, node_name: str = "simulator") -> dict[str, Any]:
+    """Validated parameter values of a scenario file (sections ``/**`` then ``node_name``).
+
+    A bare name (``dd138_sand_bed``) is looked up in :func:`scenario_dir`. Raises ParamError."""
+    p = Path(path)
+    if not p.suffix and not p.exists():
+        p = scenario_dir() / (str(path) + ".yaml")
+    nodes = read_param_file(p)
+    merged: dict[str, Any] = {}
+    found = False
+    for key in ("/**", "**"):
+        if key in nodes:
+            merged.update(nodes[key])
+            found = True
+    for key, values in nodes.items():
+        if key.split("/")[-1] == node_name:
+            merged.update(values)
+            found = True
+    if not found:
+        raise ParamError([f"no section for node {node_name!r} or '/**'"], str(p))
+    merged.pop("scenario", None)
+    merged.pop("use_sim_time", None)
+    validate(SIMULATOR_PARAMS, merged, source=str(p))
+    return merged
+
+
+def chunk_samples(values: Mapping[str, Any]) -> int:
+    """Samples per physics step: a whole number of messages, about ``chunk_duration`` long."""
+    spm = int(values["samples_per_message"])
+    per = max(1, round(values["chunk_duration"] * values["sample_rate"] / spm))
+    return spm * per
+
+
+def build_simulator(values: Mapping[str, Any], start_time_ns: int = 0) -> RollerSimulator:
+    """A RollerSimulator from validated :data:`SIMULATOR_PARAMS` values (raises ParamError)."""
+    v = validate(SIMULATOR_PARAMS, dict(values), source="simulator parameters")
+    machine = MachineParams.from_params(v, prefix="machine.")
+    profile = profile_from_params(v)
+    soil_keys = {k: val for k, val in v.items() if k.startswith("soil.") and not k.startswith(PROFILE_PREFIX)}
+    soil = SoilParams.from_params({**soil_keys, "soil.ks": profile.ks_ref, "soil.cs": profile.cs_ref},
+                                  prefix="soil.")
+    sensors = SensorModel.from_params({**{k: val for k, val in v.items() if k.startswith(SENSOR_PREFIX)},
+                                       SENSOR_PREFIX + "sample_rate": v["sample_rate"]})
+    actuator = ExcitationActuator.from_params(v)
+    return RollerSimulator(machine, soil, model=v["model"], sample_rate=v["sample_rate"],
+                           frequency=actuator.frequency, eccentric_moment=actuator.eccentric_moment,
+                           travel_speed=v["travel_speed"], profile=profile, sensors=sensors,
+                           actuator=actuator, start_time_ns=int(start_time_ns), settle=v["settle"],
+                           rtol=v["rtol"])

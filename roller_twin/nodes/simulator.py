@@ -1,0 +1,321 @@
+"""ROS 2 node ``simulator``: steps the roller-soil physics, publishes /roller/vibration and
+/twin/truth at the sensor rate, applies /roller/excitation_command through the actuator.
+
+Two clocks (parameter ``clock``):
+
+- ``real_time``: sample i is stamped ``t0 + i / sample_rate`` on the system clock and published
+  when its time has come (wall-clock paced; a message goes out at the time of its last sample).
+  Physics is computed ``chunk_duration`` ahead, so a command takes effect at the next chunk
+  (<= 10 ms by default) and then through the actuator's slew limits. /diagnostics reports the
+  measured message rate and the publishing lateness (jitter) p50/p99/max.
+- ``sim_time``: as fast as possible from t = 0, publishing /clock after every chunk so that the
+  other nodes run with ``use_sim_time``. To close the loop as in real time, the simulator runs
+  at most ``sim_time.max_lead`` beyond the end of the next expected estimate (last
+  SoilStiffness stamp + its duration); with no estimate for ``sim_time.lead_timeout`` wall
+  seconds it runs free until estimates resume. ``sim_time.real_time_factor`` caps the speed.
+
+No sample is ever skipped: first_index runs 0, n, 2n, ... (n = ``samples_per_message``) and a
+late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.nodes.scenario`.
+``--record DIR`` records the run (BagRecorder, MCAP). Executor: SingleThreadedExecutor (the
+node mostly publishes; its callbacks are a few commands per second, handled once per chunk).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections import deque
+
+from rclpy.node import Node
+
+from ..params import ParamError
+from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos
+from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
+from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
+from .stats import OK, WARN, Window, diagnostic_array
+
+__all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
+
+RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"],
+                 TOPICS["diagnostics"])
+
+
+def _slices(vib, truth, spm: int):
+    """Split a chunk's records into messages of ``spm`` samples (views, same first_index)."""
+    from dataclasses import fields, replace
+
+    import numpy as np
+    from fractions import Fraction
+    n = len(vib)
+    step_ns = Fraction(10 ** 9) / Fraction(vib.sample_rate)
+    base = vib.stamp_ns - round(vib.first_index * step_ns)  # the stream's t0 (as the simulator's)
+    out = []
+    for a in range(0, n, spm):
+        b = min(a + spm, n)
+        sl = slice(a, b)
+        stamp = base + round((vib.first_index + a) * step_ns)
+        v = replace(vib, stamp_ns=stamp, first_index=vib.first_index + a,
+                    **{f.name: getattr(vib, f.name)[sl] for f in fields(vib)
+                       if isinstance(getattr(vib, f.name), np.ndarray) and len(getattr(vib, f.name)) == n})
+        t = None
+        if truth is not None:
+            t = replace(truth, stamp_ns=stamp, first_index=truth.first_index + a,
+                        **{f.name: getattr(truth, f.name)[sl] for f in fields(truth)
+                           if isinstance(getattr(truth, f.name), np.ndarray)
+                           and len(getattr(truth, f.name)) == n})
+        out.append((v, t, b - 1))
+    return out
+
+
+class SimulatorNode(Node):
+    """Roller twin simulator node (see module docstring). Drive it with :meth:`run`."""
+
+    def __init__(self, context=None, defaults: dict | None = None, name: str = "simulator",
+                 known: tuple = (), **kwargs):
+        super().__init__(name, context=context, **kwargs)
+        scen = declare_params(self, (SCENARIO_PARAM,), {"scenario": (defaults or {}).get("scenario", "")},
+                              read_only=True, check_unknown=False)["scenario"]
+        base = {k: v for k, v in (defaults or {}).items() if k != "scenario"}
+        if scen:
+            base.update(load_scenario(scen))
+        self.values = declare_params(self, SIMULATOR_PARAMS, base, read_only=True, known=known)
+        v = self.values
+        self.sim_time = v["clock"] == "sim_time"
+        self.start_time_ns = 0 if self.sim_time else time.time_ns()
+        self.sim = build_simulator(v, start_time_ns=self.start_time_ns)
+        self.fs = v["sample_rate"]
+        self.spm = v["samples_per_message"]
+        self.chunk = chunk_samples(v)
+        self.max_samples = int(round(v["duration"] * self.fs)) if v["duration"] > 0 else None
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rosgraph_msgs.msg import Clock
+        from roller_twin_msgs.msg import ExcitationCommand, RollerVibration, SoilStiffness, TwinTruth
+        self.vib_pub = self.create_publisher(RollerVibration, TOPICS["vibration"], sensor_qos(v["output_depth"]))
+        self.truth_pub = (self.create_publisher(TwinTruth, TOPICS["truth"], sensor_qos(v["output_depth"]))
+                          if v["publish_truth"] else None)
+        self.diag_pub = self.create_publisher(DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
+        self.clock_pub = self.create_publisher(Clock, TOPICS["clock"], event_qos(10)) if self.sim_time else None
+        self._clock_msg = Clock()
+        self.cmd_sub = self.create_subscription(ExcitationCommand, TOPICS["command"], self._on_command,
+                                                event_qos(100))
+        self.est_sub = (self.create_subscription(SoilStiffness, TOPICS["estimate"], self._on_estimate,
+                                                 event_qos(100))
+                        if self.sim_time and v["sim_time.max_lead"] > 0 else None)
+        self.diag_timer = None  # diagnostics are sent from run() on the wall clock
+        # state and statistics
+        self.work = 0                 # callbacks handled (for draining the executor)
+        self.commands = 0
+        self.commands_rejected = 0
+        self.last_command = None
+        self.messages = 0
+        self.samples = 0
+        self.lateness = Window()
+        self.overruns = 0
+        self.pacing_timeouts = 0
+        self.paced = True
+        self._est_end_ns: int | None = None  # last estimate stamp + its duration
+        self.finished = False
+        self.wall_start = None
+        self.wall_end = None
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_command(self, msg) -> None:
+        self.work += 1
+        cmd = command_from_msg(msg)
+        try:
+            self.sim.set_excitation(cmd.frequency, cmd.eccentric_moment)
+        except ValueError as exc:
+            self.commands_rejected += 1
+            self.get_logger().warning(f"command rejected: {exc}", throttle_duration_sec=5.0)
+            return
+        self.commands += 1
+        self.last_command = cmd
+
+    def _on_estimate(self, msg) -> None:
+        self.work += 1
+        duration = msg.duration if math.isfinite(msg.duration) and 0 < msg.duration < 10 else 0.0
+        end = stamp_ns(msg.header.stamp) + int(duration * 1e9)
+        if self._est_end_ns is None or end > self._est_end_ns:
+            self._est_end_ns = end
+        if not self.paced:
+            self.paced = True
+
+    # ------------------------------------------------------------------ stepping
+    def _compute_chunk(self):
+        n = self.chunk
+        if self.max_samples is not None:
+            n = min(n, self.max_samples - self.sim.sample_index)
+        vib, truth = self.sim.advance(n)
+        return _slices(vib, truth if self.truth_pub is not None else None, self.spm)
+
+    def _publish(self, vib, truth) -> None:
+        self.vib_pub.publish(vibration_to_msg(vib))
+        if truth is not None:
+            self.truth_pub.publish(truth_to_msg(truth))
+        self.messages += 1
+        self.samples += len(vib)
+
+    def _publish_clock(self) -> None:
+        ns = self.start_time_ns + int(round(self.sim.sample_index * 1e9 / self.fs))
+        self._clock_msg.clock = time_msg(ns)
+        self.clock_pub.publish(self._clock_msg)
+
+    @property
+    def done(self) -> bool:
+        return self.max_samples is not None and self.sim.sample_index >= self.max_samples
+
+    def diagnostics(self) -> tuple[int, str, dict]:
+        wall = (self.wall_end or time.monotonic()) - (self.wall_start or time.monotonic())
+        st = self.sim.state()
+        values = {"clock": self.values["clock"], "sim_time": self.sim.time, "samples": self.samples,
+                  "messages": self.messages, "wall_time": wall,
+                  "message_rate": self.messages / wall if wall > 0 else math.nan,
+                  "real_time_factor": self.sim.time / wall if wall > 0 else math.nan,
+                  "overruns": self.overruns, "commands": self.commands,
+                  "commands_rejected": self.commands_rejected,
+                  "frequency": st["frequency"], "eccentric_moment": st["eccentric_moment"],
+                  "travel_distance": st["travel_distance"], "in_contact": st["in_contact"],
+                  "pacing_timeouts": self.pacing_timeouts, "paced": self.paced}
+        values.update(self.lateness.summary("lateness", 1e3, "_ms"))
+        level, message = OK, "ok"
+        if self.overruns:
+            level, message = WARN, f"{self.overruns} chunks computed late"
+        if self.sim_time and not self.paced:
+            level, message = WARN, "no estimates: running free"
+        return level, message, values
+
+    def _send_diagnostics(self) -> None:
+        level, message, values = self.diagnostics()
+        stamp = time_msg(self.start_time_ns + int(self.sim.time * 1e9)) if self.sim_time \
+            else self.get_clock().now().to_msg()
+        self.diag_pub.publish(diagnostic_array(stamp, f"{self.get_name()}: physics", level, message, values))
+
+    def _drain(self, executor, progress, cap: int = 100000) -> None:
+        """spin_once(0) while callbacks keep doing work (``progress()`` changes)."""
+        for _ in range(cap):
+            before = progress()
+            executor.spin_once(timeout_sec=0.0)
+            if progress() == before:
+                return
+
+    def run(self, executor, progress=None) -> None:
+        """Simulate until ``duration`` or shutdown. ``executor`` must hold this node (and may hold
+        others: ``progress()`` should then count their callbacks, e.g. messages processed)."""
+        progress = progress or (lambda: self.work)
+        self.wall_start = time.monotonic()
+        try:
+            if self.sim_time:
+                self._run_sim_time(executor, progress)
+            else:
+                self._run_real_time(executor, progress)
+        finally:
+            self.wall_end = time.monotonic()
+            self.finished = True
+            if self.context.ok():
+                self._send_diagnostics()
+
+    def _run_real_time(self, executor, progress) -> None:
+        mono0 = self.wall_start
+        next_diag = mono0 + self.values["diagnostics_period"]
+        pending: deque = deque()
+        period = 1.0 / self.fs
+        while self.context.ok() and not self.done:
+            if not pending:
+                self._drain(executor, progress)  # commands, once per chunk
+                first_due = mono0 + self.sim.sample_index * period
+                pending.extend(self._compute_chunk())
+                if time.monotonic() > first_due + self.chunk * period:
+                    self.overruns += 1
+            while pending and self.context.ok():
+                vib, truth, last = pending[0]
+                due = mono0 + (vib.first_index + len(vib) - 1) * period
+                wait = due - time.monotonic()
+                if wait > 0.002:
+                    executor.spin_once(timeout_sec=wait - 0.001)
+                    continue
+                if wait > 0:
+                    time.sleep(wait)
+                self._publish(vib, truth)
+                self.lateness.add(time.monotonic() - due)
+                pending.popleft()
+            now = time.monotonic()
+            if now >= next_diag:
+                self._send_diagnostics()
+                next_diag = now + self.values["diagnostics_period"]
+
+    def _run_sim_time(self, executor, progress) -> None:
+        v = self.values
+        max_lead = int(v["sim_time.max_lead"] * 1e9)
+        startup = int(v["sim_time.startup_lead"] * 1e9)
+        timeout = v["sim_time.lead_timeout"]
+        rtf = v["sim_time.real_time_factor"]
+        next_diag = time.monotonic() + v["diagnostics_period"]
+        self._publish_clock()
+        while self.context.ok() and not self.done:
+            if max_lead > 0 and self.paced:
+                waited = time.monotonic()
+                while self.context.ok():
+                    sim_ns = self.start_time_ns + int(round(self.sim.sample_index * 1e9 / self.fs))
+                    limit = (self.start_time_ns + startup) if self._est_end_ns is None \
+                        else self._est_end_ns + max_lead
+                    if sim_ns <= limit:
+                        break
+                    if time.monotonic() - waited > timeout:
+                        self.pacing_timeouts += 1
+                        self.paced = False
+                        self.get_logger().warning(
+                            f"no estimate for {timeout:g} s (wall): running free until estimates resume",
+                            throttle_duration_sec=10.0)
+                        break
+                    executor.spin_once(timeout_sec=0.005)
+            if rtf > 0:
+                ahead = self.sim.time / rtf - (time.monotonic() - self.wall_start)
+                if ahead > 0:
+                    executor.spin_once(timeout_sec=ahead)
+            for vib, truth, _ in self._compute_chunk():
+                self._publish(vib, truth)
+            self._publish_clock()
+            self._drain(executor, progress)
+            now = time.monotonic()
+            if now >= next_diag:
+                self._send_diagnostics()
+                next_diag = now + v["diagnostics_period"]
+
+
+def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
+    """A BagRecorder (roller_twin.nodes.recorder) on ``node`` writing ``out_dir``."""
+    try:
+        from .recorder import BagRecorder
+    except ImportError as exc:
+        raise OSError(f"--record needs roller_twin.nodes.recorder ({exc})") from None
+    return BagRecorder(node, out_dir, list(topics))
+
+
+def build_parser(prog: str = "simulator") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description="roller_twin simulator node (parameters via "
+                                "--ros-args -p NAME:=VALUE / --params-file FILE; -p scenario:=FILE)")
+    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR")
+    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
+    return p
+
+
+def main(argv=None) -> int:
+    def body(args, context):
+        node = SimulatorNode(context=context)
+        executor = make_executor(args.executor, context)
+        executor.add_node(node)
+        recorder = attach_recorder(node, args.record) if args.record else None
+        try:
+            node.run(executor)
+        finally:
+            if recorder is not None:
+                recorder.close()
+            node.destroy_node()
+        return 0
+
+    return run_main("simulator", argv, build_parser(), body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

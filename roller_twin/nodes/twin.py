@@ -1,0 +1,94 @@
+"""``twin``: simulator, estimator and controller in one process on one executor.
+
+The quickest way to run the closed loop. Parameters: as for the three nodes (node names
+``simulator``, ``estimator``, ``controller``; a parameter file may hold one section per node;
+``-p`` applies to all three, so every name must belong to at least one of them). With
+``clock:=sim_time`` the estimator and controller get ``use_sim_time`` automatically.
+``--record DIR`` records the run. The process ends when the simulator's ``duration`` is over
+(0: runs until Ctrl-C).
+
+Executor: one SingleThreadedExecutor by default (timers stay regular on simulated time);
+``--executor events`` is available. The simulator's loop drives it: it drains every pending
+callback (estimator on each vibration message, controller on each estimate) once per chunk.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rclpy.parameter import Parameter
+
+from .common import EXECUTORS, make_executor, run_main
+from .controller import CONTROLLER_NODE_PARAMS, ControllerNode
+from .estimator import ESTIMATOR_NODE_PARAMS, EstimatorNode
+from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
+from .simulator import SimulatorNode, attach_recorder
+
+__all__ = ["Twin", "main", "ALL_NAMES"]
+
+ALL_NAMES = tuple(sorted({p.name for p in SIMULATOR_PARAMS + ESTIMATOR_NODE_PARAMS + CONTROLLER_NODE_PARAMS}
+                         | {SCENARIO_PARAM.name}))
+
+
+class Twin:
+    """The three nodes on one executor in ``context``; ``run()`` until the simulation ends.
+
+    ``simulator``, ``estimator``, ``controller``: per-node default overrides (dicts)."""
+
+    def __init__(self, context=None, simulator: dict | None = None, estimator: dict | None = None,
+                 controller: dict | None = None, executor: str = "single", with_controller: bool = True):
+        self.context = context
+        self.simulator = SimulatorNode(context=context, defaults=simulator, known=ALL_NAMES)
+        overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, True)] if self.simulator.sim_time else None
+        self.estimator = EstimatorNode(context=context, defaults=estimator, known=ALL_NAMES,
+                                       parameter_overrides=overrides)
+        self.controller = (ControllerNode(context=context, defaults=controller, known=ALL_NAMES,
+                                          parameter_overrides=overrides) if with_controller else None)
+        self.executor = make_executor(executor, context)
+        for node in self.nodes:
+            self.executor.add_node(node)
+
+    @property
+    def nodes(self):
+        return [n for n in (self.simulator, self.estimator, self.controller) if n is not None]
+
+    def progress(self) -> int:
+        """Callbacks done so far by the three nodes (the simulator drains until it stops)."""
+        n = self.simulator.work + self.estimator.index.messages
+        if self.controller is not None:
+            n += self.controller.published
+        return n
+
+    def run(self) -> None:
+        self.simulator.run(self.executor, self.progress)
+
+    def destroy(self) -> None:
+        for node in self.nodes:
+            node.destroy_node()
+
+
+def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description="roller_twin closed loop in one process: simulator, "
+                                "estimator, controller (parameters via --ros-args -p / --params-file)")
+    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR")
+    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
+    return p
+
+
+def main(argv=None) -> int:
+    def body(args, context):
+        twin = Twin(context=context, executor=args.executor)
+        recorder = attach_recorder(twin.simulator, args.record) if args.record else None
+        try:
+            twin.run()
+        finally:
+            if recorder is not None:
+                recorder.close()
+            twin.destroy()
+        return 0
+
+    return run_main("twin", argv, build_parser(), body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
