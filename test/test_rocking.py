@@ -106,3 +106,15 @@ def test_parameters_and_errors():
         frequency_response(RockingModel(), [0.0, 10.0], 1.0)
     with pytest.raises(ValueError, match="initial_displacement"):
         simulate(RockingModel(), 30.0, 1.0, 0.1, initial_displacement=[1.0, 2.0])
+
+
+def test_roll_damping_factor_sharpens_the_rocking_peak_at_the_same_mode():
+    base, light = RockingModel(), RockingModel(roll_damping_factor=0.2)
+    np.testing.assert_allclose(natural_frequencies(base)[0], natural_frequencies(light)[0])
+    rb, rl = rocking_resonance(base), rocking_resonance(light)
+    assert rl["phase"] == pytest.approx(rl["natural"], abs=0.3)
+    # lighter damping: the roll amplitude peaks closer to the natural frequency, and higher
+    assert abs(rl["roll_peak"] - rl["natural"]) < abs(rb["roll_peak"] - rb["natural"])
+    f = np.arange(20.0, 45.0, 0.1)
+    assert np.max(np.abs(frequency_response(light, f, 1.0).q[:, 1])) > \
+        1.5 * np.max(np.abs(frequency_response(base, f, 1.0).q[:, 1]))

@@ -13,6 +13,8 @@ cs = 180 kN*s/m, and a rocking resonance near 29 Hz):
   length Lc (default: the drum length L), centred at ``soil_offset``: vertical ks, roll stiffness
   ks * (Lc^2/12 + y0^2), coupling ks * y0 (zero for a centred soil). ``"ends"`` puts ks/2 at each
   end instead (roll stiffness ks * Lc^2 / 4: the mode moves far higher).
+  ``roll_damping_factor`` (default 1) scales the roll dashpot cs * Lc^2/12: rocking footings
+  radiate less than the Winkler analogue implies (e.g. Gazetas 1991), a factor < 1 models that.
 - The apparent soil mass ms = ms_ratio * md moves with the drum; with ``soil_roll_inertia`` (default)
   it is spread like the soil and adds ms * (Lc^2/12 + y0^2) to the drum roll inertia.
 - Mounts: the drum-frame mounts (total kdf, loss factor eta) are split in two halves at y = +-a,
@@ -21,6 +23,11 @@ cs = 180 kN*s/m, and a rocking resonance near 29 Hz):
 - Excitation: the eccentric force Fe = m0e0 Omega^2 sin(theta) acts at y = ``eccentric_offset``
   (an asymmetry along the axle; without any asymmetry a symmetric roller does not rock). It gives
   a roll moment Fe * eccentric_offset. A soil offset y0 is a second, independent asymmetry.
+
+What the defaults give (DD138, L = 2.13 m): undamped modes 4.2 (frame bounce), 11.6 (frame roll),
+22.2 (vertical) and 33.4 Hz (drum rocking; phase resonance 33.4 Hz) — the paper's 29 Hz within
++15 %. Without the soil roll inertia the rocking mode is at 40.7 Hz, with the soil at the drum ends
+at 54 Hz; a contact length of 1.8 m gives 30.8 Hz.
 
 Frequency domain: a force amplitude F e^{i Omega t} (Fe = Im(...)) gives q = Im(Q e^{i Omega t});
 :func:`frequency_response` returns the complex amplitudes Q. Time domain: :func:`simulate`
@@ -63,6 +70,9 @@ ROCKING_PARAMS = (
           min=-2.5, max=2.5),
     Param("sensor_arm", 0.0, "position of the end sensors (+-) along the axle (0: L/2)", "m",
           min=0.0, max=5.0),
+    Param("roll_damping_factor", 1.0, "soil roll damping relative to the distributed dashpots "
+          "(1: cs spread like ks; < 1: the weaker radiation damping of rocking footings)", "",
+          min=0.0, max=10.0),
 )
 
 
@@ -81,6 +91,7 @@ class RockingModel:
     mount_arm: float = 0.0
     eccentric_offset: float = 0.1
     sensor_arm: float = 0.0
+    roll_damping_factor: float = 1.0
 
     def __post_init__(self):
         validate(ROCKING_PARAMS, {p.name: getattr(self, p.name) for p in ROCKING_PARAMS},
@@ -130,13 +141,14 @@ class RockingModel:
             M[1, 1] += ms * (self.lc ** 2 / 12.0 + y0 ** 2)
         return M
 
-    def soil_matrix(self, k: float) -> np.ndarray:
-        """Soil support of total value k (stiffness or damping) as a 4x4 matrix."""
+    def soil_matrix(self, k: float, roll_factor: float = 1.0) -> np.ndarray:
+        """Soil support of total value k (stiffness or damping) as a 4x4 matrix; ``roll_factor``
+        scales the roll term about the soil centre (the parallel-axis part k y0^2 is kept)."""
         y0 = self.soil_offset
         S = np.zeros((4, 4))
         S[0, 0] = k
         S[0, 1] = S[1, 0] = k * y0
-        S[1, 1] = k * (self._spread() + y0 ** 2)
+        S[1, 1] = k * (roll_factor * self._spread() + y0 ** 2)
         return S
 
     def mount_matrix(self, k: float) -> np.ndarray:
@@ -151,7 +163,8 @@ class RockingModel:
     def damping_matrix(self, omega: float) -> np.ndarray:
         """Viscous damping at excitation circular frequency omega (rad/s): soil cs plus the
         mounts' equivalent cdf = kdf eta / omega."""
-        return self.soil_matrix(self.cs) + self.mount_matrix(self.machine.mount_damping(omega))
+        return self.soil_matrix(self.cs, self.roll_damping_factor) + \
+            self.mount_matrix(self.machine.mount_damping(omega))
 
     def force_vector(self) -> np.ndarray:
         """Generalised load of a unit downward eccentric force (per N)."""
@@ -333,7 +346,7 @@ def simulate(model: RockingModel, frequency: float, eccentric_moment: float, dur
     # contact force on the drum: soil spring + dashpot acting on the merged drum, minus the
     # apparent soil mass's own inertia and weight (vertical row of Eq. 3)
     ms, g = model.soil_mass, model.machine.gravity
-    S_k, S_c = model.soil_matrix(model.ks), model.soil_matrix(model.cs)
+    S_k, S_c = model.soil_matrix(model.ks), model.soil_matrix(model.cs, model.roll_damping_factor)
     fc = (S_k[0] @ q.T + S_c[0] @ qd.T) + ms * (qdd[:, 0] + model.soil_offset * qdd[:, 1]
                                                * model.soil_roll_inertia - g)
     return RockingSimulation(t, q, qd, qdd, fc, model)
