@@ -381,7 +381,7 @@ def fig12(out: Path, quick: bool, progress) -> str:
         a = axes[row, 0]
         a.plot(ex.t * 30.0, ex.acc, lw=0.8, label="drum acceleration")
         a.plot(ex.t * 30.0, ex.acc_ss, lw=0.8, ls="--", label="new steady state")
-        a.plot(ex.t * 30.0, ex.deviation, lw=1.2, label="transient part")
+        a.plot(ex.t * 30.0, np.where(ex.after, ex.deviation, np.nan), lw=1.2, label="transient part")
         a.set_xlabel("cycles after the step")
         a.set_ylabel("m/s² (down)")
         a.set_title(f"m0e0 {me:g}: step −50 % at θ = 0 (cf. Fig. 11)", fontsize=9)
