@@ -35,7 +35,8 @@ import numpy as np
 from ..params import Param, validate
 from ..streams import VibrationBlock
 
-__all__ = ["ADAPTER_PARAMS", "AdapterConfig", "ImuJointAdapter", "decode_imu_accels", "wrap_angle"]
+__all__ = ["ADAPTER_PARAMS", "AdapterConfig", "ImuJointAdapter", "decode_imu_accels", "wrap_angle",
+           "split_blocks"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -175,6 +176,44 @@ def _monotonic(t, v):
     return t[keep], v[keep]
 
 
+def split_blocks(ts, drum, frame, theta, freq, fs: float, eccentric_moment: float, next_index: int,
+                 prev_t: int | None = None, max_len: int = 0, frame_id: str = "drum"
+                 ) -> tuple[list[VibrationBlock], int]:
+    """Cut sample arrays (stamps ``ts`` in ns) into VibrationBlocks.
+
+    A stamp off the nominal ``1/fs`` step from the previous sample by more than a quarter
+    period starts a new block with its own stamp; a step of more than 1.5 periods also
+    advances ``first_index`` over the missing samples. ``prev_t``: stamp of the sample before
+    ``ts[0]`` (None at stream start). ``max_len`` > 0 caps the samples per block.
+    Returns (blocks, the next first_index).
+    """
+    period = 1e9 / fs
+    ts = np.asarray(ts, dtype=np.int64)
+    if ts.size == 0:
+        return [], next_index
+    steps = np.diff(np.concatenate([[prev_t], ts])) if prev_t is not None else \
+        np.concatenate([[period], np.diff(ts)])
+    irregular = np.abs(steps - period) > 0.25 * period
+    cuts = set(np.flatnonzero(irregular).tolist()) | {0}
+    if max_len > 0:
+        regular_starts = sorted(cuts) + [ts.size]
+        for a, b in zip(regular_starts[:-1], regular_starts[1:]):
+            cuts.update(range(a, b, max_len))
+    starts = sorted(cuts)
+    out = []
+    for a, b in zip(starts, starts[1:] + [ts.size]):
+        if irregular[a] and (a > 0 or prev_t is not None) and steps[a] > 1.5 * period:
+            next_index += int(round(steps[a] / period)) - 1
+        out.append(VibrationBlock(
+            stamp_ns=int(ts[a]), first_index=int(next_index), sample_rate=float(fs),
+            eccentric_moment=float(eccentric_moment), drum_acceleration=np.array(drum[a:b], dtype=float),
+            frame_acceleration=np.array(frame[a:b], dtype=float) if frame is not None else np.zeros(0),
+            eccentric_angle=np.array(theta[a:b], dtype=float),
+            excitation_frequency=np.array(freq[a:b], dtype=float), frame_id=frame_id))
+        next_index += b - a
+    return out, next_index
+
+
 class ImuJointAdapter:
     """Streaming Imu + JointState -> VibrationBlock converter (see module docstring).
 
@@ -294,31 +333,10 @@ class ImuJointAdapter:
         return blocks
 
     def _blocks(self, ts, drum, frame, theta, freq, period) -> list[VibrationBlock]:
-        """Split the emitted samples into blocks at irregular stamps; advance first_index
-        over gaps."""
-        prev = self._last_t
-        steps = np.diff(np.concatenate([[prev], ts])) if prev is not None else \
-            np.concatenate([[period], np.diff(ts)])
-        irregular = np.abs(steps - period) > 0.25 * period
-        starts = np.flatnonzero(irregular).tolist()
-        if not starts or starts[0] != 0:
-            starts = [0] + starts
-        bounds = list(zip(starts, starts[1:] + [len(ts)]))
-        out = []
-        for a, b in bounds:
-            if a > 0 or prev is not None:
-                step = steps[a]
-                missing = int(round(step / period)) - 1 if step > 1.5 * period else 0
-                self._next_index += missing
-            out.append(VibrationBlock(
-                stamp_ns=int(ts[a]), first_index=self._next_index, sample_rate=self._fs,
-                eccentric_moment=self.config.eccentric_moment,
-                drum_acceleration=drum[a:b].copy(),
-                frame_acceleration=frame[a:b].copy() if frame is not None else np.zeros(0),
-                eccentric_angle=theta[a:b].copy(), excitation_frequency=freq[a:b].copy(),
-                frame_id="drum"))
-            self._next_index += b - a
-        return out
+        blocks, self._next_index = split_blocks(ts, drum, frame, theta, freq, self._fs,
+                                                self.config.eccentric_moment, self._next_index,
+                                                self._last_t)
+        return blocks
 
     def flush(self) -> list[VibrationBlock]:
         """End of stream: emit everything left."""

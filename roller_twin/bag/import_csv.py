@@ -1,0 +1,365 @@
+"""DAQ CSV export -> RollerVibration bag (no rclpy).
+
+Columns (named on the command line, units too): time; drum acceleration; frame acceleration
+(optional); the eccentric angle *or* a once-per-revolution pulse; optionally the excitation
+frequency. Conversions to the message convention (SI, positive up, gravity excluded, theta in
+[0, 2 pi) with the eccentric lowest at pi/2):
+
+- time: ``time_unit`` s/ms/us/ns; ``start_time`` (s since the epoch) is added, so relative
+  DAQ times become absolute stamps.
+- accelerations: ``acc_unit`` m/s^2, g (9.80665 m/s^2) or mm/s^2; ``drum_sign``/``frame_sign``
+  +1 if the sensor axis points up; with ``gravity='included'`` (DC-coupled/MEMS sensors at
+  rest read 1 g) g is subtracted after the sign (REP 145 convention), ``'excluded'`` (AC-coupled
+  piezo sensors) leaves the values as they are.
+- angle: ``angle_unit`` rad/deg; theta = wrap(angle_sign * angle + angle_offset).
+- pulse: a rising edge through ``pulse_threshold`` (default: half-way between the column's
+  first-chunk min and max) marks theta = ``pulse_angle`` (default pi/2: pulse when the
+  eccentric is lowest); theta rises linearly by 2 pi between consecutive pulses. Samples
+  before the first and after the last pulse have no angle and are dropped (reported).
+- frequency: ``frequency_col`` in Hz or rpm, else from the angle: 1 / pulse period, or the
+  angle's advance over one revolution around each sample.
+
+The file is streamed in chunks (memory stays flat). Rows whose values do not parse become NaN
+(the estimator flags them); time steps off the sample grid start new blocks and missing
+samples advance ``first_index`` (see :func:`roller_twin.bag.adapters.split_blocks`).
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from ..params import Param, validate
+from .adapters import TWO_PI, split_blocks, wrap_angle
+from .writer import BagWriter
+
+__all__ = ["CSV_IMPORT_PARAMS", "CsvImportConfig", "import_csv", "ImportReport"]
+
+G0 = 9.80665
+_TIME = {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}
+_ACC = {"m/s2": 1.0, "g": G0, "mm/s2": 1e-3}
+_ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
+_FREQ = {"Hz": 1.0, "rpm": 1.0 / 60.0}
+
+CSV_IMPORT_PARAMS = (
+    Param("time_col", "time", "time column"),
+    Param("time_unit", "s", "unit of the time column", choices=tuple(_TIME)),
+    Param("start_time", 0.0, "added to the times (s since the epoch) ", "s", min=0.0),
+    Param("drum_col", "drum", "drum acceleration column"),
+    Param("frame_col", "", "frame acceleration column ('' = none)"),
+    Param("acc_unit", "m/s2", "unit of the acceleration columns", choices=tuple(_ACC)),
+    Param("gravity", "excluded", "does a sensor at rest read 1 g ('included') or 0 ('excluded')?",
+          choices=("included", "excluded")),
+    Param("drum_sign", 1, "+1 if the drum sensor axis points up, -1 if down", choices=(-1, 1)),
+    Param("frame_sign", 1, "+1 if the frame sensor axis points up, -1 if down", choices=(-1, 1)),
+    Param("angle_col", "", "eccentric angle column ('' = use pulse_col)"),
+    Param("angle_unit", "rad", "unit of the angle column", choices=tuple(_ANGLE)),
+    Param("angle_sign", 1, "+1 if the angle increases with the eccentric rotation", choices=(-1, 1)),
+    Param("angle_offset", 0.0, "theta = angle_sign * angle + angle_offset", "rad",
+          min=-2 * math.pi, max=2 * math.pi),
+    Param("pulse_col", "", "once-per-revolution pulse column ('' = use angle_col)"),
+    Param("pulse_threshold", 0.0, "pulse level (0 = half-way between the first chunk's min and max)"),
+    Param("pulse_angle", math.pi / 2, "theta at the pulse's rising edge", "rad", min=0.0,
+          max=2 * math.pi),
+    Param("frequency_col", "", "excitation frequency column ('' = from the angle)"),
+    Param("frequency_unit", "Hz", "unit of the frequency column", choices=tuple(_FREQ)),
+    Param("eccentric_moment", 0.98, "eccentric moment m0e0 in force", "kg*m", min=0.0,
+          min_exclusive=True, max=20.0),
+    Param("sample_rate", 0.0, "sample rate (0 = from the time column)", "Hz", min=0.0, max=1e6),
+    Param("samples_per_message", 200, "samples per RollerVibration message", "", min=1, max=100000),
+    Param("topic", "/roller/vibration", "topic of the messages"),
+    Param("frame_id", "drum", "header.frame_id of the messages"),
+    Param("delimiter", "", "column delimiter ('' = detect)"),
+)
+
+
+@dataclass(frozen=True)
+class CsvImportConfig:
+    time_col: str = "time"
+    time_unit: str = "s"
+    start_time: float = 0.0
+    drum_col: str = "drum"
+    frame_col: str = ""
+    acc_unit: str = "m/s2"
+    gravity: str = "excluded"
+    drum_sign: int = 1
+    frame_sign: int = 1
+    angle_col: str = ""
+    angle_unit: str = "rad"
+    angle_sign: int = 1
+    angle_offset: float = 0.0
+    pulse_col: str = ""
+    pulse_threshold: float = 0.0
+    pulse_angle: float = math.pi / 2
+    frequency_col: str = ""
+    frequency_unit: str = "Hz"
+    eccentric_moment: float = 0.98
+    sample_rate: float = 0.0
+    samples_per_message: int = 200
+    topic: str = "/roller/vibration"
+    frame_id: str = "drum"
+    delimiter: str = ""
+
+    def __post_init__(self):
+        validate(CSV_IMPORT_PARAMS, {f.name: getattr(self, f.name) for f in fields(self)},
+                 source="CSV import")
+        if bool(self.angle_col) == bool(self.pulse_col):
+            raise ValueError("give exactly one of the eccentric angle column and the pulse column")
+
+    @classmethod
+    def from_params(cls, values: dict) -> "CsvImportConfig":
+        return cls(**validate(CSV_IMPORT_PARAMS, values, source="CSV import"))
+
+
+@dataclass
+class ImportReport:
+    rows: int = 0
+    samples: int = 0
+    messages: int = 0
+    dropped: int = 0
+    bad_values: int = 0
+    sample_rate: float = 0.0
+    revolutions: int = 0
+    notes: list[str] = None
+
+    def summary(self) -> str:
+        return (f"{self.rows} rows -> {self.samples} samples at {self.sample_rate:g} Hz in {self.messages} "
+                f"messages" + (f"; {self.dropped} rows without an angle dropped" if self.dropped else "")
+                + (f"; {self.bad_values} values unreadable (NaN)" if self.bad_values else ""))
+
+
+def _rows(path: Path, cfg: CsvImportConfig, chunk: int):
+    """Yield dicts column -> float array, ``chunk`` rows at a time."""
+    try:
+        f = open(path, newline="")
+    except OSError as exc:
+        raise OSError(f"cannot read {path}: {exc.strerror}") from None
+    with f:
+        head = f.read(4096)
+        f.seek(0)
+        delim = cfg.delimiter
+        if not delim:
+            try:
+                delim = csv.Sniffer().sniff(head, delimiters=",;\t ").delimiter
+            except csv.Error:
+                delim = ","
+        reader = csv.reader(f, delimiter=delim)
+        header = None
+        for row in reader:
+            if row and not row[0].lstrip().startswith("#"):
+                header = [h.strip() for h in row]
+                break
+        if header is None:
+            raise ValueError(f"{path}: empty CSV (no header row)")
+        wanted = [c for c in (cfg.time_col, cfg.drum_col, cfg.frame_col, cfg.angle_col, cfg.pulse_col,
+                              cfg.frequency_col) if c]
+        missing = [c for c in wanted if c not in header]
+        if missing:
+            raise ValueError(f"{path}: no column {', '.join(map(repr, missing))} (columns: "
+                             f"{', '.join(header)})")
+        idx = {c: header.index(c) for c in wanted}
+        buf = {c: [] for c in wanted}
+        bad = 0
+        for row in reader:
+            if not row or row[0].lstrip().startswith("#"):
+                continue
+            for c, i in idx.items():
+                try:
+                    buf[c].append(float(row[i]))
+                except (ValueError, IndexError):
+                    buf[c].append(math.nan)
+                    bad += 1
+            if len(buf[cfg.time_col]) >= chunk:
+                yield {c: np.asarray(v) for c, v in buf.items()}, bad
+                buf = {c: [] for c in wanted}
+                bad = 0
+        if buf[cfg.time_col]:
+            yield {c: np.asarray(v) for c, v in buf.items()}, bad
+
+
+def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = False,
+               chunk_rows: int = 50_000) -> ImportReport:
+    """Convert a DAQ CSV into a rosbag2 MCAP bag of RollerVibration messages."""
+    cfg = config
+    csv_path = Path(csv_path)
+    rep = ImportReport(notes=[])
+    kt, ka = _TIME[cfg.time_unit], _ACC[cfg.acc_unit]
+    g = G0 if cfg.gravity == "included" else 0.0
+    fs = cfg.sample_rate or None
+    t_start = int(round(cfg.start_time * 1e6)) * 1000   # ns, integer (us resolution)
+    pend: dict[str, np.ndarray] | None = None     # samples waiting for lookahead
+    state = dict(next_index=0, prev_t=None, unwrap=None, last_pulse=None, row0=0)
+    writer: BagWriter | None = None
+
+    def emit(t, drum, frame, theta, freq):
+        nonlocal writer
+        if writer is None:
+            writer = BagWriter(out_path, overwrite=overwrite,
+                               custom_data={"imported_from": csv_path.name})
+        blocks, state["next_index"] = split_blocks(t, drum, frame, theta, freq, fs, cfg.eccentric_moment,
+                                                   state["next_index"], state["prev_t"],
+                                                   cfg.samples_per_message, cfg.frame_id)
+        for b in blocks:
+            writer.write_record(cfg.topic, b)
+        rep.messages += len(blocks)
+        rep.samples += len(t)
+        state["prev_t"] = int(t[-1])
+
+    try:
+        for cols, bad in _rows(csv_path, cfg, chunk_rows):
+            rep.rows += len(cols[cfg.time_col])
+            rep.bad_values += bad
+            t = np.round(cols[cfg.time_col] * kt)   # ns relative to start_time (exact in float64)
+            finite_t = np.isfinite(t)
+            if not finite_t.all():
+                rep.dropped += int((~finite_t).sum())
+                cols = {c: v[finite_t] for c, v in cols.items()}
+                t = t[finite_t]
+            t = t.astype(np.int64) + t_start
+            new = dict(t=t, drum=cfg.drum_sign * cols[cfg.drum_col] * ka - g)
+            new["frame"] = cfg.frame_sign * cols[cfg.frame_col] * ka - g if cfg.frame_col else None
+            if cfg.angle_col:
+                new["angle"] = cols[cfg.angle_col] * _ANGLE[cfg.angle_unit]
+            else:
+                new["pulse"] = cols[cfg.pulse_col]
+            if cfg.frequency_col:
+                new["freq"] = cols[cfg.frequency_col] * _FREQ[cfg.frequency_unit]
+            pend = new if pend is None else {k: (None if v is None else np.concatenate([pend[k], v]))
+                                              for k, v in new.items()}
+            if fs is None:
+                d = np.diff(pend["t"])
+                d = d[d > 0]
+                if d.size < 8:
+                    continue
+                fs = 1e9 / float(np.median(d))
+                rep.sample_rate = fs
+            pend = _process(pend, cfg, fs, state, emit, rep, final=False)
+        if pend is not None and fs is None:
+            raise ValueError(f"{csv_path}: too few rows to determine the sample rate; give --sample-rate")
+        if pend is not None:
+            _process(pend, cfg, fs, state, emit, rep, final=True)
+        if writer is None:
+            raise ValueError(f"{csv_path}: no usable samples"
+                             + (" (no once-per-revolution pulse found)" if cfg.pulse_col else ""))
+    finally:
+        if writer is not None:
+            writer.close()
+    rep.sample_rate = fs or 0.0
+    return rep
+
+
+def _cut(p: dict, a: int, b: int | None = None) -> dict:
+    return {k: (None if v is None else v[a:b]) for k, v in p.items()}
+
+
+def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport, final: bool):
+    """Emit the samples of ``p`` whose angle and frequency are determined; return the rest."""
+    n = p["t"].size
+    if n == 0:
+        return p
+    frame = p["frame"]
+    if cfg.angle_col:
+        ang = cfg.angle_sign * p["angle"] + cfg.angle_offset
+        prev = state["unwrap"]                 # (unwrapped, raw) of the last emitted sample
+        if prev is None:
+            inc = np.diff(ang)
+            un = ang[0] + np.concatenate([[0.0], np.cumsum(inc - TWO_PI * np.round(inc / TWO_PI))])
+        else:
+            inc = np.diff(np.concatenate([[prev[1]], ang]))
+            un = prev[0] + np.cumsum(inc - TWO_PI * np.round(inc / TWO_PI))
+        h = max(1, _samples_per_rev(un, fs) // 2)   # half a revolution each side for the frequency
+        use = n if final else n - min(n, 2 * h)
+        if use <= 0:
+            return p
+        if cfg.frequency_col:
+            freq = p["freq"][:use]
+        else:
+            hist = state.get("hist")
+            ext = un if hist is None else np.concatenate([hist, un])
+            off = 0 if hist is None else hist.size
+            i = np.arange(use) + off
+            lo, hi = np.maximum(i - h, 0), np.minimum(i + h, ext.size - 1)
+            freq = np.abs(ext[hi] - ext[lo]) / (TWO_PI * (hi - lo) / fs)
+            state["hist"] = ext[max(0, off + use - h):off + use]
+        theta = wrap_angle(un[:use])
+        theta[~np.isfinite(un[:use])] = np.nan
+        emit(p["t"][:use], p["drum"][:use], None if frame is None else frame[:use], theta, freq)
+        state["unwrap"] = (float(un[use - 1]), float(ang[use - 1]))
+        return _cut(p, use)
+
+    # pulse input: theta is known between two rising edges (crossing times interpolated)
+    x = p["pulse"]
+    if "thr" not in state:
+        lo, hi = np.nanmin(x), np.nanmax(x)
+        if cfg.pulse_threshold:
+            state["thr"] = cfg.pulse_threshold
+        elif hi > lo:
+            state["thr"] = 0.5 * (lo + hi)
+        else:
+            return _drop_stale(p, fs, rep, final)
+    thr = state["thr"]
+    above = x > thr
+    edges = np.flatnonzero(above[1:] & ~above[:-1]) + 1
+    t = p["t"]
+
+    def crossing(e: int) -> float:
+        x0, x1 = x[e - 1], x[e]
+        frac = (thr - x0) / (x1 - x0) if x1 != x0 and np.isfinite(x0) and np.isfinite(x1) else 1.0
+        return float(t[e - 1]) + float(frac) * float(t[e] - t[e - 1])
+
+    if state.get("edge_t") is None:          # waiting for the first pulse
+        if edges.size == 0:
+            return _drop_stale(p, fs, rep, final)
+        e0 = int(edges[0])
+        rep.dropped += e0
+        state["edge_t"] = crossing(e0)
+        p, x, t, above = _cut(p, e0), x[e0:], t[e0:], above[e0:]
+        edges = edges[1:] - e0
+    if edges.size == 0:
+        if final:
+            rep.dropped += t.size
+            return _cut(p, t.size)
+        if t.size > 2 * fs:                    # no pulse for 2 s: excitation off; restart
+            state["edge_t"] = None
+            return _drop_stale(p, fs, rep, final)
+        return p
+    marks = [state["edge_t"]] + [crossing(int(e)) for e in edges]
+    bounds = [0] + [int(e) for e in edges]
+    last = bounds[-1]
+    theta = np.empty(last)
+    freq = np.empty(last)
+    for k in range(len(bounds) - 1):
+        a, b = bounds[k], bounds[k + 1]
+        period = marks[k + 1] - marks[k]
+        theta[a:b] = cfg.pulse_angle + TWO_PI * (t[a:b] - marks[k]) / period
+        freq[a:b] = 1e9 / period
+        rep.revolutions += 1
+    emit(t[:last], p["drum"][:last], None if frame is None else frame[:last], wrap_angle(theta), freq)
+    state["edge_t"] = marks[-1]
+    rest = _cut(p, last)
+    if final:
+        rep.dropped += rest["t"].size
+        return _cut(rest, rest["t"].size)
+    return rest
+
+
+def _drop_stale(p: dict, fs: float, rep: ImportReport, final: bool) -> dict:
+    """Rows with no pulse yet: keep at most 2 s of them (dropping older ones), none at the end."""
+    n = p["t"].size
+    keep = 0 if final else min(n, int(2 * fs))
+    rep.dropped += n - keep
+    return _cut(p, n - keep)
+
+
+def _samples_per_rev(un: np.ndarray, fs: float) -> int:
+    """Samples per eccentric revolution from the unwrapped angle (bounded to 5..200 Hz)."""
+    fin = np.isfinite(un)
+    if fin.sum() < 2:
+        return int(fs / 5)
+    u = un[fin]
+    rate = abs(u[-1] - u[0]) / max(fin.sum() - 1, 1) * fs / TWO_PI   # Hz
+    rate = min(max(rate, 5.0), 200.0)
+    return max(2, int(round(fs / rate)))
