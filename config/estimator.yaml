@@ -20,6 +20,7 @@ estimator:
       min_fraction: 0.25       # minimum contact part of a cycle for the loop regression
     steady:
       frequency_tolerance: 0.02
+    subharmonic_rmv: 0.15      # integrate with the Omega/2 family above this RMV (period 2)
     jump:
       rmv_threshold: 0.15
       invalidate: true

@@ -25,7 +25,7 @@ from .contact_force import (contact_force, detect_impact, eccentric_force, frame
                             impact_shape)
 from .harmonic import corrected_harmonic, phase_lag
 from .icmv import icmv
-from .modulus import loading_branch_stiffness, lundberg_modulus
+from .modulus import lundberg_modulus_from_tangent
 from .preprocess import fit_harmonics
 from .regression import loop_regression
 
@@ -91,7 +91,16 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # over two revolutions is ill-conditioned and multiplies displacement noise by ~4); a
     # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic
     order = min(cfg.trend_order, 1) if turns < 1.9 else cfg.trend_order
-    fit = fit_harmonics(th, signals, omega, k_max, False, order)
+    # ICMVs: separate fit with the Omega/2 family and only an offset (>= 2 revolutions)
+    spec = fit_harmonics(th, drum_up[:, None], omega, min(k_max, 3), half, 0)
+    cmv, rmv, ccv = icmv(lambda order_: float(spec.amplitude(order_)[0]))
+    subharmonic = half and rmv > cfg.subharmonic_rmv
+    if subharmonic:
+        # period-2 motion (jump mode or a decaying transient): integrate with the Omega/2
+        # family too, offset-only trend (the only well-conditioned choice, noise gain ~4)
+        fit = fit_harmonics(th, signals, omega, k_max, True, 0)
+    else:
+        fit = fit_harmonics(th, signals, omega, k_max, False, order)
     vel, disp = fit.integrals()
     trend = fit.trend()
     harm = fit.harmonic()
@@ -135,6 +144,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         fc = fc - f_off
         fc_smooth = fc_smooth - f_off
         ad1_down = ad1_down + dv * (2.0 / T) * np.exp(-1j * th_imp)
+    # any loss of contact in the whole window (jump mode: a whole cycle may be airborne or not)
+    window_loss = bool(np.any(fc_smooth <= 0.0) or np.any(fc <= 3.0 * sigma_fc))
     # interval only from here on
     zd, vd, ad_down, fc, fc_smooth = zd[sl], vd[sl], ad_down[sl], fc[sl], fc_smooth[sl]
 
@@ -152,15 +163,12 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     fe1 = -1j * m_mean * omega**2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
     zd1 = -ad1_down / omega**2
     lag = phase_lag(fe1, zd1)
-    # ICMVs: separate fit with the Omega/2 family and only an offset (>= 2 revolutions)
-    spec = fit_harmonics(th, drum_up[:, None], omega, min(k_max, 3), half, 0)
-    cmv, rmv, ccv = icmv(lambda order: float(spec.amplitude(order)[0]))
     out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=float(loss_fraction),
                contact_force_max=float(np.max(fc)), contact_force_min=float(np.min(fc)),
                cmv=cmv, rmv=rmv, ccv=ccv)
     if loss_fraction > 0.0:
         status |= STATUS["CONTACT_LOSS"]
-    if half and rmv > cfg.jump_rmv_threshold:
+    if half and rmv > cfg.jump_rmv_threshold and (loss_fraction > 0.0 or window_loss):
         status |= STATUS["JUMP_MODE"]
 
     # --- method 1: loop regression over the contact part ------------------------------------
@@ -178,10 +186,12 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     if reg.ms_identified:
         status |= STATUS["SOIL_MASS_IDENTIFIED"]
 
-    # Evib-like modulus: loading-branch stiffness through Lundberg with the peak contact force
-    k_load = loading_branch_stiffness(fc, zd, vd, contact)
-    out["e_modulus"] = lundberg_modulus(k_load, float(np.max(fc)), machine.drum_length,
-                                        machine.drum_radius, cfg.modulus_poisson_ratio)
+    # Evib-like modulus: the Lundberg cylinder whose tangent stiffness at the static soil load
+    # (md + mf + ms) g equals the regression ks (a dynamic, tangent stiffness about that load)
+    if math.isfinite(reg.ks) and reg.ks > 0:
+        f_static = (machine.drum_mass + machine.frame_mass + ms_used) * machine.gravity
+        out["e_modulus"] = lundberg_modulus_from_tangent(
+            reg.ks, f_static, machine.drum_length, machine.drum_radius, cfg.modulus_poisson_ratio)
 
     # --- publish ---------------------------------------------------------------------------
     reasons = []

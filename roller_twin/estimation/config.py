@@ -43,8 +43,11 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "loop regression", "", min=0.05, max=1.0),
     Param("steady.frequency_tolerance", 0.02, "relative frequency spread above which the "
           "interval is NOT_STEADY (invalid)", "", min=0.0, max=1.0, min_exclusive=True),
-    Param("jump.rmv_threshold", 0.15, "RMV = A(Omega/2)/A(Omega) above which JUMP_MODE is set",
+    Param("jump.rmv_threshold", 0.15, "RMV = A(Omega/2)/A(Omega) above which JUMP_MODE is set "
+          "(with loss of contact in the interval; without it is a transient)",
           "", min=0.0, max=10.0, min_exclusive=True),
+    Param("subharmonic_rmv", 0.15, "RMV above which the integration fit includes the Omega/2 "
+          "family (period-2 motion: jump mode or a decaying transient)", "", min=0.0),
     Param("jump.invalidate", True, "estimates in jump mode are flagged invalid"),
     Param("min_frequency", 5.0, "lowest excitation frequency analysed; also bounds the cycle "
           "length (no wrap of the eccentric angle within 1/min_frequency -> LOW_AMPLITUDE)",
@@ -83,6 +86,7 @@ class EstimatorConfig:
     contact_min_fraction: float = 0.25
     steady_frequency_tolerance: float = 0.02
     jump_rmv_threshold: float = 0.15
+    subharmonic_rmv: float = 0.15
     jump_invalidate: bool = True
     min_frequency: float = 5.0
     min_amplitude: float = 2.0e-5

@@ -1,0 +1,164 @@
+"""Estimator accuracy on data from the project's physics core (RollerSimulator, 3DOF with loss of
+contact) through the project's accelerometer model (2 % noise of the drum acceleration RMS,
+0.5 m/s^2 offset, bias drift). Truth: the simulator's soil parameters."""
+from __future__ import annotations
+
+import dataclasses
+import pickle
+
+import numpy as np
+import pytest
+
+from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator
+from roller_twin.model.machine import DD138
+from roller_twin.model.profile import StepProfile
+from roller_twin.model.sensors import SensorModel
+from roller_twin.model.simulator import RollerSimulator
+from roller_twin.model.soil import SoilParams
+from roller_twin.streams import STATUS, VibrationBlock
+
+FS = 2000.0
+CS = 210e3
+
+
+def record(soil, f, m0e0, duration, profile=None, speed=0.0, noise=0.02, offset=0.5,
+           drift=0.01, seed=0, frame=True):
+    """Simulate, then measure through SensorModel with noise relative to the drum RMS."""
+    sim = RollerSimulator(DD138, soil, frequency=f, eccentric_moment=m0e0, travel_speed=speed,
+                          profile=profile, sample_rate=FS)
+    vib, truth = sim.advance(int(round(duration * FS)))
+    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
+    sensors = SensorModel(sample_rate=FS, noise_rms=noise * rms, offset=offset, drift=drift,
+                          seed=seed)
+    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
+                                                                    vib.frame_acceleration)
+    vib.contact_force = np.zeros(0)   # real rollers do not measure it
+    if not frame:
+        vib.frame_acceleration = np.zeros(0)
+    return vib, truth
+
+
+def estimates(vib, **params):
+    est = SoilStiffnessEstimator(EstimatorConfig.from_params(params))
+    return [r for r in est.process(vib) if r.sample_count > 0]
+
+
+@pytest.mark.parametrize("ks,f", [(20e6, 20.0), (60e6, 30.0), (100e6, 40.0), (40e6, 25.0),
+                                  (100e6, 20.0)])
+def test_steady_contact_within_3_percent(ks, f):
+    vib, truth = record(SoilParams(ks=ks, cs=CS), f, 0.98, 12 / f, seed=int(ks / 1e6 + f))
+    assert truth.in_contact.all()
+    res = estimates(vib)
+    assert len(res) >= 6 and all(r.valid for r in res), [r.reason for r in res]
+    ks_err = np.array([r.ks / ks - 1 for r in res])
+    cs_err = np.array([r.cs / CS - 1 for r in res])
+    assert np.abs(ks_err).max() < 0.03, ks_err
+    assert np.abs(cs_err).max() < 0.10, cs_err
+    assert all(r.method == "regression" and r.contact_loss_fraction == 0.0 for r in res)
+    # one sigma is honest: errors are well inside 3 sigma
+    assert all(abs(r.ks - ks) < 3 * r.ks_uncertainty for r in res)
+
+
+@pytest.mark.parametrize("ks,f", [(58e6, 27.0), (100e6, 30.0), (100e6, 25.0)])
+def test_partial_loss_of_contact_within_5_percent(ks, f):
+    vib, truth = record(SoilParams(ks=ks, cs=CS), f, 2.32, 0.4, seed=int(ks / 1e6 + f))
+    true_loss = 1.0 - truth.in_contact.mean()
+    assert 0.2 < true_loss < 0.7
+    res = estimates(vib)
+    assert len(res) >= 6 and all(r.valid for r in res), [r.reason for r in res]
+    ks_err = np.array([r.ks / ks - 1 for r in res])
+    assert np.abs(ks_err).max() < 0.05, ks_err
+    assert all(r.status & STATUS["CONTACT_LOSS"] for r in res)
+    loss = np.array([r.contact_loss_fraction for r in res])
+    assert np.all(np.abs(loss - true_loss) < 0.08), (loss, true_loss)
+    # the harmonic method assumes permanent contact: it is not the published one here
+    assert all(r.method == "regression" for r in res)
+
+
+@pytest.mark.parametrize("ks0,ks1,m0e0,f", [(40e6, 60e6, 0.98, 25.0), (40e6, 20e6, 0.98, 25.0),
+                                            (60e6, 30e6, 2.32, 30.0), (60e6, 90e6, 2.32, 30.0)])
+def test_step_of_50_percent_tracked_within_10_cycles(ks0, ks1, m0e0, f):
+    x_step = 0.1   # m, at 1 m/s: the step reaches the drum at t = 0.1 s
+    prof = StepProfile([x_step], [ks0, ks1], [CS, CS])
+    vib, truth = record(SoilParams(ks=ks0, cs=CS), f, m0e0, 0.1 + 25 / f, profile=prof,
+                        speed=1.0, seed=7)
+    res = estimates(vib)
+    i_step = int(x_step * FS)
+    before = [r for r in res if r.first_sample_index + r.sample_count <= i_step]
+    after = [r for r in res if r.first_sample_index >= i_step]
+    assert all(abs(r.ks / ks0 - 1) < 0.05 for r in before[1:])
+    settled = after[9:]          # from the 10th cycle after the step on
+    assert len(settled) >= 10
+    err = np.array([r.ks / ks1 - 1 for r in settled])
+    assert all(r.valid for r in settled) and np.abs(err).max() < 0.05, err
+
+
+def test_jump_mode_is_flagged_invalid():
+    vib, truth = record(SoilParams(ks=200e6, cs=CS), 35.0, 4.0, 0.35, seed=3)
+    res = estimates(vib)
+    assert len(res) >= 6
+    assert all(r.status & STATUS["JUMP_MODE"] and not r.valid for r in res)
+    assert all("jump mode" in r.reason and r.rmv > 0.3 for r in res)
+
+
+@pytest.mark.parametrize("law,kw", [("power", dict(k2=1.06)), ("lundberg", dict(E=100e6)),
+                                    ("lundberg", dict(E=50e6))])
+def test_nonlinear_soil_gives_tangent_stiffness_and_lundberg_modulus(law, kw):
+    """For a nonlinear spring the published ks is the dynamic (tangent) stiffness about the
+    static load, above the simulator's secant truth W/z0; for a Lundberg soil the modulus
+    inverse recovers the soil's E."""
+    from roller_twin.model.integrate import ModelSetup
+    soil = SoilParams(ks=58e6, cs=CS, law=law, **kw)
+    vib, truth = record(soil, 30.0, 0.98, 0.35, seed=5)
+    res = estimates(vib)
+    assert len(res) >= 6 and all(r.valid for r in res)
+    setup = ModelSetup(DD138, soil, "3dof")
+    tangent = float(soil.tangent_stiffness(setup.static_state()[0], DD138, soil.ks))
+    secant = float(truth.ks[0])
+    assert tangent > 1.02 * secant
+    ks = np.array([r.ks for r in res])
+    assert np.abs(ks / tangent - 1).max() < 0.03
+    if law == "lundberg":
+        e = np.array([r.e_modulus for r in res])
+        assert np.abs(e / kw["E"] - 1).max() < 0.05, e
+
+
+def test_missing_frame_channel_in_loss_of_contact():
+    vib, _ = record(SoilParams(ks=58e6, cs=CS), 27.0, 2.32, 0.3, frame=False, seed=11)
+    res = estimates(vib)
+    assert len(res) >= 5
+    assert all(r.valid and r.status & STATUS["NO_FRAME"] for r in res)
+    assert all(abs(r.ks / 58e6 - 1) < 0.05 for r in res)
+
+
+def test_block_split_identity_on_loss_of_contact_data():
+    vib, _ = record(SoilParams(ks=58e6, cs=CS), 27.0, 2.32, 0.25, seed=2)
+
+    def run(size):
+        est = SoilStiffnessEstimator()
+        out = []
+        for a in range(0, len(vib), size):
+            b = min(a + size, len(vib))
+            out += est.process(VibrationBlock(
+                stamp_ns=vib.stamp_ns + round(a * 1e9 / FS), first_index=a, sample_rate=FS,
+                eccentric_moment=vib.eccentric_moment,
+                drum_acceleration=vib.drum_acceleration[a:b],
+                frame_acceleration=vib.frame_acceleration[a:b],
+                eccentric_angle=vib.eccentric_angle[a:b],
+                excitation_frequency=vib.excitation_frequency[a:b]))
+        out += est.flush()
+        return pickle.dumps([dataclasses.astuple(r) for r in out])
+
+    assert run(1) == run(1000) == run(33)
+
+
+def test_loss_of_contact_at_40_hz_error_statistics():
+    """80 MN/m at 40 Hz, high m0e0: fewer samples per contact phase, so the per-cycle noise is
+    larger (measured over 6 seeds: rms 2.2 %, worst 5.8 % of 54 cycles). Check rms and bias."""
+    err = []
+    for seed in range(3):
+        vib, truth = record(SoilParams(ks=80e6, cs=CS), 40.0, 2.32, 12 / 40.0, seed=100 + seed)
+        err += [r.ks / 80e6 - 1 for r in estimates(vib) if r.valid]
+    err = np.array(err)
+    assert err.size >= 24
+    assert abs(err.mean()) < 0.015 and np.sqrt(np.mean(err**2)) < 0.03, err
