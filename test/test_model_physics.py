@@ -156,3 +156,20 @@ def test_fig3_soil_mass_lowers_resonance_and_peak():
         peaks.append((freqs[j], amp[j]))
     f_res, a_res = np.array(peaks).T
     assert np.all(np.diff(f_res) < 0) and np.all(np.diff(a_res) < 0)
+
+
+def test_period_doubling_jump_mode_is_found_and_verified():
+    # very high eccentric moment: the drum bounces on alternate cycles (subharmonic Ω/2)
+    f, me = 30.0, 6.0
+    o = periodic_orbit(frequency=f, eccentric_moment=me)
+    assert o.periods == 2 and o.steady and o.floquet_max < 1
+    T = 1 / f
+    tr = simulate(frequency=f, eccentric_moment=me, initial=o.y_start, theta0=o.theta_start,
+                  t_end=20 * T, t_eval=np.arange(21) * T)
+    y = np.column_stack([tr.zd, tr.vd, tr.zf, tr.vf])
+    scale = np.array([1e-3, 0.2, 1e-3, 0.2])
+    every_two = np.max(np.abs(y[2:] - y[:-2]) / scale)
+    every_one = np.max(np.abs(y[1:] - y[:-1]) / scale)
+    assert every_two < 1e-6 and every_one > 1e-2
+    lifts = tr.events_t[tr.events_kind == 1]
+    assert len(lifts) == 20 and np.std(np.diff(lifts)) > 0.01 * T   # alternate flights differ

@@ -137,7 +137,7 @@ class RollerSimulator:
             y, mode, th = r.y_end, r.mode_end, theta_end
         else:
             t_more = ((0.0 - orbit.theta_start) % TWO_PI) / om
-            y, mode, th = orbit.y_start, 1, orbit.theta_start
+            y, mode, th = orbit.y_start, orbit.mode_start, orbit.theta_start
         if t_more > 0:
             r = run_segments(self._setup, y, mode, np.array([0.0, t_more]), om, th, self._me, ks,
                              cs, np.zeros(0), rtol=self.rtol, gap_state=self._gap)

@@ -29,8 +29,8 @@ __all__ = ["PeriodicOrbit", "SteadyResponse", "linear_contact_response", "period
 
 @dataclass
 class PeriodicOrbit:
-    """A periodic solution: state ``y_start`` (contact, [zd, vd, zf, vf, zs, vs], z down) at
-    eccentric angle ``theta_start``; period = ``periods`` · 2π/Ω."""
+    """A periodic solution: state ``y_start`` ([zd, vd, zf, vf, zs, vs], z down; in contact
+    unless ``mode_start`` is 0) at eccentric angle ``theta_start``; period = ``periods`` · 2π/Ω."""
 
     frequency: float
     eccentric_moment: float
@@ -42,8 +42,9 @@ class PeriodicOrbit:
     method: str            # "shooting" or "long_run"
     residual: float        # scaled period-map residual
     floquet_max: float     # largest |multiplier| (NaN for long_run)
-    steady: bool           # successive periods agree
+    steady: bool           # successive periods agree (and the orbit is stable)
     iterations: int
+    mode_start: int = 1    # 1: in contact at theta_start (y_start has zs = zd), 0: separated
 
     @property
     def omega(self) -> float:
@@ -93,47 +94,58 @@ def linear_contact_response(setup: ModelSetup, frequency: float, m0e0: float, ks
     return Z[0], Z[1]
 
 
-def _scales(setup, omega):
+def _scales(setup, omega, n=4):
     z = setup.z0
-    return np.array([z, z * omega, z, z * omega])
+    return np.array([z, z * omega] * (n // 2))
 
 
-def _map(setup, u, theta, omega, me, ks, cs, periods, rtol):
-    y0 = np.array([u[0], u[1], u[2], u[3], u[0], u[1]])
+def _full(u, mode):
+    """Unknown vector -> 6-state: contact orbits use u = [zd, vd, zf, vf] (zs = zd, vs = vd)."""
+    if mode == 1:
+        return np.array([u[0], u[1], u[2], u[3], u[0], u[1]])
+    return np.asarray(u, float).copy()
+
+
+def _map(setup, u, mode, theta, omega, me, ks, cs, periods, rtol):
     T = periods * TWO_PI / omega
-    r = run_segments(setup, y0, 1, np.array([0.0, T]), omega, theta, me, ks, cs, np.zeros(0),
-                     rtol=rtol, event_capacity=64 * periods)
-    return r.y_end, r.mode_end
+    r = run_segments(setup, _full(u, mode), mode, np.array([0.0, T]), omega, theta, me, ks, cs,
+                     np.zeros(0), rtol=rtol, event_capacity=64 * periods)
+    return r.y_end[:len(u)], r.mode_end
 
 
-def _shoot(setup, u0, theta, omega, me, ks, cs, periods, rtol, tol, max_iter):
-    sc = _scales(setup, omega)
-    u = u0.copy()
+def _shoot(setup, u0, mode, theta, omega, me, ks, cs, periods, rtol, tol, max_iter):
+    """Damped Newton on Φ(u) − u (finite-difference Jacobian). Returns (u, res, J, it, ok)."""
+    n = len(u0)
+    sc = _scales(setup, omega, n)
+    u = np.asarray(u0, float).copy()
     J = None
     res = math.inf
     for it in range(1, max_iter + 1):
-        y1, _ = _map(setup, u, theta, omega, me, ks, cs, periods, rtol)
-        r = (y1[:4] - u) / sc
+        y1, m1 = _map(setup, u, mode, theta, omega, me, ks, cs, periods, rtol)
+        r = (y1 - u) / sc
         res = float(np.max(np.abs(r)))
-        if res < tol and J is not None:
-            return u, res, J, it, True
-        J = np.empty((4, 4))
-        for j in range(4):
-            du = np.zeros(4)
+        J = np.empty((n, n))
+        for j in range(n):
+            du = np.zeros(n)
             du[j] = 1e-6 * sc[j]
-            yj, _ = _map(setup, u + du, theta, omega, me, ks, cs, periods, rtol)
-            J[:, j] = ((yj[:4] - y1[:4]) / sc) / 1e-6
+            yj, _ = _map(setup, u + du, mode, theta, omega, me, ks, cs, periods, rtol)
+            J[:, j] = ((yj - y1) / sc) / 1e-6
         if res < tol:
-            return u, res, J, it, True
+            return u, res, J, it, m1 == mode
         try:
-            step = np.linalg.solve(J - np.eye(4), -r)
+            step = np.linalg.solve(J - np.eye(n), -r)
         except np.linalg.LinAlgError:
+            return u, res, J, it, False
+        if not np.all(np.isfinite(step)):
             return u, res, J, it, False
         lam = 1.0
         for _ in range(8):
             un = u + lam * step * sc
-            yn, _ = _map(setup, un, theta, omega, me, ks, cs, periods, rtol)
-            rn = float(np.max(np.abs((yn[:4] - un) / sc)))
+            try:
+                yn, _ = _map(setup, un, mode, theta, omega, me, ks, cs, periods, rtol)
+            except RuntimeError:
+                yn = np.full(n, np.inf)
+            rn = float(np.max(np.abs((yn - un) / sc)))
             if rn < res or lam < 0.02:
                 break
             lam *= 0.5
@@ -141,15 +153,16 @@ def _shoot(setup, u0, theta, omega, me, ks, cs, periods, rtol, tol, max_iter):
     return u, res, J, max_iter, False
 
 
-def _verify(setup, u, theta, omega, me, ks, cs, periods, rtol, n_check=3, agree=1e-6):
-    """Integrate n_check more orbits; successive boundary states must agree (scaled)."""
-    sc = _scales(setup, omega)
+def _verify(setup, u, mode, theta, omega, me, ks, cs, periods, rtol, n_check=3, agree=1e-6):
+    """Integrate n_check more orbits; successive boundary states (and modes) must agree."""
+    n = len(u)
+    sc = _scales(setup, omega, n)
     T = periods * TWO_PI / omega
-    y0 = np.array([u[0], u[1], u[2], u[3], u[0], u[1]])
-    r = run_segments(setup, y0, 1, np.array([0.0, n_check * T]), omega, theta, me, ks, cs,
-                     np.arange(n_check + 1) * T, rtol=rtol, event_capacity=64 * n_check * periods)
-    d = np.max(np.abs(np.diff(r.y[:, :4], axis=0)) / sc)
-    return bool(d < agree and np.all(r.mode == 1)), float(d)
+    r = run_segments(setup, _full(u, mode), mode, np.array([0.0, n_check * T]), omega, theta, me,
+                     ks, cs, np.arange(n_check + 1) * T, rtol=rtol,
+                     event_capacity=64 * n_check * periods)
+    d = np.max(np.abs(np.diff(r.y[:, :n], axis=0)) / sc)
+    return bool(d < agree and np.all(r.mode == mode)), float(d)
 
 
 def periodic_orbit(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
@@ -160,6 +173,13 @@ def periodic_orbit(machine: MachineParams = DD138, soil: SoilParams | None = Non
     default to soil.ks/cs). See the module docstring for the method and its verification."""
     setup = ModelSetup(machine, soil, model)
     return _orbit(setup, frequency, eccentric_moment, ks, cs, rtol, tol, max_iter, long_run_max)
+
+
+def _accept(setup, frequency, me, ks, cs, u, mode, theta, omega, periods, rtol, res, J, it, method):
+    fl = float(np.max(np.abs(np.linalg.eigvals(J)))) if J is not None else math.nan
+    steady, _ = _verify(setup, u, mode, theta, omega, me, ks, cs, periods, rtol)
+    return PeriodicOrbit(frequency, me, ks, cs, theta, _full(u, mode), periods, method, res, fl,
+                         bool(steady and fl < 1.0), it, mode)
 
 
 def _orbit(setup, frequency, me, ks, cs, rtol, tol, max_iter, long_run_max):
@@ -179,54 +199,69 @@ def _orbit(setup, frequency, me, ks, cs, rtol, tol, max_iter, long_run_max):
     e = np.exp(1j * theta)
     u0 = np.array([st[0] + (Zd * e).imag, (1j * omega * Zd * e).imag,
                    st[2] + (Zf * e).imag, (1j * omega * Zf * e).imag])
-    last = None
+    candidates = []
     for periods in (1, 2):
-        u, res, J, it, ok = _shoot(setup, u0, theta, omega, me, ks, cs, periods, rtol, tol, max_iter)
+        u, res, J, it, ok = _shoot(setup, u0, 1, theta, omega, me, ks, cs, periods, rtol, tol, max_iter)
         if ok:
-            fl = float(np.max(np.abs(np.linalg.eigvals(J)))) if J is not None else math.nan
-            steady, _ = _verify(setup, u, theta, omega, me, ks, cs, periods, rtol)
-            orbit = PeriodicOrbit(frequency, me, ks, cs, theta,
-                                  np.array([u[0], u[1], u[2], u[3], u[0], u[1]]), periods,
-                                  "shooting", res, fl, steady and fl < 1.0, it)
+            orbit = _accept(setup, frequency, me, ks, cs, u, 1, theta, omega, periods, rtol, res, J,
+                            it, "shooting")
             if orbit.steady:
                 return orbit
-            last = orbit
+            candidates.append(orbit)
         if setup.model == "2dof":
             break
-    return _long_run(setup, u0, theta, omega, frequency, me, ks, cs, rtol, long_run_max) or last
+    lr = _long_run(setup, u0, theta, omega, frequency, me, ks, cs, rtol, long_run_max)
+    if lr is not None:
+        if lr.steady:
+            # polish the long-run state by shooting with the period found
+            n = 4 if lr.mode_start == 1 else 6
+            u, res, J, it, ok = _shoot(setup, lr.y_start[:n], lr.mode_start, theta, omega, me, ks,
+                                       cs, lr.periods, rtol, tol, max_iter)
+            if ok:
+                orbit = _accept(setup, frequency, me, ks, cs, u, lr.mode_start, theta, omega,
+                                lr.periods, rtol, res, J, it + lr.iterations, "long_run+shooting")
+                if orbit.steady:
+                    return orbit
+        return lr
+    return candidates[0] if candidates else None
 
 
-def _long_run(setup, u0, theta, omega, frequency, me, ks, cs, rtol, t_max, agree=1e-6):
-    """Fallback: integrate from the linear guess until successive 1- or 2-period states agree."""
+def _long_run(setup, u0, theta, omega, frequency, me, ks, cs, rtol, t_max, agree=1e-5):
+    """Fallback: integrate from the linear guess until the states at θ agree after 1–4 periods
+    (three times in a row). Without agreement by t_max: the final state, steady=False, with the
+    period count that matched best."""
     T = TWO_PI / omega
-    sc = _scales(setup, omega)
-    y = np.array([u0[0], u0[1], u0[2], u0[3], u0[0], u0[1]])
+    sc = _scales(setup, omega, 6)
+    y = _full(u0, 1)
     mode = 1
     gap = np.zeros(1)
     chunk = 64
-    prev = []
+    hist_y, hist_m = [], []
     t_done = 0.0
+    best = (math.inf, 1)
     while t_done < t_max:
         r = run_segments(setup, y, mode, np.array([0.0, chunk * T]), omega, theta, me, ks, cs,
                          np.arange(1, chunk + 1) * T, rtol=rtol, event_capacity=64 * chunk,
                          gap_state=gap)
         y, mode = r.y_end, r.mode_end
         t_done += chunk * T
-        states = list(zip(r.y[:, :4], r.mode))
-        prev.extend(states)
-        for periods in (1, 2):
-            if len(prev) > 2 * periods:
-                a, ma = prev[-1]
-                b, mb = prev[-1 - periods]
-                c, mc = prev[-1 - 2 * periods]
-                if ma == mb == mc == 1 and np.max(np.abs(a - b) / sc) < agree and \
-                        np.max(np.abs(b - c) / sc) < agree:
-                    return PeriodicOrbit(frequency, me, ks, cs, theta,
-                                         np.array([a[0], a[1], a[2], a[3], a[0], a[1]]), periods,
-                                         "long_run", float(np.max(np.abs(a - b) / sc)), math.nan,
-                                         True, int(t_done / T))
-        prev = prev[-4:]
-    return None
+        hist_y.extend(r.y)
+        hist_m.extend(r.mode)
+        hist_y, hist_m = hist_y[-16:], hist_m[-16:]
+        for periods in (1, 2, 3, 4):
+            if len(hist_y) < 3 * periods + 1:
+                continue
+            idx = [-1, -1 - periods, -1 - 2 * periods, -1 - 3 * periods]
+            ms_ = {int(hist_m[i]) for i in idx}
+            d = max(float(np.max(np.abs(hist_y[i] - hist_y[j]) / sc)) for i, j in zip(idx, idx[1:]))
+            if len(ms_) == 1 and d < best[0]:
+                best = (d, periods)
+            if len(ms_) == 1 and d < agree:
+                m0 = int(hist_m[-1])
+                return PeriodicOrbit(frequency, me, ks, cs, theta, hist_y[-1].copy(), periods,
+                                     "long_run", d, math.nan, True, int(round(t_done / T)), m0)
+    return PeriodicOrbit(frequency, me, ks, cs, theta, y.copy(), best[1], "long_run", best[0],
+                         math.nan, False, int(round(t_done / T)), int(mode))
 
 
 def _peak(v, mode, j):
@@ -252,7 +287,7 @@ def cycle_metrics(setup: ModelSetup, orbit: PeriodicOrbit, n_points: int = 2048,
     N = n_points * orbit.periods
     T = orbit.period
     t = np.arange(N) * (T / N)
-    r = run_segments(setup, orbit.y_start, 1, np.array([0.0, T]), om, orbit.theta_start,
+    r = run_segments(setup, orbit.y_start, orbit.mode_start, np.array([0.0, T]), om, orbit.theta_start,
                      orbit.eccentric_moment, orbit.ks, orbit.cs, t, rtol=rtol,
                      event_capacity=64 * orbit.periods)
     ad = r.acc[:, 0]
@@ -267,7 +302,7 @@ def cycle_metrics(setup: ModelSetup, orbit: PeriodicOrbit, n_points: int = 2048,
     phase = math.degrees((theta_bot - math.pi / 2) % TWO_PI)
     if setup.model == "3dof":
         sep = 0.0
-        t_lift = None
+        t_lift = 0.0 if orbit.mode_start == 0 else None
         for te, k in zip(r.event_t, r.event_kind):
             if k == 1 and t_lift is None:
                 t_lift = te
