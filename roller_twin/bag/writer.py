@@ -235,6 +235,11 @@ class BagWriter:
         self._pending = 0
         self._last_flush = time.monotonic()
 
+    def maybe_flush(self) -> None:
+        """Flush if data has waited ``flush_period`` (call from a timer when input may stop)."""
+        if not self._closed and self._pending and time.monotonic() - self._last_flush >= self.flush_period:
+            self.flush()
+
     # ------------------------------------------------------------------ closing
     def metadata_text(self) -> str:
         files = [{"path": self.file_name,
