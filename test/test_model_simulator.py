@@ -121,3 +121,13 @@ def test_bad_commands():
         sim.advance(-1)
     v, t = sim.advance(0)
     assert len(v) == 0 and len(t) == 0
+
+
+def test_rk4_scheme_is_selectable_and_close_in_contact():
+    kw = dict(soil=SoilParams(ks=72e6, cs=230e3), frequency=21.0, eccentric_moment=0.98)
+    exact = RollerSimulator(**kw).advance(400)[0].drum_acceleration
+    rk4 = RollerSimulator(scheme="rk4", **kw).advance(400)[0].drum_acceleration
+    # contact kept: RK4 at 0.5 ms is accurate (error ~ (Ω dt)^4)
+    np.testing.assert_allclose(rk4, exact, atol=1e-4 * np.max(np.abs(exact)))
+    with pytest.raises(ParamError, match="scheme"):
+        RollerSimulator(scheme="euler", settle=False)

@@ -19,8 +19,8 @@ from . import kernel as K
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 
-__all__ = ["MODELS", "ModelSetup", "SegmentResult", "Trajectory", "run_segments", "simulate",
-           "simulate_rk4", "static_equilibrium", "wrap_angle"]
+__all__ = ["MODELS", "ModelSetup", "SegmentResult", "Trajectory", "run_segments", "run_rk4",
+           "simulate", "simulate_rk4", "static_equilibrium", "wrap_angle"]
 
 MODELS = {"3dof": 0, "2dof": 1}
 TWO_PI = 2.0 * math.pi
@@ -257,12 +257,32 @@ def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, 
                       res.n_steps, res.n_rejected, res.y_end, res.mode_end == 1)
 
 
+def run_rk4(setup: ModelSetup, y0, mode0: int, dt: float, omega, theta, m0e0, ks, cs) -> SegmentResult:
+    """The paper's fixed-step RK4: one step of ``dt`` per input interval (arrays of equal length,
+    θ at each step start). Outputs at the step starts; switching tested there only."""
+    om, th, me, kk, cc = [np.ascontiguousarray(np.asarray(a, float)) for a in
+                          np.broadcast_arrays(omega, theta, m0e0, ks, cs)]
+    om, th, me, kk, cc = [np.atleast_1d(a) for a in (om, th, me, kk, cc)]
+    n = len(om)
+    la, lc = setup.soil_coefficients(kk)
+    y = np.array(y0, float).copy()
+    yout, aout = np.empty((n, 6)), np.empty((n, 3))
+    fout, mout = np.empty(n), np.empty(n, dtype=np.int64)
+    mode = K.rk4_steps(y, int(mode0), float(dt), om, th, me, kk, cc, la, lc, setup.p, yout, aout,
+                       fout, mout)
+    if not np.all(np.isfinite(y)):
+        raise RuntimeError("RK4 integration became non-finite — step too large for this stiffness?")
+    return SegmentResult(yout, aout, fout, mout, y, int(mode), np.zeros(0), np.zeros(0, np.int64),
+                         n, 0, float(dt))
+
+
 def simulate_rk4(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
                  model: str = "3dof", t_end: float, frequency: float = 30.0,
                  eccentric_moment: float = 0.98, dt: float = 0.5e-3, initial="static",
                  theta0: float = 0.0) -> Trajectory:
     """The paper's reference scheme: fixed-step RK4 (default 0.5 ms), switching tested at step
-    ends only, re-contact merged by Eqs. 7–8. Constant inputs; outputs at every step."""
+    ends only, re-contact merged by Eqs. 7–8. Constant inputs; outputs at every step (n+1 rows,
+    the first the initial state)."""
     setup = ModelSetup(machine, soil, model)
     if not (dt > 0 and t_end > 0):
         raise ValueError("dt and t_end must be > 0")
@@ -272,18 +292,15 @@ def simulate_rk4(machine: MachineParams = DD138, soil: SoilParams | None = None,
     y = setup.static_state() if isinstance(initial, str) else np.asarray(initial, float).copy()
     mode = 1 if (model == "2dof" or y[4] >= y[0] - 1e-12) else 0
     om = TWO_PI * frequency
-    la, lc = setup.soil_coefficients(np.array([setup.soil.ks]))
-    yout = np.empty((n + 1, 6))
-    aout = np.empty((n + 1, 3))
-    fout = np.empty(n + 1)
-    mout = np.empty(n + 1, dtype=np.int64)
-    mode = K.rk4_fixed(y, mode, float(dt), n, om, float(theta0), float(eccentric_moment),
-                       setup.soil.ks, setup.soil.cs, float(la[0]), float(lc[0]), setup.p,
-                       yout, aout, fout, mout)
-    t = np.arange(n + 1) * dt
+    steps = np.arange(n + 1)
+    # one extra step so that the final state is also an output row
+    r = run_rk4(setup, y, mode, dt, np.full(n + 1, om), theta0 + om * dt * steps,
+                eccentric_moment, setup.soil.ks, setup.soil.cs)
+    yout, aout, fout, mout = r.y, r.acc, r.fc, r.mode
+    t = steps * dt
     ones = np.ones(n + 1)
     return Trajectory(t, yout[:, 0], yout[:, 1], yout[:, 2], yout[:, 3], yout[:, 4], yout[:, 5],
                       aout[:, 0], aout[:, 1], aout[:, 2], fout, mout == 1,
                       wrap_angle(theta0 + om * t), frequency * ones, eccentric_moment * ones,
                       setup.soil.ks * ones, setup.soil.cs * ones, 0.0 * t, np.zeros(0),
-                      np.zeros(0, dtype=np.int64), n, 0, y, mode == 1)
+                      np.zeros(0, dtype=np.int64), n, 0, yout[-1].copy(), bool(mout[-1] == 1))

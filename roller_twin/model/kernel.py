@@ -524,47 +524,51 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
 
 
 @njit
-def rk4_fixed(y, mode, dt, nsteps, omega, theta0, m0e0, ks, cs, la, lc, p, yout, aout, fcout,
-              modeout):
-    """The paper's scheme: classical RK4 with fixed step dt, switching tested only at step ends
-    (lift-off when Fc ≤ 0; re-contact when zd ≥ zs, merged by Eqs. 7–8). Constant inputs.
-    Outputs at every step (nsteps+1 rows, the first the initial state)."""
-    cdf = p[3] * p[4] / max(omega, p[10])
-    amp = m0e0 * omega * omega
+def rk4_steps(y, mode, dt, om, th, me, ks, cs, la, lc, p, yout, aout, fcout, modeout):
+    """The paper's scheme: classical RK4 with fixed step dt, one step per input interval
+    (inputs om, th = θ at the step start, me, ks, cs, la, lc per step). Switching is tested only
+    at step starts (lift-off when Fc ≤ 0; re-contact when zd ≥ zs, merged by Eqs. 7–8), so
+    switching instants are quantised to dt. Output row k = state at the start of step k
+    (len(om) rows); y is updated to the state after the last step. Returns the final mode."""
+    n = om.shape[0]
     k1 = np.empty(6)
     k2 = np.empty(6)
     k3 = np.empty(6)
     k4 = np.empty(6)
     yt = np.empty(6)
     work = np.empty(6)
-    t = 0.0
-    for step in range(nsteps + 1):
-        fe = amp * math.sin(theta0 + omega * t)
+    for step in range(n + 1):
+        i = min(step, n - 1)
+        omega = om[i]
+        cdf = p[3] * p[4] / max(omega, p[10])
+        amp = me[i] * omega * omega
+        th0 = th[i] if step < n else th[i] + omega * dt
+        fe = amp * math.sin(th0)
         if p[9] == 0.0:
             if mode == 1:
-                if deriv(1, y, fe, cdf, ks, cs, la, lc, p, work) <= 0.0:
+                if deriv(1, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work) <= 0.0:
                     mode = 0
                     y[4] = y[0]
                     y[5] = y[1]
             elif y[0] >= y[4]:
                 _merge(y, p)
                 mode = 1
-        _write_output(step, mode, y, fe, cdf, ks, cs, la, lc, p, work, yout, aout, fcout, modeout)
-        if step == nsteps:
+        if step == n:
             break
-        deriv(mode, y, fe, cdf, ks, cs, la, lc, p, k1)
+        _write_output(step, mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work, yout, aout,
+                      fcout, modeout)
+        deriv(mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k1)
         for k in range(6):
             yt[k] = y[k] + 0.5 * dt * k1[k]
-        fe = amp * math.sin(theta0 + omega * (t + 0.5 * dt))
-        deriv(mode, yt, fe, cdf, ks, cs, la, lc, p, k2)
+        fe = amp * math.sin(th0 + 0.5 * omega * dt)
+        deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k2)
         for k in range(6):
             yt[k] = y[k] + 0.5 * dt * k2[k]
-        deriv(mode, yt, fe, cdf, ks, cs, la, lc, p, k3)
+        deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k3)
         for k in range(6):
             yt[k] = y[k] + dt * k3[k]
-        fe = amp * math.sin(theta0 + omega * (t + dt))
-        deriv(mode, yt, fe, cdf, ks, cs, la, lc, p, k4)
+        fe = amp * math.sin(th0 + omega * dt)
+        deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k4)
         for k in range(6):
             y[k] += dt * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0
-        t = (step + 1) * dt
     return mode

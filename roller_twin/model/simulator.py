@@ -21,7 +21,7 @@ import numpy as np
 
 from ..params import ParamError
 from ..streams import TruthBlock, VibrationBlock
-from .integrate import TWO_PI, ModelSetup, run_segments, wrap_angle
+from .integrate import TWO_PI, ModelSetup, run_rk4, run_segments, wrap_angle
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 
@@ -54,14 +54,16 @@ class RollerSimulator:
     distorts the VibrationBlock accelerations (the TruthBlock stays exact). settle=True starts on
     the periodic steady state of the initial excitation (shooting, :mod:`.steady_state`) at
     eccentric angle 0, so the first samples are already steady; settle=False starts from static
-    equilibrium at rest. rtol: integrator tolerance.
+    equilibrium at rest. rtol: integrator tolerance. scheme: "events" (default, event-located
+    DOP853) or "rk4" (the paper's reference scheme: one fixed RK4 step per sample — 0.5 ms at
+    2 kHz — with switching tested at the samples only; biases loss-of-contact peaks by 1–2 %).
     """
 
     def __init__(self, machine: MachineParams = DD138, soil: SoilParams | None = None, *,
                  model: str = "3dof", sample_rate: float = 2000.0, frequency: float = 30.0,
                  eccentric_moment: float = 0.98, travel_speed: float = 0.0, profile=None,
                  sensors=None, actuator=None, start_time_ns: int = 0, settle: bool = True,
-                 rtol: float = 1e-10):
+                 rtol: float = 1e-10, scheme: str = "events"):
         self._setup = ModelSetup(machine, SoilParams() if soil is None else soil, model)
         self.sample_rate = _number("sample_rate", sample_rate, positive=True)
         f = _number("frequency", frequency, positive=True)
@@ -71,6 +73,9 @@ class RollerSimulator:
             raise ParamError([f"start_time_ns = {start_time_ns!r}: must be an integer (ns)"])
         self.start_time_ns = int(start_time_ns)
         self.rtol = _number("rtol", rtol, positive=True)
+        if scheme not in ("events", "rk4"):
+            raise ParamError([f"scheme = {scheme!r}: must be one of events, rk4"])
+        self.scheme = scheme
         if profile is not None and not callable(getattr(profile, "ks_cs", None)):
             raise ParamError(["profile must provide ks_cs(x) -> (ks, cs)"])
         if sensors is not None and not callable(getattr(sensors, "measure", None)):
@@ -176,7 +181,12 @@ class RollerSimulator:
         x = self._x + v * dt * np.arange(n)
         ks, cs = self._soil_at(x)
         tloc = np.arange(n + 1) * dt
-        if n:
+        if n and self.scheme == "rk4":
+            res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs)
+            self._y, self._mode = res.y_end.copy(), res.mode_end
+            y, acc, fc, mode = res.y, res.acc, res.fc, res.mode
+            self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
+        elif n:
             change = np.ones(n, dtype=bool)
             change[1:] = (om[1:] != om[:-1]) | (me[1:] != me[:-1]) | (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
             starts = np.flatnonzero(change)
