@@ -46,7 +46,8 @@ def detect_impact(fc0: np.ndarray, sigma: float, weight: float, pre: int = 3, st
     sampled acceleration misses the impact impulse, its flight plateau sits at
     F_off = -md dv / T instead of 0 (dv the drum's velocity jump, T the period).
     Returns (index of the first sample after the impact, F_off, flight mask) or None when
-    there is no clear impact (jump > max(8 sigma, 0.1 W) and > 4x the mean |step| before it).
+    there is no clear impact (jump > max(8 sigma, 0.1 W) and > 4x the mean |step| before it,
+    flight level within 4 sigma + 2 % W of the lowest force).
     Only impacts at index >= ``start`` + 1 are searched (flight samples may lie before).
     """
     if fc0.size < pre + 3:
@@ -62,6 +63,8 @@ def detect_impact(fc0: np.ndarray, sigma: float, weight: float, pre: int = 3, st
         return None
     i = k + 1
     level = float(np.mean(fc0[i - pre:i]))
+    if level > float(np.min(fc0)) + 4.0 * sigma + 0.02 * weight:
+        return None   # a flight is the lowest force of the cycle: this is a steep slope
     tol = max(4.0 * sigma, 0.02 * weight)
     # extend the flight backwards over the contiguous flat samples
     j = i - 1

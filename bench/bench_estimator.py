@@ -1,0 +1,178 @@
+"""Benchmark of the soil stiffness estimator on a heterogeneous 100 m pass.
+
+The project's simulator (3DOF, loss of contact) drives a DD138 over a lognormal random field of
+ks (mean 50 MN/m, CoV 30 %, Gaussian kernel, correlation length 5 m: smooth at the scale of
+the drum contact width; the rough exponential kernel varies ~4 % within one cycle) with a stiff lens (x1.6 over 30-36 m) and a
+soft spot (x0.6 over 62-70 m); the accelerometers (project SensorModel) add 2 % noise of the drum
+acceleration RMS, a 0.5 m/s^2 offset and a bias drift. For every valid estimate the error is
+taken against the mean true ks over the analysed samples. Methods compared:
+
+- ``regression``  : the published ks (Fc loop regression over the contact part);
+- ``harmonic``    : harmonic method with soil-mass and frame corrections (ks_harmonic);
+- ``A&K 1-mass``  : the baseline, Anderegg & Kaufmann's one-mass formula
+                    ks = Omega^2 (md + m0e0 cos(phi) / A) from the published phase_lag and
+                    drum_amplitude (what a roller computes without the corrections).
+
+Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
+(the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
+cost per sample with one-sample messages. Run:  python bench/bench_estimator.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from roller_twin.estimation.estimator import SoilStiffnessEstimator  # noqa: E402
+from roller_twin.estimation.harmonic import anderegg_kaufmann  # noqa: E402
+from roller_twin.model.machine import DD138  # noqa: E402
+from roller_twin.model.profile import PatchProfile, RandomFieldProfile  # noqa: E402
+from roller_twin.model.sensors import SensorModel  # noqa: E402
+from roller_twin.model.simulator import RollerSimulator  # noqa: E402
+from roller_twin.model.soil import SoilParams  # noqa: E402
+from roller_twin.streams import VibrationBlock  # noqa: E402
+
+FS = 2000.0
+
+
+def heterogeneous_profile(length: float):
+    field = RandomFieldProfile(50e6, 210e3, cov=0.3, correlation_length=5.0, kernel="gaussian", seed=4,
+                               length=length + 1.0, damping_exponent=0.5)
+    return PatchProfile(field, [30.0, 62.0], [36.0, 70.0], [1.6, 0.6], mode="scale", edge=0.5)
+
+
+def simulate_pass(soil, f, m0e0, length, speed, seed=0):
+    """Whole pass; returns (measured VibrationBlock, true ks per sample)."""
+    prof = heterogeneous_profile(length)
+    sim = RollerSimulator(DD138, soil, frequency=f, eccentric_moment=m0e0, travel_speed=speed,
+                          profile=prof, sample_rate=FS)
+    vib, truth = sim.advance(int(round(length / speed * FS)))
+    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
+    sensors = SensorModel(sample_rate=FS, noise_rms=0.02 * rms, offset=0.5, drift=0.01, seed=seed)
+    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
+                                                                    vib.frame_acceleration)
+    vib.contact_force = np.zeros(0)
+    return vib, truth
+
+
+def blocks_of(vib: VibrationBlock, size: int):
+    for a in range(0, len(vib), size):
+        b = min(a + size, len(vib))
+        yield VibrationBlock(stamp_ns=vib.stamp_ns + round(a * 1e9 / FS), first_index=a,
+                             sample_rate=FS, eccentric_moment=vib.eccentric_moment,
+                             drum_acceleration=vib.drum_acceleration[a:b],
+                             frame_acceleration=vib.frame_acceleration[a:b],
+                             eccentric_angle=vib.eccentric_angle[a:b],
+                             excitation_frequency=vib.excitation_frequency[a:b])
+
+
+def errors(res, truth_ks):
+    """Per method: relative errors of the valid estimates vs mean true ks over each interval."""
+    csum = np.concatenate([[0.0], np.cumsum(truth_ks)])
+    out = {"regression": [], "harmonic": [], "A&K 1-mass": []}
+    for r in res:
+        if not r.valid:
+            continue
+        a, n = r.first_sample_index, r.sample_count
+        true = (csum[a + n] - csum[a]) / n
+        out["regression"].append(r.ks / true - 1)
+        out["harmonic"].append(r.ks_harmonic / true - 1)
+        k_ak, _ = anderegg_kaufmann(2 * math.pi * r.frequency, DD138.drum_mass,
+                                    r.eccentric_moment, r.drum_amplitude, r.phase_lag)
+        out["A&K 1-mass"].append(k_ak / true - 1)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
+    """Time of the minimal A&K computation per cycle (FFT of the cycle, phase, formula)."""
+    n = int(round(FS / float(vib.excitation_frequency[0])))
+    t0 = time.perf_counter()
+    for k in range(n_cycles):
+        seg = vib.drum_acceleration[k * n:(k + 1) * n]
+        spec = np.fft.rfft(seg - seg.mean())
+        ang = np.fft.rfft(np.sin(vib.eccentric_angle[k * n:(k + 1) * n]))
+        a1 = abs(spec[1]) * 2 / n / (2 * math.pi * vib.excitation_frequency[0]) ** 2
+        phi = float(np.angle(ang[1]) - np.angle(-spec[1]))
+        anderegg_kaufmann(2 * math.pi * 30.0, DD138.drum_mass, vib.eccentric_moment, a1, phi)
+    return (time.perf_counter() - t0) / n_cycles
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--length", type=float, default=100.0, help="pass length, m")
+    ap.add_argument("--speed", type=float, default=1.2, help="travel speed, m/s")
+    ap.add_argument("--quick", action="store_true", help="20 m instead of 100 m")
+    args = ap.parse_args(argv)
+    length = 20.0 if args.quick else args.length
+
+    cases = [
+        ("linear, 30 Hz, m0e0 0.98 (contact)", SoilParams(ks=50e6, cs=210e3), 30.0, 0.98),
+        ("linear, 30 Hz, m0e0 2.32 (loss of contact)", SoilParams(ks=50e6, cs=210e3), 30.0, 2.32),
+        ("linear, 25 Hz, m0e0 2.32", SoilParams(ks=50e6, cs=210e3), 25.0, 2.32),
+        ("Lundberg E~100 MPa, 30 Hz, 0.98 (truth = secant)",
+         SoilParams(ks=50e6, cs=210e3, law="lundberg", E=100e6), 30.0, 0.98),
+    ]
+    print(f"# Soil stiffness estimator, heterogeneous {length:g} m pass at {args.speed:g} m/s "
+          f"(DD138, 2 % noise, 0.5 m/s^2 offset, drift)\n")
+    print("| pass | method | valid / estimates | MAPE % | worst % | bias % | within 5 % |")
+    print("|---|---|---|---|---|---|---|")
+    timing = None
+    for name, soil, f, m0e0 in cases:
+        vib, truth = simulate_pass(soil, f, m0e0, length, args.speed)
+        est = SoilStiffnessEstimator()
+        t0 = time.perf_counter()
+        res = []
+        for b in blocks_of(vib, 1000):
+            res += est.process(b)
+        res += est.flush()
+        elapsed = time.perf_counter() - t0
+        errs = errors(res, truth.ks)
+        n_valid = sum(r.valid for r in res)
+        loss = np.mean([r.contact_loss_fraction for r in res if r.valid])
+        for method, e in errs.items():
+            e = e[np.isfinite(e)]
+            if e.size == 0:
+                print(f"| {name} | {method} | 0 / {len(res)} | - | - | - | - |")
+                continue
+            print(f"| {name} (mean loss {loss:.2f}) | {method} | {n_valid} / {len(res)} | "
+                  f"{100 * np.mean(np.abs(e)):.2f} | {100 * np.max(np.abs(e)):.1f} | "
+                  f"{100 * np.mean(e):+.2f} | {100 * np.mean(np.abs(e) < 0.05):.0f} % |")
+        if timing is None:
+            timing = (vib, elapsed, len(res))
+
+    vib, elapsed, n_est = timing
+    per_est = elapsed / n_est
+    base = baseline_per_cycle(vib, min(n_est, 2000))
+    cycle = 1.0 / float(vib.excitation_frequency[0])
+    # streaming with one-sample messages over 5 s
+    n1 = int(5 * FS)
+    sub = VibrationBlock(stamp_ns=vib.stamp_ns, first_index=0, sample_rate=FS,
+                         eccentric_moment=vib.eccentric_moment,
+                         drum_acceleration=vib.drum_acceleration[:n1],
+                         frame_acceleration=vib.frame_acceleration[:n1],
+                         eccentric_angle=vib.eccentric_angle[:n1],
+                         excitation_frequency=vib.excitation_frequency[:n1])
+    est = SoilStiffnessEstimator()
+    t0 = time.perf_counter()
+    for b in blocks_of(sub, 1):
+        est.process(b)
+    per_sample = (time.perf_counter() - t0) / n1
+    print("\n| speed | value | ratio |")
+    print("|---|---|---|")
+    print(f"| estimator per estimate (1000-sample blocks) | {1e3 * per_est:.3f} ms | "
+          f"{per_est / base:.1f} x the A&K FFT baseline ({1e3 * base:.3f} ms) |")
+    print(f"| real-time margin at 30 Hz | cycle {1e3 * cycle:.1f} ms | "
+          f"{cycle / per_est:.0f} x faster than real time |")
+    print(f"| streaming, one-sample messages | {1e6 * per_sample:.1f} us/sample | "
+          f"{per_sample * FS * 100:.1f} % of one core at {FS:g} Hz |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
