@@ -36,7 +36,7 @@ from ..params import Param, validate
 from ..streams import VibrationBlock
 
 __all__ = ["ADAPTER_PARAMS", "AdapterConfig", "ImuJointAdapter", "decode_imu_accels", "wrap_angle",
-           "split_blocks"]
+           "split_blocks", "block_starts"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -176,6 +176,22 @@ def _monotonic(t, v):
     return t[keep], v[keep]
 
 
+def block_starts(ts, fs: float, prev_t: int | None = None, max_len: int = 0):
+    """(block start indices, stamp steps ns, irregular mask) of :func:`split_blocks`: a new
+    block at every irregular step and every ``max_len`` samples from the last irregular one."""
+    period = 1e9 / fs
+    ts = np.asarray(ts, dtype=np.int64)
+    steps = np.diff(np.concatenate([[prev_t], ts])) if prev_t is not None else \
+        np.concatenate([[period], np.diff(ts)])
+    irregular = np.abs(steps - period) > 0.25 * period
+    cuts = set(np.flatnonzero(irregular).tolist()) | {0}
+    if max_len > 0:
+        regular = sorted(cuts) + [ts.size]
+        for a, b in zip(regular[:-1], regular[1:]):
+            cuts.update(range(a, b, max_len))
+    return sorted(cuts), steps, irregular
+
+
 def split_blocks(ts, drum, frame, theta, freq, fs: float, eccentric_moment: float, next_index: int,
                  prev_t: int | None = None, max_len: int = 0, frame_id: str = "drum"
                  ) -> tuple[list[VibrationBlock], int]:
@@ -191,15 +207,7 @@ def split_blocks(ts, drum, frame, theta, freq, fs: float, eccentric_moment: floa
     ts = np.asarray(ts, dtype=np.int64)
     if ts.size == 0:
         return [], next_index
-    steps = np.diff(np.concatenate([[prev_t], ts])) if prev_t is not None else \
-        np.concatenate([[period], np.diff(ts)])
-    irregular = np.abs(steps - period) > 0.25 * period
-    cuts = set(np.flatnonzero(irregular).tolist()) | {0}
-    if max_len > 0:
-        regular_starts = sorted(cuts) + [ts.size]
-        for a, b in zip(regular_starts[:-1], regular_starts[1:]):
-            cuts.update(range(a, b, max_len))
-    starts = sorted(cuts)
+    starts, steps, irregular = block_starts(ts, fs, prev_t, max_len)
     out = []
     for a, b in zip(starts, starts[1:] + [ts.size]):
         if irregular[a] and (a > 0 or prev_t is not None) and steps[a] > 1.5 * period:

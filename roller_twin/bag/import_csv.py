@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from ..params import Param, validate
-from .adapters import TWO_PI, split_blocks, wrap_angle
+from .adapters import TWO_PI, block_starts, split_blocks, wrap_angle
 from .writer import BagWriter
 
 __all__ = ["CSV_IMPORT_PARAMS", "CsvImportConfig", "import_csv", "ImportReport"]
@@ -194,19 +194,35 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
     state = dict(next_index=0, prev_t=None, unwrap=None, last_pulse=None, row0=0)
     writer: BagWriter | None = None
 
-    def emit(t, drum, frame, theta, freq):
-        nonlocal writer
+    hold: list = []   # samples not yet written: the last (possibly partial) block stays here
+
+    def emit(t, drum, frame, theta, freq, final=False):
+        """Queue samples; write every complete block (block cuts depend on the data only)."""
+        nonlocal writer, hold
+        if t is not None and len(t):
+            hold.append((t, drum, frame, theta, freq))
+        if not hold:
+            return
+        cols = [np.concatenate([h[i] for h in hold]) if hold[0][i] is not None else None for i in range(5)]
+        t_all = cols[0]
+        starts, _, _ = block_starts(t_all, fs, state["prev_t"], cfg.samples_per_message)
+        release = t_all.size if final else starts[-1]
+        if release == 0:
+            hold = [tuple(cols)]
+            return
         if writer is None:
             writer = BagWriter(out_path, overwrite=overwrite,
                                custom_data={"imported_from": csv_path.name})
-        blocks, state["next_index"] = split_blocks(t, drum, frame, theta, freq, fs, cfg.eccentric_moment,
-                                                   state["next_index"], state["prev_t"],
-                                                   cfg.samples_per_message, cfg.frame_id)
+        out = [None if c is None else c[:release] for c in cols]
+        blocks, state["next_index"] = split_blocks(*out, fs, cfg.eccentric_moment, state["next_index"],
+                                                   state["prev_t"], cfg.samples_per_message, cfg.frame_id)
         for b in blocks:
             writer.write_record(cfg.topic, b)
         rep.messages += len(blocks)
-        rep.samples += len(t)
-        state["prev_t"] = int(t[-1])
+        rep.samples += release
+        state["prev_t"] = int(t_all[release - 1])
+        rest = [None if c is None else c[release:] for c in cols]
+        hold = [tuple(rest)] if rest[0].size else []
 
     try:
         for cols, bad in _rows(csv_path, cfg, chunk_rows):
@@ -241,6 +257,7 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
             raise ValueError(f"{csv_path}: too few rows to determine the sample rate; give --sample-rate")
         if pend is not None:
             _process(pend, cfg, fs, state, emit, rep, final=True)
+        emit(None, None, None, None, None, final=True)
         if writer is None:
             raise ValueError(f"{csv_path}: no usable samples"
                              + (" (no once-per-revolution pulse found)" if cfg.pulse_col else ""))
