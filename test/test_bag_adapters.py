@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from roller_twin.bag.adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
+from roller_twin.bag.convert import decode_vibration
 from roller_twin.bag.import_csv import CsvImportConfig, import_csv
 from roller_twin.bag.reader import BagReader
 from roller_twin.bag.replay import estimate_bag, replay
@@ -167,7 +168,7 @@ def test_import_csv_angle_and_pulse(tmp_path, tr):
                      chunk_rows=1500)
     assert rep.rows == 8000 and rep.samples == 8000 and rep.messages == 160 and rep.sample_rate == FS
     with BagReader(tmp_path / "a") as r:
-        blocks = [__import__("roller_twin.bag.convert", fromlist=["x"]).decode_vibration(m.data)
+        blocks = [decode_vibration(m.data)
                   for m in r.messages()]
     assert [b.first_index for b in blocks] == list(range(0, 8000, 50))
     assert blocks[0].stamp_ns == T0
@@ -195,5 +196,11 @@ def test_import_csv_cli_errors(tmp_path, tr, capsys):
     assert main(base + ["--angle-col", "nope"]) == 1
     err = capsys.readouterr().err
     assert "no column 'nope'" in err and len(err.splitlines()) == 1
-    assert main(base + ["--angle-col", "angle_deg", "--angle-unit", "deg", "--frame-col", "frame"]) == 0
+    assert main(base + ["--angle-col", "angle_deg", "--angle-unit", "deg", "--frame-col", "frame",
+                        "--frame-acc-unit", "mm/s2", "--frame-gravity", "excluded", "--frame-sign", "-1"]) == 0
     assert "8000 rows" in capsys.readouterr().out
+    with BagReader(tmp_path / "o") as r:
+        blocks = [decode_vibration(m.data)
+                  for m in r.messages()]
+    np.testing.assert_allclose(np.concatenate([b.frame_acceleration for b in blocks]), -tr.af[:8000],
+                               rtol=1e-9, atol=1e-9)

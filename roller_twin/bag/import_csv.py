@@ -53,6 +53,9 @@ CSV_IMPORT_PARAMS = (
     Param("acc_unit", "m/s2", "unit of the acceleration columns", choices=tuple(_ACC)),
     Param("gravity", "excluded", "does a sensor at rest read 1 g ('included') or 0 ('excluded')?",
           choices=("included", "excluded")),
+    Param("frame_acc_unit", "", "unit of the frame column ('' = acc_unit)", choices=("",) + tuple(_ACC)),
+    Param("frame_gravity", "", "gravity in the frame column ('' = as gravity)",
+          choices=("", "included", "excluded")),
     Param("drum_sign", 1, "+1 if the drum sensor axis points up, -1 if down", choices=(-1, 1)),
     Param("frame_sign", 1, "+1 if the frame sensor axis points up, -1 if down", choices=(-1, 1)),
     Param("angle_col", "", "eccentric angle column ('' = use pulse_col)"),
@@ -85,6 +88,8 @@ class CsvImportConfig:
     frame_col: str = ""
     acc_unit: str = "m/s2"
     gravity: str = "excluded"
+    frame_acc_unit: str = ""
+    frame_gravity: str = ""
     drum_sign: int = 1
     frame_sign: int = 1
     angle_col: str = ""
@@ -188,6 +193,8 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
     rep = ImportReport(notes=[])
     kt, ka = _TIME[cfg.time_unit], _ACC[cfg.acc_unit]
     g = G0 if cfg.gravity == "included" else 0.0
+    kaf = _ACC[cfg.frame_acc_unit or cfg.acc_unit]
+    gf = G0 if (cfg.frame_gravity or cfg.gravity) == "included" else 0.0
     fs = cfg.sample_rate or None
     t_start = int(round(cfg.start_time * 1e6)) * 1000   # ns, integer (us resolution)
     pend: dict[str, np.ndarray] | None = None     # samples waiting for lookahead
@@ -236,7 +243,7 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
                 t = t[finite_t]
             t = t.astype(np.int64) + t_start
             new = dict(t=t, drum=cfg.drum_sign * cols[cfg.drum_col] * ka - g)
-            new["frame"] = cfg.frame_sign * cols[cfg.frame_col] * ka - g if cfg.frame_col else None
+            new["frame"] = cfg.frame_sign * cols[cfg.frame_col] * kaf - gf if cfg.frame_col else None
             if cfg.angle_col:
                 new["angle"] = cols[cfg.angle_col] * _ANGLE[cfg.angle_unit]
             else:

@@ -23,6 +23,10 @@ def add_arguments(p) -> None:
     g.add_argument("--gravity", choices=("included", "excluded"), required=True,
                    help="'included': a sensor at rest reads 1 g (DC/MEMS) and g is subtracted; "
                         "'excluded': AC-coupled sensors")
+    g.add_argument("--frame-acc-unit", choices=("m/s2", "g", "mm/s2"), default="",
+                   help="unit of the frame column (default: --acc-unit)")
+    g.add_argument("--frame-gravity", choices=("included", "excluded"), default="",
+                   help="gravity in the frame column (default: --gravity)")
     g.add_argument("--drum-sign", type=int, choices=(-1, 1), default=1, help="+1 sensor axis up, -1 down")
     g.add_argument("--frame-sign", type=int, choices=(-1, 1), default=1)
     a = g.add_mutually_exclusive_group(required=True)
@@ -49,6 +53,7 @@ def run(args) -> int:
     from ..bag.import_csv import CsvImportConfig, import_csv
 
     names = ("time_col", "time_unit", "start_time", "drum_col", "frame_col", "acc_unit", "gravity",
+             "frame_acc_unit", "frame_gravity",
              "drum_sign", "frame_sign", "angle_col", "angle_unit", "angle_sign", "angle_offset", "pulse_col",
              "pulse_threshold", "pulse_angle", "frequency_col", "frequency_unit", "eccentric_moment",
              "sample_rate", "samples_per_message", "topic", "delimiter")
