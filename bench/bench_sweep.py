@@ -104,6 +104,7 @@ def main(quick=False):
         print(f"  {n:4d} frequencies: {dt:.3f} s  ({dt / n * 1e3:.2f} ms/point, x{dt / n / base:.2f} per point vs 9)")
     print("cost vs simulated time (simulate(), 27 Hz, m0e0 2.32, loss of contact, outputs at 2 kHz):")
     base = None
+    simulate(soil=SOIL, t_end=0.1, frequency=27.0, eccentric_moment=2.32)  # warm-up
     for T in (1.0, 2.0, 4.0, 8.0, 16.0) if not quick else (1.0, 4.0):
         t0 = time.perf_counter()
         tr = simulate(soil=SOIL, t_end=T, frequency=27.0, eccentric_moment=2.32)

@@ -1,5 +1,4 @@
 """Soil laws against their defining formulas, and clear errors for invalid parameters."""
-import math
 
 import numpy as np
 import pytest

@@ -69,6 +69,8 @@ class ModelSetup:
     def soil_coefficients(self, ks):
         """Per-segment Lundberg coefficients (la, lc) for stiffness values ks (zeros otherwise)."""
         ks = np.asarray(ks, float)
+        if self.soil.law != "lundberg":
+            return np.zeros(ks.shape), np.zeros(ks.shape)
         _, _, la, lc = self.soil.law_coefficients(self.machine, ks)
         return np.broadcast_to(np.asarray(la, float), ks.shape).copy(), \
             np.broadcast_to(np.asarray(lc, float), ks.shape).copy()
@@ -104,6 +106,12 @@ class SegmentResult:
     h_last: float
 
 
+def _vec(a, n):
+    if isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (n,) and a.flags.c_contiguous:
+        return a
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (n,)))
+
+
 def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
                  *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
                  max_steps: int = 50_000_000, gap_state: np.ndarray | None = None) -> SegmentResult:
@@ -116,9 +124,7 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     """
     tseg = np.ascontiguousarray(tseg, float)
     n = len(tseg) - 1
-    arrs = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (n,))) for a in
-            (omega, theta, m0e0, ks, cs)]
-    om, th, me, kk, cc = arrs
+    om, th, me, kk, cc = [_vec(a, n) for a in (omega, theta, m0e0, ks, cs)]
     la, lc = setup.soil_coefficients(kk)
     tout = np.ascontiguousarray(tout, float)
     m = len(tout)

@@ -30,6 +30,12 @@ relative to the change across the step — at 8 dense-output points, plus a gold
 search for an interior minimum when a sampled value comes close to zero, so short dips are not
 stepped over. The crossing is bracketed and refined by bisection on the dense output to
 1e-13 s; the switch is applied on the side of the root where the new mode is consistent.
+Right after a lift-off the gap grows like t³ and is below the interpolation noise, so
+re-contact is armed only once the gap exceeds 100·rtol·z0 (z0 the static deflection; 1.2e-11 m
+at rtol 1e-10) — or the drum penetrates the soil by more than that.
+
+:func:`rk4_steps` is the paper's reference scheme (fixed-step RK4, switching tested at the
+steps only) for comparison.
 """
 from __future__ import annotations
 

@@ -103,15 +103,8 @@ def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None
                 v = (ms * ye[5] + md * ye[1]) / (ms + md)
                 z = 0.5 * (ye[0] + ye[4])
                 y = np.array([z, v, ye[2], ye[3], z, v])
-                in_contact = contact_force(te, y[:4]) > 0
-                if not in_contact:  # touch: stay separated with merged velocity
-                    pass
-            # step past the event so it is not found again at the restart point
+                in_contact = contact_force(te, y[:4]) > 0  # else: touch, stay separated
             t = te
-            # advance a tiny bit with the new mode to leave the switching surface
-            t_eval_left = t_eval[(t_eval > t)]
-            if len(t_eval_left) == 0 and t >= t_end:
-                break
         else:
             t = t_stop
             y = sol.y[:, -1] if not in_contact else np.concatenate([sol.y[:, -1], sol.y[:2, -1]])

@@ -124,7 +124,7 @@ class RollerSimulator:
         ks, cs = self.profile.ks_cs(x)
         ks = np.broadcast_to(np.asarray(ks, float), x.shape).copy()
         cs = np.broadcast_to(np.asarray(cs, float), x.shape).copy()
-        if not (np.all(np.isfinite(ks)) and np.all(ks > 0) and np.all(np.isfinite(cs)) and np.all(cs >= 0)):
+        if not (np.isfinite(ks) & (ks > 0) & np.isfinite(cs) & (cs >= 0)).all():
             raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
         return ks, cs
 
