@@ -9,7 +9,10 @@ with a finite-difference Jacobian and a damped step. The result is then *verifie
 is integrated for further periods and successive period-boundary states must agree (relative
 1e-6 of the static deflection); the Jacobian's eigenvalues (Floquet multipliers) tell whether
 the orbit is stable. An unstable period-1 orbit (jump mode, period doubling) is retried with
-two periods; if shooting fails, a long run is used until successive (1 or 2) periods agree.
+two periods; if that fails too, a long run is used until the states 1–8 periods apart agree
+(a subharmonic orbit, e.g. a period-6 bounce locked to the frame mode), then polished by
+shooting with that period (reduced to the minimal period). Without agreement after 200 s the
+final long-run state is returned with ``steady = False`` (chaotic or quasi-periodic motion).
 Physics convention inside (z positive down).
 """
 from __future__ import annotations
@@ -218,17 +221,32 @@ def _orbit(setup, frequency, me, ks, cs, rtol, tol, max_iter, long_run_max):
             u, res, J, it, ok = _shoot(setup, lr.y_start[:n], lr.mode_start, theta, omega, me, ks,
                                        cs, lr.periods, rtol, tol, max_iter)
             if ok:
+                periods = _minimal_period(setup, u, lr.mode_start, theta, omega, me, ks, cs,
+                                          lr.periods, rtol)
                 orbit = _accept(setup, frequency, me, ks, cs, u, lr.mode_start, theta, omega,
                                 lr.periods, rtol, res, J, it + lr.iterations, "long_run+shooting")
                 if orbit.steady:
+                    orbit.periods = periods
                     return orbit
         return lr
     return candidates[0] if candidates else None
 
 
+def _minimal_period(setup, u, mode, theta, omega, me, ks, cs, periods, rtol, agree=1e-6):
+    """Smallest divisor p of ``periods`` after which the orbit returns to u."""
+    n = len(u)
+    sc = _scales(setup, omega, n)
+    for p in range(1, periods):
+        if periods % p == 0:
+            y, m = _map(setup, u, mode, theta, omega, me, ks, cs, p, rtol)
+            if m == mode and np.max(np.abs(y - u) / sc) < agree:
+                return p
+    return periods
+
+
 def _long_run(setup, u0, theta, omega, frequency, me, ks, cs, rtol, t_max, agree=1e-5):
-    """Fallback: integrate from the linear guess until the states at θ agree after 1–4 periods
-    (three times in a row). Without agreement by t_max: the final state, steady=False, with the
+    """Fallback: integrate from the linear guess until the states at θ agree after 1–8 periods
+    (three times in a row; e.g. a period-6 bounce locked to the ~4 Hz frame mode). Without agreement by t_max: the final state, steady=False, with the
     period count that matched best."""
     T = TWO_PI / omega
     sc = _scales(setup, omega, 6)
@@ -247,8 +265,8 @@ def _long_run(setup, u0, theta, omega, frequency, me, ks, cs, rtol, t_max, agree
         t_done += chunk * T
         hist_y.extend(r.y)
         hist_m.extend(r.mode)
-        hist_y, hist_m = hist_y[-16:], hist_m[-16:]
-        for periods in (1, 2, 3, 4):
+        hist_y, hist_m = hist_y[-32:], hist_m[-32:]
+        for periods in range(1, 9):
             if len(hist_y) < 3 * periods + 1:
                 continue
             idx = [-1, -1 - periods, -1 - 2 * periods, -1 - 3 * periods]
