@@ -29,7 +29,9 @@ estimator:
     saturation_level: 490.3325 # m/s^2 (50 g), 0 disables
     stamp_tolerance: 0.001     # s
     fit:
-      min_quality: 0.9         # minimum R^2 of the loop regression
+      min_quality: 0.97        # minimum R^2 of the loop regression
+      max_residual: 0.12       # harmonic-fit residual / drum RMS: above = not periodic
+      max_disagreement: 0.1    # regression vs harmonic ks in full contact
     frame:
       missing: model           # 'model' (predict frame through the mounts) or 'invalid'
     modulus:

@@ -166,6 +166,13 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=float(loss_fraction),
                contact_force_max=float(np.max(fc)), contact_force_min=float(np.min(fc)),
                cmv=cmv, rmv=rmv, ccv=ccv)
+    airborne = float(np.std(fc)) < 0.05 * m_mean * omega**2
+    if airborne:
+        # a flat "contact force" is a flight: the drum never touched the soil in this interval
+        # (its offset is the impact impulse of another cycle), i.e. jump mode
+        loss_fraction = 1.0
+        out["contact_loss_fraction"] = 1.0
+        status |= STATUS["JUMP_MODE"]
     if loss_fraction > 0.0:
         status |= STATUS["CONTACT_LOSS"]
     if half and rmv > cfg.jump_rmv_threshold and (loss_fraction > 0.0 or window_loss):
@@ -213,6 +220,18 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                        f"(contact-loss fraction {loss_fraction:.2f})")
     out.update(ks=ks, cs=cs, ks_uncertainty=ks_std, quality=quality, method=method)
 
+    if (method == "regression" and loss_fraction == 0.0 and math.isfinite(ks_h)
+            and abs(ks - ks_h) > cfg.fit_max_disagreement * abs(ks)):
+        status |= STATUS["FIT_POOR"]
+        reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
+                       f"disagree in contact")
+    drum_rms = float(np.std(drum_up))
+    periodic_residual = float(fit.residual_rms[0]) / drum_rms if drum_rms > 0 else 0.0
+    if periodic_residual > cfg.fit_max_residual:
+        status |= STATUS["FIT_POOR"]
+        reasons.append(f"response not periodic over the window (harmonic-fit residual "
+                       f"{100 * periodic_residual:.0f} % of the drum acceleration): transient, "
+                       f"jump or chaotic motion")
     if status & STATUS["SATURATED"]:
         reasons.append("accelerometer saturated")
     if status & STATUS["NOT_STEADY"]:
@@ -221,7 +240,10 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     if amplitude < cfg.min_amplitude:
         status |= STATUS["LOW_AMPLITUDE"]
         reasons.append(f"drum amplitude {amplitude:.3g} m below min_amplitude {cfg.min_amplitude:g} m")
-    if status & STATUS["JUMP_MODE"] and cfg.jump_invalidate:
+    if airborne:
+        reasons.append("contact force does not vary over the interval (std < 5 % of the "
+                       "eccentric force): drum airborne, jump mode")
+    elif status & STATUS["JUMP_MODE"] and cfg.jump_invalidate:
         reasons.append(f"jump mode (RMV {rmv:.2f} > {cfg.jump_rmv_threshold:g})")
     if status & STATUS["NO_FRAME"] and cfg.frame_missing == "invalid":
         reasons.append("frame acceleration channel missing")

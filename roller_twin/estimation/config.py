@@ -58,8 +58,14 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "(0 disables)", "m/s^2", min=0.0),
     Param("stamp_tolerance", 0.001, "tolerated deviation of a block stamp from "
           "first_index / sample_rate before it counts as a timestamp jump", "s", min=0.0),
-    Param("fit.min_quality", 0.9, "minimum R^2 of the loop regression (else FIT_POOR, invalid)",
+    Param("fit.min_quality", 0.97, "minimum R^2 of the loop regression (else FIT_POOR, invalid)",
           "", min=0.0, max=1.0),
+    Param("fit.max_residual", 0.12, "harmonic-fit residual RMS / drum acceleration RMS above "
+          "which the response is not periodic over the window (transient, jump or chaotic "
+          "motion): FIT_POOR, invalid", "", min=0.0, min_exclusive=True),
+    Param("fit.max_disagreement", 0.1, "in full contact the loop regression and the corrected "
+          "harmonic method must agree within this fraction (else FIT_POOR, invalid)", "",
+          min=0.0, min_exclusive=True),
     Param("frame.missing", "model", "frame channel missing: 'model' predicts the frame "
           "acceleration from the drum through the mounts (flag NO_FRAME, still valid), "
           "'invalid' rejects the estimate", choices=("model", "invalid")),
@@ -92,7 +98,9 @@ class EstimatorConfig:
     min_amplitude: float = 2.0e-5
     saturation_level: float = 490.3325
     stamp_tolerance: float = 0.001
-    fit_min_quality: float = 0.9
+    fit_min_quality: float = 0.97
+    fit_max_residual: float = 0.12
+    fit_max_disagreement: float = 0.1
     frame_missing: str = "model"
     modulus_poisson_ratio: float = 0.25
 
