@@ -173,3 +173,19 @@ def test_period_doubling_jump_mode_is_found_and_verified():
     assert every_two < 1e-6 and every_one > 1e-2
     lifts = tr.events_t[tr.events_kind == 1]
     assert len(lifts) == 20 and np.std(np.diff(lifts)) > 0.01 * T   # alternate flights differ
+
+
+def test_unstable_period_one_orbit_is_not_reported_as_steady():
+    # stiff soil, high eccentric, 25 Hz: the period-1 loss-of-contact orbit exists but the frame
+    # mode grows on it (Floquet multiplier > 1); the attractor is a bounce locked to the ~4 Hz
+    # frame mode, six excitation periods long
+    soil = SoilParams(ks=100e6, cs=210e3)
+    f, me = 25.0, 2.32
+    o = periodic_orbit(soil=soil, frequency=f, eccentric_moment=me)
+    assert o.steady and o.periods == 6 and o.floquet_max < 1
+    T = 1 / f
+    tr = simulate(soil=soil, frequency=f, eccentric_moment=me, initial=o.y_start,
+                  theta0=o.theta_start, t_end=60 * T, t_eval=np.arange(61) * T)
+    zf = tr.zf
+    assert np.max(np.abs(zf[6:] - zf[:-6])) < 1e-9          # repeats after 6 periods ...
+    assert np.max(np.abs(zf[1:] - zf[:-1])) > 1e-3          # ... not after 1 (mm-scale frame motion)
