@@ -203,6 +203,29 @@ def test_excitation_off_reports_low_amplitude():
     assert len(res) >= 7 and not any(r.valid for r in res)
     assert all(r.status & STATUS["LOW_AMPLITUDE"] for r in res[:-1])
     assert stats["excitation_off"] == 7   # 3000 samples / 401-sample guard (1 / 5 Hz)
+    one, _ = run(split(block, 1))
+    assert as_bytes(one) == as_bytes(res)
+
+
+def test_excitation_switched_off_and_on_is_split_independent(record):
+    """Vibration, then 0.3 s with the eccentric stopped, then vibration again (one-sample
+    messages take the live fast path, blocks the general one)."""
+    n_off = 600
+    off = VibrationBlock(stamp_ns=0, first_index=0, sample_rate=FS, eccentric_moment=0.98,
+                         drum_acceleration=np.zeros(n_off), frame_acceleration=np.zeros(n_off),
+                         eccentric_angle=np.full(n_off, 2.0), excitation_frequency=np.zeros(n_off))
+    cat = lambda name: np.concatenate([getattr(record, name), getattr(off, name),
+                                       getattr(record, name)])
+    whole = VibrationBlock(stamp_ns=record.stamp_ns, first_index=0, sample_rate=FS,
+                           eccentric_moment=0.98, drum_acceleration=cat("drum_acceleration"),
+                           frame_acceleration=cat("frame_acceleration"),
+                           eccentric_angle=cat("eccentric_angle"),
+                           excitation_frequency=cat("excitation_frequency"))
+    ref, stats = run(split(whole, 1000))
+    assert stats["excitation_off"] >= 1
+    assert sum(r.valid for r in ref) >= 2 * sum(r.valid for r in run(split(record, 1000))[0]) - 2
+    for size in (1, 3):
+        assert as_bytes(run(split(whole, size))[0]) == as_bytes(ref)
 
 
 def test_saturation_and_unsteady_excitation_are_flagged(record):

@@ -77,6 +77,23 @@ class _Buffer:
             arr[self.n: self.n + m] = data[c][a:b]
         self.n += m
 
+    def append_one(self, values: tuple) -> None:
+        """Append one sample: values in the order of _FLOAT_COLS then _BOOL_COLS."""
+        if self.n + 1 > self.cap:
+            self.cap *= 2
+            for c, arr in self.cols.items():
+                new = np.empty(self.cap, dtype=arr.dtype)
+                new[: self.n] = arr[: self.n]
+                self.cols[c] = new
+        k = self.n
+        for arr, v in zip(self._order(), values):
+            arr[k] = v
+        self.n += 1
+
+    def _order(self):
+        c = self.cols
+        return (c["drum"], c["frame"], c["theta"], c["freq"], c["m0e0"], c["frame_ok"], c["sat"])
+
     def drop_before(self, index: int) -> None:
         k = index - self.base
         if k <= 0:
@@ -233,7 +250,86 @@ class SoilStiffnessEstimator:
         self._next_est = 0
         self._last_theta = math.nan
 
+    def _process_one(self, block: VibrationBlock, out: list) -> bool:
+        """Fast path for the live case: one good, contiguous sample. Returns False (without
+        touching any state) when the block needs the general path; same results bit for bit."""
+        if self._fs is None:
+            return False
+        d, th, fq, fr = (block.drum_acceleration, block.eccentric_angle,
+                         block.excitation_frequency, block.frame_acceleration)
+        nd = np.ndarray
+        if not (type(d) is nd and d.shape == (1,) and type(th) is nd and th.shape == (1,)
+                and type(fq) is nd and fq.shape == (1,)):
+            return False
+        if fr is None:
+            nf = 0
+        elif type(fr) is nd and fr.ndim == 1 and fr.shape[0] <= 1:
+            nf = fr.shape[0]
+        else:
+            return False
+        try:
+            fs = float(block.sample_rate)
+            m0e0 = float(block.eccentric_moment)
+            first = int(block.first_index)
+            stamp = int(block.stamp_ns)
+            x, t, f = float(d[0]), float(th[0]), float(fq[0])
+            y = float(fr[0]) if nf else math.nan
+        except (TypeError, ValueError, OverflowError):
+            return False
+        if (fs != self._fs or first != self._next_index or not math.isfinite(m0e0)
+                or m0e0 < 0.0 or not (math.isfinite(x) and math.isfinite(t) and math.isfinite(f))):
+            return False
+        cfg = self.config
+        if abs(stamp - self._time_ns(first)) > cfg.stamp_tolerance * 1e9:
+            return False
+        st = self._stats
+        st["blocks_in"] += 1
+        st["samples_in"] += 1
+        has_frame = math.isfinite(y)
+        if not has_frame:
+            y = 0.0
+            st["no_frame_samples"] += 1
+        sat = False
+        if cfg.saturation_level > 0:
+            lim = 0.999 * cfg.saturation_level
+            sat = abs(x) >= lim or (has_frame and abs(y) >= lim)
+            st["saturated_samples"] += int(sat)
+        self._next_index = first + 1
+        self._emit_pending(out)
+        buf = self._buf
+        values = (x, y, t, f, m0e0, has_frame, sat)
+        if cfg.window_mode == "time":
+            length = max(int(round(cfg.window_duration * fs)), 3)
+            buf.append_one(values)
+            if buf.end - self._win_start >= length:
+                self._analyse(self._win_start, self._win_start, self._win_start + length, out)
+                self._win_start += length
+                buf.drop_before(self._win_start)
+            self._last_theta = t
+            return True
+        max_len = int(math.ceil(fs / cfg.min_frequency))
+        prev = self._last_theta
+        if math.isfinite(prev) and t < prev - math.pi:
+            self._boundary(buf.end, out)
+            buf.append_one(values)
+            self._last_theta = t
+            return True
+        start = self._bounds[-1] if self._bounds else self._unreported
+        buf.append_one(values)
+        if start + max_len - (buf.end - 1) <= 0:
+            self._stats["excitation_off"] += 1
+            self._break(STATUS["LOW_AMPLITUDE"],
+                        f"no eccentric revolution within {max_len / fs:.3g} s "
+                        f"(excitation off or below min_frequency {cfg.min_frequency:g} Hz)", out)
+            self._emit_pending(out)
+            self._last_theta = math.nan
+            return True
+        self._last_theta = t
+        return True
+
     def _process(self, block: VibrationBlock, out: list) -> None:
+        if self._process_one(block, out):
+            return
         st = self._stats
         st["blocks_in"] += 1
         problem = block_problem(block)
