@@ -26,7 +26,7 @@ continuous across segments (computed by the caller), so frequency changes never 
 Integration: DOP853 (8th order, embedded 5th/3rd error estimate, 7th-order dense output) with
 steps clipped to segment ends. After every accepted step the event function (Fc in contact,
 gap zs − zd separated) is checked at the step end and — unless both ends are far from zero
-relative to the change across the step — at 8 dense-output points, plus a golden-section
+relative to the change across the step — at 3 interior dense-output points, plus a golden-section
 search for an interior minimum when a sampled value comes close to zero, so short dips are not
 stepped over. The crossing is bracketed and refined by bisection on the dense output to
 1e-13 s; the switch is applied on the side of the root where the new mode is consistent.
@@ -51,6 +51,7 @@ from .soil import soil_force
 P_MD, P_MF, P_MS, P_KDF, P_ETA, P_G, P_LAW, P_K2, P_W, P_MODEL, P_OMFLOOR, P_FSCALE, P_ZSCALE = range(13)
 N_PARAMS = 13
 EV_LIFTOFF, EV_IMPACT, EV_TOUCH = 1, 2, 3
+NSUB = 4  # dense-output sub-samples per step for the event check
 K_LIFT, K_TOUCH = EV_LIFTOFF, EV_TOUCH
 
 _AA = np.ascontiguousarray(_A)
@@ -188,6 +189,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
     ytmp = np.empty(ny)
     work = np.empty(ny)
     f0 = np.empty(ny)
+    gs = np.empty(NSUB + 1)
     io = 0
     nev = 0
     status = 0
@@ -299,8 +301,9 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
             if is3:
                 if g1 <= 0.0:
                     xhi = 1.0
-                    xlo = 0.875
-                need_sub = min(g0, g1) < 4.0 * abs(g1 - g0) + 0.05 * gscale
+                    xlo = (NSUB - 1.0) / NSUB
+                need_sub = min(g0, g1) < (4.0 * abs(g1 - g0) + 0.05 * gscale
+                                          + (omega * hh) ** 2 * max(abs(g0), abs(g1)))
                 if need_sub:
                     # dense-output coefficients (3 extra stages)
                     for s in range(13, 16):
@@ -328,8 +331,10 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                     gmin = 1e300
                     jmin = -1
                     xprev = 0.0
-                    for j in range(1, 8):
-                        x = j / 8.0
+                    gs[0] = g0
+                    gs[NSUB] = g1
+                    for j in range(1, NSUB):
+                        x = j / NSUB
                         _dense_eval(x, y, F, ytmp)
                         fe = amp * math.sin(th[i] + omega * (t + x * hh - tseg[i]))
                         gv = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
@@ -337,14 +342,17 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                             xlo = xprev
                             xhi = x
                             break
+                        gs[j] = gv
                         if gv < gmin:
                             gmin = gv
                             jmin = j
                         xprev = x
-                    if xhi < 0.0 and jmin >= 1 and gmin < 0.05 * gscale:
+                    # only a sampled local minimum close to zero can hide a dip below it
+                    if (xhi < 0.0 and jmin >= 1 and gmin < 0.05 * gscale
+                            and gmin <= gs[jmin - 1] and gmin <= gs[jmin + 1]):
                         # golden-section search for an interior minimum near jmin
-                        a = (jmin - 1) / 8.0
-                        b = (jmin + 1) / 8.0
+                        a = (jmin - 1) / NSUB
+                        b = (jmin + 1) / NSUB
                         gr = 0.6180339887498949
                         c1 = b - gr * (b - a)
                         c2 = a + gr * (b - a)
@@ -376,10 +384,10 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                             if b - a < 1e-9:
                                 break
                         if g_c1 <= 0.0:
-                            xlo = (jmin - 1) / 8.0
+                            xlo = (jmin - 1) / NSUB
                             xhi = c1
                         elif g_c2 <= 0.0:
-                            xlo = (jmin - 1) / 8.0
+                            xlo = (jmin - 1) / NSUB
                             xhi = c2
             if xhi > 0.0:
                 if not have_dense:
