@@ -131,3 +131,14 @@ def test_rk4_scheme_is_selectable_and_close_in_contact():
     np.testing.assert_allclose(rk4, exact, atol=1e-4 * np.max(np.abs(exact)))
     with pytest.raises(ParamError, match="scheme"):
         RollerSimulator(scheme="euler", settle=False)
+
+
+def test_whole_run_can_start_steady_and_matches_the_stepping_simulator():
+    from roller_twin.model.integrate import simulate
+    soil = SoilParams(ks=72e6, cs=230e3)
+    tr = simulate(soil=soil, t_end=0.5, frequency=27.0, eccentric_moment=2.32, initial="steady")
+    sim = RollerSimulator(soil=soil, frequency=27.0, eccentric_moment=2.32)
+    vib, _ = sim.advance(1000)
+    np.testing.assert_allclose(-vib.drum_acceleration, tr.ad[:1000], atol=1e-7 * np.max(np.abs(tr.ad)))
+    with pytest.raises(ValueError, match="initial"):
+        simulate(t_end=0.1, initial="warm")

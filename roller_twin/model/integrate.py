@@ -212,7 +212,8 @@ def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, 
     ``frequency`` (Hz) and ``eccentric_moment`` (kg·m) are constants or callables f(t) sampled
     (piecewise constant) at ``input_rate``; θ integrates Ω continuously from ``theta0``.
     With a ``profile`` (object with ``ks_cs(x)``), ks/cs follow x = travel_speed·t, sampled at
-    ``input_rate``. ``initial``: "static" (static equilibrium, at rest) or a 6-vector
+    ``input_rate``. ``initial``: "static" (static equilibrium, at rest), "steady" (on the
+    periodic steady state of the inputs at t = 0, at eccentric angle theta0) or a 6-vector
     [zd, vd, zf, vf, zs, vs] (contact assumed if zs ≥ zd − 1e-12 m).
     Outputs at ``t_eval`` or on a grid at ``output_rate``.
     """
@@ -243,17 +244,24 @@ def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, 
     else:
         ks = np.full(ts.shape, soil.ks)
         cs = np.full(ts.shape, soil.cs)
+    gap = np.zeros(1)
     if isinstance(initial, str):
-        if initial != "static":
-            raise ValueError(f"initial = {initial!r}: must be 'static' or a state vector")
-        y0 = setup.static_state(float(ks[0]))
-        mode0 = 1
+        if initial == "static":
+            y0 = setup.static_state(float(ks[0]))
+            mode0 = 1
+        elif initial == "steady":
+            from .steady_state import steady_state_at  # steady_state imports this module
+
+            y0, mode0, _ = steady_state_at(setup, float(f[0]), float(me[0]), float(ks[0]),
+                                           float(cs[0]), theta0, rtol=rtol, gap_state=gap)
+        else:
+            raise ValueError(f"initial = {initial!r}: must be 'static', 'steady' or a state vector")
     else:
         y0 = np.asarray(initial, float)
         mode0 = 1 if (model == "2dof" or y0[4] >= y0[0] - 1e-12) else 0
     tout = np.asarray(t_eval, float) if t_eval is not None else \
         np.arange(int(math.floor(t_end * output_rate + 1e-9)) + 1) / output_rate
-    res = run_segments(setup, y0, mode0, tseg, om, theta, me, ks, cs, tout, rtol=rtol)
+    res = run_segments(setup, y0, mode0, tseg, om, theta, me, ks, cs, tout, rtol=rtol, gap_state=gap)
     idx = np.clip(np.searchsorted(tseg, tout, side="right") - 1, 0, len(ts) - 1)
     th_out = wrap_angle(theta[idx] + om[idx] * (tout - ts[idx]))
     y = res.y

@@ -129,24 +129,10 @@ class RollerSimulator:
         return ks, cs
 
     def _settle(self, ks, cs):
-        from .steady_state import _orbit  # local import: steady_state imports integrate
+        from .steady_state import steady_state_at  # local import: steady_state imports integrate
 
-        orbit = _orbit(self._setup, self._freq, self._me, ks, cs, self.rtol, 1e-8, 25, 200.0)
-        om = TWO_PI * self._freq
-        if orbit is None:
-            # documented fallback: long run-in from static equilibrium (30 s)
-            r = run_segments(self._setup, self._y, 1, np.array([0.0, 30.0]), om, 0.0, self._me, ks,
-                             cs, np.zeros(0), rtol=self.rtol, gap_state=self._gap)
-            theta_end = (om * 30.0) % TWO_PI
-            t_more = ((-theta_end) % TWO_PI) / om
-            y, mode, th = r.y_end, r.mode_end, theta_end
-        else:
-            t_more = ((0.0 - orbit.theta_start) % TWO_PI) / om
-            y, mode, th = orbit.y_start, orbit.mode_start, orbit.theta_start
-        if t_more > 0:
-            r = run_segments(self._setup, y, mode, np.array([0.0, t_more]), om, th, self._me, ks,
-                             cs, np.zeros(0), rtol=self.rtol, gap_state=self._gap)
-            y, mode = r.y_end, r.mode_end
+        y, mode, _ = steady_state_at(self._setup, self._freq, self._me, ks, cs, 0.0, rtol=self.rtol,
+                                     gap_state=self._gap)
         self._y, self._mode, self._theta = y.copy(), int(mode), 0.0
 
     # ------------------------------------------------------------------ stepping

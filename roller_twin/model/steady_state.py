@@ -27,7 +27,7 @@ from .machine import DD138, MachineParams
 from .soil import SoilParams
 
 __all__ = ["PeriodicOrbit", "SteadyResponse", "linear_contact_response", "periodic_orbit",
-           "steady_response", "cycle_metrics"]
+           "steady_response", "cycle_metrics", "steady_state_at"]
 
 
 @dataclass
@@ -350,3 +350,26 @@ def steady_response(machine: MachineParams = DD138, soil: SoilParams | None = No
     if orbit is None:
         raise RuntimeError(f"no steady state found at {frequency:g} Hz, m0e0 {eccentric_moment:g} kg*m")
     return cycle_metrics(setup, orbit, n_points, rtol)
+
+
+def steady_state_at(setup: ModelSetup, frequency: float, eccentric_moment: float, ks: float,
+                    cs: float, theta: float = 0.0, *, rtol: float = 1e-10,
+                    gap_state: np.ndarray | None = None):
+    """State on the steady state when the eccentric angle is ``theta`` (rad).
+
+    Returns (y [zd, vd, zf, vf, zs, vs] z down, mode, orbit). Finds the orbit (shooting / long
+    run, see :func:`periodic_orbit`) and integrates along it from its start angle to ``theta``.
+    ``gap_state`` (the kernel's re-contact arming state) is updated for a caller that goes on
+    integrating from the returned state.
+    """
+    orbit = _orbit(setup, frequency, eccentric_moment, ks, cs, rtol, 1e-8, 25, 200.0)
+    om = TWO_PI * frequency
+    gap = np.zeros(1) if gap_state is None else gap_state
+    y, mode = orbit.y_start.copy(), orbit.mode_start
+    t_more = ((theta - orbit.theta_start) % TWO_PI) / om
+    if t_more > 0:
+        r = run_segments(setup, y, mode, np.array([0.0, t_more]), om, orbit.theta_start,
+                         eccentric_moment, ks, cs, np.zeros(0), rtol=rtol,
+                         event_capacity=64 * orbit.periods, gap_state=gap)
+        y, mode = r.y_end.copy(), r.mode_end
+    return y, int(mode), orbit
