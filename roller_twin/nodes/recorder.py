@@ -18,6 +18,7 @@ import argparse
 import importlib
 import sys
 import threading
+import time
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -53,23 +54,39 @@ def _policy_name(value) -> str:
 
 
 class BagRecorder:
-    """Record ``topics`` (None: every topic seen) of ``node``'s graph into ``out_dir``."""
+    """Record ``topics`` (None: every topic seen) into ``out_dir``, alongside ``node``.
+
+    The subscriptions live on a node of the recorder's own (same context as ``node``) served by
+    its own executor thread, which takes every queued message at each wake-up: recording does not
+    depend on how often the host process spins, and nothing queued is lost at ``close()``.
+    Receive stamps come from ``node``'s clock (simulated time if the host uses it).
+    """
 
     def __init__(self, node: Node, out_dir: str, topics=DEFAULT_TOPICS, *, flush_period: float = 1.0,
-                 discovery_period: float = 0.5, compression: str = "zstd", overwrite: bool = False):
-        self.node = node
+                 discovery_period: float = 0.5, compression: str = "zstd", overwrite: bool = False,
+                 depth: int = 10000):
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.host = node
         self.topics = None if topics is None else list(dict.fromkeys(topics))
+        self.depth = int(depth)
         self.writer = BagWriter(out_dir, compression=compression, flush_period=flush_period,
                                 overwrite=overwrite, custom_data={"recorded_by": "roller_twin recorder"})
         self.path = self.writer.path
         self._subs: dict[str, object] = {}
         self._lock = threading.Lock()
         self._closed = False
+        self._stop = threading.Event()
         self.skipped: dict[str, str] = {}
         install_sigterm_handler()
-        self._timer_flush = node.create_timer(flush_period, self._flush)
-        self._timer_graph = node.create_timer(discovery_period, self._discover)
+        self.node = Node(f"{node.get_name()}_bag_recorder", context=node.context)
+        self._timer_flush = self.node.create_timer(flush_period, self._flush)
+        self._timer_graph = self.node.create_timer(discovery_period, self._discover)
         self._discover()
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._run, name="bag_recorder", daemon=True)
+        self._thread.start()
 
     # ------------------------------------------------------------------ subscriptions
     def _discover(self) -> None:
@@ -91,7 +108,7 @@ class BagRecorder:
         reliable = all(_policy_name(i.qos_profile.reliability) == "reliable" for i in infos) if infos else True
         latched = bool(infos) and all(_policy_name(i.qos_profile.durability) == "transient_local"
                                       for i in infos)
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4000,
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.depth,
                          reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         offered = [{"history": "keep_last", "depth": int(i.qos_profile.depth or 0),
@@ -106,24 +123,55 @@ class BagRecorder:
             self.skipped[topic] = str(exc)
             self.node.get_logger().warning(f"not recording {topic}: {exc}")
             return
+        if msgtype not in typestore().types:
+            self.skipped[topic] = f"no message definition for {msgtype}"
+            self.node.get_logger().warning(f"not recording {topic}: no message definition for {msgtype}")
+            return
         qos, offered = self._qos(topic)
         with self._lock:
-            if msgtype in typestore().types:
-                self.writer.add_topic(topic, msgtype, qos=[_full_qos(q) for q in offered] or None)
-            else:
-                self.skipped[topic] = f"no message definition for {msgtype}"
-                return
+            self.writer.add_topic(topic, msgtype, qos=[_full_qos(q) for q in offered] or None)
         self._subs[topic] = self.node.create_subscription(
             cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
 
+    def _stamp(self) -> int:
+        try:
+            stamp = self.host.get_clock().now().nanoseconds
+        except Exception:  # noqa: BLE001 - host node destroyed: wall clock
+            stamp = 0
+        return stamp if stamp > 0 else time.time_ns()   # simulated time not started yet: wall
+
     def _on_message(self, topic: str, data: bytes) -> None:
-        stamp = self.node.get_clock().now().nanoseconds
-        if stamp <= 0:  # simulated time not started yet
-            import time
-            stamp = time.time_ns()
+        stamp = self._stamp()
         with self._lock:
             if not self._closed:
                 self.writer.write(topic, stamp, data)
+
+    def _drain(self) -> int:
+        """Take every message queued in the subscriptions (no wait set per message)."""
+        n = 0
+        for topic, sub in list(self._subs.items()):
+            while True:
+                try:
+                    with sub.handle:
+                        info = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # noqa: BLE001 - destroyed / context shut down
+                    break
+                if info is None:
+                    break
+                self._on_message(topic, info[0])
+                n += 1
+        return n
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self._executor.spin_once(timeout_sec=0.05)
+                self._drain()
+            except Exception:  # noqa: BLE001 - context shut down: close() drains what is left
+                if self._stop.wait(0.05):
+                    break
+                if not self.node.context.ok():
+                    break
 
     def _flush(self) -> None:
         with self._lock:
@@ -136,22 +184,24 @@ class BagRecorder:
         return self.writer.message_count
 
     def close(self) -> None:
-        """Stop recording and finish the bag (metadata.yaml, MCAP summary). Idempotent."""
+        """Record what is still queued, then finish the bag (metadata.yaml, MCAP summary).
+        Idempotent."""
+        if self._closed:
+            return
+        self._stop.set()
+        self._thread.join(2.0)
+        self._drain()
         with self._lock:
-            if self._closed:
-                return
             self._closed = True
             self.writer.close()
-        for sub in self._subs.values():
-            try:
-                self.node.destroy_subscription(sub)
-            except Exception:  # noqa: BLE001 - the node may already be destroyed
-                pass
-        for timer in (self._timer_flush, self._timer_graph):
-            try:
-                self.node.destroy_timer(timer)
-            except Exception:  # noqa: BLE001
-                pass
+        try:
+            self._executor.shutdown(timeout_sec=0.5)
+        except Exception:  # noqa: BLE001
+            pass
+        try:
+            self.node.destroy_node()
+        except Exception:  # noqa: BLE001 - context already shut down
+            pass
 
 
 def _full_qos(q: dict) -> dict:
@@ -184,10 +234,6 @@ def build_parser(prog: str = "recorder") -> argparse.ArgumentParser:
 
 
 def _record(args, context) -> int:
-    import time
-
-    from rclpy.executors import SingleThreadedExecutor
-
     if args.flush_period <= 0:
         raise ValueError("--flush-period must be > 0")
     node = Node("recorder", context=context)
@@ -195,12 +241,10 @@ def _record(args, context) -> int:
     recorder = BagRecorder(node, args.output, topics, flush_period=args.flush_period,
                            compression=args.compression, overwrite=args.overwrite)
     print(f"recorder: recording into {recorder.path} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
     end = time.monotonic() + args.duration if args.duration > 0 else None
     try:
         while context.ok() and (end is None or time.monotonic() < end):
-            executor.spin_once(timeout_sec=0.1)
+            time.sleep(0.05)
     finally:
         recorder.close()
         print(f"recorder: wrote {recorder.message_count} messages to {recorder.path}", file=sys.stderr,
