@@ -25,6 +25,8 @@ controller:
       contact_loss_max: 0.1         # fraction of a cycle
       rmv_max: 0.2
       recover_ratio: 0.5
+      filter_time: 0.3              # s, exponential average of the per-cycle measures
+      recover_delay: 1.0            # s below recover_ratio before raising again
       recover_rate_ratio: 0.2
     safety:
       enabled: true

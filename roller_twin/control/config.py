@@ -62,6 +62,12 @@ CONTROLLER_PARAMS = (
     Param("decoupling_guard.recover_ratio", 0.5,
           "raise back toward nominal only when both measures are below this fraction of their maxima",
           "", min=0.0, max=1.0, max_exclusive=True),
+    Param("decoupling_guard.filter_time", 0.3,
+          "time constant of the exponential average of the measures (0: use each estimate as is)", "s",
+          min=0.0, max=60.0),
+    Param("decoupling_guard.recover_delay", 1.0,
+          "the averaged measures must stay below recover_ratio this long before raising", "s",
+          min=0.0, max=600.0),
     Param("decoupling_guard.recover_rate_ratio", 0.2,
           "recovery speed as a fraction of the envelope rate (lowering uses the full rate)", "",
           max=1.0, **_POS),
@@ -100,6 +106,8 @@ class ControllerConfig:
     contact_loss_max: float = 0.1
     rmv_max: float = 0.2
     recover_ratio: float = 0.5
+    filter_time: float = 0.3
+    recover_delay: float = 1.0
     recover_rate_ratio: float = 0.2
     safety_enabled: bool = True
     stale_timeout: float = 0.5
@@ -133,6 +141,8 @@ class ControllerConfig:
             contact_loss_max=v["decoupling_guard.contact_loss_max"],
             rmv_max=v["decoupling_guard.rmv_max"],
             recover_ratio=v["decoupling_guard.recover_ratio"],
+            filter_time=v["decoupling_guard.filter_time"],
+            recover_delay=v["decoupling_guard.recover_delay"],
             recover_rate_ratio=v["decoupling_guard.recover_rate_ratio"],
             safety_enabled=v["safety.enabled"],
             stale_timeout=v["safety.stale_timeout"],

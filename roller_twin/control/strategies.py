@@ -163,13 +163,21 @@ class ResonanceTracking(Strategy):
 
 
 class DecouplingGuard(Strategy):
-    """Lower m0e0 (or frequency) while contact loss / RMV exceed their maxima; recover slowly."""
+    """Lower m0e0 (or frequency) while contact loss / RMV exceed their maxima; recover slowly.
+
+    The measure q is averaged exponentially over ``filter_time`` (per-cycle contact-loss values
+    are quantised to samples and noisy); lowering starts as soon as the average exceeds 1,
+    raising only after it stayed below ``recover_ratio`` for ``recover_delay`` s. In between the
+    command is held, so the excitation (and the estimates) stay steady most of the time."""
 
     name = "decoupling_guard"
 
     def __init__(self, cfg, envelope):
         super().__init__(cfg, envelope)
-        self.level = math.nan
+        self.level = math.nan      # averaged q
+        self.raw_level = math.nan  # q of the last estimate
+        self._last_time: float | None = None
+        self._low_since: float | None = None
 
     def measure(self, estimate) -> float:
         """q = max(contact_loss_fraction / contact_loss_max, rmv / rmv_max) over the finite ones;
@@ -197,23 +205,41 @@ class DecouplingGuard(Strategy):
     def reset(self, now, command):
         self._target = command
         self._scale = (1.0, 1.0)
-        self.level = math.nan
+        self.level = self.raw_level = math.nan
+        self._last_time = now
+        self._low_since = None
+
+    def _average(self, now: float, q: float) -> float:
+        tau = self.cfg.filter_time
+        if not math.isfinite(self.level) or tau <= 0.0:
+            return q
+        dt = 0.0 if self._last_time is None else min(max(now - self._last_time, 0.0), 10.0 * tau)
+        alpha = 1.0 - math.exp(-dt / tau)
+        return self.level + alpha * (q - self.level)
 
     def observe(self, now, estimate, command):
         cfg, env = self.cfg, self.envelope
-        q = self.measure(estimate)
-        self.level = q
+        q_raw = self.measure(estimate)
+        # a jump to a far worse level acts at once (no waiting for the average to catch up)
+        q = max(self._average(now, q_raw), q_raw if q_raw > 2.0 else -math.inf)
+        self.raw_level, self.level, self._last_time = q_raw, q, now
         f_nom, m_nom = env.clip(cfg.nominal_frequency, cfg.nominal_eccentric_moment)
         lower = cfg.guard_action == "eccentric_moment"
+        hold = command[1] if lower else command[0]
         if q > 1.0:
+            self._low_since = None
             scale = min(1.0, max(0.25, q - 1.0))  # faster the further above the limit
             goal = env.eccentric_moment_min if lower else env.frequency_min
         elif q < cfg.recover_ratio:
-            scale = cfg.recover_rate_ratio
-            goal = m_nom if lower else f_nom
+            if self._low_since is None:
+                self._low_since = now
+            if now - self._low_since >= cfg.recover_delay:
+                scale, goal = cfg.recover_rate_ratio, (m_nom if lower else f_nom)
+            else:
+                scale, goal = 1.0, hold
         else:
-            scale = 1.0
-            goal = command[1] if lower else command[0]  # hold the channel where it is
+            self._low_since = None
+            scale, goal = 1.0, hold  # inside the band: hold the channel where it is
         if lower:
             self._target, self._scale = (f_nom, goal), (1.0, scale)
         else:
@@ -221,7 +247,7 @@ class DecouplingGuard(Strategy):
 
     def state(self):
         s = super().state()
-        s.update(guard_level=self.level)
+        s.update(guard_level=self.level, guard_raw_level=self.raw_level)
         return s
 
 

@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..params import Param, ParamError, validate
 
 __all__ = ["TOPICS", "sensor_qos", "event_qos", "declare_params", "params_callback", "make_executor",
-           "run_main", "split_args", "EXECUTORS"]
+           "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
 
 # node topics (CONTRACT)
 TOPICS = {
@@ -101,7 +101,9 @@ def declare_params(node, specs: Iterable[Param], defaults: Mapping[str, Any] | N
         except (InvalidParameterValueException, ParameterException, TypeError, ValueError):
             # out of the descriptor's range (or not representable): report in our words
             value = overrides[spec.name].value if spec.name in overrides else default
-        if isinstance(spec.default, (list, tuple)) and value is not None and not isinstance(value, list):
+        if value is None:  # e.g. `[]` in a parameter file arrives as "not set"
+            value = default
+        if isinstance(spec.default, (list, tuple)) and not isinstance(value, list):
             value = list(value)
         values[spec.name] = value
     problems += [f"unknown parameter {name!r} (not declared by this node)"
@@ -141,13 +143,39 @@ def params_callback(specs: Iterable[Param], current: Callable[[], Mapping[str, A
     return callback
 
 
+class DrainableExecutor(SingleThreadedExecutor):
+    """SingleThreadedExecutor that can tell whether a spin did any work (to drain queues)."""
+
+    def spin_once_did_work(self, timeout_sec: float = 0.0) -> bool:
+        """Run at most one ready callback (waiting up to ``timeout_sec``); True if one ran."""
+        from rclpy.executors import ConditionReachedException, ShutdownException, TimeoutException
+        try:
+            handler, _entity, _node = self.wait_for_ready_callbacks(timeout_sec)
+        except (TimeoutException, ShutdownException, ConditionReachedException):
+            return False
+        handler()
+        if handler.exception() is not None:
+            raise handler.exception()
+        return True
+
+    def drain(self, cap: int = 100000, settle: float = 1e-4) -> int:
+        """Run every ready callback (new ones included); return how many ran. A zero-timeout
+        wait can miss a sample queued behind one just taken (seen with Fast DDS), so the
+        drain ends only after a wait of ``settle`` s found nothing."""
+        n = 0
+        while n < cap and (self.spin_once_did_work(0.0) or self.spin_once_did_work(settle)):
+            n += 1
+        return n
+
+
 def make_executor(kind: str, context=None):
-    """'single' -> SingleThreadedExecutor, 'events' -> rclpy.experimental.EventsExecutor."""
+    """'single' -> DrainableExecutor (a SingleThreadedExecutor), 'events' ->
+    rclpy.experimental.EventsExecutor."""
     if kind == "events":
         from rclpy.experimental import EventsExecutor
         return EventsExecutor(context=context)
     if kind == "single":
-        return SingleThreadedExecutor(context=context)
+        return DrainableExecutor(context=context)
     raise ValueError(f"executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
 
 

@@ -192,7 +192,11 @@ class SimulatorNode(Node):
         self.diag_pub.publish(diagnostic_array(stamp, f"{self.get_name()}: physics", level, message, values))
 
     def _drain(self, executor, progress, cap: int = 100000) -> None:
-        """spin_once(0) while callbacks keep doing work (``progress()`` changes)."""
+        """Run every pending callback: exactly with a DrainableExecutor, else spin_once(0)
+        while ``progress()`` changes."""
+        if hasattr(executor, "drain"):
+            executor.drain(cap)
+            return
         for _ in range(cap):
             before = progress()
             executor.spin_once(timeout_sec=0.0)
