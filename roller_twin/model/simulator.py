@@ -187,7 +187,7 @@ class RollerSimulator:
             y, acc, fc, mode = np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
         self._index += n
         self._x += v * dt * n
-        stamp = self.start_time_ns + round(i0 * self._ns_per_sample)
+        stamp = self.start_time_ns + math.floor(i0 * self._ns_per_sample + Fraction(1, 2))  # half up
         drum_up = -acc[:, 0]
         frame_up = -acc[:, 1]
         if self.sensors is not None and n:
