@@ -125,3 +125,67 @@ def test_recorder_writes_raw_bytes_and_closes_on_signal(tmp_path, ros_context, r
         assert b.topics["/roller/vibration"].count == 20 and b.problems == []
     assert recorded == sent
     node.destroy_node()
+
+
+def test_play_timing_offset_loop_clock_and_remap(tmp_path, ros_context):
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from roller_twin.nodes.common import sensor_qos
+    from roller_twin.nodes.play import BagPlayer
+    from roller_twin_msgs.msg import RollerVibration
+
+    bag = make_bag(tmp_path / "in", seconds=2.0)         # 40 messages, 50 ms apart
+    node = Node("sink", context=ros_context)
+    got, clocks = [], []
+    node.create_subscription(RollerVibration, "/remapped", lambda m: got.append(m.first_index), sensor_qos())
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 100)
+    pnode = Node("player", context=ros_context)
+    player = BagPlayer(pnode, bag, rate=4.0, start_offset=1.0, clock_hz=50.0, loop=True,
+                       remap={"/roller/vibration": "/remapped"})
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    end = time.monotonic() + 10
+    while time.monotonic() < end and player.publishers["/roller/vibration"].get_subscription_count() == 0:
+        executor.spin_once(timeout_sec=0.05)
+    thread = threading.Thread(target=player.play)
+    t_start = time.monotonic()
+    thread.start()
+    while time.monotonic() < end and len(got) < 40:     # two passes of the last second
+        executor.spin_once(timeout_sec=0.01)
+    player.stop()
+    thread.join(5)
+    elapsed = time.monotonic() - t_start
+    for _ in range(50):
+        executor.spin_once(timeout_sec=0.01)
+    # offset 1 s: each pass plays indices 2000..3900; 1 s of bag at rate 4 = 0.25 s per pass
+    assert got[:40] == list(range(2000, 4000, 100)) * 2
+    assert 0.4 < elapsed < 3.0
+    t1 = T0 + 10**9
+    assert len(clocks) >= 10 and all(t1 <= c <= T0 + 2 * 10**9 for c in clocks)
+    node.destroy_node()
+    pnode.destroy_node()
+
+
+def test_twin_record_live_estimates_equal_offline_replay(tmp_path, ros_domain_id):
+    """The real twin (simulator + estimator + controller) recorded with --record: the estimates
+    its estimator published live are those of the offline replay of the recorded vibration."""
+    out = tmp_path / "twin"
+    proc = subprocess.run([sys.executable, "-m", "roller_twin.nodes.twin", "--record", str(out),
+                           "--ros-args", "-p", "duration:=2.0"], env=ros_env(ros_domain_id), cwd=REPO,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    from roller_twin.bag.convert import deserialize
+    with BagReader(out) as r:
+        vib = [deserialize(m.msgtype, m.data) for m in r.messages(["/roller/vibration"])]
+        live = [deserialize(m.msgtype, m.data) for m in r.messages(["/roller/soil_stiffness"])]
+    # nothing lost by the recorder: 2 s at 2 kHz, contiguous sample indices
+    assert sum(len(v) for v in vib) == 4000
+    assert all(a.first_index + len(a) == b.first_index for a, b in zip(vib, vib[1:]))
+    offline = estimate_bag(out)
+    assert len(live) >= 50 and len(offline) == len(live) + 1   # + the end-of-stream record
+    for a, b in zip(live, offline):
+        for name, va in vars(b).items():
+            vb = getattr(a, name)
+            assert (same(va, vb) if isinstance(va, float) else va == vb), name
