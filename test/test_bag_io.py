@@ -254,3 +254,31 @@ def test_sigkilled_writer_is_readable_and_recoverable(tmp_path):
     with BagReader(bag) as r:
         assert r.topics["/roller/vibration"].count == len(got)
         assert sum(1 for _ in r.messages()) == len(got) and r.problems == []
+
+
+def test_sqlite3_bag_and_recover_cli(tmp_path, capsys):
+    """A Humble-style .db3 bag (written by rosbags) reads like an MCAP one; `recover` on a cut file."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from roller_twin.cli.main import main
+
+    ts = typestore()
+    blocks = [vib(k) for k in range(5)]
+    with Writer(tmp_path / "db", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        conn = w.add_connection("/roller/vibration", VIBRATION, typestore=ts)
+        for b in blocks:
+            w.write(conn, b.stamp_ns, encode_vibration(b))
+    with BagReader(tmp_path / "db") as r:
+        assert r.storage == "sqlite3" and r.topics["/roller/vibration"].count == 5
+        for m, b in zip(r.messages(), blocks):
+            assert_record_equal(decode_vibration(m.data), b)
+    src = _write_bag(tmp_path / "good", n=100)
+    data = src.read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) * 2 // 3])
+    assert main(["recover", str(tmp_path / "cut.mcap")]) == 0
+    out, err = capsys.readouterr()
+    assert "recovered" in out and "truncated" in err and "Traceback" not in err
+    with BagReader(tmp_path / "cut") as r:
+        n = sum(1 for _ in r.messages())
+        assert 40 < n < 100 and r.problems == [] and r.topics["/roller/vibration"].count == n
+    assert main(["recover", str(tmp_path / "nothing")]) == 1
+    assert "no such file" in capsys.readouterr().err
