@@ -66,6 +66,8 @@ def test_sweep_high_eccentric_options(tmp_path):
     (["--k2", "-1", "--soil", "power"], "k2"),
     (["--drum-length", "0", "--soil", "lundberg"], "drum_length"),
     (["--m0e0", "nan"], "eccentric_moment"),
+    (["--k2", "1.06"], "--soil power only"),
+    (["--E", "50e6", "--soil", "power"], "--soil lundberg only"),
 ])
 def test_sweep_bad_input_is_one_clear_error(tmp_path, capsys, argv, word):
     rc = main(["sweep", "--out", str(tmp_path / "x.csv"), "--quiet"] + argv)

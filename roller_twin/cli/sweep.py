@@ -30,9 +30,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass (default 0.2)")
     parser.add_argument("--soil", choices=("linear", "power", "lundberg"), default="linear",
                         help="soil spring law (default linear)")
-    parser.add_argument("--k2", type=float, default=1.0, help="power-law exponent (--soil power)")
-    parser.add_argument("--E", type=float, default=100e6, help="soil modulus, Pa (--soil lundberg)")
-    parser.add_argument("--nu", type=float, default=0.25, help="Poisson's ratio (--soil lundberg)")
+    parser.add_argument("--k2", type=float, default=None, help="power-law exponent (--soil power; default 1)")
+    parser.add_argument("--E", type=float, default=None,
+                        help="soil modulus, Pa (--soil lundberg; default 100e6)")
+    parser.add_argument("--nu", type=float, default=None,
+                        help="Poisson's ratio (--soil lundberg; default 0.25)")
     parser.add_argument("--drum-length", type=float, default=None, help="drum length L, m (default 2.13)")
     parser.add_argument("--drum-radius", type=float, default=None, help="drum radius R, m (default 0.76)")
     parser.add_argument("--out", required=True, help="CSV file to write")
@@ -41,8 +43,13 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    soil = SoilParams(ks=args.ks, cs=args.cs, ms_ratio=args.ms_ratio, law=args.soil, k2=args.k2,
-                      E=args.E, nu=args.nu)
+    if args.k2 is not None and args.soil != "power":
+        raise ValueError(f"--k2 applies to --soil power only (got --soil {args.soil})")
+    if (args.E is not None or args.nu is not None) and args.soil != "lundberg":
+        raise ValueError(f"--E/--nu apply to --soil lundberg only (got --soil {args.soil})")
+    soil = SoilParams(ks=args.ks, cs=args.cs, ms_ratio=args.ms_ratio, law=args.soil,
+                      k2=1.0 if args.k2 is None else args.k2,
+                      E=100e6 if args.E is None else args.E, nu=0.25 if args.nu is None else args.nu)
     mkw = {}
     if args.drum_length is not None:
         mkw["drum_length"] = args.drum_length
