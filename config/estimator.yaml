@@ -34,6 +34,11 @@ estimator:
       max_disagreement: 0.1    # regression vs harmonic ks in full contact
     frame:
       missing: model           # 'model' (predict frame through the mounts) or 'invalid'
+    model_fit:
+      every: 0                 # 3DOF inverse fit on every N-th interval (~50-200 ms each), 0 = off
+      harmonics: 6
+      identify_soil_mass: true # identify ms/md in loss-of-contact intervals
+      carry_soil_mass: true    # identified ms replaces the prior afterwards
     modulus:
       poisson_ratio: 0.25
     machine:

@@ -170,3 +170,31 @@ def test_loss_of_contact_at_40_hz_error_statistics():
     err = np.array(err)
     assert err.size >= 24
     assert abs(err.mean()) < 0.015 and np.sqrt(np.mean(err**2)) < 0.03, err
+
+
+def test_model_fit_identifies_soil_mass_in_loss_of_contact():
+    """True ms = 0.1 md, prior 0.2 md: the prior biases ks by Omega^2 * 0.1 md (~+20 % here);
+    the 3DOF model fit (method 3) identifies ms from the loss-of-contact cycles, and the
+    regression redone with it is back within 5 %."""
+    ks = 70e6
+    vib, _ = record(SoilParams(ks=ks, cs=CS, ms_ratio=0.1), 35.0, 2.32, 10 / 35.0, seed=1)
+    biased = estimates(vib)
+    assert all(r.ks / ks - 1 > 0.1 and not r.soil_mass_identified for r in biased)
+    res = estimates(vib, **{"model_fit.every": 3})
+    fitted = [r for r in res if np.isfinite(r.ks_model_fit)]
+    assert len(fitted) >= 2
+    assert all(abs(r.ks_model_fit / ks - 1) < 0.05 for r in fitted)
+    assert all(r.valid and r.soil_mass_identified and r.status & STATUS["SOIL_MASS_IDENTIFIED"]
+               for r in res)
+    assert all(abs(r.soil_mass / (0.1 * DD138.drum_mass) - 1) < 0.25 for r in res)
+    assert all(abs(r.ks / ks - 1) < 0.05 for r in res)
+
+
+def test_model_fit_in_steady_contact_matches_truth_with_the_prior():
+    vib, _ = record(SoilParams(ks=60e6, cs=CS), 30.0, 0.98, 6 / 30.0, seed=2)
+    res = estimates(vib, **{"model_fit.every": 2})
+    fitted = [r for r in res if np.isfinite(r.ks_model_fit)]
+    assert len(fitted) >= 2
+    for r in fitted:
+        assert abs(r.ks_model_fit / 60e6 - 1) < 0.02 and abs(r.cs_model_fit / CS - 1) < 0.05
+        assert not r.soil_mass_identified        # not identifiable in steady contact

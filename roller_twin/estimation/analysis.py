@@ -26,6 +26,7 @@ from .contact_force import (contact_force, detect_impact, eccentric_force, frame
 from .harmonic import corrected_harmonic, phase_lag
 from .icmv import icmv
 from .modulus import lundberg_modulus_from_tangent
+from .model_fit import fit_3dof
 from .preprocess import fit_harmonics
 from .regression import loop_regression
 
@@ -43,12 +44,16 @@ def _invalid(status: int, reason: str, **extra) -> dict:
 def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np.ndarray,
                      frequency: np.ndarray, m0e0: np.ndarray, sample_rate: float, context: int,
                      cfg: EstimatorConfig, machine: MachineParams,
-                     saturated: np.ndarray | None = None) -> dict:
+                     saturated: np.ndarray | None = None, run_model_fit: bool = False,
+                     soil_mass: float | None = None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
 
     ``frame_up`` None: the frame acceleration is predicted from the drum through the mounts
     (NO_FRAME). Samples must be finite (the front end flags and cuts non-finite ones).
+    ``run_model_fit``: also run method 3 (:mod:`.model_fit`); ``soil_mass`` (kg): an ms
+    identified earlier from the data, used instead of the configured prior. The private key
+    ``_identified_soil_mass`` carries an ms identified here (for the front end to keep).
     """
     n = drum_up.size
     sl = slice(context, n)
@@ -179,12 +184,33 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         status |= STATUS["JUMP_MODE"]
 
     # --- method 1: loop regression over the contact part ------------------------------------
-    ms_prior = cfg.soil_mass_ratio * md
+    carried = soil_mass is not None and math.isfinite(soil_mass)
+    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
     identify = cfg.soil_mass_identify and loss_fraction > 0.0
+    min_samples = max(8, int(math.ceil(cfg.contact_min_fraction * m_int)))
     reg = loop_regression(fc, zd, vd, ad_down, contact, ms_prior, identify_ms=identify,
                           ms_max_std=cfg.soil_mass_max_relative_error * md,
-                          ms_bounds=(0.0, 2.0 * md),
-                          min_samples=max(8, int(math.ceil(cfg.contact_min_fraction * m_int))))
+                          ms_bounds=(0.0, 2.0 * md), min_samples=min_samples)
+    if carried and not reg.ms_identified and math.isfinite(reg.ks):
+        reg.ms_identified = True   # the ms in use was identified from earlier data
+    # --- method 3: 3DOF model inverse fit (optional, expensive) --------------------------------
+    if (run_model_fit and math.isfinite(reg.ks) and not airborne
+            and not status & STATUS["JUMP_MODE"]):
+        h = min(cfg.model_fit_harmonics, fit.orders.size)
+        drum_h = np.array([complex(fit.complex_amplitude(float(k))[0]) for k in range(1, h + 1)])
+        frame1 = complex(fit.complex_amplitude(1.0)[1]) if frame_up is not None else None
+        mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg.ks, reg.cs, ms_prior / md,
+                        identify_ms=cfg.model_fit_identify_soil_mass and loss_fraction > 0.0)
+        out.update(ks_model_fit=mfit.ks, cs_model_fit=mfit.cs)
+        if mfit.ms_identified:
+            out["_identified_soil_mass"] = mfit.ms
+            reg2 = loop_regression(fc, zd, vd, ad_down, contact, mfit.ms, identify_ms=False,
+                                   min_samples=min_samples)
+            if math.isfinite(reg2.ks):
+                reg2.ms_identified = True
+                reg = reg2
+                ms_prior = mfit.ms
+                carried = True
     ms_used = reg.ms if math.isfinite(reg.ms) else ms_prior
     # --- method 2: harmonic method with soil-mass and frame corrections -----------------------
     ks_h, cs_h = corrected_harmonic(fe1, ad1_down, af1_down, omega, md, machine.frame_mass, ms_used)
@@ -205,7 +231,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     if math.isfinite(reg.ks):
         ks, cs, method = reg.ks, reg.cs, "regression"
         ks_std = reg.ks_std
-        if not reg.ms_identified:
+        if not reg.ms_identified or carried:
             ks_std = math.hypot(ks_std, omega**2 * cfg.soil_mass_prior_uncertainty * ms_prior)
         quality = float(min(max(reg.r2, 0.0), 1.0)) if math.isfinite(reg.r2) else 0.0
         if quality < cfg.fit_min_quality:

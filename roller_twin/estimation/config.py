@@ -69,6 +69,14 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     Param("frame.missing", "model", "frame channel missing: 'model' predicts the frame "
           "acceleration from the drum through the mounts (flag NO_FRAME, still valid), "
           "'invalid' rejects the estimate", choices=("model", "invalid")),
+    Param("model_fit.every", 0, "run the 3DOF model inverse fit (method 3, ~50-200 ms) on every "
+          "N-th analysed interval (0: off)", "", min=0, max=1000000),
+    Param("model_fit.harmonics", 6, "drum acceleration harmonics matched by the model fit", "",
+          min=1, max=20),
+    Param("model_fit.identify_soil_mass", True, "let the model fit identify ms/md in "
+          "loss-of-contact intervals (then the loop regression is redone with it)"),
+    Param("model_fit.carry_soil_mass", True, "an identified ms replaces the prior for the "
+          "following intervals (until reset)"),
     Param("modulus.poisson_ratio", 0.25, "Poisson ratio nu of the soil for the Lundberg "
           "modulus", "", min=0.0, max=0.49),
 )
@@ -102,6 +110,10 @@ class EstimatorConfig:
     fit_max_residual: float = 0.12
     fit_max_disagreement: float = 0.1
     frame_missing: str = "model"
+    model_fit_every: int = 0
+    model_fit_harmonics: int = 6
+    model_fit_identify_soil_mass: bool = True
+    model_fit_carry_soil_mass: bool = True
     modulus_poisson_ratio: float = 0.25
 
     def __post_init__(self):

@@ -138,6 +138,8 @@ class SoilStiffnessEstimator:
         self._win_start = 0
         self._pending: dict | None = None
         self._cycle_index = 0
+        self._analysed = 0        # analysed intervals (model fit schedule)
+        self._soil_mass: float | None = None   # ms identified by the model fit (kg)
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
                            rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
                            timestamp_jumps=0, index_restarts=0, rate_changes=0,
@@ -506,9 +508,16 @@ class SoilStiffnessEstimator:
         v = buf.view(w0, i1)
         frame_ok = bool(np.all(v["frame_ok"]))
         try:
+            every = self.config.model_fit_every
             res = analyse_interval(v["drum"], v["frame"] if frame_ok else None, v["theta"],
                                    v["freq"], v["m0e0"], self._fs, i0 - w0, self.config,
-                                   self.machine, saturated=v["sat"][i0 - w0:])
+                                   self.machine, saturated=v["sat"][i0 - w0:],
+                                   run_model_fit=every > 0 and self._analysed % every == 0,
+                                   soil_mass=self._soil_mass)
+            self._analysed += 1
+            ms = res.get("_identified_soil_mass")
+            if ms is not None and self.config.model_fit_carry_soil_mass:
+                self._soil_mass = float(ms)
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
             res = dict(valid=False, status=STATUS["FIT_POOR"], reason=f"analysis failed: {exc}")
         out.append(self._record(i0, i1 - i0, res))
