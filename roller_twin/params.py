@@ -11,13 +11,38 @@ No rclpy import here.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import yaml
 
-__all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file"]
+__all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file", "yaml_load"]
+
+
+class _RosYamlLoader(yaml.SafeLoader):
+    """SafeLoader that reads numbers the way ROS 2's parameter-file parser does.
+
+    PyYAML follows YAML 1.1, where ``58e6`` or ``3.4e6`` (no sign in the exponent) are strings;
+    rcl_yaml_param_parser reads them as doubles. Parameter files are written for ROS, so here
+    they are floats too.
+    """
+
+
+_RosYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def yaml_load(text: str):
+    """Parse YAML text as ROS 2 parameter files are parsed (see :class:`_RosYamlLoader`)."""
+    return yaml.load(text, Loader=_RosYamlLoader)
 
 
 class ParamError(ValueError):
@@ -157,7 +182,7 @@ def read_param_file(path: str | Path) -> dict[str, dict[str, Any]]:
     except OSError as exc:
         raise ParamError([f"cannot read parameter file: {exc.strerror}"], str(path)) from None
     try:
-        tree = yaml.safe_load(text) or {}
+        tree = yaml_load(text) or {}
     except yaml.YAMLError as exc:
         raise ParamError([f"not valid YAML: {exc}"], str(path)) from None
     if not isinstance(tree, Mapping):
