@@ -2,7 +2,8 @@
 
 The project's simulator (3DOF, loss of contact) drives a DD138 over a lognormal random field of
 ks (mean 50 MN/m, CoV 30 %, Gaussian kernel, correlation length 5 m: smooth at the scale of
-the drum contact width; the rough exponential kernel varies ~4 % within one cycle) with a stiff lens (x1.6 over 30-36 m) and a
+the drum contact width; the rough exponential kernel varies ~4 % within one cycle) with a
+stiff lens (x1.6 over 30-36 m) and a
 soft spot (x0.6 over 62-70 m); the accelerometers (project SensorModel) add 2 % noise of the drum
 acceleration RMS, a 0.5 m/s^2 offset and a bias drift. For every valid estimate the error is
 taken against the mean true ks over the analysed samples. Methods compared:
@@ -11,7 +12,12 @@ taken against the mean true ks over the analysed samples. Methods compared:
 - ``harmonic``    : harmonic method with soil-mass and frame corrections (ks_harmonic);
 - ``A&K 1-mass``  : the baseline, Anderegg & Kaufmann's one-mass formula
                     ks = Omega^2 (md + m0e0 cos(phi) / A) from the published phase_lag and
-                    drum_amplitude (what a roller computes without the corrections).
+                    drum_amplitude (what a roller computes without the corrections);
+- ``model fit``   : the 3DOF inverse fit (method 3) on every N-th interval (``--model-fit-every``),
+                    and the regression redone with the soil mass it identifies (loss of contact).
+One pass has the true ms = 0.1 md against the estimator's 0.2 md prior, to show the prior's
+bias and its removal by the identified ms. Lundberg pass: ks truth is the simulator's secant
+W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked against E(x).
 
 Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
 (the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
@@ -29,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from roller_twin.estimation.estimator import SoilStiffnessEstimator  # noqa: E402
+from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator  # noqa: E402
 from roller_twin.estimation.harmonic import anderegg_kaufmann  # noqa: E402
 from roller_twin.model.machine import DD138  # noqa: E402
 from roller_twin.model.profile import PatchProfile, RandomFieldProfile  # noqa: E402
@@ -72,21 +78,34 @@ def blocks_of(vib: VibrationBlock, size: int):
                              excitation_frequency=vib.excitation_frequency[a:b])
 
 
+def interval_mean(values, r):
+    csum = np.concatenate([[0.0], np.cumsum(values)])
+    a, n = r.first_sample_index, r.sample_count
+    return (csum[a + n] - csum[a]) / n
+
+
 def errors(res, truth_ks):
     """Per method: relative errors of the valid estimates vs mean true ks over each interval."""
-    csum = np.concatenate([[0.0], np.cumsum(truth_ks)])
     out = {"regression": [], "harmonic": [], "A&K 1-mass": []}
     for r in res:
         if not r.valid:
             continue
-        a, n = r.first_sample_index, r.sample_count
-        true = (csum[a + n] - csum[a]) / n
+        true = interval_mean(truth_ks, r)
         out["regression"].append(r.ks / true - 1)
         out["harmonic"].append(r.ks_harmonic / true - 1)
         k_ak, _ = anderegg_kaufmann(2 * math.pi * r.frequency, DD138.drum_mass,
                                     r.eccentric_moment, r.drum_amplitude, r.phase_lag)
         out["A&K 1-mass"].append(k_ak / true - 1)
     return {k: np.array(v) for k, v in out.items()}
+
+
+def row(name, method, e, n_valid, n_all):
+    e = e[np.isfinite(e)]
+    if e.size == 0:
+        return f"| {name} | {method} | 0 / {n_all} | - | - | - | - |"
+    return (f"| {name} | {method} | {n_valid} / {n_all} | {100 * np.mean(np.abs(e)):.2f} | "
+            f"{100 * np.max(np.abs(e)):.1f} | {100 * np.mean(e):+.2f} | "
+            f"{100 * np.mean(np.abs(e) < 0.05):.0f} % |")
 
 
 def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
@@ -108,6 +127,8 @@ def main(argv=None) -> int:
     ap.add_argument("--length", type=float, default=100.0, help="pass length, m")
     ap.add_argument("--speed", type=float, default=1.2, help="travel speed, m/s")
     ap.add_argument("--quick", action="store_true", help="20 m instead of 100 m")
+    ap.add_argument("--model-fit-every", type=int, default=100,
+                    help="also run the 3DOF model fit on every N-th interval (0: skip)")
     args = ap.parse_args(argv)
     length = 20.0 if args.quick else args.length
 
@@ -115,6 +136,8 @@ def main(argv=None) -> int:
         ("linear, 30 Hz, m0e0 0.98 (contact)", SoilParams(ks=50e6, cs=210e3), 30.0, 0.98),
         ("linear, 30 Hz, m0e0 2.32 (loss of contact)", SoilParams(ks=50e6, cs=210e3), 30.0, 2.32),
         ("linear, 25 Hz, m0e0 2.32", SoilParams(ks=50e6, cs=210e3), 25.0, 2.32),
+        ("linear, true ms 0.1 md (prior 0.2), 35 Hz, 2.32", SoilParams(ks=50e6, cs=210e3,
+                                                                     ms_ratio=0.1), 35.0, 2.32),
         ("Lundberg E~100 MPa, 30 Hz, 0.98 (truth = secant)",
          SoilParams(ks=50e6, cs=210e3, law="lundberg", E=100e6), 30.0, 0.98),
     ]
@@ -123,6 +146,7 @@ def main(argv=None) -> int:
     print("| pass | method | valid / estimates | MAPE % | worst % | bias % | within 5 % |")
     print("|---|---|---|---|---|---|---|")
     timing = None
+    model_cost: list[float] = []
     for name, soil, f, m0e0 in cases:
         vib, truth = simulate_pass(soil, f, m0e0, length, args.speed)
         est = SoilStiffnessEstimator()
@@ -135,14 +159,34 @@ def main(argv=None) -> int:
         errs = errors(res, truth.ks)
         n_valid = sum(r.valid for r in res)
         loss = np.mean([r.contact_loss_fraction for r in res if r.valid])
+        label = f"{name} (mean loss {loss:.2f})"
         for method, e in errs.items():
-            e = e[np.isfinite(e)]
-            if e.size == 0:
-                print(f"| {name} | {method} | 0 / {len(res)} | - | - | - | - |")
-                continue
-            print(f"| {name} (mean loss {loss:.2f}) | {method} | {n_valid} / {len(res)} | "
-                  f"{100 * np.mean(np.abs(e)):.2f} | {100 * np.max(np.abs(e)):.1f} | "
-                  f"{100 * np.mean(e):+.2f} | {100 * np.mean(np.abs(e) < 0.05):.0f} % |")
+            print(row(label, method, e, n_valid, len(res)))
+        if soil.law == "lundberg":
+            # Evib-like modulus vs the local modulus E * ks(x) / ks_ref of the profile
+            e_true = soil.E * heterogeneous_profile(length).ks(truth.travel_distance) / soil.ks
+            e = np.array([r.e_modulus / interval_mean(e_true, r) - 1 for r in res if r.valid])
+            print(row(label, "e_modulus vs local E", e, n_valid, len(res)))
+        if args.model_fit_every:
+            est_m = SoilStiffnessEstimator(EstimatorConfig.from_params(
+                {"model_fit.every": args.model_fit_every}))
+            t1 = time.perf_counter()
+            res_m = []
+            for b in blocks_of(vib, 1000):
+                res_m += est_m.process(b)
+            t_fit = time.perf_counter() - t1 - elapsed
+            fitted = [r for r in res_m if r.valid and np.isfinite(r.ks_model_fit)]
+            e = np.array([r.ks_model_fit / interval_mean(truth.ks, r) - 1 for r in fitted])
+            print(row(label, f"model fit (every {args.model_fit_every}th)", e, len(fitted),
+                      len(fitted)))
+            ident = [r for r in res_m if r.valid and r.soil_mass_identified]
+            e = np.array([r.ks / interval_mean(truth.ks, r) - 1 for r in ident])
+            if ident:
+                ms = np.array([r.soil_mass for r in ident]) / DD138.drum_mass
+                print(row(label + f", ms/md identified {ms.min():.2f}..{ms.max():.2f} (true "
+                          f"{soil.ms_ratio:g})", "regression with identified ms", e,
+                          len(ident), len(res_m)))
+            model_cost.append(t_fit / max(len(fitted), 1))
         if timing is None:
             timing = (vib, elapsed, len(res))
 
@@ -171,6 +215,10 @@ def main(argv=None) -> int:
           f"{cycle / per_est:.0f} x faster than real time |")
     print(f"| streaming, one-sample messages | {1e6 * per_sample:.1f} us/sample | "
           f"{per_sample * FS * 100:.1f} % of one core at {FS:g} Hz |")
+    if model_cost:
+        c = float(np.mean(model_cost))
+        print(f"| 3DOF model fit (method 3, optional) | {1e3 * c:.0f} ms per fit | "
+              f"{c / per_est:.0f} x one regression estimate |")
     return 0
 
 

@@ -38,6 +38,7 @@ estimator:
       every: 0                 # 3DOF inverse fit on every N-th interval (~50-200 ms each), 0 = off
       harmonics: 6
       identify_soil_mass: true # identify ms/md in loss-of-contact intervals
+      min_loss_fraction: 0.15  # identify ms only with at least this much loss of contact
       carry_soil_mass: true    # identified ms replaces the prior afterwards
     modulus:
       poisson_ratio: 0.25

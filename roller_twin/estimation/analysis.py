@@ -200,7 +200,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         drum_h = np.array([complex(fit.complex_amplitude(float(k))[0]) for k in range(1, h + 1)])
         frame1 = complex(fit.complex_amplitude(1.0)[1]) if frame_up is not None else None
         mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg.ks, reg.cs, ms_prior / md,
-                        identify_ms=cfg.model_fit_identify_soil_mass and loss_fraction > 0.0)
+                        identify_ms=cfg.model_fit_identify_soil_mass
+                        and loss_fraction >= max(cfg.model_fit_min_loss_fraction, 1e-9))
         out.update(ks_model_fit=mfit.ks, cs_model_fit=mfit.cs)
         if mfit.ms_identified:
             out["_identified_soil_mass"] = mfit.ms

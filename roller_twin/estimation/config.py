@@ -75,6 +75,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           min=1, max=20),
     Param("model_fit.identify_soil_mass", True, "let the model fit identify ms/md in "
           "loss-of-contact intervals (then the loop regression is redone with it)"),
+    Param("model_fit.min_loss_fraction", 0.15, "contact-loss fraction from which the model fit "
+          "identifies ms (grazing contact resolves it poorly)", "", min=0.0, max=1.0),
     Param("model_fit.carry_soil_mass", True, "an identified ms replaces the prior for the "
           "following intervals (until reset)"),
     Param("modulus.poisson_ratio", 0.25, "Poisson ratio nu of the soil for the Lundberg "
@@ -113,6 +115,7 @@ class EstimatorConfig:
     model_fit_every: int = 0
     model_fit_harmonics: int = 6
     model_fit_identify_soil_mass: bool = True
+    model_fit_min_loss_fraction: float = 0.15
     model_fit_carry_soil_mass: bool = True
     modulus_poisson_ratio: float = 0.25
 
