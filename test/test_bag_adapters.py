@@ -2,17 +2,16 @@
 DAQ CSV import (angle or pulse, units) give the estimates of the equivalent RollerVibration data."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from roller_twin.bag.adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
+from roller_twin.bag.adapters import AdapterConfig, decode_imu_accels
 from roller_twin.bag.convert import decode_vibration
 from roller_twin.bag.import_csv import CsvImportConfig, import_csv
 from roller_twin.bag.reader import BagReader
-from roller_twin.bag.replay import estimate_bag, replay
+from roller_twin.bag.replay import estimate_bag
 from roller_twin.bag.typestore import IMU, JOINT_STATE, typestore
 from roller_twin.bag.writer import BagWriter
 from roller_twin.cli.main import main

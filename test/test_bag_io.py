@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from roller_twin.bag.convert import (decode_vibration, decode_vibrations, deserialize, encode_vibration,
-                                     merge_vibrations, serialize, to_message, from_message)
+                                     from_message, merge_vibrations, to_message)
 from roller_twin.bag.reader import BagError, BagReader
 from roller_twin.bag.recover import recover_bag
 from roller_twin.bag.typestore import (EXCITATION, STIFFNESS, TRUTH, VIBRATION, message_definition,

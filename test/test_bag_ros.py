@@ -11,11 +11,9 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from conftest import ros_env
-from roller_twin.bag.convert import encode_vibration
 from roller_twin.bag.reader import BagReader
 from roller_twin.bag.replay import estimate_bag
 from roller_twin.bag.writer import BagWriter

@@ -48,7 +48,6 @@ class ReplayResult:
     samples: int = 0
     estimates: int = 0
     valid: int = 0
-    undecodable: int = 0
     bag_seconds: float = 0.0
     wall_seconds: float = 0.0
     problems: list[str] = field(default_factory=list)
@@ -222,22 +221,58 @@ class _AdapterFeed:
 
 
 def vibration_blocks(reader: BagReader, topic: str = DEFAULT_TOPIC, adapter: AdapterConfig | None = None,
-                     merge: bool = True, problems: list[str] | None = None
+                     merge: bool = True, problems: list[str] | None = None, all_topics: bool = False
                      ) -> Iterator[tuple[list[RawMessage], list[VibrationBlock]]]:
-    """Yield (raw batch of the input topics, VibrationBlocks decoded from it), chunk by chunk."""
+    """Yield (raw batch, VibrationBlocks decoded from its input messages), chunk by chunk.
+
+    The raw batch holds the input topics only, or every topic with ``all_topics`` (to copy them).
+    """
     problems = reader.problems if problems is None else problems
     _check_topics(reader, topic, adapter)
-    if adapter is None:
-        feed = _Decoder(topic, merge, problems)
-        topics = [topic]
-    else:
-        feed = _AdapterFeed(adapter, problems)
-        topics = adapter.topics
-    for batch in reader.batches(topics):
-        yield batch, feed(batch)
+    feed = _Decoder(topic, merge, problems) if adapter is None else _AdapterFeed(adapter, problems)
+    inputs = [topic] if adapter is None else adapter.topics
+    for batch in reader.batches(None if all_topics else inputs):
+        mine = [m for m in batch if m.topic in inputs] if all_topics else batch
+        yield batch, (feed(mine) if mine else [])
     if adapter is not None:
         yield [], feed.finish()
     feed.report()
+
+
+class _Copier:
+    """--copy-input: every input topic into the output bag, with its definition and QoS
+    (except ``skip``: the replayed estimates replace recorded ones)."""
+
+    def __init__(self, writer: BagWriter, reader: BagReader, skip: str, problems: list[str]):
+        self.writer, self.reader, self.problems = writer, reader, problems
+        self.skipped = {skip}
+        for info in reader.topics.values():
+            self.add(info)
+
+    def add(self, info) -> bool:
+        w = self.writer
+        if info.name in w.topics:
+            return True
+        if info.name in self.skipped:
+            return False
+        known = info.msgtype in typestore().types
+        if not known and not info.definition:
+            self.skipped.add(info.name)
+            self.problems.append(f"--copy-input: {info.name} [{info.msgtype}] not copied (no message "
+                                 "definition in the input bag)")
+            return False
+        w.add_topic(info.name, info.msgtype, qos=info.qos or None,
+                    definition=None if known else info.definition, rihs01=info.type_hash or None)
+        return True
+
+    def write(self, batch: list[RawMessage]) -> None:
+        from .reader import TopicInfo
+        for m in batch:
+            if m.topic not in self.writer.topics:
+                info = self.reader.topics.get(m.topic) or TopicInfo(m.topic, m.msgtype)
+                if not self.add(info):
+                    continue
+            self.writer.write(m.topic, m.log_time, m.data)
 
 
 # --------------------------------------------------------------------------- replay
@@ -279,21 +314,19 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     _check_topics(reader, topic, adapter)
     if output_path is not None and Path(output_path).resolve() == Path(input_path).resolve():
         raise ValueError("output bag must differ from the input")
-    writer = None
+    writer = copier = None
     csv_file = csv_out = None
     first_stamp = last_stamp = None
     last_progress = time.perf_counter()
 
     def open_outputs():
-        nonlocal writer, csv_file, csv_out
+        nonlocal writer, copier, csv_file, csv_out
         if output_path is not None and writer is None:
             writer = BagWriter(output_path, overwrite=overwrite,
                                custom_data={"replayed_from": str(Path(input_path).name)})
             writer.add_topic(output_topic, STIFFNESS)
             if copy_input:
-                _SKIPPED[id(writer)] = {output_topic}  # the replayed estimates replace recorded ones
-                for info in reader.topics.values():
-                    _copy_topic(writer, info, result.problems)
+                copier = _Copier(writer, reader, output_topic, result.problems)
         if csv_path is not None and csv_file is None:
             csv_file = open(csv_path, "w", newline="")
             csv_out = csv.writer(csv_file)
@@ -313,19 +346,14 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
         if reader.topics:
             open_outputs()
         copy_all = copy_input and output_path is not None
-        batches = reader.batches() if copy_all else None
-        source = _with_copy(reader, batches, topic, adapter, merge) if copy_all else \
-            vibration_blocks(reader, topic, adapter, merge)
-        for raw, blocks in source:
-            if writer is None and (raw or blocks):
-                open_outputs()
-            if copy_all:
-                for m in raw:
-                    if m.topic not in writer.topics:
-                        _copy_topic(writer, reader.topics.get(m.topic), result.problems, m)
-                    if m.topic in writer.topics:
-                        writer.write(m.topic, m.log_time, m.data)
-            n_in = sum(1 for m in raw if _is_input(m.topic, topic, adapter))
+        inputs = {topic} if adapter is None else set(adapter.topics)
+        for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all):
+            if (writer is None and output_path is not None) or (csv_out is None and csv_path is not None):
+                if raw or blocks:
+                    open_outputs()
+            if copier is not None:
+                copier.write(raw)
+            n_in = sum(1 for m in raw if m.topic in inputs) if copy_all else len(raw)
             result.messages += n_in
             for b in blocks:
                 n = len(b)
@@ -349,58 +377,15 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     except BaseException:
         if writer is not None:
             writer.close()  # keep what was written: a valid bag up to the failure
-            _SKIPPED.pop(id(writer), None)
         raise
     finally:
         if csv_file is not None:
             csv_file.close()
     if writer is not None:
         writer.close()
-        _SKIPPED.pop(id(writer), None)
         result.output = Path(output_path)
     result.csv = Path(csv_path) if csv_path is not None else None
     result.bag_seconds = (last_stamp - first_stamp) * 1e-9 if first_stamp is not None else 0.0
     result.wall_seconds = time.perf_counter() - t_wall
     result.stats = dict(getattr(est, "stats", {}))
     return result
-
-
-def _is_input(name: str, topic: str, adapter: AdapterConfig | None) -> bool:
-    return name == topic if adapter is None else name in adapter.topics
-
-
-def _with_copy(reader: BagReader, batches, topic, adapter, merge):
-    """Like vibration_blocks, but reading every topic (for --copy-input) in one pass."""
-    problems = reader.problems
-    if adapter is None:
-        feed = _Decoder(topic, merge, problems)
-    else:
-        feed = _AdapterFeed(adapter, problems)
-    for batch in batches:
-        mine = [m for m in batch if _is_input(m.topic, topic, adapter)]
-        yield batch, (feed(mine) if mine else [])
-    if adapter is not None:
-        yield [], feed.finish()
-    feed.report()
-
-
-_SKIPPED: dict[int, set] = {}
-
-
-def _copy_topic(writer: BagWriter, info, problems: list[str], msg: RawMessage | None = None) -> None:
-    if info is None:
-        if msg is None:
-            return
-        from .reader import TopicInfo
-        info = TopicInfo(msg.topic, msg.msgtype)
-    if info.name in writer.topics or info.name in _SKIPPED.setdefault(id(writer), set()):
-        return
-    known = info.msgtype in typestore().types
-    if not known and not info.definition:
-        _SKIPPED[id(writer)].add(info.name)
-        problems.append(f"--copy-input: {info.name} [{info.msgtype}] not copied (no message definition "
-                        "in the input bag)")
-        return
-    writer.add_topic(info.name, info.msgtype, qos=info.qos or None,
-                     definition=None if known else info.definition,
-                     rihs01=info.type_hash or None)
