@@ -198,3 +198,35 @@ def test_model_fit_in_steady_contact_matches_truth_with_the_prior():
     for r in fitted:
         assert abs(r.ks_model_fit / 60e6 - 1) < 0.02 and abs(r.cs_model_fit / CS - 1) < 0.05
         assert not r.soil_mass_identified        # not identifiable in steady contact
+
+
+@pytest.mark.parametrize("f", [25.0, 33.0, 40.0])
+def test_rocking_drum_centre_signal_gives_vertical_ks(f):
+    """4DOF rocking (eccentric 0.3 m off centre, rocking mode ~33 Hz), steady state from the
+    model's frequency response: the mean of the two drum-end accelerometers (= the axle centre)
+    sees only the vertical mode, and the estimator recovers ks; one end sensor alone mixes in
+    the roll and gives an apparent ks (measured: -43 % to +190 % between 25 and 40 Hz)."""
+    import math
+    from roller_twin.model.rocking import RockingModel, frequency_response
+    model = RockingModel(ks=58e6, cs=180e3, eccentric_offset=0.3)
+    resp = frequency_response(model, [f], 0.98)
+    w = 2 * math.pi * f
+    n = int(0.3 * FS)
+    th = w * np.arange(n) / FS
+
+    def block(y):
+        # q(t) = Im(Q e^{i w t}) positive down -> acceleration positive up = w^2 Im(Q e^{i w t})
+        up = lambda body: w * w * np.imag(resp.point(y, body)[0] * np.exp(1j * th))
+        return VibrationBlock(stamp_ns=0, first_index=0, sample_rate=FS, eccentric_moment=0.98,
+                              drum_acceleration=up("drum"), frame_acceleration=up("frame"),
+                              eccentric_angle=np.mod(th, 2 * math.pi),
+                              excitation_frequency=np.full(n, f))
+
+    right, left = block(+model.arm), block(-model.arm)
+    centre = dataclasses.replace(
+        right, drum_acceleration=0.5 * (right.drum_acceleration + left.drum_acceleration),
+        frame_acceleration=0.5 * (right.frame_acceleration + left.frame_acceleration))
+    res = estimates(centre)
+    assert res and all(r.valid and abs(r.ks / 58e6 - 1) < 0.01 for r in res)
+    one_end = estimates(right)
+    assert all(abs(r.ks / 58e6 - 1) > 0.1 for r in one_end if r.valid)
