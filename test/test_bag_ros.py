@@ -187,3 +187,26 @@ def test_twin_record_live_estimates_equal_offline_replay(tmp_path, ros_domain_id
         for name, va in vars(b).items():
             vb = getattr(a, name)
             assert (same(va, vb) if isinstance(va, float) else va == vb), name
+
+
+def test_play_cli_process_into_in_process_recorder(tmp_path, ros_context, ros_domain_id):
+    """`roller-twin play` as a process, recorded by a BagRecorder attached to a node here."""
+    from rclpy.node import Node
+
+    from roller_twin.nodes.recorder import BagRecorder
+
+    bag = make_bag(tmp_path / "in", seconds=1.0)
+    node = Node("host", context=ros_context)
+    recorder = BagRecorder(node, tmp_path / "rec", ["/roller/vibration"])
+    proc = subprocess.run([sys.executable, "-m", "roller_twin.cli.main", "play", str(bag), "--rate", "5",
+                           "--wait-for-subscribers", "20"], env=ros_env(ros_domain_id), cwd=REPO,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "published 20 messages" in proc.stderr and "Traceback" not in proc.stderr
+    end = time.monotonic() + 5
+    while recorder.message_count < 20 and time.monotonic() < end:
+        time.sleep(0.05)
+    recorder.close()
+    with BagReader(bag) as a, BagReader(tmp_path / "rec") as b:
+        assert [m.data for m in b.messages()] == [m.data for m in a.messages()]
+    node.destroy_node()
