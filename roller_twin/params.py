@@ -51,7 +51,10 @@ class ParamError(ValueError):
     def __init__(self, problems: Sequence[str], source: str = ""):
         self.problems = list(problems)
         where = f" in {source}" if source else ""
-        super().__init__(f"invalid parameters{where}:\n  - " + "\n  - ".join(self.problems))
+        if len(self.problems) == 1:
+            super().__init__(f"invalid parameter{where}: {self.problems[0]}")
+        else:
+            super().__init__(f"invalid parameters{where}:\n  - " + "\n  - ".join(self.problems))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,24 @@
+# `make demo` / `roller-twin demo`: the closed-loop twin (simulator + estimator + controller in
+# one process) in simulated time, recorded, replayed offline and reported.
+# Sections per node, ROS 2 parameter-file format; the simulator's `scenario` names a file in
+# config/scenarios (its values first, then the ones here, then the command line).
+simulator:
+  ros__parameters:
+    scenario: dd138_sand_bed     # DD138 on a 100 m heterogeneous sand bed at 1 m/s
+    clock: sim_time              # as fast as possible; /clock drives estimator and controller
+    sample_rate: 2000.0          # Hz, sensors
+    samples_per_message: 20      # 10 ms blocks
+    publish_truth: true
+    actuator:
+      frequency: 30.0            # Hz, initial excitation (the controller's start point)
+      eccentric_moment: 0.98     # kg*m, initial excitation = the controller's nominal
+estimator:
+  ros__parameters: {}
+controller:
+  ros__parameters:
+    strategy: resonance_tracking # drive the phase lag to its set point with the frequency
+    nominal:
+      frequency: 30.0            # Hz, start point
+      eccentric_moment: 0.98     # kg*m, DD138 low setting: stays in contact near resonance
+    resonance_tracking:
+      phase_setpoint: 100.0      # deg, resonance of the drum-soil system (paper Fig. 5)

@@ -1,0 +1,192 @@
+"""`roller-twin demo`: a closed-loop pass of the twin, recorded, replayed and reported.
+
+1. runs the closed-loop twin (simulator + estimator + controller on one executor, simulated
+   time) on a scenario from config/scenarios (default: DD138 on a 100 m heterogeneous sand bed
+   at 1 m/s, resonance tracking, 2 kHz sensors) and records every topic to a rosbag2 MCAP bag;
+2. replays the bag offline through the same estimator (a second bag + CSV of the estimates);
+3. writes a report (Markdown tables: ks MAPE per method against the truth, contact-loss share,
+   frequency range used, lost samples; live-vs-replay identity) and a PNG of the pass.
+Parameters: config/demo.yaml (one section per node), then the options below.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+import threading
+import time
+from pathlib import Path
+
+NAME = "demo"
+HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record, replay, report"
+
+REPO_CONFIG = Path(__file__).resolve().parents[2] / "config"
+
+
+def _config_dir() -> Path:
+    if REPO_CONFIG.is_dir():
+        return REPO_CONFIG
+    return Path(sys.prefix) / "share" / "roller_twin" / "config"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--scenario", default=None,
+                   help="scenario name in config/scenarios or a scenario file (default: from --params-file, "
+                        "dd138_sand_bed)")
+    p.add_argument("--params-file", default=None,
+                   help="twin parameter file with simulator/estimator/controller sections "
+                        "(default: config/demo.yaml)")
+    p.add_argument("--strategy", default=None, choices=("fixed", "resonance_tracking", "decoupling_guard"),
+                   help="controller strategy (default: from the parameter file)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds (default: the scenario's, 100 s for the sand bed)")
+    p.add_argument("--bag", default=None, help="where to record the run (default: bags/demo_<scenario>)")
+    p.add_argument("--out", default=None, help="report directory (default: demo_out/<scenario>)")
+    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def list_scenarios() -> list[str]:
+    return sorted(p.stem for p in (_config_dir() / "scenarios").glob("*.yaml"))
+
+
+def _progress(text: str, quiet: bool) -> None:
+    if not quiet:
+        print(text, file=sys.stderr, flush=True)
+
+
+def _node_sections(params_file: Path) -> dict[str, dict]:
+    from ..params import read_param_file
+    nodes = read_param_file(params_file)
+    unknown = [n for n in nodes if n.split("/")[-1] not in ("simulator", "estimator", "controller", "**")]
+    if unknown:
+        raise ValueError(f"{params_file}: sections must be simulator, estimator, controller (not {unknown[0]!r})")
+    out = {"simulator": {}, "estimator": {}, "controller": {}}
+    for key, values in nodes.items():
+        name = key.split("/")[-1]
+        if name == "**":
+            for d in out.values():
+                d.update(values)
+        else:
+            out[name].update(values)
+    return out
+
+
+def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
+             strategy: str | None = None, duration: float | None = None, bag: str | Path | None = None,
+             out: str | Path | None = None, quiet: bool = False, context=None) -> dict:
+    """Run, record, replay and report; returns paths and headline numbers.
+
+    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID)."""
+    import rclpy
+
+    from ..bag.replay import replay
+    from ..nodes.scenario import load_scenario
+    from ..nodes.simulator import RECORD_TOPICS, attach_recorder
+    from ..nodes.twin import Twin
+    from ..report.run_report import write_report
+
+    params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
+    sections = _node_sections(params_file)
+    sim_file = sections["simulator"]
+    scenario = scenario or sim_file.pop("scenario", None) or "dd138_sand_bed"
+    sim_file.pop("scenario", None)
+    name = Path(scenario).stem
+    sim = dict(load_scenario(scenario))       # scenario first, then the parameter file, then options
+    sim.update(sim_file)
+    sim["clock"] = "sim_time"
+    if duration is not None:
+        if not duration > 0:
+            raise ValueError(f"--duration must be > 0 s (got {duration})")
+        sim["duration"] = float(duration)
+    if not sim.get("duration"):
+        raise ValueError(f"scenario {scenario}: no duration; give --duration")
+    controller = dict(sections["controller"])
+    if strategy:
+        controller["strategy"] = strategy
+    root = Path.cwd()
+    bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
+    out = Path(out) if out else root / "demo_out" / name
+    replay_bag = out / "replay"
+    for d in (bag, replay_bag):
+        if d.exists():
+            shutil.rmtree(d)
+    out.mkdir(parents=True, exist_ok=True)
+    bag.parent.mkdir(parents=True, exist_ok=True)
+
+    own_context = context is None
+    if own_context:
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
+    t0 = time.perf_counter()
+    total = float(sim["duration"])
+    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
+              f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
+    try:
+        twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
+        recorder = attach_recorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",))
+        stop = threading.Event()
+
+        def report_progress():
+            while not stop.wait(2.0):
+                done = twin.simulator.sim.time
+                wall = time.perf_counter() - t0
+                _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
+                          f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
+
+        ticker = threading.Thread(target=report_progress, daemon=True)
+        ticker.start()
+        try:
+            twin.run()
+        finally:
+            stop.set()
+            recorder.close()
+            sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
+                         "commands": twin.simulator.commands}
+            twin.destroy()
+    finally:
+        if own_context and context.ok():
+            rclpy.shutdown(context=context)
+    run_wall = time.perf_counter() - t0
+    _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
+
+    def replay_progress(frac, seconds, n):
+        _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
+
+    t1 = time.perf_counter()
+    result = replay(bag, replay_bag, csv_path=out / "estimates.csv", progress=replay_progress)
+    replay_wall = time.perf_counter() - t1
+    _progress(f"demo: replay {result.summary()}; writing the report", quiet)
+
+    extra = [f"Scenario `{scenario}`; strategy `{controller.get('strategy', 'fixed')}`; "
+             f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
+             f"{sim.get('samples_per_message', 1)} samples per message.", "",
+             f"- closed-loop run: {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
+             f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
+             f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
+             f"{result.estimates} estimates ({result.valid} valid)"]
+    report, metrics, facts = write_report(out, bag, replay_bag, title=f"roller_twin demo: {name}", extra_lines=extra)
+    published = next(m for m in metrics.methods if m.method == "ks")
+    summary = {
+        "bag": bag, "replay_bag": replay_bag, "report": report, "png": out / "run.png",
+        "csv": out / "estimates.csv", "metrics_csv": out / "metrics.csv", "metrics": metrics,
+        "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
+        "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
+    }
+    if not quiet:
+        print(metrics.table())
+        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
+        print(f"\nreport:     {report}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
+              f"run bag:    {bag}\nreplay bag: {replay_bag}\n"
+              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
+    return summary
+
+
+def run(args) -> int:
+    if args.list:
+        print("\n".join(list_scenarios()))
+        return 0
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
+             bag=args.bag, out=args.out, quiet=args.quiet)
+    return 0

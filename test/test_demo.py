@@ -1,0 +1,47 @@
+"""The demo's code path on a shortened scenario: closed loop in simulated time, recorded,
+replayed offline, reported — and the report's numbers agree with the bags."""
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from roller_twin.cli.demo import list_scenarios, run_demo
+from roller_twin.cli.main import main
+from roller_twin.report.run_report import read_estimates, read_run
+
+
+def test_demo_short_pass(tmp_path, ros_context):
+    res = run_demo(duration=3.0, bag=tmp_path / "bag", out=tmp_path / "out", quiet=True, context=ros_context)
+    # the run was recorded with every twin topic
+    run = read_run(res["bag"])
+    assert len(run.vibration) == 300 and sum(len(b) for b in run.vibration) == 6000   # 3 s at 2 kHz, 20/msg
+    assert len(run.truth) == 300 and run.commands and run.estimates
+    assert not run.problems
+    # the controller did its job within the envelope (resonance tracking from 30 Hz, low m0e0)
+    assert all(20.0 <= c.frequency <= 40.0 and 0.0 <= c.eccentric_moment <= 2.32 for c in run.commands)
+    # the offline replay reproduces the live estimator bit for bit
+    replayed = read_estimates(res["replay_bag"])
+    assert res["live_compared"] >= 60 and res["live_identical"] == res["live_compared"]
+    assert len(replayed) in (len(run.estimates), len(run.estimates) + 1)
+    # the report: tables, plots, CSVs
+    text = res["report"].read_text()
+    for row in ("| ks |", "| ks_regression |", "| ks_harmonic |", "lost samples (gaps) | 0 (0)",
+                "excitation frequency commanded"):
+        assert row in text, row
+    assert res["png"].read_bytes()[:4] == b"\x89PNG"
+    with open(res["csv"]) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(replayed) and {"ks", "cs", "valid", "cmv", "phase_lag"} <= set(rows[0])
+    # and the published ks is accurate against the truth
+    assert res["metrics"].methods[0].count >= 20
+    assert res["ks_mape_pct"] < 6.0
+
+
+def test_demo_lists_scenarios_and_rejects_unknown_ones(capsys):
+    assert "dd138_sand_bed" in list_scenarios()
+    assert main(["demo", "--list"]) == 0
+    assert "dd138_sand_bed" in capsys.readouterr().out
+    assert main(["demo", "--scenario", "no_such_bed", "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_bed" in err[0]
