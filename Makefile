@@ -61,8 +61,9 @@ $(VENV)/.pkg-stamp: $(VENV)/.msgs-stamp setup.py setup.cfg package.xml
 test: setup
 	$(VPY) -m pytest -q test
 
+# make demo SCENARIO=<name in config/scenarios>  (make demo DEMO_ARGS=--help for every option)
 demo: setup
-	$(VPY) -m roller_twin.cli.main demo $(DEMO_ARGS)
+	$(VPY) -m roller_twin.cli.main demo $(if $(SCENARIO),--scenario $(SCENARIO)) $(DEMO_ARGS)
 
 bench: setup
 	@for b in bench/bench_*.py; do echo "== $$b"; $(VPY) $$b || exit 1; done
