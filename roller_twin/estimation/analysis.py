@@ -45,7 +45,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                      frequency: np.ndarray, m0e0: np.ndarray, sample_rate: float, context: int,
                      cfg: EstimatorConfig, machine: MachineParams,
                      saturated: np.ndarray | None = None, run_model_fit: bool = False,
-                     soil_mass: float | None = None) -> dict:
+                     soil_mass: float | None = None,
+                     residual_reference: float | None = None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
 
@@ -54,6 +55,9 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     ``run_model_fit``: also run method 3 (:mod:`.model_fit`); ``soil_mass`` (kg): an ms
     identified earlier from the data, used instead of the configured prior. The private key
     ``_identified_soil_mass`` carries an ms identified here (for the front end to keep).
+    ``residual_reference``: typical harmonic-fit residual ratio of recent intervals (the
+    front end's running median); a residual ``fit.transient_factor`` times larger marks a
+    transient (``_residual`` returns this interval's ratio).
     """
     n = drum_up.size
     sl = slice(context, n)
@@ -254,7 +258,10 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                        f"disagree in contact")
     drum_rms = float(np.std(drum_up))
     periodic_residual = float(fit.residual_rms[0]) / drum_rms if drum_rms > 0 else 0.0
-    if periodic_residual > cfg.fit_max_residual:
+    out["_residual"] = periodic_residual
+    transient = (residual_reference is not None and periodic_residual > cfg.fit_residual_floor
+                 and periodic_residual > cfg.fit_transient_factor * residual_reference)
+    if periodic_residual > cfg.fit_max_residual or transient:
         status |= STATUS["FIT_POOR"]
         reasons.append(f"response not periodic over the window (harmonic-fit residual "
                        f"{100 * periodic_residual:.0f} % of the drum acceleration): transient, "

@@ -63,6 +63,11 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     Param("fit.max_residual", 0.12, "harmonic-fit residual RMS / drum acceleration RMS above "
           "which the response is not periodic over the window (transient, jump or chaotic "
           "motion): FIT_POOR, invalid", "", min=0.0, min_exclusive=True),
+    Param("fit.transient_factor", 2.5, "a harmonic-fit residual this many times the running "
+          "median of the last 16 intervals marks a transient (FIT_POOR, invalid)", "",
+          min=1.0),
+    Param("fit.residual_floor", 0.03, "residual ratio below which the transient test never "
+          "fires (noise-free data)", "", min=0.0),
     Param("fit.max_disagreement", 0.1, "in full contact the loop regression and the corrected "
           "harmonic method must agree within this fraction (else FIT_POOR, invalid)", "",
           min=0.0, min_exclusive=True),
@@ -110,6 +115,8 @@ class EstimatorConfig:
     stamp_tolerance: float = 0.001
     fit_min_quality: float = 0.97
     fit_max_residual: float = 0.12
+    fit_transient_factor: float = 2.5
+    fit_residual_floor: float = 0.03
     fit_max_disagreement: float = 0.1
     frame_missing: str = "model"
     model_fit_every: int = 0

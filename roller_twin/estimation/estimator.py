@@ -26,6 +26,7 @@ Units: SI; input accelerations positive up (REP 103); ks N/m, cs N*s/m.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import fields
 
 import numpy as np
@@ -140,6 +141,7 @@ class SoilStiffnessEstimator:
         self._cycle_index = 0
         self._analysed = 0        # analysed intervals (model fit schedule)
         self._soil_mass: float | None = None   # ms identified by the model fit (kg)
+        self._residuals: deque = deque(maxlen=16)  # recent harmonic-fit residual ratios
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
                            rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
                            timestamp_jumps=0, index_restarts=0, rate_changes=0,
@@ -513,8 +515,13 @@ class SoilStiffnessEstimator:
                                    v["freq"], v["m0e0"], self._fs, i0 - w0, self.config,
                                    self.machine, saturated=v["sat"][i0 - w0:],
                                    run_model_fit=every > 0 and self._analysed % every == 0,
-                                   soil_mass=self._soil_mass)
+                                   soil_mass=self._soil_mass,
+                                   residual_reference=(float(np.median(self._residuals))
+                                                       if len(self._residuals) >= 2 else None))
             self._analysed += 1
+            r = res.get("_residual")
+            if r is not None and math.isfinite(r):
+                self._residuals.append(r)
             ms = res.get("_identified_soil_mass")
             if ms is not None and self.config.model_fit_carry_soil_mass:
                 self._soil_mass = float(ms)
