@@ -56,7 +56,7 @@ def twin_run(name: str, sim: RollerSimulator, seconds: float, spm: int, estimate
     path = fresh(name)
     est = SoilStiffnessEstimator() if estimate else None
     n_total = int(round(seconds * FS))
-    with BagWriter(path, custom_data={"made_by": "bags/make_samples.py"}) as w:
+    with BagWriter(path, custom_data={"made_by": "bags/make_samples.py"}, flush_period=1e9) as w:
         w.add_topic("/roller/vibration", "roller_twin_msgs/msg/RollerVibration")
         if truth:
             w.add_topic("/twin/truth", "roller_twin_msgs/msg/TwinTruth")
@@ -100,7 +100,7 @@ def measured_imu(name: str, seconds: float = 3.0) -> Path:
                       linear_acceleration_covariance=np.eye(3).ravel() * 0.05 ** 2)
 
     unwrapped = np.unwrap(vib.eccentric_angle)
-    with BagWriter(path, custom_data={"made_by": "bags/make_samples.py"}) as w:
+    with BagWriter(path, custom_data={"made_by": "bags/make_samples.py"}, flush_period=1e9) as w:
         w.add_topic("/drum/imu", IMU, qos=SENSOR_DATA)
         w.add_topic("/frame/imu", IMU, qos=SENSOR_DATA)
         w.add_topic("/eccentric/joint_states", JOINT_STATE)
