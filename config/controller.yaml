@@ -31,6 +31,7 @@ controller:
     safety:
       enabled: true
       stale_timeout: 0.5            # s
+      startup_timeout: 5.0          # s, wait for the first estimate (nodes start in any order)
       hold_time: 2.0                # s
       recover_count: 3
       frequency: 30.0               # Hz, safe default

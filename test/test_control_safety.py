@@ -126,3 +126,14 @@ def test_reconfigure_is_bumpless_and_keeps_the_envelope():
     ctl.reconfigure({**BASE, "envelope.frequency_max": 24.0, "safety.frequency": 22.0,
                      "nominal.frequency": 22.0})
     assert ctl.command.frequency <= 24.0
+
+
+def test_before_the_first_estimate_the_startup_timeout_applies():
+    ctl = ExcitationController({**BASE, "safety.startup_timeout": 3.0})
+    modes = {round(t, 2): m for t, _, m in drive(ctl, 0.0, 5.0, dt=0.05, estimates=False)}
+    assert modes[2.95] == "normal" and modes[3.5] == "hold" and modes[4.5] == "fallback"
+    assert "since start" in ctl.reason
+    ctl = ExcitationController({**BASE, "safety.startup_timeout": 3.0})
+    drive(ctl, 0.0, 0.5)  # estimates came: from now on the stale timeout (0.5 s) applies
+    modes = [m for t, _, m in drive(ctl, 0.5, 1.5, dt=0.05, estimates=False)]
+    assert modes[-1] == "hold"

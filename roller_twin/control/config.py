@@ -74,6 +74,8 @@ CONTROLLER_PARAMS = (
     # safety supervisor
     Param("safety.enabled", True, "supervise the estimate stream (hold, then ramp to the safe default)"),
     Param("safety.stale_timeout", 0.5, "an estimate older than this is stale", "s", max=60.0, **_POS),
+    Param("safety.startup_timeout", 5.0, "before the first usable estimate, the stream counts as stale "
+          "only after this long (nodes start in any order)", "s", max=600.0, **_POS),
     Param("safety.hold_time", 2.0, "hold the last command this long before ramping to the safe default",
           "s", min=0.0, max=600.0),
     Param("safety.recover_count", 3, "consecutive usable estimates needed to leave hold/fallback", "",
@@ -111,6 +113,7 @@ class ControllerConfig:
     recover_rate_ratio: float = 0.2
     safety_enabled: bool = True
     stale_timeout: float = 0.5
+    startup_timeout: float = 5.0
     hold_time: float = 2.0
     recover_count: int = 3
     safe_frequency: float = 30.0
@@ -146,6 +149,7 @@ class ControllerConfig:
             recover_rate_ratio=v["decoupling_guard.recover_rate_ratio"],
             safety_enabled=v["safety.enabled"],
             stale_timeout=v["safety.stale_timeout"],
+            startup_timeout=v["safety.startup_timeout"],
             hold_time=v["safety.hold_time"],
             recover_count=v["safety.recover_count"],
             safe_frequency=v["safety.frequency"],

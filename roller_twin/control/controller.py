@@ -31,7 +31,8 @@ class ExcitationController:
         self.envelope = Envelope.from_config(config)
         self.strategy = make_strategy(config, self.envelope)
         self.supervisor = SafetySupervisor(config.stale_timeout, config.hold_time, config.recover_count,
-                                           enabled=config.safety_enabled)
+                                           enabled=config.safety_enabled,
+                                           startup_timeout=config.startup_timeout)
         self._command = self.envelope.clip(config.nominal_frequency, config.nominal_eccentric_moment)
         self._now: float | None = None
         self._stamp_ns = 0
@@ -102,6 +103,7 @@ class ExcitationController:
         self.strategy = make_strategy(config, self.envelope)
         sup = self.supervisor
         sup.stale_timeout, sup.hold_time = config.stale_timeout, config.hold_time
+        sup.startup_timeout = config.startup_timeout
         sup.recover_count, sup.enabled = config.recover_count, config.safety_enabled
         self._command = self.envelope.clip(*self._command)
         if self._now is not None:

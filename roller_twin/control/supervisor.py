@@ -2,8 +2,9 @@
 
 - ``normal``: the latest estimate was usable and the last usable one is at most
   ``stale_timeout`` s old: the strategy drives the command.
-- ``hold``: an unusable estimate arrived, or none usable for ``stale_timeout`` s (or the
-  clock went backwards): the last command is held.
+- ``hold``: an unusable estimate arrived, or none usable for ``stale_timeout`` s (before the
+  first usable one: ``startup_timeout`` s, as nodes start in any order), or the clock went
+  backwards: the last command is held.
 - ``fallback``: still degraded ``hold_time`` s after it began: ramp to the safe default
   (through the envelope rate limits).
 Back to ``normal`` after ``recover_count`` consecutive usable estimates. Times in s, on the
@@ -22,8 +23,11 @@ NORMAL, HOLD, FALLBACK = "normal", "hold", "fallback"
 class SafetySupervisor:
     """Tracks estimate freshness/usability; ``mode`` is one of NORMAL, HOLD, FALLBACK."""
 
-    def __init__(self, stale_timeout: float, hold_time: float, recover_count: int, enabled: bool = True):
+    def __init__(self, stale_timeout: float, hold_time: float, recover_count: int, enabled: bool = True,
+                 startup_timeout: float | None = None):
         self.stale_timeout = stale_timeout
+        self.startup_timeout = stale_timeout if startup_timeout is None else startup_timeout
+        self.ever_usable = False
         self.hold_time = hold_time
         self.recover_count = recover_count
         self.enabled = enabled
@@ -66,6 +70,7 @@ class SafetySupervisor:
                 reason_unusable = f"estimate arrived {now - estimate_stamp:.3g} s old"
             if reason_unusable is None:
                 self.last_usable = now
+                self.ever_usable = True
                 self.good_count += 1
                 if self.mode != NORMAL and self.good_count >= self.recover_count:
                     self.mode, self.reason, self.degraded_since = NORMAL, "", None
@@ -79,9 +84,11 @@ class SafetySupervisor:
                 recovered = True
             self.mode, self.reason, self.degraded_since = NORMAL, "", None
             return recovered
-        if self.mode == NORMAL and now - self.last_usable > self.stale_timeout:
-            self._degrade(self.last_usable + self.stale_timeout,
-                          f"no usable estimate for {now - self.last_usable:.3g} s")
+        timeout = self.stale_timeout if self.ever_usable else self.startup_timeout
+        if self.mode == NORMAL and now - self.last_usable > timeout:
+            self._degrade(self.last_usable + timeout,
+                          f"no usable estimate for {now - self.last_usable:.3g} s"
+                          + ("" if self.ever_usable else " since start"))
         if self.mode == HOLD and now - self.degraded_since >= self.hold_time:
             self.mode = FALLBACK
         return recovered

@@ -156,9 +156,12 @@ class SimulatorNode(Node):
         self.messages += 1
         self.samples += len(vib)
 
-    def _publish_clock(self) -> None:
-        ns = self.start_time_ns + int(round(self.sim.sample_index * 1e9 / self.fs))
-        self._clock_msg.clock = time_msg(ns)
+    def _publish_clock(self, ns: int | None = None) -> None:
+        """/clock = time of the next sample (the end of what has been computed), or ``ns``.
+        Never 0 (ROS reads time 0 as "not started"): the first tick is 1 ns."""
+        if ns is None:
+            ns = self.start_time_ns + int(round(self.sim.sample_index * 1e9 / self.fs))
+        self._clock_msg.clock = time_msg(max(ns, 1))
         self.clock_pub.publish(self._clock_msg)
 
     @property
@@ -220,6 +223,10 @@ class SimulatorNode(Node):
                 self._send_diagnostics()
 
     def _run_real_time(self, executor, progress) -> None:
+        # the sensor clock starts now: sample i is stamped t0 + i / fs and published at that time
+        if self.sim.sample_index == 0:
+            self.start_time_ns = self.sim.start_time_ns = time.time_ns()
+            self.wall_start = time.monotonic()
         mono0 = self.wall_start
         next_diag = mono0 + self.values["diagnostics_period"]
         pending: deque = deque()
@@ -255,7 +262,8 @@ class SimulatorNode(Node):
         timeout = v["sim_time.lead_timeout"]
         rtf = v["sim_time.real_time_factor"]
         next_diag = time.monotonic() + v["diagnostics_period"]
-        self._publish_clock()
+        self._publish_clock(self.start_time_ns)  # time starts (1 ns): receivers' clocks are valid
+        self._drain(executor, progress)
         while self.context.ok() and not self.done:
             if max_lead > 0 and self.paced:
                 waited = time.monotonic()
@@ -277,9 +285,10 @@ class SimulatorNode(Node):
                 ahead = self.sim.time / rtf - (time.monotonic() - self.wall_start)
                 if ahead > 0:
                     executor.spin_once(timeout_sec=ahead)
-            for vib, truth, _ in self._compute_chunk():
+            messages = self._compute_chunk()
+            self._publish_clock()  # first the time, then the data stamped before it
+            for vib, truth, _ in messages:
                 self._publish(vib, truth)
-            self._publish_clock()
             self._drain(executor, progress)
             now = time.monotonic()
             if now >= next_diag:
@@ -288,12 +297,21 @@ class SimulatorNode(Node):
 
 
 def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
-    """A BagRecorder (roller_twin.nodes.recorder) on ``node`` writing ``out_dir``."""
+    """A BagRecorder (roller_twin.nodes.recorder) on ``node`` writing ``out_dir``.
+
+    The recorder stamps with ``node``'s clock: a simulator in sim_time mode is switched to
+    ``use_sim_time`` (its clock then follows its own /clock), so bag times are simulated time."""
     try:
         from .recorder import BagRecorder
     except ImportError as exc:
         raise OSError(f"--record needs roller_twin.nodes.recorder ({exc})") from None
-    return BagRecorder(node, out_dir, list(topics))
+    if getattr(node, "sim_time", False) and not node.get_parameter("use_sim_time").value:
+        from rclpy.parameter import Parameter
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+    topics = list(topics)
+    if getattr(node, "sim_time", False) and TOPICS["clock"] not in topics:
+        topics.append(TOPICS["clock"])
+    return BagRecorder(node, out_dir, topics)
 
 
 def build_parser(prog: str = "simulator") -> argparse.ArgumentParser:

@@ -22,7 +22,7 @@ from .common import EXECUTORS, make_executor, run_main
 from .controller import CONTROLLER_NODE_PARAMS, ControllerNode
 from .estimator import ESTIMATOR_NODE_PARAMS, EstimatorNode
 from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
-from .simulator import SimulatorNode, attach_recorder
+from .simulator import RECORD_TOPICS, SimulatorNode, attach_recorder
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
@@ -78,7 +78,9 @@ def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     def body(args, context):
         twin = Twin(context=context, executor=args.executor)
-        recorder = attach_recorder(twin.simulator, args.record) if args.record else None
+        # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
+        topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
+        recorder = attach_recorder(twin.estimator, args.record, topics) if args.record else None
         try:
             twin.run()
         finally:
