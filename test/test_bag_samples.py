@@ -75,6 +75,6 @@ def test_daq_csv_sample_imports(tmp_path):
 
 def test_sample_bags_read_by_rosbags():
     from rosbags.rosbag2 import Reader
-    for bag in sorted(p for p in BAGS.iterdir() if (p / "metadata.yaml").exists()):
+    for bag in (BAGS / name for name in ("twin_steady", "twin_pass", "twin_per_sample", "measured_imu")):
         with Reader(bag) as reader, BagReader(bag) as ours:
             assert reader.message_count == ours.message_count == sum(1 for _ in ours.messages())
