@@ -122,3 +122,27 @@ def test_whole_run_and_stepping_agree_and_theta_is_continuous():
         accs.append(sim.advance(1)[0].drum_acceleration)
     acc = -np.concatenate(accs)  # stepping records are positive up
     np.testing.assert_allclose(acc, tr.ad[:1000], atol=1e-7 * np.max(np.abs(tr.ad)))
+
+
+def test_matches_solve_ivp_with_curved_drum_and_hardening_through_loss_of_contact():
+    # the paper's Fig. 9 best model (Lundberg E 100 MN/m^2, nu 0.25 + k2 1.06), high eccentric;
+    # the reference restates the law (Eq. 10 solved by Brent with E(z) = E (z/z0)^(k2-1))
+    soil = SoilParams(law="lundberg+power", k2=1.06, E=100e6, nu=0.25, cs=180e3)
+    f, me = 28.0, 2.32
+    o = periodic_orbit(soil=soil, frequency=f, eccentric_moment=me)
+    assert o.steady
+    t_end = 4 / f
+    te = np.linspace(0, t_end, 801)
+    _, ref, ref_contact, ref_events, _ = reference_trajectory(
+        soil=soil, frequency=f, eccentric_moment=me, y0=o.y_start, theta0=o.theta_start,
+        t_end=t_end, t_eval=te, rtol=1e-12)
+    assert len(ref_events) == 8                     # lift-off and impact in every cycle
+    # The free soil mass rebounds through z = 0, where P ~ z^k2 / ln(1/z) is not smooth: at the
+    # default rtol 1e-10 that costs ~3e-10 m; at rtol 1e-12 the two agree to ~1e-13 m.
+    for rtol, tol_z, tol_v, tol_t in ((1e-12, 1e-12, 1e-10, 1e-12), (1e-10, 1e-9, 1e-6, 2e-9)):
+        tr = simulate(soil=soil, frequency=f, eccentric_moment=me, initial=o.y_start,
+                      theta0=o.theta_start, t_end=t_end, t_eval=te, rtol=rtol)
+        np.testing.assert_allclose(tr.events_t, ref_events, atol=tol_t)
+        assert np.array_equal(tr.contact, ref_contact)
+        err = np.max(np.abs(_states(tr) - ref), axis=0)
+        assert np.all(err[[0, 2, 4]] < tol_z) and np.all(err[[1, 3, 5]] < tol_v)

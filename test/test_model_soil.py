@@ -79,7 +79,7 @@ def test_hardening_soil_raises_resonance():
     (dict(ks=-5e6), "ks = -5e+06 N/m: must be > 0"),
     (dict(ks=float("nan")), "ks"),
     (dict(cs=-1.0), "cs = -1 N*s/m: must be >= 0"),
-    (dict(law="clay"), "law = 'clay': must be one of linear, power, lundberg"),
+    (dict(law="clay"), "law = 'clay': must be one of linear, power, lundberg, lundberg+power"),
     (dict(k2=0.0), "k2 = 0: must be > 0"),
     (dict(E=0.0), "E = 0 Pa: must be > 0"),
     (dict(nu=0.5), "nu = 0.5: must be"),
@@ -130,3 +130,43 @@ def test_soil_from_parameter_file(tmp_path):
         load_param_file(bad, "simulator", specs)
     msg = str(err.value)
     assert "soil.ks = -1 N/m: must be > 0" in msg and "soil.k2" in msg and "soil.law" in msg
+
+
+# --- curved drum combined with power-law hardening/softening (paper Fig. 9 best model) -------
+@pytest.mark.parametrize("k2", [1.03, 1.06, 0.9])
+def test_lundberg_power_against_eq10_with_deflection_dependent_modulus(k2):
+    from roller_twin.model.reference import reference_soil_force
+
+    machine = MachineParams(drum_length=2.13, drum_radius=0.76)
+    soil = SoilParams(law="lundberg+power", k2=k2, E=100e6, nu=0.25)
+    drum = SoilParams(law="lundberg", E=100e6, nu=0.25)
+    z0 = soil.static_deflection(machine)
+    # static point of the curved drum alone, from the explicit Eq. 10: z0 = W / ks(W)
+    assert z0 == pytest.approx(W / float(lundberg_stiffness(W, 100e6, 0.25, 2.13, 0.76)), rel=1e-12)
+    assert soil.force(z0, machine) == pytest.approx(W, rel=1e-13)      # static point kept
+    # independent: Eq. 10 solved for F (Brent) with E(z) = E (z/z0)^(k2-1)
+    P_ref = reference_soil_force(soil, machine)
+    z = np.concatenate([np.geomspace(1e-3, 4.0, 30) * z0, -np.array([0.5, 1.0, 2.0]) * z0])
+    np.testing.assert_allclose(soil.force(z, machine), [P_ref(x) for x in z], rtol=1e-12)
+    # tangent stiffness: central differences, and the closed form at the static point
+    for zz in (0.3 * z0, z0, 2.5 * z0):
+        h = zz * 1e-6
+        fd = (soil.force(zz + h, machine) - soil.force(zz - h, machine)) / (2 * h)
+        assert fd == pytest.approx(soil.tangent_stiffness(zz, machine), rel=1e-7)
+    kt0 = drum.tangent_stiffness(z0, machine) + (k2 - 1.0) * W / z0
+    assert soil.tangent_stiffness(z0, machine) == pytest.approx(kt0, rel=1e-12)
+    # hardening (k2 > 1) stiffens beyond the static point and softens below it
+    ratio = soil.force(2 * z0, machine) / drum.force(2 * z0, machine)
+    assert ratio == pytest.approx(2 ** (k2 - 1), rel=1e-12)
+
+
+def test_lundberg_power_k2_one_is_the_curved_drum_and_static_state_is_at_rest():
+    drum = SoilParams(law="lundberg", cs=210e3)
+    same = SoilParams(law="lundberg+power", k2=1.0, cs=210e3)
+    z = np.linspace(-1e-3, 4e-3, 21)
+    np.testing.assert_array_equal(same.force(z, DD138), drum.force(z, DD138))
+    hard = SoilParams(law="lundberg+power", k2=1.06, cs=210e3)
+    y0 = ModelSetup(soil=hard).static_state()
+    tr = simulate(soil=hard, t_end=0.2, eccentric_moment=0.0, t_eval=[0.2])
+    np.testing.assert_allclose(tr.final_state, y0, atol=1e-15)   # no excitation: stays put
+    assert tr.fc[0] == pytest.approx((DD138.drum_mass + DD138.frame_mass) * DD138.gravity, rel=1e-12)

@@ -57,6 +57,14 @@ def test_sweep_high_eccentric_options(tmp_path):
     rc = main(["sweep", "--m0e0", "2.32", "--freq", "25", "--soil", "lundberg", "--E", "80e6",
                "--nu", "0.3", "--drum-length", "2.0", "--out", str(out), "--quiet"])
     assert rc == 0 and _read(out)[1].shape == (1, 7)
+    # the combined law takes both --k2 and --E/--nu; hardening raises the bottom peak
+    rows = {}
+    for law, extra in (("lundberg", []), ("lundberg+power", ["--k2", "1.06"])):
+        rc = main(["sweep", "--m0e0", "2.32", "--freq", "30", "--soil", law, "--E", "100e6",
+                   "--nu", "0.25", "--out", str(out), "--quiet"] + extra)
+        assert rc == 0
+        rows[law] = _read(out)[1][0]
+    assert rows["lundberg+power"][2] > rows["lundberg"][2]
 
 
 @pytest.mark.parametrize("argv, word", [
@@ -66,8 +74,8 @@ def test_sweep_high_eccentric_options(tmp_path):
     (["--k2", "-1", "--soil", "power"], "k2"),
     (["--drum-length", "0", "--soil", "lundberg"], "drum_length"),
     (["--m0e0", "nan"], "eccentric_moment"),
-    (["--k2", "1.06"], "--soil power only"),
-    (["--E", "50e6", "--soil", "power"], "--soil lundberg only"),
+    (["--k2", "1.06"], "--soil power or lundberg+power only"),
+    (["--E", "50e6", "--soil", "power"], "--soil lundberg or lundberg+power only"),
 ])
 def test_sweep_bad_input_is_one_clear_error(tmp_path, capsys, argv, word):
     rc = main(["sweep", "--out", str(tmp_path / "x.csv"), "--quiet"] + argv)

@@ -130,7 +130,7 @@ def _orbit_history(soil, frequency, m0e0, cycles=2, n=400):
     om = orb.omega
     T = cycles * 2 * math.pi / om
     t = np.arange(cycles * n) * (T / (cycles * n))
-    res = run_segments(setup, orb.y_start, 1, np.array([0.0, T]), om, orb.theta_start, m0e0,
+    res = run_segments(setup, orb.y_start, orb.mode_start, np.array([0.0, T]), om, orb.theta_start, m0e0,
                        orb.ks, orb.cs, t)
     m = setup.machine
     theta = orb.theta_start + om * t

@@ -13,7 +13,7 @@ import sys
 import time
 
 from ..model.machine import MachineParams
-from ..model.soil import SoilParams
+from ..model.soil import CURVED_DRUM_LAWS, HARDENING_LAWS, SOIL_LAWS, SoilParams
 from ..model.sweep import frequency_sweep, parse_frequencies, plot_sweep, write_csv
 
 NAME = "sweep"
@@ -28,13 +28,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--m0e0", type=float, default=0.98, help="eccentric moment, kg*m (default 0.98)")
     parser.add_argument("--freq", default="10:45:1", help="start:stop:step or comma list, Hz (default 10:45:1)")
     parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass (default 0.2)")
-    parser.add_argument("--soil", choices=("linear", "power", "lundberg"), default="linear",
-                        help="soil spring law (default linear)")
-    parser.add_argument("--k2", type=float, default=None, help="power-law exponent (--soil power; default 1)")
+    parser.add_argument("--soil", choices=tuple(SOIL_LAWS), default="linear",
+                        help="soil spring law: linear, power (hardening/softening), lundberg "
+                        "(curved drum) or lundberg+power (curved drum with hardening, the "
+                        "paper's Fig. 9 model); default linear")
+    parser.add_argument("--k2", type=float, default=None,
+                        help="power-law exponent (--soil power or lundberg+power; default 1)")
     parser.add_argument("--E", type=float, default=None,
-                        help="soil modulus, Pa (--soil lundberg; default 100e6)")
+                        help="soil modulus, Pa (--soil lundberg or lundberg+power; default 100e6)")
     parser.add_argument("--nu", type=float, default=None,
-                        help="Poisson's ratio (--soil lundberg; default 0.25)")
+                        help="Poisson's ratio (--soil lundberg or lundberg+power; default 0.25)")
     parser.add_argument("--drum-length", type=float, default=None, help="drum length L, m (default 2.13)")
     parser.add_argument("--drum-radius", type=float, default=None, help="drum radius R, m (default 0.76)")
     parser.add_argument("--out", required=True, help="CSV file to write")
@@ -43,10 +46,11 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    if args.k2 is not None and args.soil != "power":
-        raise ValueError(f"--k2 applies to --soil power only (got --soil {args.soil})")
-    if (args.E is not None or args.nu is not None) and args.soil != "lundberg":
-        raise ValueError(f"--E/--nu apply to --soil lundberg only (got --soil {args.soil})")
+    if args.k2 is not None and args.soil not in HARDENING_LAWS:
+        raise ValueError(f"--k2 applies to --soil power or lundberg+power only (got --soil {args.soil})")
+    if (args.E is not None or args.nu is not None) and args.soil not in CURVED_DRUM_LAWS:
+        raise ValueError(f"--E/--nu apply to --soil lundberg or lundberg+power only "
+                         f"(got --soil {args.soil})")
     soil = SoilParams(ks=args.ks, cs=args.cs, ms_ratio=args.ms_ratio, law=args.soil,
                       k2=1.0 if args.k2 is None else args.k2,
                       E=100e6 if args.E is None else args.E, nu=0.25 if args.nu is None else args.nu)

@@ -69,7 +69,7 @@ class ModelSetup:
     def soil_coefficients(self, ks):
         """Per-segment Lundberg coefficients (la, lc) for stiffness values ks (zeros otherwise)."""
         ks = np.asarray(ks, float)
-        if self.soil.law != "lundberg":
+        if not self.soil.curved_drum:
             return np.zeros(ks.shape), np.zeros(ks.shape)
         _, _, la, lc = self.soil.law_coefficients(self.machine, ks)
         return np.broadcast_to(np.asarray(la, float), ks.shape).copy(), \

@@ -43,9 +43,13 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from . import soil as _soil
+from ._jit import drop_stale_cache, njit
 from .dop853_tables import A as _A, B as _B, C as _C, D as _D, E3 as _E3, E5 as _E5
 from .soil import soil_force
+
+# the compiled integrator inlines soil_force: recompile when soil.py is newer than the cache
+drop_stale_cache(__file__, [_soil.__file__])
 
 # indices into the parameter vector p
 P_MD, P_MF, P_MS, P_KDF, P_ETA, P_G, P_LAW, P_K2, P_W, P_MODEL, P_OMFLOOR, P_FSCALE, P_ZSCALE = range(13)

@@ -6,6 +6,12 @@ is a separate ``solve_ivp`` call ended by a terminal event (Fc = 0 falling in co
 zs − zd = 0 falling when separated), then the bodies are split or merged (Eq. 7) and the
 integration restarts. Slow (pure Python right-hand side) but straightforward.
 z positive down, SI units.
+
+The soil spring is restated here too (:func:`reference_soil_force`), not taken from
+:mod:`.soil`: the curved-drum laws solve the paper's Eq. 10 (explicit in the force) for the
+force at a given deflection with Brent's method, and the combined law applies the power-law
+hardening as a deflection-dependent modulus E(z) = E (z/z0)^(k2−1) inside Eq. 10 — the
+definition, rather than the kernel's equivalent closed form P = (z/z0)^(k2−1) P_L(z).
 """
 from __future__ import annotations
 
@@ -13,11 +19,59 @@ import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 
-__all__ = ["reference_trajectory"]
+__all__ = ["reference_trajectory", "reference_soil_force"]
+
+
+def _eq10_stiffness(F: float, E: float, nu: float, L: float, R: float) -> float:
+    """Paper Eq. 10: secant stiffness (N/m) of a rigid cylinder under force F (N) on (E, nu)."""
+    b = math.sqrt(16.0 * R * (1.0 - nu * nu) * F / (math.pi * E * L))
+    return math.pi * E * L / (2.0 * (1.0 - nu * nu) * (1.8864 + math.log(L / b)))
+
+
+def _eq10_force(z: float, E: float, nu: float, L: float, R: float, W: float) -> float:
+    """Force F (N) at deflection z > 0 (m): root of z − F / ks(F) = 0 (Brent, bracket grown)."""
+    def g(F):
+        return z - F / _eq10_stiffness(F, E, nu, L, R)
+
+    hi = W
+    while g(hi) > 0.0:
+        hi *= 2.0
+    lo = hi * 1e-12
+    while g(lo) < 0.0:
+        lo *= 1e-6
+    return brentq(g, lo, hi, xtol=1e-300, rtol=1e-15, maxiter=500)
+
+
+def reference_soil_force(soil: SoilParams, machine: MachineParams = DD138):
+    """Soil spring force P(z) (N, compression > 0; z in m, down; odd in z) as a plain-Python
+    callable, restated from the definitions of the laws (see the module docstring)."""
+    ks, k2 = soil.ks, soil.k2
+    W = (machine.drum_mass + machine.frame_mass + soil.ms_ratio * machine.drum_mass) * machine.gravity
+    E, nu, L, R = soil.E, soil.nu, machine.drum_length, machine.drum_radius
+    z0_drum = W / _eq10_stiffness(W, E, nu, L, R)   # static deflection of the curved drum
+
+    def law(z):  # z > 0
+        if soil.law == "linear":
+            return ks * z
+        if soil.law == "power":
+            return W * (z / (W / ks)) ** k2
+        if soil.law == "lundberg":
+            return _eq10_force(z, E, nu, L, R, W)
+        # lundberg+power: Eq. 10 with the modulus E (z / z0)^(k2 - 1)
+        return _eq10_force(z, E * (z / z0_drum) ** (k2 - 1.0), nu, L, R, W)
+
+    def P(z):
+        z = float(z)
+        if z == 0.0:
+            return 0.0
+        return law(z) if z > 0.0 else -law(-z)
+
+    return P
 
 
 def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
@@ -37,8 +91,7 @@ def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None
     amp = eccentric_moment * om * om
     ks, cs = soil.ks, soil.cs
 
-    def P(z):
-        return soil.force(z, machine) if soil.law != "linear" else ks * z
+    P = reference_soil_force(soil, machine)
 
     def fe(t):
         return amp * math.sin(theta0 + om * t)

@@ -213,9 +213,10 @@ class RollerSimulator:
 
     def _reported_ks(self, ks):
         """Stiffness in force: ks for linear/power (power: the secant at the static point);
-        Lundberg: secant W/z0 at the static point for the local (profile-scaled) modulus."""
+        Lundberg (alone or with power-law hardening): secant W/z0 at the static point for the
+        local (profile-scaled) modulus."""
         s = self._setup.soil
-        if s.law != "lundberg" or len(ks) == 0:
+        if not s.curved_drum or len(ks) == 0:
             return ks.copy()
         W = self._setup.W
         uniq, inv = np.unique(ks, return_inverse=True)

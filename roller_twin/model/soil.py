@@ -1,4 +1,5 @@
-"""Soil laws under the drum: linear, power-law hardening/softening, Lundberg curved drum.
+"""Soil laws under the drum: linear, power-law hardening/softening, Lundberg curved drum, and
+the curved drum combined with power-law hardening/softening.
 
 Deflection z (m) is positive DOWN from the soil's unloaded surface; the soil spring force
 P(z) (N) is positive in compression. Every law is extended as an odd function for z < 0 (the
@@ -20,6 +21,16 @@ Laws (``law``):
   it is inverted for P(z) by a monotone Newton iteration on w (convex, started right of the
   root, so it cannot overshoot); see :func:`lundberg_force`. ``ks`` is then only the reference
   against which a soil profile's ks(x) scales E (E_eff = E · ks(x) / ks).
+- ``lundberg+power`` (the paper's Fig. 9 best model: curved drum + mild stress hardening):
+  the Lundberg drum on a soil whose modulus depends on the deflection like the power law,
+  E(z) = E · (z / z0)^(k2 − 1), z0 the static deflection of the curved drum alone
+  (P_L(z0) = W). Because Eq. 10 has the form ks = E · f(P / E), scaling E by s scales the
+  force at a given deflection by s exactly, so
+  P = (z / z0)^(k2 − 1) · P_L(z),  dP/dz = (z / z0)^(k2 − 1) · (P_L'(z) + (k2 − 1) P_L(z) / z).
+  The static point is kept (P(z0) = W) and the tangent there is P_L'(z0) + (k2 − 1) W / z0.
+  With the linear spring in place of P_L the same rule is exactly ``power``
+  (P = ks z (z/z0)^(k2−1) = W (z/z0)^k2), so ``power`` is "linear + power" and k2 means the
+  same in both.
 
 Scalar kernels (:func:`soil_force`) are numba-compiled and used inside the integrator; the
 vectorised :meth:`SoilParams.force` / :meth:`SoilParams.tangent_stiffness` call them.
@@ -36,10 +47,14 @@ from ._jit import njit
 from .machine import MachineParams
 
 __all__ = ["SOIL_PARAMS", "SOIL_LAWS", "SoilParams", "soil_force", "lundberg_force",
-           "lundberg_coefficients", "lundberg_stiffness", "LINEAR", "POWER", "LUNDBERG"]
+           "lundberg_coefficients", "lundberg_stiffness", "LINEAR", "POWER", "LUNDBERG",
+           "LUNDBERG_POWER", "CURVED_DRUM_LAWS", "HARDENING_LAWS"]
 
-LINEAR, POWER, LUNDBERG = 0, 1, 2
-SOIL_LAWS = {"linear": LINEAR, "power": POWER, "lundberg": LUNDBERG}
+LINEAR, POWER, LUNDBERG, LUNDBERG_POWER = 0, 1, 2, 3
+SOIL_LAWS = {"linear": LINEAR, "power": POWER, "lundberg": LUNDBERG,
+             "lundberg+power": LUNDBERG_POWER}
+CURVED_DRUM_LAWS = ("lundberg", "lundberg+power")   # laws that use E, nu, L, R
+HARDENING_LAWS = ("power", "lundberg+power")        # laws that use k2
 _LUNDBERG_CONST = 1.8864
 
 SOIL_PARAMS = (
@@ -49,10 +64,12 @@ SOIL_PARAMS = (
     Param("ms_ratio", 0.2, "apparent soil mass as a fraction of the drum mass (ms = ms_ratio*md)", "",
           min=0.0, max=5.0),
     Param("law", "linear", "soil spring law", "", choices=tuple(SOIL_LAWS)),
-    Param("k2", 1.0, "power-law exponent (law=power): P = W (z/z0)^k2", "", min=0.0,
-          min_exclusive=True, max=5.0),
-    Param("E", 100e6, "soil Young's modulus (law=lundberg)", "Pa", min=0.0, min_exclusive=True),
-    Param("nu", 0.25, "soil Poisson's ratio (law=lundberg)", "", min=0.0, max=0.5, max_exclusive=True),
+    Param("k2", 1.0, "power-law exponent (law=power, lundberg+power): secant stiffness scaled by "
+          "(z/z0)^(k2-1)", "", min=0.0, min_exclusive=True, max=5.0),
+    Param("E", 100e6, "soil Young's modulus (law=lundberg, lundberg+power)", "Pa", min=0.0,
+          min_exclusive=True),
+    Param("nu", 0.25, "soil Poisson's ratio (law=lundberg, lundberg+power)", "", min=0.0, max=0.5,
+          max_exclusive=True),
 )
 
 
@@ -82,6 +99,11 @@ class SoilParams:
     def law_code(self) -> int:
         return SOIL_LAWS[self.law]
 
+    @property
+    def curved_drum(self) -> bool:
+        """True for the laws built on the Lundberg curved drum (they use E, nu, L, R)."""
+        return self.law in CURVED_DRUM_LAWS
+
     def soil_mass(self, machine: MachineParams) -> float:
         """ms = ms_ratio · md in kg."""
         return self.ms_ratio * machine.drum_mass
@@ -94,7 +116,7 @@ class SoilParams:
         """Kernel coefficients (ks, W, la, lc) for a (possibly local, array) stiffness ks."""
         ks = self.ks if ks is None else ks
         W = self.static_load(machine)
-        if self.law == "lundberg":
+        if self.curved_drum:
             la, lc = lundberg_coefficients(self.E * np.asarray(ks, float) / self.ks, self.nu,
                                            machine.drum_length, machine.drum_radius)
         else:
@@ -113,7 +135,7 @@ class SoilParams:
         """Soil deflection z0 (m) where P(z0) = W = (md + mf + ms) g."""
         ks = self.ks if ks is None else float(ks)
         W = self.static_load(machine)
-        if self.law != "lundberg":
+        if not self.curved_drum:
             return W / ks
         la, lc = lundberg_coefficients(self.E * ks / self.ks, self.nu, machine.drum_length,
                                        machine.drum_radius)
@@ -192,7 +214,8 @@ def soil_force(z, law, ks, k2, W, la, lc):
     """Soil spring force and tangent stiffness (P, dP/dz) at deflection z (odd in z).
 
     law: 0 linear (P = ks z), 1 power (P = W (ks z / W)^k2), 2 Lundberg (la, lc from
-    :func:`lundberg_coefficients`).
+    :func:`lundberg_coefficients`), 3 Lundberg + power (P = (z/z0)^(k2−1) P_L(z) with the
+    curved-drum static deflection z0 = la W (lc − ½ ln W)).
     """
     s = 1.0
     if z < 0.0:
@@ -206,6 +229,13 @@ def soil_force(z, law, ks, k2, W, la, lc):
         u = ks * az / W
         p = W * u ** k2
         return s * p, k2 * p / az
-    else:
+    elif law == 2:
         p, k = lundberg_force(az, la, lc)
         return s * p, k
+    else:
+        p, k = lundberg_force(az, la, lc)
+        if az == 0.0 or k2 == 1.0:
+            return s * p, k
+        z0 = la * W * (lc - 0.5 * math.log(W))
+        m = (az / z0) ** (k2 - 1.0)
+        return s * m * p, m * (k + (k2 - 1.0) * p / az)
