@@ -21,7 +21,8 @@ W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked
 
 Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
 (the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
-cost per sample with one-sample messages. Run:  python bench/bench_estimator.py [--quick]
+cost per sample with one-sample messages. Times are CPU times of this process
+(time.process_time: the machine is shared). Run:  python bench/bench_estimator.py [--quick]
 """
 from __future__ import annotations
 
@@ -111,7 +112,7 @@ def row(name, method, e, n_valid, n_all):
 def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
     """Time of the minimal A&K computation per cycle (FFT of the cycle, phase, formula)."""
     n = int(round(FS / float(vib.excitation_frequency[0])))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k in range(n_cycles):
         seg = vib.drum_acceleration[k * n:(k + 1) * n]
         spec = np.fft.rfft(seg - seg.mean())
@@ -119,7 +120,7 @@ def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
         a1 = abs(spec[1]) * 2 / n / (2 * math.pi * vib.excitation_frequency[0]) ** 2
         phi = float(np.angle(ang[1]) - np.angle(-spec[1]))
         anderegg_kaufmann(2 * math.pi * 30.0, DD138.drum_mass, vib.eccentric_moment, a1, phi)
-    return (time.perf_counter() - t0) / n_cycles
+    return (time.process_time() - t0) / n_cycles
 
 
 def main(argv=None) -> int:
@@ -150,12 +151,12 @@ def main(argv=None) -> int:
     for name, soil, f, m0e0 in cases:
         vib, truth = simulate_pass(soil, f, m0e0, length, args.speed)
         est = SoilStiffnessEstimator()
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         res = []
         for b in blocks_of(vib, 1000):
             res += est.process(b)
         res += est.flush()
-        elapsed = time.perf_counter() - t0
+        elapsed = time.process_time() - t0
         errs = errors(res, truth.ks)
         n_valid = sum(r.valid for r in res)
         loss = np.mean([r.contact_loss_fraction for r in res if r.valid])
@@ -170,11 +171,11 @@ def main(argv=None) -> int:
         if args.model_fit_every:
             est_m = SoilStiffnessEstimator(EstimatorConfig.from_params(
                 {"model_fit.every": args.model_fit_every}))
-            t1 = time.perf_counter()
+            t1 = time.process_time()
             res_m = []
             for b in blocks_of(vib, 1000):
                 res_m += est_m.process(b)
-            t_fit = time.perf_counter() - t1 - elapsed
+            t_fit = time.process_time() - t1 - elapsed
             fitted = [r for r in res_m if r.valid and np.isfinite(r.ks_model_fit)]
             e = np.array([r.ks_model_fit / interval_mean(truth.ks, r) - 1 for r in fitted])
             print(row(label, f"model fit (every {args.model_fit_every}th)", e, len(fitted),
@@ -203,10 +204,10 @@ def main(argv=None) -> int:
                          eccentric_angle=vib.eccentric_angle[:n1],
                          excitation_frequency=vib.excitation_frequency[:n1])
     est = SoilStiffnessEstimator()
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for b in blocks_of(sub, 1):
         est.process(b)
-    per_sample = (time.perf_counter() - t0) / n1
+    per_sample = (time.process_time() - t0) / n1
     print("\n| speed | value | ratio |")
     print("|---|---|---|")
     print(f"| estimator per estimate (1000-sample blocks) | {1e3 * per_est:.3f} ms | "

@@ -26,6 +26,7 @@ Units: SI; input accelerations positive up (REP 103); ks N/m, cs N*s/m.
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from dataclasses import fields
 
@@ -516,7 +517,7 @@ class SoilStiffnessEstimator:
                                    self.machine, saturated=v["sat"][i0 - w0:],
                                    run_model_fit=every > 0 and self._analysed % every == 0,
                                    soil_mass=self._soil_mass,
-                                   residual_reference=(float(np.median(self._residuals))
+                                   residual_reference=(statistics.median(self._residuals)
                                                        if len(self._residuals) >= 2 else None))
             self._analysed += 1
             r = res.get("_residual")
