@@ -135,6 +135,14 @@ def test_bad_input_cannot_be_read(tmp_path, trajectory, capsys):
     imu = write_bag(tmp_path / "imu", [], extra=[("/roller/vibration", IMU, T0, b"")])
     code, _, err = run_cli(["replay", str(imu)], capsys)
     assert code == 1 and "--imu-drum" in err
+    # same type name, another definition (recorded type hash differs)
+    other = tmp_path / "other_def"
+    with BagWriter(other) as w:
+        w.add_topic("/roller/vibration", VIBRATION, definition="std_msgs/Header header\nfloat64[] drum\n",
+                    rihs01="RIHS01_" + "0" * 64)
+        w.write("/roller/vibration", T0, b"\x00\x01\x00\x00" + bytes(16))
+    code, _, err = run_cli(["replay", str(other)], capsys)
+    assert code == 1 and "different message definition" in err and len(err.splitlines()) == 1
     (tmp_path / "junk.mcap").write_bytes(b"\x89MCAX" + bytes(100))
     code, _, err = run_cli(["replay", str(tmp_path / "junk.mcap")], capsys)
     assert code == 1 and "not an MCAP" in err

@@ -26,7 +26,7 @@ from ..streams import StiffnessEstimate, VibrationBlock, status_text
 from .adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
 from .convert import CdrError, decode_vibration, decode_vibrations, serialize
 from .reader import BagReader, RawMessage
-from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, typestore
+from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typestore
 from .writer import BagWriter
 
 __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
@@ -88,6 +88,7 @@ def _check_topics(reader: BagReader, topic: str, adapter: AdapterConfig | None) 
                     if info.msgtype in (IMU, JOINT_STATE) else "")
             raise ValueError(f"{reader.path}: {topic} has message type {info.msgtype}; replay reads "
                              f"{VIBRATION}{hint}")
+        _check_hash(reader, info)
         return
     wanted = {adapter.drum_topic: IMU, adapter.frame_topic: IMU, adapter.joint_topic: JOINT_STATE}
     for t, msgtype in wanted.items():
@@ -98,6 +99,16 @@ def _check_topics(reader: BagReader, topic: str, adapter: AdapterConfig | None) 
             raise ValueError(f"{reader.path}: no topic {t} (topics: {listing})")
         if info.msgtype != msgtype:
             raise ValueError(f"{reader.path}: {t} has message type {info.msgtype}, expected {msgtype}")
+        _check_hash(reader, info)
+
+
+def _check_hash(reader: BagReader, info) -> None:
+    """A recorded type hash (Iron and later) that differs from ours: another definition."""
+    mine = type_hash(info.msgtype)
+    if info.type_hash and info.type_hash.startswith("RIHS01_") and info.type_hash != mine:
+        raise ValueError(f"{reader.path}: {info.name} [{info.msgtype}] was recorded with a different "
+                         f"message definition (type hash {info.type_hash[:19]}..., this version "
+                         f"{mine[:19]}...)")
 
 
 class _Decoder:
