@@ -65,6 +65,9 @@ def test_summary_compares_with_the_paper(paper_dir):
     m = re.search(r"transient (\d+)–(\d+) % \(paper 20–150 %\), settling ([\d.]+)–([\d.]+) cycles",
                   text)
     assert m and 10 <= float(m.group(1)) <= 30 and 90 <= float(m.group(2)) <= 160
+    m = re.search(r"curved drum \+ hardening: in contact the bottom peak exceeds the top by "
+                  r"(-?\d+)–(\d+) %", text)
+    assert m and 0 <= int(m.group(1)) <= int(m.group(2)) <= 10
 
 
 def test_paper_rejects_unknown_figure(tmp_path, capsys):
@@ -108,13 +111,23 @@ def test_fig9_nonlinear_soil_makes_the_bottom_peak_larger(paper_dir):
     col = lambda name: d[:, header.index(name)]
     f = col("frequency_hz")
     np.testing.assert_allclose(col("bottom_mm_constant"), col("top_mm_constant"), rtol=1e-6)
-    for law in ("hardening", "curved_drum"):
+    ratios = {}
+    for law in ("hardening", "curved_drum", "curved_drum_hardening"):
         assert np.all(col(f"separated_fraction_{law}") == 0)
-        ratio = col(f"bottom_mm_{law}") / col(f"top_mm_{law}")
-        assert np.all(ratio[f >= 20.0] > 1.0) and np.all(ratio[f <= 10.0] < 1.0)
-    # loss of contact: the nonlinear laws raise the bottom peak over the constant-ks model
+        ratios[law] = col(f"bottom_mm_{law}") / col(f"top_mm_{law}")
+        assert np.all(ratios[law][f >= 20.0] > 1.0) and np.all(ratios[law][f <= 10.0] < 1.0)
+    # combining the two nonlinearities gives the largest asymmetry near resonance (20-30 Hz)
+    near = (f >= 20.0) & (f <= 30.0)
+    assert np.all(ratios["curved_drum_hardening"][near] > ratios["curved_drum"][near])
+    assert np.all(ratios["curved_drum_hardening"][near] > ratios["hardening"][near])
+    # loss of contact: the nonlinear laws raise the bottom peak over the constant-ks model; the
+    # combined one by the 10-20 % the paper finds constant ks short of the measured bottom,
+    # while every model keeps the (over-predicted) top peak
     header, d = _read(paper_dir / "fig9_high.csv")
     lost = col("separated_fraction_constant") > 0
     assert np.any(lost)
-    for law in ("hardening", "curved_drum"):
+    for law in ("hardening", "curved_drum", "curved_drum_hardening"):
         assert np.max(col(f"bottom_mm_{law}")) > np.max(col("bottom_mm_constant"))
+        assert np.max(col(f"top_mm_{law}")) == pytest.approx(np.max(col("top_mm_constant")), rel=0.01)
+    gain = np.max(col("bottom_mm_curved_drum_hardening")) / np.max(col("bottom_mm_constant"))
+    assert 1.10 < gain < 1.20

@@ -302,12 +302,17 @@ def fig7(out: Path, quick: bool, progress) -> str:
 def fig9(out: Path, quick: bool, progress) -> str:
     from ..model.soil import SoilParams
 
-    freqs = np.arange(10.0, 45.01, 5.0 if quick else 0.5)
+    freqs = np.arange(10.0, 45.01, 2.5 if quick else 0.5)
+
+    def k2(me):
+        return 1.03 if me == LOW else 1.06   # the paper: 1.03 for contact, 1.06 loss of contact
+
     laws = {
         "constant": lambda me: SoilParams(ks=62e6, cs=180e3, law="linear"),
-        "hardening": lambda me: SoilParams(ks=62e6, cs=180e3, law="power",
-                                           k2=1.03 if me == LOW else 1.06),
+        "hardening": lambda me: SoilParams(ks=62e6, cs=180e3, law="power", k2=k2(me)),
         "curved_drum": lambda me: SoilParams(ks=62e6, cs=180e3, law="lundberg", E=100e6, nu=0.25),
+        "curved_drum_hardening": lambda me: SoilParams(ks=62e6, cs=180e3, law="lundberg+power",
+                                                       E=100e6, nu=0.25, k2=k2(me)),
     }
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -316,12 +321,16 @@ def fig9(out: Path, quick: bool, progress) -> str:
              "underestimates the bottom by 10–20 % and overestimates the top in loss of contact by "
              "~25 %; the curved drum (Lundberg, E 100 MN/m², ν 0.25) helps slightly; curved drum + "
              "mild hardening (k2 1.03 contact / 1.06 loss of contact) matches the bottom.", "",
-             "Available here: constant ks, power-law hardening and the Lundberg curved drum, each "
-             "alone (the soil laws do not combine curved drum and hardening). A stiffening soil "
-             "makes the bottom peak the larger one near and above resonance; far below resonance "
-             "(quasi-static) it is the smaller one.", "",
+             "Soil laws: constant ks 62 MN/m; power-law hardening about the static point "
+             "(k2 as in the paper); Lundberg curved drum (E 100 MN/m², ν 0.25, L 2.13 m, "
+             "R 0.76 m: secant ks at the static load ≈ 60 MN/m); curved drum + hardening (law "
+             "`lundberg+power`: Eq. 10 with E(z) = E (z/z0)^(k2−1)). \"in contact\" = the "
+             "frequencies ≥ 15 Hz where Fc stays > 0 (far below resonance the response is "
+             "quasi-static and a stiffening soil makes the top the larger peak).", "",
              "| m0e0 | soil | resonance (Hz) | peak bottom (mm) | peak top (mm) | bottom/top at "
-             "resonance | bottom vs constant at its resonance |", "|---|---|---|---|---|---|---|"]
+             "resonance | bottom/top in contact (min–max) | bottom vs constant at its resonance |",
+             "|---|---|---|---|---|---|---|---|"]
+    summary = {}
     for ax, me in zip(axes, (LOW, HIGH)):
         tag = "low" if me == LOW else "high"
         cols, header, base = [freqs], ["frequency_hz"], None
@@ -333,9 +342,17 @@ def fig9(out: Path, quick: bool, progress) -> str:
             at = float(np.interp(fr if base is None else base, freqs, bot))
             if base is None:
                 base, base_at = fr, at
-            change = "(reference)" if name == "constant" else f"{100 * (at / base_at - 1):+.1f} %"
+            vs_const = 100 * (at / base_at - 1)
+            change = "(reference)" if name == "constant" else f"{vs_const:+.1f} %"
+            ratio = bot / top
+            contact = (sep == 0) & (freqs >= 15.0)
+            r_lo, r_hi, f_hi = (float(np.min(ratio[contact])), float(np.max(ratio[contact])),
+                                float(freqs[contact][np.argmax(ratio[contact])])) \
+                if np.any(contact) else (math.nan, math.nan, math.nan)
+            summary[(tag, name)] = (r_lo, r_hi, f_hi, vs_const)
             lines.append(f"| {me:g} | {name} | {fr:.1f} | {pk:.3f} | {np.max(top):.3f} | "
-                         f"{float(np.interp(fr, freqs, bot / top)):.3f} | {change} |")
+                         f"{float(np.interp(fr, freqs, ratio)):.3f} | {r_lo:.3f}–{r_hi:.3f} | "
+                         f"{change} |")
             line, = ax.plot(freqs, bot, label=f"{name} bottom")
             ax.plot(freqs, top, "--", color=line.get_color(), label=f"{name} top")
             progress(f"fig 9: m0e0 {me:g} {name} done")
@@ -345,11 +362,25 @@ def fig9(out: Path, quick: bool, progress) -> str:
         ax.set_xlabel("frequency (Hz)")
         ax.set_ylabel("|drum acc| / Omega^2 (mm)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle("Fig. 9: constant vs hardening vs curved-drum soil stiffness", fontsize=10)
+        ax.legend(fontsize=6)
+    fig.suptitle("Fig. 9: constant vs hardening vs curved drum vs curved drum + hardening "
+                 "(solid bottom, dashed top)", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "fig9.png", dpi=110)
     plt.close(fig)
+    lo_l, hi_l, f_l, vs_l = summary[("low", "curved_drum_hardening")]
+    lo_h, hi_h, f_h, vs_h = summary[("high", "curved_drum_hardening")]
+    lines += ["", f"Model, curved drum + hardening: in contact the bottom peak exceeds the top by "
+              f"{100 * (lo_l - 1):.0f}–{100 * (hi_l - 1):.0f} % (m0e0 {LOW:g}, k2 1.03; largest at "
+              f"{f_l:g} Hz) and {100 * (lo_h - 1):.0f}–{100 * (hi_h - 1):.0f} % (m0e0 {HIGH:g}, "
+              f"k2 1.06, outside the loss-of-contact band; largest at {f_h:g} Hz) — paper, "
+              f"measured: 15–25 %. At the resonance it "
+              f"raises the bottom peak over constant ks by {vs_l:+.1f} % (low) / {vs_h:+.1f} % "
+              f"(high) — paper: constant ks underestimates the bottom by 10–20 %. The "
+              f"asymmetry grows with the amplitude relative to the static deflection (≈1.3 mm): "
+              f"with the paper's mild k2 the small-amplitude contact case stays well below the "
+              f"measured 15–25 %, the large-amplitude contact response (high m0e0 below "
+              f"resonance) reaches it."]
     return "\n".join(lines)
 
 
