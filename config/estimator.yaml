@@ -9,6 +9,7 @@ estimator:
       context_cycles: 1        # preceding cycles in the harmonic fit (Omega/2 observable)
       duration: 0.2            # s, window length in time mode
     harmonics: 12              # harmonics of Omega in the acceleration fit
+    frame_harmonics: 4         # harmonics kept in the (mount-filtered) frame acceleration
     trend_order: 2             # offset/drift/slow-motion polynomial removed before integrating
     soil_mass:
       ratio: 0.2               # prior ms/md (paper: ms = 0.2 md)

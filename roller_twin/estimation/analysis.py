@@ -119,9 +119,13 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     vd = -vel[:, 0]
     ad_down = -(drum_up - trend[:, 0])
     if frame_up is not None:
-        # the frame is mount-filtered (no impacts): its fitted harmonic part is exact and
-        # carries less noise than the raw samples (frame noise x mf dominates Fc noise)
-        af_down = -harm[:, 1]
+        # the frame is mount-filtered (no impacts, its response falls ~1/k^2 with the order):
+        # its fitted low harmonics carry far less noise than the raw samples, and frame noise
+        # x mf dominates the noise of Fc
+        keep = fit.orders <= cfg.frame_harmonics
+        c = np.where(keep, fit.coef[fit.n_trend::2, 1], 0.0)
+        sn = np.where(keep, fit.coef[fit.n_trend + 1::2, 1], 0.0)
+        af_down = -(fit.cos @ c + fit.sin @ sn)
         af1_down = -complex(fit.complex_amplitude(1.0)[1])
     else:
         # frame acceleration from the drum harmonics through the mount transfer function

@@ -26,6 +26,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     Param("window.duration", 0.2, "window length (time mode)", "s", min=0.005, max=10.0),
     Param("harmonics", 12, "harmonics of Omega in the drum/frame acceleration fit (capped below "
           "0.8 * Nyquist)", "", min=3, max=40),
+    Param("frame_harmonics", 4, "harmonics of Omega kept in the frame acceleration (the mounts "
+          "filter higher ones; fewer terms, less noise)", "", min=1, max=40),
     Param("trend_order", 2, "polynomial order of the offset/drift/slow-motion trend removed "
           "before integrating (0: offset only)", "", min=0, max=4),
     Param("soil_mass.ratio", 0.2, "prior apparent soil mass ms / md (used where ms is not "
@@ -98,6 +100,7 @@ class EstimatorConfig:
     window_context_cycles: int = 1
     window_duration: float = 0.2
     harmonics: int = 12
+    frame_harmonics: int = 4
     trend_order: int = 2
     soil_mass_ratio: float = 0.2
     soil_mass_prior_uncertainty: float = 0.25
