@@ -158,34 +158,48 @@ def write_daq_csv(path, tr, pulse=False):
     return path
 
 
+def read_samples(bag):
+    """(sample stamps ns, blocks concatenated per channel) of a RollerVibration bag."""
+    with BagReader(bag) as r:
+        blocks = [decode_vibration(m.data) for m in r.messages()]
+    stamps = np.concatenate([b.stamp_ns + np.round(np.arange(len(b)) * 1e9 / b.sample_rate).astype(np.int64)
+                             for b in blocks])
+    cols = {c: np.concatenate([getattr(b, c) for b in blocks]) for c in
+            ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency")}
+    return blocks, stamps, cols
+
+
 def test_import_csv_angle_and_pulse(tmp_path, tr):
     csv_path = write_daq_csv(tmp_path / "daq.csv", tr)
     common = dict(time_col="time_ms", time_unit="ms", start_time=T0 * 1e-9, drum_col="drum_g", acc_unit="g",
-                  gravity="included", eccentric_moment=0.98, samples_per_message=50)
-    # one --acc-unit for all channels: the frame column (mm/s^2, AC-coupled) is left out here
+                  gravity="included", frame_col="frame", frame_acc_unit="mm/s2", frame_gravity="excluded",
+                  frame_sign=-1, eccentric_moment=0.98, samples_per_message=50)
     rep = import_csv(csv_path, tmp_path / "a", CsvImportConfig(angle_col="angle_deg", angle_unit="deg", **common),
                      chunk_rows=1500)
     assert rep.rows == 8000 and rep.samples == 8000 and rep.messages == 160 and rep.sample_rate == FS
-    with BagReader(tmp_path / "a") as r:
-        blocks = [decode_vibration(m.data)
-                  for m in r.messages()]
+    blocks, stamps, cols = read_samples(tmp_path / "a")
     assert [b.first_index for b in blocks] == list(range(0, 8000, 50))
-    assert blocks[0].stamp_ns == T0
-    drum = np.concatenate([b.drum_acceleration for b in blocks])
-    np.testing.assert_allclose(drum, -tr.ad[:8000], atol=1e-9)
-    theta = np.concatenate([b.eccentric_angle for b in blocks])
-    assert np.max(np.abs(np.angle(np.exp(1j * (theta - tr.theta[:8000]))))) < 1e-9
-    freq = np.concatenate([b.excitation_frequency for b in blocks])
-    np.testing.assert_allclose(freq, 30.0, rtol=1e-6)
-    # frame-less estimates from the angle import vs the pulse import (quantised to the sample grid)
+    np.testing.assert_array_equal(stamps, T0 + np.arange(8000) * 500_000)
+    np.testing.assert_allclose(cols["drum_acceleration"], -tr.ad[:8000], atol=1e-9)
+    np.testing.assert_allclose(cols["frame_acceleration"], -tr.af[:8000], rtol=1e-9, atol=1e-9)
+    err = np.angle(np.exp(1j * (cols["eccentric_angle"] - tr.theta[:8000])))
+    assert np.max(np.abs(err)) < 1e-9
+    np.testing.assert_allclose(cols["excitation_frequency"], 30.0, rtol=1e-6)
+    # pulse import: rows before the first and after the last pulse dropped, channels aligned by time
     rep_p = import_csv(csv_path, tmp_path / "p", CsvImportConfig(pulse_col="tacho", **common), chunk_rows=1500)
     assert 0 < rep_p.dropped < 70 and rep_p.revolutions >= 118
+    _, st_p, cols_p = read_samples(tmp_path / "p")
+    k = ((st_p - T0) // 500_000).astype(int)
+    np.testing.assert_array_equal(st_p, T0 + k * 500_000)
+    np.testing.assert_allclose(cols_p["drum_acceleration"], -tr.ad[k], atol=1e-9)
+    np.testing.assert_allclose(cols_p["frame_acceleration"], -tr.af[k], rtol=1e-9, atol=1e-9)
+    err = np.angle(np.exp(1j * (cols_p["eccentric_angle"] - tr.theta[k])))
+    assert np.degrees(np.max(np.abs(err))) < 2.7      # square pulse edges: below half a sample (2.7 deg)
     a = [e for e in estimate_bag(tmp_path / "a") if e.valid]
     p = [e for e in estimate_bag(tmp_path / "p") if e.valid]
     assert len(a) > 100 and len(p) > 100
     assert abs(np.median([e.ks for e in a]) / 58e6 - 1) < 0.01            # the model's ks
-    # pulse edges are only known to the sample grid (+-2.7 deg at 30 Hz / 2 kHz): ~1 % here
-    assert abs(np.median([e.ks for e in p]) / np.median([e.ks for e in a]) - 1) < 0.03
+    assert abs(np.median([e.ks for e in p]) / 58e6 - 1) < 0.01
 
 
 def test_import_csv_cli_errors(tmp_path, tr, capsys):

@@ -14,8 +14,10 @@ frequency. Conversions to the message convention (SI, positive up, gravity exclu
 - angle: ``angle_unit`` rad/deg; theta = wrap(angle_sign * angle + angle_offset).
 - pulse: a rising edge through ``pulse_threshold`` (default: half-way between the column's
   first-chunk min and max) marks theta = ``pulse_angle`` (default pi/2: pulse when the
-  eccentric is lowest); theta rises linearly by 2 pi between consecutive pulses. Samples
-  before the first and after the last pulse have no angle and are dropped (reported).
+  eccentric is lowest); theta rises linearly by 2 pi between consecutive pulses. Edge times
+  are interpolated between samples and smoothed by a line through 5 consecutive pulses
+  (a square pulse is otherwise only known to +-half a sample). Samples before the first and
+  after the last pulse have no angle and are dropped (reported).
 - frequency: ``frequency_col`` in Hz or rpm, else from the angle: 1 / pulse period, or the
   angle's advance over one revolution around each sample.
 
@@ -340,34 +342,61 @@ def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport,
         e0 = int(edges[0])
         rep.dropped += e0
         state["edge_t"] = crossing(e0)
+        state["hist_marks"] = []
         p, x, t, above = _cut(p, e0), x[e0:], t[e0:], above[e0:]
         edges = edges[1:] - e0
-    if edges.size == 0:
+    hist = state["hist_marks"]
+    raw = [state["edge_t"]] + [crossing(int(e)) for e in edges]   # raw[0]: the edge at p[0]
+    n_rev = len(raw) - 1 if final else len(raw) - 1 - _SMOOTH     # need _SMOOTH marks after the end
+    if n_rev <= 0:
         if final:
             rep.dropped += t.size
             return _cut(p, t.size)
-        if t.size > 2 * fs:                    # no pulse for 2 s: excitation off; restart
+        if t.size > 4 * fs:                    # no usable pulses for 4 s: excitation off; restart
             state["edge_t"] = None
             return _drop_stale(p, fs, rep, final)
         return p
-    marks = [state["edge_t"]] + [crossing(int(e)) for e in edges]
+    marks = _smooth_marks(np.asarray(hist + raw))[len(hist):]
     bounds = [0] + [int(e) for e in edges]
-    last = bounds[-1]
+    last = bounds[n_rev]
     theta = np.empty(last)
     freq = np.empty(last)
-    for k in range(len(bounds) - 1):
+    for k in range(n_rev):
         a, b = bounds[k], bounds[k + 1]
         period = marks[k + 1] - marks[k]
         theta[a:b] = cfg.pulse_angle + TWO_PI * (t[a:b] - marks[k]) / period
         freq[a:b] = 1e9 / period
         rep.revolutions += 1
+    frame = p["frame"]   # (p may have been cut at the first pulse above)
     emit(t[:last], p["drum"][:last], None if frame is None else frame[:last], wrap_angle(theta), freq)
-    state["edge_t"] = marks[-1]
+    state["edge_t"] = raw[n_rev]
+    state["hist_marks"] = (hist + raw)[max(0, len(hist) + n_rev - _SMOOTH):len(hist) + n_rev]
     rest = _cut(p, last)
     if final:
         rep.dropped += rest["t"].size
         return _cut(rest, rest["t"].size)
     return rest
+
+
+_SMOOTH = 2   # pulse times are smoothed by a line through 2 * _SMOOTH + 1 consecutive pulses
+
+
+def _smooth_marks(raw: np.ndarray) -> np.ndarray:
+    """Pulse times (ns) smoothed by a least-squares line through the +-_SMOOTH neighbours
+    (fewer at the ends): removes most of the +-half-sample quantisation of the edges while
+    following speed changes over a few revolutions."""
+    n = raw.size
+    out = raw.astype(float).copy()
+    if n < 3:
+        return out
+    base = raw[0]
+    r = raw - base
+    for i in range(n):
+        lo, hi = max(0, i - _SMOOTH), min(n, i + _SMOOTH + 1)
+        k = np.arange(lo, hi)
+        slope, icpt = np.polyfit(k - i, r[lo:hi], 1)
+        out[i] = base + icpt
+    return out
 
 
 def _drop_stale(p: dict, fs: float, rep: ImportReport, final: bool) -> dict:
