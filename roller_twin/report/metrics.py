@@ -130,6 +130,9 @@ class RunMetrics:
         """Markdown tables: per-method ks accuracy, then the operating summary."""
         lines = ["| method | estimates | MAPE % | worst % | bias % | p95 % |", "|---|---:|---:|---:|---:|---:|"]
         for m in self.methods:
+            if m.count == 0:
+                lines.append(f"| {m.method} | 0 | – | – | – | – |")
+                continue
             lines.append(f"| {m.method} | {m.count} | {m.mape_pct:.2f} | {m.worst_pct:.2f} | "
                          f"{m.bias_pct:+.2f} | {m.p95_pct:.2f} |")
         fr, cf, em = self.frequency_range_hz, self.commanded_frequency_range_hz, self.eccentric_moment_range
