@@ -257,3 +257,23 @@ def test_parameter_file_and_validation(tmp_path):
         EstimatorConfig.from_params({"window.cycle": 2})
     with pytest.raises(ParamError, match="window.mode"):
         EstimatorConfig.from_params({"window.mode": "sliding"})
+
+
+def test_unreadable_payloads_are_reported_not_raised(record):
+    est = SoilStiffnessEstimator()
+    good = split(record, 100)
+    bad = [VibrationBlock(stamp_ns=0, first_index=0, sample_rate=FS, eccentric_moment=1.0,
+                          drum_acceleration=np.array(["a"]), eccentric_angle=np.array([1.0]),
+                          excitation_frequency=np.array([30.0])),
+           None,
+           VibrationBlock(stamp_ns=0, first_index=0, sample_rate=FS, eccentric_moment=1.0,
+                          drum_acceleration=None)]
+    out = []
+    for b in good[:3] + bad + good[3:]:
+        out += est.process(b)
+    out += est.flush()
+    reasons = [r.reason for r in out if not r.valid]
+    assert any("unreadable data" in r for r in reasons)
+    assert any("AttributeError" in r for r in reasons)        # None instead of a record
+    assert est.stats["rejected_blocks"] == 3
+    assert sum(r.valid for r in out) >= 3                     # recovers on the good blocks

@@ -163,10 +163,20 @@ class SoilStiffnessEstimator:
         try:
             self._process(block, out)
         except Exception as exc:  # noqa: BLE001 - the contract: never raise on data
+            n = _safe_len(getattr(block, "drum_acceleration", None))
             self._stats["rejected_blocks"] += 1
-            self._break(STATUS["BAD_SAMPLES"], f"internal error on block: {exc!r}", out,
-                        extra=0, stamp_hint=getattr(block, "stamp_ns", 0))
+            self._stats["rejected_samples"] += n
+            what = ("block rejected: unreadable data" if isinstance(exc, (TypeError, ValueError))
+                    else "internal error on block")
+            before = len(out)
+            self._break(STATUS["BAD_SAMPLES"], f"{what}: {exc!r}", out, extra=n,
+                        stamp_hint=_safe_int(getattr(block, "stamp_ns", 0)))
             self._emit_pending(out)
+            if len(out) == before:   # nothing pending to attach it to: report it on its own
+                out.append(self._record(self._unreported, 0,
+                                        dict(valid=False, status=STATUS["BAD_SAMPLES"],
+                                             reason=f"{what}: {exc!r}"),
+                                        stamp=_safe_int(getattr(block, "stamp_ns", 0))))
             self._fs = None
         return out
 
@@ -533,6 +543,8 @@ class SoilStiffnessEstimator:
 
 
 def _safe_len(x) -> int:
+    if x is None:
+        return 0
     try:
         return len(np.asarray(x).reshape(-1))
     except Exception:  # noqa: BLE001

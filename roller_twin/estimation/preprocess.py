@@ -28,6 +28,8 @@ def block_problem(block: VibrationBlock) -> str | None:
         return f"sample_rate {block.sample_rate!r} is not a number"
     if not math.isfinite(fs) or fs <= 0.0:
         return f"sample_rate {fs!r} Hz is not a positive finite number"
+    if block.drum_acceleration is None:
+        return "drum_acceleration missing"
     try:
         n = len(np.asarray(block.drum_acceleration).reshape(-1))
     except Exception:  # noqa: BLE001 - any malformed payload is a reason, not a crash
