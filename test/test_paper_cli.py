@@ -60,8 +60,9 @@ def test_summary_compares_with_the_paper(paper_dir):
     for fig in ("Fig. 3", "Fig. 4", "Fig. 5", "Fig. 7", "Fig. 9", "Fig. 12"):
         assert f"## {fig}" in text
     assert "resonance falls with ms: **yes**" in text
-    m = re.search(r"Rocking resonance ([\d.]+) Hz vs paper 29 Hz", text)
-    assert m and 27.0 < float(m.group(1)) < 34.0
+    m = re.search(r"End peak amplitudes at ([\d.]+) / ([\d.]+) Hz \(mean ([\d.]+) Hz\) vs paper "
+                  r"~29 Hz; rocking resonance ([\d.]+) Hz", text)
+    assert m and 28.5 <= float(m.group(3)) <= 30.0 and 29.0 <= float(m.group(4)) <= 30.0
     m = re.search(r"transient (\d+)–(\d+) % \(paper 20–150 %\), settling ([\d.]+)–([\d.]+) cycles",
                   text)
     assert m and 10 <= float(m.group(1)) <= 30 and 90 <= float(m.group(2)) <= 160

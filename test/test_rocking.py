@@ -20,15 +20,17 @@ def _two_mass_frequencies(m1, m2, k1, k2):
     return [math.sqrt((b - s * disc) / (2 * m1 * m2)) / (2 * math.pi) for s in (1, -1)]
 
 
-def test_eigenfrequencies_match_closed_form():
-    m = RockingModel()
+@pytest.mark.parametrize("dist, spread_k, spread_m", [("parabolic", 20.0, 20.0),
+                                                       ("distributed", 12.0, 12.0),
+                                                       ("ends", 4.0, 12.0)])
+def test_eigenfrequencies_match_closed_form(dist, spread_k, spread_m):
+    m = RockingModel(soil_distribution=dist)
     md, mf, ms, L = 2638.0, 4565.0, 0.2 * 2638.0, DD138.drum_length
     vertical = _two_mass_frequencies(md + ms, mf, 58e6, 3.4e6)
-    roll = _two_mass_frequencies(400.0 + ms * L ** 2 / 12, 600.0, 58e6 * L ** 2 / 12,
+    roll = _two_mass_frequencies(400.0 + ms * L ** 2 / spread_m, 600.0, 58e6 * L ** 2 / spread_k,
                                  3.4e6 * (L / 2) ** 2)
     f, _ = natural_frequencies(m)
     np.testing.assert_allclose(f, sorted(vertical + roll), rtol=1e-10)
-    # the rocking (drum roll) mode: distributed soil puts it near 30 Hz
     assert rocking_resonance(m)["natural"] == pytest.approx(roll[1], rel=1e-10)
 
 
@@ -69,15 +71,29 @@ def test_low_frequency_limit_is_quasi_static():
 
 
 def test_rocking_resonance_near_29_hz_with_documented_choices():
-    m = RockingModel()  # distributed soil over the drum length, soil roll inertia, mounts at L/2
-    res = rocking_resonance(m)
-    # paper Fig. 7: rocking resonance near 29 Hz; these choices give it within 15 %
-    assert 27.0 <= res["natural"] <= 34.0
-    assert res["phase"] == pytest.approx(res["natural"], abs=0.3)
+    m = RockingModel()  # parabolic soil (rigid drum on sand), soil roll inertia, mounts at L/2,
+    res = rocking_resonance(m)  # roll dashpot 0.3 x the spread cs
+    # paper Fig. 7: "the right and left end peak amplitudes indicate rocking resonance occurs
+    # around 29 Hz": both drum ends show a rocking peak, one either side of 29 Hz
+    assert 29.0 <= res["natural"] <= 30.0
+    assert 28.0 <= res["left_end_peak"] < 29.0 < res["right_end_peak"] <= 31.0
+    assert 28.5 <= res["end_peaks_mean"] <= 30.0
+    assert res["phase"] == pytest.approx(res["natural"], abs=0.1)
+    assert res["roll_peak"] == pytest.approx(res["natural"], abs=0.5)
+    # the end peaks are maxima of the end amplitude curves, checked on an independent grid
+    f = np.arange(25.0, 35.0, 0.01)
+    r = frequency_response(m, f, 0.98)
+    for a, peak in ((np.abs(r.drum_right), res["right_end_peak"]), (np.abs(r.drum_left), res["left_end_peak"])):
+        j = int(np.argmin(np.abs(f - peak)))
+        assert a[j] >= np.max(a[max(j - 100, 0):j + 100]) * (1 - 1e-6)
     vertical = natural_frequencies(m)[0][2]
     assert res["natural"] > vertical + 5.0  # rocking shows above the vertical resonance
-    # two springs at the drum ends put the mode far higher (model notes)
+    # the other documented choices move it away from 29 Hz: a uniform (Winkler) soil ~33 Hz,
+    # two springs at the drum ends far higher (model notes); the roll dashpot spread like the
+    # springs (factor 1) damps the rocking peak of one end away
+    assert 33.0 < rocking_resonance(RockingModel(soil_distribution="distributed"))["natural"] < 34.0
     assert rocking_resonance(RockingModel(soil_distribution="ends"))["natural"] > 45.0
+    assert math.isnan(rocking_resonance(RockingModel(roll_damping_factor=1.0))["left_end_peak"])
 
 
 def test_asymmetry_drives_rocking_and_its_sign_picks_the_end():
@@ -87,7 +103,12 @@ def test_asymmetry_drives_rocking_and_its_sign_picks_the_end():
     plus = frequency_response(RockingModel(eccentric_offset=0.1), f, 0.98)
     minus = frequency_response(RockingModel(eccentric_offset=-0.1), f, 0.98)
     np.testing.assert_allclose(np.abs(plus.drum_right), np.abs(minus.drum_left), rtol=1e-12)
-    assert np.all(np.abs(plus.drum_right) > np.abs(plus.drum_left))
+    # the end on the eccentric's side moves more, except between the vertical (22 Hz) and
+    # rocking (29.5 Hz) resonances, where the roll is out of phase with the vertical motion and
+    # the ends swap ("an increase or decrease can occur depending on which end", paper)
+    d = np.abs(plus.drum_right) - np.abs(plus.drum_left)
+    band = (f >= 24.0) & (f <= 28.0)
+    assert np.all(d[~band] > 0) and np.any(d[band] < 0)
     # the frame rocks too, its sides out of phase (paper Fig. 6)
     right, left = plus.point(1.0, "frame"), plus.point(-1.0, "frame")
     j = np.argmin(np.abs(f - 30.0))
@@ -109,7 +130,7 @@ def test_parameters_and_errors():
 
 
 def test_roll_damping_factor_sharpens_the_rocking_peak_at_the_same_mode():
-    base, light = RockingModel(), RockingModel(roll_damping_factor=0.2)
+    base, light = RockingModel(roll_damping_factor=1.0), RockingModel(roll_damping_factor=0.2)
     np.testing.assert_allclose(natural_frequencies(base)[0], natural_frequencies(light)[0])
     rb, rl = rocking_resonance(base), rocking_resonance(light)
     assert rl["phase"] == pytest.approx(rl["natural"], abs=0.3)

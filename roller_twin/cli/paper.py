@@ -281,21 +281,26 @@ def fig7(out: Path, quick: bool, progress) -> str:
     progress("fig 7: done")
     return "\n".join([
         "## Fig. 7 — 4DOF rocking (contact; ks 58 MN/m, cs 180 kN*s/m, Ixx_d 400, Ixx_f 600 kg·m²)",
-        "", "Paper: the end amplitudes show a rocking resonance around 29 Hz, raising one end and "
-        "lowering the other.", "",
-        f"Choices: soil spread uniformly over the drum length {model.lc:.2f} m (roll stiffness "
-        f"ks·L²/12), apparent soil mass spread likewise (adds {model.soil_mass * model.lc ** 2 / 12:.0f} "
-        f"kg·m² of roll inertia), mounts at ±{model.a:.3f} m, eccentric force "
-        f"{model.eccentric_offset:g} m off centre along the axle.", "",
+        "", "Paper: the right and left end peak amplitudes indicate a rocking resonance around "
+        "29 Hz, raising one end and lowering the other.", "",
+        f"Choices (documented in roller_twin/model/rocking.py): soil pressure parabolic along the "
+        f"drum length {model.lc:.2f} m, as under a rigid footing on sand (roll stiffness "
+        f"ks·L²/20), apparent soil mass spread likewise (adds "
+        f"{model.soil_mass * model._mass_spread():.0f} kg·m² of roll inertia), roll dashpot "
+        f"{model.roll_damping_factor:g} × the spread cs (rocking radiates far less than vertical "
+        f"motion), mounts at ±{model.a:.3f} m, eccentric force {model.eccentric_offset:g} m off "
+        f"centre along the axle, end sensors at ±{model.arm:.3f} m.", "",
         "| quantity | model (Hz) |", "|---|---|",
         f"| undamped natural frequencies | {', '.join(f'{x:.1f}' for x in fn)} |",
         f"| rocking mode (drum roll) | {res['natural']:.1f} |",
         f"| phase resonance of the drum roll | {res['phase']:.1f} |",
-        f"| peak of the drum roll amplitude | {res['roll_peak']:.1f} |", "",
-        f"Rocking resonance {res['natural']:.1f} Hz vs paper 29 Hz "
-        f"({100 * (res['natural'] / 29.0 - 1):+.0f} %). The end amplitudes split above the vertical "
-        "resonance (one end up, the other down), as in the paper; with soil damping "
-        "cs·L²/12 the roll mode is heavily damped (no sharp peak)."])
+        f"| peak of the drum roll amplitude | {res['roll_peak']:.1f} |",
+        f"| rocking peak, drum end +{model.arm:.2f} m | {res['right_end_peak']:.1f} |",
+        f"| rocking peak, drum end −{model.arm:.2f} m | {res['left_end_peak']:.1f} |", "",
+        f"End peak amplitudes at {res['right_end_peak']:.1f} / {res['left_end_peak']:.1f} Hz "
+        f"(mean {res['end_peaks_mean']:.1f} Hz) vs paper ~29 Hz; rocking resonance "
+        f"{res['natural']:.1f} Hz ({100 * (res['natural'] / 29.0 - 1):+.0f} %). The end amplitudes "
+        "split around the rocking resonance (one end up, the other down), as in the paper."])
 
 
 # ---------------------------------------------------------------------------------------------

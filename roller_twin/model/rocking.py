@@ -7,27 +7,48 @@ so that a point at +y moves down: z(y) = z + y * phi. The "right" drum end is y 
 "left" is y = -sensor_arm.
 
 Documented choices (the paper gives only Ixx_d = 400 and Ixx_f = 600 kg*m^2, ks = 58 MN/m,
-cs = 180 kN*s/m, and a rocking resonance near 29 Hz):
+cs = 180 kN*s/m, soil and drum merged in contact, and "the right and left end peak amplitudes
+indicate rocking resonance occurs around 29 Hz"):
 
-- Soil: ``soil_distribution="distributed"`` (default) spreads ks and cs uniformly over the contact
-  length Lc (default: the drum length L), centred at ``soil_offset``: vertical ks, roll stiffness
-  ks * (Lc^2/12 + y0^2), coupling ks * y0 (zero for a centred soil). ``"ends"`` puts ks/2 at each
-  end instead (roll stiffness ks * Lc^2 / 4: the mode moves far higher).
-  ``roll_damping_factor`` (default 1) scales the roll dashpot cs * Lc^2/12: rocking footings
-  radiate less than the Winkler analogue implies (e.g. Gazetas 1991), a factor < 1 models that.
-- The apparent soil mass ms = ms_ratio * md moves with the drum; with ``soil_roll_inertia`` (default)
-  it is spread like the soil and adds ms * (Lc^2/12 + y0^2) to the drum roll inertia.
-- Mounts: the drum-frame mounts (total kdf, loss factor eta) are split in two halves at y = +-a,
-  a = ``mount_arm`` (default L/2): roll stiffness kdf * a^2. Mount damping is hysteretic,
-  cdf = kdf * eta / Omega (complex stiffness kdf * (1 + i eta) in the frequency domain).
+- Soil along the drum, ``soil_distribution``:
+
+  * ``"parabolic"`` (default): ks and cs spread over the contact length Lc (default: the drum
+    length L) as k(y) ∝ 1 − (2 (y − y0) / Lc)^2 — the classical contact pressure of a rigid
+    footing on sand (largest at the centre, zero at the free edges, where the unconfined sand
+    is soft; e.g. Terzaghi & Peck, Das: *Principles of Foundation Engineering*). The paper's
+    tests were on sandy soil. Roll stiffness ks * (Lc^2/20 + y0^2).
+  * ``"distributed"``: uniform Winkler support, roll stiffness ks * (Lc^2/12 + y0^2) (the
+    pressure of a flexible load; the previous default).
+  * ``"ends"``: ks/2 at each end, roll stiffness ks * Lc^2 / 4 (the mode moves far higher).
+
+  Coupling ks * y0 for an off-centre support (zero for a centred soil).
+- Roll damping, ``roll_damping_factor`` (default 0.3) scales the roll dashpot (cs spread like ks).
+  The soil dashpot of the lumped model is mostly radiation damping: with cs = 180 kN*s/m the
+  vertical mode has ζ ≈ 21 %, against a few % of material damping in compacted sand. A rocking
+  footing radiates far less than a vertically vibrating one at low dimensionless frequency
+  (Gazetas 1991; Wolf 1994, rocking cone), so only the material part stays: factor 0.3 leaves
+  the rocking mode ζ ≈ 7 %. (Factor 1 = the dashpots spread like the springs, ζ ≈ 25 %: the
+  roll is then so damped that one end shows no rocking peak at all.)
+- The apparent soil mass ms = ms_ratio * md moves with the drum; with ``soil_roll_inertia``
+  (default) it is spread like the soil pressure (parabolic: ms * Lc^2/20; uniform for
+  "distributed" and "ends", ms * Lc^2/12 — the soil under the drum moves along its whole
+  length) plus ms y0^2, added to the drum roll inertia.
+- Mounts: the drum-frame mounts (total kdf, loss factor eta) sit at the drum end plates, two
+  halves at y = +-a, a = ``mount_arm`` (default L/2): roll stiffness kdf * a^2. Mount damping is
+  hysteretic, cdf = kdf * eta / Omega (complex stiffness kdf * (1 + i eta)).
 - Excitation: the eccentric force Fe = m0e0 Omega^2 sin(theta) acts at y = ``eccentric_offset``
   (an asymmetry along the axle; without any asymmetry a symmetric roller does not rock). It gives
   a roll moment Fe * eccentric_offset. A soil offset y0 is a second, independent asymmetry.
+- End sensors at y = +-``sensor_arm`` (default L/2, the non-rotating drum end mounts).
 
-What the defaults give (DD138, L = 2.13 m): undamped modes 4.2 (frame bounce), 11.6 (frame roll),
-22.2 (vertical) and 33.4 Hz (drum rocking; phase resonance 33.4 Hz) — the paper's 29 Hz within
-+15 %. Without the soil roll inertia the rocking mode is at 40.7 Hz, with the soil at the drum ends
-at 54 Hz; a contact length of 1.8 m gives 30.8 Hz.
+What the defaults give (DD138, L = 2.13 m, m0e0 0.98): undamped modes 4.2 (frame bounce), 10.9
+(frame roll), 22.2 (vertical) and 29.5 Hz (drum rocking; phase resonance 29.5 Hz, roll amplitude
+peak 29.8 Hz); the end amplitudes (|acc|/Omega^2 at y = +-L/2, the paper's Fig. 7 quantity)
+peak at 30.3 Hz (the end on the eccentric's side) and 28.4 Hz (the other end) — the paper's
+"around 29 Hz". For comparison (all else default): uniform soil 33.4 Hz mode / end peaks
+34.5 and 31.8 Hz; uniform soil and factor 1 (the previous defaults) 33.4 Hz with a single end
+peak at 37.0 Hz; parabolic soil with factor 1: 29.5 Hz mode, one end peak at 31.1 Hz; no soil
+roll inertia: 31.8 Hz; soil at the drum ends: 54 Hz.
 
 Frequency domain: a force amplitude F e^{i Omega t} (Fe = Im(...)) gives q = Im(Q e^{i Omega t});
 :func:`frequency_response` returns the complex amplitudes Q. Time domain: :func:`simulate`
@@ -59,10 +80,10 @@ ROCKING_PARAMS = (
     Param("ms_ratio", 0.2, "apparent soil mass / drum mass", "", min=0.0, max=5.0),
     Param("contact_length", 0.0, "length of drum-soil contact Lc (0: the drum length)", "m",
           min=0.0, max=5.0),
-    Param("soil_distribution", "distributed", "soil along the drum: uniform over Lc, or ks/2 at "
-          "each end", choices=("distributed", "ends")),
-    Param("soil_roll_inertia", True, "spread the apparent soil mass along Lc (adds to the drum "
-          "roll inertia)"),
+    Param("soil_distribution", "parabolic", "soil along the drum: parabolic over Lc (rigid drum "
+          "on sand), uniform over Lc, or ks/2 at each end", choices=("parabolic", "distributed", "ends")),
+    Param("soil_roll_inertia", True, "spread the apparent soil mass along Lc like the soil "
+          "pressure (adds to the drum roll inertia)"),
     Param("soil_offset", 0.0, "centre of the soil support along the axle y0", "m", min=-2.5, max=2.5),
     Param("mount_arm", 0.0, "half distance between the two mount groups a (0: L/2)", "m", min=0.0,
           max=5.0),
@@ -70,9 +91,9 @@ ROCKING_PARAMS = (
           min=-2.5, max=2.5),
     Param("sensor_arm", 0.0, "position of the end sensors (+-) along the axle (0: L/2)", "m",
           min=0.0, max=5.0),
-    Param("roll_damping_factor", 1.0, "soil roll damping relative to the distributed dashpots "
-          "(1: cs spread like ks; < 1: the weaker radiation damping of rocking footings)", "",
-          min=0.0, max=10.0),
+    Param("roll_damping_factor", 0.3, "soil roll damping relative to the dashpots spread like ks "
+          "(< 1: rocking footings radiate far less than vertical ones; 0.3 keeps ~material "
+          "damping)", "", min=0.0, max=10.0),
 )
 
 
@@ -85,13 +106,13 @@ class RockingModel:
     cs: float = 180.0e3
     ms_ratio: float = 0.2
     contact_length: float = 0.0
-    soil_distribution: str = "distributed"
+    soil_distribution: str = "parabolic"
     soil_roll_inertia: bool = True
     soil_offset: float = 0.0
     mount_arm: float = 0.0
     eccentric_offset: float = 0.1
     sensor_arm: float = 0.0
-    roll_damping_factor: float = 1.0
+    roll_damping_factor: float = 0.3
 
     def __post_init__(self):
         validate(ROCKING_PARAMS, {p.name: getattr(self, p.name) for p in ROCKING_PARAMS},
@@ -127,8 +148,14 @@ class RockingModel:
         return self.ms_ratio * self.machine.drum_mass
 
     def _spread(self) -> float:
-        """Second moment per unit total of the soil support about y0: Lc^2/12 or Lc^2/4."""
-        return self.lc ** 2 / (12.0 if self.soil_distribution == "distributed" else 4.0)
+        """Second moment per unit total of the soil support about y0: Lc^2/20 (parabolic),
+        Lc^2/12 (uniform) or Lc^2/4 (ends)."""
+        return self.lc ** 2 / {"parabolic": 20.0, "distributed": 12.0, "ends": 4.0}[self.soil_distribution]
+
+    def _mass_spread(self) -> float:
+        """Second moment per unit mass of the apparent soil mass about y0: like the soil
+        pressure for the parabolic support, uniform (Lc^2/12) otherwise."""
+        return self.lc ** 2 / (20.0 if self.soil_distribution == "parabolic" else 12.0)
 
     # matrices --------------------------------------------------------------------------------
     def mass_matrix(self) -> np.ndarray:
@@ -138,7 +165,7 @@ class RockingModel:
         if self.soil_roll_inertia:
             M[0, 1] += ms * y0
             M[1, 0] += ms * y0
-            M[1, 1] += ms * (self.lc ** 2 / 12.0 + y0 ** 2)
+            M[1, 1] += ms * (self._mass_spread() + y0 ** 2)
         return M
 
     def soil_matrix(self, k: float, roll_factor: float = 1.0) -> np.ndarray:
@@ -243,13 +270,17 @@ def frequency_response(model: RockingModel, frequencies, eccentric_moment: float
 
 
 def rocking_resonance(model: RockingModel, f_min: float = 15.0, f_max: float = 50.0,
-                      step: float = 0.02) -> dict[str, float]:
+                      step: float = 0.02, eccentric_moment: float = 0.98) -> dict[str, float]:
     """Where the rocking shows, in Hz:
 
     - ``natural``: undamped natural frequency of the rocking (drum-roll dominated) mode,
     - ``phase``: phase resonance, the drum roll lagging the roll moment by 90 degrees,
-    - ``roll_peak``: peak of the drum roll amplitude under eccentric excitation (~Omega^2 load;
-      with the heavy soil roll damping it lies well above the natural frequency).
+    - ``roll_peak``: peak of the drum roll amplitude under eccentric excitation (~Omega^2 load),
+    - ``right_end_peak`` / ``left_end_peak``: the rocking peak of the vertical amplitude at the
+      drum ends y = +-sensor_arm (the paper's Fig. 7 quantity): the local maximum closest to
+      ``natural`` among those above the midpoint between the vertical drum mode and the
+      rocking mode (NaN when that end shows no rocking peak, e.g. under heavy roll damping),
+    - ``end_peaks_mean``: their mean (NaN if either is missing).
     """
     if not 0 < f_min < f_max or not step > 0:
         raise ValueError("need 0 < f_min < f_max and step > 0")
@@ -257,18 +288,38 @@ def rocking_resonance(model: RockingModel, f_min: float = 15.0, f_max: float = 5
     M = model.mass_matrix()
     # mass-normalised shapes: the drum-roll share of each mode's kinetic energy
     drum_roll_energy = M[1, 1] * shapes[1] ** 2
+    drum_vertical_energy = M[0, 0] * shapes[0] ** 2
+    f_rock = float(freqs[int(np.argmax(drum_roll_energy))])
+    f_vert = float(freqs[int(np.argmax(drum_vertical_energy))])
     f = np.arange(f_min, f_max + 0.5 * step, step)
-    r = frequency_response(model, f, 1.0)
+    r = frequency_response(model, f, eccentric_moment)
     lag = np.mod(-np.angle(r.q[:, 1] * np.sign(model.eccentric_offset or 1.0)), 2 * math.pi)
     cross = np.nonzero((lag[:-1] < math.pi / 2) & (lag[1:] >= math.pi / 2))[0]
     phase = math.nan
     if cross.size:
         j = cross[0]
         phase = float(f[j] + (math.pi / 2 - lag[j]) / (lag[j + 1] - lag[j]) * (f[j + 1] - f[j]))
+
+    def end_peak(a):
+        a = np.abs(a)
+        j = np.nonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:]))[0] + 1
+        j = j[f[j] > 0.5 * (f_vert + f_rock)]
+        if not j.size:
+            return math.nan
+        k = j[int(np.argmin(np.abs(f[j] - f_rock)))]
+        # parabola through the neighbours
+        y0, y1, y2 = a[k - 1], a[k], a[k + 1]
+        den = y0 - 2 * y1 + y2
+        return float(f[k] + (0.5 * (y0 - y2) / den * step if den < 0 else 0.0))
+
+    right, left = end_peak(r.drum_right), end_peak(r.drum_left)
     return {
-        "natural": float(freqs[int(np.argmax(drum_roll_energy))]),
+        "natural": f_rock,
         "phase": phase,
         "roll_peak": float(f[int(np.argmax(np.abs(r.q[:, 1])))]),
+        "right_end_peak": right,
+        "left_end_peak": left,
+        "end_peaks_mean": 0.5 * (right + left),
     }
 
 
