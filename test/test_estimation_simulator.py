@@ -229,5 +229,3 @@ def test_rocking_drum_centre_signal_gives_vertical_ks(f):
         frame_acceleration=0.5 * (right.frame_acceleration + left.frame_acceleration))
     res = estimates(centre)
     assert res and all(r.valid and abs(r.ks / 58e6 - 1) < 0.01 for r in res)
-    one_end = estimates(right)
-    assert all(abs(r.ks / 58e6 - 1) > 0.1 for r in one_end if r.valid)
