@@ -203,10 +203,12 @@ def test_model_fit_in_steady_contact_matches_truth_with_the_prior():
 
 @pytest.mark.parametrize("f", [25.0, 33.0, 40.0])
 def test_rocking_drum_centre_signal_gives_vertical_ks(f):
-    """4DOF rocking (eccentric 0.3 m off centre, rocking mode ~33 Hz), steady state from the
+    """4DOF rocking (eccentric 0.3 m off centre, rocking mode ~30 Hz), steady state from the
     model's frequency response: the mean of the two drum-end accelerometers (= the axle centre)
     sees only the vertical mode, and the estimator recovers ks; one end sensor alone mixes in
-    the roll and gives an apparent ks (measured: -43 % to +190 % between 25 and 40 Hz)."""
+    the roll and gives an apparent ks (its size depends on the rocking model's choices; with
+    the defaults of 17:40 UTC, truth 58 MN/m: 43..139 MN/m at one end, 22..226 at the other,
+    20-40 Hz)."""
     import math
     from roller_twin.model.rocking import RockingModel, frequency_response
     model = RockingModel(ks=58e6, cs=180e3, eccentric_offset=0.3)
