@@ -22,10 +22,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- not in rosdep for every platform: installed from PyPI (requirements.lock) -->
-  <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <!-- rosbags, mcap, mcap-ros2-support and numba have no rosdep keys:
+       pip install -r requirements/pip-only.txt (pinned) -->
 
   <test_depend>python3-pytest</test_depend>
 
