@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..params import Param, ParamError, validate
 
-__all__ = ["TOPICS", "sensor_qos", "event_qos", "declare_params", "params_callback", "make_executor",
+__all__ = ["TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
 
 # node topics (CONTRACT)
@@ -51,6 +51,26 @@ def sensor_qos(depth: int = 2000) -> QoSProfile:
 def event_qos(depth: int = 100) -> QoSProfile:
     """Reliable, keep-last, volatile: estimates and commands."""
     return sensor_qos(depth)
+
+
+def publisher(node, msg_type, topic: str, qos: QoSProfile):
+    """``node.create_publisher`` without rclpy's default QoS-event handlers.
+
+    Each default handler (incompatible QoS / type warnings) is one more entity in every wait of
+    the executor; with a dozen endpoints per process they cost more than the callbacks at kHz
+    rates (measured in bench/bench_nodes.py). Incompatibilities still show in ``ros2 topic info
+    -v`` and as silence on the topic."""
+    from rclpy.event_handler import PublisherEventCallbacks
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def subscription(node, msg_type, topic: str, callback, qos: QoSProfile, **kwargs):
+    """``node.create_subscription`` without the default QoS-event handlers (see publisher)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+                                    **kwargs)
 
 
 def descriptor(spec: Param, read_only: bool = False) -> ParameterDescriptor:
@@ -182,9 +202,12 @@ def make_executor(kind: str, context=None):
 def split_args(argv: Sequence[str] | None) -> tuple[list[str], list[str]]:
     """(full argv for rclpy.init, the non-ROS arguments after the program name)."""
     from rclpy.utilities import remove_ros_args
-    argv = list(sys.argv if argv is None else argv)
-    if not argv or argv[0].startswith("-"):
-        argv = ["roller_twin"] + argv
+    if argv is None:
+        argv = list(sys.argv) or ["roller_twin"]  # argv[0] is the program (may be "-c")
+    else:
+        argv = list(argv)
+        if not argv or argv[0].startswith("-"):
+            argv = ["roller_twin"] + argv
     return argv, remove_ros_args(args=argv)[1:]
 
 

@@ -21,9 +21,9 @@ from rclpy.node import Node
 
 from ..control import CONTROLLER_PARAMS, ControllerConfig, ExcitationController
 from ..params import Param
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, params_callback, run_main
+from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, params_callback, run_main, publisher, subscription
 from .convert import command_to_msg, estimate_from_msg, time_msg
-from .stats import ERROR, OK, WARN, diagnostic_array
+from .stats import ERROR, OK, WARN, Window, diagnostic_array
 
 __all__ = ["ControllerNode", "CONTROLLER_NODE_PARAMS", "main"]
 
@@ -47,13 +47,14 @@ class ControllerNode(Node):
                                                             self._apply))
         from roller_twin_msgs.msg import ExcitationCommand, SoilStiffness
         from diagnostic_msgs.msg import DiagnosticArray
-        self.pub = self.create_publisher(ExcitationCommand, TOPICS["command"], event_qos(10))
-        self.diag_pub = self.create_publisher(DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.sub = self.create_subscription(SoilStiffness, TOPICS["estimate"], self._on_estimate,
+        self.pub = publisher(self, ExcitationCommand, TOPICS["command"], event_qos(10))
+        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
+        self.sub = subscription(self, SoilStiffness, TOPICS["estimate"], self._on_estimate,
                                             event_qos(100))
         self.timer = self.create_timer(1.0 / self.values["command_rate"], self._on_timer)
         self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)
         self.published = 0
+        self.estimate_latency = Window()  # s, receipt - estimate stamp (end of analysed cycle)
 
     def _apply(self, values: dict) -> None:
         core = {k: v for k, v in values.items() if k != "diagnostics_period"}
@@ -77,7 +78,9 @@ class ControllerNode(Node):
         now = self._now()
         if now is None:
             return
-        self._publish(self.controller.update(now, estimate_from_msg(msg)))
+        est = estimate_from_msg(msg)
+        self.estimate_latency.add(now - est.stamp_ns * 1e-9)
+        self._publish(self.controller.update(now, est))
 
     def _on_timer(self) -> None:
         now = self._now()
@@ -88,6 +91,7 @@ class ControllerNode(Node):
     def _on_diagnostics(self) -> None:
         d = self.controller.diagnostics()
         d["commands_published"] = self.published
+        d.update(self.estimate_latency.summary("estimate_latency", 1e3, "_ms"))
         mode = d["mode"]
         message = mode if not d["reason"] else f"{mode}: {d['reason']}"
         self.diag_pub.publish(diagnostic_array(self.get_clock().now().to_msg(), f"{self.get_name()}: excitation",

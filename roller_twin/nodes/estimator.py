@@ -24,7 +24,7 @@ from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
 from ..estimation.estimator import SoilStiffnessEstimator
 from ..model.machine import MACHINE_PARAMS
 from ..params import Param
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos
+from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import estimate_to_msg, vibration_from_msg
 from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
 
@@ -50,9 +50,9 @@ class EstimatorNode(Node):
         self.estimator = SoilStiffnessEstimator.from_params(core)
         from diagnostic_msgs.msg import DiagnosticArray
         from roller_twin_msgs.msg import RollerVibration, SoilStiffness
-        self.pub = self.create_publisher(SoilStiffness, TOPICS["estimate"], event_qos(100))
-        self.diag_pub = self.create_publisher(DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.sub = self.create_subscription(RollerVibration, TOPICS["vibration"], self._on_vibration,
+        self.pub = publisher(self, SoilStiffness, TOPICS["estimate"], event_qos(100))
+        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
+        self.sub = subscription(self, RollerVibration, TOPICS["vibration"], self._on_vibration,
                                             sensor_qos(self.values["input_depth"]))
         self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)
         self.index = IndexTracker()

@@ -30,7 +30,7 @@ from collections import deque
 from rclpy.node import Node
 
 from ..params import ParamError
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos
+from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
 from .stats import OK, WARN, Window, diagnostic_array
@@ -76,9 +76,9 @@ class SimulatorNode(Node):
         super().__init__(name, context=context, **kwargs)
         scen = declare_params(self, (SCENARIO_PARAM,), {"scenario": (defaults or {}).get("scenario", "")},
                               read_only=True, check_unknown=False)["scenario"]
-        base = {k: v for k, v in (defaults or {}).items() if k != "scenario"}
-        if scen:
-            base.update(load_scenario(scen))
+        # precedence: spec defaults < scenario file < ``defaults`` given here < ROS overrides
+        base = dict(load_scenario(scen)) if scen else {}
+        base.update({k: v for k, v in (defaults or {}).items() if k != "scenario"})
         self.values = declare_params(self, SIMULATOR_PARAMS, base, read_only=True, known=known)
         v = self.values
         self.sim_time = v["clock"] == "sim_time"
@@ -91,15 +91,15 @@ class SimulatorNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
         from roller_twin_msgs.msg import ExcitationCommand, RollerVibration, SoilStiffness, TwinTruth
-        self.vib_pub = self.create_publisher(RollerVibration, TOPICS["vibration"], sensor_qos(v["output_depth"]))
-        self.truth_pub = (self.create_publisher(TwinTruth, TOPICS["truth"], sensor_qos(v["output_depth"]))
+        self.vib_pub = publisher(self, RollerVibration, TOPICS["vibration"], sensor_qos(v["output_depth"]))
+        self.truth_pub = (publisher(self, TwinTruth, TOPICS["truth"], sensor_qos(v["output_depth"]))
                           if v["publish_truth"] else None)
-        self.diag_pub = self.create_publisher(DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.clock_pub = self.create_publisher(Clock, TOPICS["clock"], event_qos(10)) if self.sim_time else None
+        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
+        self.clock_pub = publisher(self, Clock, TOPICS["clock"], event_qos(10)) if self.sim_time else None
         self._clock_msg = Clock()
-        self.cmd_sub = self.create_subscription(ExcitationCommand, TOPICS["command"], self._on_command,
+        self.cmd_sub = subscription(self, ExcitationCommand, TOPICS["command"], self._on_command,
                                                 event_qos(100))
-        self.est_sub = (self.create_subscription(SoilStiffness, TOPICS["estimate"], self._on_estimate,
+        self.est_sub = (subscription(self, SoilStiffness, TOPICS["estimate"], self._on_estimate,
                                                  event_qos(100))
                         if self.sim_time and v["sim_time.max_lead"] > 0 else None)
         self.diag_timer = None  # diagnostics are sent from run() on the wall clock
