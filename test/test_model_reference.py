@@ -146,3 +146,59 @@ def test_matches_solve_ivp_with_curved_drum_and_hardening_through_loss_of_contac
         assert np.array_equal(tr.contact, ref_contact)
         err = np.max(np.abs(_states(tr) - ref), axis=0)
         assert np.all(err[[0, 2, 4]] < tol_z) and np.all(err[[1, 3, 5]] < tol_v)
+
+
+def _ramp_case():
+    # high eccentric near resonance, loss of contact every cycle; the actuator's default slew
+    soil = SoilParams(ks=58e6, cs=210e3)
+    f0, rate, me, T = 24.0, 5.0, 2.32, 0.25
+    o = periodic_orbit(soil=soil, frequency=f0, eccentric_moment=me)
+    te = np.arange(int(T * 2000) + 1) / 2000.0
+    return soil, f0, rate, me, T, o, te
+
+
+def test_frequency_ramp_tangential_force_matches_solve_ivp():
+    """Ω(t) = Ω0 + Ω̇ t inside one segment: Fe = m0e0 (Ω² sin θ − Ω̇ cos θ), against solve_ivp
+    with the same ramp (mount damping held at Ω0 in both); dropping the tangential term from
+    the reference (m0e0 Ω̇ = 73 N at 5 Hz/s) moves the response by microns, far outside the
+    agreement, so the term is really there and has the right sign."""
+    from roller_twin.model.integrate import ModelSetup, run_segments
+
+    soil, f0, rate, me, T, o, te = _ramp_case()
+    r = run_segments(ModelSetup(soil=soil), o.y_start, o.mode_start, np.array([0.0, T]),
+                     2 * math.pi * f0, o.theta_start, me, soil.ks, soil.cs, te,
+                     omega_rate=2 * math.pi * rate)
+    kw = dict(soil=soil, frequency=f0, eccentric_moment=me, y0=o.y_start, theta0=o.theta_start,
+              t_end=T, t_eval=te, frequency_rate=rate, hold_mount_damping=True)
+    _, ref, ref_contact, ref_events, _ = reference_trajectory(**kw)
+    assert len(ref_events) >= 10 and np.array_equal(r.mode == 1, ref_contact)
+    np.testing.assert_allclose(r.event_t, ref_events, atol=1e-10)
+    err = np.max(np.abs(r.y - ref), axis=0)
+    assert np.all(err[[0, 2, 4]] < 1e-11) and np.all(err[[1, 3, 5]] < 1e-9)
+    _, no_tangential, _, _, _ = reference_trajectory(**kw, tangential_force=False)
+    assert np.max(np.abs(no_tangential[:, 0] - r.y[:, 0])) > 1e-6
+
+
+def test_actuator_ramp_in_the_stepping_simulator_matches_solve_ivp():
+    """RollerSimulator with the rate-limited actuator (5 Hz/s): Ω ramps linearly inside each
+    0.5 ms sample with the tangential force; against the continuous ramp (mount damping
+    following Ω(t)) — the per-sample hold of cdf costs only nanometres."""
+    from roller_twin.model.actuator import ExcitationActuator
+
+    soil, f0, rate, me, T, o, te = _ramp_case()
+    act = ExcitationActuator(frequency=f0, eccentric_moment=me, frequency_slew=rate)
+    sim = RollerSimulator(soil=soil, frequency=f0, eccentric_moment=me, actuator=act, settle=False)
+    sim._y, sim._mode, sim._theta = o.y_start.copy(), o.mode_start, o.theta_start
+    sim.set_excitation(40.0, me)                       # ramps at the slew over the whole run
+    vib, truth = sim.advance(len(te))
+    _, ref, ref_contact, _, _ = reference_trajectory(
+        soil=soil, frequency=f0, eccentric_moment=me, y0=o.y_start, theta0=o.theta_start,
+        t_end=T, t_eval=te, frequency_rate=rate)
+    np.testing.assert_allclose(vib.excitation_frequency, f0 + rate * te, atol=1e-10)
+    theta = o.theta_start + 2 * math.pi * (f0 * te + 0.5 * rate * te ** 2)
+    assert np.max(np.abs(np.angle(np.exp(1j * (vib.eccentric_angle - theta))))) < 1e-11
+    assert np.array_equal(truth.in_contact, ref_contact)
+    for got, col in ((-truth.drum_displacement, 0), (-truth.frame_displacement, 2),
+                     (-truth.soil_displacement, 4)):
+        assert np.max(np.abs(got - ref[:, col])) < 1e-8
+    assert np.max(np.abs(-truth.drum_velocity - ref[:, 1])) < 1e-6

@@ -114,17 +114,22 @@ def _vec(a, n):
 
 def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
                  *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
-                 max_steps: int = 50_000_000, gap_state: np.ndarray | None = None) -> SegmentResult:
+                 max_steps: int = 50_000_000, gap_state: np.ndarray | None = None,
+                 omega_rate=None) -> SegmentResult:
     """Integrate with inputs piecewise constant on [tseg[i], tseg[i+1]).
 
-    omega (rad/s), theta (eccentric angle at each segment start, rad), m0e0 (kg·m), ks (N/m),
-    cs (N·s/m): arrays of len(tseg) − 1. tout: sorted output times inside [tseg[0], tseg[-1]].
+    omega (rad/s, at each segment start), theta (eccentric angle at each segment start, rad),
+    m0e0 (kg·m), ks (N/m), cs (N·s/m): arrays of len(tseg) − 1. ``omega_rate`` (rad/s², per
+    segment; None = 0): the speed ramps linearly inside a segment, Ω = omega + omega_rate·τ, and
+    the eccentric force includes the tangential term −m0e0 Ω̇ cos θ (the caller's theta must
+    follow θ = ∫Ω dt). tout: sorted output times inside [tseg[0], tseg[-1]].
     ``gap_state``: 1-element array carrying the re-contact arming state between calls (the
     stepping simulator keeps one); None = armed.
     """
     tseg = np.ascontiguousarray(tseg, float)
     n = len(tseg) - 1
     om, th, me, kk, cc = [_vec(a, n) for a in (omega, theta, m0e0, ks, cs)]
+    dom = np.zeros(n) if omega_rate is None else _vec(omega_rate, n)
     la, lc = setup.soil_coefficients(kk)
     tout = np.ascontiguousarray(tout, float)
     m = len(tout)
@@ -141,7 +146,7 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     if h0 is None:
         h0 = min(TWO_PI / max(float(np.max(om)) if n else 1.0, 1.0) / 64.0, 1e-3)
     mode, nev, status, h, nsteps, nrej = K.integrate(
-        y, int(mode0), tseg, om, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol), float(rtol),
+        y, int(mode0), tseg, om, dom, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol), float(rtol),
         float(h0), tout, yout, aout, fout, mout, evt, evk, int(max_steps),
         np.zeros(1) if gap_state is None else gap_state)
     if status != 0:
@@ -210,7 +215,9 @@ def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, 
     """Whole run from t = 0 to ``t_end`` (s).
 
     ``frequency`` (Hz) and ``eccentric_moment`` (kg·m) are constants or callables f(t) sampled
-    (piecewise constant) at ``input_rate``; θ integrates Ω continuously from ``theta0``.
+    (piecewise constant) at ``input_rate``; θ integrates Ω continuously from ``theta0``. (Steps
+    in Ω carry no tangential force; for ramps with the −m0e0 Ω̇ cos θ term use
+    :func:`run_segments` with ``omega_rate`` or the stepping simulator with an actuator.)
     With a ``profile`` (object with ``ks_cs(x)``), ks/cs follow x = travel_speed·t, sampled at
     ``input_rate``. ``initial``: "static" (static equilibrium, at rest), "steady" (on the
     periodic steady state of the inputs at t = 0, at eccentric angle theta0) or a 6-vector
@@ -271,18 +278,20 @@ def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, 
                       res.n_steps, res.n_rejected, res.y_end, res.mode_end == 1)
 
 
-def run_rk4(setup: ModelSetup, y0, mode0: int, dt: float, omega, theta, m0e0, ks, cs) -> SegmentResult:
+def run_rk4(setup: ModelSetup, y0, mode0: int, dt: float, omega, theta, m0e0, ks, cs,
+            omega_rate=0.0) -> SegmentResult:
     """The paper's fixed-step RK4: one step of ``dt`` per input interval (arrays of equal length,
-    θ at each step start). Outputs at the step starts; switching tested there only."""
-    om, th, me, kk, cc = [np.ascontiguousarray(np.asarray(a, float)) for a in
-                          np.broadcast_arrays(omega, theta, m0e0, ks, cs)]
-    om, th, me, kk, cc = [np.atleast_1d(a) for a in (om, th, me, kk, cc)]
+    Ω and θ at each step start, Ω̇ = ``omega_rate`` on the step). Outputs at the step starts;
+    switching tested there only."""
+    om, dom, th, me, kk, cc = [np.ascontiguousarray(np.asarray(a, float)) for a in
+                               np.broadcast_arrays(omega, omega_rate, theta, m0e0, ks, cs)]
+    om, dom, th, me, kk, cc = [np.atleast_1d(a) for a in (om, dom, th, me, kk, cc)]
     n = len(om)
     la, lc = setup.soil_coefficients(kk)
     y = np.array(y0, float).copy()
     yout, aout = np.empty((n, 6)), np.empty((n, 3))
     fout, mout = np.empty(n), np.empty(n, dtype=np.int64)
-    mode = K.rk4_steps(y, int(mode0), float(dt), om, th, me, kk, cc, la, lc, setup.p, yout, aout,
+    mode = K.rk4_steps(y, int(mode0), float(dt), om, dom, th, me, kk, cc, la, lc, setup.p, yout, aout,
                        fout, mout)
     if not np.all(np.isfinite(y)):
         raise RuntimeError("RK4 integration became non-finite — step too large for this stiffness?")

@@ -18,10 +18,15 @@ Equations (md, mf, ms, kdf, cdf = kdf·η/Ω, soil spring P(z) from :mod:`.soil`
   two switching rules are consistent and cannot chatter.
 - model 1 = 2DOF: drum+soil merged, always in contact (Fc is reported, may go negative).
 
-Inputs are piecewise constant on segments [tseg[i], tseg[i+1]): Ω, m0e0, ks, cs (and the
-Lundberg coefficients). The eccentric angle is θ(t) = th[i] + Ω_i (t − tseg[i]) with th[i]
-continuous across segments (computed by the caller), so frequency changes never jump the phase.
-(The tangential term −m0e0 Ω̇ cos θ of a varying speed is neglected.)
+Inputs on segments [tseg[i], tseg[i+1]): m0e0, ks, cs (and the Lundberg coefficients) are
+constant; the eccentric speed ramps linearly, Ω(τ) = om[i] + dom[i] τ (τ = t − tseg[i]), so
+θ(τ) = th[i] + om[i] τ + ½ dom[i] τ² with th[i] continuous across segments (computed by the
+caller; frequency changes never jump the phase), and the eccentric force includes the
+tangential term of a changing speed, Fe = m0e0 (Ω² sin θ − Ω̇ cos θ) (:func:`eccentric_force`;
+dom = 0 gives the constant-speed force bit for bit). The hysteretic mount damping
+cdf = kdf η / om[i] is held at the segment's start speed. Not modelled: the force of a
+changing eccentric moment (−2 ṁ Ω cos θ − m̈ sin θ for m = m0e0(t), which depends on how the
+adjustable eccentric moves its masses).
 
 Integration: DOP853 (8th order, embedded 5th/3rd error estimate, 7th-order dense output) with
 steps clipped to segment ends. After every accepted step the event function (Fc in contact,
@@ -102,6 +107,19 @@ def deriv(mode, y, fe, cdf, ks, cs, la, lc, p, dy):
 
 
 @njit
+def eccentric_force(me, om, dom, th0, tau):
+    """Fe (N, down) at time tau (s) into a segment whose speed ramps linearly,
+    Ω = om + dom·tau (rad/s, rad/s²), θ = th0 + om·tau + ½ dom·tau²:
+    Fe = m0e0 (Ω² sin θ − Ω̇ cos θ) (the reaction of the eccentric mass's centripetal and
+    tangential acceleration; θ = π/2 at the bottom)."""
+    if dom == 0.0:
+        return me * om * om * math.sin(th0 + tau * om)
+    w = om + dom * tau
+    th = th0 + tau * (om + 0.5 * dom * tau)
+    return me * (w * w * math.sin(th) - dom * math.cos(th))
+
+
+@njit
 def _event_value(mode, y, fe, cdf, ks, cs, la, lc, p, work, gap_off):
     """Fc in contact; gap zs − zd (+ gap_off while re-contact is not yet armed) when separated."""
     if mode == 1:
@@ -170,7 +188,7 @@ def _write_output(io, mode, y, fe, cdf, ks, cs, la, lc, p, work, yout, aout, fco
 
 
 @njit
-def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
+def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
               tout, yout, aout, fcout, modeout, evt, evkind, max_steps, gapbuf):
     """Integrate across all segments; y is updated in place to the final state.
 
@@ -211,12 +229,13 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
         tend = tseg[i + 1]
         omega = om[i]
         cdf = p[3] * p[4] / max(omega, p[10])
-        amp = me[i] * omega * omega
+        mei = me[i]
+        domi = dom[i]
         ksi = ks[i]
         csi = cs[i]
         lai = la[i]
         lci = lc[i]
-        fe = amp * math.sin(th[i])
+        fe = eccentric_force(mei, omega, domi, th[i], 0.0)
         mode, kind = _make_consistent(mode, y, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
         if kind == K_LIFT or kind == K_TOUCH:
             gap_off = gap_eps
@@ -229,7 +248,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
             _write_output(io, mode, y, fe, cdf, ksi, csi, lai, lci, p, work, yout, aout, fcout, modeout)
             io += 1
         gscale = fscale if mode == 1 else zscale
-        fe = amp * math.sin(th[i])
+        fe = eccentric_force(mei, omega, domi, th[i], 0.0)
         g0 = _event_value(mode, y, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
         deriv(mode, y, fe, cdf, ksi, csi, lai, lci, p, f0)
         while t < tend:
@@ -252,7 +271,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                         acc += _AA[s, j] * K[j, k]
                     ytmp[k] = y[k] + hh * acc
                 ts = t + _CC[s] * hh
-                fe = amp * math.sin(th[i] + omega * (ts - tseg[i]))
+                fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
                 deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
                 for k in range(ny):
                     K[s, k] = work[k]
@@ -262,7 +281,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                     acc += _BB[j] * K[j, k]
                 ynew[k] = y[k] + hh * acc
             t1 = t + hh
-            fe1 = amp * math.sin(th[i] + omega * (t1 - tseg[i]))
+            fe1 = eccentric_force(mei, omega, domi, th[i], t1 - tseg[i])
             deriv(mode, ynew, fe1, cdf, ksi, csi, lai, lci, p, work)
             for k in range(ny):
                 K[12, k] = work[k]
@@ -317,7 +336,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                                 acc += _AA[s, j] * K[j, k]
                             ytmp[k] = y[k] + hh * acc
                         ts = t + _CC[s] * hh
-                        fe = amp * math.sin(th[i] + omega * (ts - tseg[i]))
+                        fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
                         deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
                         for k in range(ny):
                             K[s, k] = work[k]
@@ -340,7 +359,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                     for j in range(1, NSUB):
                         x = j / NSUB
                         _dense_eval(x, y, F, ytmp)
-                        fe = amp * math.sin(th[i] + omega * (t + x * hh - tseg[i]))
+                        fe = eccentric_force(mei, omega, domi, th[i], t + x * hh - tseg[i])
                         gv = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
                         if gv <= 0.0:
                             xlo = xprev
@@ -361,10 +380,10 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                         c1 = b - gr * (b - a)
                         c2 = a + gr * (b - a)
                         _dense_eval(c1, y, F, ytmp)
-                        fe = amp * math.sin(th[i] + omega * (t + c1 * hh - tseg[i]))
+                        fe = eccentric_force(mei, omega, domi, th[i], t + c1 * hh - tseg[i])
                         g_c1 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
                         _dense_eval(c2, y, F, ytmp)
-                        fe = amp * math.sin(th[i] + omega * (t + c2 * hh - tseg[i]))
+                        fe = eccentric_force(mei, omega, domi, th[i], t + c2 * hh - tseg[i])
                         g_c2 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
                         for _it in range(40):
                             if g_c1 <= 0.0 or g_c2 <= 0.0:
@@ -375,7 +394,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                                 g_c2 = g_c1
                                 c1 = b - gr * (b - a)
                                 _dense_eval(c1, y, F, ytmp)
-                                fe = amp * math.sin(th[i] + omega * (t + c1 * hh - tseg[i]))
+                                fe = eccentric_force(mei, omega, domi, th[i], t + c1 * hh - tseg[i])
                                 g_c1 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
                             else:
                                 a = c1
@@ -383,7 +402,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                                 g_c1 = g_c2
                                 c2 = a + gr * (b - a)
                                 _dense_eval(c2, y, F, ytmp)
-                                fe = amp * math.sin(th[i] + omega * (t + c2 * hh - tseg[i]))
+                                fe = eccentric_force(mei, omega, domi, th[i], t + c2 * hh - tseg[i])
                                 g_c2 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
                             if b - a < 1e-9:
                                 break
@@ -403,7 +422,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                                 acc += _AA[s, j] * K[j, k]
                             ytmp[k] = y[k] + hh * acc
                         ts = t + _CC[s] * hh
-                        fe = amp * math.sin(th[i] + omega * (ts - tseg[i]))
+                        fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
                         deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
                         for k in range(ny):
                             K[s, k] = work[k]
@@ -426,7 +445,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                         break
                     xm = 0.5 * (xlo + xhi)
                     _dense_eval(xm, y, F, ytmp)
-                    fe = amp * math.sin(th[i] + omega * (t + xm * hh - tseg[i]))
+                    fe = eccentric_force(mei, omega, domi, th[i], t + xm * hh - tseg[i])
                     gv = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
                     if gv <= 0.0:
                         xhi = xm
@@ -437,7 +456,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                 while io < m and tout[io] < te:
                     x = (tout[io] - t) / hh
                     _dense_eval(x, y, F, ytmp)
-                    fe = amp * math.sin(th[i] + omega * (tout[io] - tseg[i]))
+                    fe = eccentric_force(mei, omega, domi, th[i], tout[io] - tseg[i])
                     _write_output(io, mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work,
                                   yout, aout, fcout, modeout)
                     io += 1
@@ -451,7 +470,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                 t = te
                 if xhi >= 1.0 and clipped:
                     t = tend
-                fe = amp * math.sin(th[i] + omega * (t - tseg[i]))
+                fe = eccentric_force(mei, omega, domi, th[i], t - tseg[i])
                 if mode == 1:
                     # lift-off: the soil leaves with the drum
                     y[4] = y[0]
@@ -490,7 +509,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                                 acc += _AA[s, j] * K[j, k]
                             ytmp[k] = y[k] + hh * acc
                         ts = t + _CC[s] * hh
-                        fe = amp * math.sin(th[i] + omega * (ts - tseg[i]))
+                        fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
                         deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
                         for k in range(ny):
                             K[s, k] = work[k]
@@ -507,7 +526,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                     have_dense = True
                 x = (tout[io] - t) / hh
                 _dense_eval(x, y, F, ytmp)
-                fe = amp * math.sin(th[i] + omega * (tout[io] - tseg[i]))
+                fe = eccentric_force(mei, omega, domi, th[i], tout[io] - tseg[i])
                 _write_output(io, mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work,
                               yout, aout, fcout, modeout)
                 io += 1
@@ -532,7 +551,7 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
         i = n - 1
         omega = om[i]
         cdf = p[3] * p[4] / max(omega, p[10])
-        fe = me[i] * omega * omega * math.sin(th[i] + omega * (t - tseg[i]))
+        fe = eccentric_force(me[i], omega, dom[i], th[i], t - tseg[i])
         while io < m:
             _write_output(io, mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work,
                           yout, aout, fcout, modeout)
@@ -542,9 +561,10 @@ def integrate(y, mode, tseg, om, th, me, ks, cs, la, lc, p, atol, rtol, h0,
 
 
 @njit
-def rk4_steps(y, mode, dt, om, th, me, ks, cs, la, lc, p, yout, aout, fcout, modeout):
+def rk4_steps(y, mode, dt, om, dom, th, me, ks, cs, la, lc, p, yout, aout, fcout, modeout):
     """The paper's scheme: classical RK4 with fixed step dt, one step per input interval
-    (inputs om, th = θ at the step start, me, ks, cs, la, lc per step). Switching is tested only
+    (inputs om = Ω at the step start, dom = Ω̇, th = θ at the step start, me, ks, cs, la, lc
+    per step; Fe from :func:`eccentric_force`). Switching is tested only
     at step starts (lift-off when Fc ≤ 0; re-contact when zd ≥ zs, merged by Eqs. 7–8), so
     switching instants are quantised to dt. Output row k = state at the start of step k
     (len(om) rows); y is updated to the state after the last step. Returns the final mode."""
@@ -559,9 +579,10 @@ def rk4_steps(y, mode, dt, om, th, me, ks, cs, la, lc, p, yout, aout, fcout, mod
         i = min(step, n - 1)
         omega = om[i]
         cdf = p[3] * p[4] / max(omega, p[10])
-        amp = me[i] * omega * omega
-        th0 = th[i] if step < n else th[i] + omega * dt
-        fe = amp * math.sin(th0)
+        mei = me[i]
+        domi = dom[i]
+        th0 = th[i]
+        fe = eccentric_force(mei, omega, domi, th0, 0.0 if step < n else dt)
         if p[9] == 0.0:
             if mode == 1:
                 if deriv(1, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work) <= 0.0:
@@ -578,14 +599,14 @@ def rk4_steps(y, mode, dt, om, th, me, ks, cs, la, lc, p, yout, aout, fcout, mod
         deriv(mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k1)
         for k in range(6):
             yt[k] = y[k] + 0.5 * dt * k1[k]
-        fe = amp * math.sin(th0 + 0.5 * omega * dt)
+        fe = eccentric_force(mei, omega, domi, th0, 0.5 * dt)
         deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k2)
         for k in range(6):
             yt[k] = y[k] + 0.5 * dt * k2[k]
         deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k3)
         for k in range(6):
             yt[k] = y[k] + dt * k3[k]
-        fe = amp * math.sin(th0 + omega * dt)
+        fe = eccentric_force(mei, omega, domi, th0, dt)
         deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k4)
         for k in range(6):
             y[k] += dt * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0

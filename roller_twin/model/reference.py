@@ -77,28 +77,39 @@ def reference_soil_force(soil: SoilParams, machine: MachineParams = DD138):
 def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
                          frequency: float, eccentric_moment: float, y0, t_end: float, t_eval,
                          theta0: float = 0.0, rtol: float = 1e-10, atol: float | None = None,
-                         max_step: float = np.inf):
+                         max_step: float = np.inf, frequency_rate: float = 0.0,
+                         tangential_force: bool = True, hold_mount_damping: bool = False):
     """3DOF with loss of contact. Returns (t_eval, states (n, 6), contact (n,), event times,
     number of right-hand-side evaluations). y0 = [zd, vd, zf, vf, zs, vs]; contact at the start
     if zs == zd. ``max_step`` bounds the step so that short switching episodes cannot be
-    stepped over (solve_ivp only tests events at step ends)."""
+    stepped over (solve_ivp only tests events at step ends).
+
+    ``frequency_rate`` (Hz/s): the eccentric speed ramps, f(t) = frequency + frequency_rate·t,
+    θ(t) = θ0 + 2π (frequency·t + ½ frequency_rate·t²), and Fe = m0e0 (Ω² sin θ − Ω̇ cos θ)
+    (the tangential term dropped with ``tangential_force=False``). The mount damping
+    cdf = kdf η / Ω follows Ω(t), or stays at Ω(0) with ``hold_mount_damping``."""
     soil = SoilParams() if soil is None else soil
     md, mf, g = machine.drum_mass, machine.frame_mass, machine.gravity
     ms = soil.ms_ratio * md
     kdf = machine.mount_stiffness
-    om = 2 * math.pi * frequency
-    cdf = kdf * machine.mount_loss_factor / om
-    amp = eccentric_moment * om * om
+    om0 = 2 * math.pi * frequency
+    dom = 2 * math.pi * frequency_rate
+    eta = machine.mount_loss_factor
     ks, cs = soil.ks, soil.cs
 
     P = reference_soil_force(soil, machine)
 
     def fe(t):
-        return amp * math.sin(theta0 + om * t)
+        w = om0 + dom * t
+        th = theta0 + om0 * t + 0.5 * dom * t * t
+        return eccentric_moment * (w * w * math.sin(th) - (dom * math.cos(th) if tangential_force else 0.0))
+
+    def cdf(t):
+        return kdf * eta / (om0 if hold_mount_damping else om0 + dom * t)
 
     def contact_rhs(t, u):
         zd, vd, zf, vf = u
-        fm = kdf * (zd - zf) + cdf * (vd - vf)
+        fm = kdf * (zd - zf) + cdf(t) * (vd - vf)
         ad = (fe(t) + (md + ms) * g - P(zd) - cs * vd - fm) / (md + ms)
         return [vd, ad, vf, g + fm / mf]
 
@@ -108,7 +119,7 @@ def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None
 
     def sep_rhs(t, u):
         zd, vd, zf, vf, zs, vs = u
-        fm = kdf * (zd - zf) + cdf * (vd - vf)
+        fm = kdf * (zd - zf) + cdf(t) * (vd - vf)
         return [vd, (fe(t) - fm) / md + g, vf, g + fm / mf, vs, g - (P(zs) + cs * vs) / ms]
 
     def gap(t, u):

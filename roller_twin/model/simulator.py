@@ -6,10 +6,13 @@ records (REP 103: positive UP, SI). Sample k of a block is the exact state at
 t_k = (first_index + k) / sample_rate; accelerations are the true ones from the equations of
 motion at those instants (gravity excluded, i.e. kinematic accelerations), not differences.
 
-Inputs on the interval [t_k, t_{k+1}) are held constant: excitation Ω and m0e0 (from the
-commands, through the actuator's rate limits if one is given — its mean frequency over the
-interval, so θ = ∫Ω dt is exact at the samples and never jumps), and soil ks/cs taken from the
-profile at x_k = x_0 + v·k/sample_rate. Contact switches inside an interval are located
+Inputs on the interval [t_k, t_{k+1}) are held constant: m0e0 (from the commands, through
+the actuator's rate limit if one is given: its mean over the interval) and soil ks/cs taken
+from the profile at x_k = x_0 + v·k/sample_rate. The eccentric speed follows the commands; with
+an actuator it ramps linearly over the interval from its value at t_k with the actuator's exact
+mean, so θ = ∫Ω dt is exact at the samples and never jumps, and the eccentric force includes
+the tangential term −m0e0 Ω̇ cos θ of the ramp (:func:`.kernel.eccentric_force`; ≈ 73 N at the
+default 5 Hz/s slew with m0e0 2.32 kg·m). Without an actuator a command changes Ω at once. Contact switches inside an interval are located
 exactly by the event-locating integrator (:mod:`.kernel`).
 """
 from __future__ import annotations
@@ -147,39 +150,46 @@ class RollerSimulator:
         f_s = np.empty(n)
         me_s = np.empty(n)
         om = np.empty(n)
+        dom = np.zeros(n)
         me = np.empty(n)
         act = self.actuator
         if act is not None:
+            om_mean = np.empty(n)
             for k in range(n):
                 f_s[k] = act.frequency
                 me_s[k] = act.eccentric_moment
                 act.update(dt)
-                om[k] = TWO_PI * act.last_mean_frequency
+                om[k] = TWO_PI * f_s[k]
+                om_mean[k] = TWO_PI * act.last_mean_frequency
                 me[k] = act.last_mean_eccentric_moment
+            # Ω ramps linearly over each interval from its start value with the exact mean
+            dom = 2.0 * (om_mean - om) / dt
+            steps = om_mean * dt
         else:
             f_s[:] = self._freq
             me_s[:] = self._me
             om[:] = TWO_PI * self._freq
             me[:] = self._me
-        steps = om * dt
+            steps = om * dt
         th = self._theta + np.concatenate([[0.0], np.cumsum(steps[:-1])]) if n else np.zeros(0)
         v = self.travel_speed
         x = self._x + v * dt * np.arange(n)
         ks, cs = self._soil_at(x)
         tloc = np.arange(n + 1) * dt
         if n and self.scheme == "rk4":
-            res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs)
+            res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
             self._y, self._mode = res.y_end.copy(), res.mode_end
             y, acc, fc, mode = res.y, res.acc, res.fc, res.mode
             self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
         elif n:
             change = np.ones(n, dtype=bool)
-            change[1:] = (om[1:] != om[:-1]) | (me[1:] != me[:-1]) | (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
+            change[1:] = (om[1:] != om[:-1]) | (dom[1:] != dom[:-1]) | (me[1:] != me[:-1]) | \
+                (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
             starts = np.flatnonzero(change)
             tseg = np.concatenate([tloc[starts], [tloc[n]]])
             res = run_segments(self._setup, self._y, self._mode, tseg, om[starts], th[starts],
                                me[starts], ks[starts], cs[starts], tloc[:n], rtol=self.rtol,
-                               gap_state=self._gap)
+                               gap_state=self._gap, omega_rate=dom[starts])
             self._y, self._mode = res.y_end.copy(), res.mode_end
             y, acc, fc, mode = res.y, res.acc, res.fc, res.mode
             self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
