@@ -6,6 +6,9 @@ Columns: frequency_hz, top_mm, bottom_mm, phase_bot_deg, separated_fraction, fc_
 fc_max_kn (top/bottom = max downward/upward drum acceleration / Ω² in mm; phase_bot = lag of
 the drum's lowest point behind the eccentric's lowest point, deg; separated_fraction = part of
 the cycle with Fc <= 0). Every point is a verified periodic steady state (shooting).
+Soil laws (--soil): linear, power (--k2), lundberg (--E, --nu, --drum-length, --drum-radius) and
+lundberg+power (curved drum with hardening, paper Fig. 9: --E, --nu and --k2), e.g.
+  roller-twin sweep --m0e0 2.32 --soil lundberg+power --E 100e6 --k2 1.06 --cs 180e3 --out f9.csv
 """
 from __future__ import annotations
 
