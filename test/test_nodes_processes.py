@@ -28,11 +28,27 @@ def _spawn(module, params, env):
     return subprocess.Popen(args, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_default():
+@pytest.fixture
+def procs():
+    """Started subprocesses by name; whatever the test's outcome, none survives it."""
+    started: dict[str, subprocess.Popen] = {}
+    yield started
+    for p in started.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in started.values():
+        try:
+            p.wait(5.0)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(5.0)
+
+
+def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_default(procs):
     domain = isolated_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), PYTHONUNBUFFERED="1")
-    procs = {
+    procs.update({
         "simulator": _spawn("simulator", {"clock": "real_time", "samples_per_message": 20,
                                           "actuator.eccentric_moment": 2.32, "publish_truth": "false"}, env),
         "estimator": _spawn("estimator", {}, env),
@@ -40,7 +56,7 @@ def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_defa
                                             "safety.stale_timeout": STALE, "safety.hold_time": HOLD,
                                             "safety.eccentric_moment": 0.98, "safety.frequency": 30.0,
                                             "envelope.eccentric_moment_rate": RATE}, env),
-    }
+    })
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     probe = TopicProbe(context=ctx, topics=("estimate", "command", "diagnostics"))
@@ -114,6 +130,3 @@ def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_defa
         assert "Traceback" not in err
     probe.destroy_node()
     rclpy.shutdown(context=ctx)
-    for p in procs.values():
-        if p.poll() is None:
-            p.kill()

@@ -231,26 +231,26 @@ class SimulatorNode(Node):
         next_diag = mono0 + self.values["diagnostics_period"]
         pending: deque = deque()
         period = 1.0 / self.fs
-        while self.context.ok() and not self.done:
-            if not pending:
-                self._drain(executor, progress)  # commands, once per chunk
-                first_due = mono0 + self.sim.sample_index * period
-                pending.extend(self._compute_chunk())
-                if time.monotonic() > first_due + self.chunk * period:
-                    self.overruns += 1
-            while pending and self.context.ok():
-                vib, truth, last = pending[0]
-                due = mono0 + (vib.first_index + len(vib) - 1) * period
-                wait = due - time.monotonic()
-                if wait > 0.002:
-                    executor.spin_once(timeout_sec=wait - 0.001)
-                    continue
-                if wait > 0:
-                    time.sleep(wait)
-                self._publish(vib, truth)
-                self.lateness.add(time.monotonic() - due)
-                pending.popleft()
+        ahead = self.chunk * period  # keep about one chunk computed ahead of the wall clock
+        while self.context.ok() and (pending or not self.done):
             now = time.monotonic()
+            if not self.done and (not pending or mono0 + self.sim.sample_index * period - now < ahead):
+                self._drain(executor, progress)  # commands, once per chunk
+                if mono0 + self.sim.sample_index * period < now - ahead:
+                    self.overruns += 1  # this chunk should already be out: the loop fell behind
+                pending.extend(self._compute_chunk())
+                continue
+            vib, truth, last = pending[0]
+            due = mono0 + (vib.first_index + len(vib) - 1) * period
+            wait = due - time.monotonic()
+            if wait > 0.002:
+                executor.spin_once(timeout_sec=wait - 0.001)
+                continue
+            if wait > 0:
+                time.sleep(wait)
+            self._publish(vib, truth)
+            self.lateness.add(time.monotonic() - due)
+            pending.popleft()
             if now >= next_diag:
                 self._send_diagnostics()
                 next_diag = now + self.values["diagnostics_period"]
