@@ -21,14 +21,10 @@ import numpy as np
 from ..model.machine import MachineParams
 from ..streams import STATUS
 from .config import EstimatorConfig
-from .contact_force import (contact_force, detect_impact, eccentric_force, frame_transfer,
-                            impact_shape)
 from .harmonic import corrected_harmonic, phase_lag
-from .icmv import icmv
-from .modulus import lundberg_modulus_from_tangent
+from . import kernels as K
 from .model_fit import fit_3dof
-from .preprocess import fit_harmonics
-from .regression import loop_regression
+from .regression import LoopFit, loop_regression
 
 __all__ = ["analyse_interval"]
 
@@ -39,6 +35,26 @@ def _invalid(status: int, reason: str, **extra) -> dict:
     out = dict(valid=False, status=status, reason=reason)
     out.update(extra)
     return out
+
+
+def _loop_fit(r: np.ndarray) -> LoopFit:
+    """The loop regression result carried in the kernel's result vector."""
+    n = int(r[K.R_REG_N])
+    if r[K.R_REG_CODE] != 0.0:
+        return LoopFit(n=n, reason=f"only {n} samples in contact")
+    return LoopFit(ks=float(r[K.R_KS]), cs=float(r[K.R_CS]), ms=float(r[K.R_MS]),
+                   ms_identified=bool(r[K.R_MS_IDENT] > 0.0), ks_std=float(r[K.R_KS_STD]),
+                   cs_std=float(r[K.R_CS_STD]), ms_std=float(r[K.R_MS_STD]), r2=float(r[K.R_R2]),
+                   n=n)
+
+
+def _complex_amplitude(coef: np.ndarray, n_trend: int, step: float, n_orders: int, order: float,
+                       col: int) -> complex:
+    """Complex amplitude X (signal = Re(X exp(i order theta))) of a fitted harmonic order."""
+    k = int(round(order / step)) - 1
+    if k < 0 or k >= n_orders or abs((k + 1) * step - order) > 1e-9:
+        return complex(math.nan, math.nan)
+    return complex(coef[n_trend + 2 * k, col], -coef[n_trend + 2 * k + 1, col])
 
 
 def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np.ndarray,
@@ -60,16 +76,18 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     transient (``_residual`` returns this interval's ratio).
     """
     n = drum_up.size
-    sl = slice(context, n)
-    f_int = frequency[sl]
     status = 0
     out: dict = {}
     if n - context < 3:
         return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
-    f_mean = float(np.mean(f_int))
-    m_mean = float(np.mean(m0e0[sl]))
+    drum_up = np.ascontiguousarray(drum_up, dtype=float)
+    theta = np.ascontiguousarray(theta, dtype=float)
+    frequency = np.ascontiguousarray(frequency, dtype=float)
+    m0e0 = np.ascontiguousarray(m0e0, dtype=float)
+    th, f_mean, m_mean, f_min, f_max, m_min, m_max = K.window_summary(theta, frequency, m0e0,
+                                                                       context)
     out.update(frequency=f_mean, eccentric_moment=m_mean)
-    if saturated is not None and np.any(saturated):
+    if saturated is not None and saturated.any():
         status |= STATUS["SATURATED"]
     if frame_up is None:
         status |= STATUS["NO_FRAME"]
@@ -77,109 +95,62 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         return _invalid(status | STATUS["LOW_AMPLITUDE"],
                         f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
                         f"(min_frequency {cfg.min_frequency:g} Hz)", **out)
-    f_win = frequency
-    spread = float(np.max(f_win) - np.min(f_win)) / f_mean
-    m_spread = float(np.max(m0e0) - np.min(m0e0))
+    spread = (f_max - f_min) / f_mean
+    m_spread = m_max - m_min
     if spread > cfg.steady_frequency_tolerance or m_spread > 1e-9 * max(m_mean, 1e-12):
         status |= STATUS["NOT_STEADY"]
     omega = TWO_PI * f_mean
 
     # --- harmonic fit of the accelerations over the whole window (trend = offset/drift) -------
-    th = np.unwrap(theta)
     turns = (th[-1] - th[0]) / TWO_PI
-    half = turns >= 1.9
+    half = bool(turns >= 1.9)
     nyq = 0.5 * sample_rate
     k_max = int(min(cfg.harmonics, math.floor(0.8 * nyq / f_mean)))
     if k_max < 1 or turns < 0.9:
         return _invalid(status | STATUS["LOW_AMPLITUDE"],
                         f"window covers {turns:.2f} revolutions at {f_mean:.3g} Hz / "
                         f"{sample_rate:g} Hz sampling: not analysable", **out)
-    k_max = max(k_max, 1)
-    signals = drum_up[:, None] if frame_up is None else np.column_stack([drum_up, frame_up])
     # integration fit: harmonics of Omega only (the Omega/2 family next to a polynomial trend
     # over two revolutions is ill-conditioned and multiplies displacement noise by ~4); a
-    # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic
+    # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic.
+    # ICMVs: separate fit with the Omega/2 family and only an offset (>= 2 revolutions).
+    # Period-2 motion (RMV > subharmonic_rmv: jump mode or a decaying transient): integrate
+    # with the Omega/2 family too, offset-only trend (the only well-conditioned choice).
+    # Frame: mount-filtered (no impacts, response ~1/k^2 with the order), so only its low
+    # harmonics (frame_harmonics) are kept (frame noise x mf dominates the noise of Fc); without
+    # a frame channel it is predicted from the drum harmonics through the mount transfer.
+    # Fc = Fe + W - md z''_d - mf z''_f; a re-contact impact (missed by the samples) is
+    # detected and its impulse restored in z, z', z'' and Fc (see contact_force). All of it is
+    # the compiled kernels.interval_core.
     order = min(cfg.trend_order, 1) if turns < 1.9 else cfg.trend_order
-    # ICMVs: separate fit with the Omega/2 family and only an offset (>= 2 revolutions)
-    spec = fit_harmonics(th, drum_up[:, None], omega, min(k_max, 3), half, 0)
-    cmv, rmv, ccv = icmv(lambda order_: float(spec.amplitude(order_)[0]))
-    subharmonic = half and rmv > cfg.subharmonic_rmv
-    if subharmonic:
-        # period-2 motion (jump mode or a decaying transient): integrate with the Omega/2
-        # family too, offset-only trend (the only well-conditioned choice, noise gain ~4)
-        fit = fit_harmonics(th, signals, omega, k_max, True, 0)
-    else:
-        fit = fit_harmonics(th, signals, omega, k_max, False, order)
-    vel, disp = fit.integrals()
-    trend = fit.trend()
-    harm = fit.harmonic()
     md = machine.drum_mass
-    # physics convention (down): z = -z_up; whole window first, the interval is [context:]
-    zd = -disp[:, 0]
-    vd = -vel[:, 0]
-    ad_down = -(drum_up - trend[:, 0])
-    if frame_up is not None:
-        # the frame is mount-filtered (no impacts, its response falls ~1/k^2 with the order):
-        # its fitted low harmonics carry far less noise than the raw samples, and frame noise
-        # x mf dominates the noise of Fc
-        keep = fit.orders <= cfg.frame_harmonics
-        c = np.where(keep, fit.coef[fit.n_trend::2, 1], 0.0)
-        sn = np.where(keep, fit.coef[fit.n_trend + 1::2, 1], 0.0)
-        af_down = -(fit.cos @ c + fit.sin @ sn)
-        af1_down = -complex(fit.complex_amplitude(1.0)[1])
-    else:
-        # frame acceleration from the drum harmonics through the mount transfer function
-        h = frame_transfer(fit.orders * omega, omega, machine)
-        c = fit.coef[fit.n_trend::2, 0]
-        s = fit.coef[fit.n_trend + 1::2, 0]
-        xc = (c - 1j * s) * h
-        af_down = -(fit.cos @ xc.real - fit.sin @ xc.imag)
-        af1_down = -complex(xc[np.argmin(np.abs(fit.orders - 1.0))])
-    ad1_down = -complex(fit.complex_amplitude(1.0)[0])
-    fe = eccentric_force(m0e0, TWO_PI * frequency, theta)
-    # Fc = Fe + W - md z''_d - mf z''_f (z'' positive down)
-    fc = contact_force(fe, -ad_down, -af_down, machine)
-    fc_smooth = contact_force(fe, harm[:, 0], -af_down, machine)
-
-    # --- re-contact impacts: the samples miss the impulse (velocity jump dv) ------------------
     w = machine.static_weight
-    sigma_fc = md * float(fit.residual_rms[0])  # raw drum samples in Fc
-    impact = detect_impact(fc, sigma_fc, w, start=max(context - 1, 3))
-    if impact is not None:
-        i_imp, f_off, _ = impact
-        T = TWO_PI / omega
-        dv = -f_off * T / md            # down-positive velocity jump of the drum at impact
-        th_imp = 0.5 * (th[i_imp - 1] + th[i_imp])
-        hz, hv = impact_shape(th, th_imp, omega)
-        zd = zd + dv * hz
-        vd = vd + dv * hv
-        ad_down = ad_down - dv / T
-        fc = fc - f_off
-        fc_smooth = fc_smooth - f_off
-        ad1_down = ad1_down + dv * (2.0 / T) * np.exp(-1j * th_imp)
-    # any loss of contact in the whole window (jump mode: a whole cycle may be airborne or not)
-    window_loss = bool(np.any(fc_smooth <= 0.0) or np.any(fc <= 3.0 * sigma_fc))
-    # interval only from here on
-    zd, vd, ad_down, fc, fc_smooth = zd[sl], vd[sl], ad_down[sl], fc[sl], fc_smooth[sl]
+    has_frame = frame_up is not None
+    frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
+    carried = soil_mass is not None and math.isfinite(soil_mass)
+    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
+    r, coef, fc, zd, vd, ad_down, contact = K.interval_core(
+        drum_up, frame, has_frame, theta, th, frequency, m0e0, context, omega, m_mean, k_max,
+        half, order, cfg.subharmonic_rmv, cfg.frame_harmonics, md, machine.frame_mass, w,
+        machine.mount_stiffness, machine.mount_damping(omega), cfg.contact_threshold,
+        float(ms_prior), cfg.soil_mass_identify, cfg.soil_mass_max_relative_error * md,
+        2.0 * md, cfg.contact_min_fraction)
+    cmv, rmv, ccv = float(r[K.R_CMV]), float(r[K.R_RMV]), float(r[K.R_CCV])
+    ad1_down = complex(r[K.R_AD1_RE], r[K.R_AD1_IM])
+    af1_down = complex(r[K.R_AF1_RE], r[K.R_AF1_IM])
+    window_loss = r[K.R_WINDOW_LOSS] > 0.0
+    loss_fraction = float(r[K.R_LOSS_FRACTION])
+    amplitude = float(r[K.R_AMPLITUDE])
+    m_int = n - context
 
     # --- contact, drum response ----------------------------------------------------------
-    threshold = max(cfg.contact_threshold * w, 3.0 * sigma_fc)
-    contact = fc > threshold
-    m_int = n - context
-    if impact is not None:
-        # flight: the corrected force is zero up to the noise
-        loss_fraction = float(np.count_nonzero(fc <= 3.0 * sigma_fc)) / m_int
-    else:
-        # grazing or none: the de-noised force (harmonic part of the drum fit) reaches zero
-        loss_fraction = float(np.count_nonzero(fc_smooth <= 0.0)) / m_int
-    amplitude = 0.5 * float(np.max(zd) - np.min(zd))
     fe1 = -1j * m_mean * omega**2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
     zd1 = -ad1_down / omega**2
     lag = phase_lag(fe1, zd1)
-    out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=float(loss_fraction),
-               contact_force_max=float(np.max(fc)), contact_force_min=float(np.min(fc)),
+    out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=loss_fraction,
+               contact_force_max=float(r[K.R_FC_MAX]), contact_force_min=float(r[K.R_FC_MIN]),
                cmv=cmv, rmv=rmv, ccv=ccv)
-    airborne = float(np.std(fc)) < 0.05 * m_mean * omega**2
+    airborne = r[K.R_AIRBORNE] > 0.0
     if airborne:
         # a flat "contact force" is a flight: the drum never touched the soil in this interval
         # (its offset is the impact impulse of another cycle), i.e. jump mode
@@ -191,22 +162,20 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     if half and rmv > cfg.jump_rmv_threshold and (loss_fraction > 0.0 or window_loss):
         status |= STATUS["JUMP_MODE"]
 
-    # --- method 1: loop regression over the contact part ------------------------------------
-    carried = soil_mass is not None and math.isfinite(soil_mass)
-    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
-    identify = cfg.soil_mass_identify and loss_fraction > 0.0
+    # --- method 1: loop regression over the contact part (computed in the kernel) -----------
+    reg = _loop_fit(r)
     min_samples = max(8, int(math.ceil(cfg.contact_min_fraction * m_int)))
-    reg = loop_regression(fc, zd, vd, ad_down, contact, ms_prior, identify_ms=identify,
-                          ms_max_std=cfg.soil_mass_max_relative_error * md,
-                          ms_bounds=(0.0, 2.0 * md), min_samples=min_samples)
     if carried and not reg.ms_identified and math.isfinite(reg.ks):
         reg.ms_identified = True   # the ms in use was identified from earlier data
     # --- method 3: 3DOF model inverse fit (optional, expensive) --------------------------------
     if (run_model_fit and math.isfinite(reg.ks) and not airborne
             and not status & STATUS["JUMP_MODE"]):
-        h = min(cfg.model_fit_harmonics, fit.orders.size)
-        drum_h = np.array([complex(fit.complex_amplitude(float(k))[0]) for k in range(1, h + 1)])
-        frame1 = complex(fit.complex_amplitude(1.0)[1]) if frame_up is not None else None
+        step, n_trend, n_orders = float(r[K.R_STEP]), int(r[K.R_N_TREND]), int(r[K.R_N_ORDERS])
+        h = min(cfg.model_fit_harmonics, n_orders)
+        drum_h = np.array([_complex_amplitude(coef, n_trend, step, n_orders, float(k), 0)
+                           for k in range(1, h + 1)])
+        frame1 = (_complex_amplitude(coef, n_trend, step, n_orders, 1.0, 1) if has_frame
+                  else None)
         mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg.ks, reg.cs, ms_prior / md,
                         identify_ms=cfg.model_fit_identify_soil_mass
                         and loss_fraction >= max(cfg.model_fit_min_loss_fraction, 1e-9))
@@ -232,7 +201,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # (md + mf + ms) g equals the regression ks (a dynamic, tangent stiffness about that load)
     if math.isfinite(reg.ks) and reg.ks > 0:
         f_static = (machine.drum_mass + machine.frame_mass + ms_used) * machine.gravity
-        out["e_modulus"] = lundberg_modulus_from_tangent(
+        out["e_modulus"] = K.lundberg_modulus_from_tangent(
             reg.ks, f_static, machine.drum_length, machine.drum_radius, cfg.modulus_poisson_ratio)
 
     # --- publish ---------------------------------------------------------------------------
@@ -260,8 +229,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         status |= STATUS["FIT_POOR"]
         reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
                        f"disagree in contact")
-    drum_rms = float(np.std(drum_up))
-    periodic_residual = float(fit.residual_rms[0]) / drum_rms if drum_rms > 0 else 0.0
+    drum_rms = float(r[K.R_DRUM_RMS])
+    periodic_residual = float(r[K.R_RESID_RMS]) / drum_rms if drum_rms > 0 else 0.0
     out["_residual"] = periodic_residual
     transient = (residual_reference is not None and periodic_residual > cfg.fit_residual_floor
                  and periodic_residual > cfg.fit_transient_factor * residual_reference)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.machine import MachineParams
+from . import kernels
 
 __all__ = ["eccentric_force", "contact_force", "frame_transfer", "detect_impact", "impact_shape"]
 
@@ -50,39 +51,18 @@ def detect_impact(fc0: np.ndarray, sigma: float, weight: float, pre: int = 3, st
     flight level within 4 sigma + 2 % W of the lowest force).
     Only impacts at index >= ``start`` + 1 are searched (flight samples may lie before).
     """
-    if fc0.size < pre + 3:
+    i, f_off, j = kernels.detect_impact(np.ascontiguousarray(fc0, dtype=float), float(sigma),
+                                        float(weight), int(pre), int(start))
+    if i < 0:
         return None
-    d = np.diff(fc0)
-    first = max(pre, start)
-    if first >= d.size:
-        return None
-    k = int(np.argmax(d[first:])) + first
-    jump = float(d[k])
-    before = float(np.mean(np.abs(d[k - pre:k])))
-    if jump < max(8.0 * sigma, 0.1 * weight) or jump < 4.0 * before:
-        return None
-    i = k + 1
-    level = float(np.mean(fc0[i - pre:i]))
-    if level > float(np.min(fc0)) + 4.0 * sigma + 0.02 * weight:
-        return None   # a flight is the lowest force of the cycle: this is a steep slope
-    tol = max(4.0 * sigma, 0.02 * weight)
-    # extend the flight backwards over the contiguous flat samples
-    j = i - 1
-    while j > 0 and abs(fc0[j - 1] - level) < tol:
-        j -= 1
-    f_off = float(np.mean(fc0[j:i]))
-    flight = np.zeros(fc0.size, dtype=bool)
+    flight = np.zeros(np.size(fc0), dtype=bool)
     flight[j:i] = True
-    return i, f_off, flight
+    return int(i), float(f_off), flight
 
 
 def impact_shape(theta: np.ndarray, theta_impact: float, omega: float) -> tuple[np.ndarray, np.ndarray]:
     """Periodic (h, h') with h'' = delta_T(t - t_impact) - 1/T and zero mean, T = 2 pi / omega:
     h(s) = -s^2/(2T) + s/2 - T/12, s = time since the last impact (s). The displacement and
     velocity missed by integrating samples that skip an impact impulse dv are dv*h, dv*h'."""
-    T = TWO_PI_ / omega
-    s = np.mod(np.asarray(theta) - theta_impact, TWO_PI_) / omega
-    return -s**2 / (2.0 * T) + 0.5 * s - T / 12.0, 0.5 - s / T
-
-
-TWO_PI_ = 2.0 * np.pi
+    return kernels.impact_shape(np.ascontiguousarray(theta, dtype=float), float(theta_impact),
+                                float(omega))

@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-__all__ = ["icmv"]
+from .kernels import icmv_values
+
+__all__ = ["icmv", "icmv_values"]
 
 
 def icmv(amplitude: Callable[[float], float]) -> tuple[float, float, float]:
@@ -18,8 +20,5 @@ def icmv(amplitude: Callable[[float], float]) -> tuple[float, float, float]:
     a1 = amplitude(1.0)
     if not (a1 > 0.0):
         return math.nan, math.nan, math.nan
-    a05 = amplitude(0.5)
-    cmv = 300.0 * amplitude(2.0) / a1
-    rmv = a05 / a1
-    ccv = 100.0 * (a05 + amplitude(1.5) + amplitude(2.0) + amplitude(2.5) + amplitude(3.0)) / (a05 + a1)
-    return cmv, rmv, ccv
+    return icmv_values(amplitude(0.5), a1, amplitude(1.5), amplitude(2.0), amplitude(2.5),
+                       amplitude(3.0))

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..streams import VibrationBlock
+from . import kernels
 
 __all__ = ["block_problem", "HarmonicFit", "fit_harmonics"]
 
@@ -118,28 +119,22 @@ def fit_harmonics(theta: np.ndarray, signals: np.ndarray, omega: float, n_harmon
 
     ``half`` adds the Omega/2 family (orders 0.5, 1.5, ...): only when theta spans >= 2 turns.
     Solved by normal equations (the design is well conditioned: cond < 10 for the supported
-    choices; callers keep the quadratic trend to windows of >= 2 revolutions).
+    choices; callers keep the quadratic trend to windows of >= 2 revolutions) with a Cholesky
+    factorisation, SVD least squares when rank deficient (:func:`.kernels.lstsq`).
     """
+    theta = np.ascontiguousarray(theta, dtype=float)
+    signals = np.ascontiguousarray(signals, dtype=float)
+    if signals.ndim == 1:
+        signals = signals[:, None]
     n = theta.size
     step = 0.5 if half else 1.0
-    orders = np.arange(1, int(round(n_harmonics / step)) + 1) * step
+    n_orders = int(round(n_harmonics / step))
+    orders = np.arange(1, n_orders + 1) * step
     n_trend = trend_order + 1
-    tau = np.linspace(-1.0, 1.0, n) if n > 1 else np.zeros(n)
-    vander = np.vander(tau, n_trend, increasing=True)
-    ph = np.outer(theta, orders)
-    cos, sin = np.cos(ph), np.sin(ph)
-    cols = n_trend + 2 * orders.size
-    X = np.empty((n, cols))
-    X[:, :n_trend] = vander
-    X[:, n_trend::2] = cos
-    X[:, n_trend + 1::2] = sin
-    try:
-        coef = np.linalg.solve(X.T @ X, X.T @ signals)
-    except np.linalg.LinAlgError:
-        coef, *_ = np.linalg.lstsq(X, signals, rcond=None)
-    resid = signals - X @ coef
-    dof = max(n - cols, 1)
-    rms = np.sqrt(np.sum(resid**2, axis=0) / dof)
+    X, coef, rms = kernels.harmonic_fit(theta, signals, n_orders, step, n_trend)
+    tau = X[:, 1].copy() if n_trend > 1 else (np.linspace(-1.0, 1.0, n) if n > 1 else np.zeros(n))
+    vander = X[:, :n_trend]
+    cos, sin = X[:, n_trend::2], X[:, n_trend + 1::2]
     return HarmonicFit(theta=theta, tau=tau, orders=orders, step=step, omega=omega,
                        n_trend=n_trend, coef=coef, residual_rms=rms, cos=cos, sin=sin,
                        vander=vander)

@@ -1,0 +1,580 @@
+"""Compiled numeric kernels of the estimator (numba ``njit(cache=True)``, pure-Python fallback).
+
+One implementation of every per-interval computation: the public functions of
+:mod:`.preprocess`, :mod:`.regression`, :mod:`.contact_force`, :mod:`.icmv` and :mod:`.modulus`
+call these, and :func:`interval_core` fuses them for :func:`.analysis.analyse_interval` (one
+compiled call per analysed interval instead of ~200 small numpy calls). All kernels live in
+this one file so numba's on-disk cache (keyed on the source file) never runs a stale callee.
+
+Numerics (documented choices, same results as the former numpy code up to rounding):
+
+- cos/sin(k * step * theta) by the angle-addition recurrence from one cos/sin per sample
+  (error grows ~k eps: < 1e-14 for the <= 40 orders supported);
+- least squares by the normal equations solved with a Cholesky factorisation (the designs are
+  well conditioned, cond(X) < 10 for the supported choices); a pivot below 1e-10 of its
+  diagonal (rank deficient or cond(X) >~ 1e5) falls back to SVD least squares (lstsq);
+- sums are sequential (numpy sums pairwise): differences at the 1e-16 relative level.
+
+Units and signs are those of the calling modules (SI; z positive down inside the physics).
+Kernels never raise on finite input; invalid scalar input gives NaN (error_model numpy).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model._jit import njit
+
+TWO_PI = 2.0 * math.pi
+
+# layout of the float vector returned by interval_core
+R_CMV, R_RMV, R_CCV, R_SUB, R_SIGMA_FC, R_IMPACT, R_WINDOW_LOSS, R_LOSS_FRACTION = range(8)
+R_AMPLITUDE, R_AD1_RE, R_AD1_IM, R_AF1_RE, R_AF1_IM, R_FC_MAX, R_FC_MIN, R_FC_STD = range(8, 16)
+R_KS, R_CS, R_MS, R_MS_IDENT, R_KS_STD, R_CS_STD, R_MS_STD, R_R2, R_REG_N, R_REG_CODE = range(16, 26)
+R_RESID_RMS, R_DRUM_RMS, R_STEP, R_N_TREND, R_N_ORDERS, R_AIRBORNE = range(26, 32)
+R_SIZE = 32
+
+
+# ----------------------------------------------------------------------------- small helpers
+@njit(error_model="numpy")
+def _mean(x):
+    s = 0.0
+    for v in x:
+        s += v
+    return s / x.size
+
+
+@njit(error_model="numpy")
+def _std(x):
+    """Population standard deviation (numpy's np.std, ddof 0)."""
+    m = _mean(x)
+    s = 0.0
+    for v in x:
+        s += (v - m) * (v - m)
+    return math.sqrt(s / x.size)
+
+
+@njit(error_model="numpy")
+def unwrap(p):
+    """np.unwrap(p) (period 2 pi), same arithmetic."""
+    n = p.size
+    out = np.empty(n)
+    if n == 0:
+        return out
+    out[0] = p[0]
+    corr = 0.0
+    for i in range(1, n):
+        dd = p[i] - p[i - 1]
+        ddmod = (dd + math.pi) % TWO_PI - math.pi
+        if ddmod == -math.pi and dd > 0.0:
+            ddmod = math.pi
+        pc = ddmod - dd
+        if abs(dd) < math.pi:
+            pc = 0.0
+        corr += pc
+        out[i] = p[i] + corr
+    return out
+
+
+@njit(error_model="numpy")
+def window_summary(theta, freq, m0e0, context):
+    """(unwrapped theta, mean frequency and mean m0e0 over [context:], frequency min/max and
+    m0e0 min/max over the whole window)."""
+    n = freq.size
+    f_sum = 0.0
+    m_sum = 0.0
+    for i in range(context, n):
+        f_sum += freq[i]
+        m_sum += m0e0[i]
+    k = n - context
+    f_min = f_max = freq[0]
+    m_min = m_max = m0e0[0]
+    for i in range(n):
+        f_min = min(f_min, freq[i])
+        f_max = max(f_max, freq[i])
+        m_min = min(m_min, m0e0[i])
+        m_max = max(m_max, m0e0[i])
+    return unwrap(theta), f_sum / k, m_sum / k, f_min, f_max, m_min, m_max
+
+
+# ----------------------------------------------------------------------------- least squares
+@njit(error_model="numpy")
+def cholesky(G):
+    """Lower Cholesky factor of the symmetric matrix G and whether G is (numerically) positive
+    definite: every pivot must exceed 1e-10 of its diagonal entry."""
+    p = G.shape[0]
+    L = np.zeros((p, p))
+    for j in range(p):
+        s = G[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > 1e-10 * G[j, j]) or not (G[j, j] > 0.0):
+            return L, False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, p):
+            t = G[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
+    return L, True
+
+
+@njit(error_model="numpy")
+def cholesky_solve(L, B):
+    """Solve (L L^T) X = B for X (B: p x m)."""
+    p, m = B.shape
+    X = np.empty((p, m))
+    for c in range(m):
+        for i in range(p):      # forward: L y = b
+            t = B[i, c]
+            for k in range(i):
+                t -= L[i, k] * X[k, c]
+            X[i, c] = t / L[i, i]
+        for i in range(p - 1, -1, -1):   # backward: L^T x = y
+            t = X[i, c]
+            for k in range(i + 1, p):
+                t -= L[k, i] * X[k, c]
+            X[i, c] = t / L[i, i]
+    return X
+
+
+@njit(error_model="numpy")
+def lstsq(X, S):
+    """Least-squares coefficients (p x m) of X (n x p) for S (n x m): Cholesky-solved normal
+    equations, SVD least squares when X^T X is not numerically positive definite."""
+    G = X.T @ X
+    B = X.T @ S
+    L, ok = cholesky(G)
+    if ok:
+        return cholesky_solve(L, B)
+    return np.linalg.lstsq(X, S, -1.0)[0]
+
+
+@njit(error_model="numpy")
+def harmonic_basis(th, n_orders, step, n_trend):
+    """Design matrix (n, n_trend + 2 n_orders): [1, tau, tau^2, ..., cos(s th), sin(s th),
+    cos(2 s th), sin(2 s th), ...], s = ``step``, tau = linspace(-1, 1, n)."""
+    n = th.size
+    X = np.empty((n, n_trend + 2 * n_orders))
+    d = 2.0 / (n - 1) if n > 1 else 0.0
+    for i in range(n):
+        tau = 0.0
+        if n > 1:
+            tau = -1.0 + i * d if i < n - 1 else 1.0
+        v = 1.0
+        for k in range(n_trend):
+            X[i, k] = v
+            v *= tau
+        a = step * th[i]
+        c1 = math.cos(a)
+        s1 = math.sin(a)
+        c = c1
+        s = s1
+        for j in range(n_orders):
+            X[i, n_trend + 2 * j] = c
+            X[i, n_trend + 2 * j + 1] = s
+            c, s = c * c1 - s * s1, s * c1 + c * s1
+    return X
+
+
+@njit(error_model="numpy")
+def harmonic_fit(th, S, n_orders, step, n_trend):
+    """(design X, coef (p, m), residual RMS per signal with n - p degrees of freedom)."""
+    X = harmonic_basis(th, n_orders, step, n_trend)
+    coef = lstsq(X, S)
+    R = S - X @ coef
+    n, p = X.shape
+    m = S.shape[1]
+    dof = max(n - p, 1)
+    rms = np.empty(m)
+    for c in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += R[i, c] * R[i, c]
+        rms[c] = math.sqrt(acc / dof)
+    return X, coef, rms
+
+
+@njit(error_model="numpy")
+def harmonic_amplitude(coef, n_trend, step, n_orders, order, col):
+    """Amplitude of harmonic ``order`` (multiple of Omega) of signal ``col``; NaN if not fitted."""
+    k = int(round(order / step)) - 1
+    if k < 0 or k >= n_orders or abs((k + 1) * step - order) > 1e-9:
+        return math.nan
+    return math.hypot(coef[n_trend + 2 * k, col], coef[n_trend + 2 * k + 1, col])
+
+
+# ----------------------------------------------------------------------------- ICMV
+@njit(error_model="numpy")
+def icmv_values(a05, a1, a15, a2, a25, a3):
+    """(cmv, rmv, ccv) from the amplitudes at orders 0.5, 1, 1.5, 2, 2.5, 3 (see :mod:`.icmv`)."""
+    if not (a1 > 0.0):
+        return math.nan, math.nan, math.nan
+    cmv = 300.0 * a2 / a1
+    rmv = a05 / a1
+    ccv = 100.0 * (a05 + a15 + a2 + a25 + a3) / (a05 + a1)
+    return cmv, rmv, ccv
+
+
+# ----------------------------------------------------------------------------- impacts
+@njit(error_model="numpy")
+def detect_impact(fc0, sigma, weight, pre, start):
+    """Kernel of :func:`.contact_force.detect_impact`: (i, f_off, j) with the flight j:i, or
+    i = -1 when there is no clear impact."""
+    n = fc0.size
+    if n < pre + 3:
+        return -1, math.nan, -1
+    first = max(pre, start)
+    if first >= n - 1:
+        return -1, math.nan, -1
+    k = first
+    jump = fc0[first + 1] - fc0[first]
+    for q in range(first + 1, n - 1):
+        dq = fc0[q + 1] - fc0[q]
+        if dq > jump:
+            jump = dq
+            k = q
+    before = 0.0
+    for q in range(k - pre, k):
+        before += abs(fc0[q + 1] - fc0[q])
+    before /= pre
+    if jump < max(8.0 * sigma, 0.1 * weight) or jump < 4.0 * before:
+        return -1, math.nan, -1
+    i = k + 1
+    level = _mean(fc0[i - pre:i])
+    if level > fc0.min() + 4.0 * sigma + 0.02 * weight:
+        return -1, math.nan, -1
+    tol = max(4.0 * sigma, 0.02 * weight)
+    j = i - 1
+    while j > 0 and abs(fc0[j - 1] - level) < tol:
+        j -= 1
+    return i, _mean(fc0[j:i]), j
+
+
+@njit(error_model="numpy")
+def impact_shape(theta, theta_impact, omega):
+    """Kernel of :func:`.contact_force.impact_shape`: (h, h')."""
+    T = TWO_PI / omega
+    n = theta.size
+    h = np.empty(n)
+    hv = np.empty(n)
+    for i in range(n):
+        s = ((theta[i] - theta_impact) % TWO_PI) / omega
+        h[i] = -s * s / (2.0 * T) + 0.5 * s - T / 12.0
+        hv[i] = 0.5 - s / T
+    return h, hv
+
+
+# ----------------------------------------------------------------------------- loop regression
+@njit(error_model="numpy")
+def _regress(X, y):
+    """(coef, std, r2): least squares with covariance via the Cholesky inverse of X^T X; SVD
+    least squares (std inf) when that is not positive definite."""
+    n, p = X.shape
+    G = X.T @ X
+    L, ok = cholesky(G)
+    if ok:
+        inv = cholesky_solve(L, np.eye(p))
+        coef = inv @ (X.T @ y)
+    else:
+        inv = np.empty((0, 0))
+        coef = np.linalg.lstsq(X, y, -1.0)[0]
+    resid = y - X @ coef
+    rr = 0.0
+    for v in resid:
+        rr += v * v
+    dof = max(n - p, 1)
+    s2 = rr / dof
+    std = np.empty(p)
+    for k in range(p):
+        std[k] = math.sqrt(max(inv[k, k] * s2, 0.0)) if ok else math.inf
+    ym = _mean(y)
+    tss = 0.0
+    for v in y:
+        tss += (v - ym) * (v - ym)
+    r2 = 1.0 - rr / tss if tss > 0.0 else math.nan
+    return coef, std, r2
+
+
+@njit(error_model="numpy")
+def loop_regression(fc, z, v, acc, mask, ms_prior, identify_ms, ms_max_std, ms_lo, ms_hi,
+                    min_samples):
+    """Kernel of :func:`.regression.loop_regression`: (ks, cs, ms, ms_identified, ks_std, cs_std,
+    ms_std, r2, n, code), code 1 = fewer than ``min_samples`` contact samples (all NaN)."""
+    idx = np.nonzero(mask)[0]
+    m = idx.size
+    nan = math.nan
+    if m < min_samples:
+        return nan, nan, nan, False, nan, nan, nan, nan, m, 1
+    F = fc[idx]
+    Z = z[idx]
+    V = v[idx]
+    A = acc[idx]
+    sz = max(_std(Z), 1e-12)
+    sv = max(_std(V), 1e-12)
+    sa = max(_std(A), 1e-12)
+    if identify_ms and m >= min_samples + 1:
+        X = np.empty((m, 4))
+        for i in range(m):
+            X[i, 0] = Z[i] / sz
+            X[i, 1] = V[i] / sv
+            X[i, 2] = A[i] / sa
+            X[i, 3] = 1.0
+        coef, std, r2 = _regress(X, F)
+        ms = coef[2] / sa
+        ms_std = std[2] / sa
+        if ms_std < ms_max_std and ms_lo <= ms <= ms_hi:
+            return (coef[0] / sz, coef[1] / sv, ms, True, std[0] / sz, std[1] / sv, ms_std, r2,
+                    m, 0)
+    X = np.empty((m, 3))
+    y = np.empty(m)
+    for i in range(m):
+        X[i, 0] = Z[i] / sz
+        X[i, 1] = V[i] / sv
+        X[i, 2] = 1.0
+        y[i] = F[i] - ms_prior * A[i]
+    coef, std, r2 = _regress(X, y)
+    return coef[0] / sz, coef[1] / sv, ms_prior, False, std[0] / sz, std[1] / sv, nan, r2, m, 0
+
+
+# ----------------------------------------------------------------------------- Lundberg modulus
+@njit(error_model="numpy")
+def lundberg_stiffness(E, F, L, R, nu=0.25):
+    """Drum-soil stiffness (N/m) for modulus E (Pa) under force F (N, > 0); NaN if undefined."""
+    b = math.sqrt(16.0 * R * (1.0 - nu**2) * F / (math.pi * E * L))
+    return math.pi * E * L / (2.0 * (1.0 - nu**2) * (1.8864 + math.log(L / b)))
+
+
+@njit(error_model="numpy")
+def lundberg_modulus(ks, F, L, R, nu=0.25):
+    """Inverse of :func:`lundberg_stiffness` in E (Pa); NaN when not defined (ks or F <= 0 or
+    the contact half-width b would exceed L). Safeguarded Newton on ln E."""
+    if not (ks > 0.0 and F > 0.0 and math.isfinite(ks) and math.isfinite(F)):
+        return math.nan
+    c = 2.0 * (1.0 - nu**2) / (math.pi * L)
+    arg = 16.0 * R * (1.0 - nu**2) * F / (math.pi * L)
+    if not (arg > 0.0):
+        return math.nan
+    beta = 1.8864 + math.log(L) - 0.5 * math.log(arg)
+    kc = ks * c
+    # E = kc (beta + 0.5 ln E): g(u) = exp(u) - kc (beta + u/2), u = ln E, the larger root
+    u = math.log(max(kc * max(beta, 1.0), 1.0))
+    for _ in range(60):
+        e = math.exp(u)
+        g = e - kc * (beta + 0.5 * u)
+        dg = e - 0.5 * kc
+        if dg <= 0.0:
+            u += 1.0
+            continue
+        step = g / dg
+        u -= max(min(step, 5.0), -5.0)
+        if abs(step) < 1e-13:
+            break
+    E = math.exp(u)
+    if not math.isfinite(E) or E <= 0.5 * kc:
+        return math.nan
+    b = math.sqrt(16.0 * R * (1.0 - nu**2) * F / (math.pi * E * L))
+    if b >= L or not (abs(lundberg_stiffness(E, F, L, R, nu) - ks) <= 1e-8 * ks):
+        return math.nan
+    return E
+
+
+@njit(error_model="numpy")
+def lundberg_tangent_stiffness(E, F, L, R, nu=0.25):
+    """Tangent stiffness dP/dz (N/m) of the Lundberg law at force F (N) for modulus E (Pa)."""
+    a = 2.0 * (1.0 - nu**2) / (math.pi * E * L)
+    inv = 1.0 / lundberg_stiffness(E, F, L, R, nu) - 0.5 * a
+    return 1.0 / inv if inv > 0.0 else math.inf
+
+
+@njit(error_model="numpy")
+def lundberg_modulus_from_tangent(kt, F, L, R, nu=0.25):
+    """E (Pa) whose Lundberg tangent stiffness at force F equals ``kt`` (N/m); NaN if none.
+    Newton on ln E (ln kt is smooth and increasing in ln E), started from the secant inverse."""
+    e0 = lundberg_modulus(kt, F, L, R, nu)
+    if not math.isfinite(e0):
+        return math.nan
+    u = math.log(e0) - 0.1  # the tangent exceeds the secant: the root lies below e0
+    target = math.log(kt)
+    for _ in range(30):
+        t0 = lundberg_tangent_stiffness(math.exp(u), F, L, R, nu)
+        t1 = lundberg_tangent_stiffness(math.exp(u + 1e-6), F, L, R, nu)
+        if not (t0 > 0.0 and t1 > 0.0):
+            return math.nan
+        g0 = math.log(t0)
+        slope = (math.log(t1) - g0) / 1e-6
+        if not (slope > 0.0 and math.isfinite(g0)):
+            return math.nan
+        step = (g0 - target) / slope
+        u -= max(min(step, 2.0), -2.0)
+        if abs(step) < 1e-12:
+            break
+    E = math.exp(u)
+    ok = abs(lundberg_tangent_stiffness(E, F, L, R, nu) / kt - 1.0) < 1e-8
+    return E if ok else math.nan
+
+
+# ----------------------------------------------------------------------------- one interval
+@njit(error_model="numpy")
+def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega, m_mean, k_max, half,
+                  trend_order, subharmonic_rmv, frame_harmonics, md, mf, weight, kdf, cdf,
+                  contact_threshold, ms_prior, identify_cfg, ms_max_std, ms_hi,
+                  contact_min_fraction):
+    """Numeric core of :func:`.analysis.analyse_interval` from the harmonic fits to the loop
+    regression (see there for the method). Inputs: window samples (accelerations positive up,
+    theta wrapped and ``th`` unwrapped), ``context`` lead-in samples, omega = 2 pi f_mean,
+    ``m_mean`` the mean eccentric moment over the interval.
+    Returns (r, coef, fc, zd, vd, ad_down, contact): r a float vector (``R_*`` indices), coef
+    the integration fit's coefficients, the arrays over the interval [context:], z down."""
+    n = drum.size
+    r = np.full(R_SIZE, math.nan)
+    # --- ICMV fit: Omega/2 family when >= 2 revolutions, offset only -------------------------
+    step_s = 0.5 if half else 1.0
+    n_spec = int(round(min(k_max, 3) / step_s))
+    S1 = np.empty((n, 1))
+    S1[:, 0] = drum
+    _, coef_s, _ = harmonic_fit(th, S1, n_spec, step_s, 1)
+    a05 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 0.5, 0)
+    a1 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 1.0, 0)
+    a15 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 1.5, 0)
+    a2 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 2.0, 0)
+    a25 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 2.5, 0)
+    a3 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 3.0, 0)
+    cmv, rmv, ccv = icmv_values(a05, a1, a15, a2, a25, a3)
+    sub = half and rmv > subharmonic_rmv
+    r[R_CMV], r[R_RMV], r[R_CCV], r[R_SUB] = cmv, rmv, ccv, 1.0 if sub else 0.0
+    # --- integration fit ---------------------------------------------------------------------
+    if sub:
+        step, n_trend = 0.5, 1
+    else:
+        step, n_trend = 1.0, trend_order + 1
+    n_ord = int(round(k_max / step))
+    m = 2 if has_frame else 1
+    S = np.empty((n, m))
+    S[:, 0] = drum
+    if has_frame:
+        S[:, 1] = frame
+    X, coef, rms = harmonic_fit(th, S, n_ord, step, n_trend)
+    r[R_STEP], r[R_N_TREND], r[R_N_ORDERS] = step, n_trend, n_ord
+    k1 = int(round(1.0 / step)) - 1          # index of order 1
+    zd = np.zeros(n)
+    vd = np.zeros(n)
+    ad_down = np.empty(n)
+    harm = np.zeros(n)
+    af_down = np.zeros(n)
+    # frame: fitted low harmonics (measured) or the drum through the mount transfer
+    fr_c = np.zeros(n_ord)
+    fr_s = np.zeros(n_ord)
+    af1 = 0j
+    for j in range(n_ord):
+        order = (j + 1) * step
+        wj = order * omega
+        if has_frame:
+            if order <= frame_harmonics:
+                fr_c[j] = coef[n_trend + 2 * j, 1]
+                fr_s[j] = coef[n_trend + 2 * j + 1, 1]
+        else:
+            kc = kdf + 1j * wj * cdf
+            h = kc / (kc - mf * wj * wj)
+            xc = (coef[n_trend + 2 * j, 0] - 1j * coef[n_trend + 2 * j + 1, 0]) * h
+            fr_c[j] = xc.real
+            fr_s[j] = -xc.imag
+    if has_frame:
+        af1 = -(coef[n_trend + 2 * k1, 1] - 1j * coef[n_trend + 2 * k1 + 1, 1])
+    else:
+        jbest = 0
+        for j in range(n_ord):
+            if abs((j + 1) * step - 1.0) < abs((jbest + 1) * step - 1.0):
+                jbest = j
+        af1 = -(fr_c[jbest] - 1j * fr_s[jbest])
+    for i in range(n):
+        tr = 0.0
+        for k in range(n_trend):
+            tr += X[i, k] * coef[k, 0]
+        hsum = 0.0
+        vsum = 0.0
+        dsum = 0.0
+        fsum = 0.0
+        for j in range(n_ord):
+            wj = (j + 1) * step * omega
+            cj = coef[n_trend + 2 * j, 0]
+            sj = coef[n_trend + 2 * j + 1, 0]
+            cc = X[i, n_trend + 2 * j]
+            ss = X[i, n_trend + 2 * j + 1]
+            hsum += cc * cj + ss * sj
+            vsum += ss * (cj / wj) - cc * (sj / wj)
+            dsum += cc * (cj / (wj * wj)) + ss * (sj / (wj * wj))
+            fsum += cc * fr_c[j] + ss * fr_s[j]
+        harm[i] = hsum
+        vd[i] = -vsum
+        zd[i] = dsum            # z down = -(-dsum)
+        ad_down[i] = -(drum[i] - tr)
+        af_down[i] = -fsum
+    ad1 = -(coef[n_trend + 2 * k1, 0] - 1j * coef[n_trend + 2 * k1 + 1, 0])
+    # --- contact force Fc = Fe + W - md z''_d - mf z''_f ---------------------------------------
+    fc = np.empty(n)
+    fcs = np.empty(n)
+    for i in range(n):
+        w2 = TWO_PI * freq[i]
+        fe = m0e0[i] * w2 * w2 * math.sin(theta[i])
+        fc[i] = fe + weight + md * (-ad_down[i]) + mf * (-af_down[i])
+        fcs[i] = fe + weight + md * harm[i] + mf * (-af_down[i])
+    sigma = md * rms[0]
+    r[R_SIGMA_FC] = sigma
+    # --- re-contact impact: the samples miss the impulse (velocity jump dv) ------------------
+    i_imp, f_off, _ = detect_impact(fc, sigma, weight, 3, max(context - 1, 3))
+    r[R_IMPACT] = 1.0 if i_imp >= 0 else 0.0
+    if i_imp >= 0:
+        T = TWO_PI / omega
+        dv = -f_off * T / md
+        th_imp = 0.5 * (th[i_imp - 1] + th[i_imp])
+        hz, hv = impact_shape(th, th_imp, omega)
+        for i in range(n):
+            zd[i] += dv * hz[i]
+            vd[i] += dv * hv[i]
+            ad_down[i] -= dv / T
+            fc[i] -= f_off
+            fcs[i] -= f_off
+        ad1 = ad1 + dv * (2.0 / T) * np.exp(-1j * th_imp)
+    r[R_AD1_RE], r[R_AD1_IM], r[R_AF1_RE], r[R_AF1_IM] = ad1.real, ad1.imag, af1.real, af1.imag
+    wl = False
+    for i in range(n):
+        if fcs[i] <= 0.0 or fc[i] <= 3.0 * sigma:
+            wl = True
+            break
+    r[R_WINDOW_LOSS] = 1.0 if wl else 0.0
+    # --- interval only from here on ------------------------------------------------------------
+    fc = fc[context:].copy()
+    fcs = fcs[context:].copy()
+    zd = zd[context:].copy()
+    vd = vd[context:].copy()
+    ad_down = ad_down[context:].copy()
+    m_int = n - context
+    threshold = max(contact_threshold * weight, 3.0 * sigma)
+    contact = fc > threshold
+    cnt = 0
+    for i in range(m_int):
+        if (fc[i] <= 3.0 * sigma) if i_imp >= 0 else (fcs[i] <= 0.0):
+            cnt += 1
+    loss = cnt / m_int
+    r[R_LOSS_FRACTION] = loss
+    r[R_AMPLITUDE] = 0.5 * (zd.max() - zd.min())
+    fc_std = _std(fc)
+    r[R_FC_MAX], r[R_FC_MIN], r[R_FC_STD] = fc.max(), fc.min(), fc_std
+    # a flat "contact force" is a flight (jump mode): counts as loss of contact
+    airborne = fc_std < 0.05 * m_mean * omega * omega
+    r[R_AIRBORNE] = 1.0 if airborne else 0.0
+    if airborne:
+        loss = 1.0
+    min_samples = max(8, int(math.ceil(contact_min_fraction * m_int)))
+    reg = loop_regression(fc, zd, vd, ad_down, contact, ms_prior, identify_cfg and loss > 0.0,
+                          ms_max_std, 0.0, ms_hi, min_samples)
+    r[R_KS], r[R_CS], r[R_MS] = reg[0], reg[1], reg[2]
+    r[R_MS_IDENT] = 1.0 if reg[3] else 0.0
+    r[R_KS_STD], r[R_CS_STD], r[R_MS_STD], r[R_R2] = reg[4], reg[5], reg[6], reg[7]
+    r[R_REG_N], r[R_REG_CODE] = reg[8], reg[9]
+    r[R_RESID_RMS] = rms[0]
+    r[R_DRUM_RMS] = _std(drum)
+    return r, coef, fc, zd, vd, ad_down, contact
