@@ -26,7 +26,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -181,18 +180,31 @@ def realtime(duration: float, domain: int, estimator_executor: str) -> dict:
     est = probe.records["estimate"][n0:]
     lat = [r[1] * 1e-9 - r[2].stamp_ns * 1e-9 for r in est]
     periods = [1.0 / r[2].frequency for r in est if r[2].frequency > 0]
-    diags = {}
-    for _, _, arr in probe.records["diagnostics"]:
-        for s in arr.status:
-            diags[s.name.split(":")[0]] = {kv.key: kv.value for kv in s.values}
+    # diagnostics (cumulative counters): the last report before the window and the last one
+    def last(name, before=None):
+        found = {}
+        for t, _, arr in probe.records["diagnostics"]:
+            if before is not None and t > before:
+                break
+            for st in arr.status:
+                if st.name.split(":")[0] == name:
+                    found = {kv.key: kv.value for kv in st.values}
+        return found
+
+    def delta(name, key):
+        a, b = last(name, t0), last(name)
+        return int(float(b.get(key, "nan"))) - int(float(a.get(key, 0) or 0)) if b else -1
+
     rclpy.shutdown(context=ctx)
-    sim, estd, ctl = diags.get("simulator", {}), diags.get("estimator", {}), diags.get("controller", {})
+    sim, ctl = last("simulator"), last("controller")
     out = {
         "duration_s": wall,
         "cpu_pct": {k: 100 * (c1[k] - c0[k]) / wall for k in procs},
-        "samples_published": int(sim.get("samples", -1)),
-        "samples_received_by_estimator": int(estd.get("samples_in", -1)),
-        "gaps": int(estd.get("gaps", -1)), "lost_samples": int(estd.get("lost_samples", -1)),
+        # counters over the measurement window (start-up, e.g. a JIT compile, excluded)
+        "samples_published": delta("simulator", "samples"),
+        "samples_received_by_estimator": delta("estimator", "samples_in"),
+        "gaps": delta("estimator", "gaps"), "lost_samples": delta("estimator", "lost_samples"),
+        "startup_lost_samples": int(float(last("estimator", t0).get("lost_samples", 0) or 0)),
         "sim_lateness_ms": [float(sim.get(f"lateness_{q}_ms", "nan")) for q in ("p50", "p99", "max")],
         "sim_overruns": int(sim.get("overruns", -1)),
         "estimate_latency_ms_probe": [1e3 * x for x in pct(lat, (50, 99, 100))],
@@ -283,9 +295,10 @@ def main(argv=None) -> int:
               f"gaps {b['gaps']}")
         r = realtime(args.duration, base_domain + 2, "events")
         lost = r["samples_published"] - r["samples_received_by_estimator"]
-        print(f"samples published {r['samples_published']}, received by the estimator "
-              f"{r['samples_received_by_estimator']} (in flight/lost {lost}), gaps {r['gaps']}, "
-              f"lost samples {r['lost_samples']}, simulator overruns {r['sim_overruns']}")
+        print(f"over the window: samples published {r['samples_published']}, received by the estimator "
+              f"{r['samples_received_by_estimator']} (difference {lost}: in flight at the two reports), "
+              f"gaps {r['gaps']}, lost samples {r['lost_samples']} (before the window, during start-up: "
+              f"{r['startup_lost_samples']}); simulator overruns {r['sim_overruns']} (whole run)")
         print("simulator publishing lateness p50/p99/max: " + "/".join(f"{x:.2f}" for x in r["sim_lateness_ms"]) + " ms")
         print("estimate latency (cycle end -> received) p50/p99/max: "
               + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_probe"])

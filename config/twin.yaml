@@ -6,7 +6,7 @@ simulator:
   ros__parameters:
     scenario: dd138_sand_bed     # config/scenarios/dd138_sand_bed.yaml: 100 m heterogeneous sand at 1 m/s
     clock: sim_time              # as fast as possible, /clock published (estimator, controller follow it)
-    samples_per_message: 20      # 10 ms blocks (1 = one message per sample, as a real sensor stream)
+    samples_per_message: 50      # 25 ms blocks: about twice as fast as 20 (1 = one message per sample)
     publish_truth: true
 estimator:
   ros__parameters:

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from ..control import CONTROLLER_PARAMS, ControllerConfig, ExcitationController
 from ..params import Param
 from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, params_callback, run_main, publisher, subscription
-from .convert import command_to_msg, estimate_from_msg, time_msg
+from .convert import command_to_msg, estimate_from_msg
 from .stats import ERROR, OK, WARN, Window, diagnostic_array
 
 __all__ = ["ControllerNode", "CONTROLLER_NODE_PARAMS", "main"]
@@ -114,7 +114,6 @@ def main(argv=None) -> int:
             while context.ok():
                 executor.spin_once(timeout_sec=0.1)
         finally:
-            executor.shutdown(timeout_sec=1.0) if args.executor == "single" else None
             node.destroy_node()
         return 0
 

@@ -12,12 +12,20 @@ Two clocks (parameter ``clock``):
   other nodes run with ``use_sim_time``. To close the loop as in real time, the simulator runs
   at most ``sim_time.max_lead`` beyond the end of the next expected estimate (last
   SoilStiffness stamp + its duration); with no estimate for ``sim_time.lead_timeout`` wall
-  seconds it runs free until estimates resume. ``sim_time.real_time_factor`` caps the speed.
+  seconds it runs free until estimates resume, and it does not wait while no estimator is in
+  the graph (start the estimator first to have it from t = 0). ``sim_time.real_time_factor``
+  caps the speed.
 
 No sample is ever skipped: first_index runs 0, n, 2n, ... (n = ``samples_per_message``) and a
 late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.nodes.scenario`.
-``--record DIR`` records the run (BagRecorder, MCAP). Executor: SingleThreadedExecutor (the
-node mostly publishes; its callbacks are a few commands per second, handled once per chunk).
+``--record DIR`` records the run (BagRecorder, MCAP).
+
+Executor: a SingleThreadedExecutor that can *drain* (run every queued callback, see
+:class:`~roller_twin.nodes.common.DrainableExecutor`): the node mostly publishes and handles a
+few commands per chunk; in the one-process twin the same drain runs the estimator and the
+controller after every chunk, which keeps the simulated-time loop as tight as in real time
+(a zero-timeout wait alone misses samples queued behind one just taken, and the estimates then
+fall behind the simulation). ``--executor events`` is faster but only approximately drained.
 """
 from __future__ import annotations
 
@@ -29,7 +37,6 @@ from collections import deque
 
 from rclpy.node import Node
 
-from ..params import ParamError
 from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
@@ -273,6 +280,8 @@ class SimulatorNode(Node):
                         else self._est_end_ns + max_lead
                     if sim_ns <= limit:
                         break
+                    if self._est_end_ns is None and self.count_publishers(TOPICS["estimate"]) == 0:
+                        break  # no estimator in the graph (yet): nothing to wait for
                     if time.monotonic() - waited > timeout:
                         self.pacing_timeouts += 1
                         self.paced = False
