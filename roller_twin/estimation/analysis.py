@@ -37,15 +37,14 @@ def _invalid(status: int, reason: str, **extra) -> dict:
     return out
 
 
-def _loop_fit(r: np.ndarray) -> LoopFit:
-    """The loop regression result carried in the kernel's result vector."""
+def _loop_fit(r: list) -> LoopFit:
+    """The loop regression result carried in the kernel's result vector (as a list)."""
     n = int(r[K.R_REG_N])
     if r[K.R_REG_CODE] != 0.0:
         return LoopFit(n=n, reason=f"only {n} samples in contact")
-    return LoopFit(ks=float(r[K.R_KS]), cs=float(r[K.R_CS]), ms=float(r[K.R_MS]),
-                   ms_identified=bool(r[K.R_MS_IDENT] > 0.0), ks_std=float(r[K.R_KS_STD]),
-                   cs_std=float(r[K.R_CS_STD]), ms_std=float(r[K.R_MS_STD]), r2=float(r[K.R_R2]),
-                   n=n)
+    return LoopFit(ks=r[K.R_KS], cs=r[K.R_CS], ms=r[K.R_MS], ms_identified=r[K.R_MS_IDENT] > 0.0,
+                   ks_std=r[K.R_KS_STD], cs_std=r[K.R_CS_STD], ms_std=r[K.R_MS_STD],
+                   r2=r[K.R_R2], n=n)
 
 
 def _complex_amplitude(coef: np.ndarray, n_trend: int, step: float, n_orders: int, order: float,
@@ -135,12 +134,13 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         machine.mount_stiffness, machine.mount_damping(omega), cfg.contact_threshold,
         float(ms_prior), cfg.soil_mass_identify, cfg.soil_mass_max_relative_error * md,
         2.0 * md, cfg.contact_min_fraction)
-    cmv, rmv, ccv = float(r[K.R_CMV]), float(r[K.R_RMV]), float(r[K.R_CCV])
+    r = r.tolist()   # Python floats
+    cmv, rmv, ccv = r[K.R_CMV], r[K.R_RMV], r[K.R_CCV]
     ad1_down = complex(r[K.R_AD1_RE], r[K.R_AD1_IM])
     af1_down = complex(r[K.R_AF1_RE], r[K.R_AF1_IM])
     window_loss = r[K.R_WINDOW_LOSS] > 0.0
-    loss_fraction = float(r[K.R_LOSS_FRACTION])
-    amplitude = float(r[K.R_AMPLITUDE])
+    loss_fraction = r[K.R_LOSS_FRACTION]
+    amplitude = r[K.R_AMPLITUDE]
     m_int = n - context
 
     # --- contact, drum response ----------------------------------------------------------
@@ -148,7 +148,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     zd1 = -ad1_down / omega**2
     lag = phase_lag(fe1, zd1)
     out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=loss_fraction,
-               contact_force_max=float(r[K.R_FC_MAX]), contact_force_min=float(r[K.R_FC_MIN]),
+               contact_force_max=r[K.R_FC_MAX], contact_force_min=r[K.R_FC_MIN],
                cmv=cmv, rmv=rmv, ccv=ccv)
     airborne = r[K.R_AIRBORNE] > 0.0
     if airborne:
@@ -170,7 +170,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # --- method 3: 3DOF model inverse fit (optional, expensive) --------------------------------
     if (run_model_fit and math.isfinite(reg.ks) and not airborne
             and not status & STATUS["JUMP_MODE"]):
-        step, n_trend, n_orders = float(r[K.R_STEP]), int(r[K.R_N_TREND]), int(r[K.R_N_ORDERS])
+        step, n_trend, n_orders = r[K.R_STEP], int(r[K.R_N_TREND]), int(r[K.R_N_ORDERS])
         h = min(cfg.model_fit_harmonics, n_orders)
         drum_h = np.array([_complex_amplitude(coef, n_trend, step, n_orders, float(k), 0)
                            for k in range(1, h + 1)])
@@ -229,8 +229,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         status |= STATUS["FIT_POOR"]
         reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
                        f"disagree in contact")
-    drum_rms = float(r[K.R_DRUM_RMS])
-    periodic_residual = float(r[K.R_RESID_RMS]) / drum_rms if drum_rms > 0 else 0.0
+    drum_rms = r[K.R_DRUM_RMS]
+    periodic_residual = r[K.R_RESID_RMS] / drum_rms if drum_rms > 0 else 0.0
     out["_residual"] = periodic_residual
     transient = (residual_reference is not None and periodic_residual > cfg.fit_residual_floor
                  and periodic_residual > cfg.fit_transient_factor * residual_reference)

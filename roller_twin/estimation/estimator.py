@@ -48,17 +48,25 @@ _ESTIMATE_FIELDS = {f.name for f in fields(StiffnessEstimate)}
 
 
 class _Buffer:
-    """Growable column store of the samples of the current segment (absolute sample indices)."""
+    """Growable column store of the samples of the current segment (absolute sample indices).
+
+    Rows ``off .. off + n`` of the column arrays hold absolute samples ``base .. base + n``;
+    dropping old samples only moves ``off`` (the rows are compacted to 0 when room runs out),
+    so the per-cycle cost does not grow with the columns' length.
+    """
 
     def __init__(self):
         self.cap = 4096
         self.cols = {c: np.empty(self.cap) for c in _FLOAT_COLS}
         self.cols.update({c: np.empty(self.cap, dtype=bool) for c in _BOOL_COLS})
+        self._seq = tuple(self.cols[c] for c in _FLOAT_COLS + _BOOL_COLS)
         self.n = 0
-        self.base = 0  # absolute index of row 0
+        self.off = 0   # row of absolute index base
+        self.base = 0  # absolute index of row off
 
     def clear(self, base: int) -> None:
         self.n = 0
+        self.off = 0
         self.base = base
 
     @property
@@ -66,48 +74,51 @@ class _Buffer:
         """Absolute index one past the last stored sample."""
         return self.base + self.n
 
-    def append(self, data: dict, a: int, b: int) -> None:
-        m = b - a
-        if self.n + m > self.cap:
-            while self.n + m > self.cap:
+    def _room(self, m: int) -> None:
+        """Make room for m more rows after the stored ones (compact, grow when needed)."""
+        if self.off + self.n + m <= self.cap:
+            return
+        o, n = self.off, self.n
+        if n + m > self.cap:
+            while n + m > self.cap:
                 self.cap *= 2
             for c, arr in self.cols.items():
                 new = np.empty(self.cap, dtype=arr.dtype)
-                new[: self.n] = arr[: self.n]
+                new[:n] = arr[o:o + n]
                 self.cols[c] = new
+            self._seq = tuple(self.cols[c] for c in _FLOAT_COLS + _BOOL_COLS)
+        else:
+            for arr in self._seq:
+                arr[:n] = arr[o:o + n]
+        self.off = 0
+
+    def append(self, data: dict, a: int, b: int) -> None:
+        m = b - a
+        self._room(m)
+        k = self.off + self.n
         for c, arr in self.cols.items():
-            arr[self.n: self.n + m] = data[c][a:b]
+            arr[k: k + m] = data[c][a:b]
         self.n += m
 
     def append_one(self, values: tuple) -> None:
         """Append one sample: values in the order of _FLOAT_COLS then _BOOL_COLS."""
-        if self.n + 1 > self.cap:
-            self.cap *= 2
-            for c, arr in self.cols.items():
-                new = np.empty(self.cap, dtype=arr.dtype)
-                new[: self.n] = arr[: self.n]
-                self.cols[c] = new
-        k = self.n
-        for arr, v in zip(self._order(), values):
+        self._room(1)
+        k = self.off + self.n
+        for arr, v in zip(self._seq, values):
             arr[k] = v
         self.n += 1
-
-    def _order(self):
-        c = self.cols
-        return (c["drum"], c["frame"], c["theta"], c["freq"], c["m0e0"], c["frame_ok"], c["sat"])
 
     def drop_before(self, index: int) -> None:
         k = index - self.base
         if k <= 0:
             return
         k = min(k, self.n)
-        for arr in self.cols.values():
-            arr[: self.n - k] = arr[k: self.n]
+        self.off += k
         self.n -= k
         self.base += k
 
     def view(self, a: int, b: int) -> dict:
-        i, j = a - self.base, b - self.base
+        i, j = a - self.base + self.off, b - self.base + self.off
         return {c: arr[i:j] for c, arr in self.cols.items()}
 
 
@@ -200,12 +211,11 @@ class SoilStiffnessEstimator:
         fs = self._fs
         if stamp is None:
             stamp = self._time_ns(first + count) if fs else 0
-        est = StiffnessEstimate(stamp_ns=int(stamp), cycle_index=self._cycle_index,
-                                duration=(count / fs) if fs else math.nan,
-                                first_sample_index=max(int(first), 0), sample_count=int(count))
-        for k, v in fields_.items():
-            if k in _ESTIMATE_FIELDS:
-                setattr(est, k, v)
+        kw = dict(stamp_ns=int(stamp), cycle_index=self._cycle_index,
+                  duration=(count / fs) if fs else math.nan,
+                  first_sample_index=max(int(first), 0), sample_count=int(count))
+        kw.update((k, v) for k, v in fields_.items() if k in _ESTIMATE_FIELDS)
+        est = StiffnessEstimate(**kw)
         self._cycle_index += 1
         self._stats["estimates_out"] += 1
         self._stats["valid_out" if est.valid else "invalid_out"] += 1

@@ -12,9 +12,9 @@ ks = Re K* + ms Omega^2 (apparent soil mass correction), cs = Im K* / Omega. Val
 """
 from __future__ import annotations
 
+import cmath
 import math
 
-import numpy as np
 
 __all__ = ["anderegg_kaufmann", "corrected_harmonic", "phase_lag"]
 
@@ -32,7 +32,7 @@ def anderegg_kaufmann(omega: float, md: float, m0e0: float, amplitude: float,
 def phase_lag(fe1: complex, zd1: complex) -> float:
     """Lag (rad) of the drum's first-harmonic lowest point behind the eccentric's, in
     [-pi/2, 3 pi/2) (so the physical range 0..pi never wraps)."""
-    lag = float(np.angle(fe1) - np.angle(zd1))
+    lag = cmath.phase(fe1) - cmath.phase(zd1)
     return (lag + 0.5 * math.pi) % (2.0 * math.pi) - 0.5 * math.pi
 
 
@@ -40,7 +40,8 @@ def corrected_harmonic(fe1: complex, ad1_down: complex, af1_down: complex, omega
                        md: float, mf: float, ms: float) -> tuple[float, float]:
     """(ks, cs) from first-harmonic complex amplitudes: eccentric force ``fe1`` (N), drum and
     frame accelerations ``ad1_down``, ``af1_down`` (m/s^2, positive down); ms in kg."""
-    if not (np.isfinite(ad1_down) and np.isfinite(af1_down)) or abs(ad1_down) == 0.0:
+    ad1_down, af1_down = complex(ad1_down), complex(af1_down)
+    if not (cmath.isfinite(ad1_down) and cmath.isfinite(af1_down)) or abs(ad1_down) == 0.0:
         return math.nan, math.nan
     zd1 = -ad1_down / omega**2
     fc1 = fe1 - md * ad1_down - mf * af1_down

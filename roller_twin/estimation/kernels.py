@@ -153,10 +153,36 @@ def lstsq(X, S):
 
 
 @njit(error_model="numpy")
-def harmonic_basis(th, n_orders, step, n_trend):
-    """Design matrix (n, n_trend + 2 n_orders): [1, tau, tau^2, ..., cos(s th), sin(s th),
-    cos(2 s th), sin(2 s th), ...], s = ``step``, tau = linspace(-1, 1, n)."""
+def base_angles(th, step):
+    """(cos, sin) of ``step * th`` per sample (one cos and one sin call each)."""
     n = th.size
+    c = np.empty(n)
+    sn = np.empty(n)
+    for i in range(n):
+        a = step * th[i]
+        c[i] = math.cos(a)
+        sn[i] = math.sin(a)
+    return c, sn
+
+
+@njit(error_model="numpy")
+def double_angles(c, sn):
+    """(cos 2a, sin 2a) from (cos a, sin a)."""
+    n = c.size
+    c2 = np.empty(n)
+    s2 = np.empty(n)
+    for i in range(n):
+        c2[i] = (c[i] - sn[i]) * (c[i] + sn[i])
+        s2[i] = 2.0 * sn[i] * c[i]
+    return c2, s2
+
+
+@njit(error_model="numpy")
+def basis_from(c1, s1, n_orders, n_trend):
+    """Design matrix (n, n_trend + 2 n_orders): [1, tau, tau^2, ..., cos a, sin a, cos 2a,
+    sin 2a, ...] from (cos a, sin a) per sample by the angle-addition recurrence,
+    tau = linspace(-1, 1, n)."""
+    n = c1.size
     X = np.empty((n, n_trend + 2 * n_orders))
     d = 2.0 / (n - 1) if n > 1 else 0.0
     for i in range(n):
@@ -167,22 +193,28 @@ def harmonic_basis(th, n_orders, step, n_trend):
         for k in range(n_trend):
             X[i, k] = v
             v *= tau
-        a = step * th[i]
-        c1 = math.cos(a)
-        s1 = math.sin(a)
-        c = c1
-        s = s1
+        cb = c1[i]
+        sb = s1[i]
+        c = cb
+        s = sb
         for j in range(n_orders):
             X[i, n_trend + 2 * j] = c
             X[i, n_trend + 2 * j + 1] = s
-            c, s = c * c1 - s * s1, s * c1 + c * s1
+            c, s = c * cb - s * sb, s * cb + c * sb
     return X
 
 
 @njit(error_model="numpy")
-def harmonic_fit(th, S, n_orders, step, n_trend):
-    """(design X, coef (p, m), residual RMS per signal with n - p degrees of freedom)."""
-    X = harmonic_basis(th, n_orders, step, n_trend)
+def harmonic_basis(th, n_orders, step, n_trend):
+    """Design matrix (n, n_trend + 2 n_orders): [1, tau, tau^2, ..., cos(s th), sin(s th),
+    cos(2 s th), sin(2 s th), ...], s = ``step``, tau = linspace(-1, 1, n)."""
+    c, sn = base_angles(th, step)
+    return basis_from(c, sn, n_orders, n_trend)
+
+
+@njit(error_model="numpy")
+def fit_design(X, S):
+    """(coef (p, m), residual RMS per signal with n - p degrees of freedom) of S on X."""
     coef = lstsq(X, S)
     R = S - X @ coef
     n, p = X.shape
@@ -194,6 +226,14 @@ def harmonic_fit(th, S, n_orders, step, n_trend):
         for i in range(n):
             acc += R[i, c] * R[i, c]
         rms[c] = math.sqrt(acc / dof)
+    return coef, rms
+
+
+@njit(error_model="numpy")
+def harmonic_fit(th, S, n_orders, step, n_trend):
+    """(design X, coef (p, m), residual RMS per signal with n - p degrees of freedom)."""
+    X = harmonic_basis(th, n_orders, step, n_trend)
+    coef, rms = fit_design(X, S)
     return X, coef, rms
 
 
@@ -431,11 +471,17 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     n = drum.size
     r = np.full(R_SIZE, math.nan)
     # --- ICMV fit: Omega/2 family when >= 2 revolutions, offset only -------------------------
+    # one cos/sin per sample: of theta/2 when the Omega/2 family is fitted, else of theta
     step_s = 0.5 if half else 1.0
+    cb, sb = base_angles(th, step_s)
+    if half:
+        c1, s1 = double_angles(cb, sb)
+    else:
+        c1, s1 = cb, sb
     n_spec = int(round(min(k_max, 3) / step_s))
     S1 = np.empty((n, 1))
     S1[:, 0] = drum
-    _, coef_s, _ = harmonic_fit(th, S1, n_spec, step_s, 1)
+    coef_s, _ = fit_design(basis_from(cb, sb, n_spec, 1), S1)
     a05 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 0.5, 0)
     a1 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 1.0, 0)
     a15 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 1.5, 0)
@@ -456,7 +502,11 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     S[:, 0] = drum
     if has_frame:
         S[:, 1] = frame
-    X, coef, rms = harmonic_fit(th, S, n_ord, step, n_trend)
+    if sub:
+        X = basis_from(cb, sb, n_ord, n_trend)
+    else:
+        X = basis_from(c1, s1, n_ord, n_trend)
+    coef, rms = fit_design(X, S)
     r[R_STEP], r[R_N_TREND], r[R_N_ORDERS] = step, n_trend, n_ord
     k1 = int(round(1.0 / step)) - 1          # index of order 1
     zd = np.zeros(n)
@@ -489,6 +539,20 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
             if abs((j + 1) * step - 1.0) < abs((jbest + 1) * step - 1.0):
                 jbest = j
         af1 = -(fr_c[jbest] - 1j * fr_s[jbest])
+    cj = np.empty(n_ord)
+    sj = np.empty(n_ord)
+    cv = np.empty(n_ord)
+    sv = np.empty(n_ord)
+    cz = np.empty(n_ord)
+    sz = np.empty(n_ord)
+    for j in range(n_ord):
+        wj = (j + 1) * step * omega
+        cj[j] = coef[n_trend + 2 * j, 0]
+        sj[j] = coef[n_trend + 2 * j + 1, 0]
+        cv[j] = cj[j] / wj
+        sv[j] = sj[j] / wj
+        cz[j] = cj[j] / (wj * wj)
+        sz[j] = sj[j] / (wj * wj)
     for i in range(n):
         tr = 0.0
         for k in range(n_trend):
@@ -498,14 +562,11 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
         dsum = 0.0
         fsum = 0.0
         for j in range(n_ord):
-            wj = (j + 1) * step * omega
-            cj = coef[n_trend + 2 * j, 0]
-            sj = coef[n_trend + 2 * j + 1, 0]
             cc = X[i, n_trend + 2 * j]
             ss = X[i, n_trend + 2 * j + 1]
-            hsum += cc * cj + ss * sj
-            vsum += ss * (cj / wj) - cc * (sj / wj)
-            dsum += cc * (cj / (wj * wj)) + ss * (sj / (wj * wj))
+            hsum += cc * cj[j] + ss * sj[j]
+            vsum += ss * cv[j] - cc * sv[j]
+            dsum += cc * cz[j] + ss * sz[j]
             fsum += cc * fr_c[j] + ss * fr_s[j]
         harm[i] = hsum
         vd[i] = -vsum
@@ -518,7 +579,7 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     fcs = np.empty(n)
     for i in range(n):
         w2 = TWO_PI * freq[i]
-        fe = m0e0[i] * w2 * w2 * math.sin(theta[i])
+        fe = m0e0[i] * w2 * w2 * s1[i]     # sin(theta)
         fc[i] = fe + weight + md * (-ad_down[i]) + mf * (-af_down[i])
         fcs[i] = fe + weight + md * harm[i] + mf * (-af_down[i])
     sigma = md * rms[0]
