@@ -26,7 +26,7 @@ from . import kernels as K
 from .model_fit import fit_3dof
 from .regression import LoopFit, loop_regression
 
-__all__ = ["analyse_interval"]
+__all__ = ["analyse_interval", "warm_up"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -258,3 +258,27 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         reasons.append(f"non-physical ks {ks:.3g} N/m")
     out.update(status=status, valid=not reasons, reason="; ".join(reasons))
     return out
+
+
+_WARM: list = []
+
+
+def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = None) -> float:
+    """Load the compiled kernels (numba on-disk cache; compiles on the very first run) by
+    analysing a synthetic two-revolution window, once per process; returns the seconds spent
+    (0 when already done). The estimator calls it at construction, so the first analysed
+    interval of a live stream does not pay the load."""
+    if _WARM:
+        return 0.0
+    import time
+
+    from ..model.machine import DD138
+    t0 = time.perf_counter()
+    fs, f = 2000.0, 30.0
+    n = int(2 * fs / f)
+    th = 2.0 * math.pi * f * np.arange(n) / fs
+    drum = -0.002 * (2.0 * math.pi * f) ** 2 * np.sin(th - 1.0)
+    analyse_interval(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
+                     fs, n // 2, cfg or EstimatorConfig(), machine or DD138)
+    _WARM.append(True)
+    return time.perf_counter() - t0

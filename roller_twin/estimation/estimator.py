@@ -35,7 +35,7 @@ import numpy as np
 from ..model.machine import DD138, MachineParams
 from ..params import Param
 from ..streams import STATUS, StiffnessEstimate, VibrationBlock
-from .analysis import analyse_interval
+from .analysis import analyse_interval, warm_up
 from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
 from .cycles import wrap_starts
 from .preprocess import block_problem
@@ -128,6 +128,7 @@ class SoilStiffnessEstimator:
     def __init__(self, config: EstimatorConfig | None = None, machine: MachineParams = DD138):
         self.config = config if config is not None else EstimatorConfig()
         self.machine = machine
+        warm_up(self.config, machine)   # compiled kernels loaded now, not on the first interval
         self.reset()
 
     @classmethod
