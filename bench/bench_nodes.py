@@ -208,7 +208,7 @@ def realtime(duration: float, domain: int, estimator_executor: str) -> dict:
         "sim_lateness_ms": [float(sim.get(f"lateness_{q}_ms", "nan")) for q in ("p50", "p99", "max")],
         "sim_overruns": int(sim.get("overruns", -1)),
         "estimate_latency_ms_probe": [1e3 * x for x in pct(lat, (50, 99, 100))],
-        "estimate_latency_ms_controller_last10s": [float(ctl.get(f"estimate_latency_{q}_ms", "nan"))
+        "estimate_latency_ms_controller_window": [float(ctl.get(f"estimate_latency_{q}_ms", "nan"))
                                                    for q in ("p50", "p99", "max")],
         "excitation_period_ms_min": 1e3 * min(periods) if periods else float("nan"),
         "estimates": len(est),
@@ -302,7 +302,7 @@ def main(argv=None) -> int:
         print("simulator publishing lateness p50/p99/max: " + "/".join(f"{x:.2f}" for x in r["sim_lateness_ms"]) + " ms")
         print("estimate latency (cycle end -> received) p50/p99/max: "
               + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_probe"])
-              + f" ms (controller's, last 10 s: " + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_controller_last10s"])
+              + f" ms (controller's window, since start: " + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_controller_window"])
               + f" ms); shortest excitation period {r['excitation_period_ms_min']:.1f} ms; "
               f"p99 below one period: {r['estimate_latency_ms_probe'][1] < r['excitation_period_ms_min']}")
         cpu = r["cpu_pct"]

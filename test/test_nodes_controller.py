@@ -84,3 +84,19 @@ def test_twin_rejects_a_parameter_no_node_has(capfd, monkeypatch):
     rc = twin_main(["twin", "--ros-args", "-p", "clock:=sim_time", "-p", "stratgy:=fixed"])
     err = capfd.readouterr().err
     assert rc == 2 and "unknown parameter 'stratgy'" in err and "Traceback" not in err
+
+
+def test_twin_config_sections_validate_against_each_node():
+    from pathlib import Path
+
+    from roller_twin.nodes.controller import CONTROLLER_NODE_PARAMS
+    from roller_twin.nodes.estimator import ESTIMATOR_NODE_PARAMS
+    from roller_twin.nodes.scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
+    from roller_twin.params import load_param_file
+
+    cfg = Path(__file__).resolve().parents[1] / "config" / "twin.yaml"
+    sim = load_param_file(cfg, "simulator", SIMULATOR_PARAMS + (SCENARIO_PARAM,), required=True)
+    assert sim["clock"] == "sim_time" and sim["scenario"] == "dd138_sand_bed"
+    load_param_file(cfg, "estimator", ESTIMATOR_NODE_PARAMS, required=True)
+    ctl = load_param_file(cfg, "controller", CONTROLLER_NODE_PARAMS, required=True)
+    assert ctl["strategy"] == "decoupling_guard"
