@@ -12,7 +12,8 @@ Numerics (documented choices, same results as the former numpy code up to roundi
   (error grows ~k eps: < 1e-14 for the <= 40 orders supported);
 - least squares by the normal equations solved with a Cholesky factorisation (the designs are
   well conditioned, cond(X) < 10 for the supported choices); a pivot below 1e-10 of its
-  diagonal (rank deficient or cond(X) >~ 1e5) falls back to SVD least squares (lstsq);
+  diagonal (rank deficient or cond(X) >~ 1e5) falls back to SVD least squares
+  (lstsq, cutoff eps * max(n, p) as numpy);
 - sums are sequential (numpy sums pairwise): differences at the 1e-16 relative level.
 
 Units and signs are those of the calling modules (SI; z positive down inside the physics).
@@ -27,6 +28,7 @@ import numpy as np
 from ..model._jit import njit
 
 TWO_PI = 2.0 * math.pi
+_EPS = 2.220446049250313e-16   # float64 machine epsilon (numpy's lstsq rcond=None: eps*max(n,p))
 
 # layout of the float vector returned by interval_core
 R_CMV, R_RMV, R_CCV, R_SUB, R_SIGMA_FC, R_IMPACT, R_WINDOW_LOSS, R_LOSS_FRACTION = range(8)
@@ -149,7 +151,7 @@ def lstsq(X, S):
     L, ok = cholesky(G)
     if ok:
         return cholesky_solve(L, B)
-    return np.linalg.lstsq(X, S, -1.0)[0]
+    return np.linalg.lstsq(X, S, _EPS * max(X.shape[0], X.shape[1]))[0]
 
 
 @njit(error_model="numpy")
@@ -320,7 +322,7 @@ def _regress(X, y):
         coef = inv @ (X.T @ y)
     else:
         inv = np.empty((0, 0))
-        coef = np.linalg.lstsq(X, y, -1.0)[0]
+        coef = np.linalg.lstsq(X, y, _EPS * max(n, p))[0]
     resid = y - X @ coef
     rr = 0.0
     for v in resid:

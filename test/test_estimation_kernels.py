@@ -1,0 +1,128 @@
+"""Compiled estimator kernels against independent references (numpy/LAPACK, analytic data)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from roller_twin.estimation import kernels as K
+from roller_twin.estimation.analysis import analyse_interval
+from roller_twin.estimation.config import EstimatorConfig
+from roller_twin.estimation.contact_force import detect_impact
+from roller_twin.estimation.modulus import (lundberg_modulus, lundberg_modulus_from_tangent,
+                                            lundberg_stiffness, lundberg_tangent_stiffness)
+from roller_twin.estimation.preprocess import fit_harmonics
+from roller_twin.estimation.regression import loop_regression
+from roller_twin.model.machine import DD138
+
+
+def test_least_squares_matches_lapack_well_conditioned_and_rank_deficient():
+    rng = np.random.default_rng(1)
+    X = rng.normal(size=(134, 27))
+    S = rng.normal(size=(134, 2))
+    ref = np.linalg.lstsq(X, S, rcond=None)[0]
+    assert np.allclose(K.lstsq(X, S), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # a repeated column: not positive definite -> SVD minimum-norm solution, like LAPACK
+    Xd = np.ascontiguousarray(np.column_stack([X, X[:, 3]]))
+    ref = np.linalg.lstsq(Xd, S, rcond=None)[0]
+    assert np.allclose(K.lstsq(Xd, S), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+def test_recurrence_basis_matches_direct_trigonometry_up_to_order_40():
+    rng = np.random.default_rng(2)
+    th = np.cumsum(rng.uniform(0.05, 0.15, 400))          # ~ 6 turns, uneven steps
+    for step in (1.0, 0.5):
+        X = K.harmonic_basis(th, 40, step, 3)
+        orders = step * np.arange(1, 41)
+        assert np.abs(X[:, 3::2] - np.cos(np.outer(th, orders))).max() < 1e-12
+        assert np.abs(X[:, 4::2] - np.sin(np.outer(th, orders))).max() < 1e-12
+        tau = np.linspace(-1.0, 1.0, th.size)
+        assert np.array_equal(X[:, :3], np.vander(tau, 3, increasing=True))
+
+
+def test_unwrap_is_numpy_unwrap_bit_for_bit():
+    rng = np.random.default_rng(3)
+    p = np.mod(np.cumsum(rng.uniform(-0.5, 2.0, 1000)), 2 * np.pi)
+    p[10] = p[9] + np.pi       # exact half-turn steps (numpy's tie rule)
+    p[20] = p[19] - np.pi
+    assert np.array_equal(K.unwrap(p), np.unwrap(p))
+
+
+def test_harmonic_fit_recovers_known_trend_and_harmonics():
+    fs, f = 2000.0, 30.0
+    n = 134
+    th = 2 * np.pi * f * np.arange(n) / fs + 0.01 * np.sin(np.arange(n))   # measured, uneven
+    tau = np.linspace(-1, 1, n)
+    y = 0.5 - 0.2 * tau + 0.1 * tau**2 + 3.0 * np.cos(th) - 2.0 * np.sin(th) + 0.4 * np.sin(5 * th)
+    fit = fit_harmonics(th, y[:, None], 2 * np.pi * f, 12, False, 2)
+    want = np.zeros(27)
+    want[:3] = 0.5, -0.2, 0.1
+    want[3], want[4], want[3 + 2 * 4 + 1] = 3.0, -2.0, 0.4
+    assert np.abs(fit.coef[:, 0] - want).max() < 1e-10
+    assert fit.complex_amplitude(1.0)[0] == pytest.approx(3.0 + 2.0j, abs=1e-10)
+    assert fit.residual_rms[0] < 1e-12
+
+
+def test_loop_regression_recovers_exact_contact_law():
+    rng = np.random.default_rng(4)
+    t = np.linspace(0, 1 / 30, 67)
+    z = 1e-3 * np.sin(2 * np.pi * 30 * t) + 3e-4 * np.sin(2 * np.pi * 60 * t + 1)  # not harmonic
+    v = np.gradient(z, t)
+    a = np.gradient(v, t)
+    ks, cs, ms, c0 = 60e6, 200e3, 500.0, 7e4
+    fc = ms * a + ks * z + cs * v + c0
+    mask = rng.uniform(size=t.size) > 0.2
+    fit = loop_regression(fc, z, v, a, mask, ms_prior=100.0, identify_ms=True)
+    assert fit.ms_identified
+    assert (fit.ks, fit.cs, fit.ms) == pytest.approx((ks, cs, ms), rel=1e-8)
+    assert fit.r2 == pytest.approx(1.0, abs=1e-12)
+    # prior ms: the same as an independent least squares on Fc - ms_prior a
+    fit = loop_regression(fc, z, v, a, mask, ms_prior=300.0, identify_ms=False)
+    X = np.column_stack([z, v, np.ones_like(z)])[mask]
+    ref = np.linalg.lstsq(X, (fc - 300.0 * a)[mask], rcond=None)[0]
+    assert (fit.ks, fit.cs) == pytest.approx((ref[0], ref[1]), rel=1e-9)
+    assert loop_regression(fc, z, v, a, np.zeros(t.size, bool), 100.0).reason.startswith("only 0")
+
+
+def test_lundberg_inverse_round_trips_and_bad_input_is_nan():
+    F, L, R = 70e3, 2.13, 0.76
+    for E in (30e6, 100e6, 400e6):
+        ks = lundberg_stiffness(E, F, L, R)
+        assert lundberg_modulus(ks, F, L, R) == pytest.approx(E, rel=1e-9)
+        kt = lundberg_tangent_stiffness(E, F, L, R)
+        assert kt > ks
+        assert lundberg_modulus_from_tangent(kt, F, L, R) == pytest.approx(E, rel=1e-7)
+    for bad in ((-1.0, F), (0.0, F), (50e6, -5.0), (math.nan, F), (math.inf, F)):
+        assert math.isnan(lundberg_modulus_from_tangent(bad[0], bad[1], L, R))
+
+
+def test_impact_detection_on_a_flight_plateau():
+    fc = np.concatenate([np.linspace(60e3, 1e3, 20), np.full(15, -4e3), np.linspace(80e3, 60e3, 30)])
+    i, f_off, flight = detect_impact(fc, 100.0, 70e3)
+    assert i == 35 and f_off == pytest.approx(-4e3)
+    assert flight.nonzero()[0].tolist() == list(range(20, 35))
+    assert detect_impact(60e3 + 30e3 * np.sin(np.linspace(0, 6, 65)), 100.0, 70e3) is None
+
+
+@pytest.mark.parametrize("with_frame", [True, False])
+def test_compiled_interval_core_equals_its_python_source(with_frame):
+    """The pure-Python fallback (no numba) computes what the compiled kernel does."""
+    fs, f = 2000.0, 30.0
+    n = 134
+    rng = np.random.default_rng(5)
+    th = 2 * np.pi * f * np.arange(n) / fs
+    drum = -0.001 * (2 * np.pi * f) ** 2 * np.sin(th - 1.2) + rng.normal(0, 0.5, n)
+    frame = 0.1 * drum + rng.normal(0, 0.05, n)
+    args = (drum, frame, with_frame, np.mod(th, 2 * np.pi), th, np.full(n, f), np.full(n, 0.98),
+            n // 2, 2 * np.pi * f, 0.98, 12, True, 2, 0.15, 4, DD138.drum_mass, DD138.frame_mass,
+            DD138.static_weight, DD138.mount_stiffness, DD138.mount_damping(2 * np.pi * f), 0.05,
+            0.2 * DD138.drum_mass, False, 0.15 * DD138.drum_mass, 2 * DD138.drum_mass, 0.25)
+    if not hasattr(K.interval_core, "py_func"):
+        pytest.skip("numba not installed: the kernels already run as Python")
+    fast, slow = K.interval_core(*args), K.interval_core.py_func(*args)
+    for a, b in zip(fast, slow):
+        assert np.allclose(a, b, rtol=1e-12, atol=0, equal_nan=True)
+    res = analyse_interval(drum, frame if with_frame else None, np.mod(th, 2 * np.pi),
+                           np.full(n, f), np.full(n, 0.98), fs, n // 2, EstimatorConfig(), DD138)
+    assert res["ks"] > 0 and math.isfinite(res["cmv"])
