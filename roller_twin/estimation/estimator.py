@@ -26,7 +26,6 @@ Units: SI; input accelerations positive up (REP 103); ks N/m, cs N*s/m.
 from __future__ import annotations
 
 import math
-import statistics
 from collections import deque
 from dataclasses import fields
 
@@ -530,7 +529,7 @@ class SoilStiffnessEstimator:
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
         buf = self._buf
         v = buf.view(w0, i1)
-        frame_ok = bool(np.all(v["frame_ok"]))
+        frame_ok = bool(v["frame_ok"].all())
         try:
             every = self.config.model_fit_every
             res = analyse_interval(v["drum"], v["frame"] if frame_ok else None, v["theta"],
@@ -538,7 +537,7 @@ class SoilStiffnessEstimator:
                                    self.machine, saturated=v["sat"][i0 - w0:],
                                    run_model_fit=every > 0 and self._analysed % every == 0,
                                    soil_mass=self._soil_mass,
-                                   residual_reference=(statistics.median(self._residuals)
+                                   residual_reference=(_median(self._residuals)
                                                        if len(self._residuals) >= 2 else None))
             self._analysed += 1
             r = res.get("_residual")
@@ -551,6 +550,13 @@ class SoilStiffnessEstimator:
             res = dict(valid=False, status=STATUS["FIT_POOR"], reason=f"analysis failed: {exc}")
         out.append(self._record(i0, i1 - i0, res))
         self._unreported = i1
+
+
+def _median(values) -> float:
+    """Median of a few floats (statistics.median, same arithmetic, less overhead)."""
+    s = sorted(values)
+    m = len(s) // 2
+    return s[m] if len(s) % 2 else (s[m - 1] + s[m]) / 2
 
 
 def _safe_len(x) -> int:
