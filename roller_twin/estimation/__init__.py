@@ -10,5 +10,6 @@ integration), ``cycles`` (segmentation by the eccentric angle), ``contact_force`
 accelerations, impact detection/impulse correction, mount transfer), ``regression`` (method 1,
 published), ``harmonic`` (method 2 and the Anderegg & Kaufmann baseline), ``model_fit``
 (method 3, 3DOF inverse fit), ``icmv`` (CMV, RMV, CCV), ``modulus`` (Lundberg), ``analysis``
-(one interval), ``estimator`` (streaming).
+(one interval), ``estimator`` (streaming), ``kernels`` (the compiled numba implementation of the
+per-interval numerics that the modules above call; pure-Python fallback without numba).
 """
