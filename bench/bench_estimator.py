@@ -22,7 +22,11 @@ W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked
 Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
 (the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
 cost per sample with one-sample messages. Times are CPU times of this process
-(time.process_time: the machine is shared). Run:  python bench/bench_estimator.py [--quick]
+(time.process_time: the machine is shared), and their split between the compiled per-interval
+kernel (roller_twin.estimation.kernels), the rest of the interval analysis and the streaming front
+end. The first estimator of a process loads the compiled kernels (numba cache, ~0.4 s; a
+compile of ~30 s after kernels.py changed); it happens at construction, outside the timings.
+Run:  python bench/bench_estimator.py [--quick]
 """
 from __future__ import annotations
 
@@ -123,6 +127,42 @@ def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
     return (time.process_time() - t0) / n_cycles
 
 
+def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
+    """CPU time per estimate (s) of the compiled per-interval kernel, of the rest of the
+    interval analysis (Python), and of the streaming front end (buffering, segmentation,
+    records), on the same pass in 1000-sample blocks. Timer calls (~1 us) are included."""
+    import roller_twin.estimation.estimator as est_mod
+    import roller_twin.estimation.kernels as kernels
+    acc = {"kernel": 0.0, "analysis": 0.0}
+    core, analyse = kernels.interval_core, est_mod.analyse_interval
+
+    def timed_core(*a):
+        t = time.process_time()
+        r = core(*a)
+        acc["kernel"] += time.process_time() - t
+        return r
+
+    def timed_analyse(*a, **k):
+        t = time.process_time()
+        r = analyse(*a, **k)
+        acc["analysis"] += time.process_time() - t
+        return r
+
+    kernels.interval_core, est_mod.analyse_interval = timed_core, timed_analyse
+    try:
+        est = SoilStiffnessEstimator()
+        t0 = time.process_time()
+        n = 0
+        for b in blocks_of(vib, 1000):
+            n += len(est.process(b))
+        total = time.process_time() - t0
+    finally:
+        kernels.interval_core, est_mod.analyse_interval = core, analyse
+    n = max(n, 1)
+    return (acc["kernel"] / n, (acc["analysis"] - acc["kernel"]) / n,
+            (total - acc["analysis"]) / n, n)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--length", type=float, default=100.0, help="pass length, m")
@@ -216,6 +256,10 @@ def main(argv=None) -> int:
           f"{cycle / per_est:.0f} x faster than real time |")
     print(f"| streaming, one-sample messages | {1e6 * per_sample:.1f} us/sample | "
           f"{per_sample * FS * 100:.1f} % of one core at {FS:g} Hz |")
+    k, a, f, _ = cost_split(vib)
+    print(f"| where the time goes, per estimate | kernel {1e6 * k:.0f} us, analysis (Python) "
+          f"{1e6 * a:.0f} us, streaming front end {1e6 * f:.0f} us | "
+          f"{k / (k + a + f):.0%} in the compiled kernel |")
     if model_cost:
         c = float(np.mean(model_cost))
         print(f"| 3DOF model fit (method 3, optional) | {1e3 * c:.0f} ms per fit | "
