@@ -205,10 +205,13 @@ def realtime(duration: float, domain: int, estimator_executor: str) -> dict:
         "samples_received_by_estimator": delta("estimator", "samples_in"),
         "gaps": delta("estimator", "gaps"), "lost_samples": delta("estimator", "lost_samples"),
         "startup_lost_samples": int(float(last("estimator", t0).get("lost_samples", 0) or 0)),
-        "sim_lateness_ms": [float(sim.get(f"lateness_{q}_ms", "nan")) for q in ("p50", "p99", "max")],
+        # whole run (histogram) when the simulator reports it, else its last-20000-message window
+        "sim_lateness_ms": [float(sim.get(f"lateness_all_{q}_ms", sim.get(f"lateness_{q}_ms", "nan")))
+                            for q in ("p50", "p99", "max")],
         "sim_overruns": int(sim.get("overruns", -1)),
         "estimate_latency_ms_probe": [1e3 * x for x in pct(lat, (50, 99, 100))],
-        "estimate_latency_ms_controller_window": [float(ctl.get(f"estimate_latency_{q}_ms", "nan"))
+        "estimate_latency_ms_controller_window": [float(ctl.get(f"estimate_latency_all_{q}_ms",
+                                                                ctl.get(f"estimate_latency_{q}_ms", "nan")))
                                                    for q in ("p50", "p99", "max")],
         "excitation_period_ms_min": 1e3 * min(periods) if periods else float("nan"),
         "estimates": len(est),
@@ -299,10 +302,10 @@ def main(argv=None) -> int:
               f"{r['samples_received_by_estimator']} (difference {lost}: in flight at the two reports), "
               f"gaps {r['gaps']}, lost samples {r['lost_samples']} (before the window, during start-up: "
               f"{r['startup_lost_samples']}); simulator overruns {r['sim_overruns']} (whole run)")
-        print("simulator publishing lateness p50/p99/max: " + "/".join(f"{x:.2f}" for x in r["sim_lateness_ms"]) + " ms")
+        print("simulator publishing lateness (behind each message's due time) p50/p99/max: " + "/".join(f"{x:.2f}" for x in r["sim_lateness_ms"]) + " ms")
         print("estimate latency (cycle end -> received) p50/p99/max: "
               + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_probe"])
-              + f" ms (controller's window, since start: " + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_controller_window"])
+              + f" ms (controller's, whole run incl. start-up: " + "/".join(f"{x:.1f}" for x in r["estimate_latency_ms_controller_window"])
               + f" ms); shortest excitation period {r['excitation_period_ms_min']:.1f} ms; "
               f"p99 below one period: {r['estimate_latency_ms_probe'][1] < r['excitation_period_ms_min']}")
         cpu = r["cpu_pct"]

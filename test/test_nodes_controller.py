@@ -100,3 +100,16 @@ def test_twin_config_sections_validate_against_each_node():
     load_param_file(cfg, "estimator", ESTIMATOR_NODE_PARAMS, required=True)
     ctl = load_param_file(cfg, "controller", CONTROLLER_NODE_PARAMS, required=True)
     assert ctl["strategy"] == "decoupling_guard"
+
+
+def test_latency_window_whole_run_percentiles_match_numpy():
+    import numpy as np
+
+    from roller_twin.nodes.stats import Window
+    x = np.random.default_rng(3).lognormal(np.log(0.004), 0.8, 50000)
+    w = Window(size=1000)
+    for v in x:
+        w.add(float(v))
+    assert w.percentile_all(50) == pytest.approx(np.percentile(x, 50), rel=0.03)
+    assert w.percentile_all(99) == pytest.approx(np.percentile(x, 99), rel=0.03)
+    assert w.max_all == x.max() and w.percentile(50) == pytest.approx(np.percentile(x[-1000:], 50))

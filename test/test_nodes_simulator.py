@@ -48,7 +48,12 @@ def _start(ros, sim_defaults, topics=("vibration", "truth"), probe_executor="sin
     spinner = SpinThread(pex)
     sex = make_executor("single", sim_ctx)
     sex.add_node(sim)
-    assert probe.wait_for(lambda: sim.vib_pub.get_subscription_count() > 0, 10.0), "no discovery"
+    # both ends matched (writer sees the reader and the reader sees the writer), else the first
+    # samples can be dropped by a half-matched reader
+    assert probe.wait_for(lambda: sim.vib_pub.get_subscription_count() > 0
+                          and all(s.get_publisher_count() > 0 for s in probe._subs if s.topic_name == "/roller/vibration"),
+                          10.0), "no discovery"
+    time.sleep(0.2)
     return sim, sex, probe, spinner
 
 

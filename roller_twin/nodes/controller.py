@@ -92,6 +92,7 @@ class ControllerNode(Node):
         d = self.controller.diagnostics()
         d["commands_published"] = self.published
         d.update(self.estimate_latency.summary("estimate_latency", 1e3, "_ms"))
+        d.update(self.estimate_latency.summary_all("estimate_latency", 1e3, "_ms"))
         mode = d["mode"]
         message = mode if not d["reason"] else f"{mode}: {d['reason']}"
         self.diag_pub.publish(diagnostic_array(self.get_clock().now().to_msg(), f"{self.get_name()}: excitation",

@@ -96,6 +96,7 @@ class EstimatorNode(Node):
                   "index_restarts": self.index.restarts, "estimates_published": self.published}
         values.update(self.input_latency.summary("input_latency", 1e3, "_ms"))
         values.update(self.estimate_latency.summary("estimate_latency", 1e3, "_ms"))
+        values.update(self.estimate_latency.summary_all("estimate_latency", 1e3, "_ms"))
         values.update(self.processing.summary("processing", 1e3, "_ms"))
         values.update({f"estimator_{k}": v for k, v in self.estimator.stats.items()})
         self._window_start = (now, self.index.messages, self.index.samples)

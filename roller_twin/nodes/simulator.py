@@ -188,6 +188,7 @@ class SimulatorNode(Node):
                   "travel_distance": st["travel_distance"], "in_contact": st["in_contact"],
                   "pacing_timeouts": self.pacing_timeouts, "paced": self.paced}
         values.update(self.lateness.summary("lateness", 1e3, "_ms"))
+        values.update(self.lateness.summary_all("lateness", 1e3, "_ms"))
         level, message = OK, "ok"
         if self.overruns:
             level, message = WARN, f"{self.overruns} chunks computed late"

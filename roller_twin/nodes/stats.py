@@ -13,17 +13,43 @@ __all__ = ["Window", "IndexTracker", "diagnostic_array", "OK", "WARN", "ERROR"]
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
 
+_EDGES = np.concatenate([[-np.inf], np.logspace(-7, 3, 1001), [np.inf]])  # s, 0.1 us .. 1000 s, 2.3 % bins
+
+
 class Window:
-    """The last ``size`` values of a quantity; percentiles in the same unit."""
+    """The last ``size`` values of a quantity (exact percentiles), plus a whole-run log
+    histogram (percentiles to 2.3 %, exact maximum) for long runs."""
 
     def __init__(self, size: int = 20000):
         self.values: deque[float] = deque(maxlen=size)
         self.count = 0
+        self._hist = np.zeros(len(_EDGES) - 1, dtype=np.int64)
+        self.max_all = -math.inf
 
     def add(self, value: float) -> None:
         if math.isfinite(value):
             self.values.append(value)
             self.count += 1
+            self._hist[int(np.searchsorted(_EDGES, value, side="right")) - 1] += 1
+            if value > self.max_all:
+                self.max_all = value
+
+    def percentile_all(self, q: float) -> float:
+        """Whole-run percentile: geometric middle of its histogram bin (within 1.2 %; values
+        at or below 0.1 us count as 0), never above the maximum."""
+        if not self.count:
+            return math.nan
+        k = int(np.searchsorted(np.cumsum(self._hist), q / 100.0 * self.count))
+        k = min(k, len(self._hist) - 1)
+        lo, hi = _EDGES[k], _EDGES[k + 1]
+        mid = 0.0 if not np.isfinite(lo) or lo <= 0 else (float(np.sqrt(lo * hi)) if np.isfinite(hi) else lo)
+        return float(min(mid, self.max_all))
+
+    def summary_all(self, prefix: str, scale: float = 1.0, unit: str = "") -> dict[str, float]:
+        """{prefix_all_p50, prefix_all_p99, prefix_all_max} over the whole run (times ``scale``)."""
+        return {f"{prefix}_all_p50{unit}": self.percentile_all(50) * scale,
+                f"{prefix}_all_p99{unit}": self.percentile_all(99) * scale,
+                f"{prefix}_all_max{unit}": (self.max_all * scale) if self.count else math.nan}
 
     def percentile(self, q: float) -> float:
         if not self.values:
