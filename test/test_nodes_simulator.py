@@ -73,7 +73,13 @@ def test_real_time_publishes_at_the_sample_rate_without_gaps(ros, spm):
     sim, sex, probe, spinner = _start(ros, {"clock": "real_time", "samples_per_message": spm,
                                             "duration": duration, "sample_rate": fs, "publish_truth": truth_on},
                                       probe_executor="single" if truth_on else "events")
-    sim.run(sex)
+    import gc
+    gc.collect()  # not the garbage of earlier tests in this process: a full collection pauses
+    gc.disable()  # every thread of it for 100+ ms
+    try:
+        sim.run(sex)
+    finally:
+        gc.enable()
     key = "truth" if truth_on else "vibration"
     probe.wait_for(lambda: len(probe.records[key]) >= duration * fs / spm, 5.0)
     spinner.stop()
