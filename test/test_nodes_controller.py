@@ -52,7 +52,8 @@ def test_parameters_have_descriptors_and_run_time_changes_are_validated(context)
     node.destroy_node()
 
 
-def test_controller_main_rejects_bad_parameters(capfd):
+def test_controller_main_rejects_bad_parameters(capfd, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(isolated_domain()))
     rc = controller_main(["controller", "--ros-args", "-p", "nominal.frequency:=45.0"])
     err = capfd.readouterr().err
     assert rc == 2 and "nominal.frequency = 45 Hz: must be inside the envelope [20, 40]" in err

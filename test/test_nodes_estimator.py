@@ -115,7 +115,8 @@ def test_conversions_are_exact_round_trips():
     assert all(_same(getattr(back, f.name), getattr(est, f.name)) for f in fields(StiffnessEstimate))
 
 
-def test_bad_parameters_exit_nonzero_with_a_clear_message(capfd):
+def test_bad_parameters_exit_nonzero_with_a_clear_message(capfd, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(isolated_domain()))
     rc = main(["estimator", "--ros-args", "-p", "window.cycles:=0", "-p", "machine.drum_mass:=-1.0"])
     err = capfd.readouterr().err
     assert rc != 0 and "window.cycles = 0" in err and "machine.drum_mass" in err

@@ -162,7 +162,8 @@ def test_commands_go_through_the_actuator_limits(ros):
     assert me[-1] == pytest.approx(1.6)
 
 
-def test_bad_parameters_exit_nonzero_with_a_clear_message(capfd):
+def test_bad_parameters_exit_nonzero_with_a_clear_message(capfd, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(isolated_domain()))
     rc = main(["simulator", "--ros-args", "-p", "sample_rate:=-5.0", "-p", "soil.profile.type:=clay",
                "-p", "samples_per_mesage:=2"])
     err = capfd.readouterr().err
