@@ -123,8 +123,9 @@ def declare_params(node, specs: Iterable[Param], defaults: Mapping[str, Any] | N
             value = overrides[spec.name].value if spec.name in overrides else default
         if value is None:  # e.g. `[]` in a parameter file arrives as "not set"
             value = default
-        if isinstance(spec.default, (list, tuple)) and not isinstance(value, list):
-            value = list(value)
+        if isinstance(spec.default, (list, tuple)) and not isinstance(value, (list, str, bytes)) \
+                and hasattr(value, "__iter__"):
+            value = list(value)  # array.array from a ROS double array; other types: the spec says
         values[spec.name] = value
     problems += [f"unknown parameter {name!r} (not declared by this node)"
                  for name in overrides if check_unknown and name not in by_name
