@@ -7,7 +7,7 @@ simulator:
     scenario: dd138_sand_bed     # DD138 on a 100 m heterogeneous sand bed at 1 m/s
     clock: sim_time              # as fast as possible; /clock drives estimator and controller
     sample_rate: 2000.0          # Hz, sensors
-    samples_per_message: 20      # 10 ms blocks
+    samples_per_message: 50      # 25 ms blocks (transport only: the sensors sample at 2 kHz)
     publish_truth: true
     actuator:
       frequency: 30.0            # Hz, initial excitation (the controller's start point)

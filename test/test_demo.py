@@ -15,8 +15,8 @@ def test_demo_short_pass(tmp_path, ros_context):
     res = run_demo(duration=3.0, bag=tmp_path / "bag", out=tmp_path / "out", quiet=True, context=ros_context)
     # the run was recorded with every twin topic
     run = read_run(res["bag"])
-    assert len(run.vibration) == 300 and sum(len(b) for b in run.vibration) == 6000   # 3 s at 2 kHz, 20/msg
-    assert len(run.truth) == 300 and run.commands and run.estimates
+    assert len(run.vibration) == 120 and sum(len(b) for b in run.vibration) == 6000   # 3 s at 2 kHz, 50/msg
+    assert len(run.truth) == 120 and run.commands and run.estimates
     assert not run.problems
     # the controller did its job within the envelope (resonance tracking from 30 Hz, low m0e0)
     assert all(20.0 <= c.frequency <= 40.0 and 0.0 <= c.eccentric_moment <= 2.32 for c in run.commands)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from rclpy.parameter import Parameter
 
@@ -59,8 +60,25 @@ class Twin:
             n += self.controller.published
         return n
 
-    def run(self) -> None:
+    def run(self, finish_timeout: float = 10.0) -> None:
+        """Simulate until the simulator's ``duration``; then let the estimator and controller
+        finish the messages still queued (the estimator may trail the simulator, most of all in
+        real time with one message per sample), for at most ``finish_timeout`` s of wall time."""
         self.simulator.run(self.executor, self.progress)
+        self.finish(finish_timeout)
+
+    def finish(self, timeout: float = 10.0) -> None:
+        """Spin until the estimator has taken every sample the simulator published (or timeout)."""
+        deadline = time.monotonic() + timeout
+        published = self.simulator.samples
+        while (self.context is None or self.context.ok()) and time.monotonic() < deadline:
+            if self.estimator.index.samples >= published:
+                break
+            self.executor.spin_once(timeout_sec=0.01)
+        # the estimates of the last samples reach the controller (and any recorder) too
+        end = time.monotonic() + 0.2
+        while (self.context is None or self.context.ok()) and time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
 
     def destroy(self) -> None:
         for node in self.nodes:
