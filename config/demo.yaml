@@ -9,16 +9,14 @@ simulator:
     sample_rate: 2000.0          # Hz, sensors
     samples_per_message: 50      # 25 ms blocks (transport only: the sensors sample at 2 kHz)
     publish_truth: true
-    actuator:
-      frequency: 30.0            # Hz, initial excitation (the controller's start point)
-      eccentric_moment: 0.98     # kg*m, initial excitation = the controller's nominal
 estimator:
   ros__parameters: {}
 controller:
   ros__parameters:
     strategy: resonance_tracking # drive the phase lag to its set point with the frequency
-    nominal:
-      frequency: 30.0            # Hz, start point
+    nominal:                     # also the simulator's initial excitation (no start-up ramp)
+      frequency: 30.0            # Hz, start point (demo --frequency)
       eccentric_moment: 0.98     # kg*m, DD138 low setting: stays in contact near resonance
+                                 # (demo --eccentric-moment 2.32 for the high setting)
     resonance_tracking:
       phase_setpoint: 100.0      # deg, resonance of the drum-soil system (paper Fig. 5)

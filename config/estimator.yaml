@@ -20,7 +20,8 @@ estimator:
       threshold: 0.05          # contact when Fc > 0.05 * static weight (and > 3 sigma noise)
       min_fraction: 0.25       # minimum contact part of a cycle for the loop regression
     steady:
-      frequency_tolerance: 0.02
+      frequency_tolerance: 0.02        # relative frequency spread over an interval above which it is invalid
+      eccentric_moment_tolerance: 0.05 # relative m0e0 spread above which it is invalid (ramps by a controller stay below)
     subharmonic_rmv: 0.15      # integrate with the Omega/2 family above this RMV (period 2)
     jump:
       rmv_threshold: 0.15

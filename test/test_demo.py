@@ -45,3 +45,18 @@ def test_demo_lists_scenarios_and_rejects_unknown_ones(capsys):
     assert main(["demo", "--scenario", "no_such_bed", "--quiet"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_bed" in err[0]
+
+
+@pytest.mark.parametrize("name", list_scenarios())
+def test_every_shipped_scenario_builds_a_running_simulator(name):
+    import numpy as np
+
+    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
+    from roller_twin.params import validate
+
+    values = validate(SIMULATOR_PARAMS, load_scenario(name))
+    assert values["duration"] > 0 and values["travel_speed"] > 0
+    sim = build_simulator(values)
+    vib, truth = sim.advance(200)
+    assert np.isfinite(vib.drum_acceleration).all() and np.isfinite(truth.ks).all()
+    assert (truth.ks > 1e6).all() and (truth.ks < 1e9).all()

@@ -38,6 +38,11 @@ def add_arguments(p) -> None:
                         "(default: config/demo.yaml)")
     p.add_argument("--strategy", default=None, choices=("fixed", "resonance_tracking", "decoupling_guard"),
                    help="controller strategy (default: from the parameter file)")
+    p.add_argument("--frequency", type=float, default=None,
+                   help="Hz, initial excitation frequency = the controller's nominal (default: parameter file)")
+    p.add_argument("--eccentric-moment", type=float, default=None,
+                   help="kg*m, eccentric moment m0e0 = the controller's nominal (default: parameter file, "
+                        "0.98; DD138 high setting 2.32)")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds (default: the scenario's, 100 s for the sand bed)")
     p.add_argument("--bag", default=None, help="where to record the run (default: bags/demo_<scenario>)")
@@ -73,7 +78,8 @@ def _node_sections(params_file: Path) -> dict[str, dict]:
 
 
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
-             strategy: str | None = None, duration: float | None = None, bag: str | Path | None = None,
+             strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
+             eccentric_moment: float | None = None, bag: str | Path | None = None,
              out: str | Path | None = None, quiet: bool = False, context=None) -> dict:
     """Run, record, replay and report; returns paths and headline numbers.
 
@@ -104,6 +110,12 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     controller = dict(sections["controller"])
     if strategy:
         controller["strategy"] = strategy
+    # one excitation: the controller's nominal is where the simulator starts (no start-up ramp);
+    # option > parameter file (controller nominal.*) > scenario (actuator.*)
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        value = option if option is not None else controller.get(f"nominal.{key}", sim.get(f"actuator.{key}"))
+        if value is not None:
+            controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
@@ -158,7 +170,8 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     replay_wall = time.perf_counter() - t1
     _progress(f"demo: replay {result.summary()}; writing the report", quiet)
 
-    extra = [f"Scenario `{scenario}`; strategy `{controller.get('strategy', 'fixed')}`; "
+    extra = [f"Scenario `{scenario}`; strategy `{controller.get('strategy', 'fixed')}`; excitation from "
+             f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
              f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
              f"{sim.get('samples_per_message', 1)} samples per message.", "",
              f"- closed-loop run: {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
@@ -188,5 +201,6 @@ def run(args) -> int:
         return 0
     os.environ.setdefault("MPLBACKEND", "Agg")
     run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
-             bag=args.bag, out=args.out, quiet=args.quiet)
+             frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
+             quiet=args.quiet)
     return 0

@@ -96,7 +96,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                         f"(min_frequency {cfg.min_frequency:g} Hz)", **out)
     spread = (f_max - f_min) / f_mean
     m_spread = m_max - m_min
-    if spread > cfg.steady_frequency_tolerance or m_spread > 1e-9 * max(m_mean, 1e-12):
+    if spread > cfg.steady_frequency_tolerance or m_spread > cfg.steady_eccentric_moment_tolerance * m_mean:
         status |= STATUS["NOT_STEADY"]
     omega = TWO_PI * f_mean
 
@@ -243,7 +243,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         reasons.append("accelerometer saturated")
     if status & STATUS["NOT_STEADY"]:
         reasons.append(f"excitation not steady (frequency spread {100 * spread:.1f} %"
-                       + (", eccentric moment changed" if m_spread > 0 else "") + ")")
+                       + (f", eccentric moment spread {100 * m_spread / m_mean:.1f} %" if m_spread > 0 else "")
+                       + ")")
     if amplitude < cfg.min_amplitude:
         status |= STATUS["LOW_AMPLITUDE"]
         reasons.append(f"drum amplitude {amplitude:.3g} m below min_amplitude {cfg.min_amplitude:g} m")

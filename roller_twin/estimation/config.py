@@ -45,6 +45,10 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "loop regression", "", min=0.05, max=1.0),
     Param("steady.frequency_tolerance", 0.02, "relative frequency spread above which the "
           "interval is NOT_STEADY (invalid)", "", min=0.0, max=1.0, min_exclusive=True),
+    Param("steady.eccentric_moment_tolerance", 0.05, "relative spread of the eccentric moment "
+          "(block values) above which the interval is NOT_STEADY (invalid); a controller ramping "
+          "m0e0 at its rate limit changes it by a few % per cycle, which the time-domain loop "
+          "regression follows (Fc uses each block's m0e0)", "", min=0.0, max=1.0),
     Param("jump.rmv_threshold", 0.15, "RMV = A(Omega/2)/A(Omega) above which JUMP_MODE is set "
           "(with loss of contact in the interval; without it is a transient)",
           "", min=0.0, max=10.0, min_exclusive=True),
@@ -109,6 +113,7 @@ class EstimatorConfig:
     contact_threshold: float = 0.05
     contact_min_fraction: float = 0.25
     steady_frequency_tolerance: float = 0.02
+    steady_eccentric_moment_tolerance: float = 0.05
     jump_rmv_threshold: float = 0.15
     subharmonic_rmv: float = 0.15
     jump_invalidate: bool = True
