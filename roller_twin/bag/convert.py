@@ -14,6 +14,7 @@ one block. Everything else goes through rosbags' generated (de)serializers.
 from __future__ import annotations
 
 import math
+import operator
 import struct
 from dataclasses import fields
 from typing import Any, Iterable, Sequence
@@ -23,7 +24,7 @@ import numpy as np
 from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, typestore
 
-__all__ = ["split_stamp", "join_stamp", "encode_vibration", "decode_vibration",
+__all__ = ["split_stamp", "join_stamp", "encode_vibration", "encode_stiffness", "decode_vibration",
            "decode_vibrations", "merge_vibrations", "to_message", "from_message",
            "serialize", "deserialize", "RECORD_TYPES", "CdrError"]
 
@@ -321,6 +322,52 @@ def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance_ns: float
     return out
 
 
+# --------------------------------------------------------------------------- SoilStiffness
+# Little-endian CDR of SoilStiffness after the header (offsets from the end of the 4-byte
+# encapsulation header): the fixed parts are 8-aligned runs, the two strings between them.
+_TIME_FRAME = struct.Struct("<iiI")              # stamp sec, nanosec, frame_id length (incl. NUL)
+_SOIL_HEAD = struct.Struct("<QdQQ5d?3xI")        # cycle_index .. eccentric_moment, valid, status
+_SOIL_TAIL = struct.Struct("<8d?7x9d")           # quality .. soil_mass, soil_mass_identified, phase_lag .. e_modulus
+_U32 = struct.Struct("<I")
+_SOIL_HEAD_FIELDS = ("cycle_index", "duration", "first_sample_index", "sample_count", "ks", "cs",
+                     "ks_uncertainty", "frequency", "eccentric_moment", "valid", "status")
+_SOIL_TAIL_FIELDS = ("quality", "ks_regression", "cs_regression", "ks_harmonic", "cs_harmonic",
+                     "ks_model_fit", "cs_model_fit", "soil_mass", "soil_mass_identified", "phase_lag",
+                     "drum_amplitude", "contact_loss_fraction", "contact_force_max", "contact_force_min",
+                     "cmv", "rmv", "ccv", "e_modulus")
+_soil_head_values = operator.attrgetter(*_SOIL_HEAD_FIELDS)
+_soil_tail_values = operator.attrgetter(*_SOIL_TAIL_FIELDS)
+_ZEROS = bytes(8)
+
+
+def _encode_stiffness_fast(e: StiffnessEstimate) -> bytes:
+    sec, nsec = divmod(int(e.stamp_ns), 1_000_000_000)
+    frame = e.frame_id.encode()
+    method = e.method.encode()
+    reason = e.reason.encode()
+    pos = 13 + len(frame)
+    p1 = -pos % 8
+    pos += p1 + _SOIL_HEAD.size + 5 + len(method)       # head ends 8-aligned; method length, text, NUL
+    p2 = -pos % 4
+    pos += p2 + 5 + len(reason)
+    p3 = -pos % 8
+    return b"".join((_CDR_LE, _TIME_FRAME.pack(sec, nsec, len(frame) + 1), frame, _ZEROS[:1 + p1],
+                     _SOIL_HEAD.pack(*_soil_head_values(e)), _U32.pack(len(method) + 1), method,
+                     _ZEROS[:1 + p2], _U32.pack(len(reason) + 1), reason, _ZEROS[:1 + p3],
+                     _SOIL_TAIL.pack(*_soil_tail_values(e))))
+
+
+def encode_stiffness(e: StiffnessEstimate) -> bytes:
+    """CDR bytes of the SoilStiffness message for ``e``: byte for byte what rosbags'
+    ``serialize_cdr(to_message(e))`` gives (tested), ~20x faster. Values rosbags would not
+    take either (out-of-range integers, wrong types) raise ``ValueError`` as :func:`serialize`."""
+    try:
+        return _encode_stiffness_fast(e)
+    except (struct.error, TypeError, ValueError, OverflowError, AttributeError):
+        pass  # let the generic path produce the same bytes or its own clear error
+    return _serialize_generic(e, STIFFNESS)
+
+
 # --------------------------------------------------------------------------- generic messages
 def _header(stamp_ns: int, frame_id: str):
     t = typestore().types
@@ -379,11 +426,18 @@ def serialize(record) -> tuple[str, bytes]:
     """(message type, CDR bytes) for a streams record."""
     if isinstance(record, VibrationBlock):
         return VIBRATION, encode_vibration(record)
+    if type(record) is StiffnessEstimate:
+        return STIFFNESS, encode_stiffness(record)
     msgtype = RECORD_TYPES.get(type(record))
     if msgtype is None:
         raise TypeError(f"no message type for {type(record).__name__}")
+    return msgtype, _serialize_generic(record, msgtype)
+
+
+def _serialize_generic(record, msgtype: str) -> bytes:
+    """CDR bytes through rosbags' generated serializer."""
     try:
-        return msgtype, bytes(typestore().serialize_cdr(to_message(record), msgtype))
+        return bytes(typestore().serialize_cdr(to_message(record), msgtype))
     except (struct.error, TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"cannot serialize {type(record).__name__} as {msgtype}: {exc}") from None
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import math
+import operator
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +31,7 @@ from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typest
 from .writer import BagWriter
 
 __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
-           "estimate_row", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
+           "estimate_row", "estimate_rows", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
 
 DEFAULT_TOPIC = "/roller/vibration"
 DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
@@ -71,6 +72,33 @@ def estimate_row(e: StiffnessEstimate) -> list:
         v = getattr(e, name)
         row.append(int(v) if isinstance(v, bool) else v)
     return row + [status_text(e.status), e.frame_id]
+
+
+_row_values = operator.attrgetter("stamp_ns", *StiffnessEstimate.field_names(), "status", "frame_id")
+_STATUS_TEXTS: dict = {}
+
+
+def estimate_rows(estimates) -> list[list]:
+    """CSV rows of many estimates: the same values as :func:`estimate_row` (bools as 0/1,
+    floats left to the csv module's repr: they read back exactly), ~4x cheaper."""
+    rows = []
+    texts = _STATUS_TEXTS
+    for e in estimates:
+        v = _row_values(e)
+        stamp = v[0]
+        sec, nsec = divmod(int(stamp), 1_000_000_000)
+        status = v[-2]
+        text = texts.get(status) if type(status) is int else None
+        if text is None:
+            text = status_text(status)
+            if type(status) is int and len(texts) < 4096:
+                texts[status] = text
+        row = [stamp, f"{sec}.{nsec:09d}"]
+        row += [int(x) if x.__class__ is bool else x for x in v[1:-2]]
+        row.append(text)
+        row.append(v[-1])
+        rows.append(row)
+    return rows
 
 
 # --------------------------------------------------------------------------- input streams
@@ -344,14 +372,24 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
             csv_out.writerow(CSV_COLUMNS)
 
     def emit(estimates):
-        for e in estimates:
-            result.estimates += 1
-            result.valid += bool(e.valid)
+        """Count and write a batch of estimates (bag, CSV). An estimate that cannot be
+        serialized: the ones before it are still written, then the error propagates."""
+        estimates = list(estimates)
+        if not estimates:
+            return
+        datas: list[bytes] = []
+        try:
             if writer is not None:
-                _, data = serialize(e)
-                writer.write(output_topic, max(int(e.stamp_ns), 0), data)
+                for e in estimates:
+                    datas.append(serialize(e)[1])
+        finally:
+            done = estimates if writer is None or len(datas) == len(estimates) else estimates[:len(datas)]
+            if writer is not None:
+                writer.write_many(output_topic, [max(int(e.stamp_ns), 0) for e in done], datas)
+            result.estimates += len(done)
+            result.valid += sum(1 for e in done if e.valid)
             if csv_out is not None:
-                csv_out.writerow(estimate_row(e))
+                csv_out.writerows(estimate_rows(done))
 
     try:
         if reader.topics:

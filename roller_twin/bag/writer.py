@@ -22,13 +22,17 @@ written unchanged. Timestamps are integer nanoseconds.
 """
 from __future__ import annotations
 
+import io
 import os
+import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer as McapWriter
 
 from .. import __version__
@@ -215,6 +219,33 @@ class BagWriter:
         if self._pending >= self.chunk_size or time.monotonic() - self._last_flush >= self.flush_period:
             self.flush()
 
+    def write_many(self, topic: str, stamps_ns, datas) -> None:
+        """Append many serialized messages of one topic (``stamps_ns[i]`` receive time of
+        ``datas[i]``, ns): the same file as calling :meth:`write` for each, less overhead."""
+        self._check_open()
+        stats = self.topics.get(topic)
+        if stats is None:
+            raise WriterError(f"topic {topic} was not declared (add_topic first)")
+        if len(stamps_ns) != len(datas):
+            raise ValueError(f"{topic}: {len(stamps_ns)} stamps for {len(datas)} messages")
+        add = _direct_adder(self._mcap) or self._mcap.add_message
+        cid = stats.channel_id
+        for stamp_ns, data in zip(stamps_ns, datas):
+            stamp_ns = int(stamp_ns)
+            if stamp_ns < 0:
+                raise ValueError(f"{topic}: negative receive time {stamp_ns} ns cannot be stored")
+            add(cid, stamp_ns, data, stamp_ns, stats.count)
+            stats.count += 1
+            if stamp_ns < self.start_ns:
+                self.start_ns = stamp_ns
+            if stamp_ns > self.end_ns:
+                self.end_ns = stamp_ns
+            self._pending += len(data) + 31
+            if self._pending >= self.chunk_size:
+                self.flush()
+        if self._pending and time.monotonic() - self._last_flush >= self.flush_period:
+            self.flush()
+
     def write_record(self, topic: str, record, stamp_ns: int | None = None) -> None:
         """Serialize a streams record (VibrationBlock, StiffnessEstimate, ...) and append it;
         the receive time defaults to the record's stamp."""
@@ -278,6 +309,50 @@ class BagWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_MESSAGE_RECORD = struct.Struct("<BQHIQQ")  # MCAP Message: opcode, length, channel, sequence, log, publish
+
+
+def _direct_adder(mcap: McapWriter):
+    """``add(channel_id, log_time, data, publish_time, sequence)`` appending a Message record
+    to the open chunk of ``mcap`` (mcap-python 1.x, chunked) without the per-message objects
+    of ``Writer.add_message``: the same bytes, indexes and statistics (tested). None when the
+    writer's internals are not the expected ones (then ``add_message`` is used)."""
+    cb = getattr(mcap, "_Writer__chunk_builder", None)
+    st = getattr(mcap, "_Writer__statistics", None)
+    rw = getattr(cb, "record_writer", None)
+    if (cb is None or st is None or not isinstance(getattr(rw, "_buffer", None), io.BytesIO)
+            or not hasattr(cb, "message_indices") or not hasattr(st, "channel_message_counts")):
+        return None
+    pack = _MESSAGE_RECORD.pack
+    counts = st.channel_message_counts
+
+    def add(channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int) -> None:
+        if st.message_count == 0:
+            st.message_start_time = log_time
+        elif log_time < st.message_start_time:
+            st.message_start_time = log_time
+        if log_time > st.message_end_time:
+            st.message_end_time = log_time
+        counts[channel_id] += 1
+        st.message_count += 1
+        if cb.num_messages == 0:
+            cb.message_start_time = log_time
+        elif log_time < cb.message_start_time:
+            cb.message_start_time = log_time
+        if log_time > cb.message_end_time:
+            cb.message_end_time = log_time
+        index = cb.message_indices.get(channel_id)
+        if index is None:
+            index = cb.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+        buf = rw._buffer  # replaced whenever a chunk is finished
+        index.records.append((log_time, buf.tell()))
+        cb.num_messages += 1
+        buf.write(pack(Opcode.MESSAGE, 22 + len(data), channel_id, sequence, log_time, publish_time))
+        buf.write(data)
+
+    return add
 
 
 def _remove_bag(path: Path) -> None:
