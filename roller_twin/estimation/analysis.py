@@ -24,6 +24,7 @@ from .config import EstimatorConfig
 from .harmonic import corrected_harmonic, phase_lag
 from . import kernels as K
 from .model_fit import fit_3dof
+from .modulus import MIN_BRANCH_SAMPLES
 from .regression import LoopFit, loop_regression
 
 __all__ = ["analyse_interval", "warm_up"]
@@ -197,12 +198,13 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     if reg.ms_identified:
         status |= STATUS["SOIL_MASS_IDENTIFIED"]
 
-    # Evib-like modulus: the Lundberg cylinder whose tangent stiffness at the static soil load
-    # (md + mf + ms) g equals the regression ks (a dynamic, tangent stiffness about that load)
+    # Evib-like modulus: the Lundberg law fitted to the loading branch (contact, drum moving
+    # down) of the spring force Fc + ms g - ms z'' - cs z' against z_d, E and the deflection
+    # offset unknown (see .modulus; the tangent inverse of ks is the consistency check there)
     if math.isfinite(reg.ks) and reg.ks > 0:
-        f_static = (machine.drum_mass + machine.frame_mass + ms_used) * machine.gravity
-        out["e_modulus"] = K.lundberg_modulus_from_tangent(
-            reg.ks, f_static, machine.drum_length, machine.drum_radius, cfg.modulus_poisson_ratio)
+        out["e_modulus"] = K.loading_branch_modulus(
+            fc, zd, vd, ad_down, contact, ms_used, reg.cs, machine.gravity, machine.drum_length,
+            machine.drum_radius, cfg.modulus_poisson_ratio, MIN_BRANCH_SAMPLES)[0]
 
     # --- publish ---------------------------------------------------------------------------
     reasons = []

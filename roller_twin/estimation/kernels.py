@@ -458,6 +458,217 @@ def lundberg_modulus_from_tangent(kt, F, L, R, nu=0.25):
     return E if ok else math.nan
 
 
+@njit(error_model="numpy")
+def lundberg_constants(L, R, nu):
+    """(kappa, beta0) of the Lundberg law written in x = F / E (dimensionless force):
+    z = kappa x (beta0 - ln(x) / 2), kappa = 2 (1 - nu^2) / (pi L) (m),
+    beta0 = 1.8864 + ln L - ln(16 R (1 - nu^2) / (pi L)) / 2 (Eq. 10 with b = b(F))."""
+    kappa = 2.0 * (1.0 - nu * nu) / (math.pi * L)
+    beta0 = 1.8864 + math.log(L) - 0.5 * math.log(16.0 * R * (1.0 - nu * nu) / (math.pi * L))
+    return kappa, beta0
+
+
+@njit(error_model="numpy")
+def _lundberg_w(A, w):
+    """Root w > 1/2 of w - ln(w) / 2 = A (Newton from ``w``; phi convex and increasing for
+    w > 1/2, so after at most one overshoot the iterates decrease monotonically); NaN when
+    A < 0.6 - ln(0.6) / 2 (contact half-width ~ drum length: outside Eq. 10)."""
+    if not (A > 0.6 - 0.5 * math.log(0.6)):
+        return math.nan
+    if not (w > 0.55):
+        w = A + 0.5 * math.log(max(A, 1.0)) + 1e-3
+    for _ in range(60):
+        dw = (w - 0.5 * math.log(w) - A) / (1.0 - 0.5 / w)
+        w -= dw
+        if w <= 0.5:
+            w = 0.5 + 1e-9
+        if abs(dw) <= 1e-14 * w:
+            break
+    return w
+
+
+@njit(error_model="numpy")
+def _branch_eval(F, Z, kappa, beta0, E, off, w, x, dx):
+    """Sum of squared force residuals F_i - E x_i of the Lundberg law at deflection
+    Z_i + off; fills x_i = P_i / E, dx_i = dx/dz and w_i (warm start in, root out). NaN when
+    a deflection lies outside Eq. 10."""
+    ss = 0.0
+    for i in range(F.size):
+        y = (Z[i] + off) / kappa
+        if y > 0.0:
+            wi = _lundberg_w(beta0 - 0.5 * math.log(y), w[i])
+            if not math.isfinite(wi):
+                return math.nan
+            w[i] = wi
+            x[i] = y / wi
+            dx[i] = 1.0 / (kappa * (wi - 0.5))
+        else:
+            x[i] = 0.0
+            dx[i] = 0.0
+        r = F[i] - E * x[i]
+        ss += r * r
+    return ss
+
+
+@njit(error_model="numpy")
+def lundberg_branch_fit(F, Z, L, R, nu):
+    """Fit of the Lundberg force-deflection law to (F_i, z_i): kernel of
+    :func:`.modulus.fit_lundberg_branch`. Returns (E, offset, rms, code): E (Pa) and offset
+    (m) minimise sum (F_i - P(z_i + offset; E))^2, P the Lundberg force at deflection
+    z + offset (0 for z + offset <= 0), rms the force residual RMS (N); code 0 ok, 2 fewer
+    than 3 samples with F > 0 or no positive force-displacement slope, 3 no convergence or E
+    outside the range of Eq. 10 (then E = offset = NaN).
+
+    With x = F / E the law is z = kappa psi(x) (:func:`lundberg_constants`), so at a fixed
+    offset the force is linear in E: P = E x((z + offset) / kappa). Start: least squares in z
+    (explicit) with the offset eliminated, Gauss-Newton on ln E from the secant inverse of the
+    linear slope; then Gauss-Newton in (E, offset) on the force residuals with step halving.
+    """
+    nan = math.nan
+    n = F.size
+    kappa, beta0 = lundberg_constants(L, R, nu)
+    # --- start: z-residual fit on the samples with F > 0 (ln F defined) ----------------------
+    m = 0
+    fm = 0.0
+    zm = 0.0
+    for i in range(n):
+        if F[i] > 0.0:
+            m += 1
+            fm += F[i]
+            zm += Z[i]
+    if m < 3:
+        return nan, nan, nan, 2
+    fm /= m
+    zm /= m
+    sfz = 0.0
+    szz = 0.0
+    for i in range(n):
+        if F[i] > 0.0:
+            sfz += (F[i] - fm) * (Z[i] - zm)
+            szz += (Z[i] - zm) * (Z[i] - zm)
+    if not (sfz > 0.0 and szz > 0.0):
+        return nan, nan, nan, 2
+    e0 = lundberg_modulus(sfz / szz, fm, L, R, nu)
+    if not math.isfinite(e0):
+        return nan, nan, nan, 3
+    # z_i + off = (kappa / E) F_i (beta0 + (ln E - ln F_i) / 2); centred g = F (beta0 - ln F / 2)
+    g = np.empty(m)
+    h = np.empty(m)
+    zc = np.empty(m)
+    k = 0
+    for i in range(n):
+        if F[i] > 0.0:
+            g[k] = F[i] * (beta0 - 0.5 * math.log(F[i]))
+            h[k] = F[i]
+            zc[k] = Z[i] - zm
+            k += 1
+    gm = _mean(g)
+    for k in range(m):
+        g[k] -= gm
+        h[k] -= fm
+    ell = math.log(e0)
+    for _ in range(50):
+        s = kappa * math.exp(-ell)
+        num = 0.0
+        den = 0.0
+        for k in range(m):
+            mod = s * (g[k] + 0.5 * ell * h[k])
+            jac = 0.5 * s * h[k] - mod
+            num += (mod - zc[k]) * jac
+            den += jac * jac
+        if not (den > 0.0):
+            return nan, nan, nan, 3
+        step = -num / den
+        ell += max(min(step, 1.0), -1.0)
+        if abs(step) < 1e-12:
+            break
+    E = math.exp(ell)
+    s = kappa / E
+    off = 0.0
+    for i in range(n):
+        if F[i] > 0.0:
+            off += s * F[i] * (beta0 + 0.5 * (ell - math.log(F[i]))) - Z[i]
+    off /= m
+    # --- force residuals: Gauss-Newton in (E, offset) ----------------------------------------
+    w = np.zeros(n)
+    x = np.empty(n)
+    dx = np.empty(n)   # dx/dz = 1 / (kappa (w - 1/2))
+
+    ss = _branch_eval(F, Z, kappa, beta0, E, off, w, x, dx)
+    if not math.isfinite(ss):
+        return nan, nan, nan, 3
+    zs = max(math.sqrt(szz / m), 1e-12)
+    converged = False
+    for _ in range(30):
+        a11 = 0.0
+        a12 = 0.0
+        a22 = 0.0
+        b1 = 0.0
+        b2 = 0.0
+        for i in range(n):
+            r = F[i] - E * x[i]
+            j2 = E * dx[i]
+            a11 += x[i] * x[i]
+            a12 += x[i] * j2
+            a22 += j2 * j2
+            b1 += x[i] * r
+            b2 += j2 * r
+        det = a11 * a22 - a12 * a12
+        if not (det > 1e-12 * a11 * a22):
+            return nan, nan, nan, 3
+        dE = (a22 * b1 - a12 * b2) / det
+        doff = (a11 * b2 - a12 * b1) / det
+        t = 1.0
+        accepted = False
+        for _h in range(12):
+            E1 = E + t * dE
+            off1 = off + t * doff
+            if E1 > 0.0:
+                w1 = w.copy()
+                x1 = np.empty(n)
+                dx1 = np.empty(n)
+                ss1 = _branch_eval(F, Z, kappa, beta0, E1, off1, w1, x1, dx1)
+                if math.isfinite(ss1) and ss1 <= ss * (1.0 + 1e-12):
+                    E, off, ss = E1, off1, ss1
+                    w, x, dx = w1, x1, dx1
+                    accepted = True
+                    break
+            t *= 0.5
+        if not accepted:
+            converged = abs(dE) < 1e-6 * E and abs(doff) < 1e-6 * zs
+            break
+        if abs(t * dE) < 1e-10 * E and abs(t * doff) < 1e-10 * zs:
+            converged = True
+            break
+    if not converged:
+        return nan, nan, nan, 3
+    return E, off, math.sqrt(ss / n), 0
+
+
+@njit(error_model="numpy")
+def loading_branch_modulus(fc, z, v, acc, contact, ms, cs, gravity, L, R, nu, min_samples):
+    """Kernel of :func:`.modulus.loading_branch_modulus`: Lundberg fit to the loading branch
+    (contact and v > 0) of the soil spring force P = Fc + ms g - ms z'' - cs z' against z.
+    Returns (E, offset, rms, n, code), code 1 = fewer than ``min_samples`` branch samples,
+    else as :func:`lundberg_branch_fit`."""
+    n = 0
+    for i in range(fc.size):
+        if contact[i] and v[i] > 0.0:
+            n += 1
+    if n < min_samples:
+        return math.nan, math.nan, math.nan, n, 1
+    F = np.empty(n)
+    Z = np.empty(n)
+    k = 0
+    for i in range(fc.size):
+        if contact[i] and v[i] > 0.0:
+            F[k] = fc[i] + ms * gravity - ms * acc[i] - cs * v[i]
+            Z[k] = z[i]
+            k += 1
+    E, off, rms, code = lundberg_branch_fit(F, Z, L, R, nu)
+    return E, off, rms, n, code
+
+
 # ----------------------------------------------------------------------------- one interval
 @njit(error_model="numpy")
 def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega, m_mean, k_max, half,
