@@ -120,49 +120,60 @@ def decode_vibration(data) -> VibrationBlock:
 
 
 def _layout(body: memoryview):
-    """(frame_id length, array counts, array offsets, total length) of one message body."""
+    """(frame_id length, array counts, array offsets, total length, positions of the counts)
+    of one message body."""
     (flen,) = struct.unpack_from("<I", body, 8)
     pos = 12 + flen
     pos += -pos % 8
     pos += 24
-    counts, offsets = [], []
+    counts, offsets, count_at = [], [], []
     for _ in _VIB_ARRAYS:
         pos += -pos % 4
         (n,) = struct.unpack_from("<I", body, pos)
+        count_at.append(pos)
         pos += 4
         if n:
             pos += -pos % 8
         counts.append(n)
         offsets.append(pos)
         pos += 8 * n
-    return flen, tuple(counts), tuple(offsets), pos
+    return flen, tuple(counts), tuple(offsets), pos, tuple(count_at)
 
 
-def _decode_uniform(datas: Sequence[bytes], flen: int, counts, offsets, length, merge: bool = False,
+def _decode_uniform(raw: np.ndarray, flen: int, counts, offsets, merge: bool = False,
                     stamp_tolerance_ns: float = 1.0) -> list[VibrationBlock]:
-    """Decode messages known to share one layout: one numpy pass over one buffer."""
-    n = len(datas)
-    raw = np.frombuffer(b"".join(datas), np.uint8).reshape(n, length + 4)[:, 4:]
+    """Decode messages known to share one layout (``raw``: one message body per row, header
+    removed) in one numpy pass."""
+    n = raw.shape[0]
     sec = raw[:, 0:4].copy().view("<i4")[:, 0].astype(np.int64)
     nsec = raw[:, 4:8].copy().view("<u4")[:, 0].astype(np.int64)
-    stamps = (sec * 1_000_000_000 + nsec).tolist()
+    stamps = sec * 1_000_000_000 + nsec
     p = 12 + flen
     p += -p % 8
     scal = raw[:, p:p + 24].copy()
-    first = scal[:, 0:8].view("<u8")[:, 0].tolist()
-    rate = scal[:, 8:16].view("<f8")[:, 0].tolist()
-    moment = scal[:, 16:24].view("<f8")[:, 0].tolist()
+    first = scal[:, 0:8].view("<u8")[:, 0]
+    rate = scal[:, 8:16].view("<f8")[:, 0]
+    moment = scal[:, 16:24].view("<f8")[:, 0]
     names = raw[:, 12:12 + flen - 1]
-    if np.all(names == names[0]):
+    one_name = bool(np.all(names == names[0]))
+    if one_name:
         frame_ids = [bytes(names[0]).decode("utf-8", "replace")] * n
     else:
         frame_ids = [bytes(r).decode("utf-8", "replace") for r in names]
     empty = np.zeros(0)
     cols = [(name, raw[:, off:off + 8 * c].copy().view("<f8") if c else None)
             for name, c, off in zip(_VIB_ARRAYS, counts, offsets)]
-    bounds = _run_bounds(stamps, first, rate, moment, frame_ids, counts, dict(cols),
-                         stamp_tolerance_ns) if merge else [(i, i + 1) for i in range(n)]
+    bounds = _run_bounds(stamps, first, rate, moment, one_name, counts, dict(cols),
+                         stamp_tolerance_ns) if merge else None
+    stamps, first, rate, moment = stamps.tolist(), first.tolist(), rate.tolist(), moment.tolist()
     blocks = []
+    if bounds is None:  # one block per message
+        rows = [(name, list(col) if col is not None else None) for name, col in cols]
+        for i in range(n):
+            arrays = {name: (col[i] if col is not None else empty) for name, col in rows}
+            blocks.append(VibrationBlock(stamp_ns=stamps[i], first_index=first[i], sample_rate=rate[i],
+                                         eccentric_moment=moment[i], frame_id=frame_ids[i], **arrays))
+        return blocks
     for a, b in bounds:
         arrays = {name: (col[a:b].reshape(-1) if col is not None else empty) for name, col in cols}
         blocks.append(VibrationBlock(stamp_ns=stamps[a], first_index=first[a], sample_rate=rate[a],
@@ -170,19 +181,16 @@ def _decode_uniform(datas: Sequence[bytes], flen: int, counts, offsets, length, 
     return blocks
 
 
-def _run_bounds(stamps, first, rate, moment, frame_ids, counts, cols, tol_ns) -> list[tuple[int, int]]:
-    """[start, end) index ranges of messages (one layout) that continue each other exactly
-    (rules of :func:`merge_vibrations`), vectorised."""
-    n = len(stamps)
-    singles = [(i, i + 1) for i in range(n)]
+def _run_bounds(st, first, r, m, one_name, counts, cols, tol_ns) -> list[tuple[int, int]] | None:
+    """[start, end) index ranges of messages (one layout; numpy arrays of stamps, first
+    indices, rates, moments) that continue each other exactly (rules of
+    :func:`merge_vibrations`), vectorised. None: no two messages can merge."""
+    n = len(st)
     c = counts[0]
     if (not c or counts[2] != c or counts[3] != c or counts[1] not in (0, c) or counts[4] not in (0, c)
-            or len(set(frame_ids)) != 1):
-        return singles
-    st = np.asarray(stamps, dtype=np.int64)
-    fi = np.asarray(first, dtype=np.uint64).astype(np.int64)
-    r = np.asarray(rate)
-    m = np.asarray(moment)
+            or not one_name):
+        return None
+    fi = first.astype(np.int64)
     usable = np.isfinite(r) & (r > 0) & np.isfinite(m) & (m >= 0)
     for name in _MERGE_FINITE:
         col = cols[name]
@@ -206,54 +214,56 @@ def _run_bounds(stamps, first, rate, moment, frame_ids, counts, cols, tol_ns) ->
     return bounds
 
 
-def _counts_equal(run: Sequence[bytes], flen: int, counts) -> bool:
-    """All messages of ``run`` (equal length and frame_id length) carry the same array counts."""
-    raw = np.frombuffer(b"".join(run), np.uint8).reshape(len(run), -1)[:, 4:]
-    pos = 12 + flen
-    pos += -pos % 8
-    pos += 24
-    for c in counts:
-        pos += -pos % 4
-        if not np.all(raw[:, pos:pos + 4].copy().view("<u4")[:, 0] == c):
-            return False
-        pos += 4
-        if c:
-            pos += -pos % 8
-        pos += 8 * c
-    return True
-
-
 def decode_vibrations(datas: Sequence[bytes], merge: bool = True,
                       stamp_tolerance_ns: float = 1.0) -> list[VibrationBlock]:
     """Decode many RollerVibration messages (in order); optionally merge consecutive ones.
 
-    Runs of messages sharing one byte layout (same length, frame_id length and array counts)
-    are decoded together with numpy. With ``merge``, runs of messages that continue each other
-    exactly (see :func:`merge_vibrations`) become one block. Raises :class:`CdrError` for the
-    first message that does not decode.
+    Runs of messages sharing one byte layout (same length, encapsulation header, frame_id
+    length and array counts) are decoded together with numpy. With ``merge``, runs of
+    messages that continue each other exactly (see :func:`merge_vibrations`) become one
+    block. Raises :class:`CdrError` for the first message that does not decode.
     """
     blocks: list[VibrationBlock] = []
-    i, n = 0, len(datas)
-    while i < n:
-        d = datas[i]
-        j = i + 1
-        key = None
-        try:
-            key = _layout(_check_header(d))
-        except (struct.error, CdrError):
-            pass
-        if key is not None and key[3] == len(d) - 4:
-            size, flen_bytes = len(d), d[12:16]
-            while j < n and len(datas[j]) == size and datas[j][12:16] == flen_bytes:
-                j += 1
-        if j - i > 1 and _counts_equal(datas[i:j], key[0], key[1]):
-            blocks.extend(_decode_uniform(datas[i:j], *key, merge=merge,
-                                          stamp_tolerance_ns=stamp_tolerance_ns))
-        else:
-            j = i + 1
-            blocks.append(decode_vibration(d))  # raises a clear CdrError on bad bytes
-        i = j
+    n = len(datas)
+    if n == 0:
+        return blocks
+    lens = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+    ends = (np.flatnonzero(lens[1:] != lens[:-1]) + 1).tolist() + [n]
+    i = 0
+    for e in ends:  # [i, e): messages of one length
+        while i < e:
+            d = datas[i]
+            key = None
+            if e - i > 1:
+                try:
+                    key = _layout(_check_header(d))
+                except (struct.error, CdrError):
+                    pass
+            if key is None or key[3] != len(d) - 4:
+                blocks.append(decode_vibration(d))  # raises a clear CdrError on bad bytes
+                i += 1
+                continue
+            raw = np.frombuffer(b"".join(datas[i:e]), np.uint8).reshape(e - i, len(d))
+            pos = _structure_positions(key)
+            same = (raw[:, pos] == raw[0, pos]).all(axis=1)
+            j = i + (int(np.argmin(same)) if not same.all() else e - i)
+            if j - i > 1:
+                blocks.extend(_decode_uniform(raw[:j - i, 4:], *key[:3], merge=merge,
+                                              stamp_tolerance_ns=stamp_tolerance_ns))
+            else:
+                j = i + 1
+                blocks.append(decode_vibration(d))
+            i = j
     return merge_vibrations(blocks, stamp_tolerance_ns) if merge else blocks
+
+
+def _structure_positions(key) -> np.ndarray:
+    """Byte positions (whole message, header included) that fix a layout: the encapsulation
+    header, the frame_id length and the five array counts (``key`` from :func:`_layout`)."""
+    idx = [0, 1, 2, 3, 12, 13, 14, 15]
+    for at in key[4]:
+        idx.extend(range(at + 4, at + 8))
+    return np.asarray(idx, dtype=np.intp)
 
 
 def _mergeable(b: VibrationBlock) -> bool:

@@ -149,12 +149,12 @@ class _Decoder:
         self.wrong_type: str | None = None
 
     def __call__(self, batch: list[RawMessage]) -> list[VibrationBlock]:
-        datas = []
-        for m in batch:
-            if m.msgtype != VIBRATION:
-                self.wrong_type = m.msgtype
-                raise ValueError(f"{self.topic} has message type {m.msgtype}; replay reads {VIBRATION}")
-            datas.append(m.data)
+        types = {m.msgtype for m in batch}
+        if types != {VIBRATION}:
+            other = next(t for t in (m.msgtype for m in batch) if t != VIBRATION)
+            self.wrong_type = other
+            raise ValueError(f"{self.topic} has message type {other}; replay reads {VIBRATION}")
+        datas = [m.data for m in batch]
         try:
             return decode_vibrations(datas, merge=self.merge)
         except (CdrError, ValueError):
