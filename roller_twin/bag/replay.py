@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import math
 import operator
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +32,7 @@ from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typest
 from .writer import BagWriter
 
 __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
-           "estimate_row", "estimate_rows", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
+           "estimate_row", "estimate_rows", "CsvRowWriter", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
 
 DEFAULT_TOPIC = "/roller/vibration"
 DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
@@ -99,6 +100,53 @@ def estimate_rows(estimates) -> list[list]:
         row.append(v[-1])
         rows.append(row)
     return rows
+
+
+class CsvRowWriter:
+    """Write CSV rows exactly as ``csv.writer(file)`` (excel dialect, QUOTE_MINIMAL, \\r\\n)
+    would, faster for rows of plain ``int``/``float``/``str`` values: one ``%`` format per row
+    (floats as ``repr``, so they read back exactly); any other row goes through csv.writer."""
+
+    _SPECIAL = re.compile(r'[,"\r\n]')
+
+    def __init__(self, file):
+        self.file = file
+        self.writer = csv.writer(file)
+        self._templates: dict[tuple, tuple[str, tuple[int, ...]] | None] = {}
+
+    def _template(self, kinds: tuple):
+        spec = {float: "%r", int: "%d", str: "%s"}
+        if not kinds or any(k not in spec for k in kinds):
+            return None
+        return ",".join(spec[k] for k in kinds) + "\r\n", tuple(i for i, k in enumerate(kinds) if k is str)
+
+    def writerows(self, rows) -> None:
+        lines = []
+        special = self._SPECIAL.search
+        templates = self._templates
+        for row in rows:
+            kinds = tuple(map(type, row))
+            t = templates.get(kinds, False)
+            if t is False:
+                t = self._template(kinds)
+                if len(templates) < 256:
+                    templates[kinds] = t
+            if t is None or (len(row) == 1 and row[0] == ""):
+                if lines:
+                    self.file.write("".join(lines))
+                    lines = []
+                self.writer.writerow(row)
+                continue
+            fmt, text_at = t
+            values = tuple(row)
+            for i in text_at:
+                if special(values[i]):
+                    values = tuple('"' + v.replace('"', '""') + '"' if k is str and special(v) else v
+                                   for v, k in zip(values, kinds))
+                    break
+            lines.append(fmt % values)
+        if lines:
+            self.file.write("".join(lines))
 
 
 # --------------------------------------------------------------------------- input streams
@@ -368,8 +416,8 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
                 copier = _Copier(writer, reader, output_topic, result.problems)
         if csv_path is not None and csv_file is None:
             csv_file = open(csv_path, "w", newline="")
-            csv_out = csv.writer(csv_file)
-            csv_out.writerow(CSV_COLUMNS)
+            csv_out = CsvRowWriter(csv_file)
+            csv_out.writerows([list(CSV_COLUMNS)])
 
     def emit(estimates):
         """Count and write a batch of estimates (bag, CSV). An estimate that cannot be
