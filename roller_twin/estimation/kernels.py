@@ -470,19 +470,22 @@ def lundberg_constants(L, R, nu):
 
 @njit(error_model="numpy")
 def _lundberg_w(A, w):
-    """Root w > 1/2 of w - ln(w) / 2 = A (Newton from ``w``; phi convex and increasing for
-    w > 1/2, so after at most one overshoot the iterates decrease monotonically); NaN when
-    A < 0.6 - ln(0.6) / 2 (contact half-width ~ drum length: outside Eq. 10)."""
+    """Root w > 1/2 of phi(w) = w - ln(w) / 2 - A = 0 (Halley steps from ``w``, or from
+    A + ln(A) / 2 when ``w`` is not > 0.55); NaN when A < 0.6 - ln(0.6) / 2 (contact
+    half-width ~ drum length: outside Eq. 10). phi is increasing and convex for w > 1/2."""
     if not (A > 0.6 - 0.5 * math.log(0.6)):
         return math.nan
     if not (w > 0.55):
-        w = A + 0.5 * math.log(max(A, 1.0)) + 1e-3
-    for _ in range(60):
-        dw = (w - 0.5 * math.log(w) - A) / (1.0 - 0.5 / w)
+        w = A + 0.5 * math.log(max(A, 1.0))
+    for _ in range(40):
+        phi = w - 0.5 * math.log(w) - A
+        d1 = 1.0 - 0.5 / w
+        d2 = 0.5 / (w * w)
+        dw = phi * d1 / (d1 * d1 - 0.5 * phi * d2)
         w -= dw
         if w <= 0.5:
             w = 0.5 + 1e-9
-        if abs(dw) <= 1e-14 * w:
+        if abs(dw) <= 1e-6 * w:     # cubic convergence: the error left is ~ (dw / w)^3
             break
     return w
 
@@ -511,6 +514,74 @@ def _branch_eval(F, Z, kappa, beta0, E, off, w, x, dx):
 
 
 @njit(error_model="numpy")
+def _branch_reduced(F, Z, kappa, beta0, off, w, x, dx):
+    """Offset-only view of the fit (E eliminated: E*(off) = sum F x / sum x^2): returns
+    (E*, G, ss) with G = sum (F - E* x) dx/dz, the objective's slope being -2 E* G."""
+    if not math.isfinite(_branch_eval(F, Z, kappa, beta0, 0.0, off, w, x, dx)):
+        return math.nan, math.nan, math.nan
+    sfx = 0.0
+    sxx = 0.0
+    for i in range(F.size):
+        sfx += F[i] * x[i]
+        sxx += x[i] * x[i]
+    if not (sxx > 0.0):
+        return math.nan, math.nan, math.nan
+    E = sfx / sxx
+    G = 0.0
+    ss = 0.0
+    for i in range(F.size):
+        r = F[i] - E * x[i]
+        G += r * dx[i]
+        ss += r * r
+    return E, G, ss
+
+
+@njit(error_model="numpy")
+def _branch_offset_root(F, Z, kappa, beta0, off, d, w, x, dx):
+    """Fallback of :func:`lundberg_branch_fit` when Gauss-Newton zig-zags (a sample at the
+    unloaded edge): the optimal offset as the root of G (:func:`_branch_reduced`), bracketed
+    by expanding +-d about ``off`` (G > 0 below the optimum, < 0 above), then Illinois
+    false position. Returns (E, offset, ss), NaN without a bracket."""
+    nan = math.nan
+    a = off - d
+    b = off + d
+    Ea, Ga, sa = _branch_reduced(F, Z, kappa, beta0, a, w, x, dx)
+    Eb, Gb, sb = _branch_reduced(F, Z, kappa, beta0, b, w, x, dx)
+    for _ in range(40):
+        if Ga > 0.0 and Gb < 0.0:
+            break
+        d *= 2.0
+        if not (Ga > 0.0):
+            a = off - d
+            Ea, Ga, sa = _branch_reduced(F, Z, kappa, beta0, a, w, x, dx)
+        if not (Gb < 0.0):
+            b = off + d
+            Eb, Gb, sb = _branch_reduced(F, Z, kappa, beta0, b, w, x, dx)
+    if not (Ga > 0.0 and Gb < 0.0):
+        return nan, nan, nan
+    tol = 1e-10 * (abs(a) + abs(b) + d)
+    side = 0
+    for _ in range(200):
+        c = (a * Gb - b * Ga) / (Gb - Ga)
+        Ec, Gc, sc = _branch_reduced(F, Z, kappa, beta0, c, w, x, dx)
+        if not math.isfinite(Gc):
+            return nan, nan, nan
+        if Gc > 0.0:
+            a, Ga, Ea, sa = c, Gc, Ec, sc
+            if side == -1:
+                Gb *= 0.5
+            side = -1
+        else:
+            b, Gb, Eb, sb = c, Gc, Ec, sc
+            if side == 1:
+                Ga *= 0.5
+            side = 1
+        if b - a < tol or Gc == 0.0:
+            break
+    return (Ea, a, sa) if sa <= sb else (Eb, b, sb)
+
+
+@njit(error_model="numpy")
 def lundberg_branch_fit(F, Z, L, R, nu):
     """Fit of the Lundberg force-deflection law to (F_i, z_i): kernel of
     :func:`.modulus.fit_lundberg_branch`. Returns (E, offset, rms, code): E (Pa) and offset
@@ -523,6 +594,11 @@ def lundberg_branch_fit(F, Z, L, R, nu):
     offset the force is linear in E: P = E x((z + offset) / kappa). Start: least squares in z
     (explicit) with the offset eliminated, Gauss-Newton on ln E from the secant inverse of the
     linear slope; then Gauss-Newton in (E, offset) on the force residuals with step halving.
+    Converged when a step changes E and offset by < 1e-8 (relative to E and to the RMS
+    deflection). A sample near the unloaded edge z + offset -> 0, where the law's curvature
+    is unbounded, can make the steps zig-zag: when no step lowers the objective or 12 steps
+    do not converge, the offset is found as a bracketed root of the slope of the objective
+    with E eliminated (:func:`_branch_offset_root`).
     """
     nan = math.nan
     n = F.size
@@ -555,10 +631,12 @@ def lundberg_branch_fit(F, Z, L, R, nu):
     g = np.empty(m)
     h = np.empty(m)
     zc = np.empty(m)
+    lf = np.empty(m)
     k = 0
     for i in range(n):
         if F[i] > 0.0:
-            g[k] = F[i] * (beta0 - 0.5 * math.log(F[i]))
+            lf[k] = math.log(F[i])
+            g[k] = F[i] * (beta0 - 0.5 * lf[k])
             h[k] = F[i]
             zc[k] = Z[i] - zm
             k += 1
@@ -580,26 +658,35 @@ def lundberg_branch_fit(F, Z, L, R, nu):
             return nan, nan, nan, 3
         step = -num / den
         ell += max(min(step, 1.0), -1.0)
-        if abs(step) < 1e-12:
+        if abs(step) < 1e-9:
             break
     E = math.exp(ell)
     s = kappa / E
     off = 0.0
+    k = 0
     for i in range(n):
         if F[i] > 0.0:
-            off += s * F[i] * (beta0 + 0.5 * (ell - math.log(F[i]))) - Z[i]
+            off += s * F[i] * (beta0 + 0.5 * (ell - lf[k])) - Z[i]
+            k += 1
     off /= m
     # --- force residuals: Gauss-Newton in (E, offset) ----------------------------------------
-    w = np.zeros(n)
+    w = np.zeros(n)      # Lundberg w = 1.8864 + ln(L / b) per sample; start: that of F_i
+    k = 0
+    for i in range(n):
+        if F[i] > 0.0:
+            w[i] = beta0 + 0.5 * (ell - lf[k])
+            k += 1
     x = np.empty(n)
     dx = np.empty(n)   # dx/dz = 1 / (kappa (w - 1/2))
-
+    w1 = np.empty(n)
+    x1 = np.empty(n)
+    dx1 = np.empty(n)
     ss = _branch_eval(F, Z, kappa, beta0, E, off, w, x, dx)
     if not math.isfinite(ss):
         return nan, nan, nan, 3
     zs = max(math.sqrt(szz / m), 1e-12)
     converged = False
-    for _ in range(30):
+    for _ in range(12):
         a11 = 0.0
         a12 = 0.0
         a22 = 0.0
@@ -620,28 +707,30 @@ def lundberg_branch_fit(F, Z, L, R, nu):
         doff = (a11 * b2 - a12 * b1) / det
         t = 1.0
         accepted = False
-        for _h in range(12):
+        for _h in range(30):
             E1 = E + t * dE
             off1 = off + t * doff
             if E1 > 0.0:
-                w1 = w.copy()
-                x1 = np.empty(n)
-                dx1 = np.empty(n)
+                w1[:] = w
                 ss1 = _branch_eval(F, Z, kappa, beta0, E1, off1, w1, x1, dx1)
-                if math.isfinite(ss1) and ss1 <= ss * (1.0 + 1e-12):
-                    E, off, ss = E1, off1, ss1
-                    w, x, dx = w1, x1, dx1
+                if math.isfinite(ss1) and ss1 <= ss:
                     accepted = True
                     break
             t *= 0.5
-        if not accepted:
-            converged = abs(dE) < 1e-6 * E and abs(doff) < 1e-6 * zs
+        if not accepted:     # no lower objective along the Gauss-Newton direction
             break
-        if abs(t * dE) < 1e-10 * E and abs(t * doff) < 1e-10 * zs:
+        E, off, ss = E1, off1, ss1
+        w, w1 = w1, w
+        x, x1 = x1, x
+        dx, dx1 = dx1, dx
+        if abs(t * dE) < 1e-8 * E and abs(t * doff) < 1e-8 * zs:
             converged = True
             break
     if not converged:
-        return nan, nan, nan, 3
+        E, off, ss = _branch_offset_root(F, Z, kappa, beta0, off, 4.0 * abs(doff) + 1e-6 * zs,
+                                         w, x, dx)
+        if not (E > 0.0 and math.isfinite(ss)):
+            return nan, nan, nan, 3
     return E, off, math.sqrt(ss / n), 0
 
 
