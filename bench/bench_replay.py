@@ -7,19 +7,28 @@ Everything is measured in this run, on bags written here (in a temporary directo
                (rosbags.rosbag2.Reader + Typestore.deserialize_cdr), the baseline;
 - read:      roller_twin's streaming reader + vectorised decode (+ merging), no estimator;
 - estimator: SoilStiffnessEstimator.process on the already decoded blocks (in memory);
+- no output: replay() without outputs (read, decode, estimate);
 - replay:    the whole `roller-twin replay IN -o OUT --csv FILE` path (read, decode, estimate,
                write the output bag and CSV).
 
-Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor.
-Goals: replay >= 500x real time with blocks, >= 100x with one message per sample.
+Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor;
+each time is the best of ``--repeat`` runs (the machine is shared). Goals: replay >= 500x real
+time with blocks, >= 100x with one message per sample.
+
+Output side, on the estimates of the blocks bag (same run): the reference path (rosbags'
+serialize_cdr of to_message, BagWriter.write per message, csv.writer of estimate_row) against
+replay's (encode_stiffness, BagWriter.write_many, CsvRowWriter of estimate_rows); both files
+are compared byte for byte.
+
 ``--memory`` also runs the replay of a 1x and a 4x longer bag in child processes and prints
 their peak RSS (flat memory: the two agree).
 
-    python bench/bench_replay.py [--seconds 120] [--memory]
+    python bench/bench_replay.py [--seconds 120] [--repeat 3] [--memory]
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import resource
 import subprocess
 import sys
@@ -32,10 +41,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from roller_twin.bag.convert import encode_vibration  # noqa: E402
+from roller_twin.bag.convert import encode_vibration, serialize, to_message  # noqa: E402
 from roller_twin.bag.reader import BagReader  # noqa: E402
-from roller_twin.bag.replay import replay, vibration_blocks  # noqa: E402
-from roller_twin.bag.typestore import VIBRATION, typestore  # noqa: E402
+from roller_twin.bag.replay import (CSV_COLUMNS, CsvRowWriter, estimate_bag, estimate_row,  # noqa: E402
+                                    estimate_rows, replay, vibration_blocks)
+from roller_twin.bag.typestore import STIFFNESS, VIBRATION, typestore  # noqa: E402
 from roller_twin.bag.writer import BagWriter  # noqa: E402
 from roller_twin.estimation.estimator import SoilStiffnessEstimator  # noqa: E402
 from roller_twin.model.simulator import RollerSimulator  # noqa: E402
@@ -98,6 +108,60 @@ def full_replay(path: Path, out: Path) -> float:
     return time.perf_counter() - t
 
 
+def replay_no_output(path: Path) -> float:
+    t = time.perf_counter()
+    replay(path)
+    return time.perf_counter() - t
+
+
+def best(fn, repeat: int):
+    """Best time of ``repeat`` calls of fn() -> time (or (time, value): value of the last call)."""
+    times, value = [], None
+    for _ in range(repeat):
+        r = fn()
+        if isinstance(r, tuple):
+            r, value = r
+        times.append(r)
+    return (min(times), value) if value is not None else min(times)
+
+
+def output_reference(estimates, out: Path) -> float:
+    """Bag + CSV the straightforward way: rosbags serializer, one write per message, csv.writer."""
+    ts = typestore()
+    t = time.perf_counter()
+    (out / "ref").mkdir(exist_ok=True)
+    with BagWriter(out / "ref" / "bag", overwrite=True, flush_period=1e9) as w, \
+            open(out / "ref" / "est.csv", "w", newline="") as f:
+        w.add_topic("/roller/soil_stiffness", STIFFNESS)
+        cw = csv.writer(f)
+        cw.writerow(CSV_COLUMNS)
+        for e in estimates:
+            w.write("/roller/soil_stiffness", e.stamp_ns, bytes(ts.serialize_cdr(to_message(e), STIFFNESS)))
+            cw.writerow(estimate_row(e))
+    return time.perf_counter() - t
+
+
+def output_fast(estimates, out: Path, batch: int = 30) -> float:
+    """The same files the way replay() writes them (batches of ~1 s of estimates)."""
+    t = time.perf_counter()
+    (out / "fast").mkdir(exist_ok=True)
+    with BagWriter(out / "fast" / "bag", overwrite=True, flush_period=1e9) as w, \
+            open(out / "fast" / "est.csv", "w", newline="") as f:
+        w.add_topic("/roller/soil_stiffness", STIFFNESS)
+        cw = CsvRowWriter(f)
+        cw.writerows([list(CSV_COLUMNS)])
+        for a in range(0, len(estimates), batch):
+            part = estimates[a:a + batch]
+            w.write_many("/roller/soil_stiffness", [e.stamp_ns for e in part], [serialize(e)[1] for e in part])
+            cw.writerows(estimate_rows(part))
+    return time.perf_counter() - t
+
+
+def same_files(out: Path) -> bool:
+    return all((out / "ref" / name).read_bytes() == (out / "fast" / name).read_bytes()
+               for name in ("bag/bag_0.mcap", "bag/metadata.yaml", "est.csv"))
+
+
 def child_rss(path: Path, out: Path) -> float:
     code = ("import sys, resource; sys.path.insert(0, %r)\n"
             "from roller_twin.bag.replay import replay\n"
@@ -111,34 +175,50 @@ def child_rss(path: Path, out: Path) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=120.0, help="bag length (s of 2 kHz data)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement, best kept (default 3)")
     ap.add_argument("--memory", action="store_true", help="also measure peak RSS of 1x and 4x bags")
     args = ap.parse_args()
+    rep = max(1, args.repeat)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         print(f"bag: {args.seconds:g} s of 2 kHz RollerVibration (30 Hz steady contact), "
-              f"one estimate per excitation cycle")
+              f"one estimate per excitation cycle; best of {rep}")
         rows = []
+        estimates = None
         for label, spm in (("blocks of 200 samples", 200), ("one message per sample", 1)):
             bag = tmp / f"bag_{spm}"
-            t = time.perf_counter()
             make_bag(bag, args.seconds, spm)
             size = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
-            t_make = time.perf_counter() - t
-            t_floor = floor(bag)
-            t_read, blocks = read_only(bag)
-            t_est = estimator_only(blocks)
-            t_replay = full_replay(bag, tmp / f"out_{spm}")
-            rows.append((label, size, t_make, t_floor, t_read, t_est, t_replay, len(blocks)))
-        print(f"{'':24s} {'MB':>6s} {'floor':>16s} {'read+decode':>22s} {'estimator':>16s} "
-              f"{'replay (all)':>26s}")
-        for label, size, t_make, t_floor, t_read, t_est, t_replay, nb in rows:
-            rt = args.seconds
-            print(f"{label:24s} {size:6.1f} {t_floor:6.2f}s {rt / t_floor:7.0f}x  "
-                  f"{t_read:6.2f}s {rt / t_read:7.0f}x {t_read / t_floor:5.2f}fl  "
-                  f"{t_est:6.2f}s {rt / t_est:6.0f}x  "
-                  f"{t_replay:6.2f}s {rt / t_replay:7.0f}x {t_replay / t_floor:6.2f}fl")
+            if estimates is None:  # kernels loaded before anything is timed
+                estimates = estimate_bag(bag)
+            t_floor = best(lambda: floor(bag), rep)
+            t_read, blocks = best(lambda: read_only(bag), rep)
+            t_est = best(lambda: estimator_only(blocks), rep)
+            t_none = best(lambda: replay_no_output(bag), rep)
+            t_replay = best(lambda: full_replay(bag, tmp / f"out_{spm}"), rep)
+            rows.append((label, size, t_floor, t_read, t_est, t_none, t_replay))
+        rt = args.seconds
+        print(f"{'':24s} {'MB':>5s} {'floor':>14s} {'read+decode':>20s} {'estimator':>14s} "
+              f"{'no output':>14s} {'replay -o --csv':>22s}")
+        for label, size, t_floor, t_read, t_est, t_none, t_replay in rows:
+            print(f"{label:24s} {size:5.1f} {t_floor:5.2f}s {rt / t_floor:6.0f}x  "
+                  f"{t_read:5.2f}s {rt / t_read:6.0f}x {t_read / t_floor:5.2f}fl  "
+                  f"{t_est:5.2f}s {rt / t_est:6.0f}x  {t_none:5.2f}s {rt / t_none:6.0f}x  "
+                  f"{t_replay:5.2f}s {rt / t_replay:6.0f}x {t_replay / t_floor:5.2f}fl")
         print("columns: seconds, real-time factor; 'fl' = time / floor (rosbags read + deserialize, same run)")
-        print("goal: replay >= 500x real time (blocks), >= 100x (one message per sample)")
+        out = tmp / "output"
+        out.mkdir()
+        t_ref = best(lambda: output_reference(estimates, out), rep)
+        t_fast = best(lambda: output_fast(estimates, out), rep)
+        n = len(estimates)
+        print(f"output of {n} estimates (bag + CSV): reference path {t_ref:.3f} s ({1e6 * t_ref / n:.0f} us each), "
+              f"replay's {t_fast:.3f} s ({1e6 * t_fast / n:.0f} us each): {t_ref / t_fast:.1f}x faster, "
+              f"files {'identical' if same_files(out) else 'DIFFERENT'}")
+        goals = ((rows[0][0], rt / rows[0][6], 500.0), (rows[1][0], rt / rows[1][6], 100.0))
+        for label, factor, goal in goals:
+            print(f"goal {label}: >= {goal:.0f}x real time: {factor:.0f}x -> "
+                  f"{'met' if factor >= goal else 'NOT met'}"
+                  + ("" if factor >= goal else f" (estimator alone {rt / rows[0][4]:.0f}x)"))
         if args.memory:
             bag1, bag4 = tmp / "mem1", tmp / "mem4"
             make_bag(bag1, args.seconds, 1)
