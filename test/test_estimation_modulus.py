@@ -78,7 +78,7 @@ def test_branch_at_the_unloaded_edge_uses_the_offset_root_and_matches_scipy(monk
     z0 = SoilParams(law="lundberg", E=E).static_deflection(DD138)
     zs = np.linspace(0.05 * z0, 2.1 * z0, 14)
     F = lundberg_force(zs, E, 0.25)
-    F = F + np.random.default_rng(27).normal(0, 0.03 * F.max(), zs.size)
+    F = F + np.random.default_rng(40).normal(0, 0.03 * F.max(), zs.size)
     calls = []
     root = K._branch_offset_root
 

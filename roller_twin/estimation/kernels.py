@@ -594,8 +594,8 @@ def lundberg_branch_fit(F, Z, L, R, nu):
     offset the force is linear in E: P = E x((z + offset) / kappa). Start: least squares in z
     (explicit) with the offset eliminated, Gauss-Newton on ln E from the secant inverse of the
     linear slope; then Gauss-Newton in (E, offset) on the force residuals with step halving.
-    Converged when a step changes E and offset by < 1e-8 (relative to E and to the RMS
-    deflection). A sample near the unloaded edge z + offset -> 0, where the law's curvature
+    Converged when the Gauss-Newton step would change E and offset by < 1e-8 (relative to E
+    and to the RMS deflection). A sample near the unloaded edge z + offset -> 0, where the law's curvature
     is unbounded, can make the steps zig-zag: when no step lowers the objective or 12 steps
     do not converge, the offset is found as a bracketed root of the slope of the objective
     with E eliminated (:func:`_branch_offset_root`).
@@ -705,6 +705,9 @@ def lundberg_branch_fit(F, Z, L, R, nu):
             return nan, nan, nan, 3
         dE = (a22 * b1 - a12 * b2) / det
         doff = (a11 * b2 - a12 * b1) / det
+        if abs(dE) < 1e-8 * E and abs(doff) < 1e-8 * zs:   # the Gauss-Newton step is nil
+            converged = True
+            break
         t = 1.0
         accepted = False
         for _h in range(30):
@@ -723,9 +726,6 @@ def lundberg_branch_fit(F, Z, L, R, nu):
         w, w1 = w1, w
         x, x1 = x1, x
         dx, dx1 = dx1, dx
-        if abs(t * dE) < 1e-8 * E and abs(t * doff) < 1e-8 * zs:
-            converged = True
-            break
     if not converged:
         E, off, ss = _branch_offset_root(F, Z, kappa, beta0, off, 4.0 * abs(doff) + 1e-6 * zs,
                                          w, x, dx)

@@ -32,7 +32,7 @@ Published ``e_modulus`` (:func:`loading_branch_modulus`, compiled, per analysed 
 
 Consistency check kept from the former published value: :func:`lundberg_modulus_from_tangent`
 (the E whose Lundberg tangent stiffness at the static load equals the loop regression ks)
-agrees with the loading-branch fit within ~1 % in steady contact; in loss of contact the
+agrees with the loading-branch fit within ~1.5 % per cycle in steady contact; in loss of contact the
 branch spans larger forces than the static load and the tangent inverse is biased high (+5 %
 at E 200 MPa, 35 Hz, m0e0 2.32 kg m; the branch fit +1 %).
 
