@@ -17,7 +17,7 @@ time with blocks, >= 100x with one message per sample.
 
 Output side, on the estimates of the blocks bag (same run): the reference path (rosbags'
 serialize_cdr of to_message, BagWriter.write per message, csv.writer of estimate_row) against
-replay's (encode_stiffness, BagWriter.write_many, CsvRowWriter of estimate_rows); both files
+replay's (encode_stiffness, BagWriter.write_many, EstimateCsv); both files
 are compared byte for byte.
 
 ``--memory`` also runs the replay of a 1x and a 4x longer bag in child processes and prints
@@ -43,8 +43,8 @@ sys.path.insert(0, str(REPO))
 
 from roller_twin.bag.convert import encode_vibration, serialize, to_message  # noqa: E402
 from roller_twin.bag.reader import BagReader  # noqa: E402
-from roller_twin.bag.replay import (CSV_COLUMNS, CsvRowWriter, estimate_bag, estimate_row,  # noqa: E402
-                                    estimate_rows, replay, vibration_blocks)
+from roller_twin.bag.replay import (CSV_COLUMNS, EstimateCsv, estimate_bag, estimate_row,  # noqa: E402
+                                    replay, vibration_blocks)
 from roller_twin.bag.typestore import STIFFNESS, VIBRATION, typestore  # noqa: E402
 from roller_twin.bag.writer import BagWriter  # noqa: E402
 from roller_twin.estimation.estimator import SoilStiffnessEstimator  # noqa: E402
@@ -148,12 +148,11 @@ def output_fast(estimates, out: Path, batch: int = 30) -> float:
     with BagWriter(out / "fast" / "bag", overwrite=True, flush_period=1e9) as w, \
             open(out / "fast" / "est.csv", "w", newline="") as f:
         w.add_topic("/roller/soil_stiffness", STIFFNESS)
-        cw = CsvRowWriter(f)
-        cw.writerows([list(CSV_COLUMNS)])
+        cw = EstimateCsv(f)
         for a in range(0, len(estimates), batch):
             part = estimates[a:a + batch]
             w.write_many("/roller/soil_stiffness", [e.stamp_ns for e in part], [serialize(e)[1] for e in part])
-            cw.writerows(estimate_rows(part))
+            cw.write(part)
     return time.perf_counter() - t
 
 

@@ -17,7 +17,8 @@ from roller_twin.bag.convert import (CdrError, decode_vibration, decode_vibratio
                                      encode_stiffness, encode_vibration, merge_vibrations, serialize,
                                      to_message)
 from roller_twin.bag.reader import BagReader
-from roller_twin.bag.replay import CSV_COLUMNS, CsvRowWriter, estimate_bag, estimate_row, estimate_rows, replay
+from roller_twin.bag.replay import (CSV_COLUMNS, CsvRowWriter, EstimateCsv, estimate_bag, estimate_row,
+                                   estimate_rows, replay)
 from roller_twin.bag.typestore import STIFFNESS, VIBRATION, typestore
 from roller_twin.bag.writer import BagWriter
 from roller_twin.model.integrate import simulate
@@ -117,6 +118,19 @@ def test_estimate_rows_equal_estimate_row():
     es.append(StiffnessEstimate(stamp_ns=T0, status=np.uint32(3), valid=np.bool_(True), ks=np.float64(1.0)))
     assert estimate_rows(es) == [estimate_row(e) for e in es]
     assert csv_reference(estimate_rows(es)) == csv_reference([estimate_row(e) for e in es])
+
+
+def test_estimate_csv_text_equals_csv_writer_of_estimate_row():
+    rng = np.random.default_rng(11)
+    es = [random_estimate(rng) for _ in range(400)]
+    es += [StiffnessEstimate(stamp_ns=T0, status=np.uint32(3), valid=np.bool_(True), ks=np.float64(1.0)),
+           StiffnessEstimate(stamp_ns=np.int64(T0), cycle_index=True, sample_count=np.uint64(2)),
+           StiffnessEstimate(stamp_ns=-1, method="a,b", reason='say "no"', frame_id="f\n")]
+    buf = io.StringIO()
+    out = EstimateCsv(buf)
+    out.write(es[:150])
+    out.write(es[150:])
+    assert buf.getvalue() == csv_reference([CSV_COLUMNS] + [estimate_row(e) for e in es])
 
 
 def test_write_many_gives_the_same_file_as_write(tmp_path):

@@ -32,7 +32,7 @@ from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typest
 from .writer import BagWriter
 
 __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
-           "estimate_row", "estimate_rows", "CsvRowWriter", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
+           "estimate_row", "estimate_rows", "CsvRowWriter", "EstimateCsv", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
 
 DEFAULT_TOPIC = "/roller/vibration"
 DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
@@ -145,6 +145,55 @@ class CsvRowWriter:
                                    for v, k in zip(values, kinds))
                     break
             lines.append(fmt % values)
+        if lines:
+            self.file.write("".join(lines))
+
+
+class EstimateCsv:
+    """The CSV_COLUMNS rows of estimates on ``file``: the text ``csv.writer`` writes for
+    :func:`estimate_row` (tested), in one ``%`` format per estimate of plain values (floats as
+    repr: they read back exactly); anything else goes through :class:`CsvRowWriter`."""
+
+    _SPEC = {float: "%r", int: "%d", bool: "%d", str: "%s"}
+
+    def __init__(self, file):
+        self.rows = CsvRowWriter(file)
+        self.file = file
+        self._formats: dict[tuple, str | None] = {}
+        self.rows.writerows([list(CSV_COLUMNS)])
+
+    def _format(self, kinds: tuple) -> str | None:
+        if kinds[0] is not int or any(k not in self._SPEC for k in kinds):
+            return None
+        middle = ",".join(self._SPEC[k] for k in kinds[1:-2])
+        return f"%d,%d.%09d,{middle},%s,%s\r\n"
+
+    def write(self, estimates) -> None:
+        lines = []
+        formats = self._formats
+        special = CsvRowWriter._SPECIAL.search
+        texts = _STATUS_TEXTS
+        for e in estimates:
+            v = _row_values(e)
+            kinds = tuple(map(type, v))
+            fmt = formats.get(kinds, False)
+            if fmt is False:
+                fmt = self._format(kinds)
+                if len(formats) < 256:
+                    formats[kinds] = fmt
+            if fmt is None or special(e.method) or special(e.reason) or special(v[-1]):
+                if lines:
+                    self.file.write("".join(lines))
+                    lines = []
+                self.rows.writerows(estimate_rows([e]))
+                continue
+            status = v[-2]
+            text = texts.get(status)
+            if text is None:
+                text = status_text(status)
+                if len(texts) < 4096:
+                    texts[status] = text
+            lines.append(fmt % ((v[0],) + divmod(v[0], 1_000_000_000) + v[1:-2] + (text, v[-1])))
         if lines:
             self.file.write("".join(lines))
 
@@ -416,8 +465,7 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
                 copier = _Copier(writer, reader, output_topic, result.problems)
         if csv_path is not None and csv_file is None:
             csv_file = open(csv_path, "w", newline="")
-            csv_out = CsvRowWriter(csv_file)
-            csv_out.writerows([list(CSV_COLUMNS)])
+            csv_out = EstimateCsv(csv_file)
 
     def emit(estimates):
         """Count and write a batch of estimates (bag, CSV). An estimate that cannot be
@@ -437,7 +485,7 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
             result.estimates += len(done)
             result.valid += sum(1 for e in done if e.valid)
             if csv_out is not None:
-                csv_out.writerows(estimate_rows(done))
+                csv_out.write(done)
 
     try:
         if reader.topics:
