@@ -595,10 +595,13 @@ def lundberg_branch_fit(F, Z, L, R, nu):
     (explicit) with the offset eliminated, Gauss-Newton on ln E from the secant inverse of the
     linear slope; then Gauss-Newton in (E, offset) on the force residuals with step halving.
     Converged when the Gauss-Newton step would change E and offset by < 1e-8 (relative to E
-    and to the RMS deflection). A sample near the unloaded edge z + offset -> 0, where the law's curvature
-    is unbounded, can make the steps zig-zag: when no step lowers the objective or 12 steps
-    do not converge, the offset is found as a bracketed root of the slope of the objective
-    with E eliminated (:func:`_branch_offset_root`).
+    and to the RMS deflection). A sample near the unloaded edge z + offset -> 0 (the law's
+    slope drops to 0 there: a kink) can make the steps zig-zag: when no step lowers the
+    objective or 12 steps do not converge, the offset is found as a bracketed root of the
+    slope of the objective with E eliminated (:func:`_branch_offset_root`). Such a kink can
+    also hold a local minimum (a noisy branch reaching ~zero force): then the fit may stop
+    there instead of at the global one (synthetic test: 7 of 648 branches with force noise
+    > 4 % of the force range starting near zero force; none seen on simulated rolling).
     """
     nan = math.nan
     n = F.size
