@@ -280,3 +280,22 @@ def test_struct_layout_constants():
     order = [n for n in StiffnessEstimate.field_names() if n not in ("method", "reason")]
     assert list(convert._SOIL_HEAD_FIELDS + convert._SOIL_TAIL_FIELDS) == order
     assert struct.calcsize("<QdQQ5d?3xI") == 80
+
+
+def test_rosbag2_metadata_record_is_metadata_yaml(tmp_path):
+    """The MCAP 'rosbag2' metadata record carries metadata.yaml's mapping (as rosbag2 writes it)."""
+    import yaml
+    from mcap.reader import make_reader
+
+    from roller_twin.bag.writer import LATCHED, SENSOR_DATA
+    with BagWriter(tmp_path / "b", custom_data={"replayed_from": "x: y"}) as w:
+        w.add_topic("/a", STIFFNESS, qos=SENSOR_DATA)
+        w.add_topic("/b", VIBRATION, qos=[LATCHED, SENSOR_DATA])
+        w.add_topic("/c", STIFFNESS)
+        w.write_many("/a", [5, 9], [b"ab", b"cd"])
+        w.write("/b", 7, b"x")
+    info = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    with open(tmp_path / "b" / "b_0.mcap", "rb") as f:
+        records = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert records["rosbag2"]["serialized_metadata"] == yaml.safe_dump(info, sort_keys=False)
+    assert info["message_count"] == 3 and info["duration"]["nanoseconds"] == 4

@@ -9,7 +9,9 @@ write and read its little-endian CDR directly (checked against rosbags' serializ
 tests), and :func:`decode_vibrations` decodes many messages at once with numpy — messages of
 one layout (one sample each, say) become one 2-D array, and runs of consecutive messages
 (contiguous ``first_index``, consistent stamps, same rate/moment/channels) are merged into
-one block. Everything else goes through rosbags' generated (de)serializers.
+one block. SoilStiffness, the hot path of replay's output, is written by
+:func:`encode_stiffness` (struct, byte for byte rosbags' output). Everything else goes
+through rosbags' generated (de)serializers.
 """
 from __future__ import annotations
 

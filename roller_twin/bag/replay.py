@@ -6,7 +6,10 @@ messages merged into large blocks (the estimator is block-split independent, and
 it would judge identically are merged, see :func:`roller_twin.bag.convert.merge_vibrations`),
 so a bag with one message per sample replays as fast as one with blocks. sensor_msgs/Imu +
 JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
-are written as they come (output bag, CSV): memory stays flat however long the bag.
+are written as they come (output bag, CSV): memory stays flat however long the bag. The
+output side is cheap per estimate (~20 us: direct CDR encoding, :meth:`BagWriter.write_many`,
+:class:`EstimateCsv`), with the same bytes as the straightforward path (rosbags serializer,
+csv.writer of :func:`estimate_row`); most of what remains is float repr for the CSV.
 
 Bad input: undecodable messages are skipped (the estimator then sees the lost samples and
 flags GAP); damage found by the reader is collected in :attr:`ReplayResult.problems`; what

@@ -39,7 +39,7 @@ from .. import __version__
 from .typestore import message_definition, type_hash, typestore
 
 __all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml", "metadata_yaml",
-           "TopicStats", "WriterError", "qos_profiles"]
+           "TopicStats", "WriterError", "qos_profiles", "metadata_info"]
 
 ROSBAG2_VERSION = 9
 LIBRARY = f"roller_twin {__version__} (mcap-python)"
@@ -107,6 +107,13 @@ class TopicStats:
 def metadata_yaml(files: list[dict], topics: list[TopicStats], start_ns: int, end_ns: int,
                   custom_data: dict[str, str] | None = None) -> str:
     """rosbag2 v9 ``metadata.yaml`` text for one or more storage files."""
+    info = metadata_info(files, topics, start_ns, end_ns, custom_data)
+    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+
+
+def metadata_info(files: list[dict], topics: list[TopicStats], start_ns: int, end_ns: int,
+                  custom_data: dict[str, str] | None = None) -> dict:
+    """The ``rosbag2_bagfile_information`` mapping of :func:`metadata_yaml`."""
     count = sum(t.count for t in topics)
     duration = max(0, end_ns - start_ns) if count else 0
     start = start_ns if count else 0
@@ -129,7 +136,7 @@ def metadata_yaml(files: list[dict], topics: list[TopicStats], start_ns: int, en
         "custom_data": dict(custom_data) if custom_data else None,
         "ros_distro": "jazzy",
     }
-    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
+    return info
 
 
 class BagWriter:
@@ -273,12 +280,14 @@ class BagWriter:
 
     # ------------------------------------------------------------------ closing
     def metadata_text(self) -> str:
+        return yaml.safe_dump({"rosbag2_bagfile_information": self._metadata_info()}, sort_keys=False)
+
+    def _metadata_info(self) -> dict:
         files = [{"path": self.file_name,
                   "starting_time": {"nanoseconds_since_epoch": self.start_ns if self.message_count else 0},
                   "duration": {"nanoseconds": max(0, self.end_ns - self.start_ns) if self.message_count else 0},
                   "message_count": self.message_count}]
-        return metadata_yaml(files, list(self.topics.values()), self.start_ns, self.end_ns,
-                             self.custom_data)
+        return metadata_info(files, list(self.topics.values()), self.start_ns, self.end_ns, self.custom_data)
 
     @property
     def message_count(self) -> int:
@@ -288,8 +297,8 @@ class BagWriter:
         """Finish the MCAP (summary, indexes, rosbag2 metadata record) and write metadata.yaml."""
         if self._closed:
             return
-        text = self.metadata_text()
-        info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+        info = self._metadata_info()
+        text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
         self._mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
         self._mcap.finish()
         self._stream.flush()
