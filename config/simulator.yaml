@@ -4,76 +4,76 @@
 # A scenario (config/scenarios/*.yaml) is a smaller file of the same form.
 simulator:
   ros__parameters:
-    scenario: ""                     # scenario file whose values become the defaults
-    clock: real_time                         # 'real_time': paced by the wall clock, stamps on the system clock; 'sim
-    sample_rate: 2000.0                      # sensor sample rate [Hz]
-    samples_per_message: 1                   # samples per RollerVibration / TwinTruth message (1: one message per sa
-    model: 3dof                              # roller-soil model: '3dof' (loss of contact) or '2dof' (contact only)
-    settle: true                             # start on the periodic steady state of the initial excitation (else fro
-    travel_speed: 0.0                        # roller travel speed along the path (selects ks, cs from the profile) [m/s]
-    duration: 0.0                            # stop after this much simulated time (0: run until shut down) [s]
-    rtol: 1.0e-10                            # integrator relative tolerance
-    publish_truth: true                      # publish /twin/truth (what only the simulator knows)
-    chunk_duration: 0.01                     # physics step between command updates (real time: how far ahead samples [s]
-    output_depth: 2000                       # QoS history depth of the vibration/truth publishers (messages)
-    diagnostics_period: 1.0                  # period of /diagnostics messages (wall clock) [s]
+    scenario: ""  # scenario file (ROS 2 parameter file, section 'simulator' or '/**') whose values become this node's defaults; '' for none
+    clock: real_time  # 'real_time': paced by the wall clock, stamps on the system clock; 'sim_time': as fast as possible (see sim_time.*), publishes /clock (one of real_time, sim_time)
+    sample_rate: 2000.0  # sensor sample rate [Hz] (>= 100 and <= 100000)
+    samples_per_message: 1  # samples per RollerVibration / TwinTruth message (1: one message per sample) (>= 1 and <= 1e+06)
+    model: 3dof  # roller-soil model: '3dof' (loss of contact) or '2dof' (contact only) (one of 3dof, 2dof)
+    settle: true  # start on the periodic steady state of the initial excitation (else from rest: the frame needs tens of seconds to settle)
+    travel_speed: 0.0  # roller travel speed along the path (selects ks, cs from the profile) [m/s] (>= -10 and <= 10)
+    duration: 0.0  # stop after this much simulated time (0: run until shut down) [s] (>= 0 and <= 1e+07)
+    rtol: 1.0e-10  # integrator relative tolerance (>= 1e-14 and <= 0.001)
+    publish_truth: true  # publish /twin/truth (what only the simulator knows)
+    chunk_duration: 0.01  # physics step between command updates (real time: how far ahead samples are computed; sim time: /clock period) [s] (>= 0.0005 and <= 1)
+    output_depth: 2000  # QoS history depth of the vibration/truth publishers (messages) (>= 1 and <= 1e+06)
+    diagnostics_period: 1.0  # period of /diagnostics messages (wall clock) [s] (>= 0.05 and <= 3600)
     sim_time:
-      max_lead: 0.05                         # sim_time pacing: run at most this far beyond the end of the next expec [s]
-      startup_lead: 0.5                      # sim_time pacing: how far to run before the first estimate [s]
-      lead_timeout: 1.0                      # sim_time pacing: wall time to wait for an estimate before running free [s]
-      real_time_factor: 0.0                  # sim_time: cap on simulated / wall time (0: as fast as possible)
+      max_lead: 0.05  # sim_time pacing: run at most this far beyond the end of the next expected estimate (last SoilStiffness stamp + its duration); 0 disables pacing [s] (>= 0 and <= 100)
+      startup_lead: 0.5  # sim_time pacing: how far to run before the first estimate [s] (>= 0 and <= 100)
+      lead_timeout: 1.0  # sim_time pacing: wall time to wait for an estimate before running free (until estimates resume) [s] (>= 0.01 and <= 600)
+      real_time_factor: 0.0  # sim_time: cap on simulated / wall time (0: as fast as possible) (>= 0 and <= 10000)
     machine:
-      drum_mass: 2638.0                      # drum mass md, eccentric included [kg]
-      frame_mass: 4565.0                     # frame mass mf carried by this drum [kg]
-      mount_stiffness: 3400000.0             # drum-frame rubber mount stiffness kdf [N/m]
-      mount_loss_factor: 0.16                # mount loss factor eta (cdf = kdf*eta/Omega)
-      drum_length: 2.13                      # drum length L [m]
-      drum_radius: 0.76                      # drum radius R [m]
-      drum_roll_inertia: 400.0               # drum roll inertia Ixx_d about the travel axis [kg*m^2]
-      frame_roll_inertia: 600.0              # frame roll inertia Ixx_f about the travel axis [kg*m^2]
-      gravity: 9.81                          # gravitational acceleration [m/s^2]
+      drum_mass: 2638.0  # drum mass md, eccentric included [kg] (> 0)
+      frame_mass: 4565.0  # frame mass mf carried by this drum [kg] (> 0)
+      mount_stiffness: 3400000.0  # drum-frame rubber mount stiffness kdf [N/m] (> 0)
+      mount_loss_factor: 0.16  # mount loss factor eta (cdf = kdf*eta/Omega) (>= 0 and <= 2)
+      drum_length: 2.13  # drum length L [m] (> 0 and <= 5)
+      drum_radius: 0.76  # drum radius R [m] (> 0 and <= 2)
+      drum_roll_inertia: 400.0  # drum roll inertia Ixx_d about the travel axis [kg*m^2] (> 0)
+      frame_roll_inertia: 600.0  # frame roll inertia Ixx_f about the travel axis [kg*m^2] (> 0)
+      gravity: 9.81  # gravitational acceleration [m/s^2] (> 0 and <= 20)
     soil:
-      ms_ratio: 0.2                          # apparent soil mass as a fraction of the drum mass (ms = ms_ratio*md)
-      law: linear                            # soil spring law
-      k2: 1.0                                # power-law exponent (law=power): P = W (z/z0)^k2
-      E: 100000000.0                         # soil Young's modulus (law=lundberg) [Pa]
-      nu: 0.25                               # soil Poisson's ratio (law=lundberg)
+      ms_ratio: 0.2  # apparent soil mass as a fraction of the drum mass (ms = ms_ratio*md) (>= 0 and <= 5)
+      law: linear  # soil spring law (one of linear, power, lundberg, lundberg+power)
+      k2: 1.0  # power-law exponent (law=power, lundberg+power): secant stiffness scaled by (z/z0)^(k2-1) (> 0 and <= 5)
+      E: 100000000.0  # soil Young's modulus (law=lundberg, lundberg+power) [Pa] (> 0)
+      nu: 0.25  # soil Poisson's ratio (law=lundberg, lundberg+power) (>= 0 and < 0.5)
       profile:
-        type: uniform                        # soil profile along the path: uniform | steps | ramp | patches | random
-        ks: 58000000.0                       # reference soil stiffness (uniform value; base of patches and random) [N/m]
-        cs: 210000.0                         # reference soil damping (uniform value; base of patches and random) [N*s/m]
-        damping_exponent: 0.0                # where cs is not given: cs = cs_ref*(ks/ks_ref)^exponent (0: constant c
-        positions: [20.0]                    # steps: positions where the next value starts; ramp: breakpoints [m]
-        ks_values: [58000000.0, 87000000.0]  # steps: len(positions)+1 values; ramp: len(positions) values [N/m]
-        cs_values: []                        # like ks_values; empty: cs from the damping rule with cs at ks_values[0 [N*s/m]
+        type: uniform  # soil profile along the path: uniform | steps | ramp | patches | random (uniform ks, cs times a random field) (one of uniform, steps, ramp, patches, random)
+        ks: 58000000.0  # reference soil stiffness (uniform value; base of patches and random) [N/m] (> 0)
+        cs: 210000.0  # reference soil damping (uniform value; base of patches and random) [N*s/m] (>= 0)
+        damping_exponent: 0.0  # where cs is not given: cs = cs_ref*(ks/ks_ref)^exponent (0: constant cs, 0.5: radiation-damping scaling) (>= 0 and <= 2)
+        positions: [20.0]  # steps: positions where the next value starts; ramp: breakpoints [m]
+        ks_values: [58000000.0, 87000000.0]  # steps: len(positions)+1 values; ramp: len(positions) values [N/m] (>= 0)
+        cs_values: []  # like ks_values; empty: cs from the damping rule with cs at ks_values[0] equal to cs [N*s/m]
         patch:
-          starts: [10.0]                     # patches: start of each patch [m]
-          ends: [15.0]                       # patches: end of each patch [m]
-          ks: [116000000.0]                  # patches: ks inside each patch (mode set) or factor (mode scale) [N/m or 1]
-          cs: []                             # patches: cs (or factor) per patch; empty: from the damping rule [N*s/m or 1]
-          edge: 0.0                          # patches: width of the linear taper inside each end [m]
-          mode: set                          # patches: 'set' replaces the base, 'scale' multiplies it
+          starts: [10.0]  # patches: start of each patch [m]
+          ends: [15.0]  # patches: end of each patch [m]
+          ks: [116000000.0]  # patches: ks inside each patch (mode set) or factor (mode scale) [N/m or 1] (>= 0)
+          cs: []  # patches: cs (or factor) per patch; empty: from the damping rule [N*s/m or 1]
+          edge: 0.0  # patches: width of the linear taper inside each end [m] (>= 0)
+          mode: set  # patches: 'set' replaces the base, 'scale' multiplies it (one of set, scale)
         random:
-          cov: 0.0                           # random field: coefficient of variation of ks (0: none); applies on top
-          correlation_length: 2.0            # random field: correlation length of log(ks) [m]
-          kernel: exponential                # random field: autocorrelation shape
-          seed: 1                            # random field: seed (same seed, same soil)
-          start: 0.0                         # random field: start of the drawn stretch (end values held beyond) [m]
-          length: 200.0                      # random field: length of the drawn stretch [m]
-          damping_exponent: 0.5              # random field: cs varies as (ks/mean)^exponent
+          cov: 0.0  # random field: coefficient of variation of ks (0: none); applies on top of any profile type (required > 0 for type random) (>= 0 and <= 3)
+          correlation_length: 2.0  # random field: correlation length of log(ks) [m] (> 0)
+          kernel: exponential  # random field: autocorrelation shape (one of exponential, gaussian)
+          seed: 1  # random field: seed (same seed, same soil) (>= 0)
+          start: 0.0  # random field: start of the drawn stretch (end values held beyond) [m]
+          length: 200.0  # random field: length of the drawn stretch [m] (> 0 and <= 100000)
+          damping_exponent: 0.5  # random field: cs varies as (ks/mean)^exponent (>= 0 and <= 2)
     sensors:
-      noise_rms: 0.05                        # white noise RMS over the full bandwidth (absolute) [m/s^2]
-      offset: 0.0                            # constant bias (drum and frame) [m/s^2]
-      drift: 0.0                             # bias random walk intensity (bias step = drift*sqrt(dt)*N(0,1)) [m/s^2/sqrt(s)]
-      range: 490.3325                        # full scale: readings clip at +-range (0: unlimited) [m/s^2]
-      quantisation: 0.0                      # resolution (LSB); readings round to multiples (0: ideal) [m/s^2]
-      seed: 0                                # seed of the noise generator
+      noise_rms: 0.05  # white noise RMS over the full bandwidth (absolute) [m/s^2] (>= 0)
+      offset: 0.0  # constant bias (drum and frame) [m/s^2] (>= -1000 and <= 1000)
+      drift: 0.0  # bias random walk intensity (bias step = drift*sqrt(dt)*N(0,1)) [m/s^2/sqrt(s)] (>= 0)
+      range: 490.3325  # full scale: readings clip at +-range (0: unlimited) [m/s^2] (>= 0)
+      quantisation: 0.0  # resolution (LSB); readings round to multiples (0: ideal) [m/s^2] (>= 0)
+      seed: 0  # seed of the noise generator (>= 0)
     actuator:
-      frequency_min: 0.0                     # lowest excitation frequency the drive allows (0: vibration off) [Hz]
-      frequency_max: 45.0                    # highest excitation frequency the drive allows [Hz]
-      eccentric_moment_min: 0.0              # smallest eccentric moment m0e0 [kg*m]
-      eccentric_moment_max: 2.32             # largest eccentric moment m0e0 (DD138 high setting) [kg*m]
-      frequency_slew: 5.0                    # largest rate of change of the frequency (0: instantaneous) [Hz/s]
-      eccentric_moment_rate: 0.5             # largest rate of change of m0e0 (0: instantaneous) [kg*m/s]
-      frequency: 30.0                        # initial (and initial target) frequency [Hz]
-      eccentric_moment: 0.98                 # initial (and initial target) m0e0 (DD138 low setting) [kg*m]
+      frequency_min: 0.0  # lowest excitation frequency the drive allows (0: vibration off) [Hz] (>= 0 and <= 200)
+      frequency_max: 45.0  # highest excitation frequency the drive allows [Hz] (>= 0 and <= 200)
+      eccentric_moment_min: 0.0  # smallest eccentric moment m0e0 [kg*m] (>= 0 and <= 100)
+      eccentric_moment_max: 2.32  # largest eccentric moment m0e0 (DD138 high setting) [kg*m] (>= 0 and <= 100)
+      frequency_slew: 5.0  # largest rate of change of the frequency (0: instantaneous) [Hz/s] (>= 0)
+      eccentric_moment_rate: 0.5  # largest rate of change of m0e0 (0: instantaneous) [kg*m/s] (>= 0)
+      frequency: 30.0  # initial (and initial target) frequency [Hz] (>= 0 and <= 200)
+      eccentric_moment: 0.98  # initial (and initial target) m0e0 (DD138 low setting) [kg*m] (>= 0 and <= 100)

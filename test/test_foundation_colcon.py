@@ -31,7 +31,7 @@ def workspace(tmp_path_factory):
     ws = tmp_path_factory.mktemp("ws")
     env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
                PATH=f"{VENV / 'bin'}{os.pathsep}{os.environ['PATH']}")
-    # the user's command from the README, pointed at a scratch build/install/log
+    # the README's colcon build (both packages named), pointed at a scratch build/install/log
     cmd = [str(colcon), "--log-base", str(ws / "log"), "build", "--base-paths", ".", "msg_defs",
            "--build-base", str(ws / "build"), "--install-base", str(ws / "install"),
            "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"]
@@ -80,3 +80,18 @@ def test_executable_resolves_like_ros2_run(workspace, exe):
     proc = in_workspace(workspace, "python -c \"import roller_twin, roller_twin_msgs; "
                                    "print(roller_twin.__file__); print(roller_twin_msgs.__file__)\"")
     assert str(workspace) in proc.stdout.splitlines()[0] and str(workspace) in proc.stdout.splitlines()[1], proc.stdout
+
+
+def test_installed_package_finds_its_config_and_scenarios(workspace):
+    """From the workspace install (not the source tree), the scenarios come from
+    share/roller_twin/config via the ament index."""
+    exe = workspace / "roller_twin" / "lib" / "roller_twin" / "roller-twin"
+    proc = in_workspace(workspace, f"'{exe}' demo --list && python -c \"from roller_twin.nodes.scenario import "
+                                   "scenario_dir, load_scenario; print(scenario_dir()); "
+                                   "print(load_scenario('dd138_sand_bed')['duration'])\"")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.split()
+    shipped = sorted(p.stem for p in (REPO / "config" / "scenarios").glob("*.yaml"))
+    assert lines[:len(shipped)] == shipped
+    assert lines[-2] == str(workspace / "roller_twin" / "share" / "roller_twin" / "config" / "scenarios")
+    assert float(lines[-1]) == 100.0

@@ -20,13 +20,9 @@ from pathlib import Path
 NAME = "demo"
 HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record, replay, report"
 
-REPO_CONFIG = Path(__file__).resolve().parents[2] / "config"
-
-
 def _config_dir() -> Path:
-    if REPO_CONFIG.is_dir():
-        return REPO_CONFIG
-    return Path(sys.prefix) / "share" / "roller_twin" / "config"
+    from ..nodes.scenario import config_dir   # no rclpy import there
+    return config_dir()
 
 
 def add_arguments(p) -> None:

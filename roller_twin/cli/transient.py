@@ -15,15 +15,15 @@ HELP = "Fig. 12 study: transient drum response to +-steps in soil stiffness at 8
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--frequency", type=float, default=30.0, help="excitation frequency, Hz")
-    parser.add_argument("--eccentric-moment", type=float, default=0.98, help="m0e0, kg*m")
-    parser.add_argument("--ks", type=float, default=30e6, help="soil stiffness before the step, N/m")
-    parser.add_argument("--cs", type=float, default=210e3, help="soil damping, N*s/m")
-    parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass")
+    parser.add_argument("--frequency", type=float, default=30.0, help="excitation frequency, Hz (default %(default)g)")
+    parser.add_argument("--eccentric-moment", type=float, default=0.98, help="m0e0, kg*m (default %(default)g)")
+    parser.add_argument("--ks", type=float, default=30e6, help="soil stiffness before the step, N/m (default %(default)g)")
+    parser.add_argument("--cs", type=float, default=210e3, help="soil damping, N*s/m (default %(default)g)")
+    parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass (default %(default)g)")
     parser.add_argument("--steps", default="-50,-25,25,50",
                         help="comma-separated stiffness steps in %% (default -50,-25,25,50)")
     parser.add_argument("--phases", type=int, default=8, help="phases per cycle (default 8)")
-    parser.add_argument("--cycles", type=float, default=30.0, help="cycles simulated after the step")
+    parser.add_argument("--cycles", type=float, default=30.0, help="cycles simulated after the step (default %(default)g)")
     parser.add_argument("--tolerance", type=float, default=2.0, help="settling band, %% (default 2)")
     parser.add_argument("--csv", type=Path, help="write the table as CSV")
     parser.add_argument("--plot", type=Path, help="write a PNG of transient %% and settling cycles")

@@ -27,7 +27,7 @@ from ..model.soil import SOIL_PARAMS, SoilParams
 from ..params import Param, ParamError, read_param_file, validate
 
 __all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
-           "scenario_dir", "chunk_samples"]
+           "scenario_dir", "config_dir", "chunk_samples"]
 
 CLOCKS = ("real_time", "sim_time")
 
@@ -82,14 +82,28 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
 )
 
 
-def scenario_dir() -> Path:
-    """The scenarios shipped with the package: ``config/scenarios`` of the source tree, else the
-    installed ``share/roller_twin/config/scenarios``."""
-    here = Path(__file__).resolve().parents[2] / "config" / "scenarios"
-    if here.is_dir():
+def config_dir() -> Path:
+    """The package's ``config/``: the source tree's when running from it (venv, editable),
+    else the installed ``share/roller_twin/config`` found through the ament index (a colcon
+    workspace or a system install), else ``<sys.prefix>/share/roller_twin/config``."""
+    here = Path(__file__).resolve().parents[2] / "config"
+    if (here / "scenarios").is_dir():
         return here
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            return Path(get_package_share_directory("roller_twin")) / "config"
+        except (PackageNotFoundError, LookupError, OSError):
+            pass
+    except ImportError:
+        pass
     import sys
-    return Path(sys.prefix) / "share" / "roller_twin" / "config" / "scenarios"
+    return Path(sys.prefix) / "share" / "roller_twin" / "config"
+
+
+def scenario_dir() -> Path:
+    """The scenarios shipped with the package (``config/scenarios``, see :func:`config_dir`)."""
+    return config_dir() / "scenarios"
 
 
 def load_scenario(path: str | Path, node_name: str = "simulator") -> dict[str, Any]:
