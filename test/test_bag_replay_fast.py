@@ -125,7 +125,8 @@ def test_estimate_csv_text_equals_csv_writer_of_estimate_row():
     es = [random_estimate(rng) for _ in range(400)]
     es += [StiffnessEstimate(stamp_ns=T0, status=np.uint32(3), valid=np.bool_(True), ks=np.float64(1.0)),
            StiffnessEstimate(stamp_ns=np.int64(T0), cycle_index=True, sample_count=np.uint64(2)),
-           StiffnessEstimate(stamp_ns=-1, method="a,b", reason='say "no"', frame_id="f\n")]
+           StiffnessEstimate(stamp_ns=-1, method="a,b", reason='say "no"', frame_id="f\n"),
+           StiffnessEstimate(stamp_ns=T0, method=3, reason=None, frame_id=2.5)]
     buf = io.StringIO()
     out = EstimateCsv(buf)
     out.write(es[:150])

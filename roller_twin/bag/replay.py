@@ -165,8 +165,11 @@ class EstimateCsv:
         self._formats: dict[tuple, str | None] = {}
         self.rows.writerows([list(CSV_COLUMNS)])
 
+    _TEXT_AT = tuple(1 + StiffnessEstimate.field_names().index(n) for n in ("method", "reason")) + (-1,)
+
     def _format(self, kinds: tuple) -> str | None:
-        if kinds[0] is not int or any(k not in self._SPEC for k in kinds):
+        if (kinds[0] is not int or any(k not in self._SPEC for k in kinds)
+                or any(kinds[i] is not str for i in self._TEXT_AT)):
             return None
         middle = ",".join(self._SPEC[k] for k in kinds[1:-2])
         return f"%d,%d.%09d,{middle},%s,%s\r\n"
