@@ -18,7 +18,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import yaml
 
-__all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file", "yaml_load"]
+__all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file", "yaml_load",
+           "node_section"]
 
 
 class _RosYamlLoader(yaml.SafeLoader):
@@ -206,9 +207,8 @@ def read_param_file(path: str | Path) -> dict[str, dict[str, Any]]:
     return nodes
 
 
-def load_param_file(path: str | Path, node_name: str, specs: Iterable[Param],
-                    required: bool = False) -> dict[str, Any]:
-    """Load and validate the parameters of ``node_name`` from a ROS 2 parameter file.
+def node_section(path: str | Path, node_name: str, required: bool = False) -> dict[str, Any]:
+    """The raw (unvalidated) flat parameters of ``node_name`` in a ROS 2 parameter file.
 
     Sections ``/**`` and ``node_name`` (with or without a leading namespace) are merged in
     that order. With ``required``, a file without a matching section is an error.
@@ -227,4 +227,11 @@ def load_param_file(path: str | Path, node_name: str, specs: Iterable[Param],
     if required and not found:
         raise ParamError([f"no section for node {node_name!r} (sections: {', '.join(nodes) or 'none'})"],
                          str(path))
-    return validate(specs, merged, source=str(path))
+    return merged
+
+
+def load_param_file(path: str | Path, node_name: str, specs: Iterable[Param],
+                    required: bool = False) -> dict[str, Any]:
+    """Load and validate the parameters of ``node_name`` from a ROS 2 parameter file (see
+    :func:`node_section`); returns the complete set, defaults filled in."""
+    return validate(specs, node_section(path, node_name, required), source=str(path))

@@ -244,3 +244,30 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         except Exception:
             pass
     return code
+
+
+def spin_node(node, executor_kind: str, context) -> int:
+    """Spin ``node`` on a new executor of ``executor_kind`` until the context shuts down
+    (Ctrl-C / SIGTERM); the node is destroyed afterwards. The body of a one-node ``main``."""
+    executor = make_executor(executor_kind, context)
+    executor.add_node(node)
+    try:
+        while context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+    return 0
+
+
+def run_in_own_context(body, args) -> int:
+    """``body(args, context)`` in a fresh rclpy Context (for the roller-twin subcommands that
+    talk ROS); Ctrl-C returns 0."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        return body(args, context)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if context.ok():
+            rclpy.shutdown(context=context)

@@ -21,7 +21,8 @@ from rclpy.node import Node
 
 from ..control import CONTROLLER_PARAMS, ControllerConfig, ExcitationController
 from ..params import Param
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, params_callback, run_main, publisher, subscription
+from .common import (EXECUTORS, TOPICS, declare_params, event_qos, params_callback, publisher, run_main,
+                     spin_node, subscription)
 from .convert import command_to_msg, estimate_from_msg
 from .stats import ERROR, OK, WARN, Window, diagnostic_array
 
@@ -108,15 +109,7 @@ def build_parser(prog: str = "controller") -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     def body(args, context):
-        node = ControllerNode(context=context)
-        executor = make_executor(args.executor, context)
-        executor.add_node(node)
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            node.destroy_node()
-        return 0
+        return spin_node(ControllerNode(context=context), args.executor, context)
 
     return run_main("controller", argv, build_parser(), body)
 

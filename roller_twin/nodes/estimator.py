@@ -24,7 +24,8 @@ from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
 from ..estimation.estimator import SoilStiffnessEstimator
 from ..model.machine import MACHINE_PARAMS
 from ..params import Param
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
+from .common import (EXECUTORS, TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
+                     subscription)
 from .convert import estimate_to_msg, vibration_from_msg
 from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
 
@@ -121,15 +122,7 @@ def build_parser(prog: str = "estimator") -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     def body(args, context):
-        node = EstimatorNode(context=context)
-        executor = make_executor(args.executor, context)
-        executor.add_node(node)
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            node.destroy_node()
-        return 0
+        return spin_node(EstimatorNode(context=context), args.executor, context)
 
     return run_main("estimator", argv, build_parser(), body)
 

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bag.reader import BagReader
-from .common import TOPICS, run_main
+from .common import TOPICS, run_in_own_context, run_main
 from .recorder import install_sigterm_handler, message_class
 
 __all__ = ["BagPlayer", "main", "play_from_args", "parse_remaps"]
@@ -219,16 +219,7 @@ def _spin(executor, context, player) -> None:
 
 def play_from_args(args) -> int:
     """Run the player for parsed `roller-twin play` arguments (own rclpy context)."""
-    import rclpy
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        return _play(args, context)
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        if context.ok():
-            rclpy.shutdown(context=context)
+    return run_in_own_context(_play, args)
 
 
 def main(argv=None) -> int:

@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..bag.typestore import typestore
 from ..bag.writer import BagWriter, Qos
-from .common import TOPICS, run_main
+from .common import TOPICS, run_in_own_context, run_main
 
 __all__ = ["BagRecorder", "main", "KNOWN_TYPES", "message_class", "install_sigterm_handler"]
 
@@ -255,16 +255,7 @@ def _record(args, context) -> int:
 
 def record_from_args(args) -> int:
     """Run the recorder for parsed `roller-twin record` arguments (own rclpy context)."""
-    import rclpy
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        return _record(args, context)
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        if context.ok():
-            rclpy.shutdown(context=context)
+    return run_in_own_context(_record, args)
 
 
 def main(argv=None) -> int:

@@ -24,7 +24,7 @@ from ..model.profile import PROFILE_PARAMS, PROFILE_PREFIX, profile_from_params
 from ..model.sensors import SENSOR_PARAMS, SENSOR_PREFIX, SensorModel
 from ..model.simulator import RollerSimulator
 from ..model.soil import SOIL_PARAMS, SoilParams
-from ..params import Param, ParamError, read_param_file, validate
+from ..params import Param, node_section, validate
 
 __all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
            "scenario_dir", "config_dir", "chunk_samples"]
@@ -113,19 +113,7 @@ def load_scenario(path: str | Path, node_name: str = "simulator") -> dict[str, A
     p = Path(path)
     if not p.suffix and not p.exists():
         p = scenario_dir() / (str(path) + ".yaml")
-    nodes = read_param_file(p)
-    merged: dict[str, Any] = {}
-    found = False
-    for key in ("/**", "**"):
-        if key in nodes:
-            merged.update(nodes[key])
-            found = True
-    for key, values in nodes.items():
-        if key.split("/")[-1] == node_name:
-            merged.update(values)
-            found = True
-    if not found:
-        raise ParamError([f"no section for node {node_name!r} or '/**'"], str(p))
+    merged = node_section(p, node_name, required=True)
     merged.pop("scenario", None)
     merged.pop("use_sim_time", None)
     validate(SIMULATOR_PARAMS, merged, source=str(p))
