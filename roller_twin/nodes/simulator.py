@@ -219,6 +219,11 @@ class SimulatorNode(Node):
         others: ``progress()`` should then count their callbacks, e.g. messages processed)."""
         progress = progress or (lambda: self.work)
         self.wall_start = time.monotonic()
+        v = self.values
+        until = f"for {v['duration']:g} s" if v["duration"] > 0 else "until stopped"
+        self.get_logger().info(
+            f"{v['model']} at {self.fs:g} Hz, {self.spm} samples/message, {v['clock']}, {until}; "
+            f"excitation {self.sim.state().get('frequency', float('nan')):.4g} Hz")
         try:
             if self.sim_time:
                 self._run_sim_time(executor, progress)
@@ -229,6 +234,10 @@ class SimulatorNode(Node):
             self.finished = True
             if self.context.ok():
                 self._send_diagnostics()
+                wall = max(self.wall_end - self.wall_start, 1e-9)
+                self.get_logger().info(f"done: {self.sim.time:.3f} s simulated in {wall:.2f} s "
+                                       f"({self.sim.time / wall:.1f}x real time), {self.messages} messages, "
+                                       f"{self.commands} commands applied")
 
     def _run_real_time(self, executor, progress) -> None:
         # the sensor clock starts now: sample i is stamped t0 + i / fs and published at that time
