@@ -14,6 +14,7 @@ regression has too few contact samples but the drum never left the soil (not exp
 """
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
@@ -21,31 +22,29 @@ import numpy as np
 from ..model.machine import MachineParams
 from ..streams import STATUS
 from .config import EstimatorConfig
-from .harmonic import corrected_harmonic, phase_lag
+from .harmonic import phase_lag
 from . import kernels as K
 from .model_fit import fit_3dof
 from .modulus import MIN_BRANCH_SAMPLES
-from .regression import LoopFit, loop_regression
+from .regression import loop_regression
 
 __all__ = ["analyse_interval", "warm_up"]
 
 TWO_PI = 2.0 * math.pi
+_NOT_STEADY, _JUMP_MODE, _SATURATED, _NO_FRAME = (STATUS[k] for k in (
+    "NOT_STEADY", "JUMP_MODE", "SATURATED", "NO_FRAME"))
+_LOW_AMPLITUDE, _FIT_POOR, _CONTACT_LOSS, _SOIL_MASS_IDENTIFIED = (STATUS[k] for k in (
+    "LOW_AMPLITUDE", "FIT_POOR", "CONTACT_LOSS", "SOIL_MASS_IDENTIFIED"))
+# analyse_interval unpacks the kernel's result vector positionally
+assert (K.R_CMV, K.R_WINDOW_LOSS, K.R_AMPLITUDE, K.R_FC_MIN, K.R_KS, K.R_R2, K.R_REG_CODE,
+        K.R_RESID_RMS, K.R_N_ORDERS, K.R_AIRBORNE, K.R_SIZE) == (0, 6, 8, 14, 16, 23, 25, 26,
+                                                                 30, 31, 32)
 
 
 def _invalid(status: int, reason: str, **extra) -> dict:
     out = dict(valid=False, status=status, reason=reason)
     out.update(extra)
     return out
-
-
-def _loop_fit(r: list) -> LoopFit:
-    """The loop regression result carried in the kernel's result vector (as a list)."""
-    n = int(r[K.R_REG_N])
-    if r[K.R_REG_CODE] != 0.0:
-        return LoopFit(n=n, reason=f"only {n} samples in contact")
-    return LoopFit(ks=r[K.R_KS], cs=r[K.R_CS], ms=r[K.R_MS], ms_identified=r[K.R_MS_IDENT] > 0.0,
-                   ks_std=r[K.R_KS_STD], cs_std=r[K.R_CS_STD], ms_std=r[K.R_MS_STD],
-                   r2=r[K.R_R2], n=n)
 
 
 def _complex_amplitude(coef: np.ndarray, n_trend: int, step: float, n_orders: int, order: float,
@@ -77,7 +76,6 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     """
     n = drum_up.size
     status = 0
-    out: dict = {}
     if n - context < 3:
         return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
     drum_up = np.ascontiguousarray(drum_up, dtype=float)
@@ -86,11 +84,11 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     m0e0 = np.ascontiguousarray(m0e0, dtype=float)
     th, f_mean, m_mean, f_min, f_max, m_min, m_max = K.window_summary(theta, frequency, m0e0,
                                                                        context)
-    out.update(frequency=f_mean, eccentric_moment=m_mean)
+    out = dict(frequency=f_mean, eccentric_moment=m_mean)
     if saturated is not None and saturated.any():
-        status |= STATUS["SATURATED"]
+        status |= _SATURATED
     if frame_up is None:
-        status |= STATUS["NO_FRAME"]
+        status |= _NO_FRAME
     if not (f_mean >= cfg.min_frequency) or m_mean <= 0.0:
         return _invalid(status | STATUS["LOW_AMPLITUDE"],
                         f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
@@ -98,7 +96,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     spread = (f_max - f_min) / f_mean
     m_spread = m_max - m_min
     if spread > cfg.steady_frequency_tolerance or m_spread > cfg.steady_eccentric_moment_tolerance * m_mean:
-        status |= STATUS["NOT_STEADY"]
+        status |= _NOT_STEADY
     omega = TWO_PI * f_mean
 
     # --- harmonic fit of the accelerations over the whole window (trend = offset/drift) -------
@@ -135,131 +133,136 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         machine.mount_stiffness, machine.mount_damping(omega), cfg.contact_threshold,
         float(ms_prior), cfg.soil_mass_identify, cfg.soil_mass_max_relative_error * md,
         2.0 * md, cfg.contact_min_fraction)
-    r = r.tolist()   # Python floats
-    cmv, rmv, ccv = r[K.R_CMV], r[K.R_RMV], r[K.R_CCV]
-    ad1_down = complex(r[K.R_AD1_RE], r[K.R_AD1_IM])
-    af1_down = complex(r[K.R_AF1_RE], r[K.R_AF1_IM])
-    window_loss = r[K.R_WINDOW_LOSS] > 0.0
-    loss_fraction = r[K.R_LOSS_FRACTION]
-    amplitude = r[K.R_AMPLITUDE]
+    # the result vector unpacked in one go (R_* are 0 .. R_SIZE - 1 in order)
+    (cmv, rmv, ccv, _sub, _sigma, _impact, window_loss, loss_fraction, amplitude, ad1_re,
+     ad1_im, af1_re, af1_im, fc_max, fc_min, _fc_std, reg_ks, reg_cs, reg_ms, reg_ms_ident,
+     reg_ks_std, _cs_std, _ms_std, reg_r2, reg_n, reg_code, resid_rms, drum_rms, step, n_trend,
+     n_orders, airborne) = r.tolist()   # Python floats
     m_int = n - context
 
     # --- contact, drum response ----------------------------------------------------------
-    fe1 = -1j * m_mean * omega**2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
-    zd1 = -ad1_down / omega**2
+    w2 = omega**2
+    ad1_down = complex(ad1_re, ad1_im)
+    af1_down = complex(af1_re, af1_im)
+    fe1 = -1j * m_mean * w2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
+    zd1 = -ad1_down / w2
     lag = phase_lag(fe1, zd1)
-    out.update(phase_lag=lag, drum_amplitude=amplitude, contact_loss_fraction=loss_fraction,
-               contact_force_max=r[K.R_FC_MAX], contact_force_min=r[K.R_FC_MIN],
-               cmv=cmv, rmv=rmv, ccv=ccv)
-    airborne = r[K.R_AIRBORNE] > 0.0
+    airborne = airborne > 0.0
     if airborne:
         # a flat "contact force" is a flight: the drum never touched the soil in this interval
         # (its offset is the impact impulse of another cycle), i.e. jump mode
         loss_fraction = 1.0
-        out["contact_loss_fraction"] = 1.0
-        status |= STATUS["JUMP_MODE"]
+        status |= _JUMP_MODE
     if loss_fraction > 0.0:
-        status |= STATUS["CONTACT_LOSS"]
-    if half and rmv > cfg.jump_rmv_threshold and (loss_fraction > 0.0 or window_loss):
-        status |= STATUS["JUMP_MODE"]
+        status |= _CONTACT_LOSS
+    if half and rmv > cfg.jump_rmv_threshold and (loss_fraction > 0.0 or window_loss > 0.0):
+        status |= _JUMP_MODE
 
     # --- method 1: loop regression over the contact part (computed in the kernel) -----------
-    reg = _loop_fit(r)
-    min_samples = max(8, int(math.ceil(cfg.contact_min_fraction * m_int)))
-    if carried and not reg.ms_identified and math.isfinite(reg.ks):
-        reg.ms_identified = True   # the ms in use was identified from earlier data
+    reg_ms_ident = reg_ms_ident > 0.0
+    reg_reason = "" if reg_code == 0.0 else f"only {int(reg_n)} samples in contact"
+    if carried and not reg_ms_ident and math.isfinite(reg_ks):
+        reg_ms_ident = True   # the ms in use was identified from earlier data
+    out = dict(frequency=f_mean, eccentric_moment=m_mean, phase_lag=lag,
+               drum_amplitude=amplitude, contact_loss_fraction=loss_fraction,
+               contact_force_max=fc_max, contact_force_min=fc_min, cmv=cmv, rmv=rmv, ccv=ccv)
     # --- method 3: 3DOF model inverse fit (optional, expensive) --------------------------------
-    if (run_model_fit and math.isfinite(reg.ks) and not airborne
-            and not status & STATUS["JUMP_MODE"]):
-        step, n_trend, n_orders = r[K.R_STEP], int(r[K.R_N_TREND]), int(r[K.R_N_ORDERS])
+    if (run_model_fit and math.isfinite(reg_ks) and not airborne
+            and not status & _JUMP_MODE):
+        n_trend, n_orders = int(n_trend), int(n_orders)
         h = min(cfg.model_fit_harmonics, n_orders)
         drum_h = np.array([_complex_amplitude(coef, n_trend, step, n_orders, float(k), 0)
                            for k in range(1, h + 1)])
         frame1 = (_complex_amplitude(coef, n_trend, step, n_orders, 1.0, 1) if has_frame
                   else None)
-        mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg.ks, reg.cs, ms_prior / md,
+        mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg_ks, reg_cs, ms_prior / md,
                         identify_ms=cfg.model_fit_identify_soil_mass
                         and loss_fraction >= max(cfg.model_fit_min_loss_fraction, 1e-9))
         out.update(ks_model_fit=mfit.ks, cs_model_fit=mfit.cs)
         if mfit.ms_identified:
             out["_identified_soil_mass"] = mfit.ms
+            min_samples = max(8, int(math.ceil(cfg.contact_min_fraction * m_int)))
             reg2 = loop_regression(fc, zd, vd, ad_down, contact, mfit.ms, identify_ms=False,
                                    min_samples=min_samples)
             if math.isfinite(reg2.ks):
-                reg2.ms_identified = True
-                reg = reg2
+                reg_ks, reg_cs, reg_ms, reg_ms_ident = reg2.ks, reg2.cs, reg2.ms, True
+                reg_ks_std, reg_r2, reg_reason = reg2.ks_std, reg2.r2, reg2.reason
                 ms_prior = mfit.ms
                 carried = True
-    ms_used = reg.ms if math.isfinite(reg.ms) else ms_prior
+    ms_used = reg_ms if math.isfinite(reg_ms) else ms_prior
     # --- method 2: harmonic method with soil-mass and frame corrections -----------------------
-    ks_h, cs_h = corrected_harmonic(fe1, ad1_down, af1_down, omega, md, machine.frame_mass, ms_used)
-    out.update(ks_regression=reg.ks, cs_regression=reg.cs, ks_harmonic=ks_h, cs_harmonic=cs_h,
-               soil_mass=ms_used, soil_mass_identified=reg.ms_identified)
-    if reg.ms_identified:
-        status |= STATUS["SOIL_MASS_IDENTIFIED"]
+    # (harmonic.corrected_harmonic, inlined: same arithmetic)
+    if not (cmath.isfinite(ad1_down) and cmath.isfinite(af1_down)) or abs(ad1_down) == 0.0:
+        ks_h = cs_h = math.nan
+    else:
+        k_c = (fe1 - md * ad1_down - machine.frame_mass * af1_down) / zd1
+        ks_h, cs_h = float(k_c.real + ms_used * w2), float(k_c.imag / omega)
+    out.update(ks_regression=reg_ks, cs_regression=reg_cs, ks_harmonic=ks_h, cs_harmonic=cs_h,
+               soil_mass=ms_used, soil_mass_identified=reg_ms_ident)
+    if reg_ms_ident:
+        status |= _SOIL_MASS_IDENTIFIED
 
     # Evib-like modulus: the Lundberg law fitted to the loading branch (contact, drum moving
     # down) of the spring force Fc + ms g - ms z'' - cs z' against z_d, E and the deflection
     # offset unknown (see .modulus; the tangent inverse of ks is the consistency check there)
-    if math.isfinite(reg.ks) and reg.ks > 0:
+    if math.isfinite(reg_ks) and reg_ks > 0:
         out["e_modulus"] = K.loading_branch_modulus(
-            fc, zd, vd, ad_down, contact, ms_used, reg.cs, machine.gravity, machine.drum_length,
+            fc, zd, vd, ad_down, contact, ms_used, reg_cs, machine.gravity, machine.drum_length,
             machine.drum_radius, cfg.modulus_poisson_ratio, MIN_BRANCH_SAMPLES)[0]
 
     # --- publish ---------------------------------------------------------------------------
     reasons = []
-    if math.isfinite(reg.ks):
-        ks, cs, method = reg.ks, reg.cs, "regression"
-        ks_std = reg.ks_std
-        if not reg.ms_identified or carried:
-            ks_std = math.hypot(ks_std, omega**2 * cfg.soil_mass_prior_uncertainty * ms_prior)
-        quality = float(min(max(reg.r2, 0.0), 1.0)) if math.isfinite(reg.r2) else 0.0
+    if math.isfinite(reg_ks):
+        ks, cs, method = reg_ks, reg_cs, "regression"
+        ks_std = reg_ks_std
+        if not reg_ms_ident or carried:
+            ks_std = math.hypot(ks_std, w2 * cfg.soil_mass_prior_uncertainty * ms_prior)
+        quality = float(min(max(reg_r2, 0.0), 1.0)) if math.isfinite(reg_r2) else 0.0
         if quality < cfg.fit_min_quality:
-            status |= STATUS["FIT_POOR"]
+            status |= _FIT_POOR
             reasons.append(f"loop regression R^2 {quality:.3f} < {cfg.fit_min_quality:g}")
     elif loss_fraction == 0.0 and math.isfinite(ks_h):
         ks, cs, method, ks_std, quality = ks_h, cs_h, "harmonic", math.nan, math.nan
     else:
         ks = cs = ks_std = quality = math.nan
         method = ""
-        reasons.append(f"no stiffness: {reg.reason or 'regression failed'} "
+        reasons.append(f"no stiffness: {reg_reason or 'regression failed'} "
                        f"(contact-loss fraction {loss_fraction:.2f})")
-    out.update(ks=ks, cs=cs, ks_uncertainty=ks_std, quality=quality, method=method)
 
     if (method == "regression" and loss_fraction == 0.0 and math.isfinite(ks_h)
             and abs(ks - ks_h) > cfg.fit_max_disagreement * abs(ks)):
-        status |= STATUS["FIT_POOR"]
+        status |= _FIT_POOR
         reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
                        f"disagree in contact")
-    drum_rms = r[K.R_DRUM_RMS]
-    periodic_residual = r[K.R_RESID_RMS] / drum_rms if drum_rms > 0 else 0.0
-    out["_residual"] = periodic_residual
+    periodic_residual = resid_rms / drum_rms if drum_rms > 0 else 0.0
     transient = (residual_reference is not None and periodic_residual > cfg.fit_residual_floor
                  and periodic_residual > cfg.fit_transient_factor * residual_reference)
     if periodic_residual > cfg.fit_max_residual or transient:
-        status |= STATUS["FIT_POOR"]
+        status |= _FIT_POOR
         reasons.append(f"response not periodic over the window (harmonic-fit residual "
                        f"{100 * periodic_residual:.0f} % of the drum acceleration): transient, "
                        f"jump or chaotic motion")
-    if status & STATUS["SATURATED"]:
+    if status & _SATURATED:
         reasons.append("accelerometer saturated")
-    if status & STATUS["NOT_STEADY"]:
+    if status & _NOT_STEADY:
         reasons.append(f"excitation not steady (frequency spread {100 * spread:.1f} %"
                        + (f", eccentric moment spread {100 * m_spread / m_mean:.1f} %" if m_spread > 0 else "")
                        + ")")
     if amplitude < cfg.min_amplitude:
-        status |= STATUS["LOW_AMPLITUDE"]
+        status |= _LOW_AMPLITUDE
         reasons.append(f"drum amplitude {amplitude:.3g} m below min_amplitude {cfg.min_amplitude:g} m")
     if airborne:
         reasons.append("contact force does not vary over the interval (std < 5 % of the "
                        "eccentric force): drum airborne, jump mode")
-    elif status & STATUS["JUMP_MODE"] and cfg.jump_invalidate:
+    elif status & _JUMP_MODE and cfg.jump_invalidate:
         reasons.append(f"jump mode (RMV {rmv:.2f} > {cfg.jump_rmv_threshold:g})")
-    if status & STATUS["NO_FRAME"] and cfg.frame_missing == "invalid":
+    if status & _NO_FRAME and cfg.frame_missing == "invalid":
         reasons.append("frame acceleration channel missing")
     if math.isfinite(ks) and ks <= 0.0:
         reasons.append(f"non-physical ks {ks:.3g} N/m")
-    out.update(status=status, valid=not reasons, reason="; ".join(reasons))
+    out.update(ks=ks, cs=cs, ks_uncertainty=ks_std, quality=quality, method=method,
+               _residual=periodic_residual, status=status, valid=not reasons,
+               reason="; ".join(reasons) if reasons else "")
     return out
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import fields
+from dataclasses import MISSING, fields
 
 import numpy as np
 
@@ -43,7 +43,19 @@ __all__ = ["ESTIMATOR_PARAMS", "EstimatorConfig", "SoilStiffnessEstimator", "spl
 
 _FLOAT_COLS = ("drum", "frame", "theta", "freq", "m0e0")
 _BOOL_COLS = ("frame_ok", "sat")
-_ESTIMATE_FIELDS = {f.name for f in fields(StiffnessEstimate)}
+# every StiffnessEstimate field with its default (stamp_ns has none: set by _record)
+_FIELD_DEFAULTS = {f.name: (None if f.default is MISSING else f.default)
+                   for f in fields(StiffnessEstimate)}
+_N_FIELDS = len(_FIELD_DEFAULTS)
+assert all(f.default_factory is MISSING for f in fields(StiffnessEstimate))
+
+
+def _new_estimate(values: dict) -> StiffnessEstimate:
+    """StiffnessEstimate(**values) for a dict holding every field in field order (same object
+    state as the dataclass __init__, which only assigns them; ~2 us less per record)."""
+    est = object.__new__(StiffnessEstimate)
+    est.__dict__.update(values)
+    return est
 
 
 class _Buffer:
@@ -211,14 +223,21 @@ class SoilStiffnessEstimator:
         fs = self._fs
         if stamp is None:
             stamp = self._time_ns(first + count) if fs else 0
-        kw = dict(stamp_ns=int(stamp), cycle_index=self._cycle_index,
-                  duration=(count / fs) if fs else math.nan,
-                  first_sample_index=max(int(first), 0), sample_count=int(count))
-        kw.update((k, v) for k, v in fields_.items() if k in _ESTIMATE_FIELDS)
-        est = StiffnessEstimate(**kw)
+        d = _FIELD_DEFAULTS.copy()   # field order, as StiffnessEstimate.__init__ assigns them
+        d["stamp_ns"] = int(stamp)
+        d["cycle_index"] = self._cycle_index
+        d["duration"] = (count / fs) if fs else math.nan
+        d["first_sample_index"] = max(int(first), 0)
+        d["sample_count"] = int(count)
+        d.update(fields_)
+        if len(d) != _N_FIELDS:   # private keys of the analysis (``_residual``, ...)
+            for k in [k for k in fields_ if k not in _FIELD_DEFAULTS]:
+                del d[k]
+        est = _new_estimate(d)
         self._cycle_index += 1
-        self._stats["estimates_out"] += 1
-        self._stats["valid_out" if est.valid else "invalid_out"] += 1
+        st = self._stats
+        st["estimates_out"] += 1
+        st["valid_out" if est.valid else "invalid_out"] += 1
         return est
 
     def _emit_pending(self, out: list) -> None:
@@ -528,13 +547,14 @@ class SoilStiffnessEstimator:
 
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
         buf = self._buf
-        v = buf.view(w0, i1)
-        frame_ok = bool(v["frame_ok"].all())
+        i, j = w0 - buf.base + buf.off, i1 - buf.base + buf.off   # rows of w0 .. i1
+        drum, frame, theta, freq, m0e0, frame_ok, sat = buf._seq
+        cfg = self.config
         try:
-            every = self.config.model_fit_every
-            res = analyse_interval(v["drum"], v["frame"] if frame_ok else None, v["theta"],
-                                   v["freq"], v["m0e0"], self._fs, i0 - w0, self.config,
-                                   self.machine, saturated=v["sat"][i0 - w0:],
+            every = cfg.model_fit_every
+            res = analyse_interval(drum[i:j], frame[i:j] if frame_ok[i:j].all() else None,
+                                   theta[i:j], freq[i:j], m0e0[i:j], self._fs, i0 - w0, cfg,
+                                   self.machine, saturated=sat[i + i0 - w0:j],
                                    run_model_fit=every > 0 and self._analysed % every == 0,
                                    soil_mass=self._soil_mass,
                                    residual_reference=(_median(self._residuals)
@@ -544,7 +564,7 @@ class SoilStiffnessEstimator:
             if r is not None and math.isfinite(r):
                 self._residuals.append(r)
             ms = res.get("_identified_soil_mass")
-            if ms is not None and self.config.model_fit_carry_soil_mass:
+            if ms is not None and cfg.model_fit_carry_soil_mass:
                 self._soil_mass = float(ms)
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
             res = dict(valid=False, status=STATUS["FIT_POOR"], reason=f"analysis failed: {exc}")
