@@ -286,5 +286,6 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     drum = -0.002 * (2.0 * math.pi * f) ** 2 * np.sin(th - 1.0)
     analyse_interval(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
                      fs, n // 2, cfg or EstimatorConfig(), machine or DD138)
+    K.wrap_starts(th, math.nan)   # the front end's segmentation kernel
     _WARM.append(True)
     return time.perf_counter() - t0

@@ -231,8 +231,10 @@ class SoilStiffnessEstimator:
         d["sample_count"] = int(count)
         d.update(fields_)
         if len(d) != _N_FIELDS:   # private keys of the analysis (``_residual``, ...)
-            for k in [k for k in fields_ if k not in _FIELD_DEFAULTS]:
-                del d[k]
+            d.pop("_residual", None)
+            if len(d) != _N_FIELDS:
+                for k in [k for k in fields_ if k not in _FIELD_DEFAULTS]:
+                    d.pop(k, None)
         est = _new_estimate(d)
         self._cycle_index += 1
         st = self._stats
@@ -499,6 +501,23 @@ class SoilStiffnessEstimator:
         theta = data["theta"]
         seg_a, prev0 = a, self._last_theta   # wrap detection restarts after a break
         wraps = wrap_starts(theta[a:b], prev0) + a
+        # common case: a revolution within 1/min_frequency everywhere: store the whole run at
+        # once, then take the boundaries in order (same buffer rows at every analysis)
+        e0 = buf.end - a   # absolute index of block position 0
+        start = self._bounds[-1] if self._bounds else self._unreported
+        bounds = (wraps + e0).tolist()
+        ok = True
+        for w in bounds:
+            if start + max_len < w:
+                ok = False
+                break
+            start = w
+        if ok and start + max_len >= e0 + b:
+            buf.append(data, a, b)
+            for w in bounds:
+                self._boundary(w, out)
+            self._last_theta = _last_finite(theta[seg_a:b], prev0)
+            return
         k = 0  # next wrap to handle
         while a < b:
             start = self._bounds[-1] if self._bounds else self._unreported

@@ -944,3 +944,24 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     r[R_RESID_RMS] = rms[0]
     r[R_DRUM_RMS] = _std(drum)
     return r, coef, fc, zd, vd, ad_down, contact
+
+
+# ----------------------------------------------------------------------------- segmentation
+@njit(error_model="numpy")
+def wrap_starts(theta, previous):
+    """Kernel of :func:`.cycles.wrap_starts`: indices i where theta[i] < prev - pi, prev being
+    the last finite angle before i (``previous`` for the first; NaN: no wrap there);
+    non-finite angles are skipped."""
+    n = theta.size
+    out = np.empty(n, dtype=np.int64)
+    m = 0
+    prev = previous
+    for i in range(n):
+        t = theta[i]
+        if not math.isfinite(t):
+            continue
+        if t < prev - math.pi:
+            out[m] = i
+            m += 1
+        prev = t
+    return out[:m].copy()
