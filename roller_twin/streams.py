@@ -16,10 +16,8 @@ import numpy as np
 __all__ = ["VibrationBlock", "StiffnessEstimate", "ExcitationCommand", "TruthBlock",
            "STATUS", "status_text"]
 
-_EMPTY = np.zeros(0)
-
-
-def _arr(default=None):
+def _arr():
+    """A dataclass field defaulting to a new empty float64 array."""
     return field(default_factory=lambda: np.zeros(0))
 
 
