@@ -167,11 +167,14 @@ def test_play_timing_offset_loop_clock_and_remap(tmp_path, ros_context):
 
 
 def test_twin_record_live_estimates_equal_offline_replay(tmp_path, ros_domain_id):
-    """The real twin (simulator + estimator + controller) recorded with --record: the estimates
-    its estimator published live are those of the offline replay of the recorded vibration."""
+    """The real twin (simulator + estimator + controller, real time, 10-sample messages) recorded
+    with --record: the estimates its estimator published live are those of the offline replay of
+    the recorded vibration. (One message per sample live is covered by test_nodes_estimator and
+    bench/bench_nodes.py; in one process on a loaded 2-core machine it can fall behind.)"""
     out = tmp_path / "twin"
     proc = subprocess.run([sys.executable, "-m", "roller_twin.nodes.twin", "--record", str(out),
-                           "--ros-args", "-p", "duration:=2.0"], env=ros_env(ros_domain_id), cwd=REPO,
+                           "--ros-args", "-p", "duration:=2.0", "-p", "samples_per_message:=10"],
+                          env=ros_env(ros_domain_id), cwd=REPO,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     from roller_twin.bag.convert import deserialize

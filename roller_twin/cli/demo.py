@@ -148,6 +148,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
             twin.run()
         finally:
             stop.set()
+            recorder.wait_idle()
             recorder.close()
             sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
                          "commands": twin.simulator.commands}

@@ -183,6 +183,21 @@ class BagRecorder:
     def message_count(self) -> int:
         return self.writer.message_count
 
+    def wait_idle(self, quiet: float = 0.3, timeout: float = 5.0) -> int:
+        """Wait (sleeping, so the recording thread runs) until no message has arrived for
+        ``quiet`` s, at most ``timeout`` s; returns the messages written. For the end of a run,
+        before :meth:`close`: what the publishers sent last is still on its way."""
+        end = time.monotonic() + timeout
+        last, t_last = self.message_count, time.monotonic()
+        while time.monotonic() < end and not self._closed:
+            time.sleep(0.02)
+            count = self.message_count
+            if count != last:
+                last, t_last = count, time.monotonic()
+            elif time.monotonic() - t_last >= quiet:
+                break
+        return last
+
     def close(self) -> None:
         """Record what is still queued, then finish the bag (metadata.yaml, MCAP summary).
         Idempotent."""

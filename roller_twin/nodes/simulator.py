@@ -351,6 +351,7 @@ def main(argv=None) -> int:
             node.run(executor)
         finally:
             if recorder is not None:
+                recorder.wait_idle()
                 recorder.close()
             node.destroy_node()
         return 0

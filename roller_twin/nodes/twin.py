@@ -103,6 +103,7 @@ def main(argv=None) -> int:
             twin.run()
         finally:
             if recorder is not None:
+                recorder.wait_idle()
                 recorder.close()
             twin.destroy()
         return 0
