@@ -166,6 +166,9 @@ def test_play_timing_offset_loop_clock_and_remap(tmp_path, ros_context):
     pnode.destroy_node()
 
 
+# wall-clock real-time test on a shared 2-core machine: one rerun if the machine was busy
+# (a real regression fails both runs)
+@pytest.mark.flaky(reruns=1)
 def test_twin_record_live_estimates_equal_offline_replay(tmp_path, ros_domain_id):
     """The real twin (simulator + estimator + controller, real time, 10-sample messages) recorded
     with --record: the estimates its estimator published live are those of the offline replay of

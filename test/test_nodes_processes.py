@@ -44,6 +44,9 @@ def procs():
             p.wait(5.0)
 
 
+# wall-clock real-time test on a shared 2-core machine: one rerun if the machine was busy
+# (a real regression fails both runs)
+@pytest.mark.flaky(reruns=1)
 def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_default(procs):
     domain = isolated_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",

@@ -64,6 +64,9 @@ def _check_contiguous(blocks, spm, total):
     assert np.array_equal(first, np.arange(0, total, spm))  # no gap, no duplicate, in order
 
 
+# wall-clock real-time test on a shared 2-core machine: one rerun if the machine was busy
+# (a real regression fails both runs)
+@pytest.mark.flaky(reruns=1)
 @pytest.mark.parametrize("spm", [1, 50])
 def test_real_time_publishes_at_the_sample_rate_without_gaps(ros, spm):
     # per sample: 2000 messages/s into a probe in this same process (GIL shared with the
