@@ -59,3 +59,23 @@ def ros_context(ros_domain_id):
     finally:
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
+def ros(ros_domain_id):
+    """make() -> a fresh initialised rclpy Context on this test's domain (``make.domain``);
+    all of them shut down at the end. For tests that need several contexts."""
+    import rclpy
+    contexts = []
+
+    def make():
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=ros_domain_id)
+        contexts.append(ctx)
+        return ctx
+
+    make.domain = ros_domain_id
+    yield make
+    for ctx in contexts:
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)

@@ -21,23 +21,6 @@ from roller_twin.params import validate  # noqa: E402
 from roller_twin.streams import StiffnessEstimate, VibrationBlock  # noqa: E402
 
 
-@pytest.fixture
-def ros():
-    domain = isolated_domain()
-    contexts = []
-
-    def make():
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=domain)
-        contexts.append(ctx)
-        return ctx
-
-    yield make
-    for ctx in contexts:
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
-
-
 def _blocks(seconds=1.5, sizes=(1, 7, 20, 50, 13)):
     """Noisy 3DOF data with loss of contact, split into blocks of varying sizes."""
     v = validate(SIMULATOR_PARAMS, {"soil.profile.ks": 1.0e8, "soil.profile.cs": 2.3e5,

@@ -20,25 +20,6 @@ from roller_twin.params import load_param_file, validate  # noqa: E402
 from roller_twin.streams import ExcitationCommand  # noqa: E402
 
 
-@pytest.fixture
-def ros():
-    """make() -> a fresh initialised Context on this test's domain; all shut down at the end."""
-    domain = isolated_domain()
-    contexts = []
-
-    def make():
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=domain)
-        contexts.append(ctx)
-        return ctx
-
-    make.domain = domain
-    yield make
-    for ctx in contexts:
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
-
-
 def _start(ros, sim_defaults, topics=("vibration", "truth"), probe_executor="single"):
     sim_ctx, probe_ctx = ros(), ros()
     sim = SimulatorNode(context=sim_ctx, defaults=sim_defaults)

@@ -84,7 +84,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
 
     from ..bag.replay import replay
     from ..nodes.scenario import load_scenario
-    from ..nodes.simulator import RECORD_TOPICS, attach_recorder
+    from ..nodes.simulator import RECORD_TOPICS, recording
     from ..nodes.twin import Twin
     from ..report.run_report import write_report
 
@@ -132,7 +132,6 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
               f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
     try:
         twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
-        recorder = attach_recorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",))
         stop = threading.Event()
 
         def report_progress():
@@ -145,11 +144,10 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         ticker = threading.Thread(target=report_progress, daemon=True)
         ticker.start()
         try:
-            twin.run()
+            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
+                twin.run()
         finally:
             stop.set()
-            recorder.wait_idle()
-            recorder.close()
             sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
                          "commands": twin.simulator.commands}
             twin.destroy()

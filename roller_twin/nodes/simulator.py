@@ -34,6 +34,7 @@ import math
 import sys
 import time
 from collections import deque
+from contextlib import contextmanager
 
 from rclpy.node import Node
 
@@ -333,6 +334,19 @@ def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
     return BagRecorder(node, out_dir, topics)
 
 
+@contextmanager
+def recording(node, out_dir, topics=RECORD_TOPICS):
+    """:func:`attach_recorder` for a ``with`` block (yields None when ``out_dir`` is empty). At
+    the end it waits until the last messages still in flight have arrived, then closes the bag."""
+    recorder = attach_recorder(node, str(out_dir), topics) if out_dir else None
+    try:
+        yield recorder
+    finally:
+        if recorder is not None:
+            recorder.wait_idle()
+            recorder.close()
+
+
 def build_parser(prog: str = "simulator") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description="roller_twin simulator node (parameters via "
                                 "--ros-args -p NAME:=VALUE / --params-file FILE; -p scenario:=FILE)")
@@ -346,13 +360,10 @@ def main(argv=None) -> int:
         node = SimulatorNode(context=context)
         executor = make_executor(args.executor, context)
         executor.add_node(node)
-        recorder = attach_recorder(node, args.record) if args.record else None
         try:
-            node.run(executor)
+            with recording(node, args.record):
+                node.run(executor)
         finally:
-            if recorder is not None:
-                recorder.wait_idle()
-                recorder.close()
             node.destroy_node()
         return 0
 

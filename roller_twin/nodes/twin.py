@@ -23,7 +23,7 @@ from .common import EXECUTORS, make_executor, run_main
 from .controller import CONTROLLER_NODE_PARAMS, ControllerNode
 from .estimator import ESTIMATOR_NODE_PARAMS, EstimatorNode
 from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
-from .simulator import RECORD_TOPICS, SimulatorNode, attach_recorder
+from .simulator import RECORD_TOPICS, SimulatorNode, recording
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
@@ -98,13 +98,10 @@ def main(argv=None) -> int:
         twin = Twin(context=context, executor=args.executor)
         # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
         topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
-        recorder = attach_recorder(twin.estimator, args.record, topics) if args.record else None
         try:
-            twin.run()
+            with recording(twin.estimator, args.record, topics):
+                twin.run()
         finally:
-            if recorder is not None:
-                recorder.wait_idle()
-                recorder.close()
             twin.destroy()
         return 0
 
