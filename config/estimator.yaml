@@ -38,6 +38,15 @@ estimator:
       max_disagreement: 0.1    # regression vs harmonic ks in full contact
     frame:
       missing: model           # 'model' (predict frame through the mounts) or 'invalid'
+      use: fused               # frame term of Fc: 'fused' (mount model calibrated on the measured
+                               # frame), 'measured' (its low harmonics) or 'model' (constants only)
+      mount_prior_uncertainty: 0.1  # relative 1-sigma of the configured kdf (1 + i eta)
+      mount_memory: 300        # intervals the mount calibration remembers
+    pooling:                   # published ks/cs: pooled over the latest consistent valid intervals
+      target_uncertainty: 0.008  # ... until the relative noise of ks is below 0.8 % (0 = off)
+      max_cycles: 12           # ... at most this many intervals (1 = off)
+      consistency_sigma: 4.0   # an older interval that disagrees by > 4 sigma ends the pool (a step)
+      noise_factor: 1.0        # regression standard error -> observed scatter
     model_fit:
       every: 0                 # 3DOF inverse fit on every N-th interval (~50-200 ms each), 0 = off
       harmonics: 6

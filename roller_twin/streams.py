@@ -145,6 +145,7 @@ class StiffnessEstimate:
     rmv: float = NAN
     ccv: float = NAN
     e_modulus: float = NAN
+    pooled_cycles: int = 0
     frame_id: str = "drum"
 
     @classmethod

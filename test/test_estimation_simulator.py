@@ -175,20 +175,25 @@ def test_loss_of_contact_at_40_hz_error_statistics():
 def test_model_fit_identifies_soil_mass_in_loss_of_contact():
     """True ms = 0.1 md, prior 0.2 md: the prior biases ks by Omega^2 * 0.1 md (~+20 % here);
     the 3DOF model fit (method 3) identifies ms from the loss-of-contact cycles, and the
-    regression redone with it is back within 5 %."""
+    regression redone with it is back near the truth. One 2-cycle window identifies ms to
+    ~+-30 % (measured over seeds), i.e. ks to ~+-5 %: asserted over four noise seeds."""
     ks = 70e6
-    vib, _ = record(SoilParams(ks=ks, cs=CS, ms_ratio=0.1), 35.0, 2.32, 10 / 35.0, seed=1)
-    biased = estimates(vib)
-    assert all(r.ks / ks - 1 > 0.1 and not r.soil_mass_identified for r in biased)
-    res = estimates(vib, **{"model_fit.every": 3})
-    fitted = [r for r in res if np.isfinite(r.ks_model_fit)]
-    assert len(fitted) >= 2
-    # identification from one 2-cycle window scatters (measured ~ +-30 % in ms)
-    assert all(abs(r.ks_model_fit / ks - 1) < 0.08 for r in fitted)
-    assert all(r.valid and r.soil_mass_identified and r.status & STATUS["SOIL_MASS_IDENTIFIED"]
-               for r in res)
-    assert all(abs(r.soil_mass / (0.1 * DD138.drum_mass) - 1) < 0.35 for r in res)
-    assert all(abs(r.ks / ks - 1) < 0.05 for r in res)
+    errors, ms_errors = [], []
+    for seed in range(1, 5):
+        vib, _ = record(SoilParams(ks=ks, cs=CS, ms_ratio=0.1), 35.0, 2.32, 10 / 35.0, seed=seed)
+        biased = estimates(vib)
+        assert all(r.ks / ks - 1 > 0.1 and not r.soil_mass_identified for r in biased)
+        res = estimates(vib, **{"model_fit.every": 3})
+        fitted = [r for r in res if np.isfinite(r.ks_model_fit)]
+        assert len(fitted) >= 2
+        assert all(abs(r.ks_model_fit / ks - 1) < 0.08 for r in fitted)
+        assert all(r.valid and r.soil_mass_identified
+                   and r.status & STATUS["SOIL_MASS_IDENTIFIED"] for r in res)
+        ms_errors += [r.soil_mass / (0.1 * DD138.drum_mass) - 1 for r in res]
+        errors += [r.ks / ks - 1 for r in res]
+    errors, ms_errors = np.abs(errors), np.abs(ms_errors)
+    assert ms_errors.max() < 0.35, ms_errors
+    assert errors.max() < 0.09 and np.median(errors) < 0.04, errors
 
 
 def test_model_fit_in_steady_contact_matches_truth_with_the_prior():

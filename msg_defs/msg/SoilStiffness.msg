@@ -53,3 +53,8 @@ float64 cmv                     # 300 * A(2 Omega) / A(Omega) (Geodynamik CMV)
 float64 rmv                     # A(Omega/2) / A(Omega) (resonant meter value, jump indicator)
 float64 ccv                     # Sakai CCV, 100 * sum(A(0.5,1.5,2,2.5,3 Omega)) / (A(0.5 Omega) + A(Omega))
 float64 e_modulus               # Pa, Evib-like modulus from the loading branch via Lundberg
+
+# pooling (see roller_twin.estimation.pooling)
+uint32 pooled_cycles            # intervals whose loop regressions make up ks/cs (this one and the
+                                # latest consistent valid ones before it); 1: this interval only,
+                                # 0: no ks; ks_regression/cs_regression are always this interval's

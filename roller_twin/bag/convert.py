@@ -24,7 +24,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
-from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, typestore
+from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, legacy_typestore, typestore
 
 __all__ = ["split_stamp", "join_stamp", "encode_vibration", "encode_stiffness", "decode_vibration",
            "decode_vibrations", "merge_vibrations", "to_message", "from_message",
@@ -339,14 +339,14 @@ def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance_ns: float
 # encapsulation header): the fixed parts are 8-aligned runs, the two strings between them.
 _TIME_FRAME = struct.Struct("<iiI")              # stamp sec, nanosec, frame_id length (incl. NUL)
 _SOIL_HEAD = struct.Struct("<QdQQ5d?3xI")        # cycle_index .. eccentric_moment, valid, status
-_SOIL_TAIL = struct.Struct("<8d?7x9d")           # quality .. soil_mass, soil_mass_identified, phase_lag .. e_modulus
+_SOIL_TAIL = struct.Struct("<8d?7x9dI")          # quality .. soil_mass, soil_mass_identified, phase_lag .. e_modulus, pooled_cycles
 _U32 = struct.Struct("<I")
 _SOIL_HEAD_FIELDS = ("cycle_index", "duration", "first_sample_index", "sample_count", "ks", "cs",
                      "ks_uncertainty", "frequency", "eccentric_moment", "valid", "status")
 _SOIL_TAIL_FIELDS = ("quality", "ks_regression", "cs_regression", "ks_harmonic", "cs_harmonic",
                      "ks_model_fit", "cs_model_fit", "soil_mass", "soil_mass_identified", "phase_lag",
                      "drum_amplitude", "contact_loss_fraction", "contact_force_max", "contact_force_min",
-                     "cmv", "rmv", "ccv", "e_modulus")
+                     "cmv", "rmv", "ccv", "e_modulus", "pooled_cycles")
 _soil_head_values = operator.attrgetter(*_SOIL_HEAD_FIELDS)
 _soil_tail_values = operator.attrgetter(*_SOIL_TAIL_FIELDS)
 _ZEROS = bytes(8)
@@ -427,7 +427,7 @@ def from_message(msg, msgtype: str | None = None):
             if "frame_id" in [x.name for x in fields(cls)]:
                 kwargs["frame_id"] = msg.header.frame_id
             continue
-        v = getattr(msg, f.name)
+        v = getattr(msg, f.name, f.default)   # a field newer than the message: its default
         if isinstance(v, np.ndarray):
             v = v.astype(bool) if f.name == "in_contact" else v.astype(float)
         kwargs[f.name] = v
@@ -463,6 +463,9 @@ def deserialize(msgtype: str, data):
     try:
         msg = typestore().deserialize_cdr(data, msgtype)
     except Exception as exc:  # rosbags raises assorted errors on bad bytes
-        raise CdrError(f"cannot decode {msgtype}: {exc}") from None
+        try:   # a bag recorded with an earlier version of the message?
+            msg = legacy_typestore().deserialize_cdr(data, msgtype)
+        except Exception:  # noqa: BLE001
+            raise CdrError(f"cannot decode {msgtype}: {exc}") from None
     return from_message(msg, msgtype)
 

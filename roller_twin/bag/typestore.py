@@ -18,7 +18,7 @@ from rosbags.typesys.store import Typestore
 
 __all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
            "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "typestore", "message_definition",
-           "type_hash", "register_from_definition", "own_types"]
+           "type_hash", "register_from_definition", "own_types", "legacy_typestore"]
 
 PACKAGE = "roller_twin_msgs"
 MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
@@ -51,6 +51,26 @@ def typestore() -> Typestore:
     types = {}
     for name, text in own_types().items():
         types.update(get_types_from_msg(text, name))
+    store.register(types)
+    return store
+
+
+# Earlier versions of our own messages, for reading bags recorded before a field was added:
+# (type, marker line where the newer fields start in today's .msg text). Bags keep decoding
+# (the missing fields take their defaults) instead of failing on the shorter CDR.
+_LEGACY_CUTS = ((STIFFNESS, "\n# pooling"),)   # v1: SoilStiffness without pooled_cycles
+
+
+@lru_cache(maxsize=1)
+def legacy_typestore() -> Typestore:
+    """A type store holding the previous versions of roller_twin_msgs types (see _LEGACY_CUTS)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    own = own_types()
+    for name, text in own.items():
+        types.update(get_types_from_msg(text, name))
+    for name, marker in _LEGACY_CUTS:
+        types.update(get_types_from_msg(own[name].split(marker, 1)[0] + "\n", name))
     store.register(types)
     return store
 

@@ -26,6 +26,7 @@ from .harmonic import phase_lag
 from . import kernels as K
 from .model_fit import fit_3dof
 from .modulus import MIN_BRANCH_SAMPLES
+from .mount import frame_fundamental, interval_impedance
 from .regression import loop_regression
 
 __all__ = ["analyse_interval", "warm_up"]
@@ -61,7 +62,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                      cfg: EstimatorConfig, machine: MachineParams,
                      saturated: np.ndarray | None = None, run_model_fit: bool = False,
                      soil_mass: float | None = None,
-                     residual_reference: float | None = None) -> dict:
+                     residual_reference: float | None = None,
+                     mount_impedance: complex | None = None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
 
@@ -73,6 +75,11 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     ``residual_reference``: typical harmonic-fit residual ratio of recent intervals (the
     front end's running median); a residual ``fit.transient_factor`` times larger marks a
     transient (``_residual`` returns this interval's ratio).
+    ``mount_impedance``: Kc = kdf (1 + i eta) in N/m for the frame prediction (``frame.use``
+    'fused'/'model' or no frame channel; default: the configured constants). With 'fused' and a
+    frame channel, ``_mount_k`` / ``_mount_k_std`` carry this interval's measurement of Kc
+    (:func:`.mount.interval_impedance`) for the front end's calibration.
+    ``_ks_noise_std``: the regression's standard error of ks alone (no ms-prior term).
     """
     n = drum_up.size
     status = 0
@@ -125,12 +132,17 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     w = machine.static_weight
     has_frame = frame_up is not None
     frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
+    measured_frame = has_frame and cfg.frame_use == "measured"
+    if mount_impedance is None:
+        kdf, cdf = machine.mount_stiffness, machine.mount_damping(omega)
+    else:
+        kdf, cdf = mount_impedance.real, mount_impedance.imag / omega
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
     r, coef, fc, zd, vd, ad_down, contact = K.interval_core(
-        drum_up, frame, has_frame, theta, th, frequency, m0e0, context, omega, m_mean, k_max,
+        drum_up, frame, measured_frame, theta, th, frequency, m0e0, context, omega, m_mean, k_max,
         half, order, cfg.subharmonic_rmv, cfg.frame_harmonics, md, machine.frame_mass, w,
-        machine.mount_stiffness, machine.mount_damping(omega), cfg.contact_threshold,
+        kdf, cdf, cfg.contact_threshold,
         float(ms_prior), cfg.soil_mass_identify, cfg.soil_mass_max_relative_error * md,
         2.0 * md, cfg.contact_min_fraction)
     # the result vector unpacked in one go (R_* are 0 .. R_SIZE - 1 in order)
@@ -144,6 +156,13 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     w2 = omega**2
     ad1_down = complex(ad1_re, ad1_im)
     af1_down = complex(af1_re, af1_im)
+    mount_meas = frame1_down = None   # the measured frame's fundamental when not in Fc
+    if has_frame and not measured_frame and (cfg.frame_use == "fused" or run_model_fit):
+        f_re, f_im, f_std = frame_fundamental(frame, th, order)
+        frame1_down = complex(f_re, f_im)
+        if cfg.frame_use == "fused":
+            mount_meas = interval_impedance(frame1_down, f_std, ad1_down, omega,
+                                            machine.frame_mass)
     fe1 = -1j * m_mean * w2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
     zd1 = -ad1_down / w2
     lag = phase_lag(fe1, zd1)
@@ -166,6 +185,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     out = dict(frequency=f_mean, eccentric_moment=m_mean, phase_lag=lag,
                drum_amplitude=amplitude, contact_loss_fraction=loss_fraction,
                contact_force_max=fc_max, contact_force_min=fc_min, cmv=cmv, rmv=rmv, ccv=ccv)
+    if mount_meas is not None:
+        out["_mount_k"], out["_mount_k_std"] = mount_meas
     # --- method 3: 3DOF model inverse fit (optional, expensive) --------------------------------
     if (run_model_fit and math.isfinite(reg_ks) and not airborne
             and not status & _JUMP_MODE):
@@ -173,8 +194,10 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         h = min(cfg.model_fit_harmonics, n_orders)
         drum_h = np.array([_complex_amplitude(coef, n_trend, step, n_orders, float(k), 0)
                            for k in range(1, h + 1)])
-        frame1 = (_complex_amplitude(coef, n_trend, step, n_orders, 1.0, 1) if has_frame
-                  else None)
+        if measured_frame:
+            frame1 = _complex_amplitude(coef, n_trend, step, n_orders, 1.0, 1)
+        else:   # up convention
+            frame1 = -frame1_down if frame1_down is not None else None
         mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg_ks, reg_cs, ms_prior / md,
                         identify_ms=cfg.model_fit_identify_soil_mass
                         and loss_fraction >= max(cfg.model_fit_min_loss_fraction, 1e-9))
@@ -261,7 +284,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     if math.isfinite(ks) and ks <= 0.0:
         reasons.append(f"non-physical ks {ks:.3g} N/m")
     out.update(ks=ks, cs=cs, ks_uncertainty=ks_std, quality=quality, method=method,
-               _residual=periodic_residual, status=status, valid=not reasons,
+               _residual=periodic_residual, _ks_noise_std=reg_ks_std if method == "regression"
+               else math.nan, status=status, valid=not reasons,
                reason="; ".join(reasons) if reasons else "")
     return out
 

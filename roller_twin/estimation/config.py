@@ -80,6 +80,28 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
     Param("frame.missing", "model", "frame channel missing: 'model' predicts the frame "
           "acceleration from the drum through the mounts (flag NO_FRAME, still valid), "
           "'invalid' rejects the estimate", choices=("model", "invalid")),
+    Param("frame.use", "fused", "frame term mf z''_f of the contact force: 'fused' predicts it from "
+          "the drum through the mount model whose impedance kdf (1 + i eta) is calibrated on the "
+          "measured frame (see estimation.mount), 'measured' takes the measured frame's low "
+          "harmonics (carries ~1.7x the drum's accelerometer noise into Fc), 'model' the "
+          "configured mount constants only", choices=("fused", "measured", "model")),
+    Param("frame.mount_prior_uncertainty", 0.1, "relative 1-sigma uncertainty of the configured "
+          "mount impedance (prior of the 'fused' calibration; 0: trust it exactly)", "",
+          min=0.0, max=10.0),
+    Param("frame.mount_memory", 300, "intervals over which the mount calibration forgets old "
+          "data (exponential)", "", min=1, max=1000000),
+    Param("pooling.target_uncertainty", 0.008, "published ks/cs pool the per-interval regressions "
+          "of the latest consistent valid intervals until the relative 1-sigma noise of ks is "
+          "below this (0: no pooling, one interval per estimate)", "", min=0.0, max=1.0),
+    Param("pooling.max_cycles", 12, "most intervals pooled into one published ks/cs "
+          "(1: no pooling)", "", min=1, max=100),
+    Param("pooling.consistency_sigma", 4.0, "an older interval is pooled only while its ks agrees "
+          "with the newer pooled ones within this many combined sigmas (else: a change of the "
+          "soil, pooling restarts from the new intervals)", "", min=0.5, max=100.0),
+    Param("pooling.noise_factor", 1.0, "scale from the regression's standard error of ks to the "
+          "actual scatter of the per-interval ks (simulated white accelerometer noise: 0.7-0.9 in "
+          "soft soil far above resonance, where pooling acts, ~2 in stiff soil, where it does not)",
+          "", min=0.1, max=10.0),
     Param("model_fit.every", 0, "run the 3DOF model inverse fit (method 3, ~50-200 ms) on every "
           "N-th analysed interval (0: off)", "", min=0, max=1000000),
     Param("model_fit.harmonics", 6, "drum acceleration harmonics matched by the model fit", "",
@@ -127,6 +149,13 @@ class EstimatorConfig:
     fit_residual_floor: float = 0.03
     fit_max_disagreement: float = 0.1
     frame_missing: str = "model"
+    frame_use: str = "fused"
+    frame_mount_prior_uncertainty: float = 0.1
+    frame_mount_memory: int = 300
+    pooling_target_uncertainty: float = 0.008
+    pooling_max_cycles: int = 12
+    pooling_consistency_sigma: float = 4.0
+    pooling_noise_factor: float = 1.0
     model_fit_every: int = 0
     model_fit_harmonics: int = 6
     model_fit_identify_soil_mass: bool = True

@@ -21,6 +21,10 @@ Continuity and bad data (the estimator never raises on data):
 - no revolution of the eccentric within ``1 / min_frequency`` (excitation off): an invalid
   LOW_AMPLITUDE record per such stretch.
 
+Published ks/cs pool the latest consistent valid intervals where one is not precise enough
+(:mod:`.pooling`); the frame term of the contact force comes from a mount model calibrated on
+the measured frame (:mod:`.mount`, ``frame.use``).
+
 Units: SI; input accelerations positive up (REP 103); ks N/m, cs N*s/m.
 """
 from __future__ import annotations
@@ -37,6 +41,8 @@ from ..streams import STATUS, StiffnessEstimate, VibrationBlock
 from .analysis import analyse_interval, warm_up
 from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
 from .cycles import wrap_starts
+from .mount import MountCalibrator
+from .pooling import StiffnessPooler
 from .preprocess import block_problem
 
 __all__ = ["ESTIMATOR_PARAMS", "EstimatorConfig", "SoilStiffnessEstimator", "split_params", "Param"]
@@ -166,6 +172,11 @@ class SoilStiffnessEstimator:
         self._analysed = 0        # analysed intervals (model fit schedule)
         self._soil_mass: float | None = None   # ms identified by the model fit (kg)
         self._residuals: deque = deque(maxlen=16)  # recent harmonic-fit residual ratios
+        cfg = self.config
+        self._mount = MountCalibrator(self.machine, cfg.frame_mount_prior_uncertainty,
+                                      cfg.frame_mount_memory)
+        self._pool = StiffnessPooler(cfg.pooling_target_uncertainty, cfg.pooling_max_cycles,
+                                     cfg.pooling_consistency_sigma, cfg.pooling_noise_factor)
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
                            rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
                            timestamp_jumps=0, index_restarts=0, rate_changes=0,
@@ -232,6 +243,7 @@ class SoilStiffnessEstimator:
         d.update(fields_)
         if len(d) != _N_FIELDS:   # private keys of the analysis (``_residual``, ...)
             d.pop("_residual", None)
+            d.pop("_ks_noise_std", None)
             if len(d) != _N_FIELDS:
                 for k in [k for k in fields_ if k not in _FIELD_DEFAULTS]:
                     d.pop(k, None)
@@ -277,6 +289,7 @@ class SoilStiffnessEstimator:
                          else (stamp_hint or 0))
                 self._pending = dict(first=first, count=count + extra, status=status, bad=bad,
                                      reasons=[reason] if reason else [], stamp=stamp)
+        self._pool.clear()
         end = buf.end + extra
         buf.clear(end)
         self._unreported = end
@@ -577,18 +590,44 @@ class SoilStiffnessEstimator:
                                    run_model_fit=every > 0 and self._analysed % every == 0,
                                    soil_mass=self._soil_mass,
                                    residual_reference=(_median(self._residuals)
-                                                       if len(self._residuals) >= 2 else None))
+                                                       if len(self._residuals) >= 2 else None),
+                                   mount_impedance=(self._mount.impedance
+                                                    if cfg.frame_use == "fused" else None))
             self._analysed += 1
             r = res.get("_residual")
             if r is not None and math.isfinite(r):
                 self._residuals.append(r)
+            mk = res.pop("_mount_k", None)
+            if mk is not None:
+                mk_std = res.pop("_mount_k_std")
+                if not res["status"] & _NO_CALIBRATION:
+                    self._mount.update(mk, mk_std)
+            self._publish(res)
             ms = res.get("_identified_soil_mass")
             if ms is not None and cfg.model_fit_carry_soil_mass:
                 self._soil_mass = float(ms)
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
             res = dict(valid=False, status=STATUS["FIT_POOR"], reason=f"analysis failed: {exc}")
+            self._pool.clear()
         out.append(self._record(i0, i1 - i0, res))
         self._unreported = i1
+
+    def _publish(self, res: dict) -> None:
+        """Pooled ks/cs/ks_uncertainty of a valid regression interval (see :mod:`.pooling`);
+        an invalid interval empties the pool."""
+        noise = res.get("_ks_noise_std", math.nan)
+        if not (res["valid"] and res.get("method") == "regression"):
+            self._pool.clear()
+            res["pooled_cycles"] = 1 if math.isfinite(res.get("ks", math.nan)) else 0
+            return
+        ks, cs, sd, n = self._pool.add(res["ks"], res["cs"], noise, res["soil_mass"])
+        unc = res["ks_uncertainty"]
+        prior2 = max(unc * unc - noise * noise, 0.0)   # the ms-prior part (does not average out)
+        res.update(ks=ks, cs=cs, ks_uncertainty=math.sqrt(sd * sd + prior2), pooled_cycles=n)
+
+
+_NO_CALIBRATION = (STATUS["NOT_STEADY"] | STATUS["JUMP_MODE"] | STATUS["SATURATED"]
+                   | STATUS["FIT_POOR"])   # intervals whose frame response may not be periodic
 
 
 def _median(values) -> float:
