@@ -2,6 +2,7 @@
 reader, rosbags and mcap + mcap-ros2-support; damage (cut, corrupt bytes, SIGKILLed writer)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -282,3 +283,24 @@ def test_sqlite3_bag_and_recover_cli(tmp_path, capsys):
         assert 40 < n < 100 and r.problems == [] and r.topics["/roller/vibration"].count == n
     assert main(["recover", str(tmp_path / "nothing")]) == 1
     assert "no such file" in capsys.readouterr().err
+
+
+def test_stiffness_of_the_previous_message_version_still_decodes():
+    """Bags recorded before SoilStiffness.pooled_cycles existed (v1) keep decoding: every other
+    field as recorded, pooled_cycles at its default 0; garbage still fails clearly."""
+    from roller_twin.bag.convert import CdrError, deserialize, to_message
+    from roller_twin.bag.typestore import STIFFNESS, legacy_typestore, typestore
+
+    est = records()[1]            # every field set
+    assert est.pooled_cycles > 0
+    msg = to_message(est)
+    legacy = legacy_typestore()
+    cls = legacy.types[STIFFNESS]
+    old = cls(**{name: getattr(msg, name) for name in cls.__dataclass_fields__})
+    data = bytes(legacy.serialize_cdr(old, STIFFNESS))
+    assert len(data) < len(bytes(typestore().serialize_cdr(msg, STIFFNESS)))
+    back = deserialize(STIFFNESS, data)
+    assert back.pooled_cycles == 0
+    assert_record_equal(dataclasses.replace(back, pooled_cycles=est.pooled_cycles), est)
+    with pytest.raises(CdrError):
+        deserialize(STIFFNESS, data[:40])

@@ -236,3 +236,53 @@ def test_rocking_drum_centre_signal_gives_vertical_ks(f):
         frame_acceleration=0.5 * (right.frame_acceleration + left.frame_acceleration))
     res = estimates(centre)
     assert res and all(r.valid and abs(r.ks / 58e6 - 1) < 0.01 for r in res)
+
+
+@pytest.mark.parametrize("ks,f", [(20e6, 30.0), (20e6, 40.0), (35e6, 40.0), (50e6, 40.0)])
+def test_soft_soil_far_above_resonance_pooled_within_3_percent(ks, f):
+    """Where the soil spring force is a small part of the drum inertia force, one cycle holds
+    too little information for +-3 % with 2 % accelerometer noise. The fused frame term and
+    the pooling of consistent cycles bring the published ks within 3 % from the 10th cycle of
+    a run on (a run's start is a step from nothing: same settling as the step criterion)."""
+    vib, truth = record(SoilParams(ks=ks, cs=CS), f, 0.98, 40 / f, seed=int(ks / 1e6 + 3 * f))
+    assert truth.in_contact.all()
+    res = estimates(vib)
+    assert len(res) >= 35 and all(r.valid for r in res), [r.reason for r in res]
+    settled = res[9:]
+    err = np.array([r.ks / ks - 1 for r in settled])
+    assert np.abs(err).max() < 0.03, err
+    assert np.abs([r.cs / CS - 1 for r in settled]).max() < 0.10
+    assert all(r.method == "regression" for r in res)
+    assert np.median([r.pooled_cycles for r in settled]) >= 2
+    # the per-cycle regressions stay in ks_regression; the pooled ks scatters less
+    raw = np.array([r.ks_regression / ks - 1 for r in settled])
+    assert err.std() < 0.75 * raw.std()
+    # the same data with the measured frame term and no pooling (the first design) is worse
+    old = estimates(vib, **{"frame.use": "measured", "pooling.max_cycles": 1})[9:]
+    assert np.std([r.ks / ks - 1 for r in old]) > 1.8 * err.std()
+
+
+def test_no_pooling_where_one_cycle_is_precise():
+    """Stiff soil near resonance: one cycle is precise enough, nothing is pooled (no lag)."""
+    vib, _ = record(SoilParams(ks=80e6, cs=CS), 30.0, 0.98, 12 / 30.0, seed=4)
+    res = estimates(vib)
+    assert all(r.valid and r.pooled_cycles == 1 and r.ks == r.ks_regression for r in res)
+
+
+def test_mount_calibration_removes_a_wrong_mount_stiffness():
+    """The estimator is configured with kdf 50 % too high. With the mount model alone ('model')
+    the frame term is wrong by ~-0.5 kdf z_d, i.e. ks by ~-8 % at 20 MN/m; the 'fused' calibration
+    on the measured frame finds the true Kc = kdf (1 + i eta) and removes the bias."""
+    vib, _ = record(SoilParams(ks=20e6, cs=CS), 25.0, 0.98, 100 / 25.0, seed=9)
+    wrong = {"machine.mount_stiffness": 1.5 * DD138.mount_stiffness}
+    est = SoilStiffnessEstimator.from_params(dict(wrong))
+    res = [r for r in est.process(vib) if r.sample_count > 0]
+    true_k = complex(DD138.mount_stiffness, DD138.mount_stiffness * DD138.mount_loss_factor)
+    k = est._mount.impedance
+    assert abs(k.real / true_k.real - 1) < 0.05 and abs(k.imag / true_k.imag - 1) < 0.5, k
+    assert est._mount.updates >= 95
+    late = np.array([r.ks / 20e6 - 1 for r in res[50:]])
+    assert all(r.valid for r in res[50:]) and np.abs(late).max() < 0.03, late
+    model = SoilStiffnessEstimator.from_params(dict(wrong, **{"frame.use": "model"}))
+    biased = np.array([r.ks / 20e6 - 1 for r in model.process(vib) if r.sample_count > 0][50:])
+    assert biased.mean() < -0.05, biased.mean()   # Fc error -0.5 kdf z_d: ks low
