@@ -32,7 +32,7 @@ TEXTS = ["", "a", "ab", "abc", "abcd", "harmonic", "regression", "model_fit", "h
 FLOATS = [math.nan, math.inf, -math.inf, 0.0, -0.0, 0.1, 1e16, 1e-5, 5e-324, 1.7976931348623157e308,
           58e6, 30.0]
 INT_FIELDS = {"cycle_index": 2**64 - 1, "first_sample_index": 2**64 - 1, "sample_count": 2**64 - 1,
-              "status": 2**32 - 1}
+              "status": 2**32 - 1, "pooled_cycles": 2**32 - 1}
 
 
 def random_estimate(rng) -> StiffnessEstimate:
@@ -276,7 +276,7 @@ def test_replay_keeps_estimates_before_one_that_cannot_be_serialized(vib_bag, tm
 def test_struct_layout_constants():
     """The fixed runs of the SoilStiffness encoder are 8-aligned blocks of the message order."""
     from roller_twin.bag import convert
-    assert convert._SOIL_HEAD.size == 80 and convert._SOIL_TAIL.size == 144
+    assert convert._SOIL_HEAD.size == 80 and convert._SOIL_TAIL.size == 148   # 144 + uint32
     assert len(convert._SOIL_HEAD_FIELDS) + len(convert._SOIL_TAIL_FIELDS) + 2 == len(StiffnessEstimate.field_names())
     order = [n for n in StiffnessEstimate.field_names() if n not in ("method", "reason")]
     assert list(convert._SOIL_HEAD_FIELDS + convert._SOIL_TAIL_FIELDS) == order
