@@ -76,7 +76,8 @@ def test_partial_loss_of_contact_within_5_percent(ks, f):
 
 
 @pytest.mark.parametrize("ks0,ks1,m0e0,f", [(40e6, 60e6, 0.98, 25.0), (40e6, 20e6, 0.98, 25.0),
-                                            (60e6, 30e6, 2.32, 30.0), (60e6, 90e6, 2.32, 30.0)])
+                                            (60e6, 30e6, 2.32, 30.0), (60e6, 90e6, 2.32, 30.0),
+                                            (40e6, 20e6, 0.98, 40.0)])   # soft, pooled
 def test_step_of_50_percent_tracked_within_10_cycles(ks0, ks1, m0e0, f):
     x_step = 0.1   # m, at 1 m/s: the step reaches the drum at t = 0.1 s
     prof = StepProfile([x_step], [ks0, ks1], [CS, CS])
