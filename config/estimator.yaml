@@ -43,7 +43,7 @@ estimator:
       mount_prior_uncertainty: 0.1  # relative 1-sigma of the configured kdf (1 + i eta)
       mount_memory: 300        # intervals the mount calibration remembers
     pooling:                   # published ks/cs: pooled over the latest consistent valid intervals
-      target_uncertainty: 0.008  # ... until the relative noise of ks is below 0.8 % (0 = off)
+      target_uncertainty: 0.006  # ... until the relative noise of ks is below 0.6 % (0 = off)
       max_cycles: 12           # ... at most this many intervals (1 = off)
       consistency_sigma: 4.0   # an older interval that disagrees by > 4 sigma ends the pool (a step)
       noise_factor: 1.0        # regression standard error -> observed scatter

@@ -90,7 +90,7 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           min=0.0, max=10.0),
     Param("frame.mount_memory", 300, "intervals over which the mount calibration forgets old "
           "data (exponential)", "", min=1, max=1000000),
-    Param("pooling.target_uncertainty", 0.008, "published ks/cs pool the per-interval regressions "
+    Param("pooling.target_uncertainty", 0.006, "published ks/cs pool the per-interval regressions "
           "of the latest consistent valid intervals until the relative 1-sigma noise of ks is "
           "below this (0: no pooling, one interval per estimate)", "", min=0.0, max=1.0),
     Param("pooling.max_cycles", 12, "most intervals pooled into one published ks/cs "
@@ -152,7 +152,7 @@ class EstimatorConfig:
     frame_use: str = "fused"
     frame_mount_prior_uncertainty: float = 0.1
     frame_mount_memory: int = 300
-    pooling_target_uncertainty: float = 0.008
+    pooling_target_uncertainty: float = 0.006
     pooling_max_cycles: int = 12
     pooling_consistency_sigma: float = 4.0
     pooling_noise_factor: float = 1.0

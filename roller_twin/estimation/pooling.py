@@ -29,7 +29,7 @@ __all__ = ["StiffnessPooler"]
 class StiffnessPooler:
     """State: the latest ``max_cycles`` valid (ks, cs, std) triples of the current run."""
 
-    def __init__(self, target: float = 0.008, max_cycles: int = 12, sigma: float = 4.0,
+    def __init__(self, target: float = 0.006, max_cycles: int = 12, sigma: float = 4.0,
                  noise_factor: float = 1.0):
         self.target = float(target)
         self.max_cycles = int(max_cycles)
@@ -76,4 +76,6 @@ class StiffnessPooler:
             sk += wj * kj
             sc += wj * cj
             n += 1
+        if n == 1:
+            return ks, cs, sd, 1   # exactly this interval's values
         return sk / sw, sc / sw, 1.0 / math.sqrt(sw), n
