@@ -9,7 +9,9 @@ Modules: ``config`` (parameters), ``preprocess`` (block checks, drift-free harmo
 integration), ``cycles`` (segmentation by the eccentric angle), ``contact_force`` (Fc from
 accelerations, impact detection/impulse correction, mount transfer), ``regression`` (method 1,
 published), ``harmonic`` (method 2 and the Anderegg & Kaufmann baseline), ``model_fit``
-(method 3, 3DOF inverse fit), ``icmv`` (CMV, RMV, CCV), ``modulus`` (Lundberg), ``analysis``
-(one interval), ``estimator`` (streaming), ``kernels`` (the compiled numba implementation of the
+(method 3, 3DOF inverse fit), ``icmv`` (CMV, RMV, CCV), ``modulus`` (Lundberg), ``mount``
+(frame term of Fc through the mount model calibrated on the measured frame), ``pooling``
+(published ks/cs over the latest consistent intervals), ``analysis`` (one interval),
+``estimator`` (streaming), ``kernels`` (the compiled numba implementation of the
 per-interval numerics that the modules above call; pure-Python fallback without numba).
 """

@@ -158,7 +158,9 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     af1_down = complex(af1_re, af1_im)
     mount_meas = frame1_down = None   # the measured frame's fundamental when not in Fc
     if has_frame and not measured_frame and (cfg.frame_use == "fused" or run_model_fit):
-        f_re, f_im, f_std = frame_fundamental(frame, th, order)
+        # over the analysed interval only: successive measurements do not share samples
+        # (independent, as the calibration's inverse-variance weighting assumes)
+        f_re, f_im, f_std = frame_fundamental(frame[context:], th[context:], 1)
         frame1_down = complex(f_re, f_im)
         if cfg.frame_use == "fused":
             mount_meas = interval_impedance(frame1_down, f_std, ad1_down, omega,

@@ -31,45 +31,102 @@ __all__ = ["MountCalibrator", "frame_fundamental", "interval_impedance"]
 
 
 @njit(error_model="numpy")
+def _row(tau, c, s, p, trend_order, x):
+    """One row of the design [1, tau, .., tau^trend_order, cos, sin, cos 2, sin 2] into x."""
+    v = 1.0
+    for k in range(trend_order + 1):
+        x[k] = v
+        v *= tau
+    x[p - 4] = c
+    x[p - 3] = s
+    x[p - 2] = (c - s) * (c + s)
+    x[p - 1] = 2.0 * s * c
+
+
+@njit(error_model="numpy")
 def frame_fundamental(frame_up, th, trend_order):
     """Complex amplitude (down convention, signal = Re(X exp(i theta))) of the first harmonic of
     the frame acceleration over a window, with its per-component standard error.
 
     Least squares on [1, tau, .. tau^trend_order, cos th, sin th, cos 2th, sin 2th]
-    (tau = linspace(-1, 1, n): offset and drift), standard errors from the residual RMS and
-    the inverse normal matrix. Returns (re, im, std); NaNs when not computable."""
+    (tau = linspace(-1, 1, n): offset and drift) by Cholesky-solved normal equations (the
+    design is well conditioned over >= one revolution); standard errors from the residual RMS
+    and the inverse normal matrix. Returns (re, im, std); NaNs when not computable."""
     n = frame_up.size
     p = trend_order + 1 + 4
     if n <= p + 2:
         return math.nan, math.nan, math.nan
-    X = np.empty((n, p))
+    G = np.zeros((p, p))
+    b = np.zeros(p)
+    x = np.empty(p)
+    cs = np.empty(n)
+    sn = np.empty(n)
     d = 2.0 / (n - 1)
     for i in range(n):
         tau = -1.0 + i * d if i < n - 1 else 1.0
-        v = 1.0
-        for k in range(trend_order + 1):
-            X[i, k] = v
-            v *= tau
         c = math.cos(th[i])
         s = math.sin(th[i])
-        X[i, trend_order + 1] = c
-        X[i, trend_order + 2] = s
-        X[i, trend_order + 3] = (c - s) * (c + s)
-        X[i, trend_order + 4] = 2.0 * s * c
-    G = X.T @ X
-    Gi = np.linalg.inv(G)
-    coef = Gi @ (X.T @ frame_up)
+        cs[i] = c
+        sn[i] = s
+        _row(tau, c, s, p, trend_order, x)
+        y = frame_up[i]
+        for a in range(p):
+            xa = x[a]
+            b[a] += xa * y
+            for k in range(a + 1):
+                G[a, k] += xa * x[k]
+    # Cholesky G = L L^T (lower triangle of G is filled)
+    L = np.zeros((p, p))
+    for a in range(p):
+        for k in range(a + 1):
+            acc = G[a, k]
+            for m in range(k):
+                acc -= L[a, m] * L[k, m]
+            if a == k:
+                if acc <= 1e-12 * G[a, a]:
+                    return math.nan, math.nan, math.nan
+                L[a, a] = math.sqrt(acc)
+            else:
+                L[a, k] = acc / L[k, k]
+    coef = _chol_solve(L, b)
     acc = 0.0
     for i in range(n):
+        tau = -1.0 + i * d if i < n - 1 else 1.0
+        _row(tau, cs[i], sn[i], p, trend_order, x)
         r = frame_up[i]
         for k in range(p):
-            r -= X[i, k] * coef[k]
+            r -= x[k] * coef[k]
         acc += r * r
     var = acc / (n - p)
-    j = trend_order + 1
-    std = math.sqrt(0.5 * var * (Gi[j, j] + Gi[j + 1, j + 1]))
+    j = p - 4
+    e = np.zeros(p)
+    e[j] = 1.0
+    g_jj = _chol_solve(L, e)[j]
+    e[j] = 0.0
+    e[j + 1] = 1.0
+    g_kk = _chol_solve(L, e)[j + 1]
+    std = math.sqrt(0.5 * var * (g_jj + g_kk))
     # up -> down: a_down = -a_up; Re((c - i s) e^{i th}) = c cos th + s sin th
     return -coef[j], coef[j + 1], std
+
+
+@njit(error_model="numpy")
+def _chol_solve(L, b):
+    """x with L L^T x = b (L lower triangular)."""
+    p = b.size
+    y = np.empty(p)
+    for a in range(p):
+        acc = b[a]
+        for k in range(a):
+            acc -= L[a, k] * y[k]
+        y[a] = acc / L[a, a]
+    x = np.empty(p)
+    for a in range(p - 1, -1, -1):
+        acc = y[a]
+        for k in range(a + 1, p):
+            acc -= L[k, a] * x[k]
+        x[a] = acc / L[a, a]
+    return x
 
 
 def interval_impedance(af1: complex, af1_std: float, ad1: complex, omega: float,
