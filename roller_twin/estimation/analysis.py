@@ -39,6 +39,41 @@ _LOW_AMPLITUDE, _FIT_POOR, _CONTACT_LOSS, _SOIL_MASS_IDENTIFIED = (STATUS[k] for
 assert (K.R_CMV, K.R_WINDOW_LOSS, K.R_AMPLITUDE, K.R_FC_MIN, K.R_KS, K.R_R2, K.R_REG_CODE,
         K.R_RESID_RMS, K.R_N_ORDERS, K.R_AIRBORNE, K.R_SIZE) == (0, 6, 8, 14, 16, 23, 25, 26,
                                                                  30, 31, 32)
+assert (K.R_CODE, K.R_F_MEAN, K.R_M_MAX, K.R_TURNS, K.R_HALF, K.R_SAT, K.R_E_MODULUS,
+        K.R_FULL_SIZE) == (32, 33, 38, 39, 40, 41, 42, 43)
+_NO_SAT = np.zeros(0, dtype=bool)
+_PARAMS: list = [None, None, None]   # (cfg, machine, parameter vector) of the last call
+
+
+def _core_params(cfg: EstimatorConfig, machine: MachineParams) -> np.ndarray:
+    """kernels.analyse_core's parameter vector (P_*) for cfg and machine (frozen dataclasses:
+    kept for the last pair by identity)."""
+    if _PARAMS[0] is cfg and _PARAMS[1] is machine:
+        return _PARAMS[2]
+    md = machine.drum_mass
+    P = np.empty(K.P_SIZE)
+    P[K.P_MIN_FREQUENCY] = cfg.min_frequency
+    P[K.P_HARMONICS] = cfg.harmonics
+    P[K.P_TREND_ORDER] = cfg.trend_order
+    P[K.P_SUBHARMONIC_RMV] = cfg.subharmonic_rmv
+    P[K.P_FRAME_HARMONICS] = cfg.frame_harmonics
+    P[K.P_MD] = md
+    P[K.P_MF] = machine.frame_mass
+    P[K.P_WEIGHT] = machine.static_weight
+    P[K.P_KDF] = machine.mount_stiffness   # cdf = kdf * eta / Omega (machine.mount_damping)
+    P[K.P_ETA] = machine.mount_loss_factor
+    P[K.P_CONTACT_THRESHOLD] = cfg.contact_threshold
+    P[K.P_IDENTIFY] = 1.0 if cfg.soil_mass_identify else 0.0
+    P[K.P_MS_MAX_STD] = cfg.soil_mass_max_relative_error * md
+    P[K.P_MS_HI] = 2.0 * md
+    P[K.P_CONTACT_MIN_FRACTION] = cfg.contact_min_fraction
+    P[K.P_GRAVITY] = machine.gravity
+    P[K.P_DRUM_LENGTH] = machine.drum_length
+    P[K.P_DRUM_RADIUS] = machine.drum_radius
+    P[K.P_POISSON] = cfg.modulus_poisson_ratio
+    P[K.P_MIN_BRANCH] = MIN_BRANCH_SAMPLES
+    _PARAMS[:] = [cfg, machine, P]
+    return P
 
 
 def _invalid(status: int, reason: str, **extra) -> dict:
@@ -82,32 +117,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     theta = np.ascontiguousarray(theta, dtype=float)
     frequency = np.ascontiguousarray(frequency, dtype=float)
     m0e0 = np.ascontiguousarray(m0e0, dtype=float)
-    th, f_mean, m_mean, f_min, f_max, m_min, m_max = K.window_summary(theta, frequency, m0e0,
-                                                                       context)
-    out = dict(frequency=f_mean, eccentric_moment=m_mean)
-    if saturated is not None and saturated.any():
-        status |= _SATURATED
-    if frame_up is None:
-        status |= _NO_FRAME
-    if not (f_mean >= cfg.min_frequency) or m_mean <= 0.0:
-        return _invalid(status | STATUS["LOW_AMPLITUDE"],
-                        f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
-                        f"(min_frequency {cfg.min_frequency:g} Hz)", **out)
-    spread = (f_max - f_min) / f_mean
-    m_spread = m_max - m_min
-    if spread > cfg.steady_frequency_tolerance or m_spread > cfg.steady_eccentric_moment_tolerance * m_mean:
-        status |= _NOT_STEADY
-    omega = TWO_PI * f_mean
-
-    # --- harmonic fit of the accelerations over the whole window (trend = offset/drift) -------
-    turns = (th[-1] - th[0]) / TWO_PI
-    half = bool(turns >= 1.9)
-    nyq = 0.5 * sample_rate
-    k_max = int(min(cfg.harmonics, math.floor(0.8 * nyq / f_mean)))
-    if k_max < 1 or turns < 0.9:
-        return _invalid(status | STATUS["LOW_AMPLITUDE"],
-                        f"window covers {turns:.2f} revolutions at {f_mean:.3g} Hz / "
-                        f"{sample_rate:g} Hz sampling: not analysable", **out)
+    # harmonic fit of the accelerations over the whole window (trend = offset/drift):
     # integration fit: harmonics of Omega only (the Omega/2 family next to a polynomial trend
     # over two revolutions is ill-conditioned and multiplies displacement noise by ~4); a
     # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic.
@@ -118,26 +128,46 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # harmonics (frame_harmonics) are kept (frame noise x mf dominates the noise of Fc); without
     # a frame channel it is predicted from the drum harmonics through the mount transfer.
     # Fc = Fe + W - md z''_d - mf z''_f; a re-contact impact (missed by the samples) is
-    # detected and its impulse restored in z, z', z'' and Fc (see contact_force). All of it is
-    # the compiled kernels.interval_core.
-    order = min(cfg.trend_order, 1) if turns < 1.9 else cfg.trend_order
+    # detected and its impulse restored in z, z', z'' and Fc (see contact_force). All of it -
+    # window summary (mean frequency and m0e0, spreads), the checks that end the analysis
+    # early, kernels.interval_core and the loading-branch modulus - is one compiled call,
+    # kernels.analyse_core.
     md = machine.drum_mass
-    w = machine.static_weight
     has_frame = frame_up is not None
     frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
-    r, coef, fc, zd, vd, ad_down, contact = K.interval_core(
-        drum_up, frame, has_frame, theta, th, frequency, m0e0, context, omega, m_mean, k_max,
-        half, order, cfg.subharmonic_rmv, cfg.frame_harmonics, md, machine.frame_mass, w,
-        machine.mount_stiffness, machine.mount_damping(omega), cfg.contact_threshold,
-        float(ms_prior), cfg.soil_mass_identify, cfg.soil_mass_max_relative_error * md,
-        2.0 * md, cfg.contact_min_fraction)
-    # the result vector unpacked in one go (R_* are 0 .. R_SIZE - 1 in order)
+    r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
+        drum_up, frame, has_frame, theta, frequency, m0e0,
+        _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
+        float(sample_rate),
+        _core_params(cfg, machine), float(ms_prior), not run_model_fit)
+    # the result vector unpacked in one go (R_* are 0 .. R_FULL_SIZE - 1 in order)
     (cmv, rmv, ccv, _sub, _sigma, _impact, window_loss, loss_fraction, amplitude, ad1_re,
      ad1_im, af1_re, af1_im, fc_max, fc_min, _fc_std, reg_ks, reg_cs, reg_ms, reg_ms_ident,
      reg_ks_std, _cs_std, _ms_std, reg_r2, reg_n, reg_code, resid_rms, drum_rms, step, n_trend,
-     n_orders, airborne) = r.tolist()   # Python floats
+     n_orders, airborne, code, f_mean, m_mean, f_min, f_max, m_min, m_max, turns, half, sat,
+     e_modulus) = r.tolist()   # Python floats
+    if sat > 0.0:
+        status |= _SATURATED
+    if not has_frame:
+        status |= _NO_FRAME
+    if code == 1.0:
+        return _invalid(status | _LOW_AMPLITUDE,
+                        f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
+                        f"(min_frequency {cfg.min_frequency:g} Hz)",
+                        frequency=f_mean, eccentric_moment=m_mean)
+    spread = (f_max - f_min) / f_mean
+    m_spread = m_max - m_min
+    if spread > cfg.steady_frequency_tolerance or m_spread > cfg.steady_eccentric_moment_tolerance * m_mean:
+        status |= _NOT_STEADY
+    if code == 2.0:
+        return _invalid(status | _LOW_AMPLITUDE,
+                        f"window covers {turns:.2f} revolutions at {f_mean:.3g} Hz / "
+                        f"{sample_rate:g} Hz sampling: not analysable",
+                        frequency=f_mean, eccentric_moment=m_mean)
+    omega = TWO_PI * f_mean
+    half = half > 0.0
     m_int = n - context
 
     # --- contact, drum response ----------------------------------------------------------
@@ -205,8 +235,9 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # Evib-like modulus: the Lundberg law fitted to the loading branch (contact, drum moving
     # down) of the spring force Fc + ms g - ms z'' - cs z' against z_d, E and the deflection
     # offset unknown (see .modulus; the tangent inverse of ks is the consistency check there)
+    # (computed in the kernel unless the model fit ran, which can change reg_ks/cs and ms)
     if math.isfinite(reg_ks) and reg_ks > 0:
-        out["e_modulus"] = K.loading_branch_modulus(
+        out["e_modulus"] = e_modulus if not run_model_fit else K.loading_branch_modulus(
             fc, zd, vd, ad_down, contact, ms_used, reg_cs, machine.gravity, machine.drum_length,
             machine.drum_radius, cfg.modulus_poisson_ratio, MIN_BRANCH_SAMPLES)[0]
 

@@ -107,19 +107,23 @@ def cholesky(G):
     definite: every pivot must exceed 1e-10 of its diagonal entry."""
     p = G.shape[0]
     L = np.zeros((p, p))
+    # column j: t_i = G[i, j] - sum_k L[i, k] L[j, k] (k ascending) for i >= j, the k loop
+    # outside (independent chains per i, same order of operations as one dot per entry)
+    t = np.empty(p)
     for j in range(p):
-        s = G[j, j]
+        for i in range(j, p):
+            t[i] = G[i, j]
         for k in range(j):
-            s -= L[j, k] * L[j, k]
+            ljk = L[j, k]
+            for i in range(j, p):
+                t[i] -= L[i, k] * ljk
+        s = t[j]
         if not (s > 1e-10 * G[j, j]) or not (G[j, j] > 0.0):
             return L, False
         d = math.sqrt(s)
         L[j, j] = d
         for i in range(j + 1, p):
-            t = G[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / d
+            L[i, j] = t[i] / d
     return L, True
 
 
@@ -128,17 +132,22 @@ def cholesky_solve(L, B):
     """Solve (L L^T) X = B for X (B: p x m)."""
     p, m = B.shape
     X = np.empty((p, m))
+    t = np.empty(p)
     for c in range(m):
-        for i in range(p):      # forward: L y = b
-            t = B[i, c]
-            for k in range(i):
-                t -= L[i, k] * X[k, c]
-            X[i, c] = t / L[i, i]
+        # forward: L y = b, y_i = (b_i - sum_{k<i} L[i, k] y_k) / L[i, i], the subtractions in
+        # ascending k (as one dot per row) with the k loop outside: independent chains per i
+        for i in range(p):
+            t[i] = B[i, c]
+        for k in range(p):
+            yk = t[k] / L[k, k]
+            X[k, c] = yk
+            for i in range(k + 1, p):
+                t[i] -= L[i, k] * yk
         for i in range(p - 1, -1, -1):   # backward: L^T x = y
-            t = X[i, c]
+            u = X[i, c]
             for k in range(i + 1, p):
-                t -= L[k, i] * X[k, c]
-            X[i, c] = t / L[i, i]
+                u -= L[k, i] * X[k, c]
+            X[i, c] = u / L[i, i]
     return X
 
 
@@ -858,26 +867,30 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
         sv[j] = sj[j] / wj
         cz[j] = cj[j] / (wj * wj)
         sz[j] = sj[j] / (wj * wj)
+    # per sample: trend and harmonic sums, each accumulated over k (j) in ascending order as
+    # one dot per sample would, with the sample loop inside (independent chains, vectorised)
+    tr = np.zeros(n)
+    vsum = np.zeros(n)
+    fsum = np.zeros(n)
+    for k in range(n_trend):
+        ck = coef[k, 0]
+        for i in range(n):
+            tr[i] += X[i, k] * ck
+    for j in range(n_ord):
+        cjj, sjj, cvj, svj = cj[j], sj[j], cv[j], sv[j]
+        czj, szj, fcj, fsj = cz[j], sz[j], fr_c[j], fr_s[j]
+        col = n_trend + 2 * j
+        for i in range(n):
+            cc = X[i, col]
+            ss = X[i, col + 1]
+            harm[i] += cc * cjj + ss * sjj
+            vsum[i] += ss * cvj - cc * svj
+            zd[i] += cc * czj + ss * szj      # z down = -(-dsum)
+            fsum[i] += cc * fcj + ss * fsj
     for i in range(n):
-        tr = 0.0
-        for k in range(n_trend):
-            tr += X[i, k] * coef[k, 0]
-        hsum = 0.0
-        vsum = 0.0
-        dsum = 0.0
-        fsum = 0.0
-        for j in range(n_ord):
-            cc = X[i, n_trend + 2 * j]
-            ss = X[i, n_trend + 2 * j + 1]
-            hsum += cc * cj[j] + ss * sj[j]
-            vsum += ss * cv[j] - cc * sv[j]
-            dsum += cc * cz[j] + ss * sz[j]
-            fsum += cc * fr_c[j] + ss * fr_s[j]
-        harm[i] = hsum
-        vd[i] = -vsum
-        zd[i] = dsum            # z down = -(-dsum)
-        ad_down[i] = -(drum[i] - tr)
-        af_down[i] = -fsum
+        vd[i] = -vsum[i]
+        ad_down[i] = -(drum[i] - tr[i])
+        af_down[i] = -fsum[i]
     ad1 = -(coef[n_trend + 2 * k1, 0] - 1j * coef[n_trend + 2 * k1 + 1, 0])
     # --- contact force Fc = Fe + W - md z''_d - mf z''_f ---------------------------------------
     fc = np.empty(n)
@@ -943,6 +956,75 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     r[R_REG_N], r[R_REG_CODE] = reg[8], reg[9]
     r[R_RESID_RMS] = rms[0]
     r[R_DRUM_RMS] = _std(drum)
+    return r, coef, fc, zd, vd, ad_down, contact
+
+
+# ----------------------------------------------------------------------------- fused interval
+# layout of the parameter vector of analyse_core (built once per config/machine by
+# analysis._core_params) and of the extra entries of its result vector (after R_SIZE)
+(P_MIN_FREQUENCY, P_HARMONICS, P_TREND_ORDER, P_SUBHARMONIC_RMV, P_FRAME_HARMONICS, P_MD, P_MF,
+ P_WEIGHT, P_KDF, P_ETA, P_CONTACT_THRESHOLD, P_IDENTIFY, P_MS_MAX_STD, P_MS_HI,
+ P_CONTACT_MIN_FRACTION, P_GRAVITY, P_DRUM_LENGTH, P_DRUM_RADIUS, P_POISSON,
+ P_MIN_BRANCH) = range(20)
+P_SIZE = 20
+(R_CODE, R_F_MEAN, R_M_MEAN, R_F_MIN, R_F_MAX, R_M_MIN, R_M_MAX, R_TURNS, R_HALF, R_SAT,
+ R_E_MODULUS) = range(R_SIZE, R_SIZE + 11)
+R_FULL_SIZE = R_SIZE + 11
+
+
+@njit(error_model="numpy", nogil=True)
+def analyse_core(drum, frame, has_frame, theta, freq, m0e0, sat, context, sample_rate, P,
+                 ms_prior, do_modulus):
+    """One compiled call per analysed interval: :func:`window_summary`, the checks of
+    :func:`.analysis.analyse_interval` that end it early, :func:`interval_core` and (with
+    ``do_modulus``) :func:`loading_branch_modulus`, the same arithmetic as those calls.
+    Returns (r, coef, fc, zd, vd, ad_down, contact) as interval_core, r of R_FULL_SIZE:
+    r[R_CODE] 0 = analysed, 1 = excitation off or too slow, 2 = window not analysable (then
+    only the window summary entries are set and the arrays are empty); r[R_SAT] 1 when a
+    sample of ``sat`` is set; r[R_E_MODULUS] the modulus (NaN unless computed)."""
+    r = np.full(R_FULL_SIZE, math.nan)
+    th, f_mean, m_mean, f_min, f_max, m_min, m_max = window_summary(theta, freq, m0e0, context)
+    r[R_F_MEAN], r[R_M_MEAN], r[R_F_MIN], r[R_F_MAX] = f_mean, m_mean, f_min, f_max
+    r[R_M_MIN], r[R_M_MAX] = m_min, m_max
+    any_sat = False
+    for v in sat:
+        if v:
+            any_sat = True
+            break
+    r[R_SAT] = 1.0 if any_sat else 0.0
+    e2 = np.empty((0, 0))
+    e1 = np.empty(0)
+    eb = np.zeros(0, dtype=np.bool_)
+    if not (f_mean >= P[P_MIN_FREQUENCY]) or m_mean <= 0.0:
+        r[R_CODE] = 1.0
+        return r, e2, e1, e1, e1, e1, eb
+    omega = TWO_PI * f_mean
+    turns = (th[-1] - th[0]) / TWO_PI
+    r[R_TURNS] = turns
+    half = turns >= 1.9
+    r[R_HALF] = 1.0 if half else 0.0
+    nyq = 0.5 * sample_rate
+    k_max = int(min(P[P_HARMONICS], math.floor(0.8 * nyq / f_mean)))
+    if k_max < 1 or turns < 0.9:
+        r[R_CODE] = 2.0
+        return r, e2, e1, e1, e1, e1, eb
+    r[R_CODE] = 0.0
+    trend_order = int(P[P_TREND_ORDER])
+    order = min(trend_order, 1) if turns < 1.9 else trend_order
+    md = P[P_MD]
+    kdf = P[P_KDF]
+    ri, coef, fc, zd, vd, ad_down, contact = interval_core(
+        drum, frame, has_frame, theta, th, freq, m0e0, context, omega, m_mean, k_max, half,
+        order, P[P_SUBHARMONIC_RMV], P[P_FRAME_HARMONICS], md, P[P_MF], P[P_WEIGHT], kdf,
+        kdf * P[P_ETA] / omega, P[P_CONTACT_THRESHOLD], ms_prior, P[P_IDENTIFY] > 0.0,
+        P[P_MS_MAX_STD], P[P_MS_HI], P[P_CONTACT_MIN_FRACTION])
+    r[:R_SIZE] = ri
+    reg_ks = ri[R_KS]
+    if do_modulus and math.isfinite(reg_ks) and reg_ks > 0:
+        ms_used = ri[R_MS] if math.isfinite(ri[R_MS]) else ms_prior
+        r[R_E_MODULUS] = loading_branch_modulus(
+            fc, zd, vd, ad_down, contact, ms_used, ri[R_CS], P[P_GRAVITY], P[P_DRUM_LENGTH],
+            P[P_DRUM_RADIUS], P[P_POISSON], int(P[P_MIN_BRANCH]))[0]
     return r, coef, fc, zd, vd, ad_down, contact
 
 
