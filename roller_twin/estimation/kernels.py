@@ -68,13 +68,13 @@ def unwrap(p):
     corr = 0.0
     for i in range(1, n):
         dd = p[i] - p[i - 1]
+        if abs(dd) < math.pi:   # no correction (pc = 0): the modulo only where it is used
+            out[i] = p[i] + corr
+            continue
         ddmod = (dd + math.pi) % TWO_PI - math.pi
         if ddmod == -math.pi and dd > 0.0:
             ddmod = math.pi
-        pc = ddmod - dd
-        if abs(dd) < math.pi:
-            pc = 0.0
-        corr += pc
+        corr += ddmod - dd
         out[i] = p[i] + corr
     return out
 
@@ -107,23 +107,19 @@ def cholesky(G):
     definite: every pivot must exceed 1e-10 of its diagonal entry."""
     p = G.shape[0]
     L = np.zeros((p, p))
-    # column j: t_i = G[i, j] - sum_k L[i, k] L[j, k] (k ascending) for i >= j, the k loop
-    # outside (independent chains per i, same order of operations as one dot per entry)
-    t = np.empty(p)
     for j in range(p):
-        for i in range(j, p):
-            t[i] = G[i, j]
+        s = G[j, j]
         for k in range(j):
-            ljk = L[j, k]
-            for i in range(j, p):
-                t[i] -= L[i, k] * ljk
-        s = t[j]
+            s -= L[j, k] * L[j, k]
         if not (s > 1e-10 * G[j, j]) or not (G[j, j] > 0.0):
             return L, False
         d = math.sqrt(s)
         L[j, j] = d
         for i in range(j + 1, p):
-            L[i, j] = t[i] / d
+            t = G[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
     return L, True
 
 
@@ -132,22 +128,17 @@ def cholesky_solve(L, B):
     """Solve (L L^T) X = B for X (B: p x m)."""
     p, m = B.shape
     X = np.empty((p, m))
-    t = np.empty(p)
     for c in range(m):
-        # forward: L y = b, y_i = (b_i - sum_{k<i} L[i, k] y_k) / L[i, i], the subtractions in
-        # ascending k (as one dot per row) with the k loop outside: independent chains per i
-        for i in range(p):
-            t[i] = B[i, c]
-        for k in range(p):
-            yk = t[k] / L[k, k]
-            X[k, c] = yk
-            for i in range(k + 1, p):
-                t[i] -= L[i, k] * yk
+        for i in range(p):      # forward: L y = b
+            t = B[i, c]
+            for k in range(i):
+                t -= L[i, k] * X[k, c]
+            X[i, c] = t / L[i, i]
         for i in range(p - 1, -1, -1):   # backward: L^T x = y
-            u = X[i, c]
+            t = X[i, c]
             for k in range(i + 1, p):
-                u -= L[k, i] * X[k, c]
-            X[i, c] = u / L[i, i]
+                t -= L[k, i] * X[k, c]
+            X[i, c] = t / L[i, i]
     return X
 
 
@@ -867,30 +858,26 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
         sv[j] = sj[j] / wj
         cz[j] = cj[j] / (wj * wj)
         sz[j] = sj[j] / (wj * wj)
-    # per sample: trend and harmonic sums, each accumulated over k (j) in ascending order as
-    # one dot per sample would, with the sample loop inside (independent chains, vectorised)
-    tr = np.zeros(n)
-    vsum = np.zeros(n)
-    fsum = np.zeros(n)
-    for k in range(n_trend):
-        ck = coef[k, 0]
-        for i in range(n):
-            tr[i] += X[i, k] * ck
-    for j in range(n_ord):
-        cjj, sjj, cvj, svj = cj[j], sj[j], cv[j], sv[j]
-        czj, szj, fcj, fsj = cz[j], sz[j], fr_c[j], fr_s[j]
-        col = n_trend + 2 * j
-        for i in range(n):
-            cc = X[i, col]
-            ss = X[i, col + 1]
-            harm[i] += cc * cjj + ss * sjj
-            vsum[i] += ss * cvj - cc * svj
-            zd[i] += cc * czj + ss * szj      # z down = -(-dsum)
-            fsum[i] += cc * fcj + ss * fsj
     for i in range(n):
-        vd[i] = -vsum[i]
-        ad_down[i] = -(drum[i] - tr[i])
-        af_down[i] = -fsum[i]
+        tr = 0.0
+        for k in range(n_trend):
+            tr += X[i, k] * coef[k, 0]
+        hsum = 0.0
+        vsum = 0.0
+        dsum = 0.0
+        fsum = 0.0
+        for j in range(n_ord):
+            cc = X[i, n_trend + 2 * j]
+            ss = X[i, n_trend + 2 * j + 1]
+            hsum += cc * cj[j] + ss * sj[j]
+            vsum += ss * cv[j] - cc * sv[j]
+            dsum += cc * cz[j] + ss * sz[j]
+            fsum += cc * fr_c[j] + ss * fr_s[j]
+        harm[i] = hsum
+        vd[i] = -vsum
+        zd[i] = dsum            # z down = -(-dsum)
+        ad_down[i] = -(drum[i] - tr)
+        af_down[i] = -fsum
     ad1 = -(coef[n_trend + 2 * k1, 0] - 1j * coef[n_trend + 2 * k1 + 1, 0])
     # --- contact force Fc = Fe + W - md z''_d - mf z''_f ---------------------------------------
     fc = np.empty(n)
