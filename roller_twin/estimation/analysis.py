@@ -28,7 +28,7 @@ from .model_fit import fit_3dof
 from .modulus import MIN_BRANCH_SAMPLES
 from .regression import loop_regression
 
-__all__ = ["analyse_interval", "warm_up"]
+__all__ = ["analyse_interval", "analyse_windows", "warm_up"]
 
 TWO_PI = 2.0 * math.pi
 _NOT_STEADY, _JUMP_MODE, _SATURATED, _NO_FRAME = (STATUS[k] for k in (
@@ -96,7 +96,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                      cfg: EstimatorConfig, machine: MachineParams,
                      saturated: np.ndarray | None = None, run_model_fit: bool = False,
                      soil_mass: float | None = None,
-                     residual_reference: float | None = None) -> dict:
+                     residual_reference: float | None = None, core=None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
 
@@ -108,6 +108,9 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     ``residual_reference``: typical harmonic-fit residual ratio of recent intervals (the
     front end's running median); a residual ``fit.transient_factor`` times larger marks a
     transient (``_residual`` returns this interval's ratio).
+    ``core``: this window's row of :func:`analyse_windows` (the compiled part computed
+    beforehand with the same samples), used unless the model fit runs here or another ms
+    prior applies (then the kernel runs here).
     """
     n = drum_up.size
     status = 0
@@ -137,11 +140,14 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
-    r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
-        drum_up, frame, has_frame, theta, frequency, m0e0,
-        _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
-        float(sample_rate),
-        _core_params(cfg, machine), float(ms_prior), not run_model_fit)
+    if core is not None and not run_model_fit and core[1] == ms_prior:
+        r = core[0]   # computed by analyse_windows (arrays not needed without the model fit)
+        coef = fc = zd = vd = ad_down = contact = None
+    else:
+        r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
+            drum_up, frame, has_frame, theta, frequency, m0e0,
+            _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
+            float(sample_rate), _core_params(cfg, machine), float(ms_prior), not run_model_fit)
     # the result vector unpacked in one go (R_* are 0 .. R_FULL_SIZE - 1 in order)
     (cmv, rmv, ccv, _sub, _sigma, _impact, window_loss, loss_fraction, amplitude, ad1_re,
      ad1_im, af1_re, af1_im, fc_max, fc_min, _fc_std, reg_ks, reg_cs, reg_ms, reg_ms_ident,
@@ -297,6 +303,76 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     return out
 
 
+class _Worker:
+    """One helper thread running compiled batches (they release the GIL) for
+    :func:`analyse_windows`; started on first use."""
+
+    def __init__(self):
+        import queue
+        import threading
+        self.jobs: "queue.SimpleQueue" = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._run, name="roller-twin-analysis", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            fn, args, done, box = self.jobs.get()
+            try:
+                fn(*args)
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                box.append(exc)
+            done.set()
+
+    def submit(self, fn, args):
+        import threading
+        done, box = threading.Event(), []
+        self.jobs.put((fn, args, done, box))
+        return done, box
+
+
+_WORKER: list = []
+PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
+
+
+def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, theta: np.ndarray,
+                    frequency: np.ndarray, m0e0: np.ndarray, saturated: np.ndarray,
+                    rows: np.ndarray, sample_rate: float, cfg: EstimatorConfig,
+                    machine: MachineParams, soil_mass: float | None = None,
+                    threads: int = 2) -> list | None:
+    """The compiled part of :func:`analyse_interval` for many windows of one set of column
+    arrays at once (rows[k] = first window row, first interval row, end row), split over
+    ``threads`` threads (the kernel releases the GIL; every window is computed by the same code
+    whichever thread runs it, so the results do not depend on the split). Returns one
+    ``core`` argument of analyse_interval per window, or None when the kernel failed."""
+    carried = soil_mass is not None and math.isfinite(soil_mass)
+    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * machine.drum_mass
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    nw = rows.shape[0]
+    out = np.empty((nw, K.R_FULL_SIZE))
+    args = [np.ascontiguousarray(drum, dtype=float), np.ascontiguousarray(frame, dtype=float),
+            np.ascontiguousarray(frame_ok, dtype=bool), np.ascontiguousarray(theta, dtype=float),
+            np.ascontiguousarray(frequency, dtype=float), np.ascontiguousarray(m0e0, dtype=float),
+            np.ascontiguousarray(saturated, dtype=bool)]
+    tail = (float(sample_rate), _core_params(cfg, machine), float(ms_prior))
+    try:
+        if threads >= 2 and nw >= PARALLEL_MIN_WINDOWS:
+            if not _WORKER:
+                _WORKER.append(_Worker())
+            h = nw // 2
+            done, box = _WORKER[0].submit(K.analyse_batch, (*args, rows[h:], *tail, out[h:]))
+            try:
+                K.analyse_batch(*args, rows[:h], *tail, out[:h])
+            finally:
+                done.wait()
+            if box:
+                raise box[0]
+        else:
+            K.analyse_batch(*args, rows, *tail, out)
+    except (ValueError, FloatingPointError, ZeroDivisionError, np.linalg.LinAlgError):
+        return None
+    return [(r, ms_prior) for r in out]
+
+
 _WARM: list = []
 
 
@@ -318,5 +394,9 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     analyse_interval(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
                      fs, n // 2, cfg or EstimatorConfig(), machine or DD138)
     K.wrap_starts(th, math.nan)   # the front end's segmentation kernel
+    analyse_windows(drum, 0.1 * drum, np.ones(n, dtype=bool), np.mod(th, 2.0 * math.pi),
+                    np.full(n, f), np.full(n, 1.0), np.zeros(n, dtype=bool),
+                    np.array([[0, n // 2, n]]), fs, cfg or EstimatorConfig(), machine or DD138,
+                    threads=1)   # the bulk kernel
     _WARM.append(True)
     return time.perf_counter() - t0

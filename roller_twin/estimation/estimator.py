@@ -34,7 +34,7 @@ import numpy as np
 from ..model.machine import DD138, MachineParams
 from ..params import Param
 from ..streams import STATUS, StiffnessEstimate, VibrationBlock
-from .analysis import analyse_interval, warm_up
+from .analysis import analyse_interval, analyse_windows, warm_up
 from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
 from .cycles import wrap_starts
 from .preprocess import block_problem
@@ -166,6 +166,7 @@ class SoilStiffnessEstimator:
         self._analysed = 0        # analysed intervals (model fit schedule)
         self._soil_mass: float | None = None   # ms identified by the model fit (kg)
         self._residuals: deque = deque(maxlen=16)  # recent harmonic-fit residual ratios
+        self._cores: dict | None = None   # (w0, i0, i1) -> precomputed kernel part (_precompute)
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
                            rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
                            timestamp_jumps=0, index_restarts=0, rate_changes=0,
@@ -514,8 +515,12 @@ class SoilStiffnessEstimator:
             start = w
         if ok and start + max_len >= e0 + b:
             buf.append(data, a, b)
-            for w in bounds:
-                self._boundary(w, out)
+            self._precompute(bounds)
+            try:
+                for w in bounds:
+                    self._boundary(w, out)
+            finally:
+                self._cores = None
             self._last_theta = _last_finite(theta[seg_a:b], prev0)
             return
         k = 0  # next wrap to handle
@@ -564,6 +569,29 @@ class SoilStiffnessEstimator:
             del B[:keep]
             self._next_est -= keep
 
+    def _precompute(self, bounds: list) -> None:
+        """The compiled part of the analyses that the boundaries ``bounds`` (stored, in order)
+        will trigger, in one bulk call over two threads (same results: analysis.analyse_windows)."""
+        cfg = self.config
+        C, N = cfg.window_context_cycles, cfg.window_cycles
+        B = list(self._bounds)
+        j = max(self._next_est, C)
+        wins = []
+        for w in bounds:   # the schedule of _boundary (without its deletions)
+            B.append(w)
+            if len(B) > j + N:
+                wins.append((B[j - C], B[j], B[j + N]))
+                j += N
+        if len(wins) < 2:
+            return
+        buf = self._buf
+        drum, frame, theta, freq, m0e0, frame_ok, sat = buf._seq
+        rows = np.array(wins, dtype=np.int64) - (buf.base - buf.off)
+        cores = analyse_windows(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, self._fs,
+                                cfg, self.machine, self._soil_mass)
+        if cores is not None:
+            self._cores = dict(zip(wins, cores))
+
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
         buf = self._buf
         i, j = w0 - buf.base + buf.off, i1 - buf.base + buf.off   # rows of w0 .. i1
@@ -577,7 +605,8 @@ class SoilStiffnessEstimator:
                                    run_model_fit=every > 0 and self._analysed % every == 0,
                                    soil_mass=self._soil_mass,
                                    residual_reference=(_median(self._residuals)
-                                                       if len(self._residuals) >= 2 else None))
+                                                       if len(self._residuals) >= 2 else None),
+                                   core=self._cores.get((w0, i0, i1)) if self._cores else None)
             self._analysed += 1
             r = res.get("_residual")
             if r is not None and math.isfinite(r):

@@ -1015,6 +1015,30 @@ def analyse_core(drum, frame, has_frame, theta, freq, m0e0, sat, context, sample
     return r, coef, fc, zd, vd, ad_down, contact
 
 
+@njit(error_model="numpy", nogil=True)
+def analyse_batch(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P, ms_prior,
+                  out):
+    """:func:`analyse_core` (``do_modulus``) of many windows of one set of column arrays:
+    window k is rows rows[k, 0] .. rows[k, 2] with the interval from rows[k, 1]; the frame
+    is used when frame_ok holds on all its rows; ``sat`` is read over the interval. Fills
+    out[k] with the result vector (out[k, R_CODE] = -1: interval too short, not analysed)."""
+    for k in range(rows.shape[0]):
+        a, c, b = rows[k, 0], rows[k, 1], rows[k, 2]
+        if b - c < 3:
+            out[k, :] = math.nan
+            out[k, R_CODE] = -1.0
+            continue
+        hf = True
+        for i in range(a, b):
+            if not frame_ok[i]:
+                hf = False
+                break
+        d = drum[a:b]
+        r = analyse_core(d, frame[a:b] if hf else d, hf, theta[a:b], freq[a:b], m0e0[a:b],
+                         sat[c:b], c - a, sample_rate, P, ms_prior, True)[0]
+        out[k, :] = r
+
+
 # ----------------------------------------------------------------------------- segmentation
 @njit(error_model="numpy")
 def wrap_starts(theta, previous):
