@@ -12,7 +12,9 @@ Everything is measured in this run, on bags written here (in a temporary directo
                write the output bag and CSV).
 
 Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor;
-each time is the best of ``--repeat`` runs (the machine is shared). Goals: replay >= 500x real
+each time is the best of ``--repeat`` runs (the machine is shared). Wall time: the estimator
+computes the compiled part of a block's analyses in one bulk call split over two threads
+(analysis.analyse_windows), so the estimator, no-output and replay times use up to two cores. Goals: replay >= 500x real
 time with blocks, >= 100x with one message per sample.
 
 Output side, on the estimates of the blocks bag (same run): the reference path (rosbags'

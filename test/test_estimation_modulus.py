@@ -125,7 +125,7 @@ def analysed(vib, monkeypatch, **params):
     """Per analysed interval: (result dict, first sample index, the interval arrays of the
     compiled core fc, z, v, a (physics convention) and the contact mask)."""
     pairs, last = [], []
-    core, analyse = K.interval_core, est_mod.analyse_interval
+    core, analyse = K.analyse_core, est_mod.analyse_interval
     est = SoilStiffnessEstimator(EstimatorConfig.from_params(params))
 
     def core_spy(*a):
@@ -140,8 +140,10 @@ def analysed(vib, monkeypatch, **params):
             pairs.append((out, last[-1][2:]))
         return out
 
-    monkeypatch.setattr(K, "interval_core", core_spy)
+    monkeypatch.setattr(K, "analyse_core", core_spy)
     monkeypatch.setattr(est_mod, "analyse_interval", analyse_spy)
+    # no bulk precomputation (analysis.analyse_windows): every interval calls analyse_core
+    monkeypatch.setattr(est_mod, "analyse_windows", lambda *a, **k: None)
     recs = [r for r in est.process(vib) if r.sample_count > 0]
     monkeypatch.undo()
     # the published record carries the same modulus as the analysis it came from

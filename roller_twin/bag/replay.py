@@ -163,6 +163,7 @@ class EstimateCsv:
         self.rows = CsvRowWriter(file)
         self.file = file
         self._formats: dict[tuple, str | None] = {}
+        self._plain: set = set()
         self.rows.writerows([list(CSV_COLUMNS)])
 
     _TEXT_AT = tuple(1 + StiffnessEstimate.field_names().index(n) for n in ("method", "reason")) + (-1,)
@@ -174,11 +175,16 @@ class EstimateCsv:
         middle = ",".join(self._SPEC[k] for k in kinds[1:-2])
         return f"%d,%d.%09d,{middle},%s,%s\r\n"
 
+    _METHOD_AT = 1 + StiffnessEstimate.field_names().index("method")
+    _REASON_AT = 1 + StiffnessEstimate.field_names().index("reason")
+
     def write(self, estimates) -> None:
         lines = []
         formats = self._formats
         special = CsvRowWriter._SPECIAL.search
         texts = _STATUS_TEXTS
+        plain = self._plain   # method / frame_id strings known to need no quoting
+        mi, ri = self._METHOD_AT, self._REASON_AT
         for e in estimates:
             v = _row_values(e)
             kinds = tuple(map(type, v))
@@ -187,7 +193,12 @@ class EstimateCsv:
                 fmt = self._format(kinds)
                 if len(formats) < 256:
                     formats[kinds] = fmt
-            if fmt is None or special(e.method) or special(e.reason) or special(v[-1]):
+            if fmt is not None and not (v[mi] in plain and v[-1] in plain):
+                for t in (v[mi], v[-1]):
+                    if not special(t) and len(plain) < 256:
+                        plain.add(t)
+            if (fmt is None or v[mi] not in plain or v[-1] not in plain
+                    or (v[ri] and special(v[ri]))):
                 if lines:
                     self.file.write("".join(lines))
                     lines = []

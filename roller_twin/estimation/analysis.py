@@ -116,10 +116,6 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     status = 0
     if n - context < 3:
         return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
-    drum_up = np.ascontiguousarray(drum_up, dtype=float)
-    theta = np.ascontiguousarray(theta, dtype=float)
-    frequency = np.ascontiguousarray(frequency, dtype=float)
-    m0e0 = np.ascontiguousarray(m0e0, dtype=float)
     # harmonic fit of the accelerations over the whole window (trend = offset/drift):
     # integration fit: harmonics of Omega only (the Omega/2 family next to a polynomial trend
     # over two revolutions is ill-conditioned and multiplies displacement noise by ~4); a
@@ -137,13 +133,17 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # kernels.analyse_core.
     md = machine.drum_mass
     has_frame = frame_up is not None
-    frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
     if core is not None and not run_model_fit and core[1] == ms_prior:
         r = core[0]   # computed by analyse_windows (arrays not needed without the model fit)
         coef = fc = zd = vd = ad_down = contact = None
     else:
+        drum_up = np.ascontiguousarray(drum_up, dtype=float)
+        theta = np.ascontiguousarray(theta, dtype=float)
+        frequency = np.ascontiguousarray(frequency, dtype=float)
+        m0e0 = np.ascontiguousarray(m0e0, dtype=float)
+        frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
         r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
             drum_up, frame, has_frame, theta, frequency, m0e0,
             _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
