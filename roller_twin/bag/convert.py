@@ -352,21 +352,37 @@ _soil_tail_values = operator.attrgetter(*_SOIL_TAIL_FIELDS)
 _ZEROS = bytes(8)
 
 
+_SOIL_STRUCTS: dict[tuple[int, int, int], struct.Struct] = {}
+
+
+def _soil_struct(lf: int, lm: int, lr: int) -> struct.Struct:
+    """The whole SoilStiffness message (header included) for frame_id, method and reason of
+    lf, lm, lr bytes as one Struct: the runs and paddings of the encoder below."""
+    key = (lf, lm, lr)
+    st = _SOIL_STRUCTS.get(key)
+    if st is None:
+        pos = 13 + lf
+        p1 = -pos % 8
+        pos += p1 + _SOIL_HEAD.size + 5 + lm
+        p2 = -pos % 4
+        pos += p2 + 5 + lr
+        p3 = -pos % 8
+        st = struct.Struct("<4s" + _TIME_FRAME.format[1:] + f"{lf}s{1 + p1}x" + _SOIL_HEAD.format[1:]
+                           + f"I{lm}s{1 + p2}xI{lr}s{1 + p3}x" + _SOIL_TAIL.format[1:])
+        if len(_SOIL_STRUCTS) < 1024:
+            _SOIL_STRUCTS[key] = st
+    return st
+
+
 def _encode_stiffness_fast(e: StiffnessEstimate) -> bytes:
     sec, nsec = divmod(int(e.stamp_ns), 1_000_000_000)
     frame = e.frame_id.encode()
     method = e.method.encode()
     reason = e.reason.encode()
-    pos = 13 + len(frame)
-    p1 = -pos % 8
-    pos += p1 + _SOIL_HEAD.size + 5 + len(method)       # head ends 8-aligned; method length, text, NUL
-    p2 = -pos % 4
-    pos += p2 + 5 + len(reason)
-    p3 = -pos % 8
-    return b"".join((_CDR_LE, _TIME_FRAME.pack(sec, nsec, len(frame) + 1), frame, _ZEROS[:1 + p1],
-                     _SOIL_HEAD.pack(*_soil_head_values(e)), _U32.pack(len(method) + 1), method,
-                     _ZEROS[:1 + p2], _U32.pack(len(reason) + 1), reason, _ZEROS[:1 + p3],
-                     _SOIL_TAIL.pack(*_soil_tail_values(e))))
+    lf, lm, lr = len(frame), len(method), len(reason)
+    return _soil_struct(lf, lm, lr).pack(
+        _CDR_LE, sec, nsec, lf + 1, frame, *_soil_head_values(e), lm + 1, method, lr + 1, reason,
+        *_soil_tail_values(e))
 
 
 def encode_stiffness(e: StiffnessEstimate) -> bytes:

@@ -356,12 +356,21 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
     tail = (float(sample_rate), _core_params(cfg, machine), float(ms_prior))
     try:
         if threads >= 2 and nw >= PARALLEL_MIN_WINDOWS:
+            # both threads take chunks of windows in turn until none is left (a thread slowed
+            # down by other load does fewer); each chunk is one compiled call
             if not _WORKER:
                 _WORKER.append(_Worker())
-            h = nw // 2
-            done, box = _WORKER[0].submit(K.analyse_batch, (*args, rows[h:], *tail, out[h:]))
+            size = max(PARALLEL_MIN_WINDOWS // 2, nw // 16)
+            chunks = iter(range(0, nw, size))
+
+            def work():
+                for a in chunks:   # list iterators hand out each item once, across threads
+                    b = min(a + size, nw)
+                    K.analyse_batch(*args, rows[a:b], *tail, out[a:b])
+
+            done, box = _WORKER[0].submit(work, ())
             try:
-                K.analyse_batch(*args, rows[:h], *tail, out[:h])
+                work()
             finally:
                 done.wait()
             if box:
