@@ -126,3 +126,91 @@ def test_compiled_interval_core_equals_its_python_source(with_frame):
     res = analyse_interval(drum, frame if with_frame else None, np.mod(th, 2 * np.pi),
                            np.full(n, f), np.full(n, 0.98), fs, n // 2, EstimatorConfig(), DD138)
     assert res["ks"] > 0 and math.isfinite(res["cmv"])
+
+
+def _bits(d: dict) -> dict:
+    return {k: (repr(v) if isinstance(v, float) else v) for k, v in d.items()}
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_bulk_windows_equal_one_interval_at_a_time(threads):
+    """analysis.analyse_windows (kernels.analyse_batch, split over threads) hands
+    analyse_interval the same compiled results as its own call: identical dicts, bit for bit;
+    windows without frame samples, with a saturated sample, too short, and the fused kernel
+    against its separate parts (window_summary, interval_core, loading_branch_modulus)."""
+    from roller_twin.estimation.analysis import _core_params, analyse_windows
+    fs, f, cyc = 2000.0, 30.0, 67
+    rng = np.random.default_rng(11)
+    n = 40 * cyc
+    th = 2 * np.pi * f * np.arange(n) / fs
+    drum = -0.0015 * (2 * np.pi * f) ** 2 * np.sin(th - 1.2) + rng.normal(0, 0.3, n)
+    frame = 0.1 * drum + rng.normal(0, 0.05, n)
+    theta, freq, m0e0 = np.mod(th, 2 * np.pi), np.full(n, f), np.full(n, 0.98)
+    frame_ok = np.ones(n, dtype=bool)
+    frame_ok[5 * cyc + 3] = False               # windows 4 and 5 analysed without the frame
+    sat = np.zeros(n, dtype=bool)
+    sat[9 * cyc + 10] = True                    # window 8: saturated
+    rows = [(k * cyc, (k + 1) * cyc, (k + 2) * cyc) for k in range(30)] + [(0, 10, 12)]
+    cfg = EstimatorConfig()
+    cores = analyse_windows(drum, frame, frame_ok, theta, freq, m0e0, sat, np.array(rows), fs,
+                            cfg, DD138, threads=threads)
+    assert cores is not None and len(cores) == len(rows)
+    assert cores[-1][0][K.R_CODE] == -1.0       # too short: left to analyse_interval
+    for (a, c, b), core in zip(rows, cores):
+        kw = dict(saturated=sat[c:b], residual_reference=0.01)
+        fr = frame[a:b] if frame_ok[a:b].all() else None
+        one = analyse_interval(drum[a:b], fr, theta[a:b], freq[a:b], m0e0[a:b], fs, c - a, cfg,
+                               DD138, **kw)
+        bulk = analyse_interval(drum[a:b], fr, theta[a:b], freq[a:b], m0e0[a:b], fs, c - a, cfg,
+                                DD138, core=core, **kw)
+        assert _bits(one) == _bits(bulk)
+    assert sum(1 for (a, c, b) in rows if not frame_ok[a:b].all()) == 2
+    # the fused kernel = its parts
+    a, c, b = rows[3]
+    P = _core_params(cfg, DD138)
+    r = K.analyse_core(drum[a:b], frame[a:b], True, theta[a:b], freq[a:b], m0e0[a:b], sat[c:b],
+                       c - a, fs, P, 0.2 * DD138.drum_mass, True)[0]
+    thu, f_mean, m_mean, f_min, f_max, m_min, m_max = K.window_summary(theta[a:b], freq[a:b],
+                                                                       m0e0[a:b], c - a)
+    w = 2 * np.pi * f_mean
+    parts = K.interval_core(drum[a:b], frame[a:b], True, theta[a:b], thu, freq[a:b], m0e0[a:b],
+                            c - a, w, m_mean, 12, True, 2, 0.15, 4, DD138.drum_mass,
+                            DD138.frame_mass, DD138.static_weight, DD138.mount_stiffness,
+                            DD138.mount_damping(w), 0.05, 0.2 * DD138.drum_mass, False,
+                            0.15 * DD138.drum_mass, 2 * DD138.drum_mass, 0.25)
+    assert r[:K.R_SIZE].tobytes() == parts[0].tobytes()
+    e = K.loading_branch_modulus(*parts[2:], 0.2 * DD138.drum_mass, parts[0][K.R_CS],
+                                 DD138.gravity, DD138.drum_length, DD138.drum_radius, 0.25, 6)[0]
+    assert r[K.R_E_MODULUS] == e and (r[K.R_F_MEAN], r[K.R_M_MAX]) == (f_mean, m_max)
+
+
+def test_estimator_bulk_path_equals_small_blocks(monkeypatch):
+    """A long block (the windows precomputed in bulk over two threads) gives the estimates of
+    the same samples in 40-sample blocks (at most one window per block: no bulk call)."""
+    import dataclasses
+
+    import roller_twin.estimation.estimator as est_mod
+    from roller_twin.estimation.estimator import SoilStiffnessEstimator
+    from roller_twin.model.simulator import RollerSimulator
+    from roller_twin.model.soil import SoilParams
+    from roller_twin.streams import VibrationBlock
+    sim = RollerSimulator(soil=SoilParams(ks=90e6, cs=210e3), frequency=29.0, eccentric_moment=2.3)
+    vib, _ = sim.advance(6000)      # partial loss of contact
+    calls = []
+    bulk = est_mod.analyse_windows
+    monkeypatch.setattr(est_mod, "analyse_windows", lambda *a, **k: calls.append(1) or bulk(*a, **k))
+    big = SoilStiffnessEstimator()
+    one = big.process(vib) + big.flush()
+    assert calls and len(one) > 80 and sum(e.valid for e in one) > 80
+    small = SoilStiffnessEstimator()
+    many = []
+    names = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency")
+    for a in range(0, len(vib), 40):
+        b = min(a + 40, len(vib))
+        many += small.process(VibrationBlock(
+            stamp_ns=vib.stamp_ns + round(a * 1e9 / vib.sample_rate), first_index=a,
+            sample_rate=vib.sample_rate, eccentric_moment=vib.eccentric_moment,
+            **{k: getattr(vib, k)[a:b] for k in names}))
+    many += small.flush()
+    assert len(calls) == 1
+    assert [_bits(dataclasses.asdict(e)) for e in one] == [_bits(dataclasses.asdict(e)) for e in many]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import os
 
 import numpy as np
 
@@ -42,14 +43,16 @@ assert (K.R_CMV, K.R_WINDOW_LOSS, K.R_AMPLITUDE, K.R_FC_MIN, K.R_KS, K.R_R2, K.R
 assert (K.R_CODE, K.R_F_MEAN, K.R_M_MAX, K.R_TURNS, K.R_HALF, K.R_SAT, K.R_E_MODULUS,
         K.R_FULL_SIZE) == (32, 33, 38, 39, 40, 41, 42, 43)
 _NO_SAT = np.zeros(0, dtype=bool)
-_PARAMS: list = [None, None, None]   # (cfg, machine, parameter vector) of the last call
+_PARAMS = (None, None, None)   # (cfg, machine, parameter vector) of the last call, one tuple
 
 
 def _core_params(cfg: EstimatorConfig, machine: MachineParams) -> np.ndarray:
     """kernels.analyse_core's parameter vector (P_*) for cfg and machine (frozen dataclasses:
-    kept for the last pair by identity)."""
-    if _PARAMS[0] is cfg and _PARAMS[1] is machine:
-        return _PARAMS[2]
+    kept for the last pair by identity; one tuple, replaced whole: consistent across threads)."""
+    global _PARAMS
+    last = _PARAMS
+    if last[0] is cfg and last[1] is machine:
+        return last[2]
     md = machine.drum_mass
     P = np.empty(K.P_SIZE)
     P[K.P_MIN_FREQUENCY] = cfg.min_frequency
@@ -72,7 +75,7 @@ def _core_params(cfg: EstimatorConfig, machine: MachineParams) -> np.ndarray:
     P[K.P_DRUM_RADIUS] = machine.drum_radius
     P[K.P_POISSON] = cfg.modulus_poisson_ratio
     P[K.P_MIN_BRANCH] = MIN_BRANCH_SAMPLES
-    _PARAMS[:] = [cfg, machine, P]
+    _PARAMS = (cfg, machine, P)
     return P
 
 
@@ -331,6 +334,8 @@ class _Worker:
 
 
 _WORKER: list = []
+if hasattr(os, "register_at_fork"):   # a forked child has no helper thread: start its own
+    os.register_at_fork(after_in_child=_WORKER.clear)
 PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
 
 
@@ -343,7 +348,9 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
     arrays at once (rows[k] = first window row, first interval row, end row), split over
     ``threads`` threads (the kernel releases the GIL; every window is computed by the same code
     whichever thread runs it, so the results do not depend on the split). Returns one
-    ``core`` argument of analyse_interval per window, or None when the kernel failed."""
+    ``core`` argument of analyse_interval per window, or None when the kernel raised (then
+    analyse_interval runs the kernel per interval and meets the error there, as without this).
+    Thread-safe (one shared helper thread; concurrent callers queue on it)."""
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * machine.drum_mass
     rows = np.ascontiguousarray(rows, dtype=np.int64)
@@ -358,13 +365,13 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
         if threads >= 2 and nw >= PARALLEL_MIN_WINDOWS:
             # both threads take chunks of windows in turn until none is left (a thread slowed
             # down by other load does fewer); each chunk is one compiled call
-            if not _WORKER:
-                _WORKER.append(_Worker())
+            if not (_WORKER and _WORKER[0].thread.is_alive()):
+                _WORKER[:] = [_Worker()]
             size = max(PARALLEL_MIN_WINDOWS // 2, nw // 16)
             chunks = iter(range(0, nw, size))
 
             def work():
-                for a in chunks:   # list iterators hand out each item once, across threads
+                for a in chunks:   # a range iterator hands out each start once, across threads
                     b = min(a + size, nw)
                     K.analyse_batch(*args, rows[a:b], *tail, out[a:b])
 
@@ -377,7 +384,7 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
                 raise box[0]
         else:
             K.analyse_batch(*args, rows, *tail, out)
-    except (ValueError, FloatingPointError, ZeroDivisionError, np.linalg.LinAlgError):
+    except Exception:  # noqa: BLE001 - then each interval runs (and fails) on its own, as before
         return None
     return [(r, ms_prior) for r in out]
 
