@@ -23,6 +23,9 @@ from typing import Iterator, NamedTuple, Sequence
 
 import yaml
 
+# yaml.safe_load's loader, with libyaml's parser when PyYAML has it (same data, ~10x faster)
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 __all__ = ["BagReader", "BagError", "RawMessage", "TopicInfo", "MCAP_MAGIC"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -388,7 +391,7 @@ class BagReader:
                     f"`roller-twin recover {self.path}`") if mcaps else ""
             raise BagError(f"{self.path}: no metadata.yaml, not a rosbag2 bag directory{hint}")
         try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            info = yaml.load(meta.read_text(), Loader=_SAFE_LOADER)["rosbag2_bagfile_information"]
             self.storage = str(info.get("storage_identifier", "mcap"))
             rel = info.get("relative_file_paths") or []
             self.message_count = int(info.get("message_count", 0))
