@@ -339,18 +339,90 @@ if hasattr(os, "register_at_fork"):   # a forked child has no helper thread: sta
 PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
 
 
+class _Windows:
+    """Compiled results of many windows being computed: the helper thread takes chunks from
+    the front, the caller (consuming the windows in order) computes the chunk it needs when
+    nobody has taken it yet, and else one from the back while it waits, so both cores are
+    busy while the caller also runs the Python part of the intervals."""
+
+    def __init__(self, keys, rows, args, tail, out, size, ms_prior):
+        import threading
+        self.index = {key: k for k, key in enumerate(keys)}
+        self.rows, self.args, self.tail, self.out, self.size = rows, args, tail, out, size
+        self.ms_prior = ms_prior
+        n = -(-rows.shape[0] // size)
+        self.front, self.back = 0, n          # chunks front .. back - 1 not taken yet
+        self.done = [threading.Event() for _ in range(n)]
+        self.failed = [False] * n
+        self.lock = threading.Lock()
+
+    def _compute(self, c: int) -> None:
+        a, b = c * self.size, min((c + 1) * self.size, self.rows.shape[0])
+        try:
+            K.analyse_batch(*self.args, self.rows[a:b], *self.tail, self.out[a:b])
+        except Exception:  # noqa: BLE001 - these windows then run one by one in analyse_interval
+            self.failed[c] = True
+        finally:
+            self.done[c].set()
+
+    def helper(self) -> None:
+        while True:
+            with self.lock:
+                if self.front >= self.back:
+                    return
+                c = self.front
+                self.front += 1
+            self._compute(c)
+
+    def get(self, key):
+        """``core`` for the window of ``key`` (None: unknown window or the kernel failed)."""
+        k = self.index.get(key)
+        if k is None:
+            return None
+        c = k // self.size
+        done = self.done[c]
+        while not done.is_set():
+            with self.lock:
+                if self.front == c and c < self.back:    # not started: compute it here
+                    mine = c
+                    self.front += 1
+                elif self.front < self.back:             # being computed: help from the back
+                    self.back -= 1
+                    mine = self.back
+                else:
+                    mine = -1
+            if mine < 0:
+                done.wait()
+                break
+            self._compute(mine)
+        if self.failed[c]:
+            return None
+        return self.out[k], self.ms_prior
+
+    def close(self) -> None:
+        """Take no more chunks; wait for those being computed."""
+        with self.lock:
+            self.back = self.front
+        for e in self.done[:self.front]:
+            e.wait()
+
+
 def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, theta: np.ndarray,
                     frequency: np.ndarray, m0e0: np.ndarray, saturated: np.ndarray,
                     rows: np.ndarray, sample_rate: float, cfg: EstimatorConfig,
                     machine: MachineParams, soil_mass: float | None = None,
-                    threads: int = 2) -> list | None:
+                    threads: int = 2, keys=None):
     """The compiled part of :func:`analyse_interval` for many windows of one set of column
-    arrays at once (rows[k] = first window row, first interval row, end row), split over
-    ``threads`` threads (the kernel releases the GIL; every window is computed by the same code
-    whichever thread runs it, so the results do not depend on the split). Returns one
-    ``core`` argument of analyse_interval per window, or None when the kernel raised (then
-    analyse_interval runs the kernel per interval and meets the error there, as without this).
-    Thread-safe (one shared helper thread; concurrent callers queue on it)."""
+    arrays at once (rows[k] = first window row, first interval row, end row), on ``threads``
+    threads (the kernel releases the GIL; every window is computed by the same code whichever
+    thread runs it, so the results do not depend on the split).
+
+    Without ``keys``: returns one ``core`` argument of analyse_interval per window, or None
+    when the kernel raised (then analyse_interval runs the kernel per interval and meets the
+    error there, as without this). With ``keys`` (one per window): returns at once an object
+    whose ``get(key)`` gives that window's ``core`` (None where the kernel raised), computed
+    meanwhile by a helper thread and by the caller while it waits (consume the windows in
+    order; ``close()`` when done). Thread-safe (one shared helper thread; callers queue)."""
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * machine.drum_mass
     rows = np.ascontiguousarray(rows, dtype=np.int64)
@@ -361,32 +433,18 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
             np.ascontiguousarray(frequency, dtype=float), np.ascontiguousarray(m0e0, dtype=float),
             np.ascontiguousarray(saturated, dtype=bool)]
     tail = (float(sample_rate), _core_params(cfg, machine), float(ms_prior))
-    try:
-        if threads >= 2 and nw >= PARALLEL_MIN_WINDOWS:
-            # both threads take chunks of windows in turn until none is left (a thread slowed
-            # down by other load does fewer); each chunk is one compiled call
-            if not (_WORKER and _WORKER[0].thread.is_alive()):
-                _WORKER[:] = [_Worker()]
-            size = max(PARALLEL_MIN_WINDOWS // 2, nw // 16)
-            chunks = iter(range(0, nw, size))
-
-            def work():
-                for a in chunks:   # a range iterator hands out each start once, across threads
-                    b = min(a + size, nw)
-                    K.analyse_batch(*args, rows[a:b], *tail, out[a:b])
-
-            done, box = _WORKER[0].submit(work, ())
-            try:
-                work()
-            finally:
-                done.wait()
-            if box:
-                raise box[0]
-        else:
-            K.analyse_batch(*args, rows, *tail, out)
-    except Exception:  # noqa: BLE001 - then each interval runs (and fails) on its own, as before
-        return None
-    return [(r, ms_prior) for r in out]
+    parallel = threads >= 2 and nw >= PARALLEL_MIN_WINDOWS
+    size = max(PARALLEL_MIN_WINDOWS // 2, nw // 32) if parallel else max(nw, 1)
+    win = _Windows(range(nw) if keys is None else keys, rows, args, tail, out, size, ms_prior)
+    if parallel:
+        if not (_WORKER and _WORKER[0].thread.is_alive()):
+            _WORKER[:] = [_Worker()]
+        _WORKER[0].submit(win.helper, ())
+    if keys is not None:
+        return win
+    cores = [win.get(k) for k in range(nw)]
+    win.close()
+    return None if any(c is None for c in cores) else cores
 
 
 _WARM: list = []

@@ -166,7 +166,7 @@ class SoilStiffnessEstimator:
         self._analysed = 0        # analysed intervals (model fit schedule)
         self._soil_mass: float | None = None   # ms identified by the model fit (kg)
         self._residuals: deque = deque(maxlen=16)  # recent harmonic-fit residual ratios
-        self._cores: dict | None = None   # (w0, i0, i1) -> precomputed kernel part (_precompute)
+        self._cores = None   # .get((w0, i0, i1)): the precomputed kernel part (_precompute)
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
                            rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
                            timestamp_jumps=0, index_restarts=0, rate_changes=0,
@@ -520,7 +520,9 @@ class SoilStiffnessEstimator:
                 for w in bounds:
                     self._boundary(w, out)
             finally:
-                self._cores = None
+                if self._cores is not None:
+                    self._cores.close()
+                    self._cores = None
             self._last_theta = _last_finite(theta[seg_a:b], prev0)
             return
         k = 0  # next wrap to handle
@@ -571,7 +573,8 @@ class SoilStiffnessEstimator:
 
     def _precompute(self, bounds: list) -> None:
         """The compiled part of the analyses that the boundaries ``bounds`` (stored, in order)
-        will trigger, in one bulk call over two threads (same results: analysis.analyse_windows)."""
+        will trigger, computed in bulk on two threads while they run (same results:
+        analysis.analyse_windows)."""
         cfg = self.config
         C, N = cfg.window_context_cycles, cfg.window_cycles
         B = list(self._bounds)
@@ -587,10 +590,8 @@ class SoilStiffnessEstimator:
         buf = self._buf
         drum, frame, theta, freq, m0e0, frame_ok, sat = buf._seq
         rows = np.array(wins, dtype=np.int64) - (buf.base - buf.off)
-        cores = analyse_windows(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, self._fs,
-                                cfg, self.machine, self._soil_mass)
-        if cores is not None:
-            self._cores = dict(zip(wins, cores))
+        self._cores = analyse_windows(drum, frame, frame_ok, theta, freq, m0e0, sat, rows,
+                                      self._fs, cfg, self.machine, self._soil_mass, keys=wins)
 
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
         buf = self._buf
