@@ -22,10 +22,11 @@ W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked
 Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
 (the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
 cost per sample with one-sample messages. Times are CPU times of this process
-(time.process_time: the machine is shared; the compiled kernels of a block's windows run in one
-bulk call over two threads, so this is the CPU time of both, the wall time is lower), and their
-split between the compiled per-interval kernels (roller_twin.estimation.kernels), the rest of the
-interval analysis and the streaming front end. The first estimator of a process loads the compiled kernels (numba cache, ~0.4 s; a
+(time.process_time: the machine is shared; the compiled kernels of a block's windows are
+computed in bulk on two threads, so this is the CPU time of both, the wall time is lower), and
+their split between the compiled per-interval kernel (roller_twin.estimation.kernels), the rest
+of the interval analysis and the streaming front end (measured with the bulk precomputation
+off: each interval then runs the same kernel itself). The first estimator of a process loads the compiled kernels (numba cache, ~0.4 s; a
 compile of ~30 s after kernels.py changed); it happens at construction, outside the timings.
 Run:  python bench/bench_estimator.py [--quick]
 """
@@ -129,14 +130,15 @@ def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
 
 
 def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
-    """CPU time per estimate (s) of the compiled per-interval kernels (the bulk call over the
-    windows of a block, analysis.analyse_windows, on two threads: CPU time of both; and
-    kernels.analyse_core where an interval is analysed alone), of the rest of the interval
-    analysis (Python), and of the streaming front end (buffering, segmentation, records), on
-    the same pass in 1000-sample blocks. Timer calls (~1 us) are included."""
+    """CPU time per estimate (s) of the compiled per-interval kernel (kernels.analyse_core),
+    of the rest of the interval analysis (Python), and of the streaming front end (buffering,
+    segmentation, records), on the same pass in 1000-sample blocks, with the bulk
+    precomputation of a block's windows on two threads (analysis.analyse_windows) off, so that
+    each interval calls the kernel itself: the same computations, timed one by one. Timer
+    calls (~1 us) are included."""
     import roller_twin.estimation.estimator as est_mod
     import roller_twin.estimation.kernels as kernels
-    acc = {"kernel": 0.0, "bulk": 0.0, "analysis": 0.0}
+    acc = {"kernel": 0.0, "analysis": 0.0}
     core, bulk, analyse = kernels.analyse_core, est_mod.analyse_windows, est_mod.analyse_interval
 
     def timed(fn, key):
@@ -148,8 +150,8 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
         return f
 
     kernels.analyse_core = timed(core, "kernel")
-    est_mod.analyse_windows = timed(bulk, "bulk")
     est_mod.analyse_interval = timed(analyse, "analysis")
+    est_mod.analyse_windows = lambda *a, **k: None
     try:
         est = SoilStiffnessEstimator()
         t0 = time.process_time()
@@ -160,8 +162,7 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
     finally:
         kernels.analyse_core, est_mod.analyse_windows, est_mod.analyse_interval = core, bulk, analyse
     n = max(n, 1)
-    return ((acc["kernel"] + acc["bulk"]) / n, (acc["analysis"] - acc["kernel"]) / n,
-            (total - acc["analysis"] - acc["bulk"]) / n, n)
+    return acc["kernel"] / n, (acc["analysis"] - acc["kernel"]) / n, (total - acc["analysis"]) / n, n
 
 
 def main(argv=None) -> int:
