@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import os
 
 import numpy as np
 
@@ -26,10 +27,10 @@ from .harmonic import phase_lag
 from . import kernels as K
 from .model_fit import fit_3dof
 from .modulus import MIN_BRANCH_SAMPLES
-from .mount import frame_fundamental, interval_impedance
+from .mount import interval_impedance
 from .regression import loop_regression
 
-__all__ = ["analyse_interval", "warm_up"]
+__all__ = ["analyse_interval", "analyse_windows", "warm_up"]
 
 TWO_PI = 2.0 * math.pi
 _NOT_STEADY, _JUMP_MODE, _SATURATED, _NO_FRAME = (STATUS[k] for k in (
@@ -38,8 +39,53 @@ _LOW_AMPLITUDE, _FIT_POOR, _CONTACT_LOSS, _SOIL_MASS_IDENTIFIED = (STATUS[k] for
     "LOW_AMPLITUDE", "FIT_POOR", "CONTACT_LOSS", "SOIL_MASS_IDENTIFIED"))
 # analyse_interval unpacks the kernel's result vector positionally
 assert (K.R_CMV, K.R_WINDOW_LOSS, K.R_AMPLITUDE, K.R_FC_MIN, K.R_KS, K.R_R2, K.R_REG_CODE,
-        K.R_RESID_RMS, K.R_N_ORDERS, K.R_AIRBORNE, K.R_SIZE) == (0, 6, 8, 14, 16, 23, 25, 26,
-                                                                 30, 31, 32)
+        K.R_RESID_RMS, K.R_N_ORDERS, K.R_AIRBORNE, K.R_AF1M_RE, K.R_FRAME_RMS,
+        K.R_SIZE) == (0, 6, 8, 14, 16, 23, 25, 26, 30, 31, 32, 34, 35)
+assert (K.R_CODE, K.R_F_MEAN, K.R_M_MAX, K.R_TURNS, K.R_HALF, K.R_SAT, K.R_E_MODULUS,
+        K.R_FULL_SIZE) == (35, 36, 41, 42, 43, 44, 45, 46)
+_NO_SAT = np.zeros(0, dtype=bool)
+_PARAMS = (None, None, None, None)   # (cfg, machine, mount, parameter vector) of the last call
+
+
+def _core_params(cfg: EstimatorConfig, machine: MachineParams,
+                 mount: complex | None = None) -> np.ndarray:
+    """kernels.analyse_core's parameter vector (P_*) for cfg, machine and the mount impedance
+    Kc = kdf (1 + i eta) (N/m; None: the machine's constants). Frozen dataclasses: kept for the
+    last triple (by identity, mount by value); one tuple, replaced whole: consistent across
+    threads."""
+    global _PARAMS
+    last = _PARAMS
+    if last[0] is cfg and last[1] is machine and last[2] == mount:
+        return last[3]
+    md = machine.drum_mass
+    P = np.empty(K.P_SIZE)
+    P[K.P_MIN_FREQUENCY] = cfg.min_frequency
+    P[K.P_HARMONICS] = cfg.harmonics
+    P[K.P_TREND_ORDER] = cfg.trend_order
+    P[K.P_SUBHARMONIC_RMV] = cfg.subharmonic_rmv
+    P[K.P_FRAME_HARMONICS] = cfg.frame_harmonics
+    P[K.P_MD] = md
+    P[K.P_MF] = machine.frame_mass
+    P[K.P_WEIGHT] = machine.static_weight
+    if mount is None:
+        P[K.P_KDF] = machine.mount_stiffness   # cdf = kdf * eta / Omega (machine.mount_damping)
+        P[K.P_ETA] = machine.mount_loss_factor
+    else:
+        P[K.P_KDF] = mount.real
+        P[K.P_ETA] = mount.imag / mount.real
+    P[K.P_FRAME_IN_FC] = 1.0 if cfg.frame_use == "measured" else 0.0
+    P[K.P_CONTACT_THRESHOLD] = cfg.contact_threshold
+    P[K.P_IDENTIFY] = 1.0 if cfg.soil_mass_identify else 0.0
+    P[K.P_MS_MAX_STD] = cfg.soil_mass_max_relative_error * md
+    P[K.P_MS_HI] = 2.0 * md
+    P[K.P_CONTACT_MIN_FRACTION] = cfg.contact_min_fraction
+    P[K.P_GRAVITY] = machine.gravity
+    P[K.P_DRUM_LENGTH] = machine.drum_length
+    P[K.P_DRUM_RADIUS] = machine.drum_radius
+    P[K.P_POISSON] = cfg.modulus_poisson_ratio
+    P[K.P_MIN_BRANCH] = MIN_BRANCH_SAMPLES
+    _PARAMS = (cfg, machine, mount, P)
+    return P
 
 
 def _invalid(status: int, reason: str, **extra) -> dict:
@@ -62,7 +108,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                      cfg: EstimatorConfig, machine: MachineParams,
                      saturated: np.ndarray | None = None, run_model_fit: bool = False,
                      soil_mass: float | None = None,
-                     residual_reference: float | None = None,
+                     residual_reference: float | None = None, core=None,
                      mount_impedance: complex | None = None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
@@ -75,8 +121,11 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     ``residual_reference``: typical harmonic-fit residual ratio of recent intervals (the
     front end's running median); a residual ``fit.transient_factor`` times larger marks a
     transient (``_residual`` returns this interval's ratio).
-    ``mount_impedance``: Kc = kdf (1 + i eta) in N/m for the frame prediction (``frame.use``
-    'fused'/'model' or no frame channel; default: the configured constants). With 'fused' and a
+    ``core``: this window's row of :func:`analyse_windows` (the compiled part computed
+    beforehand with the same samples), used unless the model fit runs here or another ms
+    prior or mount impedance applies (then the kernel runs here).
+    ``mount_impedance``: Kc = kdf (1 + i eta) in N/m of the frame prediction (``frame.use``
+    'fused'/'model' or no frame channel; None: the configured constants). With 'fused' and a
     frame channel, ``_mount_k`` / ``_mount_k_std`` carry this interval's measurement of Kc
     (:func:`.mount.interval_impedance`) for the front end's calibration.
     ``_ks_noise_std``: the regression's standard error of ks alone (no ms-prior term).
@@ -85,36 +134,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     status = 0
     if n - context < 3:
         return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
-    drum_up = np.ascontiguousarray(drum_up, dtype=float)
-    theta = np.ascontiguousarray(theta, dtype=float)
-    frequency = np.ascontiguousarray(frequency, dtype=float)
-    m0e0 = np.ascontiguousarray(m0e0, dtype=float)
-    th, f_mean, m_mean, f_min, f_max, m_min, m_max = K.window_summary(theta, frequency, m0e0,
-                                                                       context)
-    out = dict(frequency=f_mean, eccentric_moment=m_mean)
-    if saturated is not None and saturated.any():
-        status |= _SATURATED
-    if frame_up is None:
-        status |= _NO_FRAME
-    if not (f_mean >= cfg.min_frequency) or m_mean <= 0.0:
-        return _invalid(status | STATUS["LOW_AMPLITUDE"],
-                        f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
-                        f"(min_frequency {cfg.min_frequency:g} Hz)", **out)
-    spread = (f_max - f_min) / f_mean
-    m_spread = m_max - m_min
-    if spread > cfg.steady_frequency_tolerance or m_spread > cfg.steady_eccentric_moment_tolerance * m_mean:
-        status |= _NOT_STEADY
-    omega = TWO_PI * f_mean
-
-    # --- harmonic fit of the accelerations over the whole window (trend = offset/drift) -------
-    turns = (th[-1] - th[0]) / TWO_PI
-    half = bool(turns >= 1.9)
-    nyq = 0.5 * sample_rate
-    k_max = int(min(cfg.harmonics, math.floor(0.8 * nyq / f_mean)))
-    if k_max < 1 or turns < 0.9:
-        return _invalid(status | STATUS["LOW_AMPLITUDE"],
-                        f"window covers {turns:.2f} revolutions at {f_mean:.3g} Hz / "
-                        f"{sample_rate:g} Hz sampling: not analysable", **out)
+    # harmonic fit of the accelerations over the whole window (trend = offset/drift):
     # integration fit: harmonics of Omega only (the Omega/2 family next to a polynomial trend
     # over two revolutions is ill-conditioned and multiplies displacement noise by ~4); a
     # quadratic trend needs >= 2 revolutions to stay apart from the first harmonic.
@@ -125,46 +145,61 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # harmonics (frame_harmonics) are kept (frame noise x mf dominates the noise of Fc); without
     # a frame channel it is predicted from the drum harmonics through the mount transfer.
     # Fc = Fe + W - md z''_d - mf z''_f; a re-contact impact (missed by the samples) is
-    # detected and its impulse restored in z, z', z'' and Fc (see contact_force). All of it is
-    # the compiled kernels.interval_core.
-    order = min(cfg.trend_order, 1) if turns < 1.9 else cfg.trend_order
+    # detected and its impulse restored in z, z', z'' and Fc (see contact_force). All of it -
+    # window summary (mean frequency and m0e0, spreads), the checks that end the analysis
+    # early, kernels.interval_core and the loading-branch modulus - is one compiled call,
+    # kernels.analyse_core.
     md = machine.drum_mass
-    w = machine.static_weight
     has_frame = frame_up is not None
-    frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
-    measured_frame = has_frame and cfg.frame_use == "measured"
-    if mount_impedance is None:
-        kdf, cdf = machine.mount_stiffness, machine.mount_damping(omega)
-    else:
-        kdf, cdf = mount_impedance.real, mount_impedance.imag / omega
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
-    r, coef, fc, zd, vd, ad_down, contact = K.interval_core(
-        drum_up, frame, measured_frame, theta, th, frequency, m0e0, context, omega, m_mean, k_max,
-        half, order, cfg.subharmonic_rmv, cfg.frame_harmonics, md, machine.frame_mass, w,
-        kdf, cdf, cfg.contact_threshold,
-        float(ms_prior), cfg.soil_mass_identify, cfg.soil_mass_max_relative_error * md,
-        2.0 * md, cfg.contact_min_fraction)
-    # the result vector unpacked in one go (R_* are 0 .. R_SIZE - 1 in order)
+    if (core is not None and not run_model_fit and core[1] == ms_prior
+            and core[2] == mount_impedance):
+        r = core[0]   # computed by analyse_windows (arrays not needed without the model fit)
+        coef = fc = zd = vd = ad_down = contact = None
+    else:
+        drum_up = np.ascontiguousarray(drum_up, dtype=float)
+        theta = np.ascontiguousarray(theta, dtype=float)
+        frequency = np.ascontiguousarray(frequency, dtype=float)
+        m0e0 = np.ascontiguousarray(m0e0, dtype=float)
+        frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
+        r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
+            drum_up, frame, has_frame, theta, frequency, m0e0,
+            _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
+            float(sample_rate), _core_params(cfg, machine, mount_impedance), float(ms_prior),
+            not run_model_fit)
+    # the result vector unpacked in one go (R_* are 0 .. R_FULL_SIZE - 1 in order)
     (cmv, rmv, ccv, _sub, _sigma, _impact, window_loss, loss_fraction, amplitude, ad1_re,
      ad1_im, af1_re, af1_im, fc_max, fc_min, _fc_std, reg_ks, reg_cs, reg_ms, reg_ms_ident,
      reg_ks_std, _cs_std, _ms_std, reg_r2, reg_n, reg_code, resid_rms, drum_rms, step, n_trend,
-     n_orders, airborne) = r.tolist()   # Python floats
+     n_orders, airborne, af1m_re, af1m_im, frame_rms, code, f_mean, m_mean, f_min, f_max, m_min,
+     m_max, turns, half, sat, e_modulus) = r.tolist()   # Python floats
+    if sat > 0.0:
+        status |= _SATURATED
+    if not has_frame:
+        status |= _NO_FRAME
+    if code == 1.0:
+        return _invalid(status | _LOW_AMPLITUDE,
+                        f"excitation off or too slow: {f_mean:.3g} Hz, m0e0 {m_mean:.3g} kg*m "
+                        f"(min_frequency {cfg.min_frequency:g} Hz)",
+                        frequency=f_mean, eccentric_moment=m_mean)
+    spread = (f_max - f_min) / f_mean
+    m_spread = m_max - m_min
+    if spread > cfg.steady_frequency_tolerance or m_spread > cfg.steady_eccentric_moment_tolerance * m_mean:
+        status |= _NOT_STEADY
+    if code == 2.0:
+        return _invalid(status | _LOW_AMPLITUDE,
+                        f"window covers {turns:.2f} revolutions at {f_mean:.3g} Hz / "
+                        f"{sample_rate:g} Hz sampling: not analysable",
+                        frequency=f_mean, eccentric_moment=m_mean)
+    omega = TWO_PI * f_mean
+    half = half > 0.0
     m_int = n - context
 
     # --- contact, drum response ----------------------------------------------------------
     w2 = omega**2
     ad1_down = complex(ad1_re, ad1_im)
     af1_down = complex(af1_re, af1_im)
-    mount_meas = frame1_down = None   # the measured frame's fundamental when not in Fc
-    if has_frame and not measured_frame and (cfg.frame_use == "fused" or run_model_fit):
-        # over the analysed interval only: successive measurements do not share samples
-        # (independent, as the calibration's inverse-variance weighting assumes)
-        f_re, f_im, f_std = frame_fundamental(frame[context:], th[context:], 1)
-        frame1_down = complex(f_re, f_im)
-        if cfg.frame_use == "fused":
-            mount_meas = interval_impedance(frame1_down, f_std, ad1_down, omega,
-                                            machine.frame_mass)
     fe1 = -1j * m_mean * w2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
     zd1 = -ad1_down / w2
     lag = phase_lag(fe1, zd1)
@@ -187,8 +222,12 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     out = dict(frequency=f_mean, eccentric_moment=m_mean, phase_lag=lag,
                drum_amplitude=amplitude, contact_loss_fraction=loss_fraction,
                contact_force_max=fc_max, contact_force_min=fc_min, cmv=cmv, rmv=rmv, ccv=ccv)
-    if mount_meas is not None:
-        out["_mount_k"], out["_mount_k_std"] = mount_meas
+    if has_frame and cfg.frame_use == "fused":
+        # the window fit's standard error, counted over the interval only: successive windows
+        # share their context samples, so this keeps the calibration's weights honest
+        out["_mount_k"], out["_mount_k_std"] = interval_impedance(
+            complex(af1m_re, af1m_im), frame_rms * math.sqrt(2.0 / m_int), ad1_down, omega,
+            machine.frame_mass)
     # --- method 3: 3DOF model inverse fit (optional, expensive) --------------------------------
     if (run_model_fit and math.isfinite(reg_ks) and not airborne
             and not status & _JUMP_MODE):
@@ -196,10 +235,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
         h = min(cfg.model_fit_harmonics, n_orders)
         drum_h = np.array([_complex_amplitude(coef, n_trend, step, n_orders, float(k), 0)
                            for k in range(1, h + 1)])
-        if measured_frame:
-            frame1 = _complex_amplitude(coef, n_trend, step, n_orders, 1.0, 1)
-        else:   # up convention
-            frame1 = -frame1_down if frame1_down is not None else None
+        frame1 = (_complex_amplitude(coef, n_trend, step, n_orders, 1.0, 1) if has_frame
+                  else None)
         mfit = fit_3dof(drum_h, frame1, f_mean, m_mean, machine, reg_ks, reg_cs, ms_prior / md,
                         identify_ms=cfg.model_fit_identify_soil_mass
                         and loss_fraction >= max(cfg.model_fit_min_loss_fraction, 1e-9))
@@ -230,8 +267,9 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # Evib-like modulus: the Lundberg law fitted to the loading branch (contact, drum moving
     # down) of the spring force Fc + ms g - ms z'' - cs z' against z_d, E and the deflection
     # offset unknown (see .modulus; the tangent inverse of ks is the consistency check there)
+    # (computed in the kernel unless the model fit ran, which can change reg_ks/cs and ms)
     if math.isfinite(reg_ks) and reg_ks > 0:
-        out["e_modulus"] = K.loading_branch_modulus(
+        out["e_modulus"] = e_modulus if not run_model_fit else K.loading_branch_modulus(
             fc, zd, vd, ad_down, contact, ms_used, reg_cs, machine.gravity, machine.drum_length,
             machine.drum_radius, cfg.modulus_poisson_ratio, MIN_BRANCH_SAMPLES)[0]
 
@@ -292,6 +330,149 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     return out
 
 
+class _Worker:
+    """One helper thread running compiled batches (they release the GIL) for
+    :func:`analyse_windows`; started on first use."""
+
+    def __init__(self):
+        import queue
+        import threading
+        self.jobs: "queue.SimpleQueue" = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._run, name="roller-twin-analysis", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            fn, args, done, box = self.jobs.get()
+            try:
+                fn(*args)
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                box.append(exc)
+            done.set()
+
+    def submit(self, fn, args):
+        import threading
+        done, box = threading.Event(), []
+        self.jobs.put((fn, args, done, box))
+        return done, box
+
+
+_WORKER: list = []
+if hasattr(os, "register_at_fork"):   # a forked child has no helper thread: start its own
+    os.register_at_fork(after_in_child=_WORKER.clear)
+PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
+
+
+class _Windows:
+    """Compiled results of many windows being computed: the helper thread takes chunks from
+    the front, the caller (consuming the windows in order) computes the chunk it needs when
+    nobody has taken it yet, and else one from the back while it waits, so both cores are
+    busy while the caller also runs the Python part of the intervals."""
+
+    def __init__(self, keys, rows, args, tail, out, size, ms_prior, mount):
+        import threading
+        self.index = {key: k for k, key in enumerate(keys)}
+        self.rows, self.args, self.tail, self.out, self.size = rows, args, tail, out, size
+        self.ms_prior, self.mount = ms_prior, mount
+        n = -(-rows.shape[0] // size)
+        self.front, self.back = 0, n          # chunks front .. back - 1 not taken yet
+        self.done = [threading.Event() for _ in range(n)]
+        self.failed = [False] * n
+        self.lock = threading.Lock()
+
+    def _compute(self, c: int) -> None:
+        a, b = c * self.size, min((c + 1) * self.size, self.rows.shape[0])
+        try:
+            K.analyse_batch(*self.args, self.rows[a:b], *self.tail, self.out[a:b])
+        except Exception:  # noqa: BLE001 - these windows then run one by one in analyse_interval
+            self.failed[c] = True
+        finally:
+            self.done[c].set()
+
+    def helper(self) -> None:
+        while True:
+            with self.lock:
+                if self.front >= self.back:
+                    return
+                c = self.front
+                self.front += 1
+            self._compute(c)
+
+    def get(self, key):
+        """``core`` for the window of ``key`` (None: unknown window or the kernel failed)."""
+        k = self.index.get(key)
+        if k is None:
+            return None
+        c = k // self.size
+        done = self.done[c]
+        while not done.is_set():
+            with self.lock:
+                if self.front == c and c < self.back:    # not started: compute it here
+                    mine = c
+                    self.front += 1
+                elif self.front < self.back:             # being computed: help from the back
+                    self.back -= 1
+                    mine = self.back
+                else:
+                    mine = -1
+            if mine < 0:
+                done.wait()
+                break
+            self._compute(mine)
+        if self.failed[c]:
+            return None
+        return self.out[k], self.ms_prior, self.mount
+
+    def close(self) -> None:
+        """Take no more chunks; wait for those being computed."""
+        with self.lock:
+            self.back = self.front
+        for e in self.done[:self.front]:
+            e.wait()
+
+
+def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, theta: np.ndarray,
+                    frequency: np.ndarray, m0e0: np.ndarray, saturated: np.ndarray,
+                    rows: np.ndarray, sample_rate: float, cfg: EstimatorConfig,
+                    machine: MachineParams, soil_mass: float | None = None,
+                    threads: int = 2, keys=None, mount_impedance: complex | None = None):
+    """The compiled part of :func:`analyse_interval` for many windows of one set of column
+    arrays at once (rows[k] = first window row, first interval row, end row), on ``threads``
+    threads (the kernel releases the GIL; every window is computed by the same code whichever
+    thread runs it, so the results do not depend on the split).
+
+    Without ``keys``: returns one ``core`` argument of analyse_interval per window, or None
+    when the kernel raised (then analyse_interval runs the kernel per interval and meets the
+    error there, as without this). With ``keys`` (one per window): returns at once an object
+    whose ``get(key)`` gives that window's ``core`` (None where the kernel raised), computed
+    meanwhile by a helper thread and by the caller while it waits (consume the windows in
+    order; ``close()`` when done). Thread-safe (one shared helper thread; callers queue).
+    ``mount_impedance``: as for analyse_interval, the same for all these windows."""
+    carried = soil_mass is not None and math.isfinite(soil_mass)
+    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * machine.drum_mass
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    nw = rows.shape[0]
+    out = np.empty((nw, K.R_FULL_SIZE))
+    args = [np.ascontiguousarray(drum, dtype=float), np.ascontiguousarray(frame, dtype=float),
+            np.ascontiguousarray(frame_ok, dtype=bool), np.ascontiguousarray(theta, dtype=float),
+            np.ascontiguousarray(frequency, dtype=float), np.ascontiguousarray(m0e0, dtype=float),
+            np.ascontiguousarray(saturated, dtype=bool)]
+    tail = (float(sample_rate), _core_params(cfg, machine, mount_impedance), float(ms_prior))
+    parallel = threads >= 2 and nw >= PARALLEL_MIN_WINDOWS
+    size = max(PARALLEL_MIN_WINDOWS // 2, nw // 32) if parallel else max(nw, 1)
+    win = _Windows(range(nw) if keys is None else keys, rows, args, tail, out, size, ms_prior,
+                   mount_impedance)
+    if parallel:
+        if not (_WORKER and _WORKER[0].thread.is_alive()):
+            _WORKER[:] = [_Worker()]
+        _WORKER[0].submit(win.helper, ())
+    if keys is not None:
+        return win
+    cores = [win.get(k) for k in range(nw)]
+    win.close()
+    return None if any(c is None for c in cores) else cores
+
+
 _WARM: list = []
 
 
@@ -313,5 +494,9 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     analyse_interval(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
                      fs, n // 2, cfg or EstimatorConfig(), machine or DD138)
     K.wrap_starts(th, math.nan)   # the front end's segmentation kernel
+    analyse_windows(drum, 0.1 * drum, np.ones(n, dtype=bool), np.mod(th, 2.0 * math.pi),
+                    np.full(n, f), np.full(n, 1.0), np.zeros(n, dtype=bool),
+                    np.array([[0, n // 2, n]]), fs, cfg or EstimatorConfig(), machine or DD138,
+                    threads=1)   # the bulk kernel
     _WARM.append(True)
     return time.perf_counter() - t0

@@ -38,7 +38,7 @@ import numpy as np
 from ..model.machine import DD138, MachineParams
 from ..params import Param
 from ..streams import STATUS, StiffnessEstimate, VibrationBlock
-from .analysis import analyse_interval, warm_up
+from .analysis import analyse_interval, analyse_windows, warm_up
 from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
 from .cycles import wrap_starts
 from .mount import MountCalibrator
@@ -175,8 +175,11 @@ class SoilStiffnessEstimator:
         cfg = self.config
         self._mount = MountCalibrator(self.machine, cfg.frame_mount_prior_uncertainty,
                                       cfg.frame_mount_memory)
+        self._mount_k: complex | None = None   # Kc in force (fused: refreshed every epoch)
         self._pool = StiffnessPooler(cfg.pooling_target_uncertainty, cfg.pooling_max_cycles,
                                      cfg.pooling_consistency_sigma, cfg.pooling_noise_factor)
+        self._cores = None   # .get((w0, i0, i1)): the precomputed kernel part (_precompute)
+        self._cores_until = 0   # analysed-interval count up to which _cores holds windows
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
                            rejected_samples=0, bad_samples=0, gaps=0, lost_samples=0,
                            timestamp_jumps=0, index_restarts=0, rate_changes=0,
@@ -527,8 +530,18 @@ class SoilStiffnessEstimator:
             start = w
         if ok and start + max_len >= e0 + b:
             buf.append(data, a, b)
-            for w in bounds:
-                self._boundary(w, out)
+            self._precompute(bounds)
+            try:
+                for k, w in enumerate(bounds):
+                    self._boundary(w, out)
+                    if self._cores is not None and self._analysed >= self._cores_until:
+                        self._cores.close()   # a new mount-calibration epoch starts
+                        self._cores = None
+                        self._precompute(bounds[k + 1:])
+            finally:
+                if self._cores is not None:
+                    self._cores.close()
+                    self._cores = None
             self._last_theta = _last_finite(theta[seg_a:b], prev0)
             return
         k = 0  # next wrap to handle
@@ -577,6 +590,44 @@ class SoilStiffnessEstimator:
             del B[:keep]
             self._next_est -= keep
 
+    def _precompute(self, bounds: list) -> None:
+        """The compiled part of the analyses that the boundaries ``bounds`` (stored, in order)
+        will trigger, computed in bulk on two threads while they run (same results:
+        analysis.analyse_windows)."""
+        cfg = self.config
+        C, N = cfg.window_context_cycles, cfg.window_cycles
+        B = list(self._bounds)
+        j = max(self._next_est, C)
+        wins = []
+        for w in bounds:   # the schedule of _boundary (without its deletions)
+            B.append(w)
+            if len(B) > j + N:
+                wins.append((B[j - C], B[j], B[j + N]))
+                j += N
+        if cfg.frame_use == "fused":   # one mount impedance per batch: up to the epoch's end
+            del wins[cfg.frame_mount_update_every
+                     - self._analysed % cfg.frame_mount_update_every:]
+        if len(wins) < 2:
+            return
+        buf = self._buf
+        drum, frame, theta, freq, m0e0, frame_ok, sat = buf._seq
+        rows = np.array(wins, dtype=np.int64) - (buf.base - buf.off)
+        self._cores = analyse_windows(drum, frame, frame_ok, theta, freq, m0e0, sat, rows,
+                                      self._fs, cfg, self.machine, self._soil_mass, keys=wins,
+                                      mount_impedance=self._mount_in_force())
+        self._cores_until = self._analysed + len(wins)
+
+    def _mount_in_force(self) -> complex | None:
+        """Mount impedance Kc for the next analysed interval: with ``frame.use: fused`` the
+        calibration's estimate, taken at the start of every ``frame.mount_update_every``
+        intervals (epochs counted from the stream's start: the same for any block split, and
+        the windows of one epoch can be computed together); None: the configured constants."""
+        if self.config.frame_use != "fused":
+            return None
+        if self._analysed % self.config.frame_mount_update_every == 0:
+            self._mount_k = self._mount.impedance
+        return self._mount_k
+
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
         buf = self._buf
         i, j = w0 - buf.base + buf.off, i1 - buf.base + buf.off   # rows of w0 .. i1
@@ -591,8 +642,8 @@ class SoilStiffnessEstimator:
                                    soil_mass=self._soil_mass,
                                    residual_reference=(_median(self._residuals)
                                                        if len(self._residuals) >= 2 else None),
-                                   mount_impedance=(self._mount.impedance
-                                                    if cfg.frame_use == "fused" else None))
+                                   core=self._cores.get((w0, i0, i1)) if self._cores else None,
+                                   mount_impedance=self._mount_in_force())
             self._analysed += 1
             r = res.get("_residual")
             if r is not None and math.isfinite(r):

@@ -35,7 +35,8 @@ R_CMV, R_RMV, R_CCV, R_SUB, R_SIGMA_FC, R_IMPACT, R_WINDOW_LOSS, R_LOSS_FRACTION
 R_AMPLITUDE, R_AD1_RE, R_AD1_IM, R_AF1_RE, R_AF1_IM, R_FC_MAX, R_FC_MIN, R_FC_STD = range(8, 16)
 R_KS, R_CS, R_MS, R_MS_IDENT, R_KS_STD, R_CS_STD, R_MS_STD, R_R2, R_REG_N, R_REG_CODE = range(16, 26)
 R_RESID_RMS, R_DRUM_RMS, R_STEP, R_N_TREND, R_N_ORDERS, R_AIRBORNE = range(26, 32)
-R_SIZE = 32
+R_AF1M_RE, R_AF1M_IM, R_FRAME_RMS = range(32, 35)   # the measured frame (NaN without one)
+R_SIZE = 35
 
 
 # ----------------------------------------------------------------------------- small helpers
@@ -68,13 +69,13 @@ def unwrap(p):
     corr = 0.0
     for i in range(1, n):
         dd = p[i] - p[i - 1]
+        if abs(dd) < math.pi:   # no correction (pc = 0): the modulo only where it is used
+            out[i] = p[i] + corr
+            continue
         ddmod = (dd + math.pi) % TWO_PI - math.pi
         if ddmod == -math.pi and dd > 0.0:
             ddmod = math.pi
-        pc = ddmod - dd
-        if abs(dd) < math.pi:
-            pc = 0.0
-        corr += pc
+        corr += ddmod - dd
         out[i] = p[i] + corr
     return out
 
@@ -763,7 +764,7 @@ def loading_branch_modulus(fc, z, v, acc, contact, ms, cs, gravity, L, R, nu, mi
 
 # ----------------------------------------------------------------------------- one interval
 @njit(error_model="numpy")
-def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega, m_mean, k_max, half,
+def interval_core(drum, frame, has_frame, frame_in_fc, theta, th, freq, m0e0, context, omega, m_mean, k_max, half,
                   trend_order, subharmonic_rmv, frame_harmonics, md, mf, weight, kdf, cdf,
                   contact_threshold, ms_prior, identify_cfg, ms_max_std, ms_hi,
                   contact_min_fraction):
@@ -819,14 +820,20 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     ad_down = np.empty(n)
     harm = np.zeros(n)
     af_down = np.zeros(n)
-    # frame: fitted low harmonics (measured) or the drum through the mount transfer
+    # frame in Fc: fitted low harmonics (measured, frame_in_fc) or the drum through the mount
+    # transfer (also with a frame channel, whose fit is then only reported: R_AF1M, R_FRAME_RMS)
     fr_c = np.zeros(n_ord)
     fr_s = np.zeros(n_ord)
     af1 = 0j
+    measured = has_frame and frame_in_fc
+    if has_frame:
+        r[R_AF1M_RE] = -coef[n_trend + 2 * k1, 1]
+        r[R_AF1M_IM] = coef[n_trend + 2 * k1 + 1, 1]
+        r[R_FRAME_RMS] = rms[1]
     for j in range(n_ord):
         order = (j + 1) * step
         wj = order * omega
-        if has_frame:
+        if measured:
             if order <= frame_harmonics:
                 fr_c[j] = coef[n_trend + 2 * j, 1]
                 fr_s[j] = coef[n_trend + 2 * j + 1, 1]
@@ -836,7 +843,7 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
             xc = (coef[n_trend + 2 * j, 0] - 1j * coef[n_trend + 2 * j + 1, 0]) * h
             fr_c[j] = xc.real
             fr_s[j] = -xc.imag
-    if has_frame:
+    if measured:
         af1 = -(coef[n_trend + 2 * k1, 1] - 1j * coef[n_trend + 2 * k1 + 1, 1])
     else:
         jbest = 0
@@ -944,6 +951,100 @@ def interval_core(drum, frame, has_frame, theta, th, freq, m0e0, context, omega,
     r[R_RESID_RMS] = rms[0]
     r[R_DRUM_RMS] = _std(drum)
     return r, coef, fc, zd, vd, ad_down, contact
+
+
+# ----------------------------------------------------------------------------- fused interval
+# layout of the parameter vector of analyse_core (built once per config/machine by
+# analysis._core_params) and of the extra entries of its result vector (after R_SIZE)
+(P_MIN_FREQUENCY, P_HARMONICS, P_TREND_ORDER, P_SUBHARMONIC_RMV, P_FRAME_HARMONICS, P_MD, P_MF,
+ P_WEIGHT, P_KDF, P_ETA, P_CONTACT_THRESHOLD, P_IDENTIFY, P_MS_MAX_STD, P_MS_HI,
+ P_CONTACT_MIN_FRACTION, P_GRAVITY, P_DRUM_LENGTH, P_DRUM_RADIUS, P_POISSON,
+ P_MIN_BRANCH, P_FRAME_IN_FC) = range(21)
+P_SIZE = 21
+(R_CODE, R_F_MEAN, R_M_MEAN, R_F_MIN, R_F_MAX, R_M_MIN, R_M_MAX, R_TURNS, R_HALF, R_SAT,
+ R_E_MODULUS) = range(R_SIZE, R_SIZE + 11)
+R_FULL_SIZE = R_SIZE + 11
+
+
+@njit(error_model="numpy", nogil=True)
+def analyse_core(drum, frame, has_frame, theta, freq, m0e0, sat, context, sample_rate, P,
+                 ms_prior, do_modulus):
+    """One compiled call per analysed interval: :func:`window_summary`, the checks of
+    :func:`.analysis.analyse_interval` that end it early, :func:`interval_core` and (with
+    ``do_modulus``) :func:`loading_branch_modulus`, the same arithmetic as those calls.
+    Returns (r, coef, fc, zd, vd, ad_down, contact) as interval_core, r of R_FULL_SIZE:
+    r[R_CODE] 0 = analysed, 1 = excitation off or too slow, 2 = window not analysable (then
+    only the window summary entries are set and the arrays are empty); r[R_SAT] 1 when a
+    sample of ``sat`` is set; r[R_E_MODULUS] the modulus (NaN unless computed)."""
+    r = np.full(R_FULL_SIZE, math.nan)
+    th, f_mean, m_mean, f_min, f_max, m_min, m_max = window_summary(theta, freq, m0e0, context)
+    r[R_F_MEAN], r[R_M_MEAN], r[R_F_MIN], r[R_F_MAX] = f_mean, m_mean, f_min, f_max
+    r[R_M_MIN], r[R_M_MAX] = m_min, m_max
+    any_sat = False
+    for v in sat:
+        if v:
+            any_sat = True
+            break
+    r[R_SAT] = 1.0 if any_sat else 0.0
+    e2 = np.empty((0, 0))
+    e1 = np.empty(0)
+    eb = np.zeros(0, dtype=np.bool_)
+    if not (f_mean >= P[P_MIN_FREQUENCY]) or m_mean <= 0.0:
+        r[R_CODE] = 1.0
+        return r, e2, e1, e1, e1, e1, eb
+    omega = TWO_PI * f_mean
+    turns = (th[-1] - th[0]) / TWO_PI
+    r[R_TURNS] = turns
+    half = turns >= 1.9
+    r[R_HALF] = 1.0 if half else 0.0
+    nyq = 0.5 * sample_rate
+    k_max = int(min(P[P_HARMONICS], math.floor(0.8 * nyq / f_mean)))
+    if k_max < 1 or turns < 0.9:
+        r[R_CODE] = 2.0
+        return r, e2, e1, e1, e1, e1, eb
+    r[R_CODE] = 0.0
+    trend_order = int(P[P_TREND_ORDER])
+    order = min(trend_order, 1) if turns < 1.9 else trend_order
+    md = P[P_MD]
+    kdf = P[P_KDF]
+    ri, coef, fc, zd, vd, ad_down, contact = interval_core(
+        drum, frame, has_frame, P[P_FRAME_IN_FC] > 0.0, theta, th, freq, m0e0, context, omega,
+        m_mean, k_max, half,
+        order, P[P_SUBHARMONIC_RMV], P[P_FRAME_HARMONICS], md, P[P_MF], P[P_WEIGHT], kdf,
+        kdf * P[P_ETA] / omega, P[P_CONTACT_THRESHOLD], ms_prior, P[P_IDENTIFY] > 0.0,
+        P[P_MS_MAX_STD], P[P_MS_HI], P[P_CONTACT_MIN_FRACTION])
+    r[:R_SIZE] = ri
+    reg_ks = ri[R_KS]
+    if do_modulus and math.isfinite(reg_ks) and reg_ks > 0:
+        ms_used = ri[R_MS] if math.isfinite(ri[R_MS]) else ms_prior
+        r[R_E_MODULUS] = loading_branch_modulus(
+            fc, zd, vd, ad_down, contact, ms_used, ri[R_CS], P[P_GRAVITY], P[P_DRUM_LENGTH],
+            P[P_DRUM_RADIUS], P[P_POISSON], int(P[P_MIN_BRANCH]))[0]
+    return r, coef, fc, zd, vd, ad_down, contact
+
+
+@njit(error_model="numpy", nogil=True)
+def analyse_batch(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P, ms_prior,
+                  out):
+    """:func:`analyse_core` (``do_modulus``) of many windows of one set of column arrays:
+    window k is rows rows[k, 0] .. rows[k, 2] with the interval from rows[k, 1]; the frame
+    is used when frame_ok holds on all its rows; ``sat`` is read over the interval. Fills
+    out[k] with the result vector (out[k, R_CODE] = -1: interval too short, not analysed)."""
+    for k in range(rows.shape[0]):
+        a, c, b = rows[k, 0], rows[k, 1], rows[k, 2]
+        if b - c < 3:
+            out[k, :] = math.nan
+            out[k, R_CODE] = -1.0
+            continue
+        hf = True
+        for i in range(a, b):
+            if not frame_ok[i]:
+                hf = False
+                break
+        d = drum[a:b]
+        r = analyse_core(d, frame[a:b] if hf else d, hf, theta[a:b], freq[a:b], m0e0[a:b],
+                         sat[c:b], c - a, sample_rate, P, ms_prior, True)[0]
+        out[k, :] = r
 
 
 # ----------------------------------------------------------------------------- segmentation
