@@ -71,7 +71,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_79e8446ff653b6fc607a60a7007a2f8f7529bcb666ca113a4be84b5cb6fefa8d
+      type_description_hash: RIHS01_f60934cbf66bac40d003d8076b6eadfa3b018f23fed7fe199b4d63082bf703ad
     message_count: 297
   compression_format: ''
   compression_mode: ''

@@ -672,6 +672,9 @@ class SoilStiffnessEstimator:
             res["pooled_cycles"] = 1 if math.isfinite(res.get("ks", math.nan)) else 0
             return
         ks, cs, sd, n = self._pool.add(res["ks"], res["cs"], noise, res["soil_mass"])
+        if n == 1 and sd == noise:   # this interval alone, as analysed
+            res["pooled_cycles"] = 1
+            return
         unc = res["ks_uncertainty"]
         prior2 = max(unc * unc - noise * noise, 0.0)   # the ms-prior part (does not average out)
         res.update(ks=ks, cs=cs, ks_uncertainty=math.sqrt(sd * sd + prior2), pooled_cycles=n)

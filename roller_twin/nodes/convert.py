@@ -27,7 +27,7 @@ _TRUTH_ARRAYS = ("ks", "cs", "soil_mass", "drum_displacement", "soil_displacemen
                  "frame_displacement", "drum_velocity", "contact_force", "drum_roll", "frame_roll",
                  "travel_distance", "travel_speed")
 _EST_FIELDS = tuple(StiffnessEstimate.field_names())
-_EST_UINT = ("cycle_index", "first_sample_index", "sample_count", "status")
+_EST_UINT = ("cycle_index", "first_sample_index", "sample_count", "status", "pooled_cycles")
 _EST_BOOL = ("valid", "soil_mass_identified")
 _EST_STR = ("method", "reason")
 
