@@ -8,14 +8,16 @@ Everything is measured in this run, on bags written here (in a temporary directo
 - read:      roller_twin's streaming reader + vectorised decode (+ merging), no estimator;
 - estimator: SoilStiffnessEstimator.process on the already decoded blocks (in memory);
 - no output: replay() without outputs (read, decode, estimate);
-- replay:    the whole `roller-twin replay IN -o OUT --csv FILE` path (read, decode, estimate,
-               write the output bag and CSV).
+- replay -o: the issue's command, `roller-twin replay IN -o OUT` (read, decode, estimate, write
+               the output bag);
+- replay -o --csv: the same plus the CSV of the estimates.
 
 Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor;
 each time is the best of ``--repeat`` runs (the machine is shared). Wall time: the estimator
 computes the compiled part of a block's analyses in one bulk call split over two threads
-(analysis.analyse_windows), so the estimator, no-output and replay times use up to two cores. Goals: replay >= 500x real
-time with blocks, >= 100x with one message per sample.
+(analysis.analyse_windows), so the estimator, no-output and replay times use up to two cores.
+Goals (for `replay IN -o OUT`): >= 500x real time with blocks, >= 100x with one message per
+sample; the --csv numbers are printed next to them.
 
 Output side, on the estimates of the blocks bag (same run): the reference path (rosbags'
 serialize_cdr of to_message, BagWriter.write per message, csv.writer of estimate_row) against
@@ -110,6 +112,12 @@ def full_replay(path: Path, out: Path) -> float:
     return time.perf_counter() - t
 
 
+def replay_bag_only(path: Path, out: Path) -> float:
+    t = time.perf_counter()
+    replay(path, out / "bag_only", overwrite=True)
+    return time.perf_counter() - t
+
+
 def replay_no_output(path: Path) -> float:
     t = time.perf_counter()
     replay(path)
@@ -196,15 +204,18 @@ def main() -> int:
             t_read, blocks = best(lambda: read_only(bag), rep)
             t_est = best(lambda: estimator_only(blocks), rep)
             t_none = best(lambda: replay_no_output(bag), rep)
+            (tmp / f"out_{spm}").mkdir(exist_ok=True)
+            t_bag = best(lambda: replay_bag_only(bag, tmp / f"out_{spm}"), rep)
             t_replay = best(lambda: full_replay(bag, tmp / f"out_{spm}"), rep)
-            rows.append((label, size, t_floor, t_read, t_est, t_none, t_replay))
+            rows.append((label, size, t_floor, t_read, t_est, t_none, t_bag, t_replay))
         rt = args.seconds
         print(f"{'':24s} {'MB':>5s} {'floor':>14s} {'read+decode':>20s} {'estimator':>14s} "
-              f"{'no output':>14s} {'replay -o --csv':>22s}")
-        for label, size, t_floor, t_read, t_est, t_none, t_replay in rows:
+              f"{'no output':>14s} {'replay -o':>22s} {'replay -o --csv':>22s}")
+        for label, size, t_floor, t_read, t_est, t_none, t_bag, t_replay in rows:
             print(f"{label:24s} {size:5.1f} {t_floor:5.2f}s {rt / t_floor:6.0f}x  "
                   f"{t_read:5.2f}s {rt / t_read:6.0f}x {t_read / t_floor:5.2f}fl  "
                   f"{t_est:5.2f}s {rt / t_est:6.0f}x  {t_none:5.2f}s {rt / t_none:6.0f}x  "
+                  f"{t_bag:5.2f}s {rt / t_bag:6.0f}x {t_bag / t_floor:5.2f}fl  "
                   f"{t_replay:5.2f}s {rt / t_replay:6.0f}x {t_replay / t_floor:5.2f}fl")
         print("columns: seconds, real-time factor; 'fl' = time / floor (rosbags read + deserialize, same run)")
         out = tmp / "output"
@@ -215,11 +226,14 @@ def main() -> int:
         print(f"output of {n} estimates (bag + CSV): reference path {t_ref:.3f} s ({1e6 * t_ref / n:.0f} us each), "
               f"replay's {t_fast:.3f} s ({1e6 * t_fast / n:.0f} us each): {t_ref / t_fast:.1f}x faster, "
               f"files {'identical' if same_files(out) else 'DIFFERENT'}")
-        goals = ((rows[0][0], rt / rows[0][6], 500.0), (rows[1][0], rt / rows[1][6], 100.0))
-        for label, factor, goal in goals:
-            print(f"goal {label}: >= {goal:.0f}x real time: {factor:.0f}x -> "
-                  f"{'met' if factor >= goal else 'NOT met'}"
-                  + ("" if factor >= goal else f" (estimator alone {rt / rows[0][4]:.0f}x)"))
+        # the goals are for the issue's command, `roller-twin replay IN -o OUT`; the optional
+        # --csv adds the float-to-text of ~25 numbers per estimate (reported alongside)
+        goals = ((rows[0], 500.0), (rows[1], 100.0))
+        for row, goal in goals:
+            factor, with_csv = rt / row[6], rt / row[7]
+            print(f"goal {row[0]}: replay -o >= {goal:.0f}x real time: {factor:.0f}x -> "
+                  f"{'met' if factor >= goal else 'NOT met'} (with --csv {with_csv:.0f}x, "
+                  f"estimator alone {rt / row[4]:.0f}x)")
         if args.memory:
             bag1, bag4 = tmp / "mem1", tmp / "mem4"
             make_bag(bag1, args.seconds, 1)
