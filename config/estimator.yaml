@@ -42,7 +42,8 @@ estimator:
                                # frame), 'measured' (its low harmonics) or 'model' (constants only)
       mount_prior_uncertainty: 0.1  # relative 1-sigma of the configured kdf (1 + i eta)
       mount_memory: 300        # intervals the mount calibration remembers
-      mount_update_every: 32   # the calibrated impedance in force is renewed every 32 intervals
+      mount_update_every: 256  # the calibrated impedance in force is renewed after 8, 16, 32, ...
+                               # intervals, then every 256
     pooling:                   # published ks/cs: pooled over the latest consistent valid intervals
       target_uncertainty: 0.006  # ... until the relative noise of ks is below 0.6 % (0 = off)
       max_cycles: 12           # ... at most this many intervals (1 = off)

@@ -213,7 +213,9 @@ def test_estimator_bulk_path_equals_small_blocks(monkeypatch):
             **{k: getattr(vib, k)[a:b] for k in names}))
     many += small.flush()
     # one bulk call per mount-calibration epoch (frame.use fused: the impedance in force is
-    # renewed every frame.mount_update_every intervals), none for the small blocks
-    every = big.config.frame_mount_update_every
-    assert len(calls) == -(-big._analysed // every) and big._analysed > 2 * every
+    # renewed after 8, 16, 32, ... intervals), none for the small blocks
+    starts = [0]
+    while starts[-1] < big._analysed:
+        starts.append(est_mod._epoch_end(starts[-1], big.config.frame_mount_update_every))
+    assert len(calls) == len(starts) - 1 >= 3
     assert [_bits(dataclasses.asdict(e)) for e in one] == [_bits(dataclasses.asdict(e)) for e in many]

@@ -176,6 +176,7 @@ class SoilStiffnessEstimator:
         self._mount = MountCalibrator(self.machine, cfg.frame_mount_prior_uncertainty,
                                       cfg.frame_mount_memory)
         self._mount_k: complex | None = None   # Kc in force (fused: refreshed every epoch)
+        self._epoch_start = 0   # analysed-interval count at which the next epoch starts
         self._pool = StiffnessPooler(cfg.pooling_target_uncertainty, cfg.pooling_max_cycles,
                                      cfg.pooling_consistency_sigma, cfg.pooling_noise_factor)
         self._cores = None   # .get((w0, i0, i1)): the precomputed kernel part (_precompute)
@@ -605,8 +606,7 @@ class SoilStiffnessEstimator:
                 wins.append((B[j - C], B[j], B[j + N]))
                 j += N
         if cfg.frame_use == "fused":   # one mount impedance per batch: up to the epoch's end
-            del wins[cfg.frame_mount_update_every
-                     - self._analysed % cfg.frame_mount_update_every:]
+            del wins[_epoch_end(self._analysed, cfg.frame_mount_update_every) - self._analysed:]
         if len(wins) < 2:
             return
         buf = self._buf
@@ -619,13 +619,16 @@ class SoilStiffnessEstimator:
 
     def _mount_in_force(self) -> complex | None:
         """Mount impedance Kc for the next analysed interval: with ``frame.use: fused`` the
-        calibration's estimate, taken at the start of every ``frame.mount_update_every``
-        intervals (epochs counted from the stream's start: the same for any block split, and
-        the windows of one epoch can be computed together); None: the configured constants."""
+        calibration's estimate, taken at the start of each epoch (see :func:`_epoch_end`:
+        counted in analysed intervals from the stream's start, so the same for any block split,
+        and the windows of one epoch can be computed together); None: the configured
+        constants."""
         if self.config.frame_use != "fused":
             return None
-        if self._analysed % self.config.frame_mount_update_every == 0:
+        i = self._analysed
+        if self._mount_k is None or i == self._epoch_start:
             self._mount_k = self._mount.impedance
+            self._epoch_start = _epoch_end(i, self.config.frame_mount_update_every)
         return self._mount_k
 
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
@@ -678,6 +681,16 @@ class SoilStiffnessEstimator:
         unc = res["ks_uncertainty"]
         prior2 = max(unc * unc - noise * noise, 0.0)   # the ms-prior part (does not average out)
         res.update(ks=ks, cs=cs, ks_uncertainty=math.sqrt(sd * sd + prior2), pooled_cycles=n)
+
+
+def _epoch_end(i: int, every: int) -> int:
+    """First mount-calibration epoch boundary after analysed interval ``i``: epochs of 8, 16,
+    32, ... intervals (the calibration converges early on), then of ``every``."""
+    start, length = 0, min(8, every)
+    while start + length <= i:
+        start += length
+        length = min(2 * length, every)
+    return start + length
 
 
 _NO_CALIBRATION = (STATUS["NOT_STEADY"] | STATUS["JUMP_MODE"] | STATUS["SATURATED"]
