@@ -687,10 +687,12 @@ def _epoch_end(i: int, every: int) -> int:
     """First mount-calibration epoch boundary after analysed interval ``i``: epochs of 8, 16,
     32, ... intervals (the calibration converges early on), then of ``every``."""
     start, length = 0, min(8, every)
-    while start + length <= i:
+    while length < every and start + length <= i:   # the doubling epochs (a few)
         start += length
         length = min(2 * length, every)
-    return start + length
+    if start + length > i:
+        return start + length
+    return start + ((i - start) // length + 1) * length   # then fixed epochs of ``every``
 
 
 _NO_CALIBRATION = (STATUS["NOT_STEADY"] | STATUS["JUMP_MODE"] | STATUS["SATURATED"]
