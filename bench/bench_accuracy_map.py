@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator  # noqa: E402
 from roller_twin.model.machine import DD138  # noqa: E402
-from roller_twin.model.sensors import SensorModel  # noqa: E402
+from roller_twin.model.sensors import measure_like_a_roller  # noqa: E402
 from roller_twin.model.simulator import RollerSimulator  # noqa: E402
 from roller_twin.model.soil import SoilParams  # noqa: E402
 
@@ -48,11 +48,7 @@ def measured_run(ks: float, f: float, cycles: int, seed: int):
     sim = RollerSimulator(DD138, SoilParams(ks=ks, cs=CS), frequency=f, eccentric_moment=0.98,
                           sample_rate=FS)
     vib, _ = sim.advance(int(round(cycles / f * FS)))
-    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
-    sensors = SensorModel(sample_rate=FS, noise_rms=0.02 * rms, offset=0.5, drift=0.01, seed=seed)
-    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
-                                                                    vib.frame_acceleration)
-    vib.contact_force = np.zeros(0)
+    measure_like_a_roller(vib, seed=seed)
     return vib
 
 

@@ -46,7 +46,7 @@ from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstim
 from roller_twin.estimation.harmonic import anderegg_kaufmann  # noqa: E402
 from roller_twin.model.machine import DD138  # noqa: E402
 from roller_twin.model.profile import PatchProfile, RandomFieldProfile  # noqa: E402
-from roller_twin.model.sensors import SensorModel  # noqa: E402
+from roller_twin.model.sensors import measure_like_a_roller  # noqa: E402
 from roller_twin.model.simulator import RollerSimulator  # noqa: E402
 from roller_twin.model.soil import SoilParams  # noqa: E402
 from roller_twin.streams import VibrationBlock  # noqa: E402
@@ -66,11 +66,7 @@ def simulate_pass(soil, f, m0e0, length, speed, seed=0):
     sim = RollerSimulator(DD138, soil, frequency=f, eccentric_moment=m0e0, travel_speed=speed,
                           profile=prof, sample_rate=FS)
     vib, truth = sim.advance(int(round(length / speed * FS)))
-    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
-    sensors = SensorModel(sample_rate=FS, noise_rms=0.02 * rms, offset=0.5, drift=0.01, seed=seed)
-    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
-                                                                    vib.frame_acceleration)
-    vib.contact_force = np.zeros(0)
+    measure_like_a_roller(vib, seed=seed)
     return vib, truth
 
 

@@ -16,7 +16,7 @@ from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstim
 from roller_twin.estimation.modulus import (fit_lundberg_branch, loading_branch_modulus,
                                             lundberg_modulus_from_tangent)
 from roller_twin.model.machine import DD138
-from roller_twin.model.sensors import SensorModel
+from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.soil import SoilParams
 
@@ -113,11 +113,7 @@ def test_bad_branches_are_nan_with_a_reason():
 def record(soil, f, m0e0, duration, seed):
     sim = RollerSimulator(DD138, soil, frequency=f, eccentric_moment=m0e0, sample_rate=FS)
     vib, truth = sim.advance(int(round(duration * FS)))
-    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
-    sensors = SensorModel(sample_rate=FS, noise_rms=0.02 * rms, offset=0.5, drift=0.01, seed=seed)
-    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
-                                                                    vib.frame_acceleration)
-    vib.contact_force = np.zeros(0)
+    measure_like_a_roller(vib, seed=seed)
     return vib, truth
 
 

@@ -12,7 +12,7 @@ import pytest
 from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator
 from roller_twin.model.machine import DD138
 from roller_twin.model.profile import StepProfile
-from roller_twin.model.sensors import SensorModel
+from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.soil import SoilParams
 from roller_twin.streams import STATUS, VibrationBlock
@@ -27,12 +27,7 @@ def record(soil, f, m0e0, duration, profile=None, speed=0.0, noise=0.02, offset=
     sim = RollerSimulator(DD138, soil, frequency=f, eccentric_moment=m0e0, travel_speed=speed,
                           profile=profile, sample_rate=FS)
     vib, truth = sim.advance(int(round(duration * FS)))
-    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
-    sensors = SensorModel(sample_rate=FS, noise_rms=noise * rms, offset=offset, drift=drift,
-                          seed=seed)
-    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
-                                                                    vib.frame_acceleration)
-    vib.contact_force = np.zeros(0)   # real rollers do not measure it
+    measure_like_a_roller(vib, noise=noise, offset=offset, drift=drift, seed=seed)
     if not frame:
         vib.frame_acceleration = np.zeros(0)
     return vib, truth

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from roller_twin.model.sensors import SensorModel
+from roller_twin.model.sensors import SensorModel, measure_like_a_roller
 from roller_twin.params import ParamError
 
 
@@ -102,3 +102,22 @@ def test_from_params_and_errors():
         SensorModel().measure(np.array([0.0, np.nan]), None)
     with pytest.raises(ValueError, match="same shape"):
         SensorModel().measure(np.zeros(3), np.zeros(4))
+
+
+def test_measure_like_a_roller_noise_relative_to_the_drum_rms():
+    from roller_twin.streams import VibrationBlock
+    n, fs = 200_000, 2000.0
+    t = np.arange(n) / fs
+    true = 300.0 * np.sin(2 * np.pi * 30 * t)
+    vib = VibrationBlock(stamp_ns=0, first_index=0, sample_rate=fs, eccentric_moment=1.0,
+                         drum_acceleration=true.copy(), frame_acceleration=0.01 * true,
+                         eccentric_angle=np.mod(2 * np.pi * 30 * t, 2 * np.pi),
+                         excitation_frequency=np.full(n, 30.0), contact_force=np.ones(n))
+    assert measure_like_a_roller(vib, noise=0.02, offset=0.5, drift=0.0, seed=3) is vib
+    assert vib.contact_force.size == 0
+    drum_err = vib.drum_acceleration - true
+    frame_err = vib.frame_acceleration - 0.01 * true
+    rms = 300.0 / math.sqrt(2)
+    for err in (drum_err, frame_err):   # same absolute noise on both channels
+        # offset within 4 standard errors of the mean (4.2 / sqrt(n) = 0.0095 m/s^2)
+        assert abs(err.mean() - 0.5) < 0.04 and abs(err.std() / (0.02 * rms) - 1) < 0.01

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..params import Param, validate
 
-__all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX"]
+__all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX", "measure_like_a_roller"]
 
 STANDARD_GRAVITY = 9.80665
 
@@ -177,3 +177,18 @@ class SensorModel:
         return (f"SensorModel(sample_rate={self.sample_rate:g}, noise_rms={self.noise_rms:g}, "
                 f"offset={self.offset:g}, quantisation={self.quantisation:g}, "
                 f"range={self.range:g}, drift={self.drift:g}, seed={self.seed})")
+
+
+def measure_like_a_roller(vib, noise: float = 0.02, offset: float = 0.5, drift: float = 0.01,
+                          seed: int = 0):
+    """A simulated VibrationBlock as an instrumented roller records it, in place: both
+    accelerometers through one :class:`SensorModel` with white noise of ``noise`` times the
+    block's drum acceleration RMS, ``offset`` (m/s^2) and bias ``drift`` (m/s^2/sqrt(s)); the
+    contact force emptied (real rollers do not measure it). Returns ``vib``."""
+    rms = float(np.sqrt(np.mean(vib.drum_acceleration**2)))
+    sensors = SensorModel(sample_rate=vib.sample_rate, noise_rms=noise * rms, offset=offset,
+                          drift=drift, seed=seed)
+    vib.drum_acceleration, vib.frame_acceleration = sensors.measure(vib.drum_acceleration,
+                                                                    vib.frame_acceleration)
+    vib.contact_force = np.zeros(0)
+    return vib
