@@ -461,6 +461,8 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     """
     t_wall = time.perf_counter()
     est = estimator or _default_estimator()
+    from ..estimation.estimator import SoilStiffnessEstimator
+    sink_ok = isinstance(est, SoilStiffnessEstimator)
     result = ReplayResult(input=Path(input_path))
     reader = BagReader(input_path)
     result.problems = reader.problems
@@ -524,7 +526,10 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
                     end = b.stamp_ns + n * 1e9 / b.sample_rate
                     first_stamp = b.stamp_ns if first_stamp is None else min(first_stamp, b.stamp_ns)
                     last_stamp = end if last_stamp is None else max(last_stamp, end)
-                emit(est.process(b))
+                if sink_ok:
+                    est.process(b, sink=emit)   # output overlaps the block's later analyses
+                else:
+                    emit(est.process(b))
             now = time.perf_counter()
             if progress is not None and now - last_progress >= progress_period:
                 last_progress = now

@@ -364,10 +364,13 @@ PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
 
 
 class _Windows:
-    """Compiled results of many windows being computed: the helper thread takes chunks from
-    the front, the caller (consuming the windows in order) computes the chunk it needs when
-    nobody has taken it yet, and else one from the back while it waits, so both cores are
-    busy while the caller also runs the Python part of the intervals."""
+    """Compiled results of many windows being computed, in chunks of ``size`` windows. The
+    caller consumes the windows in order and computes the chunks from the front itself, one
+    at a time, as it needs them; the helper thread claims chunks from the back, half of the
+    unclaimed ones at a time, each claim in one compiled call. So both cores stay busy while
+    the caller also runs the Python part of the intervals (and the caller's output work), and
+    the helper needs the GIL only a few times per batch (once per claim): a thread waiting
+    for the GIL held by running Python code waits up to the switch interval (5 ms)."""
 
     def __init__(self, keys, rows, args, tail, out, size, ms_prior, mount):
         import threading
@@ -375,28 +378,33 @@ class _Windows:
         self.rows, self.args, self.tail, self.out, self.size = rows, args, tail, out, size
         self.ms_prior, self.mount = ms_prior, mount
         n = -(-rows.shape[0] // size)
-        self.front, self.back = 0, n          # chunks front .. back - 1 not taken yet
+        self.front, self.back = 0, n   # chunks front .. back - 1 not claimed yet
         self.done = [threading.Event() for _ in range(n)]
         self.failed = [False] * n
         self.lock = threading.Lock()
 
-    def _compute(self, c: int) -> None:
-        a, b = c * self.size, min((c + 1) * self.size, self.rows.shape[0])
+    def _compute(self, c0: int, c1: int) -> None:
+        """Chunks c0 .. c1 - 1 in one compiled call."""
+        a, b = c0 * self.size, min(c1 * self.size, self.rows.shape[0])
         try:
             K.analyse_batch(*self.args, self.rows[a:b], *self.tail, self.out[a:b])
         except Exception:  # noqa: BLE001 - these windows then run one by one in analyse_interval
-            self.failed[c] = True
+            for c in range(c0, c1):
+                self.failed[c] = True
         finally:
-            self.done[c].set()
+            for c in range(c0, c1):
+                self.done[c].set()
 
     def helper(self) -> None:
         while True:
             with self.lock:
-                if self.front >= self.back:
+                left = self.back - self.front
+                if left <= 0:
                     return
-                c = self.front
-                self.front += 1
-            self._compute(c)
+                c1 = self.back
+                c0 = c1 - max(1, left // 2)
+                self.back = c0
+            self._compute(c0, c1)
 
     def get(self, key):
         """``core`` for the window of ``key`` (None: unknown window or the kernel failed)."""
@@ -405,29 +413,26 @@ class _Windows:
             return None
         c = k // self.size
         done = self.done[c]
-        while not done.is_set():
+        if not done.is_set():
             with self.lock:
-                if self.front == c and c < self.back:    # not started: compute it here
-                    mine = c
-                    self.front += 1
-                elif self.front < self.back:             # being computed: help from the back
-                    self.back -= 1
-                    mine = self.back
-                else:
-                    mine = -1
-            if mine < 0:
+                c0 = self.front
+                mine = c0 <= c < self.back   # unclaimed: compute it here (with any skipped)
+                if mine:
+                    self.front = c + 1
+            if mine:
+                self._compute(c0, c + 1)
+            else:
                 done.wait()
-                break
-            self._compute(mine)
         if self.failed[c]:
             return None
         return self.out[k], self.ms_prior, self.mount
 
     def close(self) -> None:
-        """Take no more chunks; wait for those being computed."""
+        """Claim nothing more; wait for the chunks being computed."""
         with self.lock:
-            self.back = self.front
-        for e in self.done[:self.front]:
+            self.front = self.back   # the helper's claims are chunks back .. n - 1
+            claimed = self.back
+        for e in self.done[claimed:]:
             e.wait()
 
 

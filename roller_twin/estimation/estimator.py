@@ -179,6 +179,7 @@ class SoilStiffnessEstimator:
         self._epoch_start = 0   # analysed-interval count at which the next epoch starts
         self._pool = StiffnessPooler(cfg.pooling_target_uncertainty, cfg.pooling_max_cycles,
                                      cfg.pooling_consistency_sigma, cfg.pooling_noise_factor)
+        self._sink = None    # process(sink=): where completed estimates go during a block
         self._cores = None   # .get((w0, i0, i1)): the precomputed kernel part (_precompute)
         self._cores_until = 0   # analysed-interval count up to which _cores holds windows
         self._stats = dict(blocks_in=0, samples_in=0, empty_blocks=0, rejected_blocks=0,
@@ -195,11 +196,20 @@ class SoilStiffnessEstimator:
         (valid/invalid)."""
         return dict(self._stats)
 
-    def process(self, block: VibrationBlock) -> list[StiffnessEstimate]:
-        """Consume one record; return the estimates of every interval it completes."""
+    def process(self, block: VibrationBlock, sink=None) -> list[StiffnessEstimate]:
+        """Consume one record; return the estimates of every interval it completes.
+
+        ``sink``: a callable taking a list of estimates. Given, the estimates go to it as they
+        complete (in order, a few dozen at a time) instead of into the returned list (empty
+        then), so that the caller's output work on a long block overlaps the compiled analyses
+        of the block's later intervals, which the helper thread computes meanwhile. What the
+        sink raises propagates (the block is then left part-processed)."""
         out: list[StiffnessEstimate] = []
+        self._sink = sink
         try:
             self._process(block, out)
+        except _SinkError as exc:
+            raise exc.error from None
         except Exception as exc:  # noqa: BLE001 - the contract: never raise on data
             n = _safe_len(getattr(block, "drum_acceleration", None))
             self._stats["rejected_blocks"] += 1
@@ -216,7 +226,21 @@ class SoilStiffnessEstimator:
                                              reason=f"{what}: {exc!r}"),
                                         stamp=_safe_int(getattr(block, "stamp_ns", 0))))
             self._fs = None
+        finally:
+            self._sink = None
+        if sink is not None and out:
+            sink(out)
+            return []
         return out
+
+    def _to_sink(self, out: list) -> None:
+        """Hand the estimates gathered so far to the caller's sink (see :meth:`process`)."""
+        batch = out[:]
+        out.clear()
+        try:
+            self._sink(batch)
+        except BaseException as exc:  # noqa: BLE001 - not the data's fault: the caller's
+            raise _SinkError(exc) from exc
 
     def flush(self) -> list[StiffnessEstimate]:
         """End of stream: report the unfinished interval (invalid, 'end of stream')."""
@@ -533,8 +557,11 @@ class SoilStiffnessEstimator:
             buf.append(data, a, b)
             self._precompute(bounds)
             try:
+                sink = self._sink
                 for k, w in enumerate(bounds):
                     self._boundary(w, out)
+                    if sink is not None and len(out) >= _SINK_BATCH:
+                        self._to_sink(out)
                     if self._cores is not None and self._analysed >= self._cores_until:
                         self._cores.close()   # a new mount-calibration epoch starts
                         self._cores = None
@@ -681,6 +708,17 @@ class SoilStiffnessEstimator:
         unc = res["ks_uncertainty"]
         prior2 = max(unc * unc - noise * noise, 0.0)   # the ms-prior part (does not average out)
         res.update(ks=ks, cs=cs, ks_uncertainty=math.sqrt(sd * sd + prior2), pooled_cycles=n)
+
+
+_SINK_BATCH = 32   # estimates per sink call within a block (process(sink=))
+
+
+class _SinkError(Exception):
+    """What the caller's sink raised, carried out of process() unchanged."""
+
+    def __init__(self, error: BaseException):
+        super().__init__(repr(error))
+        self.error = error
 
 
 def _epoch_end(i: int, every: int) -> int:
