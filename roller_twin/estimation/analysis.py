@@ -364,76 +364,66 @@ PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
 
 
 class _Windows:
-    """Compiled results of many windows being computed, in chunks of ``size`` windows. The
-    caller consumes the windows in order and computes the chunks from the front itself, one
-    at a time, as it needs them; the helper thread claims chunks from the back, half of the
-    unclaimed ones at a time, each claim in one compiled call. So both cores stay busy while
-    the caller also runs the Python part of the intervals (and the caller's output work), and
-    the helper needs the GIL only a few times per batch (once per claim): a thread waiting
-    for the GIL held by running Python code waits up to the switch interval (5 ms)."""
+    """Compiled results of a batch of windows being computed by the helper thread and by the
+    caller, shared lock-free (:func:`.kernels.analyse_shared`): both claim the next window in
+    order, so the helper runs ahead of the caller, and the caller, when the window it needs
+    is not ready, computes the next unclaimed ones (which it needs next) instead of waiting.
+    Neither needs the GIL between windows (a thread waiting for the GIL held by running Python
+    code waits up to the switch interval, 5 ms), and every window is computed by the same
+    code whichever thread runs it."""
 
-    def __init__(self, keys, rows, args, tail, out, size, ms_prior, mount):
-        import threading
+    def __init__(self, keys, rows, args, tail, out, ms_prior, mount):
         self.index = {key: k for k, key in enumerate(keys)}
-        self.rows, self.args, self.tail, self.out, self.size = rows, args, tail, out, size
+        self.n = rows.shape[0]
         self.ms_prior, self.mount = ms_prior, mount
-        n = -(-rows.shape[0] // size)
-        self.front, self.back = 0, n   # chunks front .. back - 1 not claimed yet
-        self.done = [threading.Event() for _ in range(n)]
-        self.failed = [False] * n
-        self.lock = threading.Lock()
-
-    def _compute(self, c0: int, c1: int) -> None:
-        """Chunks c0 .. c1 - 1 in one compiled call."""
-        a, b = c0 * self.size, min(c1 * self.size, self.rows.shape[0])
-        try:
-            K.analyse_batch(*self.args, self.rows[a:b], *self.tail, self.out[a:b])
-        except Exception:  # noqa: BLE001 - these windows then run one by one in analyse_interval
-            for c in range(c0, c1):
-                self.failed[c] = True
-        finally:
-            for c in range(c0, c1):
-                self.done[c].set()
+        self.out = out
+        self.claim = np.zeros(1, dtype=np.int64)
+        self.done = np.zeros(self.n, dtype=np.int64)
+        self.slots = np.full((2, 1), -1, dtype=np.int64)   # window in flight: caller, helper
+        self.call = tuple(args) + (rows,) + tuple(tail) + (out, self.claim, self.done)
+        self.ready = 0      # windows 0 .. ready - 1 are published
+        self.lost: set = set()   # windows whose computation raised (then run one by one)
+        self.helper_done = None  # threading.Event: the helper's call has returned
 
     def helper(self) -> None:
-        while True:
-            with self.lock:
-                left = self.back - self.front
-                if left <= 0:
-                    return
-                c1 = self.back
-                c0 = c1 - max(1, left // 2)
-                self.back = c0
-            self._compute(c0, c1)
+        try:
+            K.analyse_shared(*self.call, self.slots[1], self.n)
+        except Exception:  # noqa: BLE001 - its window then runs in analyse_interval
+            self.lost.add(int(self.slots[1, 0]))
 
     def get(self, key):
         """``core`` for the window of ``key`` (None: unknown window or the kernel failed)."""
         k = self.index.get(key)
         if k is None:
             return None
-        c = k // self.size
-        done = self.done[c]
-        if not done.is_set():
-            with self.lock:
-                c0 = self.front
-                mine = c0 <= c < self.back   # unclaimed: compute it here (with any skipped)
-                if mine:
-                    self.front = c + 1
-            if mine:
-                self._compute(c0, c + 1)
-            else:
-                done.wait()
-        if self.failed[c]:
-            return None
+        if k >= self.ready:
+            self.ready = K.ready_from(self.done, self.ready)
+            if k >= self.ready and not self._wait(k):
+                return None
         return self.out[k], self.ms_prior, self.mount
 
+    def _wait(self, k: int) -> bool:
+        """Compute the next unclaimed windows until window k is published; False when its
+        computation raised."""
+        while not K.published(self.done, k):
+            if k in self.lost:
+                return False
+            try:
+                last = K.analyse_shared(*self.call, self.slots[0], k)
+            except Exception:  # noqa: BLE001 - as in helper()
+                self.lost.add(int(self.slots[0, 0]))
+                continue
+            if last < 0:   # nothing left to claim: the helper is computing window k
+                hd = self.helper_done
+                if (hd is None or hd.wait(50e-6)) and not K.published(self.done, k):
+                    self.lost.add(k)   # no helper, or its call ended without window k
+        return True
+
     def close(self) -> None:
-        """Claim nothing more; wait for the chunks being computed."""
-        with self.lock:
-            self.front = self.back   # the helper's claims are chunks back .. n - 1
-            claimed = self.back
-        for e in self.done[claimed:]:
-            e.wait()
+        """Claim nothing more; wait for the helper's window in flight."""
+        K.close_claims(self.claim, self.n)
+        if self.helper_done is not None:
+            self.helper_done.wait()
 
 
 def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, theta: np.ndarray,
@@ -464,13 +454,12 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
             np.ascontiguousarray(saturated, dtype=bool)]
     tail = (float(sample_rate), _core_params(cfg, machine, mount_impedance), float(ms_prior))
     parallel = threads >= 2 and nw >= PARALLEL_MIN_WINDOWS
-    size = max(PARALLEL_MIN_WINDOWS // 2, nw // 32) if parallel else max(nw, 1)
-    win = _Windows(range(nw) if keys is None else keys, rows, args, tail, out, size, ms_prior,
+    win = _Windows(range(nw) if keys is None else keys, rows, args, tail, out, ms_prior,
                    mount_impedance)
     if parallel:
         if not (_WORKER and _WORKER[0].thread.is_alive()):
             _WORKER[:] = [_Worker()]
-        _WORKER[0].submit(win.helper, ())
+        win.helper_done = _WORKER[0].submit(win.helper, ())[0]
     if keys is not None:
         return win
     cores = [win.get(k) for k in range(nw)]

@@ -1047,6 +1047,162 @@ def analyse_batch(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_ra
         out[k, :] = r
 
 
+# ----------------------------------------------------------------------------- shared batches
+# Lock-free sharing of one batch of windows between threads (analysis.analyse_windows): both
+# claim the next window with an atomic fetch-add on claim[0] and publish a window's result
+# row by a release store of done[k] = 1 after writing it (read with acquire loads), so no
+# thread needs the GIL, or a lock, between windows. Windows are claimed in order, so what a
+# consumer computes while it waits is what it needs next. Without numba (or with the JIT
+# disabled) the same protocol runs as plain Python under a lock.
+def _python_atomics():
+    import threading
+    lock = threading.Lock()
+
+    def fetch_add(arr, i, v):
+        with lock:
+            old = int(arr[i])
+            arr[i] = old + v
+        return old
+
+    def store_release(arr, i, v):
+        with lock:
+            arr[i] = v
+
+    def load_acquire(arr, i):
+        with lock:
+            return int(arr[i])
+
+    return fetch_add, store_release, load_acquire
+
+
+def _numba_atomics():
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+
+    def _pointer(context, builder, sig, args):
+        aryty, idxty = sig.args[0], sig.args[1]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        idx = context.cast(builder, args[1], idxty, types.intp)
+        return cgutils.get_item_pointer(context, builder, aryty, ary, [idx])
+
+    def _int64_array(arr):
+        return isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1
+
+    @intrinsic
+    def fetch_add(typingctx, arr, i, v):
+        if not (_int64_array(arr) and isinstance(i, types.Integer)
+                and isinstance(v, types.Integer)):
+            return None
+
+        def codegen(context, builder, sig, args):
+            val = context.cast(builder, args[2], sig.args[2], types.int64)
+            return builder.atomic_rmw("add", _pointer(context, builder, sig, args), val,
+                                      "seq_cst")
+        return types.int64(arr, i, v), codegen
+
+    @intrinsic
+    def store_release(typingctx, arr, i, v):
+        if not (_int64_array(arr) and isinstance(i, types.Integer)
+                and isinstance(v, types.Integer)):
+            return None
+
+        def codegen(context, builder, sig, args):
+            val = context.cast(builder, args[2], sig.args[2], types.int64)
+            builder.store_atomic(val, _pointer(context, builder, sig, args), "release", 8)
+            return context.get_dummy_value()
+        return types.none(arr, i, v), codegen
+
+    @intrinsic
+    def load_acquire(typingctx, arr, i):
+        if not (_int64_array(arr) and isinstance(i, types.Integer)):
+            return None
+
+        def codegen(context, builder, sig, args):
+            return builder.load_atomic(_pointer(context, builder, sig, args), "acquire", 8)
+        return types.int64(arr, i), codegen
+
+    return fetch_add, store_release, load_acquire
+
+
+def _atomics():
+    try:
+        from numba import config
+        if config.DISABLE_JIT:
+            return _python_atomics()
+        return _numba_atomics()
+    except ImportError:
+        return _python_atomics()
+
+
+fetch_add, store_release, load_acquire = _atomics()
+
+
+@njit(error_model="numpy", nogil=True)
+def _shared_window(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P, ms_prior,
+                   out, k):
+    """Window k of a shared batch into out[k] (as :func:`analyse_batch`)."""
+    a, c, b = rows[k, 0], rows[k, 1], rows[k, 2]
+    if b - c < 3:
+        out[k, :] = math.nan
+        out[k, R_CODE] = -1.0
+        return
+    hf = True
+    for i in range(a, b):
+        if not frame_ok[i]:
+            hf = False
+            break
+    d = drum[a:b]
+    r = analyse_core(d, frame[a:b] if hf else d, hf, theta[a:b], freq[a:b], m0e0[a:b],
+                     sat[c:b], c - a, sample_rate, P, ms_prior, True)[0]
+    out[k, :] = r
+
+
+@njit(error_model="numpy", nogil=True)
+def analyse_shared(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P,
+                   ms_prior, out, claim, done, slot, upto):
+    """Claim windows of a shared batch in order (claim[0], atomic), compute each into out[k]
+    and publish it (done[k] = 1, release), until a window >= ``upto`` is done or none is
+    left (``upto`` = rows.shape[0]: all of them). slot[0] holds the window being computed
+    (-1 between windows: after an exception it names the window lost). Returns the last
+    window computed, -1 when none was left to claim."""
+    nw = rows.shape[0]
+    last = -1
+    while True:
+        k = fetch_add(claim, 0, 1)
+        if k >= nw:
+            return last
+        slot[0] = k
+        _shared_window(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P,
+                       ms_prior, out, k)
+        slot[0] = -1
+        store_release(done, k, 1)
+        last = k
+        if k >= upto:
+            return last
+
+
+@njit(nogil=True)
+def ready_from(done, k):
+    """First window index >= k of a shared batch not yet published (acquire loads)."""
+    n = done.size
+    while k < n and load_acquire(done, k) != 0:
+        k += 1
+    return k
+
+
+@njit(nogil=True)
+def published(done, k):
+    """Whether window k of a shared batch is published (acquire load)."""
+    return load_acquire(done, k) != 0
+
+
+@njit(nogil=True)
+def close_claims(claim, n):
+    """Let no thread claim another window of a shared batch of n windows."""
+    fetch_add(claim, 0, n)
+
+
 # ----------------------------------------------------------------------------- segmentation
 @njit(error_model="numpy")
 def wrap_starts(theta, previous):
