@@ -13,9 +13,11 @@ Everything is measured in this run, on bags written here (in a temporary directo
 - replay -o --csv: the same plus the CSV of the estimates.
 
 Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor;
-each time is the best of ``--repeat`` runs (the machine is shared). Wall time: the estimator
-computes the compiled part of a block's analyses in one bulk call split over two threads
-(analysis.analyse_windows), so the estimator, no-output and replay times use up to two cores.
+each time is the best of ``--repeat`` runs (the machine is shared). Wall time: the compiled
+part of a block's analyses is shared between a helper thread and the caller (lock-free, window
+by window: analysis.analyse_windows), and replay writes the estimates while the helper thread
+computes the next ones (SoilStiffnessEstimator.process(sink=)), so the estimator, no-output and
+replay times use up to two cores.
 Goals (for `replay IN -o OUT`): >= 500x real time with blocks, >= 100x with one message per
 sample; the --csv numbers are printed next to them.
 

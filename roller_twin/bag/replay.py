@@ -4,7 +4,9 @@ The input (rosbag2 directory or bare .mcap, see :mod:`roller_twin.bag.reader`) i
 chunk at a time; RollerVibration messages are decoded with numpy and runs of consecutive
 messages merged into large blocks (the estimator is block-split independent, and only blocks
 it would judge identically are merged, see :func:`roller_twin.bag.convert.merge_vibrations`),
-so a bag with one message per sample replays as fast as one with blocks. sensor_msgs/Imu +
+so a bag with one message per sample replays as fast as one with blocks. Estimates are written
+as the estimator hands them over within a block (``process(block, sink=)``), while its helper
+thread computes the compiled part of the next intervals. sensor_msgs/Imu +
 JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
 are written as they come (output bag, CSV): memory stays flat however long the bag. The
 output side is cheap per estimate (~20 us: direct CDR encoding, :meth:`BagWriter.write_many`,

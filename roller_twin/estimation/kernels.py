@@ -787,7 +787,7 @@ def interval_core(drum, frame, has_frame, frame_in_fc, theta, th, freq, m0e0, co
     n_spec = int(round(min(k_max, 3) / step_s))
     S1 = np.empty((n, 1))
     S1[:, 0] = drum
-    coef_s, _ = fit_design(basis_from(cb, sb, n_spec, 1), S1)
+    coef_s = lstsq(basis_from(cb, sb, n_spec, 1), S1)   # (its residual is not needed)
     a05 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 0.5, 0)
     a1 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 1.0, 0)
     a15 = harmonic_amplitude(coef_s, 1, step_s, n_spec, 1.5, 0)
