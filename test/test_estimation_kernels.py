@@ -134,7 +134,7 @@ def _bits(d: dict) -> dict:
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_bulk_windows_equal_one_interval_at_a_time(threads):
-    """analysis.analyse_windows (kernels.analyse_batch, split over threads) hands
+    """analysis.analyse_windows (kernels.analyse_shared, shared between threads) hands
     analyse_interval the same compiled results as its own call: identical dicts, bit for bit;
     windows without frame samples, with a saturated sample, too short, and the fused kernel
     against its separate parts (window_summary, interval_core, loading_branch_modulus)."""
@@ -164,6 +164,12 @@ def test_bulk_windows_equal_one_interval_at_a_time(threads):
         bulk = analyse_interval(drum[a:b], fr, theta[a:b], freq[a:b], m0e0[a:b], fs, c - a, cfg,
                                 DD138, core=core, **kw)
         assert _bits(one) == _bits(bulk)
+        # the front end's call with a matching core: no sample arrays, the window length
+        bare = analyse_interval(None, None, None, None, None, fs, c - a, cfg, DD138, core=core,
+                                window_length=b - a, residual_reference=0.01)
+        assert _bits(one) == _bits(bare)
+        if b - c >= 3:
+            assert core[0][K.R_HAS_FRAME] == (1.0 if fr is not None else 0.0)
     assert sum(1 for (a, c, b) in rows if not frame_ok[a:b].all()) == 2
     # the fused kernel = its parts
     a, c, b = rows[3]

@@ -30,7 +30,7 @@ from .modulus import MIN_BRANCH_SAMPLES
 from .mount import interval_impedance
 from .regression import loop_regression
 
-__all__ = ["analyse_interval", "analyse_windows", "warm_up"]
+__all__ = ["analyse_interval", "analyse_windows", "core_matches", "prior_soil_mass", "warm_up"]
 
 TWO_PI = 2.0 * math.pi
 _NOT_STEADY, _JUMP_MODE, _SATURATED, _NO_FRAME = (STATUS[k] for k in (
@@ -42,7 +42,7 @@ assert (K.R_CMV, K.R_WINDOW_LOSS, K.R_AMPLITUDE, K.R_FC_MIN, K.R_KS, K.R_R2, K.R
         K.R_RESID_RMS, K.R_N_ORDERS, K.R_AIRBORNE, K.R_AF1M_RE, K.R_FRAME_RMS,
         K.R_SIZE) == (0, 6, 8, 14, 16, 23, 25, 26, 30, 31, 32, 34, 35)
 assert (K.R_CODE, K.R_F_MEAN, K.R_M_MAX, K.R_TURNS, K.R_HALF, K.R_SAT, K.R_E_MODULUS,
-        K.R_FULL_SIZE) == (35, 36, 41, 42, 43, 44, 45, 46)
+        K.R_HAS_FRAME, K.R_FULL_SIZE) == (35, 36, 41, 42, 43, 44, 45, 46, 47)
 _NO_SAT = np.zeros(0, dtype=bool)
 _PARAMS = (None, None, None, None)   # (cfg, machine, mount, parameter vector) of the last call
 
@@ -88,6 +88,23 @@ def _core_params(cfg: EstimatorConfig, machine: MachineParams,
     return P
 
 
+def prior_soil_mass(cfg: EstimatorConfig, machine: MachineParams,
+                    soil_mass: float | None) -> float:
+    """The ms (kg) an interval's regression starts from: ``soil_mass`` identified earlier
+    from the data, else the configured ratio times the drum mass."""
+    if soil_mass is not None and math.isfinite(soil_mass):
+        return soil_mass
+    return cfg.soil_mass_ratio * machine.drum_mass
+
+
+def core_matches(core, run_model_fit: bool, ms_prior: float,
+                 mount_impedance: complex | None) -> bool:
+    """Whether a precomputed ``core`` (:func:`analyse_windows`) stands for the kernel call
+    of an interval: no model fit there (it needs the arrays), same ms prior and mount."""
+    return (core is not None and not run_model_fit and core[1] == ms_prior
+            and core[2] == mount_impedance)
+
+
 def _invalid(status: int, reason: str, **extra) -> dict:
     out = dict(valid=False, status=status, reason=reason)
     out.update(extra)
@@ -109,7 +126,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                      saturated: np.ndarray | None = None, run_model_fit: bool = False,
                      soil_mass: float | None = None,
                      residual_reference: float | None = None, core=None,
-                     mount_impedance: complex | None = None) -> dict:
+                     mount_impedance: complex | None = None,
+                     window_length: int | None = None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
 
@@ -129,8 +147,10 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     frame channel, ``_mount_k`` / ``_mount_k_std`` carry this interval's measurement of Kc
     (:func:`.mount.interval_impedance`) for the front end's calibration.
     ``_ks_noise_std``: the regression's standard error of ks alone (no ms-prior term).
+    ``window_length``: the window's sample count, when the sample arrays are None (allowed
+    where :func:`core_matches`: the core then says whether the frame channel was used).
     """
-    n = drum_up.size
+    n = drum_up.size if drum_up is not None else int(window_length)
     status = 0
     if n - context < 3:
         return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
@@ -150,14 +170,14 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # early, kernels.interval_core and the loading-branch modulus - is one compiled call,
     # kernels.analyse_core.
     md = machine.drum_mass
-    has_frame = frame_up is not None
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
-    if (core is not None and not run_model_fit and core[1] == ms_prior
-            and core[2] == mount_impedance):
+    if core_matches(core, run_model_fit, ms_prior, mount_impedance):
         r = core[0]   # computed by analyse_windows (arrays not needed without the model fit)
+        has_frame = r[K.R_HAS_FRAME] > 0.0
         coef = fc = zd = vd = ad_down = contact = None
     else:
+        has_frame = frame_up is not None
         drum_up = np.ascontiguousarray(drum_up, dtype=float)
         theta = np.ascontiguousarray(theta, dtype=float)
         frequency = np.ascontiguousarray(frequency, dtype=float)
@@ -173,7 +193,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
      ad1_im, af1_re, af1_im, fc_max, fc_min, _fc_std, reg_ks, reg_cs, reg_ms, reg_ms_ident,
      reg_ks_std, _cs_std, _ms_std, reg_r2, reg_n, reg_code, resid_rms, drum_rms, step, n_trend,
      n_orders, airborne, af1m_re, af1m_im, frame_rms, code, f_mean, m_mean, f_min, f_max, m_min,
-     m_max, turns, half, sat, e_modulus) = r.tolist()   # Python floats
+     m_max, turns, half, sat, e_modulus, _has_frame) = r.tolist()   # Python floats
     if sat > 0.0:
         status |= _SATURATED
     if not has_frame:
@@ -443,8 +463,7 @@ def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, t
     meanwhile by a helper thread and by the caller while it waits (consume the windows in
     order; ``close()`` when done). Thread-safe (one shared helper thread; callers queue).
     ``mount_impedance``: as for analyse_interval, the same for all these windows."""
-    carried = soil_mass is not None and math.isfinite(soil_mass)
-    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * machine.drum_mass
+    ms_prior = prior_soil_mass(cfg, machine, soil_mass)
     rows = np.ascontiguousarray(rows, dtype=np.int64)
     nw = rows.shape[0]
     out = np.empty((nw, K.R_FULL_SIZE))

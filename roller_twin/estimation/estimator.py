@@ -38,7 +38,7 @@ import numpy as np
 from ..model.machine import DD138, MachineParams
 from ..params import Param
 from ..streams import STATUS, StiffnessEstimate, VibrationBlock
-from .analysis import analyse_interval, analyse_windows, warm_up
+from .analysis import analyse_interval, analyse_windows, core_matches, prior_soil_mass, warm_up
 from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
 from .cycles import wrap_starts
 from .mount import MountCalibrator
@@ -659,21 +659,27 @@ class SoilStiffnessEstimator:
         return self._mount_k
 
     def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
-        buf = self._buf
-        i, j = w0 - buf.base + buf.off, i1 - buf.base + buf.off   # rows of w0 .. i1
-        drum, frame, theta, freq, m0e0, frame_ok, sat = buf._seq
         cfg = self.config
         try:
             every = cfg.model_fit_every
-            res = analyse_interval(drum[i:j], frame[i:j] if frame_ok[i:j].all() else None,
-                                   theta[i:j], freq[i:j], m0e0[i:j], self._fs, i0 - w0, cfg,
-                                   self.machine, saturated=sat[i + i0 - w0:j],
-                                   run_model_fit=every > 0 and self._analysed % every == 0,
+            fit = every > 0 and self._analysed % every == 0
+            core = self._cores.get((w0, i0, i1)) if self._cores else None
+            mount = self._mount_in_force()
+            if core_matches(core, fit, prior_soil_mass(cfg, self.machine, self._soil_mass),
+                            mount):
+                arrays = (None,) * 6   # the kernel part is done: no samples needed
+            else:
+                buf = self._buf
+                i, j = w0 - buf.base + buf.off, i1 - buf.base + buf.off   # rows of w0 .. i1
+                drum, frame, theta, freq, m0e0, frame_ok, sat = buf._seq
+                arrays = (drum[i:j], frame[i:j] if frame_ok[i:j].all() else None, theta[i:j],
+                          freq[i:j], m0e0[i:j], sat[i + i0 - w0:j])
+            res = analyse_interval(*arrays[:5], self._fs, i0 - w0, cfg, self.machine,
+                                   saturated=arrays[5], run_model_fit=fit,
                                    soil_mass=self._soil_mass,
                                    residual_reference=(_median(self._residuals)
                                                        if len(self._residuals) >= 2 else None),
-                                   core=self._cores.get((w0, i0, i1)) if self._cores else None,
-                                   mount_impedance=self._mount_in_force())
+                                   core=core, mount_impedance=mount, window_length=i1 - w0)
             self._analysed += 1
             r = res.get("_residual")
             if r is not None and math.isfinite(r):

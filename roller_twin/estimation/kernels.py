@@ -962,8 +962,8 @@ def interval_core(drum, frame, has_frame, frame_in_fc, theta, th, freq, m0e0, co
  P_MIN_BRANCH, P_FRAME_IN_FC) = range(21)
 P_SIZE = 21
 (R_CODE, R_F_MEAN, R_M_MEAN, R_F_MIN, R_F_MAX, R_M_MIN, R_M_MAX, R_TURNS, R_HALF, R_SAT,
- R_E_MODULUS) = range(R_SIZE, R_SIZE + 11)
-R_FULL_SIZE = R_SIZE + 11
+ R_E_MODULUS, R_HAS_FRAME) = range(R_SIZE, R_SIZE + 12)
+R_FULL_SIZE = R_SIZE + 12
 
 
 @njit(error_model="numpy", nogil=True)
@@ -975,8 +975,10 @@ def analyse_core(drum, frame, has_frame, theta, freq, m0e0, sat, context, sample
     Returns (r, coef, fc, zd, vd, ad_down, contact) as interval_core, r of R_FULL_SIZE:
     r[R_CODE] 0 = analysed, 1 = excitation off or too slow, 2 = window not analysable (then
     only the window summary entries are set and the arrays are empty); r[R_SAT] 1 when a
-    sample of ``sat`` is set; r[R_E_MODULUS] the modulus (NaN unless computed)."""
+    sample of ``sat`` is set; r[R_E_MODULUS] the modulus (NaN unless computed);
+    r[R_HAS_FRAME] 1 when the frame channel was used (``has_frame``)."""
     r = np.full(R_FULL_SIZE, math.nan)
+    r[R_HAS_FRAME] = 1.0 if has_frame else 0.0
     th, f_mean, m_mean, f_min, f_max, m_min, m_max = window_summary(theta, freq, m0e0, context)
     r[R_F_MEAN], r[R_M_MEAN], r[R_F_MIN], r[R_F_MAX] = f_mean, m_mean, f_min, f_max
     r[R_M_MIN], r[R_M_MAX] = m_min, m_max
@@ -1021,30 +1023,6 @@ def analyse_core(drum, frame, has_frame, theta, freq, m0e0, sat, context, sample
             fc, zd, vd, ad_down, contact, ms_used, ri[R_CS], P[P_GRAVITY], P[P_DRUM_LENGTH],
             P[P_DRUM_RADIUS], P[P_POISSON], int(P[P_MIN_BRANCH]))[0]
     return r, coef, fc, zd, vd, ad_down, contact
-
-
-@njit(error_model="numpy", nogil=True)
-def analyse_batch(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P, ms_prior,
-                  out):
-    """:func:`analyse_core` (``do_modulus``) of many windows of one set of column arrays:
-    window k is rows rows[k, 0] .. rows[k, 2] with the interval from rows[k, 1]; the frame
-    is used when frame_ok holds on all its rows; ``sat`` is read over the interval. Fills
-    out[k] with the result vector (out[k, R_CODE] = -1: interval too short, not analysed)."""
-    for k in range(rows.shape[0]):
-        a, c, b = rows[k, 0], rows[k, 1], rows[k, 2]
-        if b - c < 3:
-            out[k, :] = math.nan
-            out[k, R_CODE] = -1.0
-            continue
-        hf = True
-        for i in range(a, b):
-            if not frame_ok[i]:
-                hf = False
-                break
-        d = drum[a:b]
-        r = analyse_core(d, frame[a:b] if hf else d, hf, theta[a:b], freq[a:b], m0e0[a:b],
-                         sat[c:b], c - a, sample_rate, P, ms_prior, True)[0]
-        out[k, :] = r
 
 
 # ----------------------------------------------------------------------------- shared batches
@@ -1141,7 +1119,10 @@ fetch_add, store_release, load_acquire = _atomics()
 @njit(error_model="numpy", nogil=True)
 def _shared_window(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, sample_rate, P, ms_prior,
                    out, k):
-    """Window k of a shared batch into out[k] (as :func:`analyse_batch`)."""
+    """:func:`analyse_core` (``do_modulus``) of window k of a batch over one set of column
+    arrays: rows rows[k, 0] .. rows[k, 2], the interval from rows[k, 1]; the frame is used
+    when frame_ok holds on all its rows; ``sat`` is read over the interval. Fills out[k]
+    with the result vector (out[k, R_CODE] = -1: interval too short, not analysed)."""
     a, c, b = rows[k, 0], rows[k, 1], rows[k, 2]
     if b - c < 3:
         out[k, :] = math.nan
