@@ -21,6 +21,7 @@ cannot be replayed at all (no such topic, wrong message type, not a bag) raises
 from __future__ import annotations
 
 import csv
+import inspect
 import math
 import operator
 import re
@@ -463,8 +464,10 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     """
     t_wall = time.perf_counter()
     est = estimator or _default_estimator()
-    from ..estimation.estimator import SoilStiffnessEstimator
-    sink_ok = isinstance(est, SoilStiffnessEstimator)
+    try:   # estimators taking process(block, sink=) hand estimates over within a block
+        sink_ok = "sink" in inspect.signature(est.process).parameters
+    except (TypeError, ValueError, AttributeError):
+        sink_ok = False
     result = ReplayResult(input=Path(input_path))
     reader = BagReader(input_path)
     result.problems = reader.problems
