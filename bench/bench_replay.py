@@ -13,7 +13,9 @@ Everything is measured in this run, on bags written here (in a temporary directo
 - replay -o --csv: the same plus the CSV of the estimates.
 
 Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor;
-each time is the best of ``--repeat`` runs (the machine is shared). Wall time: the compiled
+each time is the best of ``--repeat`` rounds, a round running every measurement once (the
+machine is shared and its speed varies over seconds: interleaved, a slow stretch costs each
+measurement one round). Wall time: the compiled
 part of a block's analyses is shared between a helper thread and the caller (lock-free, window
 by window: analysis.analyse_windows), and replay writes the estimates while the helper thread
 computes the next ones (SoilStiffnessEstimator.process(sink=)), so the estimator, no-output and
@@ -29,7 +31,7 @@ are compared byte for byte.
 ``--memory`` also runs the replay of a 1x and a 4x longer bag in child processes and prints
 their peak RSS (flat memory: the two agree).
 
-    python bench/bench_replay.py [--seconds 120] [--repeat 3] [--memory]
+    python bench/bench_replay.py [--seconds 120] [--repeat 5] [--memory]
 """
 from __future__ import annotations
 
@@ -186,7 +188,7 @@ def child_rss(path: Path, out: Path) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=120.0, help="bag length (s of 2 kHz data)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement, best kept (default 3)")
+    ap.add_argument("--repeat", type=int, default=5, help="rounds of all measurements, best kept (default 5)")
     ap.add_argument("--memory", action="store_true", help="also measure peak RSS of 1x and 4x bags")
     args = ap.parse_args()
     rep = max(1, args.repeat)
@@ -202,14 +204,16 @@ def main() -> int:
             size = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
             if estimates is None:  # kernels loaded before anything is timed
                 estimates = estimate_bag(bag)
-            t_floor = best(lambda: floor(bag), rep)
-            t_read, blocks = best(lambda: read_only(bag), rep)
-            t_est = best(lambda: estimator_only(blocks), rep)
-            t_none = best(lambda: replay_no_output(bag), rep)
-            (tmp / f"out_{spm}").mkdir(exist_ok=True)
-            t_bag = best(lambda: replay_bag_only(bag, tmp / f"out_{spm}"), rep)
-            t_replay = best(lambda: full_replay(bag, tmp / f"out_{spm}"), rep)
-            rows.append((label, size, t_floor, t_read, t_est, t_none, t_bag, t_replay))
+            out_dir = tmp / f"out_{spm}"
+            out_dir.mkdir(exist_ok=True)
+            _, blocks = read_only(bag)
+            # rounds of every measurement once (interleaved), best of the rounds each: a slow
+            # stretch of the shared machine then costs each column one round, not all of them
+            runs = (lambda: floor(bag), lambda: read_only(bag)[0],
+                    lambda: estimator_only(blocks), lambda: replay_no_output(bag),
+                    lambda: replay_bag_only(bag, out_dir), lambda: full_replay(bag, out_dir))
+            times = [min(ts) for ts in zip(*[[fn() for fn in runs] for _ in range(rep)])]
+            rows.append((label, size, *times))
         rt = args.seconds
         print(f"{'':24s} {'MB':>5s} {'floor':>14s} {'read+decode':>20s} {'estimator':>14s} "
               f"{'no output':>14s} {'replay -o':>22s} {'replay -o --csv':>22s}")
