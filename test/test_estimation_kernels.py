@@ -225,3 +225,48 @@ def test_estimator_bulk_path_equals_small_blocks(monkeypatch):
         starts.append(est_mod._epoch_end(starts[-1], big.config.frame_mount_update_every))
     assert len(calls) == len(starts) - 1 >= 3
     assert [_bits(dataclasses.asdict(e)) for e in one] == [_bits(dataclasses.asdict(e)) for e in many]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_shared_batch_window_that_raises_is_left_to_analyse_interval(monkeypatch, threads):
+    """A window whose compiled computation raises (on either thread) comes back as None (the
+    front end then runs analyse_interval's own kernel call there); the others are unharmed
+    and the batch still ends (no thread waits for the lost window)."""
+    from roller_twin.estimation import analysis
+    from roller_twin.estimation.analysis import analyse_windows
+    fetch_add, _, _ = K._python_atomics()
+    bad = {5, 17}
+
+    def flaky(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, fs, P, ms, out, claim, done,
+              slot, upto):   # kernels.analyse_shared, in Python, raising on the bad windows
+        last = -1
+        while True:
+            k = fetch_add(claim, 0, 1)
+            if k >= rows.shape[0]:
+                return last
+            slot[0] = k
+            if k in bad:
+                raise FloatingPointError(f"window {k}")
+            K._shared_window(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, fs, P, ms, out, k)
+            slot[0] = -1
+            done[k] = 1
+            last = k
+            if k >= upto:
+                return last
+
+    fs, f, cyc = 2000.0, 30.0, 67
+    n = 26 * cyc
+    th = 2 * np.pi * f * np.arange(n) / fs
+    drum = -0.0015 * (2 * np.pi * f) ** 2 * np.sin(th - 1.2)
+    args = (drum, 0.1 * drum, np.ones(n, dtype=bool), np.mod(th, 2 * np.pi), np.full(n, f),
+            np.full(n, 0.98), np.zeros(n, dtype=bool))
+    rows = np.array([(k * cyc, (k + 1) * cyc, (k + 2) * cyc) for k in range(24)])
+    good = analyse_windows(*args, rows, fs, EstimatorConfig(), DD138, threads=threads)
+    monkeypatch.setattr(analysis.K, "analyse_shared", flaky)
+    assert analyse_windows(*args, rows, fs, EstimatorConfig(), DD138, threads=threads) is None
+    win = analyse_windows(*args, rows, fs, EstimatorConfig(), DD138, threads=threads,
+                          keys=list(range(24)))
+    got = [win.get(k) for k in range(24)]
+    win.close()
+    assert [k for k, c in enumerate(got) if c is None] == sorted(bad)
+    assert all(c[0].tobytes() == g[0].tobytes() for c, g in zip(got, good) if c is not None)
