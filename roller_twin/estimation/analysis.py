@@ -171,7 +171,7 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     # kernels.analyse_core.
     md = machine.drum_mass
     carried = soil_mass is not None and math.isfinite(soil_mass)
-    ms_prior = soil_mass if carried else cfg.soil_mass_ratio * md
+    ms_prior = prior_soil_mass(cfg, machine, soil_mass)
     if core_matches(core, run_model_fit, ms_prior, mount_impedance):
         r = core[0]   # computed by analyse_windows (arrays not needed without the model fit)
         has_frame = r[K.R_HAS_FRAME] > 0.0
