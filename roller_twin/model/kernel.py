@@ -162,6 +162,35 @@ def _make_consistent(mode, y, fe, cdf, ks, cs, la, lc, p, work, gap_off):
 
 
 @njit
+def _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs,
+                        la, lc, p):
+    """DOP853 dense output of the step t -> t + hh (y -> ynew, stages K[0:13]): the three
+    extra stages K[13:16] and the interpolation coefficients F (7 x ny) for _dense_eval."""
+    ny = ynew.shape[0]
+    for s in range(13, 16):
+        for k in range(ny):
+            acc = 0.0
+            for j in range(s):
+                acc += _AA[s, j] * K[j, k]
+            ytmp[k] = y[k] + hh * acc
+        ts = t + _CC[s] * hh
+        fe = eccentric_force(me, om, dom, th0, ts - t0)
+        deriv(mode, ytmp, fe, cdf, ks, cs, la, lc, p, work)
+        for k in range(ny):
+            K[s, k] = work[k]
+    for k in range(ny):
+        dlt = ynew[k] - y[k]
+        F[0, k] = dlt
+        F[1, k] = hh * K[0, k] - dlt
+        F[2, k] = 2.0 * dlt - hh * (K[12, k] + K[0, k])
+        for r in range(4):
+            acc = 0.0
+            for j in range(16):
+                acc += _DD[r, j] * K[j, k]
+            F[3 + r, k] = hh * acc
+
+
+@njit
 def _dense_eval(x, y0, F, out):
     n = y0.shape[0]
     for k in range(n):
@@ -329,27 +358,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                                           + (omega * hh) ** 2 * max(abs(g0), abs(g1)))
                 if need_sub:
                     # dense-output coefficients (3 extra stages)
-                    for s in range(13, 16):
-                        for k in range(ny):
-                            acc = 0.0
-                            for j in range(s):
-                                acc += _AA[s, j] * K[j, k]
-                            ytmp[k] = y[k] + hh * acc
-                        ts = t + _CC[s] * hh
-                        fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
-                        deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
-                        for k in range(ny):
-                            K[s, k] = work[k]
-                    for k in range(ny):
-                        dlt = ynew[k] - y[k]
-                        F[0, k] = dlt
-                        F[1, k] = hh * K[0, k] - dlt
-                        F[2, k] = 2.0 * dlt - hh * (K[12, k] + K[0, k])
-                        for r in range(4):
-                            acc = 0.0
-                            for j in range(16):
-                                acc += _DD[r, j] * K[j, k]
-                            F[3 + r, k] = hh * acc
+                    _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, mei, omega, domi, th[i],
+                                         tseg[i], cdf, ksi, csi, lai, lci, p)
                     have_dense = True
                     gmin = 1e300
                     jmin = -1
@@ -415,27 +425,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
             if xhi > 0.0:
                 if not have_dense:
                     # g1 <= 0 was found without sub-sampling; build the dense output now
-                    for s in range(13, 16):
-                        for k in range(ny):
-                            acc = 0.0
-                            for j in range(s):
-                                acc += _AA[s, j] * K[j, k]
-                            ytmp[k] = y[k] + hh * acc
-                        ts = t + _CC[s] * hh
-                        fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
-                        deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
-                        for k in range(ny):
-                            K[s, k] = work[k]
-                    for k in range(ny):
-                        dlt = ynew[k] - y[k]
-                        F[0, k] = dlt
-                        F[1, k] = hh * K[0, k] - dlt
-                        F[2, k] = 2.0 * dlt - hh * (K[12, k] + K[0, k])
-                        for r in range(4):
-                            acc = 0.0
-                            for j in range(16):
-                                acc += _DD[r, j] * K[j, k]
-                            F[3 + r, k] = hh * acc
+                    _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, mei, omega, domi, th[i],
+                                         tseg[i], cdf, ksi, csi, lai, lci, p)
                     have_dense = True
                     xlo = 0.0
                 # the lower end must have g > 0: step back through the sub-grid if needed
@@ -502,27 +493,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
             # ---- no event in this step ---------------------------------------------------
             while io < m and tout[io] < t1:
                 if not have_dense:
-                    for s in range(13, 16):
-                        for k in range(ny):
-                            acc = 0.0
-                            for j in range(s):
-                                acc += _AA[s, j] * K[j, k]
-                            ytmp[k] = y[k] + hh * acc
-                        ts = t + _CC[s] * hh
-                        fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
-                        deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
-                        for k in range(ny):
-                            K[s, k] = work[k]
-                    for k in range(ny):
-                        dlt = ynew[k] - y[k]
-                        F[0, k] = dlt
-                        F[1, k] = hh * K[0, k] - dlt
-                        F[2, k] = 2.0 * dlt - hh * (K[12, k] + K[0, k])
-                        for r in range(4):
-                            acc = 0.0
-                            for j in range(16):
-                                acc += _DD[r, j] * K[j, k]
-                            F[3 + r, k] = hh * acc
+                    _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, mei, omega, domi, th[i],
+                                         tseg[i], cdf, ksi, csi, lai, lci, p)
                     have_dense = True
                 x = (tout[io] - t) / hh
                 _dense_eval(x, y, F, ytmp)
