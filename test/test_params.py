@@ -60,3 +60,16 @@ def test_param_file_errors_are_one_clear_message(tmp_path):
     f.write_text("other:\n  ros__parameters: {}\n")
     with pytest.raises(ParamError, match="no section for node 'sim'"):
         load_param_file(f, "sim", SPECS, required=True)
+
+
+def test_record_defaults_equal_the_parameter_specs():
+    """Each validated config record repeats its defaults next to the Param specs (typed,
+    readable dataclasses): the library defaults (Cls()) and those a node gets without a
+    parameter file (Cls.from_params({})) must be the same values."""
+    from roller_twin.bag.adapters import AdapterConfig
+    from roller_twin.control.config import ControllerConfig
+    from roller_twin.estimation.config import EstimatorConfig
+    from roller_twin.model.machine import MachineParams
+    from roller_twin.model.soil import SoilParams
+    for cls in (AdapterConfig, ControllerConfig, EstimatorConfig, MachineParams, SoilParams):
+        assert cls() == cls.from_params({}), cls.__name__
