@@ -162,12 +162,10 @@ def _make_consistent(mode, y, fe, cdf, ks, cs, la, lc, p, work, gap_off):
 
 
 @njit
-def _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs,
-                        la, lc, p):
-    """DOP853 dense output of the step t -> t + hh (y -> ynew, stages K[0:13]): the three
-    extra stages K[13:16] and the interpolation coefficients F (7 x ny) for _dense_eval."""
-    ny = ynew.shape[0]
-    for s in range(13, 16):
+def _stages(s0, s1, mode, y, K, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs, la, lc, p):
+    """DOP853 stages K[s0:s1] of the step t -> t + hh from y and the stages before them."""
+    ny = K.shape[1]
+    for s in range(s0, s1):
         for k in range(ny):
             acc = 0.0
             for j in range(s):
@@ -178,6 +176,15 @@ def _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, me, om, dom, th0
         deriv(mode, ytmp, fe, cdf, ks, cs, la, lc, p, work)
         for k in range(ny):
             K[s, k] = work[k]
+
+
+@njit
+def _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs,
+                        la, lc, p):
+    """DOP853 dense output of the step t -> t + hh (y -> ynew, stages K[0:13]): the three
+    extra stages K[13:16] and the interpolation coefficients F (7 x ny) for _dense_eval."""
+    ny = ynew.shape[0]
+    _stages(13, 16, mode, y, K, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs, la, lc, p)
     for k in range(ny):
         dlt = ynew[k] - y[k]
         F[0, k] = dlt
@@ -293,17 +300,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
             # ---- one DOP853 step -------------------------------------------------------
             for k in range(ny):
                 K[0, k] = f0[k]
-            for s in range(1, 12):
-                for k in range(ny):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += _AA[s, j] * K[j, k]
-                    ytmp[k] = y[k] + hh * acc
-                ts = t + _CC[s] * hh
-                fe = eccentric_force(mei, omega, domi, th[i], ts - tseg[i])
-                deriv(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work)
-                for k in range(ny):
-                    K[s, k] = work[k]
+            _stages(1, 12, mode, y, K, ytmp, work, t, hh, mei, omega, domi, th[i], tseg[i], cdf,
+                    ksi, csi, lai, lci, p)
             for k in range(ny):
                 acc = 0.0
                 for j in range(12):
