@@ -1064,13 +1064,14 @@ def _numba_atomics():
         idx = context.cast(builder, args[1], idxty, types.intp)
         return cgutils.get_item_pointer(context, builder, aryty, ary, [idx])
 
-    def _int64_array(arr):
-        return isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1
+    def _typed(arr, *ints):
+        """An int64 1-D array and integer index/value arguments (else no such intrinsic)."""
+        return (isinstance(arr, types.Array) and arr.dtype == types.int64 and arr.ndim == 1
+                and all(isinstance(x, types.Integer) for x in ints))
 
     @intrinsic
     def fetch_add(typingctx, arr, i, v):
-        if not (_int64_array(arr) and isinstance(i, types.Integer)
-                and isinstance(v, types.Integer)):
+        if not _typed(arr, i, v):
             return None
 
         def codegen(context, builder, sig, args):
@@ -1081,8 +1082,7 @@ def _numba_atomics():
 
     @intrinsic
     def store_release(typingctx, arr, i, v):
-        if not (_int64_array(arr) and isinstance(i, types.Integer)
-                and isinstance(v, types.Integer)):
+        if not _typed(arr, i, v):
             return None
 
         def codegen(context, builder, sig, args):
@@ -1093,7 +1093,7 @@ def _numba_atomics():
 
     @intrinsic
     def load_acquire(typingctx, arr, i):
-        if not (_int64_array(arr) and isinstance(i, types.Integer)):
+        if not _typed(arr, i):
             return None
 
         def codegen(context, builder, sig, args):
