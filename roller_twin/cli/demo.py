@@ -19,6 +19,7 @@ from pathlib import Path
 
 NAME = "demo"
 HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record, replay, report"
+ENGINES = ("ros", "loop")
 
 def _config_dir() -> Path:
     from ..nodes.scenario import config_dir   # no rclpy import there
@@ -44,6 +45,9 @@ def add_arguments(p) -> None:
     p.add_argument("--bag", default=None, help="where to record the run (default: bags/demo_<scenario>)")
     p.add_argument("--out", default=None, help="report directory (default: demo_out/<scenario>)")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--engine", choices=ENGINES, default="ros",
+                   help="ros: the twin's nodes over rclpy (default); loop: the same closed loop in-process "
+                        "without ROS (roller_twin.loop), several times faster")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -56,62 +60,38 @@ def _progress(text: str, quiet: bool) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-def _node_sections(params_file: Path) -> dict[str, dict]:
-    from ..params import read_param_file
-    nodes = read_param_file(params_file)
-    unknown = [n for n in nodes if n.split("/")[-1] not in ("simulator", "estimator", "controller", "**")]
-    if unknown:
-        raise ValueError(f"{params_file}: sections must be simulator, estimator, controller (not {unknown[0]!r})")
-    out = {"simulator": {}, "estimator": {}, "controller": {}}
-    for key, values in nodes.items():
-        name = key.split("/")[-1]
-        if name == "**":
-            for d in out.values():
-                d.update(values)
-        else:
-            out[name].update(values)
-    return out
-
-
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
-             out: str | Path | None = None, quiet: bool = False, context=None) -> dict:
+             out: str | Path | None = None, quiet: bool = False, context=None, engine: str = "ros") -> dict:
     """Run, record, replay and report; returns paths and headline numbers.
 
-    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID)."""
-    import rclpy
-
+    ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same
+    closed loop in-process without ROS, :mod:`roller_twin.loop`). ``context``: an initialised
+    rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID; "ros" only)."""
     from ..bag.replay import replay
-    from ..nodes.scenario import load_scenario
-    from ..nodes.simulator import RECORD_TOPICS, recording
-    from ..nodes.twin import Twin
+    from ..loop import twin_sections
     from ..report.run_report import write_report
 
-    params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
-    sections = _node_sections(params_file)
-    sim_file = sections["simulator"]
-    scenario = scenario or sim_file.pop("scenario", None) or "dd138_sand_bed"
-    sim_file.pop("scenario", None)
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
+
+    # scenario first, then the parameter file (default config/demo.yaml), then the options; the
+    # controller's nominal excitation is where the simulator starts (no start-up ramp)
+    if duration is not None and not duration > 0:
+        raise ValueError(f"--duration must be > 0 s (got {duration})")
+    options = {"simulator": {} if duration is None else {"duration": float(duration)},
+               "controller": {} if not strategy else {"strategy": strategy}}
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        if option is not None:
+            options["controller"][f"nominal.{key}"] = float(option)
+    sections = twin_sections(params_file, scenario, overrides=options)
+    sim, controller = sections["simulator"], sections["controller"]
+    scenario = sim.pop("scenario")
     name = Path(scenario).stem
-    sim = dict(load_scenario(scenario))       # scenario first, then the parameter file, then options
-    sim.update(sim_file)
     sim["clock"] = "sim_time"
-    if duration is not None:
-        if not duration > 0:
-            raise ValueError(f"--duration must be > 0 s (got {duration})")
-        sim["duration"] = float(duration)
     if not sim.get("duration"):
         raise ValueError(f"scenario {scenario}: no duration; give --duration")
-    controller = dict(sections["controller"])
-    if strategy:
-        controller["strategy"] = strategy
-    # one excitation: the controller's nominal is where the simulator starts (no start-up ramp);
-    # option > parameter file (controller nominal.*) > scenario (actuator.*)
-    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
-        value = option if option is not None else controller.get(f"nominal.{key}", sim.get(f"actuator.{key}"))
-        if value is not None:
-            controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
@@ -122,16 +102,65 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     out.mkdir(parents=True, exist_ok=True)
     bag.parent.mkdir(parents=True, exist_ok=True)
 
+    t0 = time.perf_counter()
+    total = float(sim["duration"])
+    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
+              f"{controller.get('strategy', 'fixed')}, {engine} engine; recording to {bag}", quiet)
+    if engine == "loop":
+        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, t0, quiet)
+    else:
+        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, t0, quiet, context)
+    run_wall = time.perf_counter() - t0
+    _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
+
+    def replay_progress(frac, seconds, n):
+        _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
+
+    t1 = time.perf_counter()
+    result = replay(bag, replay_bag, csv_path=out / "estimates.csv", progress=replay_progress)
+    replay_wall = time.perf_counter() - t1
+    _progress(f"demo: replay {result.summary()}; writing the report", quiet)
+
+    extra = [f"Scenario `{scenario}`; strategy `{controller.get('strategy', 'fixed')}`; excitation from "
+             f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
+             f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
+             f"{sim.get('samples_per_message', 1)} samples per message.", "",
+             f"- closed-loop run ({engine} engine): {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
+             f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
+             f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
+             f"{result.estimates} estimates ({result.valid} valid)"]
+    report, metrics, facts = write_report(out, bag, replay_bag, title=f"roller_twin demo: {name}", extra_lines=extra)
+    published = next(m for m in metrics.methods if m.method == "ks")
+    summary = {
+        "bag": bag, "replay_bag": replay_bag, "report": report, "png": out / "run.png",
+        "csv": out / "estimates.csv", "metrics_csv": out / "metrics.csv", "metrics": metrics,
+        "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
+        "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
+    }
+    if not quiet:
+        print(metrics.table())
+        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
+        print(f"\nreport:     {report}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
+              f"run bag:    {bag}\nreplay bag: {replay_bag}\n"
+              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
+    return summary
+
+
+
+def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float, quiet: bool, context) -> dict:
+    """The twin's three nodes on one executor in ``context`` (or a new one), recorded to ``bag``."""
+    import rclpy
+
+    from ..nodes.simulator import RECORD_TOPICS, recording
+    from ..nodes.twin import Twin
+
+    total = float(sim["duration"])
     own_context = context is None
     if own_context:
         context = rclpy.Context()
         rclpy.init(context=context, args=[])
-    t0 = time.perf_counter()
-    total = float(sim["duration"])
-    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
-              f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
     try:
-        twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
+        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
         stop = threading.Event()
 
         def report_progress():
@@ -154,41 +183,24 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     finally:
         if own_context and context.ok():
             rclpy.shutdown(context=context)
-    run_wall = time.perf_counter() - t0
-    _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
+    return sim_stats
 
-    def replay_progress(frac, seconds, n):
-        _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
 
-    t1 = time.perf_counter()
-    result = replay(bag, replay_bag, csv_path=out / "estimates.csv", progress=replay_progress)
-    replay_wall = time.perf_counter() - t1
-    _progress(f"demo: replay {result.summary()}; writing the report", quiet)
+def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float, quiet: bool) -> dict:
+    """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
+    from ..loop import BagSink, LoopConfig, run_loop
 
-    extra = [f"Scenario `{scenario}`; strategy `{controller.get('strategy', 'fixed')}`; excitation from "
-             f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
-             f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
-             f"{sim.get('samples_per_message', 1)} samples per message.", "",
-             f"- closed-loop run: {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
-             f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
-             f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
-             f"{result.estimates} estimates ({result.valid} valid)"]
-    report, metrics, facts = write_report(out, bag, replay_bag, title=f"roller_twin demo: {name}", extra_lines=extra)
-    published = next(m for m in metrics.methods if m.method == "ks")
-    summary = {
-        "bag": bag, "replay_bag": replay_bag, "report": report, "png": out / "run.png",
-        "csv": out / "estimates.csv", "metrics_csv": out / "metrics.csv", "metrics": metrics,
-        "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
-        "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
-    }
-    if not quiet:
-        print(metrics.table())
-        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
-        print(f"\nreport:     {report}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
-              f"run bag:    {bag}\nreplay bag: {replay_bag}\n"
-              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
-    return summary
+    config = LoopConfig.from_sections(sim, estimator, controller)
+    total = config.duration
 
+    def report_progress(done: float, _total: float) -> None:
+        wall = time.perf_counter() - t0
+        _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
+                  f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
+
+    with BagSink(bag) as sink:
+        result = run_loop(config, on_message=sink, progress=report_progress, progress_period=2.0)
+    return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied}
 
 def run(args) -> int:
     if args.list:
@@ -197,5 +209,5 @@ def run(args) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
              frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
-             quiet=args.quiet)
+             quiet=args.quiet, engine=args.engine)
     return 0

@@ -23,19 +23,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..params import Param, ParamError, validate
+from .node_params import TOPICS  # the node topics (CONTRACT), defined without rclpy
 
 __all__ = ["TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
-
-# node topics (CONTRACT)
-TOPICS = {
-    "vibration": "/roller/vibration",
-    "truth": "/twin/truth",
-    "command": "/roller/excitation_command",
-    "estimate": "/roller/soil_stiffness",
-    "diagnostics": "/diagnostics",
-    "clock": "/clock",
-}
 
 EXECUTORS = ("single", "events")
 

@@ -19,18 +19,14 @@ import sys
 
 from rclpy.node import Node
 
-from ..control import CONTROLLER_PARAMS, ControllerConfig, ExcitationController
-from ..params import Param
+from ..control import ControllerConfig, ExcitationController
 from .common import (EXECUTORS, TOPICS, declare_params, event_qos, params_callback, publisher, run_main,
                      spin_node, subscription)
 from .convert import command_to_msg, estimate_from_msg
+from .node_params import CONTROLLER_NODE_PARAMS, controller_core
 from .stats import ERROR, OK, WARN, Window, diagnostic_array
 
 __all__ = ["ControllerNode", "CONTROLLER_NODE_PARAMS", "main"]
-
-CONTROLLER_NODE_PARAMS = CONTROLLER_PARAMS + (
-    Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
-)
 
 _LEVEL = {"normal": OK, "hold": WARN, "fallback": ERROR}
 
@@ -42,8 +38,7 @@ class ControllerNode(Node):
                  known: tuple = (), **kwargs):
         super().__init__(name, context=context, **kwargs)
         self.values = declare_params(self, CONTROLLER_NODE_PARAMS, defaults, known=known)
-        core = {k: v for k, v in self.values.items() if k != "diagnostics_period"}
-        self.controller = ExcitationController(ControllerConfig.from_params(core))
+        self.controller = ExcitationController(ControllerConfig.from_params(controller_core(self.values)))
         self.add_on_set_parameters_callback(params_callback(CONTROLLER_NODE_PARAMS, lambda: self.values,
                                                             self._apply))
         from roller_twin_msgs.msg import ExcitationCommand, SoilStiffness
@@ -58,8 +53,7 @@ class ControllerNode(Node):
         self.estimate_latency = Window()  # s, receipt - estimate stamp (end of analysed cycle)
 
     def _apply(self, values: dict) -> None:
-        core = {k: v for k, v in values.items() if k != "diagnostics_period"}
-        cfg = ControllerConfig.from_params(core)  # raises ParamError (a ValueError) -> rejected
+        cfg = ControllerConfig.from_params(controller_core(values))  # raises ParamError (a ValueError) -> rejected
         self.controller.reconfigure(cfg)
         if values["command_rate"] != self.values["command_rate"]:
             self.timer.timer_period_ns = int(1e9 / values["command_rate"])

@@ -16,28 +16,17 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
 
 from rclpy.node import Node
 
-from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
 from ..estimation.estimator import SoilStiffnessEstimator
-from ..model.machine import MACHINE_PARAMS
-from ..params import Param
 from .common import (EXECUTORS, TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
                      subscription)
 from .convert import estimate_to_msg, vibration_from_msg
+from .node_params import ESTIMATOR_NODE_PARAMS, estimator_core
 from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
 
 __all__ = ["EstimatorNode", "ESTIMATOR_NODE_PARAMS", "main"]
-
-_NODE_ONLY = (
-    Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
-    Param("input_depth", 2000, "QoS history depth of the vibration subscription (messages)", "",
-          min=1, max=1000000),
-)
-ESTIMATOR_NODE_PARAMS = ESTIMATOR_PARAMS + tuple(replace(p, name=MACHINE_PREFIX + p.name)
-                                                 for p in MACHINE_PARAMS) + _NODE_ONLY
 
 
 class EstimatorNode(Node):
@@ -47,8 +36,7 @@ class EstimatorNode(Node):
                  known: tuple = (), **kwargs):
         super().__init__(name, context=context, **kwargs)
         self.values = declare_params(self, ESTIMATOR_NODE_PARAMS, defaults, read_only=True, known=known)
-        core = {k: v for k, v in self.values.items() if k not in ("diagnostics_period", "input_depth")}
-        self.estimator = SoilStiffnessEstimator.from_params(core)
+        self.estimator = SoilStiffnessEstimator.from_params(estimator_core(self.values))
         from diagnostic_msgs.msg import DiagnosticArray
         from roller_twin_msgs.msg import RollerVibration, SoilStiffness
         self.pub = publisher(self, SoilStiffness, TOPICS["estimate"], event_qos(100))

@@ -14,7 +14,7 @@ The soil profile's reference ``soil.profile.ks`` / ``cs`` is also the soil law's
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -27,7 +27,7 @@ from ..model.soil import SOIL_PARAMS, SoilParams
 from ..params import Param, node_section, validate
 
 __all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
-           "scenario_dir", "config_dir", "chunk_samples"]
+           "scenario_dir", "config_dir", "chunk_samples", "message_slices", "clock_ns"]
 
 CLOCKS = ("real_time", "sim_time")
 
@@ -125,6 +125,40 @@ def chunk_samples(values: Mapping[str, Any]) -> int:
     spm = int(values["samples_per_message"])
     per = max(1, round(values["chunk_duration"] * values["sample_rate"] / spm))
     return spm * per
+
+
+def clock_ns(start_time_ns: int, sample_index: int, sample_rate: float) -> int:
+    """Simulated time (ns) of sample ``sample_index``: what the simulator publishes on /clock
+    after computing the samples before it (sim_time mode)."""
+    return start_time_ns + int(round(sample_index * 1e9 / sample_rate))
+
+
+def message_slices(vib, truth, spm: int) -> list:
+    """Split a chunk's records into messages of ``spm`` samples: ``[(vibration, truth or None,
+    index of the last sample in the chunk)]`` (views; stamps on the stream's sample grid)."""
+    import numpy as np
+    from fractions import Fraction
+    n = len(vib)
+    if n <= spm:   # one message: the chunk's records themselves
+        return [(vib, truth, n - 1)]
+    step_ns = Fraction(10 ** 9) / Fraction(vib.sample_rate)
+    base = vib.stamp_ns - round(vib.first_index * step_ns)  # the stream's t0 (as the simulator's)
+    out = []
+    for a in range(0, n, spm):
+        b = min(a + spm, n)
+        sl = slice(a, b)
+        stamp = base + round((vib.first_index + a) * step_ns)
+        v = replace(vib, stamp_ns=stamp, first_index=vib.first_index + a,
+                    **{f.name: getattr(vib, f.name)[sl] for f in fields(vib)
+                       if isinstance(getattr(vib, f.name), np.ndarray) and len(getattr(vib, f.name)) == n})
+        t = None
+        if truth is not None:
+            t = replace(truth, stamp_ns=stamp, first_index=truth.first_index + a,
+                        **{f.name: getattr(truth, f.name)[sl] for f in fields(truth)
+                           if isinstance(getattr(truth, f.name), np.ndarray)
+                           and len(getattr(truth, f.name)) == n})
+        out.append((v, t, b - 1))
+    return out
 
 
 def build_simulator(values: Mapping[str, Any], start_time_ns: int = 0) -> RollerSimulator:

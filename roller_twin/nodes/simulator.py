@@ -40,40 +40,14 @@ from rclpy.node import Node
 
 from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
-from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
+from .scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
+                       message_slices)
 from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
 
 RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"],
                  TOPICS["diagnostics"])
-
-
-def _slices(vib, truth, spm: int):
-    """Split a chunk's records into messages of ``spm`` samples (views, same first_index)."""
-    from dataclasses import fields, replace
-
-    import numpy as np
-    from fractions import Fraction
-    n = len(vib)
-    step_ns = Fraction(10 ** 9) / Fraction(vib.sample_rate)
-    base = vib.stamp_ns - round(vib.first_index * step_ns)  # the stream's t0 (as the simulator's)
-    out = []
-    for a in range(0, n, spm):
-        b = min(a + spm, n)
-        sl = slice(a, b)
-        stamp = base + round((vib.first_index + a) * step_ns)
-        v = replace(vib, stamp_ns=stamp, first_index=vib.first_index + a,
-                    **{f.name: getattr(vib, f.name)[sl] for f in fields(vib)
-                       if isinstance(getattr(vib, f.name), np.ndarray) and len(getattr(vib, f.name)) == n})
-        t = None
-        if truth is not None:
-            t = replace(truth, stamp_ns=stamp, first_index=truth.first_index + a,
-                        **{f.name: getattr(truth, f.name)[sl] for f in fields(truth)
-                           if isinstance(getattr(truth, f.name), np.ndarray)
-                           and len(getattr(truth, f.name)) == n})
-        out.append((v, t, b - 1))
-    return out
 
 
 class SimulatorNode(Node):
@@ -155,7 +129,7 @@ class SimulatorNode(Node):
         if self.max_samples is not None:
             n = min(n, self.max_samples - self.sim.sample_index)
         vib, truth = self.sim.advance(n)
-        return _slices(vib, truth if self.truth_pub is not None else None, self.spm)
+        return message_slices(vib, truth if self.truth_pub is not None else None, self.spm)
 
     def _publish(self, vib, truth) -> None:
         self.vib_pub.publish(vibration_to_msg(vib))
@@ -168,7 +142,7 @@ class SimulatorNode(Node):
         """/clock = time of the next sample (the end of what has been computed), or ``ns``.
         Never 0 (ROS reads time 0 as "not started"): the first tick is 1 ns."""
         if ns is None:
-            ns = self.start_time_ns + int(round(self.sim.sample_index * 1e9 / self.fs))
+            ns = clock_ns(self.start_time_ns, self.sim.sample_index, self.fs)
         self._clock_msg.clock = time_msg(max(ns, 1))
         self.clock_pub.publish(self._clock_msg)
 
@@ -286,7 +260,7 @@ class SimulatorNode(Node):
             if max_lead > 0 and self.paced:
                 waited = time.monotonic()
                 while self.context.ok():
-                    sim_ns = self.start_time_ns + int(round(self.sim.sample_index * 1e9 / self.fs))
+                    sim_ns = clock_ns(self.start_time_ns, self.sim.sample_index, self.fs)
                     limit = (self.start_time_ns + startup) if self._est_end_ns is None \
                         else self._est_end_ns + max_lead
                     if sim_ns <= limit:

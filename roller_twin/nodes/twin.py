@@ -20,15 +20,14 @@ import time
 from rclpy.parameter import Parameter
 
 from .common import EXECUTORS, make_executor, run_main
-from .controller import CONTROLLER_NODE_PARAMS, ControllerNode
-from .estimator import ESTIMATOR_NODE_PARAMS, EstimatorNode
-from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
+from .controller import ControllerNode
+from .estimator import EstimatorNode
+from .node_params import TWIN_NAMES
 from .simulator import RECORD_TOPICS, SimulatorNode, recording
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
-ALL_NAMES = tuple(sorted({p.name for p in SIMULATOR_PARAMS + ESTIMATOR_NODE_PARAMS + CONTROLLER_NODE_PARAMS}
-                         | {SCENARIO_PARAM.name}))
+ALL_NAMES = TWIN_NAMES
 
 
 class Twin:
