@@ -21,6 +21,8 @@ SUBCOMMANDS = {
     "record": "record",
     "recover": "recover",
     "demo": "demo",
+    "study": "study",
+    "replay-many": "replay_many",
 }
 
 

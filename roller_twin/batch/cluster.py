@@ -1,0 +1,114 @@
+"""Dask for the batch commands: a client and a list of independent tasks (no rclpy import).
+
+By default an embedded ``LocalCluster`` on the loopback interface: ``workers`` worker processes
+(default: one per core) of one thread each, each under a nanny that restarts it if it dies (the
+scheduler then reruns its lost tasks elsewhere). ``scheduler="tcp://host:8786"`` connects to an
+existing cluster instead (``dask scheduler`` / ``dask worker`` on each host, dask-jobqueue,
+Kubernetes ...): its workers need the same venv and the input / output paths.
+Only public ``distributed`` API is used.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Sequence
+
+__all__ = ["dask_client", "run_tasks", "ProgressLine", "default_workers"]
+
+
+def default_workers() -> int:
+    """One worker per core this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None, *, processes: bool = True,
+                timeout: float = 30.0) -> Iterator[Any]:
+    """A ``distributed.Client`` for the block: on ``scheduler`` (an address) or on a new
+    LocalCluster (``workers`` processes, or threads with ``processes=False``, one thread each,
+    loopback only, no dashboard). Connection problems raise OSError (one line)."""
+    from distributed import Client, LocalCluster
+
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: must be >= 1")
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise OSError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or default_workers()
+    # processes talk TCP on the loopback interface only; threads (processes=False) in-process
+    where = {"host": "127.0.0.1"} if processes else {}
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=None,
+                           silence_logs=logging.ERROR, **where)
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+class ProgressLine:
+    """``label: [#####.....] 5/16 runs, 1 failed, 12 s`` on stderr: redrawn in place on a terminal
+    (or with ``force``), else nothing until the end."""
+
+    def __init__(self, label: str, total: int, unit: str, show: bool | None = None, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.show = self.tty if show is None else show
+        self.label, self.total, self.unit = label, total, unit
+        self.t0 = time.perf_counter()
+
+    def update(self, done: int, failed: int) -> None:
+        if not self.show:
+            return
+        width = 30
+        fill = int(width * done / self.total) if self.total else width
+        text = (f"{self.label}: [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} {self.unit}"
+                f"{f', {failed} failed' if failed else ''}, {time.perf_counter() - self.t0:.0f} s")
+        print(text, end="\r" if self.tty else "\n", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self.show and self.tty:
+            print(file=self.stream, flush=True)
+
+
+def run_tasks(client, fn: Callable, items: Sequence, *, keys: Sequence[str],
+              on_error: Callable[[Any, BaseException], Any], progress: Callable[[int, Any], None] | None = None
+              ) -> list:
+    """``fn(item)`` for every item, one Dask task each; results in the order of ``items``.
+
+    A task that fails for good (it raised, or the workers running it died more often than the
+    scheduler allows) gives ``on_error(item, exception)`` instead. ``progress(done, result)``
+    after each result."""
+    from distributed import as_completed
+
+    futures = client.map(fn, list(items), key=list(keys), pure=False)
+    position = {f.key: i for i, f in enumerate(futures)}
+    results: list = [None] * len(futures)
+    done = 0
+    for fut in as_completed(futures):
+        i = position[fut.key]
+        try:
+            results[i] = fut.result()
+        except Exception as exc:   # noqa: BLE001 - any task failure becomes that item's row
+            results[i] = on_error(items[i], exc)
+        done += 1
+        if progress is not None:
+            progress(done, results[i])
+        fut.release()
+    return results

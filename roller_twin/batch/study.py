@@ -1,0 +1,359 @@
+"""``roller-twin study SPEC.yaml -o OUT``: closed-loop runs over a parameter grid (and Monte
+Carlo samples), each run one Dask task running :mod:`roller_twin.loop` (no rclpy import).
+
+SPEC (contract)::
+
+    scenario: dd138_sand_bed            # name in config/scenarios or a file
+    params: config/demo.yaml            # optional base parameter file (node sections)
+    duration: 20.0                      # optional, s per run (overrides the scenario)
+    grid:                               # every combination; keys are <node>.<parameter>
+      controller.strategy: [fixed, resonance_tracking]
+      simulator.soil.profile.random.seed: [1, 2]
+    samples:                            # optional Monte Carlo on top of each grid point
+      n: 4
+      seed: 0
+      uniform:
+        simulator.soil.profile.random.cov: [0.1, 0.3]
+
+Runs are numbered grid point by grid point (the grid's keys vary in the order given, the last
+fastest), ``samples.n`` runs per point; the uniform draws come from one generator seeded with
+``samples.seed`` in run order, so a spec always gives the same runs. Each run is assembled as
+``roller-twin demo`` assembles its pass (:func:`roller_twin.loop.twin_sections`: scenario, the
+parameter file, then the run's values; the controller's nominal excitation is where the
+simulator starts). The spec is checked before anything runs: unknown keys, bad values (the
+parameter files' messages), an empty grid. A run that fails (a combination the parameter
+cross-checks reject, a numerical failure) is a row with ``status`` failed and its ``reason``.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from ..params import ParamError, validate, yaml_load
+
+__all__ = ["StudySpec", "load_spec", "study_tasks", "run_one", "run_study", "METRIC_COLUMNS", "StudyResult"]
+
+SPEC_KEYS = ("scenario", "params", "duration", "grid", "samples")
+SAMPLE_KEYS = ("n", "seed", "uniform")
+
+#: runs.parquet / runs.csv after ``run`` and the varied parameters (CONTRACT)
+METRIC_COLUMNS = [("status", "str"), ("reason", "str"), ("ks_mape_pct", "float"), ("ks_worst_pct", "float"),
+                  ("ks_bias_pct", "float"), ("valid_fraction", "float"), ("contact_loss_cycles_pct", "float"),
+                  ("frequency_min_hz", "float"), ("frequency_max_hz", "float"),
+                  ("eccentric_moment_min", "float"), ("eccentric_moment_max", "float"),
+                  ("lost_samples", "int"), ("sim_s", "float"), ("wall_s", "float")]
+
+_KIND = {float: "float", int: "int", bool: "bool", str: "str"}
+
+
+@dataclass
+class StudySpec:
+    """A validated study spec (values coerced to their parameters' types)."""
+
+    path: Path
+    scenario: str | None = None
+    params: Path | None = None
+    duration: float | None = None
+    grid: dict[str, list] = field(default_factory=dict)
+    n: int = 1
+    seed: int = 0
+    uniform: dict[str, tuple[float, float]] = field(default_factory=dict)
+    kinds: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def varied(self) -> list[str]:
+        return list(self.grid) + list(self.uniform)
+
+    @property
+    def columns(self) -> list[tuple[str, str]]:
+        return [("run", "int")] + [(k, self.kinds[k]) for k in self.varied] + METRIC_COLUMNS
+
+    def runs(self) -> list[dict[str, Any]]:
+        """The values of every run, in run order."""
+        import numpy as np
+        rng = np.random.default_rng(self.seed)
+        out = []
+        for point in itertools.product(*self.grid.values()):
+            for _ in range(self.n):
+                values = dict(zip(self.grid, point))
+                for key, (lo, hi) in self.uniform.items():
+                    values[key] = float(rng.uniform(lo, hi))
+                out.append(values)
+        return out
+
+
+def _resolve(raw: str, spec_dir: Path) -> Path:
+    """A path in the spec: as given (relative to the working directory), else beside the spec."""
+    p = Path(raw)
+    if p.is_absolute() or p.exists():
+        return p
+    beside = spec_dir / p
+    return beside if beside.exists() else p
+
+
+def _param(key: Any, problems: list[str]):
+    """(node, parameter spec) of a dotted ``<node>.<parameter>`` key, or None (problem noted)."""
+    from ..nodes.node_params import NODE_PARAMS
+    if not isinstance(key, str) or "." not in key:
+        problems.append(f"{key!r}: keys are <node>.<parameter> (nodes: {', '.join(NODE_PARAMS)})")
+        return None
+    node, name = key.split(".", 1)
+    if node not in NODE_PARAMS:
+        problems.append(f"unknown parameter {key!r}: no node {node!r} (nodes: {', '.join(NODE_PARAMS)})")
+        return None
+    specs = {p.name: p for p in NODE_PARAMS[node]}
+    if name not in specs:
+        close = [n for n in specs if n.split(".")[-1] == name.split(".")[-1]]
+        hint = f" (did you mean {node}.{close[0]}?)" if close else ""
+        problems.append(f"unknown parameter {key!r}{hint}")
+        return None
+    return node, specs[name]
+
+
+def _check(key: str, spec, value, problems: list[str]):
+    """The value coerced by its parameter spec, or None with the spec's message noted."""
+    try:
+        return validate((spec,), {spec.name: value})[spec.name]
+    except ParamError as exc:
+        node = key.split(".", 1)[0]
+        problems += [f"{node}.{p}" for p in exc.problems]
+        return None
+
+
+def load_spec(path: str | Path) -> StudySpec:
+    """Read and check a study spec; ParamError lists every problem."""
+    path = Path(path)
+    try:
+        tree = yaml_load(path.read_text())
+    except OSError as exc:
+        raise ParamError([f"cannot read the study spec: {exc.strerror}"], str(path)) from None
+    except Exception as exc:   # yaml errors
+        raise ParamError([f"not valid YAML: {exc}"], str(path)) from None
+    if not isinstance(tree, dict):
+        raise ParamError(["the spec must be a mapping (scenario, params, duration, grid, samples)"], str(path))
+    problems: list[str] = [f"unknown key {k!r} (keys: {', '.join(SPEC_KEYS)})" for k in tree if k not in SPEC_KEYS]
+    spec = StudySpec(path=path)
+    if tree.get("scenario") is not None:
+        if not isinstance(tree["scenario"], str) or not tree["scenario"]:
+            problems.append(f"scenario = {tree['scenario']!r}: must be a scenario name or file")
+        else:
+            s = tree["scenario"]
+            spec.scenario = str(_resolve(s, path.parent)) if Path(s).suffix else s
+    if tree.get("params") is not None:
+        if not isinstance(tree["params"], str):
+            problems.append(f"params = {tree['params']!r}: must be a parameter file")
+        else:
+            spec.params = _resolve(tree["params"], path.parent)
+    if tree.get("duration") is not None:
+        d = tree["duration"]
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
+            problems.append(f"duration = {d!r}: must be a number of seconds > 0")
+        else:
+            spec.duration = float(d)
+    grid = tree.get("grid")
+    if not isinstance(grid, dict) or not grid:
+        problems.append("grid is empty: give at least one <node>.<parameter>: [values, ...]")
+        grid = {}
+    for key, values in grid.items():
+        found = _param(key, problems)
+        if found is None:
+            continue
+        if not isinstance(values, list) or not values:
+            problems.append(f"grid {key}: must be a non-empty list of values (got {values!r})")
+            continue
+        coerced = [_check(key, found[1], v, problems) for v in values]
+        if key == "simulator.scenario":
+            coerced = [_scenario(c, path.parent, problems) if c is not None else None for c in coerced]
+        if all(c is not None for c in coerced):
+            spec.grid[key] = coerced
+            spec.kinds[key] = _KIND.get(found[1].type, "str")
+    samples = tree.get("samples")
+    if samples is not None:
+        _samples(spec, samples, problems)
+    if problems:
+        raise ParamError(problems, str(path))
+    return spec
+
+
+def _scenario(name: str, spec_dir: Path, problems: list[str]) -> str | None:
+    """A scenario of the grid: a name or file that loads (else its problems are noted)."""
+    from ..nodes.scenario import load_scenario
+    value = str(_resolve(name, spec_dir)) if Path(name).suffix else name
+    try:
+        load_scenario(value)
+    except (ParamError, OSError) as exc:
+        problems.append(f"simulator.scenario = {name!r}: {' '.join(str(exc).split())}")
+        return None
+    return value
+
+
+def _samples(spec: StudySpec, samples, problems: list[str]) -> None:
+    if not isinstance(samples, dict):
+        problems.append("samples: must be a mapping (n, seed, uniform)")
+        return
+    problems += [f"samples: unknown key {k!r} (keys: {', '.join(SAMPLE_KEYS)})" for k in samples if k not in SAMPLE_KEYS]
+    n, seed = samples.get("n", 1), samples.get("seed", 0)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        problems.append(f"samples.n = {n!r}: must be a whole number >= 1")
+    else:
+        spec.n = n
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        problems.append(f"samples.seed = {seed!r}: must be a whole number >= 0")
+    else:
+        spec.seed = seed
+    uniform = samples.get("uniform")
+    if not isinstance(uniform, dict) or not uniform:
+        problems.append("samples.uniform: give at least one <node>.<parameter>: [low, high]")
+        return
+    for key, bounds in uniform.items():
+        found = _param(key, problems)
+        if found is None:
+            continue
+        if key in spec.grid:
+            problems.append(f"samples.uniform {key}: also in the grid (vary it in one place)")
+            continue
+        if found[1].type is not float:
+            problems.append(f"samples.uniform {key}: not a real-valued parameter (vary it in the grid)")
+            continue
+        if not isinstance(bounds, list) or len(bounds) != 2:
+            problems.append(f"samples.uniform {key}: must be [low, high] (got {bounds!r})")
+            continue
+        lo, hi = (_check(key, found[1], b, problems) for b in bounds)
+        if lo is None or hi is None:
+            continue
+        if lo > hi:
+            problems.append(f"samples.uniform {key}: low {lo:g} > high {hi:g}")
+            continue
+        spec.uniform[key] = (lo, hi)
+        spec.kinds[key] = "float"
+
+
+def _overrides(spec: StudySpec, values: dict) -> dict[str, dict]:
+    over: dict[str, dict] = {"simulator": {}, "estimator": {}, "controller": {}}
+    if spec.duration is not None:
+        over["simulator"]["duration"] = spec.duration
+    for key, v in values.items():
+        node, name = key.split(".", 1)
+        over[node][name] = v
+    return over
+
+
+def _column_value(kind: str, v):
+    return json.dumps(v) if isinstance(v, (list, tuple)) else v
+
+
+def study_tasks(spec: StudySpec, bag_dir: Path | None = None) -> list[dict]:
+    """Every run as a self-contained task (parameter values resolved here, so workers need no
+    config files): ``{"run", "values", "sections", "bag"}``. Checks the base set-up first (the
+    parameter file, the scenario): its problems raise ParamError before anything runs."""
+    from ..loop import LoopConfig, twin_sections
+
+    base = twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {}))
+    LoopConfig.from_sections(**base)
+    tasks = []
+    for i, values in enumerate(spec.runs()):
+        try:
+            sections = twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, values))
+            problem = ""
+        except (ParamError, OSError, ValueError) as exc:   # e.g. a scenario file of the grid
+            sections, problem = None, " ".join(str(exc).split())
+        tasks.append({"run": i, "values": {k: _column_value(spec.kinds[k], v) for k, v in values.items()},
+                      "sections": sections, "problem": problem,
+                      "bag": str(bag_dir / str(i)) if bag_dir is not None else None})
+    return tasks
+
+
+def _failed(task: dict, reason: str, wall: float = math.nan) -> dict:
+    row = {"run": task["run"], **task["values"], "status": "failed", "reason": reason, "wall_s": wall}
+    row.setdefault("lost_samples", None)
+    return row
+
+
+def run_one(task: dict) -> dict:
+    """One run (a Dask task): the closed loop, then its metrics against the truth. Never raises
+    for a bad run: the row says ``failed`` and why."""
+    from ..loop import BagSink, Collector, LoopConfig, run_loop
+    from ..report.metrics import run_metrics, truth_series
+
+    t0 = time.perf_counter()
+    if task.get("sections") is None:
+        return _failed(task, task.get("problem") or "no parameters", 0.0)
+    sink = None
+    try:
+        config = LoopConfig.from_sections(**task["sections"])
+        rec = Collector()
+        sinks = [rec]
+        if task.get("bag"):
+            sink = BagSink(task["bag"], overwrite=True)   # a rerun (worker lost) starts it afresh
+            sinks.append(sink)
+        result = run_loop(config, on_message=sinks)
+        m = run_metrics(rec.estimates, truth_series(rec.truth), rec.vibration, rec.commands)
+    except Exception as exc:   # noqa: BLE001 - numerical failure, bad combination: the row says why
+        return _failed(task, f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500], time.perf_counter() - t0)
+    finally:
+        if sink is not None:
+            sink.close()
+    ks = m.methods[0]
+    return {"run": task["run"], **task["values"], "status": "ok", "reason": "",
+            "ks_mape_pct": ks.mape_pct, "ks_worst_pct": ks.worst_pct, "ks_bias_pct": ks.bias_pct,
+            "valid_fraction": m.valid_estimates / m.estimates if m.estimates else math.nan,
+            "contact_loss_cycles_pct": 100.0 * m.contact_loss_share_cycles,
+            "frequency_min_hz": m.frequency_range_hz[0], "frequency_max_hz": m.frequency_range_hz[1],
+            "eccentric_moment_min": m.eccentric_moment_range[0], "eccentric_moment_max": m.eccentric_moment_range[1],
+            "lost_samples": m.lost_samples, "sim_s": result.sim_s, "wall_s": time.perf_counter() - t0}
+
+
+@dataclass
+class StudyResult:
+    rows: list[dict]
+    out: Path
+    wall_s: float
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for r in self.rows if r["status"] != "ok")
+
+
+def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
+              processes: bool = True, keep_bags: bool = False, overwrite: bool = False,
+              show_progress: bool | None = None, progress: Callable[[int, dict], None] | None = None) -> StudyResult:
+    """Check the spec, run every run on Dask, write OUT (runs.parquet, runs.csv, summary.md,
+    summary.png, runs/<run>/ with ``keep_bags``). ``progress(done, row)`` after each run."""
+    from .cluster import ProgressLine, dask_client, run_tasks
+    from .output import check_output, staged_output
+    from .summary import write_summary
+    from .tables import write_table
+
+    spec = load_spec(spec_path)
+    inputs = [spec.path] + ([spec.params] if spec.params else [])
+    check_output(out, overwrite=overwrite, inputs=inputs)
+    study_tasks(spec)   # every problem of the set-up before anything runs
+    t0 = time.perf_counter()
+    with staged_output(out, overwrite=overwrite, inputs=inputs) as stage:
+        tasks = study_tasks(spec, stage / "runs" if keep_bags else None)
+        if keep_bags:
+            (stage / "runs").mkdir()
+        bar = ProgressLine("study", len(tasks), "runs", show=show_progress)
+        failed = 0
+
+        def on_done(done: int, row: dict) -> None:
+            nonlocal failed
+            failed += row["status"] != "ok"
+            bar.update(done, failed)
+            if progress is not None:
+                progress(done, row)
+
+        with dask_client(workers, scheduler, processes=processes) as client:
+            rows = run_tasks(client, run_one, tasks, keys=[f"roller-twin-run-{t['run']}" for t in tasks],
+                             on_error=lambda task, exc: _failed(task, f"task lost: {type(exc).__name__}: {exc}"),
+                             progress=on_done)
+        bar.close()
+        rows.sort(key=lambda r: r["run"])
+        write_table(rows, spec.columns, stage / "runs.parquet", stage / "runs.csv")
+        write_summary(stage, spec, rows)
+    return StudyResult(rows, Path(out), time.perf_counter() - t0)

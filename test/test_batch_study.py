@@ -1,0 +1,176 @@
+"""`roller-twin study`: spec checks, runs on Dask (threads here, processes in the killed-worker
+test), the contract columns, identical results for 1 and 2 workers, failed runs as rows."""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import textwrap
+
+import pytest
+
+from roller_twin.batch.study import METRIC_COLUMNS, load_spec, run_study
+from roller_twin.batch.tables import read_table
+from roller_twin.cli.main import main
+from roller_twin.loop import Collector, LoopConfig, run_loop, twin_sections
+from roller_twin.params import ParamError
+from roller_twin.report.metrics import run_metrics, truth_series
+
+SPEC = """\
+scenario: dd138_sand_bed
+params: {params}
+duration: 1.5
+grid:
+  controller.strategy: [fixed, resonance_tracking]
+  controller.envelope.frequency_min: [20.0, 35.0]   # 35 Hz: nominal 30 Hz outside the envelope
+samples:
+  n: 2
+  seed: 3
+  uniform:
+    simulator.soil.profile.random.cov: [0.1, 0.3]
+"""
+
+CONTRACT = ["run", "controller.strategy", "controller.envelope.frequency_min",
+            "simulator.soil.profile.random.cov", "status", "reason", "ks_mape_pct", "ks_worst_pct", "ks_bias_pct",
+            "valid_fraction", "contact_loss_cycles_pct", "frequency_min_hz", "frequency_max_hz",
+            "eccentric_moment_min", "eccentric_moment_max", "lost_samples", "sim_s", "wall_s"]
+
+
+@pytest.fixture
+def spec(tmp_path):
+    from roller_twin.nodes.scenario import config_dir
+    path = tmp_path / "study.yaml"
+    path.write_text(SPEC.format(params=config_dir() / "demo.yaml"))
+    return path
+
+
+def _same(a, b) -> bool:
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+def test_study_rows_follow_the_contract_fail_per_run_and_do_not_depend_on_workers(spec, tmp_path):
+    one = run_study(spec, tmp_path / "one", workers=1, processes=False, show_progress=False)
+    two = run_study(spec, tmp_path / "two", workers=2, processes=False, show_progress=False)
+    rows = read_table(tmp_path / "one" / "runs.parquet")
+    assert list(rows[0]) == CONTRACT
+    assert [r["run"] for r in rows] == list(range(8))
+    # 2 strategies x 2 envelopes x 2 samples, the last grid key fastest, samples innermost
+    assert [r["controller.strategy"] for r in rows] == ["fixed"] * 4 + ["resonance_tracking"] * 4
+    assert [r["controller.envelope.frequency_min"] for r in rows] == [20.0, 20.0, 35.0, 35.0] * 2
+    # the frequency_min 35 Hz runs are a bad combination: failed rows with the reason, the rest ran
+    for r in rows:
+        if r["controller.envelope.frequency_min"] == 35.0:
+            assert r["status"] == "failed" and "nominal.frequency = 30 Hz: must be inside the envelope" in r["reason"]
+            assert math.isnan(r["ks_mape_pct"]) and r["lost_samples"] is None
+        else:
+            assert r["status"] == "ok" and r["reason"] == "" and r["sim_s"] == 1.5 and r["lost_samples"] == 0
+            assert 0 < r["ks_mape_pct"] < 10 and 0.5 < r["valid_fraction"] <= 1.0 and r["wall_s"] > 0
+    # identical for 1 and 2 workers (except the wall time)
+    rows2 = read_table(tmp_path / "two" / "runs.parquet")
+    for a, b in zip(rows, rows2):
+        assert all(_same(a[k], b[k]) for k in CONTRACT if k != "wall_s"), (a, b)
+    # an independent recomputation of one row: the loop with the same values, metrics from its records
+    r = rows[5]
+    s = twin_sections(load_spec(spec).params, "dd138_sand_bed", overrides={
+        "simulator": {"duration": 1.5, "soil.profile.random.cov": r["simulator.soil.profile.random.cov"]},
+        "controller": {"strategy": "resonance_tracking", "envelope.frequency_min": 20.0}})
+    rec = Collector()
+    run_loop(LoopConfig.from_sections(**s), on_message=rec)
+    m = run_metrics(rec.estimates, truth_series(rec.truth), rec.vibration, rec.commands)
+    assert r["ks_mape_pct"] == m.methods[0].mape_pct and r["frequency_min_hz"] == m.frequency_range_hz[0]
+    # CSV: the same rows; summary by each varied parameter, with the failed runs listed
+    lines = (tmp_path / "one" / "runs.csv").read_text().splitlines()
+    assert lines[0].split(",") == CONTRACT and len(lines) == 9
+    text = (tmp_path / "one" / "summary.md").read_text()
+    for key in CONTRACT[1:4]:
+        assert f"## By `{key}`" in text
+    assert "| fixed | 4 | 2 |" in text and "## Failed runs" in text
+    assert (tmp_path / "one" / "summary.png").read_bytes()[:4] == b"\x89PNG"
+    assert one.failed == two.failed == 4
+
+
+def test_bad_specs_fail_before_anything_runs(tmp_path, capsys):
+    def problems(text):
+        p = tmp_path / "bad.yaml"
+        p.write_text(textwrap.dedent(text))
+        with pytest.raises(ParamError) as info:
+            load_spec(p)
+        return str(info.value)
+
+    text = problems("""\
+        scenario: dd138_sand_bed
+        durations: 3
+        grid:
+          controller.strategy: [fixed, bogus]
+          controller.no_such: [1]
+          estimator.window.cycles: [0]
+          simulator.machine.drum_mass: [-5]
+          pump.speed: [1]
+        samples: {n: 0, uniform: {simulator.soil.profile.random.seed: [1, 2]}}
+        """)
+    for expected in ("unknown key 'durations'", "controller.strategy = 'bogus': must be one of fixed",
+                     "unknown parameter 'controller.no_such'", "estimator.window.cycles = 0",
+                     "simulator.machine.drum_mass = -5 kg: must be > 0", "no node 'pump'", "samples.n = 0",
+                     "simulator.soil.profile.random.seed: not a real-valued parameter"):
+        assert expected in text, expected
+    assert "grid is empty" in problems("scenario: dd138_sand_bed\ngrid: {}\n")
+    assert "no_such_bed" in problems("grid:\n  simulator.scenario: [no_such_bed]\n")
+    # from the command line: exit 1, the messages, nothing written
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("grid: {}\n")
+    assert main(["study", str(bad), "-o", str(tmp_path / "out"), "--workers", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "grid is empty" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists() and not list(tmp_path.glob(".out*"))
+
+
+def test_study_command_keeps_bags_and_never_overwrites_without_permission(tmp_path, capsys, monkeypatch):
+    import roller_twin.batch.cluster as cluster
+    threads = cluster.dask_client
+    monkeypatch.setattr(cluster, "dask_client", lambda w, s, processes=True: threads(w, s, processes=False))
+    spec = tmp_path / "s.yaml"
+    spec.write_text("duration: 1.0\ngrid:\n  controller.strategy: [fixed, resonance_tracking]\n")
+    out = tmp_path / "out"
+    args = ["study", str(spec), "-o", str(out), "--workers", "1", "--keep-bags", "-q"]
+    assert main(args) == 0
+    from roller_twin.report.run_report import read_run
+    rows = read_table(out / "runs.parquet")
+    for r in rows:
+        run = read_run(out / "runs" / str(r["run"]))
+        assert not run.problems and len(run.vibration) == 40 and run.estimates
+    assert main(args) == 1                         # exists: refused, untouched
+    assert "exists already" in capsys.readouterr().err
+    assert read_table(out / "runs.parquet") == rows
+    assert main(args + ["--overwrite"]) == 0
+    assert main(["study", str(spec), "-o", str(tmp_path), "-q"]) == 1   # would overwrite the spec
+    assert "overwrite the input" in capsys.readouterr().err
+
+
+def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None)
+    try:
+        with Client(cluster) as client:
+            pids = set(client.run(os.getpid).values())
+            killed = []
+
+            def kill_one(done, row):
+                if not killed:   # one run finished, others are running: kill a worker process
+                    pid = sorted(pids)[0]
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+
+            res = run_study(spec, tmp_path / "out", scheduler=cluster.scheduler_address, progress=kill_one,
+                            show_progress=False)
+            client.wait_for_workers(2, timeout=60)
+            new_pids = set(client.run(os.getpid).values())
+    finally:
+        cluster.close()
+    assert killed and killed[0] not in new_pids            # the nanny started a new worker process
+    rows = read_table(tmp_path / "out" / "runs.parquet")
+    assert [r["run"] for r in rows] == list(range(8))
+    assert [r["status"] for r in rows] == [r2["status"] for r2 in res.rows]
+    assert sum(r["status"] == "ok" for r in rows) == 4     # every good run completed
+    assert not any("task lost" in r["reason"] for r in rows)
