@@ -12,7 +12,7 @@ from typing import Any, Mapping, Sequence
 
 __all__ = ["write_table", "read_table"]
 
-_ARROW = {"float": "float64", "int": "int64", "str": "string", "bool": "bool"}
+_ARROW = {"float": "float64", "int": "int64", "str": "string", "bool": "bool_"}   # pyarrow type factories
 
 
 def _value(kind: str, v: Any):

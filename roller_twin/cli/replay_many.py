@@ -1,0 +1,60 @@
+"""`roller-twin replay-many INPUT... -o OUT`: many bags through the estimator, in parallel on Dask.
+
+Each bag is one Dask task running `replay`'s code. OUT/<bag name>/ holds what `replay -o`
+writes for it, OUT/estimates.parquet every estimate (a `bag` column, the SoilStiffness fields),
+OUT/bags.parquet one row per bag. Exit status: 0 every bag ok; 1 bad arguments (nothing ran);
+3 some bag damaged or unreadable (reported on one line each and in its row; the others were
+processed), as `replay`.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = "replay-many"
+HELP = "replay many bags (directories, .mcap files, globs) through the estimator in parallel on Dask"
+
+EXIT_DAMAGED = 3
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from .replay import add_adapter_arguments
+    from .study import add_dask_arguments
+
+    p.add_argument("inputs", metavar="INPUT", nargs="+", help="rosbag2 bag directories, .mcap files or globs")
+    p.add_argument("-o", "--output", metavar="OUT", required=True, help="output directory")
+    add_dask_arguments(p)
+    g = p.add_argument_group("replay options (as roller-twin replay, for every bag)")
+    g.add_argument("--copy-input", action="store_true", help="copy the input topics into each output bag")
+    g.add_argument("--topic", default="/roller/vibration", help="RollerVibration input topic (default %(default)s)")
+    g.add_argument("--output-topic", default="/roller/soil_stiffness",
+                   help="estimate topic in the output bags (default %(default)s)")
+    g.add_argument("--params", metavar="FILE",
+                   help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
+    g.add_argument("--no-merge", action="store_true",
+                   help="feed messages to the estimator one by one (same result, slower)")
+    add_adapter_arguments(p)
+
+
+def run(args) -> int:
+    from ..batch.replay_many import ReplayOptions, replay_many
+    from .replay import adapter_config
+
+    def warn(msg: str) -> None:
+        print(f"roller-twin replay-many: warning: {msg}", file=sys.stderr)
+
+    options = ReplayOptions(topic=args.topic, output_topic=args.output_topic, params=args.params,
+                            copy_input=args.copy_input, merge=not args.no_merge, adapter=adapter_config(args))
+    show = False if args.quiet else (True if args.progress else None)
+    result = replay_many(args.inputs, args.output, options, workers=args.workers, scheduler=args.scheduler,
+                         overwrite=args.overwrite, show_progress=show, warn=warn)
+    for row in result.bad:
+        print(f"roller-twin replay-many: {row['bag']} ({row['input']}): {row['status']}: {row['problems']}",
+              file=sys.stderr)
+    if not args.quiet:
+        rows = result.rows
+        print(f"{len(rows)} bags ({len(rows) - len(result.bad)} ok), {sum(r['messages'] for r in rows)} messages, "
+              f"{sum(r['estimates'] for r in rows)} estimates ({sum(r['valid'] for r in rows)} valid) "
+              f"in {result.wall_s:.1f} s")
+        print(f"wrote {result.out}/<bag>/, {result.out / 'estimates.parquet'}, {result.out / 'bags.parquet'}")
+    return EXIT_DAMAGED if result.bad else 0
