@@ -68,17 +68,24 @@ def test_loop_publishes_exactly_what_the_ros_twin_publishes(ros_context, strateg
     assert [(c.stamp_ns, c.frequency, c.eccentric_moment) for c in ros_commands] == key
 
 
-def test_loop_imports_and_runs_without_rclpy():
+def test_loop_and_demo_engine_loop_run_without_rclpy(tmp_path):
     code = ("import sys\n"
             "from roller_twin.loop import LoopConfig, run_loop\n"
             "r = run_loop(LoopConfig.from_files(None, duration=0.5))\n"
             "assert r.samples == 1000 and r.messages == 20, r\n"
+            "from roller_twin.cli.demo import run_demo\n"
+            f"d = run_demo(duration=1.0, bag={str(tmp_path / 'bag')!r}, out={str(tmp_path / 'out')!r}, quiet=True, "
+            "engine='loop')\n"
+            "assert d['live_compared'] >= 20 and d['live_identical'] == d['live_compared'], d\n"
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosidl_runtime_py', "
             "'roller_twin_msgs', 'rcl_interfaces'))\n"
             "print('ROS:', bad)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ROS: []"
+    # the demo's report and plots from the loop's bag
+    assert "| ks |" in (tmp_path / "out" / "report.md").read_text()
+    assert (tmp_path / "out" / "run.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def _key(e: StiffnessEstimate):
