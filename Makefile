@@ -12,7 +12,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND ?= Agg
 
-.PHONY: all setup venv msgs test demo bench clean lock colcon help
+.PHONY: all setup python-check venv msgs test demo bench clean lock colcon help
 .DEFAULT_GOAL := help
 
 help:
@@ -21,12 +21,29 @@ help:
 	@echo "make setup  - only the setup: venv, pinned wheels, interface build, package"
 	@echo "make bench  - benchmarks (bench/*.py), ratios against baselines measured in the same run"
 
-setup: $(VENV)/.pkg-stamp
+setup: python-check $(VENV)/.pkg-stamp
 
-venv: $(VENV)/.deps-stamp
+venv: python-check $(VENV)/.deps-stamp
 
-$(VENV)/.deps-stamp: requirements/base.txt requirements/constraints.txt
-	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+# Python 3.11, 3.12 or 3.13; a venv that does not run (or was made by another Python than an
+# explicitly given PYTHON) is rebuilt; a failed venv creation leaves no half-made .venv behind.
+PYCHECK := import sys; sys.exit(0 if (3, 11) <= sys.version_info[:2] <= (3, 13) else 1)
+PYVER   := import sys; print('%d.%d' % sys.version_info[:2])
+
+# runs on every make setup/test/demo, before the stamps are looked at
+python-check:
+	@$(PYTHON) -c "$(PYCHECK)" 2>/dev/null || { echo "roller_twin needs Python 3.11, 3.12 or 3.13 as" \
+	  "'$(PYTHON)' (that is: $$($(PYTHON) --version 2>&1 || echo not found)); e.g. make test PYTHON=python3.12"; exit 1; }
+	@if [ -e $(VPY) ] && ! $(VPY) -c "import pip" >/dev/null 2>&1; then \
+	  echo "$(VENV) does not work (no python or pip in it): rebuilding it"; rm -rf $(VENV); fi
+	@if [ "$(origin PYTHON)" != "file" ] && [ -x $(VPY) ] && \
+	  [ "$$($(VPY) -c "$(PYVER)")" != "$$($(PYTHON) -c "$(PYVER)")" ]; then \
+	  echo "$(VENV) was made with another Python than $(PYTHON): rebuilding it"; rm -rf $(VENV); fi
+
+$(VENV)/.deps-stamp: requirements/base.txt requirements/runtime.txt requirements/build.txt \
+                     requirements/test.txt requirements/constraints.txt
+	@test -x $(VPY) || $(PYTHON) -m venv $(VENV) || { rm -rf $(VENV); echo "cannot create a virtual" \
+	  "environment with $(PYTHON): install its venv module (Debian/Ubuntu: apt install python3-venv)"; exit 1; }
 	$(VPY) -m pip install --quiet --disable-pip-version-check \
 	    -r requirements/base.txt -c requirements/constraints.txt
 	@touch $@
@@ -68,7 +85,7 @@ demo: setup
 bench: setup
 	@for b in bench/bench_*.py; do echo "== $$b"; $(VPY) $$b || exit 1; done
 
-# regenerate the transitive pins after editing requirements/base.txt
+# regenerate the transitive pins after editing requirements/{runtime,build,test}.txt
 lock:
 	rm -rf $(BUILD)/lockvenv && $(PYTHON) -m venv $(BUILD)/lockvenv
 	$(BUILD)/lockvenv/bin/pip install --quiet -r requirements/base.txt

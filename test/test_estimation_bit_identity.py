@@ -1,9 +1,18 @@
-"""The estimator's results bit for bit: replaying the sample bags reproduces the estimates the
-twin recorded in them (every field, floats compared by their bits), and the one-sample-per-
-message bag gives the same estimates fed sample by sample (live fast path) as merged into
-blocks (bulk path). Guards the speed work on the per-cycle Python (analysis, front end):
-any change of the arithmetic or of a decision shows here. A deliberate change of the
-estimator's results needs the bags regenerated (bags/make_samples.py)."""
+"""The estimator's results, reproduced.
+
+- Replaying the sample bags reproduces the estimates the twin recorded in them: every field,
+  decisions (valid, status, method, reason, counts) exactly, floats within a relative 1e-9 of the
+  stored value, with an absolute floor of 1e-9 of the field's scale for values near zero (its
+  largest magnitude in the bag; for the ICMVs at least their physical scale: RMV 1, CMV and CCV
+  100 — in steady linear contact they are noise-level numbers such as CMV 6e-10, whose own
+  digits carry the rounding of the harmonic fit). The stored values were computed on another machine: the CPU's BLAS kernel and numpy's
+  SIMD paths change the last bits (about 1e-16 relative), so bit-identity cannot be asked of a
+  stored result; 1e-9 is seven orders above that noise and far below any change of the
+  arithmetic or of a decision (a deliberate change of the estimator's results needs the bags
+  regenerated: bags/make_samples.py).
+- Within one run on one machine the estimator is exact: the one-sample-per-message bag gives the
+  same estimates bit for bit fed sample by sample as merged into blocks.
+"""
 from __future__ import annotations
 
 import dataclasses
@@ -27,6 +36,44 @@ def _bits(x):
     return (type(x).__name__, x)
 
 
+REL_TOL = 1e-9     # stored (another machine) vs replayed here; see the module docstring
+
+
+ICMV_SCALE = {"rmv": 1.0, "cmv": 100.0, "ccv": 100.0}
+
+
+def _scales(records: list) -> dict:
+    """Scale of every float field over ``records`` (absolute-tolerance floor): its largest finite
+    magnitude, for the ICMVs at least their physical scale."""
+    out: dict = dict(ICMV_SCALE)
+    for r in records:
+        for f in dataclasses.fields(r):
+            v = getattr(r, f.name)
+            if isinstance(v, float) and math.isfinite(v):
+                out[f.name] = max(out.get(f.name, 0.0), abs(v))
+    return out
+
+
+def _close(u, v, scale: float) -> bool:
+    if isinstance(u, float) and isinstance(v, float):
+        if math.isnan(u) or math.isnan(v):
+            return math.isnan(u) and math.isnan(v)
+        return math.isclose(u, v, rel_tol=REL_TOL, abs_tol=REL_TOL * scale)
+    return _bits(u) == _bits(v)
+
+
+def deviations(stored: list, replayed: list) -> list:
+    """(index, field, stored, replayed) of every field outside the tolerance of the docstring."""
+    scales = _scales(stored)
+    out = []
+    for i, (x, y) in enumerate(zip(stored, replayed)):
+        for f in dataclasses.fields(x):
+            u, v = getattr(x, f.name), getattr(y, f.name)
+            if not _close(u, v, scales.get(f.name, 0.0)):
+                out.append((i, f.name, u, v))
+    return out
+
+
 def differences(a: list, b: list) -> list:
     """(index, field, a value, b value) of every field differing in bits."""
     out = []
@@ -48,7 +95,19 @@ def test_replay_reproduces_the_recorded_estimates(bag):
     # the recording stops before the end-of-stream record of the unfinished interval
     assert len(replayed) == len(recorded) + 1
     assert replayed[-1].reason == "end of stream: interval incomplete"
-    assert differences(recorded, replayed) == []
+    assert deviations(recorded, replayed[:-1]) == []
+
+
+def test_deviations_sees_a_change_above_the_tolerance_and_not_the_last_bits():
+    a = estimate_bag(BAGS / "twin_per_sample")[:3]
+    last_bits = [dataclasses.replace(e, ks=e.ks * (1 + 4e-16), cs=math.nextafter(e.cs, 0.0)) for e in a]
+    assert deviations(a, last_bits) == []
+    changed = [dataclasses.replace(e) for e in a]
+    changed[1] = dataclasses.replace(changed[1], ks=changed[1].ks * (1 + 1e-8))
+    assert [d[:2] for d in deviations(a, changed)] == [(1, "ks")]
+    flipped = [dataclasses.replace(e) for e in a]
+    flipped[2] = dataclasses.replace(flipped[2], valid=not flipped[2].valid)
+    assert [d[:2] for d in deviations(a, flipped)] == [(2, "valid")]
 
 
 def test_per_sample_bag_same_estimates_sample_by_sample_and_in_blocks():
