@@ -22,10 +22,13 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbags, mcap, mcap-ros2-support and numba have no rosdep keys:
-       pip install -r requirements/pip-only.txt (pinned) -->
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- mcap, zstandard and lz4 have no rosdep keys: pip install -r requirements/pip-only.txt
+       (pinned; it also pins numba and rosbags to the tested versions) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

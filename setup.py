@@ -25,6 +25,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
         ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + PACKAGE + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -32,6 +33,6 @@ setup(
     maintainer_email="roller-twin@example.org",
     description="Digital twin of a vibratory roller compactor for ROS 2",
     license="Apache-2.0",
-    python_requires=">=3.10",
+    python_requires=">=3.11,<3.14",
     entry_points={"console_scripts": [f"{k} = {v}" for k, v in EXECUTABLES.items()]},
 )

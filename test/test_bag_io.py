@@ -285,22 +285,40 @@ def test_sqlite3_bag_and_recover_cli(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
-def test_stiffness_of_the_previous_message_version_still_decodes():
-    """Bags recorded before SoilStiffness.pooled_cycles existed (v1) keep decoding: every other
-    field as recorded, pooled_cycles at its default 0; garbage still fails clearly."""
+def test_stiffness_of_the_previous_message_version_still_decodes(tmp_path):
+    """A bag recorded before SoilStiffness.pooled_cycles existed (v1) keeps decoding, with the
+    definition the bag embeds (a type store per type hash): every other field as recorded,
+    pooled_cycles at its default 0; garbage still fails clearly."""
     from roller_twin.bag.convert import CdrError, deserialize, to_message
-    from roller_twin.bag.typestore import STIFFNESS, legacy_typestore, typestore
+    from roller_twin.bag.typestore import STIFFNESS, definition_hash, message_definition, store_for, type_hash
+    from roller_twin.bag.writer import BagWriter
 
+    today = message_definition(STIFFNESS)
+    separator = "\n" + "=" * 80 + "\n"
+    own, dependencies = today.split(separator, 1)
+    v1 = own.split("\n# pooling", 1)[0] + separator + dependencies   # v1: no pooling fields
+    v1_hash = definition_hash(STIFFNESS, v1)
+    assert v1_hash.startswith("RIHS01_") and v1_hash != type_hash(STIFFNESS)
+    assert store_for(STIFFNESS, today) is store_for(STIFFNESS, "")     # today's schema: shared store
+    old_store = store_for(STIFFNESS, v1)
     est = records()[1]            # every field set
     assert est.pooled_cycles > 0
     msg = to_message(est)
-    legacy = legacy_typestore()
-    cls = legacy.types[STIFFNESS]
+    cls = old_store.types[STIFFNESS]
+    assert "pooled_cycles" not in cls.__dataclass_fields__
     old = cls(**{name: getattr(msg, name) for name in cls.__dataclass_fields__})
-    data = bytes(legacy.serialize_cdr(old, STIFFNESS))
-    assert len(data) < len(bytes(typestore().serialize_cdr(msg, STIFFNESS)))
-    back = deserialize(STIFFNESS, data)
+    data = bytes(old_store.serialize_cdr(old, STIFFNESS))
+    with BagWriter(tmp_path / "v1") as w:
+        w.add_topic("/roller/soil_stiffness", STIFFNESS, definition=v1, rihs01=v1_hash)
+        w.write("/roller/soil_stiffness", est.stamp_ns, data)
+    with BagReader(tmp_path / "v1") as r:
+        info = r.topics["/roller/soil_stiffness"]
+        (m,) = list(r.messages())
+    assert info.type_hash == v1_hash
+    back = deserialize(m.msgtype, m.data, info.definition)
     assert back.pooled_cycles == 0
     assert_record_equal(dataclasses.replace(back, pooled_cycles=est.pooled_cycles), est)
     with pytest.raises(CdrError):
-        deserialize(STIFFNESS, data[:40])
+        deserialize(STIFFNESS, data, today)       # v1 bytes do not decode as today's version
+    with pytest.raises(CdrError):
+        deserialize(STIFFNESS, data[:40], info.definition)

@@ -95,3 +95,59 @@ def test_installed_package_finds_its_config_and_scenarios(workspace):
     assert lines[:len(shipped)] == shipped
     assert lines[-2] == str(workspace / "roller_twin" / "share" / "roller_twin" / "config" / "scenarios")
     assert float(lines[-1]) == 100.0
+
+
+def test_installed_package_replays_a_bag(workspace, tmp_path):
+    """A plain (non-symlink) colcon install replays a bag outside the source tree: the message
+    definitions come from the installed roller_twin_msgs (ament index), not from msg_defs/.
+    (NUMBA_DISABLE_JIT here and below: a new copy of the package would compile its kernels, ~40 s;
+    the compiled path is what the rest of the suite runs.)"""
+    exe = workspace / "roller_twin" / "lib" / "roller_twin" / "roller-twin"
+    out = tmp_path / "est"
+    proc = in_workspace(workspace, f"NUMBA_DISABLE_JIT=1 '{exe}' replay '{REPO / 'bags' / 'twin_per_sample'}' -o '{out}' "
+                                   f"--csv '{tmp_path / 'est.csv'}' && python -c \"from roller_twin.bag import "
+                                   "typestore as t; print(t.msg_dir())\"")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.split()[-1] == str(workspace / "roller_twin_msgs" / "share" / "roller_twin_msgs" / "msg")
+    assert (out / "metadata.yaml").is_file() and (tmp_path / "est.csv").stat().st_size > 5000
+
+
+def test_pip_install_non_editable_into_a_prefix(tmp_path):
+    """``pip install .`` (non-editable) into a fresh prefix: that copy replays a bag, resolves a
+    scenario by name from its share/roller_twin/config, and each executable runs --help."""
+    src = tmp_path / "src"
+    files = subprocess.run(["git", "ls-files", "setup.py", "setup.cfg", "package.xml", "resource",
+                            "roller_twin", "config", "launch", "LICENSE"], cwd=REPO, capture_output=True,
+                           text=True, check=True).stdout.split()
+    for name in files:
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / name, src / name)
+    prefix = tmp_path / "prefix"
+    pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--ignore-installed",
+                          "--disable-pip-version-check", "--prefix", str(prefix), str(src)],
+                         capture_output=True, text=True, timeout=300)
+    assert pip.returncode == 0, pip.stdout + pip.stderr
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env.update(PYTHONPATH=str(site), AMENT_PREFIX_PATH=f"{prefix}{os.pathsep}{VENV}", NUMBA_DISABLE_JIT="1")
+
+    def run(*args):
+        return subprocess.run(list(args), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180)
+
+    check = run(sys.executable, "-c", "import roller_twin; from roller_twin.nodes.scenario import load_scenario, "
+                "scenario_dir; print(roller_twin.__file__); print(scenario_dir()); "
+                "print(load_scenario('dd138_sand_bed')['duration'])")
+    assert check.returncode == 0, check.stderr
+    where, scenarios, duration = check.stdout.split()
+    assert where.startswith(str(site)) and scenarios == str(prefix / "share" / "roller_twin" / "config" / "scenarios")
+    assert float(duration) == 100.0
+    replay = run(str(prefix / "bin" / "roller-twin"), "replay",    # a wheel puts scripts in bin/
+                 str(REPO / "bags" / "twin_per_sample"), "-o", str(tmp_path / "out"))
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    assert (tmp_path / "out" / "metadata.yaml").is_file()
+    assert (prefix / "share" / "roller_twin" / "launch" / "twin.launch.py").is_file()
+    # --ignore-installed: the venv's own (editable) roller_twin is left in place
+    assert (VENV / "bin" / "roller-twin").exists()
+    for exe in executables():
+        proc = run(str(prefix / "bin" / exe), "--help")
+        assert proc.returncode == 0 and "usage" in proc.stdout.lower(), (exe, proc.stderr)

@@ -97,7 +97,7 @@ def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_defa
         assert probe.wait_for(lambda: len(probe.records["estimate"]) > 60 and len(probe.records["command"]) > 20,
                               20.0)
         cmds = probe.get("command")
-        assert all(c.frequency == 30.0 and c.eccentric_moment == 2.32 for c in cmds)
+        assert all(c.frequency == 30.0 and c.eccentric_moment == 2.32 for c in cmds), [(i, c.frequency, c.eccentric_moment) for i, c in enumerate(cmds) if not (c.frequency == 30.0 and c.eccentric_moment == 2.32)][:5]
         # --- kill the estimator
         procs["estimator"].send_signal(signal.SIGKILL)
         procs["estimator"].wait(5.0)

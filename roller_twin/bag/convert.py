@@ -24,7 +24,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
-from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, legacy_typestore, typestore
+from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, store_for, typestore
 
 __all__ = ["split_stamp", "join_stamp", "encode_vibration", "encode_stiffness", "decode_vibration",
            "decode_vibrations", "merge_vibrations", "to_message", "from_message",
@@ -470,18 +470,17 @@ def _serialize_generic(record, msgtype: str) -> bytes:
         raise ValueError(f"cannot serialize {type(record).__name__} as {msgtype}: {exc}") from None
 
 
-def deserialize(msgtype: str, data):
-    """Streams record from CDR bytes of one of the roller_twin_msgs types."""
+def deserialize(msgtype: str, data, definition: str = ""):
+    """Streams record from CDR bytes of one of the roller_twin_msgs types.
+
+    ``definition``: the schema text the bag embeds for the topic (``TopicInfo.definition``);
+    a bag recorded with another version of the message is decoded with its own schema."""
     if msgtype == VIBRATION:
         return decode_vibration(data)
     if msgtype not in _TYPE_RECORDS:
         raise TypeError(f"no streams record for message type {msgtype}")
     try:
-        msg = typestore().deserialize_cdr(data, msgtype)
-    except Exception as exc:  # rosbags raises assorted errors on bad bytes
-        try:   # a bag recorded with an earlier version of the message?
-            msg = legacy_typestore().deserialize_cdr(data, msgtype)
-        except Exception:  # noqa: BLE001
-            raise CdrError(f"cannot decode {msgtype}: {exc}") from None
+        msg = store_for(msgtype, definition).deserialize_cdr(data, msgtype)
+    except Exception as exc:  # noqa: BLE001 - rosbags raises assorted errors on bad bytes
+        raise CdrError(f"cannot decode {msgtype}: {exc}") from None
     return from_message(msg, msgtype)
-

@@ -1,8 +1,18 @@
 """rosbags type store with the roller_twin_msgs types registered (no rclpy).
 
-The roller_twin_msgs definitions are read from ``msg_defs/msg/*.msg`` (the same text the
-interface package is built from) and registered with rosbags' ``get_types_from_msg`` on top
-of the rosbags ROS 2 Jazzy store (std_msgs, sensor_msgs, diagnostic_msgs, rosgraph_msgs, ...).
+The roller_twin_msgs definitions (``*.msg``) are found, in this order, in the source tree's
+``msg_defs/msg`` (a checkout: the text the interface package is built from), in the installed
+interface package's share directory (``share/roller_twin_msgs/msg``, through the ament index:
+a colcon workspace, a system install, the venv of ``make setup``), or in
+``<sys.prefix>/share/roller_twin_msgs/msg``. They are registered with rosbags'
+``get_types_from_msg`` on top of the rosbags ROS 2 Jazzy store (std_msgs, sensor_msgs,
+diagnostic_msgs, rosgraph_msgs, ...). Reading a bag needs none of them: a bag embeds the
+definition of every type it holds (see :func:`store_for`).
+
+Bags recorded with an earlier version of one of our messages (e.g. SoilStiffness before
+``pooled_cycles``) are decoded with the definition embedded in the bag: :func:`store_for` gives
+a type store built from that schema, keyed by its RIHS01 type hash; fields the old version
+lacks take their defaults in the streams record.
 
 :func:`message_definition` gives the full ``ros2msg`` definition text that rosbag2 embeds in
 an MCAP schema: the type's own ``.msg`` text (comments kept, as rosbag2 does) followed by
@@ -10,6 +20,7 @@ every dependency as ``===...\\nMSG: pkg/Type\\n<definition>`` blocks.
 """
 from __future__ import annotations
 
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -18,10 +29,11 @@ from rosbags.typesys.store import Typestore
 
 __all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
            "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "typestore", "message_definition",
-           "type_hash", "register_from_definition", "own_types", "legacy_typestore"]
+           "type_hash", "register_from_definition", "own_types", "msg_dir", "store_for",
+           "definition_hash"]
 
 PACKAGE = "roller_twin_msgs"
-MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
+SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
 
 VIBRATION = f"{PACKAGE}/msg/RollerVibration"
 STIFFNESS = f"{PACKAGE}/msg/SoilStiffness"
@@ -35,12 +47,30 @@ DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
 _SEPARATOR = "=" * 80
 
 
+def msg_dir() -> Path:
+    """Directory of the roller_twin_msgs ``.msg`` files (search order in the module docstring)."""
+    if any(SOURCE_MSG_DIR.glob("*.msg")):
+        return SOURCE_MSG_DIR
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            return Path(get_package_share_directory(PACKAGE)) / "msg"
+        except (PackageNotFoundError, LookupError, ValueError, OSError):
+            pass
+    except ImportError:
+        pass
+    return Path(sys.prefix) / "share" / PACKAGE / "msg"
+
+
 @lru_cache(maxsize=1)
 def own_types() -> dict[str, str]:
-    """``{'roller_twin_msgs/msg/Name': msg text}`` read from msg_defs/msg/*.msg."""
-    files = sorted(MSG_DIR.glob("*.msg"))
+    """``{'roller_twin_msgs/msg/Name': msg text}`` of the installed (or source) definitions."""
+    where = msg_dir()
+    files = sorted(where.glob("*.msg"))
     if not files:
-        raise OSError(f"no message definitions found in {MSG_DIR}")
+        raise OSError(f"no roller_twin_msgs message definitions found (looked in {SOURCE_MSG_DIR}, "
+                      f"the ament index and {where}): build and install the interface package "
+                      "msg_defs/ (make setup, or colcon build)")
     return {f"{PACKAGE}/msg/{f.stem}": f.read_text() for f in files}
 
 
@@ -55,24 +85,56 @@ def typestore() -> Typestore:
     return store
 
 
-# Earlier versions of our own messages, for reading bags recorded before a field was added:
-# (type, marker line where the newer fields start in today's .msg text). Bags keep decoding
-# (the missing fields take their defaults) instead of failing on the shorter CDR.
-_LEGACY_CUTS = ((STIFFNESS, "\n# pooling"),)   # v1: SoilStiffness without pooled_cycles
+def _parse_definition(typename: str, definition: str) -> dict:
+    """rosbags types of a ros2msg schema text (the type, then its ``MSG:`` dependency blocks)."""
+    chunks = definition.split("\n" + _SEPARATOR + "\n")
+    types = dict(get_types_from_msg(chunks[0], typename))
+    for chunk in chunks[1:]:
+        head, _, body = chunk.partition("\n")
+        if head.startswith("MSG: "):
+            name = head[5:].strip()
+            if "/msg/" not in name and name.count("/") == 1:
+                pkg, base = name.split("/")
+                name = f"{pkg}/msg/{base}"
+            types.update(get_types_from_msg(body, name))
+    return types
 
 
-@lru_cache(maxsize=1)
-def legacy_typestore() -> Typestore:
-    """A type store holding the previous versions of roller_twin_msgs types (see _LEGACY_CUTS)."""
+@lru_cache(maxsize=64)
+def _schema_store(typename: str, definition: str) -> tuple[str, Typestore]:
+    """(RIHS01 hash, type store) of ``typename`` exactly as ``definition`` declares it."""
     store = get_typestore(Stores.ROS2_JAZZY)
-    types = {}
-    own = own_types()
-    for name, text in own.items():
-        types.update(get_types_from_msg(text, name))
-    for name, marker in _LEGACY_CUTS:
-        types.update(get_types_from_msg(own[name].split(marker, 1)[0] + "\n", name))
-    store.register(types)
-    return store
+    types = _parse_definition(typename, definition)
+    store.register({k: v for k, v in types.items() if k == typename or k not in store.types})
+    return store.hash_rihs01(typename), store
+
+
+_BY_HASH: dict[str, Typestore] = {}
+
+
+def definition_hash(typename: str, definition: str) -> str:
+    """RIHS01 type hash of ``typename`` as the schema text ``definition`` declares it."""
+    return _schema_store(typename, definition)[0]
+
+
+def store_for(typename: str, definition: str = "") -> Typestore:
+    """The type store to decode ``typename`` recorded with the embedded schema ``definition``.
+
+    The shared :func:`typestore` when the schema is today's (same RIHS01 hash) or absent; else a
+    store built from the bag's own schema, one per type hash. A schema that does not parse gives
+    the shared store (decoding then fails on the bytes, and the caller reports it)."""
+    if not definition:
+        return typestore()
+    try:
+        digest, store = _schema_store(typename, definition)
+    except Exception:  # noqa: BLE001 - rosbags raises several parser error types
+        return typestore()
+    try:
+        if typename in typestore().types and digest == type_hash(typename):
+            return typestore()
+    except OSError:      # our own definitions are not installed: the bag's schema is all we have
+        pass
+    return _BY_HASH.setdefault(digest, store)
 
 
 def _dependencies(store: Typestore, typename: str, seen: dict[str, None]) -> None:
@@ -135,20 +197,9 @@ def register_from_definition(typename: str, definition: str, encoding: str = "ro
         return True
     if encoding != "ros2msg" or not definition:
         return False
-    types = {}
     try:
-        chunks = definition.split("\n" + _SEPARATOR + "\n")
-        types.update(get_types_from_msg(chunks[0], typename))
-        for chunk in chunks[1:]:
-            head, _, body = chunk.partition("\n")
-            if head.startswith("MSG: "):
-                name = head[5:].strip()
-                if "/msg/" not in name and name.count("/") == 1:
-                    pkg, base = name.split("/")
-                    name = f"{pkg}/msg/{base}"
-                if name not in store.types:
-                    types.update(get_types_from_msg(body, name))
-        store.register(types)
-    except Exception:  # rosbags raises several parser error types; the type simply stays unknown
+        types = _parse_definition(typename, definition)
+        store.register({k: v for k, v in types.items() if k not in store.types})
+    except Exception:  # noqa: BLE001 - rosbags raises several parser error types
         return False
     return typename in store.types

@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..params import Param, ParamError, validate
 
-__all__ = ["TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
+__all__ = ["TOPICS", "NODE_TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
 
 # node topics (CONTRACT)
@@ -37,15 +37,24 @@ TOPICS = {
     "clock": "/clock",
 }
 
+# the names the nodes publish and subscribe under: relative, so that a node namespace
+# (``--ros-args -r __ns:=/roller2``, a launch file's ``namespace``) moves a whole twin; in the
+# default namespace they resolve to TOPICS exactly. /diagnostics and /clock stay global (one
+# diagnostics aggregator and one clock per graph, as ROS tools expect).
+NODE_TOPICS = {key: name if key in ("diagnostics", "clock") else name.lstrip("/")
+               for key, name in TOPICS.items()}
+
 EXECUTORS = ("single", "events")
 
 _BIG = 1.0e300
 
 
-def sensor_qos(depth: int = 2000) -> QoSProfile:
-    """Reliable, keep-last ``depth`` (default: 1 s of 2 kHz per-sample messages), volatile."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+def sensor_qos(depth: int = 2000, reliability: str = "reliable") -> QoSProfile:
+    """Keep-last ``depth`` (default: 1 s of 2 kHz per-sample messages), volatile; reliable, or
+    ``best_effort`` (REP 2003 sensor data; parameter ``sensor_reliability``)."""
+    policy = ReliabilityPolicy.BEST_EFFORT if reliability == "best_effort" else ReliabilityPolicy.RELIABLE
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth), reliability=policy,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def event_qos(depth: int = 100) -> QoSProfile:
@@ -53,23 +62,45 @@ def event_qos(depth: int = 100) -> QoSProfile:
     return sensor_qos(depth)
 
 
-def publisher(node, msg_type, topic: str, qos: QoSProfile):
-    """``node.create_publisher`` without rclpy's default QoS-event handlers.
+def _incompatible_qos_logger(node, topic: str, kind: str):
+    """An incompatible-QoS event handler that logs once per endpoint (then stays quiet: a
+    mismatch repeats with every matching attempt)."""
+    told = []
 
-    Each default handler (incompatible QoS / type warnings) is one more entity in every wait of
-    the executor; with a dozen endpoints per process they cost more than the callbacks at kHz
-    rates (measured in bench/bench_nodes.py). Incompatibilities still show in ``ros2 topic info
-    -v`` and as silence on the topic."""
+    def report(event) -> None:
+        if not told:
+            told.append(True)
+            policy = getattr(event.last_policy_kind, "name", event.last_policy_kind)
+            node.get_logger().warning(
+                f"{kind} on {node.resolve_topic_name(topic)}: incompatible QoS with a peer "
+                f"(policy {policy}); no data flows between them. Set the same reliability on both "
+                "sides (parameter sensor_reliability, or qos_overrides.<topic>.*)")
+    return report
+
+
+def publisher(node, msg_type, topic: str, qos: QoSProfile):
+    """``node.create_publisher`` with QoS overridable by parameters (``qos_overrides.<topic>.
+    publisher.{history,depth,reliability,durability}``) and incompatible QoS logged once.
+
+    Only the incompatible-QoS handler is installed, not rclpy's default set: each handler is one
+    more entity in every wait of the executor, which costs at kHz rates (bench/bench_nodes.py)."""
     from rclpy.event_handler import PublisherEventCallbacks
-    return node.create_publisher(msg_type, topic, qos,
-                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+    from rclpy.qos_overriding_options import QoSOverridingOptions
+    events = PublisherEventCallbacks(incompatible_qos=_incompatible_qos_logger(node, topic, "publisher"),
+                                     use_default_callbacks=False)
+    return node.create_publisher(msg_type, topic, qos, event_callbacks=events,
+                                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
 
 
 def subscription(node, msg_type, topic: str, callback, qos: QoSProfile, **kwargs):
-    """``node.create_subscription`` without the default QoS-event handlers (see publisher)."""
+    """``node.create_subscription`` with QoS overrides and incompatible QoS logged once (see
+    :func:`publisher`)."""
     from rclpy.event_handler import SubscriptionEventCallbacks
-    return node.create_subscription(msg_type, topic, callback, qos,
-                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+    from rclpy.qos_overriding_options import QoSOverridingOptions
+    events = SubscriptionEventCallbacks(incompatible_qos=_incompatible_qos_logger(node, topic, "subscription"),
+                                        use_default_callbacks=False)
+    return node.create_subscription(msg_type, topic, callback, qos, event_callbacks=events,
+                                    qos_overriding_options=QoSOverridingOptions.with_default_policies(),
                                     **kwargs)
 
 

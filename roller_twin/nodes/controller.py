@@ -21,7 +21,7 @@ from rclpy.node import Node
 
 from ..control import CONTROLLER_PARAMS, ControllerConfig, ExcitationController
 from ..params import Param
-from .common import (EXECUTORS, TOPICS, declare_params, event_qos, params_callback, publisher, run_main,
+from .common import (EXECUTORS, NODE_TOPICS, declare_params, event_qos, params_callback, publisher, run_main,
                      spin_node, subscription)
 from .convert import command_to_msg, estimate_from_msg
 from .stats import ERROR, OK, WARN, Window, diagnostic_array
@@ -48,9 +48,9 @@ class ControllerNode(Node):
                                                             self._apply))
         from roller_twin_msgs.msg import ExcitationCommand, SoilStiffness
         from diagnostic_msgs.msg import DiagnosticArray
-        self.pub = publisher(self, ExcitationCommand, TOPICS["command"], event_qos(10))
-        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.sub = subscription(self, SoilStiffness, TOPICS["estimate"], self._on_estimate,
+        self.pub = publisher(self, ExcitationCommand, NODE_TOPICS["command"], event_qos(10))
+        self.diag_pub = publisher(self, DiagnosticArray, NODE_TOPICS["diagnostics"], event_qos(10))
+        self.sub = subscription(self, SoilStiffness, NODE_TOPICS["estimate"], self._on_estimate,
                                             event_qos(100))
         self.timer = self.create_timer(1.0 / self.values["command_rate"], self._on_timer)
         self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)

@@ -24,7 +24,8 @@ from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
 from ..estimation.estimator import SoilStiffnessEstimator
 from ..model.machine import MACHINE_PARAMS
 from ..params import Param
-from .common import (EXECUTORS, TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
+from .scenario import SENSOR_RELIABILITY
+from .common import (EXECUTORS, NODE_TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
                      subscription)
 from .convert import estimate_to_msg, vibration_from_msg
 from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
@@ -35,6 +36,7 @@ _NODE_ONLY = (
     Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
     Param("input_depth", 2000, "QoS history depth of the vibration subscription (messages)", "",
           min=1, max=1000000),
+    SENSOR_RELIABILITY,
 )
 ESTIMATOR_NODE_PARAMS = ESTIMATOR_PARAMS + tuple(replace(p, name=MACHINE_PREFIX + p.name)
                                                  for p in MACHINE_PARAMS) + _NODE_ONLY
@@ -47,14 +49,14 @@ class EstimatorNode(Node):
                  known: tuple = (), **kwargs):
         super().__init__(name, context=context, **kwargs)
         self.values = declare_params(self, ESTIMATOR_NODE_PARAMS, defaults, read_only=True, known=known)
-        core = {k: v for k, v in self.values.items() if k not in ("diagnostics_period", "input_depth")}
+        core = {k: v for k, v in self.values.items() if k not in {p.name for p in _NODE_ONLY}}
         self.estimator = SoilStiffnessEstimator.from_params(core)
         from diagnostic_msgs.msg import DiagnosticArray
         from roller_twin_msgs.msg import RollerVibration, SoilStiffness
-        self.pub = publisher(self, SoilStiffness, TOPICS["estimate"], event_qos(100))
-        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.sub = subscription(self, RollerVibration, TOPICS["vibration"], self._on_vibration,
-                                            sensor_qos(self.values["input_depth"]))
+        self.pub = publisher(self, SoilStiffness, NODE_TOPICS["estimate"], event_qos(100))
+        self.diag_pub = publisher(self, DiagnosticArray, NODE_TOPICS["diagnostics"], event_qos(10))
+        self.sub = subscription(self, RollerVibration, NODE_TOPICS["vibration"], self._on_vibration,
+                                            sensor_qos(self.values["input_depth"], self.values["sensor_reliability"]))
         self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)
         self.index = IndexTracker()
         self.input_latency = Window()

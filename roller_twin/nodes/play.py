@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bag.reader import BagReader
-from .common import TOPICS, run_in_own_context, run_main
+from .common import NODE_TOPICS, run_in_own_context, run_main
 from .recorder import install_sigterm_handler, message_class
 
 __all__ = ["BagPlayer", "main", "play_from_args", "parse_remaps"]
@@ -78,7 +78,7 @@ class BagPlayer:
         self.clock_pub = None
         if clock_hz > 0:
             from rosgraph_msgs.msg import Clock
-            self.clock_pub = node.create_publisher(Clock, TOPICS["clock"], 10)
+            self.clock_pub = node.create_publisher(Clock, NODE_TOPICS["clock"], 10)
         self.problems: list[str] = []
 
     def _publisher(self, topic: str, msgtype: str, qos_text: str = ""):

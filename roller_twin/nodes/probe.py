@@ -14,7 +14,7 @@ import time
 
 from rclpy.node import Node
 
-from .common import TOPICS, event_qos, sensor_qos, publisher, subscription
+from .common import NODE_TOPICS, event_qos, sensor_qos, publisher, subscription
 from .convert import (command_from_msg, command_to_msg, estimate_from_msg, truth_from_msg,
                       vibration_from_msg, vibration_to_msg)
 
@@ -56,10 +56,10 @@ class TopicProbe(Node):
             if key == "clock":
                 from rclpy.qos import QoSProfile, ReliabilityPolicy
                 qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-            self._subs.append(subscription(self, msg_type, TOPICS[key], self._callback(key, convert), qos))
+            self._subs.append(subscription(self, msg_type, NODE_TOPICS[key], self._callback(key, convert), qos))
         from roller_twin_msgs.msg import ExcitationCommand, RollerVibration
-        self.command_pub = publisher(self, ExcitationCommand, TOPICS["command"], event_qos(10))
-        self.vibration_pub = publisher(self, RollerVibration, TOPICS["vibration"], sensor_qos(depth))
+        self.command_pub = publisher(self, ExcitationCommand, NODE_TOPICS["command"], event_qos(10))
+        self.vibration_pub = publisher(self, RollerVibration, NODE_TOPICS["vibration"], sensor_qos(depth))
 
     def _callback(self, key, convert):
         store = self.records[key]

@@ -35,6 +35,15 @@ SCENARIO_PARAM = Param("scenario", "", "scenario file (ROS 2 parameter file, sec
                        "'/**') whose values become this node's defaults; '' for none")
 
 
+
+# QoS reliability of the sensor stream (vibration, truth): reliable by default (every sample
+# reaches the estimator, as the bags need); best_effort is the REP 2003 sensor-data profile for
+# lossy links (a lost message then shows as a first_index gap). Publisher and subscriber must
+# agree: a reliable subscriber does not match a best-effort publisher (reported in the log).
+SENSOR_RELIABILITY = Param("sensor_reliability", "reliable", "QoS reliability of the sensor stream "
+                           "(vibration, truth): reliable, or best_effort (REP 2003 sensor data)",
+                           choices=("reliable", "best_effort"))
+
 def _prefixed(prefix: str, specs, skip=()) -> tuple[Param, ...]:
     return tuple(replace(p, name=prefix + p.name) for p in specs if p.name not in skip)
 
@@ -59,6 +68,7 @@ _OWN = (
           "ahead samples are computed; sim time: /clock period)", "s", min=0.0005, max=1.0),
     Param("output_depth", 2000, "QoS history depth of the vibration/truth publishers (messages)",
           "", min=1, max=1000000),
+    SENSOR_RELIABILITY,
     Param("diagnostics_period", 1.0, "period of /diagnostics messages (wall clock)", "s",
           min=0.05, max=3600.0),
     Param("sim_time.max_lead", 0.05, "sim_time pacing: run at most this far beyond the end of the "

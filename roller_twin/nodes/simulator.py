@@ -38,15 +38,16 @@ from contextlib import contextmanager
 
 from rclpy.node import Node
 
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
+from .common import EXECUTORS, NODE_TOPICS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
 from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
 
-RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"],
-                 TOPICS["diagnostics"])
+# what --record keeps: the twin's topics as its nodes name them (resolved in the node's namespace)
+RECORD_TOPICS = (NODE_TOPICS["vibration"], NODE_TOPICS["truth"], NODE_TOPICS["command"],
+                 NODE_TOPICS["estimate"], NODE_TOPICS["diagnostics"])
 
 
 def _slices(vib, truth, spm: int):
@@ -99,15 +100,15 @@ class SimulatorNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
         from roller_twin_msgs.msg import ExcitationCommand, RollerVibration, SoilStiffness, TwinTruth
-        self.vib_pub = publisher(self, RollerVibration, TOPICS["vibration"], sensor_qos(v["output_depth"]))
-        self.truth_pub = (publisher(self, TwinTruth, TOPICS["truth"], sensor_qos(v["output_depth"]))
+        self.vib_pub = publisher(self, RollerVibration, NODE_TOPICS["vibration"], sensor_qos(v["output_depth"], v["sensor_reliability"]))
+        self.truth_pub = (publisher(self, TwinTruth, NODE_TOPICS["truth"], sensor_qos(v["output_depth"], v["sensor_reliability"]))
                           if v["publish_truth"] else None)
-        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.clock_pub = publisher(self, Clock, TOPICS["clock"], event_qos(10)) if self.sim_time else None
+        self.diag_pub = publisher(self, DiagnosticArray, NODE_TOPICS["diagnostics"], event_qos(10))
+        self.clock_pub = publisher(self, Clock, NODE_TOPICS["clock"], event_qos(10)) if self.sim_time else None
         self._clock_msg = Clock()
-        self.cmd_sub = subscription(self, ExcitationCommand, TOPICS["command"], self._on_command,
+        self.cmd_sub = subscription(self, ExcitationCommand, NODE_TOPICS["command"], self._on_command,
                                                 event_qos(100))
-        self.est_sub = (subscription(self, SoilStiffness, TOPICS["estimate"], self._on_estimate,
+        self.est_sub = (subscription(self, SoilStiffness, NODE_TOPICS["estimate"], self._on_estimate,
                                                  event_qos(100))
                         if self.sim_time and v["sim_time.max_lead"] > 0 else None)
         self.diag_timer = None  # diagnostics are sent from run() on the wall clock
@@ -291,7 +292,7 @@ class SimulatorNode(Node):
                         else self._est_end_ns + max_lead
                     if sim_ns <= limit:
                         break
-                    if self._est_end_ns is None and self.count_publishers(TOPICS["estimate"]) == 0:
+                    if self._est_end_ns is None and self.count_publishers(NODE_TOPICS["estimate"]) == 0:
                         break  # no estimator in the graph (yet): nothing to wait for
                     if time.monotonic() - waited > timeout:
                         self.pacing_timeouts += 1
@@ -328,7 +329,7 @@ def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
     if getattr(node, "sim_time", False) and not node.get_parameter("use_sim_time").value:
         from rclpy.parameter import Parameter
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-    topics = list(topics)
+    topics = [node.resolve_topic_name(t) for t in topics]     # /roller/... in the default namespace
     if getattr(node, "sim_time", False) and TOPICS["clock"] not in topics:
         topics.append(TOPICS["clock"])
     return BagRecorder(node, out_dir, topics)

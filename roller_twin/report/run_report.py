@@ -46,10 +46,11 @@ def read_run(path: str | Path) -> RunRecord:
              TOPIC_ESTIMATE: rec.estimates}
     with BagReader(path) as reader:
         wanted = [t for t in sinks if t in reader.topics]
+        definitions = {t: reader.topics[t].definition for t in wanted}
         undecodable = 0
         for msg in reader.messages(wanted):
             try:
-                sinks[msg.topic].append(deserialize(msg.msgtype, msg.data))
+                sinks[msg.topic].append(deserialize(msg.msgtype, msg.data, definitions[msg.topic]))
             except (TypeError, ValueError):
                 undecodable += 1
         rec.problems = list(reader.problems)
