@@ -16,6 +16,7 @@ simulator:
     publish_truth: true  # publish /twin/truth (what only the simulator knows)
     chunk_duration: 0.01  # physics step between command updates (real time: how far ahead samples are computed; sim time: /clock period) [s] (>= 0.0005 and <= 1)
     output_depth: 2000  # QoS history depth of the vibration/truth publishers (messages) (>= 1 and <= 1e+06)
+    sensor_reliability: reliable  # QoS reliability of the sensor stream (vibration, truth): reliable, or best_effort (REP 2003 sensor data) (one of reliable, best_effort)
     diagnostics_period: 1.0  # period of /diagnostics messages (wall clock) [s] (>= 0.05 and <= 3600)
     sim_time:
       max_lead: 0.05  # sim_time pacing: run at most this far beyond the end of the next expected estimate (last SoilStiffness stamp + its duration); 0 disables pacing [s] (>= 0 and <= 100)
