@@ -186,10 +186,15 @@ def test_nan_gap_backwards_and_undecodable_are_flagged(tmp_path, trajectory, cap
     assert "100 lost sample(s)" in reasons and "timestamp jump of -50.000 ms" in reasons
     valid = [r for r in rows if r[CSV_COLUMNS.index("valid")] == "1"]
     assert len(valid) > 60 and all(math.isfinite(float(r[CSV_COLUMNS.index("ks")])) for r in valid)
-    # without the garbage message the same flags come out with exit 0
+    # without the garbage message: still damaged (README: exit 3), one line per kind with counts
     bag2 = write_bag(tmp_path / "flags2", blocks)
     code, out, err = run_cli(["replay", str(bag2)], capsys)
-    assert code == 0 and err == "" and "estimates" in out
+    lines = err.splitlines()
+    assert code == 3 and "estimates" in out and "Traceback" not in err
+    assert any("4 NaN/inf sample(s) in 1 message(s)" in x for x in lines)
+    assert any("first_index jumps forward 1 time(s)" in x and "100 sample(s) missing" in x for x in lines)
+    assert any("time goes backwards 1 time(s)" in x for x in lines)
+    assert lines[-1].startswith("roller-twin replay: error: input damaged (3 problem(s))")
 
 
 def test_cli_subprocess_one_line_error(tmp_path):

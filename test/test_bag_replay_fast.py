@@ -17,8 +17,7 @@ from roller_twin.bag.convert import (CdrError, decode_vibration, decode_vibratio
                                      encode_stiffness, encode_vibration, merge_vibrations, serialize,
                                      to_message)
 from roller_twin.bag.reader import BagReader
-from roller_twin.bag.replay import (CSV_COLUMNS, CsvRowWriter, EstimateCsv, estimate_bag, estimate_row,
-                                   estimate_rows, replay)
+from roller_twin.bag.replay import CSV_COLUMNS, EstimateCsv, estimate_bag, estimate_row, replay
 from roller_twin.bag.typestore import STIFFNESS, VIBRATION, typestore
 from roller_twin.bag.writer import BagWriter
 from roller_twin.model.integrate import simulate
@@ -83,41 +82,6 @@ def csv_reference(rows) -> str:
     buf = io.StringIO()
     csv.writer(buf).writerows(rows)
     return buf.getvalue()
-
-
-def test_csv_rows_identical_to_csv_module():
-    rng = np.random.default_rng(7)
-    rows = [list(CSV_COLUMNS)]
-    for _ in range(800):
-        n = int(rng.integers(1, 8))
-        row = []
-        for _ in range(n):
-            kind = rng.integers(4)
-            if kind == 0:
-                row.append(float(FLOATS[rng.integers(len(FLOATS))] if rng.random() < 0.5 else rng.normal() * 1e9))
-            elif kind == 1:
-                row.append(int(rng.integers(-2**62, 2**62)))
-            elif kind == 2:
-                row.append(TEXTS[rng.integers(len(TEXTS))])
-            else:  # not plain: numpy scalars, bool, None (csv module's own text for these)
-                row.append([np.float64(1.5), np.int64(3), True, None, 2.5j][rng.integers(5)])
-        rows.append(row)
-    rows += [[""], ["", ""], [], ['"'], [0.1, "", 3]]
-    before = [list(r) for r in rows]
-    buf = io.StringIO()
-    w = CsvRowWriter(buf)
-    w.writerows(rows[:300])
-    w.writerows(rows[300:])
-    assert buf.getvalue() == csv_reference(before)
-    assert rows == before or all(a is b or a == b for r, q in zip(rows, before) for a, b in zip(r, q))
-
-
-def test_estimate_rows_equal_estimate_row():
-    rng = np.random.default_rng(8)
-    es = [random_estimate(rng) for _ in range(300)]
-    es.append(StiffnessEstimate(stamp_ns=T0, status=np.uint32(3), valid=np.bool_(True), ks=np.float64(1.0)))
-    assert estimate_rows(es) == [estimate_row(e) for e in es]
-    assert csv_reference(estimate_rows(es)) == csv_reference([estimate_row(e) for e in es])
 
 
 def test_estimate_csv_text_equals_csv_writer_of_estimate_row():
@@ -248,7 +212,9 @@ def test_replay_outputs_equal_the_reference_outputs(vib_bag, tmp_path):
         assert f.read() == want
 
 
-def test_replay_keeps_estimates_before_one_that_cannot_be_serialized(vib_bag, tmp_path):
+def test_replay_failing_midway_leaves_no_output(vib_bag, tmp_path):
+    """An estimate that cannot be serialized stops the replay with a clear error, and neither
+    output exists afterwards (nor a temporary): all or nothing (issue 13)."""
     class Breaking:
         def __init__(self):
             from roller_twin.estimation.estimator import SoilStiffnessEstimator
@@ -267,10 +233,7 @@ def test_replay_keeps_estimates_before_one_that_cannot_be_serialized(vib_bag, tm
 
     with pytest.raises(ValueError, match="cannot serialize"):
         replay(vib_bag, tmp_path / "out", csv_path=tmp_path / "e.csv", estimator=Breaking())
-    with BagReader(tmp_path / "out") as r:
-        assert sum(1 for _ in r.messages()) == 19
-    with open(tmp_path / "e.csv", newline="") as f:
-        assert len(list(csv.reader(f))) == 20  # header + 19
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 def test_struct_layout_constants():

@@ -10,11 +10,19 @@ thread computes the compiled part of the next intervals. sensor_msgs/Imu +
 JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
 are written as they come (output bag, CSV): memory stays flat however long the bag. The
 output side is cheap per estimate (~20 us: direct CDR encoding, :meth:`BagWriter.write_many`,
-:class:`EstimateCsv`), with the same bytes as the straightforward path (rosbags serializer,
-csv.writer of :func:`estimate_row`); most of what remains is float repr for the CSV.
+:class:`EstimateCsv`, the one CSV writer of estimates), with the same bytes as the
+straightforward path (rosbags serializer, csv.writer of :func:`estimate_row`); most of what
+remains is float repr for the CSV.
+
+Outputs go through :mod:`roller_twin.output`: checked before the input is read (never the
+input, inside it or containing it; never replacing without ``overwrite``), written under
+temporary names and renamed into place only when the replay finished; an exception or Ctrl-C
+leaves the targets as they were.
 
 Bad input: undecodable messages are skipped (the estimator then sees the lost samples and
-flags GAP); damage found by the reader is collected in :attr:`ReplayResult.problems`; what
+flags GAP); damage found by the reader, and damage of the stream itself (NaN/inf samples,
+first_index jumps or steps back, time going backwards, bad sample_rate: :class:`StreamCheck`),
+is collected in :attr:`ReplayResult.problems`, one line per kind with counts; what
 cannot be replayed at all (no such topic, wrong message type, not a bag) raises
 ``ValueError``/``OSError`` with a one-line message.
 """
@@ -36,11 +44,14 @@ from .convert import CdrError, decode_vibration, decode_vibrations, serialize
 from .reader import BagReader, RawMessage
 from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typestore
 from .writer import BagWriter
+from ..output import BAG_FILES, check_outputs, prepare_output
 
 __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
-           "estimate_row", "estimate_rows", "CsvRowWriter", "EstimateCsv", "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
+           "estimate_row", "EstimateCsv", "StreamCheck", "protected_inputs", "EXIT_DAMAGED",
+           "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
 
 DEFAULT_TOPIC = "/roller/vibration"
+EXIT_DAMAGED = 3   # README: damaged input, everything readable processed and written
 DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
 CSV_COLUMNS = ["stamp_ns", "time_s"] + StiffnessEstimate.field_names() + ["status_text", "frame_id"]
 
@@ -60,6 +71,11 @@ class ReplayResult:
     wall_seconds: float = 0.0
     problems: list[str] = field(default_factory=list)
     stats: dict = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        """0, or EXIT_DAMAGED (3) when the input was damaged but processed (README)."""
+        return EXIT_DAMAGED if self.problems else 0
 
     @property
     def realtime_factor(self) -> float:
@@ -83,110 +99,39 @@ def estimate_row(e: StiffnessEstimate) -> list:
 
 _row_values = operator.attrgetter("stamp_ns", *StiffnessEstimate.field_names(), "status", "frame_id")
 _STATUS_TEXTS: dict = {}
+_SPECIAL = re.compile(r'[,"\r\n]')
 
 
-def estimate_rows(estimates) -> list[list]:
-    """CSV rows of many estimates: the same values as :func:`estimate_row` (bools as 0/1,
-    floats left to the csv module's repr: they read back exactly), ~4x cheaper."""
-    rows = []
-    texts = _STATUS_TEXTS
-    for e in estimates:
-        v = _row_values(e)
-        stamp = v[0]
-        sec, nsec = divmod(int(stamp), 1_000_000_000)
-        status = v[-2]
-        text = texts.get(status) if type(status) is int else None
-        if text is None:
-            text = status_text(status)
-            if type(status) is int and len(texts) < 4096:
-                texts[status] = text
-        row = [stamp, f"{sec}.{nsec:09d}"]
-        row += [int(x) if x.__class__ is bool else x for x in v[1:-2]]
-        row.append(text)
-        row.append(v[-1])
-        rows.append(row)
-    return rows
+class EstimateCsv:
+    """The one CSV writer of estimates (CSV_COLUMNS rows): the text ``csv.writer(file)``
+    (excel dialect, QUOTE_MINIMAL, \\r\\n) writes for :func:`estimate_row` of each estimate
+    (tested), ~4x cheaper. An estimate of plain values (``int`` stamp, ``float``/``int``/
+    ``bool`` fields, ``str`` texts needing no quotes) is one ``%`` format (floats as ``repr``:
+    they read back exactly); any other goes through ``csv.writer`` itself."""
 
-
-class CsvRowWriter:
-    """Write CSV rows exactly as ``csv.writer(file)`` (excel dialect, QUOTE_MINIMAL, \\r\\n)
-    would, faster for rows of plain ``int``/``float``/``str`` values: one ``%`` format per row
-    (floats as ``repr``, so they read back exactly); any other row goes through csv.writer."""
-
-    _SPECIAL = re.compile(r'[,"\r\n]')
+    _SPEC = {float: "%r", int: "%d", bool: "%d", str: "%s"}
+    _METHOD_AT = 1 + StiffnessEstimate.field_names().index("method")
+    _REASON_AT = 1 + StiffnessEstimate.field_names().index("reason")
 
     def __init__(self, file):
         self.file = file
         self.writer = csv.writer(file)
-        self._templates: dict[tuple, tuple[str, tuple[int, ...]] | None] = {}
-
-    def _template(self, kinds: tuple):
-        spec = {float: "%r", int: "%d", str: "%s"}
-        if not kinds or any(k not in spec for k in kinds):
-            return None
-        return ",".join(spec[k] for k in kinds) + "\r\n", tuple(i for i, k in enumerate(kinds) if k is str)
-
-    def writerows(self, rows) -> None:
-        lines = []
-        special = self._SPECIAL.search
-        templates = self._templates
-        for row in rows:
-            kinds = tuple(map(type, row))
-            t = templates.get(kinds, False)
-            if t is False:
-                t = self._template(kinds)
-                if len(templates) < 256:
-                    templates[kinds] = t
-            if t is None or (len(row) == 1 and row[0] == ""):
-                if lines:
-                    self.file.write("".join(lines))
-                    lines = []
-                self.writer.writerow(row)
-                continue
-            fmt, text_at = t
-            values = tuple(row)
-            for i in text_at:
-                if special(values[i]):
-                    values = tuple('"' + v.replace('"', '""') + '"' if k is str and special(v) else v
-                                   for v, k in zip(values, kinds))
-                    break
-            lines.append(fmt % values)
-        if lines:
-            self.file.write("".join(lines))
-
-
-class EstimateCsv:
-    """The CSV_COLUMNS rows of estimates on ``file``: the text ``csv.writer`` writes for
-    :func:`estimate_row` (tested), in one ``%`` format per estimate of plain values (floats as
-    repr: they read back exactly); anything else goes through :class:`CsvRowWriter`."""
-
-    _SPEC = {float: "%r", int: "%d", bool: "%d", str: "%s"}
-
-    def __init__(self, file):
-        self.rows = CsvRowWriter(file)
-        self.file = file
         self._formats: dict[tuple, str | None] = {}
-        self._plain: set = set()
-        self.rows.writerows([list(CSV_COLUMNS)])
-
-    _TEXT_AT = tuple(1 + StiffnessEstimate.field_names().index(n) for n in ("method", "reason")) + (-1,)
+        self.writer.writerow(CSV_COLUMNS)
 
     def _format(self, kinds: tuple) -> str | None:
+        text_at = (self._METHOD_AT, self._REASON_AT, len(kinds) - 1)
         if (kinds[0] is not int or any(k not in self._SPEC for k in kinds)
-                or any(kinds[i] is not str for i in self._TEXT_AT)):
+                or any(kinds[i] is not str for i in text_at) or kinds[-2] is not int):
             return None
         middle = ",".join(self._SPEC[k] for k in kinds[1:-2])
         return f"%d,%d.%09d,{middle},%s,%s\r\n"
 
-    _METHOD_AT = 1 + StiffnessEstimate.field_names().index("method")
-    _REASON_AT = 1 + StiffnessEstimate.field_names().index("reason")
-
     def write(self, estimates) -> None:
         lines = []
         formats = self._formats
-        special = CsvRowWriter._SPECIAL.search
+        special = _SPECIAL.search
         texts = _STATUS_TEXTS
-        plain = self._plain   # method / frame_id strings known to need no quoting
         mi, ri = self._METHOD_AT, self._REASON_AT
         for e in estimates:
             v = _row_values(e)
@@ -196,16 +141,11 @@ class EstimateCsv:
                 fmt = self._format(kinds)
                 if len(formats) < 256:
                     formats[kinds] = fmt
-            if fmt is not None and not (v[mi] in plain and v[-1] in plain):
-                for t in (v[mi], v[-1]):
-                    if not special(t) and len(plain) < 256:
-                        plain.add(t)
-            if (fmt is None or v[mi] not in plain or v[-1] not in plain
-                    or (v[ri] and special(v[ri]))):
+            if fmt is None or special(v[mi]) or special(v[-1]) or (v[ri] and special(v[ri])):
                 if lines:
                     self.file.write("".join(lines))
                     lines = []
-                self.rows.writerows(estimate_rows([e]))
+                self.writer.writerow(estimate_row(e))
                 continue
             status = v[-2]
             text = texts.get(status)
@@ -450,6 +390,92 @@ def estimate_bag(path, estimator=None, topic: str = DEFAULT_TOPIC, adapter: Adap
     return out
 
 
+class StreamCheck:
+    """Damage of the vibration stream itself (the reader reports damage of the file): one
+    count per kind, reported as one line each by :meth:`report` (README: exit status 3).
+
+    Per block (after merging, which only joins blocks that continue each other cleanly):
+    non-finite samples; a ``sample_rate`` that is not a positive finite number; a
+    ``first_index`` jump (samples lost) or step back (stream restarted / overlapping);
+    ``header.stamp`` going backwards (before the previous block's last sample)."""
+
+    def __init__(self, topic: str):
+        self.topic = topic
+        self.nonfinite_samples = self.nonfinite_blocks = 0
+        self.bad_rate = 0
+        self.jumps = self.lost = 0
+        self.restarts = 0
+        self.backwards = 0
+        self.first: dict[str, float] = {}
+        self._next_index: int | None = None
+        self._last_end: float | None = None
+
+    def _at(self, kind: str, b: VibrationBlock) -> None:
+        self.first.setdefault(kind, b.stamp_ns * 1e-9)
+
+    def __call__(self, b: VibrationBlock) -> None:
+        import numpy as np
+        n = len(b)
+        bad = np.zeros(n, dtype=bool)
+        for name in ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency",
+                     "contact_force"):
+            x = getattr(b, name)
+            if len(x) == n and n:
+                bad |= ~np.isfinite(x)
+        if bad.any():
+            self.nonfinite_samples += int(bad.sum())
+            self.nonfinite_blocks += 1
+            self._at("nan", b)
+        if not (isinstance(b.sample_rate, (int, float)) and math.isfinite(b.sample_rate) and b.sample_rate > 0):
+            self.bad_rate += 1
+            self._at("rate", b)
+        if self._next_index is not None:
+            if b.first_index > self._next_index:
+                self.jumps += 1
+                self.lost += b.first_index - self._next_index
+                self._at("jump", b)
+            elif b.first_index < self._next_index:
+                self.restarts += 1
+                self._at("restart", b)
+        if self._last_end is not None and b.stamp_ns < self._last_end:
+            self.backwards += 1
+            self._at("back", b)
+        self._next_index = b.first_index + n
+        rate_ok = isinstance(b.sample_rate, (int, float)) and math.isfinite(b.sample_rate) and b.sample_rate > 0
+        # the previous block's last sample, less half a sample period (stamps are rounded)
+        self._last_end = (b.stamp_ns + (n - 0.5) * 1e9 / b.sample_rate if rate_ok and n else b.stamp_ns)
+
+    def report(self) -> list[str]:
+        t = self.first
+        out = []
+        if self.nonfinite_samples:
+            out.append(f"{self.nonfinite_samples} NaN/inf sample(s) in {self.nonfinite_blocks} message(s) on "
+                       f"{self.topic} (first at t={t['nan']:.6f} s); their intervals are flagged invalid")
+        if self.bad_rate:
+            out.append(f"{self.bad_rate} message(s) on {self.topic} with a sample_rate that is not a positive "
+                       f"finite number (first at t={t['rate']:.6f} s)")
+        if self.jumps:
+            out.append(f"first_index jumps forward {self.jumps} time(s) on {self.topic}: {self.lost} sample(s) "
+                       f"missing (first at t={t['jump']:.6f} s)")
+        if self.restarts:
+            out.append(f"first_index steps back {self.restarts} time(s) on {self.topic} (stream restarted or "
+                       f"samples repeated; first at t={t['restart']:.6f} s)")
+        if self.backwards:
+            out.append(f"time goes backwards {self.backwards} time(s) on {self.topic} (first at "
+                       f"t={t['back']:.6f} s)")
+        return out
+
+
+def protected_inputs(path) -> list[Path]:
+    """What an output of a replay of ``path`` must not touch: the input, and for a bare .mcap
+    inside a rosbag2 directory that directory too (its metadata.yaml belongs to it)."""
+    p = Path(path)
+    out = [p]
+    if p.is_file() and (p.parent / "metadata.yaml").exists():
+        out.append(p.parent)
+    return out
+
+
 def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT_TOPIC,
            output_topic: str = DEFAULT_OUTPUT_TOPIC, copy_input: bool = False, csv_path=None,
            adapter: AdapterConfig | None = None, merge: bool = True, overwrite: bool = False,
@@ -469,57 +495,59 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     except (TypeError, ValueError, AttributeError):
         sink_ok = False
     result = ReplayResult(input=Path(input_path))
+    # outputs checked before anything is read: not an input, not existing (unless overwrite)
+    protected = protected_inputs(input_path)
+    check_outputs([(output_path, "dir", "-o", BAG_FILES), (csv_path, "file", "--csv", None)],
+                  protected, overwrite)
     reader = BagReader(input_path)
     result.problems = reader.problems
     _check_topics(reader, topic, adapter)
-    if output_path is not None and Path(output_path).resolve() == Path(input_path).resolve():
-        raise ValueError("output bag must differ from the input")
+    pending = []
+    bag_out = csv_out_p = None
+    if output_path is not None:
+        bag_out = prepare_output(output_path, inputs=protected, overwrite=overwrite, kind="dir",
+                                 label="-o", replace_only=BAG_FILES)
+        pending.append(bag_out)
+    if csv_path is not None:
+        csv_out_p = prepare_output(csv_path, inputs=protected, overwrite=overwrite, label="--csv")
+        pending.append(csv_out_p)
     writer = copier = None
     csv_file = csv_out = None
     first_stamp = last_stamp = None
     last_progress = time.perf_counter()
+    check = StreamCheck(topic if adapter is None else "the adapted Imu/JointState stream")
 
     def open_outputs():
         nonlocal writer, copier, csv_file, csv_out
-        if output_path is not None and writer is None:
-            writer = BagWriter(output_path, overwrite=overwrite,
+        if bag_out is not None and writer is None:
+            writer = BagWriter(bag_out.tmp, file_name=f"{bag_out.target.name}_0.mcap",
                                custom_data={"replayed_from": str(Path(input_path).name)})
             writer.add_topic(output_topic, STIFFNESS)
             if copy_input:
                 copier = _Copier(writer, reader, output_topic, result.problems)
-        if csv_path is not None and csv_file is None:
-            csv_file = open(csv_path, "w", newline="")
+        if csv_out_p is not None and csv_file is None:
+            csv_file = open(csv_out_p.tmp, "w", newline="")
             csv_out = EstimateCsv(csv_file)
 
     def emit(estimates):
-        """Count and write a batch of estimates (bag, CSV). An estimate that cannot be
-        serialized: the ones before it are still written, then the error propagates."""
+        """Count and write a batch of estimates (bag, CSV)."""
         estimates = list(estimates)
         if not estimates:
             return
-        datas: list[bytes] = []
-        try:
-            if writer is not None:
-                for e in estimates:
-                    datas.append(serialize(e)[1])
-        finally:
-            done = estimates if writer is None or len(datas) == len(estimates) else estimates[:len(datas)]
-            if writer is not None:
-                writer.write_many(output_topic, [max(int(e.stamp_ns), 0) for e in done], datas)
-            result.estimates += len(done)
-            result.valid += sum(1 for e in done if e.valid)
-            if csv_out is not None:
-                csv_out.write(done)
+        if writer is not None:
+            datas = [serialize(e)[1] for e in estimates]
+            writer.write_many(output_topic, [max(int(e.stamp_ns), 0) for e in estimates], datas)
+        result.estimates += len(estimates)
+        result.valid += sum(1 for e in estimates if e.valid)
+        if csv_out is not None:
+            csv_out.write(estimates)
 
+    ok = False
     try:
-        if reader.topics:
-            open_outputs()
+        open_outputs()
         copy_all = copy_input and output_path is not None
         inputs = {topic} if adapter is None else set(adapter.topics)
         for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all):
-            if (writer is None and output_path is not None) or (csv_out is None and csv_path is not None):
-                if raw or blocks:
-                    open_outputs()
             if copier is not None:
                 copier.write(raw)
             n_in = sum(1 for m in raw if m.topic in inputs) if copy_all else len(raw)
@@ -527,6 +555,7 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
             for b in blocks:
                 n = len(b)
                 result.samples += n
+                check(b)
                 if n and b.sample_rate > 0 and math.isfinite(b.sample_rate):
                     end = b.stamp_ns + n * 1e9 / b.sample_rate
                     first_stamp = b.stamp_ns if first_stamp is None else min(first_stamp, b.stamp_ns)
@@ -546,15 +575,26 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
             where = f" (problems: {reader.problems[0]})" if reader.problems else ""
             raise ValueError(f"{reader.path}: no messages on "
                              f"{topic if adapter is None else ', '.join(adapter.topics)}{where}")
-    except BaseException:
         if writer is not None:
-            writer.close()  # keep what was written: a valid bag up to the failure
-        raise
-    finally:
+            writer.close()
         if csv_file is not None:
             csv_file.close()
+        for p in pending:
+            p.commit()
+        ok = True
+    finally:
+        if not ok:   # nothing half-written stays: the targets are as they were
+            if csv_file is not None:
+                csv_file.close()
+            if writer is not None:
+                try:
+                    writer.close()
+                except Exception:  # noqa: BLE001 - discarded anyway
+                    pass
+            for p in pending:
+                p.discard()
+    result.problems.extend(check.report())
     if writer is not None:
-        writer.close()
         result.output = Path(output_path)
     result.csv = Path(csv_path) if csv_path is not None else None
     result.bag_seconds = (last_stamp - first_stamp) * 1e-9 if first_stamp is not None else 0.0

@@ -1,8 +1,10 @@
 """`roller-twin replay IN -o OUT`: run the soil stiffness estimator over a bag, offline.
 
-Exit status: 0 done; 1 the input cannot be replayed (one-line error); 3 the input is damaged
-(truncated/corrupt parts, undecodable messages): everything readable was processed and
-written, each problem is reported on one warning line.
+Exit status (README): 0 done; 1 the input cannot be replayed or an output cannot be written
+(one-line error, nothing written); 2 bad command line or parameter file; 3 the input is
+damaged (truncated/corrupt parts, undecodable messages, NaN/inf samples, first_index jumps or
+restarts, time going backwards, bad sample_rate): everything readable was processed and
+written, each kind of problem is reported on one warning line with its count.
 """
 from __future__ import annotations
 
@@ -13,7 +15,6 @@ NAME = "replay"
 HELP = ("run the soil stiffness estimator over a recorded or measured bag (rosbag2 dir or .mcap), "
         "as fast as possible; write the estimates as a bag and/or CSV")
 
-EXIT_DAMAGED = 3
 
 
 def add_adapter_arguments(p: argparse.ArgumentParser) -> None:
@@ -133,5 +134,4 @@ def run(args) -> int:
     if result.problems:
         print(f"roller-twin replay: error: input damaged ({len(result.problems)} problem(s)); everything "
               "readable was processed and written", file=sys.stderr)
-        return EXIT_DAMAGED
-    return 0
+    return result.exit_code
