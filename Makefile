@@ -63,7 +63,7 @@ test: setup
 
 # make demo SCENARIO=<name in config/scenarios>  (make demo DEMO_ARGS=--help for every option)
 demo: setup
-	$(VPY) -m roller_twin.cli.main demo $(if $(SCENARIO),--scenario $(SCENARIO)) $(DEMO_ARGS)
+	$(VPY) -m roller_twin.cli.main demo --overwrite $(if $(SCENARIO),--scenario $(SCENARIO)) $(DEMO_ARGS)
 
 bench: setup
 	@for b in bench/bench_*.py; do echo "== $$b"; $(VPY) $$b || exit 1; done

@@ -11,8 +11,8 @@ EXECUTABLES = {
     "estimator": "roller_twin.nodes.estimator:main",
     "controller": "roller_twin.nodes.controller:main",
     "twin": "roller_twin.nodes.twin:main",
-    "recorder": "roller_twin.nodes.recorder:main",
-    "play": "roller_twin.nodes.play:main",
+    "recorder": "roller_twin.cli.record:node_main",
+    "play": "roller_twin.cli.play:node_main",
     "roller-twin": "roller_twin.cli.main:main",
 }
 

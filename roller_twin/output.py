@@ -239,9 +239,10 @@ class PendingOutput:
     created_dirs: list[Path] = field(default_factory=list)
     done: bool = False
 
-    def commit(self) -> Path:
+    def commit(self, discard_on_error: bool = True) -> Path:
         """Move the finished output into place (atomically for a file; a replaced directory
-        is moved aside first and removed after). Returns the target."""
+        is moved aside first and removed after). Returns the target. If that fails, the
+        temporary is removed (``discard_on_error``; a recording keeps it) and OutputError raised."""
         if self.done:
             return self.target
         t, tmp = self.target, self.tmp
@@ -264,10 +265,12 @@ class PendingOutput:
                 _remove(old)
             _fsync_dir(t.parent)
         except OutputError:
-            self.discard()
+            if discard_on_error:
+                self.discard()
             raise
         except OSError as exc:
-            self.discard()
+            if discard_on_error:
+                self.discard()
             raise OutputError(f"cannot write {_name(self.label, t)}: {exc.strerror or exc}") from None
         self.done = True
         return t

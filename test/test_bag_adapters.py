@@ -123,7 +123,8 @@ def test_imu_gap_is_flagged_and_missing_topic_is_an_error(tmp_path, tr, capsys):
     code = main(["replay", str(bag), "--imu-drum", "/drum/imu", "--imu-frame", "/frame/imu", "--frame-axis",
                  "x", "--frame-sign", "-1", "--joint-name", "eccentric", "--gravity", "9.81", "--csv",
                  str(tmp_path / "gap.csv")])
-    assert code == 0
+    err = capsys.readouterr().err
+    assert code == 3 and "100 sample(s) missing" in err   # lost samples: damaged but processed (README)
     assert len((tmp_path / "gap.csv").read_text().splitlines()) == len(out) + 1
 
 

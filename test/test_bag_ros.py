@@ -98,7 +98,7 @@ def test_recorder_writes_raw_bytes_and_closes_on_signal(tmp_path, ros_context, r
 
     bag = make_bag(tmp_path / "in", seconds=1.0)
     out = tmp_path / "rec"
-    proc = subprocess.Popen([sys.executable, "-m", "roller_twin.nodes.recorder", str(out), "/roller/vibration"],
+    proc = subprocess.Popen([sys.executable, "-m", "roller_twin.cli.record", str(out), "/roller/vibration"],
                             env=ros_env(ros_domain_id), cwd=REPO, stderr=subprocess.PIPE, text=True)
     try:
         node = Node("publisher", context=ros_context)

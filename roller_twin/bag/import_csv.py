@@ -29,13 +29,14 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
 from ..params import Param, validate
 from .adapters import TWO_PI, block_starts, split_blocks, wrap_angle
+from ..output import BAG_FILES, prepare_output
 from .writer import BagWriter
 
 __all__ = ["CSV_IMPORT_PARAMS", "CsvImportConfig", "import_csv", "ImportReport"]
@@ -77,7 +78,9 @@ CSV_IMPORT_PARAMS = (
     Param("samples_per_message", 200, "samples per RollerVibration message", "", min=1, max=100000),
     Param("topic", "/roller/vibration", "topic of the messages"),
     Param("frame_id", "drum", "header.frame_id of the messages"),
-    Param("delimiter", "", "column delimiter ('' = detect)"),
+    Param("delimiter", "", "column delimiter ('' = detect from the header row)"),
+    Param("decimal", "", "decimal mark ('' = detect: ',' when the delimiter is ';' and the numbers "
+          "use commas)", choices=("", ".", ",")),
 )
 
 
@@ -109,12 +112,15 @@ class CsvImportConfig:
     topic: str = "/roller/vibration"
     frame_id: str = "drum"
     delimiter: str = ""
+    decimal: str = ""
 
     def __post_init__(self):
         validate(CSV_IMPORT_PARAMS, {f.name: getattr(self, f.name) for f in fields(self)},
                  source="CSV import")
         if bool(self.angle_col) == bool(self.pulse_col):
             raise ValueError("give exactly one of the eccentric angle column and the pulse column")
+        if self.delimiter and self.decimal and self.delimiter == self.decimal:
+            raise ValueError(f"delimiter and decimal mark are both {self.delimiter!r}")
 
     @classmethod
     def from_params(cls, values: dict) -> "CsvImportConfig":
@@ -123,6 +129,9 @@ class CsvImportConfig:
 
 @dataclass
 class ImportReport:
+    """What an import did. ``problems``: one line per kind of damage found in the file (bad
+    cells, rows without a time); a report with problems is "damaged but processed" (exit 3)."""
+
     rows: int = 0
     samples: int = 0
     messages: int = 0
@@ -130,69 +139,170 @@ class ImportReport:
     bad_values: int = 0
     sample_rate: float = 0.0
     revolutions: int = 0
-    notes: list[str] = None
+    notes: list[str] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    bad_rows: int = 0
+    no_time: int = 0
+    first_bad: str = ""
+    delimiter: str = ","
+    decimal: str = "."
 
     def summary(self) -> str:
         return (f"{self.rows} rows -> {self.samples} samples at {self.sample_rate:g} Hz in {self.messages} "
-                f"messages" + (f"; {self.dropped} rows without an angle dropped" if self.dropped else "")
-                + (f"; {self.bad_values} values unreadable (NaN)" if self.bad_values else ""))
+                f"messages" + (f"; {self.dropped - self.no_time} rows without an angle dropped (before the "
+                               "first or after the last pulse)" if self.dropped > self.no_time else ""))
+
+    def finish(self) -> None:
+        """Fill :attr:`problems` from the counts."""
+        if self.bad_values:
+            self.problems.append(
+                f"{self.bad_values} cell(s) in {self.bad_rows} row(s) unreadable or out of range (first: "
+                f"{self.first_bad}); those samples are NaN (flagged by the estimator), every other sample is kept")
+        if self.no_time:
+            self.problems.append(f"{self.no_time} row(s) without a readable time dropped")
+
+    @property
+    def exit_code(self) -> int:
+        return 3 if self.problems else 0
 
 
-def _rows(path: Path, cfg: CsvImportConfig, chunk: int):
-    """Yield dicts column -> float array, ``chunk`` rows at a time."""
+_NUMBER_COMMA = None
+
+
+def _detect_format(path: Path, head: str, cfg: CsvImportConfig) -> tuple[str, str]:
+    """(delimiter, decimal mark): the options if given, else from the header row (the
+    candidate that splits it most) and the first data rows (``1,5`` numbers with ``;``)."""
+    import re
+    lines = [ln for ln in head.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    delim = cfg.delimiter
+    if not delim:
+        header = lines[0] if lines else ""
+        counts = {d: header.count(d) for d in (",", ";", "\t")}
+        best = max(counts, key=counts.get)
+        if counts[best] == 0:
+            try:
+                best = csv.Sniffer().sniff(head, delimiters=",;\t ").delimiter
+            except csv.Error:
+                best = ","
+        delim = best
+    dec = cfg.decimal
+    if not dec:
+        comma_number = re.compile(r"^\s*[-+]?\d+,\d+(?:[eE][-+]?\d+)?\s*$")
+        cells = [c for ln in lines[1:20] for c in ln.split(delim)]
+        dec = "," if delim != "," and any(comma_number.match(c) for c in cells) else "."
+    if dec == delim:
+        raise ValueError(f"{path}: the delimiter and the decimal mark are both {delim!r}; give --delimiter")
+    return delim, dec
+
+
+def _rows(path: Path, cfg: CsvImportConfig, chunk: int, rep: ImportReport):
+    """Yield dicts column -> float array, ``chunk`` rows at a time. A cell that does not
+    parse, or overflows a float, is NaN and counted in ``rep`` (with the first one's place)."""
     try:
-        f = open(path, newline="")
+        f = open(path, newline="", encoding="utf-8-sig")   # a UTF-8 BOM is not part of the header
     except OSError as exc:
         raise OSError(f"cannot read {path}: {exc.strerror}") from None
-    with f:
-        head = f.read(4096)
-        f.seek(0)
-        delim = cfg.delimiter
-        if not delim:
-            try:
-                delim = csv.Sniffer().sniff(head, delimiters=",;\t ").delimiter
-            except csv.Error:
-                delim = ","
-        reader = csv.reader(f, delimiter=delim)
-        header = None
-        for row in reader:
-            if row and not row[0].lstrip().startswith("#"):
-                header = [h.strip() for h in row]
-                break
-        if header is None:
-            raise ValueError(f"{path}: empty CSV (no header row)")
-        wanted = [c for c in (cfg.time_col, cfg.drum_col, cfg.frame_col, cfg.angle_col, cfg.pulse_col,
-                              cfg.frequency_col) if c]
-        missing = [c for c in wanted if c not in header]
-        if missing:
-            raise ValueError(f"{path}: no column {', '.join(map(repr, missing))} (columns: "
-                             f"{', '.join(header)})")
-        idx = {c: header.index(c) for c in wanted}
-        buf = {c: [] for c in wanted}
-        bad = 0
-        for row in reader:
-            if not row or row[0].lstrip().startswith("#"):
-                continue
-            for c, i in idx.items():
-                try:
-                    buf[c].append(float(row[i]))
-                except (ValueError, IndexError):
-                    buf[c].append(math.nan)
-                    bad += 1
-            if len(buf[cfg.time_col]) >= chunk:
-                yield {c: np.asarray(v) for c, v in buf.items()}, bad
-                buf = {c: [] for c in wanted}
-                bad = 0
-        if buf[cfg.time_col]:
-            yield {c: np.asarray(v) for c, v in buf.items()}, bad
+    line = 0
+    try:
+        with f:
+            head = f.read(65536)
+            f.seek(0)
+            delim, dec = _detect_format(path, head, cfg)
+            rep.delimiter, rep.decimal = delim, dec
+            reader = csv.reader(f, delimiter=delim)
+            header = None
+            for row in reader:
+                if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#"):
+                    header = [h.strip() for h in row]
+                    break
+            if header is None:
+                raise ValueError(f"{path}: empty CSV (no header row)")
+            wanted = list(dict.fromkeys(c for c in (cfg.time_col, cfg.drum_col, cfg.frame_col, cfg.angle_col,
+                                                    cfg.pulse_col, cfg.frequency_col) if c))
+            missing = [c for c in wanted if c not in header]
+            if missing:
+                shown = ", ".join(header[:12]) + (", ..." if len(header) > 12 else "")
+                raise ValueError(f"{path}: no column {', '.join(map(repr, missing))} (columns: {shown}; "
+                                 f"read with delimiter {delim!r})")
+            idx = {c: header.index(c) for c in wanted}
+            buf = {c: [] for c in wanted}
+            for row in reader:
+                line = reader.line_num
+                if not row or row[0].lstrip().startswith("#") or not any(c.strip() for c in row):
+                    continue
+                row_bad = False
+                for c, i in idx.items():
+                    try:
+                        text = row[i]
+                        v = float(text.replace(",", ".") if dec == "," else text)
+                    except (ValueError, IndexError):
+                        v = math.nan
+                    else:
+                        if math.isfinite(v):
+                            buf[c].append(v)
+                            continue
+                        v = math.nan   # 'nan', 'inf', '1e999' (overflow): no value
+                    buf[c].append(v)
+                    rep.bad_values += 1
+                    if not row_bad:
+                        rep.bad_rows += 1
+                        row_bad = True
+                    if not rep.first_bad:
+                        cell = row[i] if i < len(row) else "(missing)"
+                        rep.first_bad = f"line {line}, column {c!r}: {cell[:20]!r}"
+                if len(buf[cfg.time_col]) >= chunk:
+                    yield {c: np.asarray(v, dtype=float) for c, v in buf.items()}
+                    buf = {c: [] for c in wanted}
+            if buf[cfg.time_col]:
+                yield {c: np.asarray(v, dtype=float) for c, v in buf.items()}
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} after line {line}); "
+                         "convert the file to UTF-8") from None
+    except csv.Error as exc:
+        raise ValueError(f"{path}: line {line + 1}: {exc}") from None
 
 
 def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = False,
                chunk_rows: int = 50_000) -> ImportReport:
-    """Convert a DAQ CSV into a rosbag2 MCAP bag of RollerVibration messages."""
+    """Convert a DAQ CSV into a rosbag2 MCAP bag of RollerVibration messages.
+
+    The bag is written through :mod:`roller_twin.output` (never the CSV itself or a directory
+    holding it; not replacing ``out_path`` without ``overwrite``; renamed into place only when
+    complete). Times must increase row by row (else ValueError naming the row): unsorted or
+    duplicate rows are not guessed at. A bad cell costs its sample only (NaN, counted)."""
     cfg = config
     csv_path = Path(csv_path)
-    rep = ImportReport(notes=[])
+    rep = ImportReport()
+    out = prepare_output(out_path, inputs=[csv_path], overwrite=overwrite, kind="dir", label="-o",
+                         replace_only=BAG_FILES)
+    try:
+        _import(csv_path, out, cfg, rep, chunk_rows)
+        out.commit()
+    except BaseException:
+        out.discard()
+        raise
+    rep.finish()
+    return rep
+
+
+def _check_times(t: np.ndarray, prev: int | None, first_row: int, cfg: CsvImportConfig,
+                 path: Path) -> None:
+    """Times must increase strictly (ValueError naming the first row where they do not)."""
+    full = t if prev is None else np.concatenate([[prev], t])
+    d = np.diff(full)
+    bad = np.flatnonzero(d <= 0)
+    if bad.size:
+        k = int(bad[0])
+        unit = _TIME[cfg.time_unit]
+        what = "repeats" if d[k] == 0 else "goes backwards"
+        n_bad = int(bad.size)
+        row = first_row + k + (1 if prev is not None else 2)   # 1-based data row of the offending time
+        raise ValueError(f"{path}: {cfg.time_col} {what} at data row {row} "
+                         f"({(full[k + 1]) / unit:.9g} {cfg.time_unit} after {full[k] / unit:.9g}); "
+                         f"{n_bad} such row(s) in this part of the file: sort it by time and remove duplicate rows")
+
+
+def _import(csv_path: Path, out, cfg: CsvImportConfig, rep: ImportReport, chunk_rows: int) -> None:
     kt, ka = _TIME[cfg.time_unit], _ACC[cfg.acc_unit]
     g = G0 if cfg.gravity == "included" else 0.0
     kaf = _ACC[cfg.frame_acc_unit or cfg.acc_unit]
@@ -200,7 +310,7 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
     fs = cfg.sample_rate or None
     t_start = int(round(cfg.start_time * 1e6)) * 1000   # ns, integer (us resolution)
     pend: dict[str, np.ndarray] | None = None     # samples waiting for lookahead
-    state = dict(next_index=0, prev_t=None, unwrap=None, last_pulse=None, row0=0)
+    state = dict(next_index=0, prev_t=None, unwrap=None, last_pulse=None, row0=0, last_time=None)
     writer: BagWriter | None = None
 
     hold: list = []   # samples not yet written: the last (possibly partial) block stays here
@@ -220,10 +330,10 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
             hold = [tuple(cols)]
             return
         if writer is None:
-            writer = BagWriter(out_path, overwrite=overwrite,
+            writer = BagWriter(out.tmp, file_name=f"{out.target.name}_0.mcap",
                                custom_data={"imported_from": csv_path.name})
-        out = [None if c is None else c[:release] for c in cols]
-        blocks, state["next_index"] = split_blocks(*out, fs, cfg.eccentric_moment, state["next_index"],
+        part = [None if c is None else c[:release] for c in cols]
+        blocks, state["next_index"] = split_blocks(*part, fs, cfg.eccentric_moment, state["next_index"],
                                                    state["prev_t"], cfg.samples_per_message, cfg.frame_id)
         for b in blocks:
             writer.write_record(cfg.topic, b)
@@ -234,24 +344,30 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
         hold = [tuple(rest)] if rest[0].size else []
 
     try:
-        for cols, bad in _rows(csv_path, cfg, chunk_rows):
+        for cols in _rows(csv_path, cfg, chunk_rows, rep):
+            row0 = rep.rows
             rep.rows += len(cols[cfg.time_col])
-            rep.bad_values += bad
-            t = np.round(cols[cfg.time_col] * kt)   # ns relative to start_time (exact in float64)
-            finite_t = np.isfinite(t)
-            if not finite_t.all():
-                rep.dropped += int((~finite_t).sum())
-                cols = {c: v[finite_t] for c, v in cols.items()}
-                t = t[finite_t]
-            t = t.astype(np.int64) + t_start
-            new = dict(t=t, drum=cfg.drum_sign * cols[cfg.drum_col] * ka - g)
-            new["frame"] = cfg.frame_sign * cols[cfg.frame_col] * kaf - gf if cfg.frame_col else None
-            if cfg.angle_col:
-                new["angle"] = cols[cfg.angle_col] * _ANGLE[cfg.angle_unit]
-            else:
-                new["pulse"] = cols[cfg.pulse_col]
-            if cfg.frequency_col:
-                new["freq"] = cols[cfg.frequency_col] * _FREQ[cfg.frequency_unit]
+            with np.errstate(over="ignore", invalid="ignore"):
+                t = np.round(cols[cfg.time_col] * kt)   # ns relative to start_time (exact in float64)
+                finite_t = np.isfinite(t) & (np.abs(t) < 9e18 - abs(t_start))
+                if not finite_t.all():
+                    rep.no_time += int((~finite_t).sum())
+                    rep.dropped += int((~finite_t).sum())
+                    cols = {c: v[finite_t] for c, v in cols.items()}
+                    t = t[finite_t]
+                t = t.astype(np.int64) + t_start
+                _check_times(t, state["last_time"], row0, cfg, csv_path)
+                if t.size:
+                    state["last_time"] = int(t[-1])
+                new = dict(t=t, drum=_finite(cfg.drum_sign * cols[cfg.drum_col] * ka - g, rep))
+                new["frame"] = (_finite(cfg.frame_sign * cols[cfg.frame_col] * kaf - gf, rep)
+                                if cfg.frame_col else None)
+                if cfg.angle_col:
+                    new["angle"] = _finite(cols[cfg.angle_col] * _ANGLE[cfg.angle_unit], rep)
+                else:
+                    new["pulse"] = cols[cfg.pulse_col]
+                if cfg.frequency_col:
+                    new["freq"] = _finite(cols[cfg.frequency_col] * _FREQ[cfg.frequency_unit], rep)
             pend = new if pend is None else {k: (None if v is None else np.concatenate([pend[k], v]))
                                               for k, v in new.items()}
             if fs is None:
@@ -263,7 +379,8 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
                 rep.sample_rate = fs
             pend = _process(pend, cfg, fs, state, emit, rep, final=False)
         if pend is not None and fs is None:
-            raise ValueError(f"{csv_path}: too few rows to determine the sample rate; give --sample-rate")
+            raise ValueError(f"{csv_path}: too few rows ({rep.rows}) to determine the sample rate; give "
+                             "--sample-rate")
         if pend is not None:
             _process(pend, cfg, fs, state, emit, rep, final=True)
         emit(None, None, None, None, None, final=True)
@@ -274,7 +391,19 @@ def import_csv(csv_path, out_path, config: CsvImportConfig, overwrite: bool = Fa
         if writer is not None:
             writer.close()
     rep.sample_rate = fs or 0.0
-    return rep
+
+
+def _finite(x: np.ndarray, rep: ImportReport) -> np.ndarray:
+    """Values that overflow in the unit conversion (finite cell, e.g. 1e308 g) become NaN, counted."""
+    over = np.isinf(x)
+    if over.any():
+        x = x.copy()
+        x[over] = np.nan
+        rep.bad_values += int(over.sum())
+        rep.bad_rows += int(over.sum())
+        if not rep.first_bad:
+            rep.first_bad = "a value that overflows when converted to SI units"
+    return x
 
 
 def _cut(p: dict, a: int, b: int | None = None) -> dict:
@@ -289,13 +418,8 @@ def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport,
     frame = p["frame"]
     if cfg.angle_col:
         ang = cfg.angle_sign * p["angle"] + cfg.angle_offset
-        prev = state["unwrap"]                 # (unwrapped, raw) of the last emitted sample
-        if prev is None:
-            inc = np.diff(ang)
-            un = ang[0] + np.concatenate([[0.0], np.cumsum(inc - TWO_PI * np.round(inc / TWO_PI))])
-        else:
-            inc = np.diff(np.concatenate([[prev[1]], ang]))
-            un = prev[0] + np.cumsum(inc - TWO_PI * np.round(inc / TWO_PI))
+        prev = state["unwrap"]                 # (unwrapped, raw) of the last emitted finite angle
+        un, filled = _unwrap(ang, prev)
         h = max(1, _samples_per_rev(un, fs) // 2)   # half a revolution each side for the frequency
         use = n if final else n - min(n, 2 * h)
         if use <= 0:
@@ -304,7 +428,7 @@ def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport,
             freq = p["freq"][:use]
         else:
             hist = state.get("hist")
-            ext = un if hist is None else np.concatenate([hist, un])
+            ext = filled if hist is None else np.concatenate([hist, filled])
             off = 0 if hist is None else hist.size
             i = np.arange(use) + off
             lo, hi = np.maximum(i - h, 0), np.minimum(i + h, ext.size - 1)
@@ -313,12 +437,16 @@ def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport,
         theta = wrap_angle(un[:use])
         theta[~np.isfinite(un[:use])] = np.nan
         emit(p["t"][:use], p["drum"][:use], None if frame is None else frame[:use], theta, freq)
-        state["unwrap"] = (float(un[use - 1]), float(ang[use - 1]))
+        fin = np.flatnonzero(np.isfinite(un[:use]))
+        if fin.size:
+            state["unwrap"] = (float(un[fin[-1]]), float(ang[fin[-1]]))
         return _cut(p, use)
 
     # pulse input: theta is known between two rising edges (crossing times interpolated)
     x = p["pulse"]
     if "thr" not in state:
+        if not np.isfinite(x).any():
+            return _drop_stale(p, fs, rep, final)
         lo, hi = np.nanmin(x), np.nanmax(x)
         if cfg.pulse_threshold:
             state["thr"] = cfg.pulse_threshold
@@ -376,6 +504,31 @@ def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport,
         rep.dropped += rest["t"].size
         return _cut(rest, rest["t"].size)
     return rest
+
+
+def _unwrap(ang: np.ndarray, prev: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """(unwrapped angle with NaN where ``ang`` is NaN, the same with those filled in by linear
+    interpolation): an unreadable cell costs its own sample only, the angle after it continues
+    from the last finite one (2 pi steps between finite neighbours)."""
+    n = ang.size
+    fin = np.flatnonzero(np.isfinite(ang))
+    un = np.full(n, np.nan)
+    if fin.size == 0:
+        return un, (np.full(n, prev[0]) if prev is not None else un.copy())
+    a = ang[fin]
+    if prev is None:
+        inc = np.diff(a)
+        start = a[0]
+        steps = np.concatenate([[0.0], np.cumsum(inc - TWO_PI * np.round(inc / TWO_PI))])
+    else:
+        inc = np.diff(np.concatenate([[prev[1]], a]))
+        start = prev[0]
+        steps = np.cumsum(inc - TWO_PI * np.round(inc / TWO_PI))
+    un[fin] = start + steps
+    if fin.size == n:
+        return un, un
+    filled = np.interp(np.arange(n), fin, un[fin])
+    return un, filled
 
 
 _SMOOTH = 2   # pulse times are smoothed by a line through 2 * _SMOOTH + 1 consecutive pulses

@@ -110,6 +110,7 @@ class _McapFile:
     schemas: dict = field(default_factory=dict)     # id -> (name, encoding, text)
     channels: dict = field(default_factory=dict)    # id -> _Channel
     summary_counts: dict | None = None              # channel id -> count (from statistics)
+    time_range: tuple[int, int] | None = None       # (first, last) log time (from statistics)
 
     def __post_init__(self):
         try:
@@ -148,6 +149,9 @@ class _McapFile:
                     self._record(op, body)
                 elif op == _OP_STATISTICS:
                     off = 8 + 2 + 4 + 4 + 4 + 4 + 8 + 8
+                    (total,) = struct.unpack_from("<Q", body, 0)
+                    if total:
+                        self.time_range = struct.unpack_from("<QQ", body, off - 16)
                     (m,) = struct.unpack_from("<I", body, off)
                     for cid, cnt in struct.iter_unpack("<HQ", body[off + 4:off + 4 + m]):
                         counts[cid] = cnt
@@ -353,6 +357,28 @@ class _McapFile:
         self.fh.close()
 
 
+def _read_metadata(meta: Path) -> dict:
+    """The ``rosbag2_bagfile_information`` mapping of a metadata.yaml (BagError in words)."""
+    hint = f"(rebuild it with `roller-twin recover {meta.parent}`)"
+    try:
+        text = meta.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise BagError(f"{meta}: not a valid rosbag2 metadata file: not UTF-8 text {hint}") from None
+    except OSError as exc:
+        raise BagError(f"cannot read {meta}: {exc.strerror}") from None
+    try:
+        doc = yaml.load(text, Loader=_SAFE_LOADER)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise BagError(f"{meta}: not a valid rosbag2 metadata file: not readable as YAML{where} {hint}") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{meta}: not a valid rosbag2 metadata file: no 'rosbag2_bagfile_information' "
+                       f"mapping {hint}")
+    return info
+
+
 class BagReader:
     """Read a bag (rosbag2 directory or bare .mcap) as a stream of raw messages.
 
@@ -368,9 +394,15 @@ class BagReader:
         self.storage = "mcap"
         self.files: list[Path] = []
         self.message_count: int | None = None
+        self.start_ns: int | None = None   # earliest / latest log time (metadata or summary; None: unknown)
+        self.end_ns: int | None = None
         self.bytes_total = 0
         self.bytes_done = 0
         if not self.path.exists():
+            partial = self.path.with_name(self.path.name + ".partial")
+            if partial.is_dir():
+                raise BagError(f"{self.path}: no such bag, but {partial} holds an unfinished recording: "
+                               f"rebuild it with `roller-twin recover {self.path}`")
             raise BagError(f"{self.path}: no such file or directory")
         if self.path.is_dir():
             self._open_directory()
@@ -390,22 +422,30 @@ class BagReader:
             hint = (f"; it holds {mcaps[0].name}: read that file directly or rebuild the metadata with "
                     f"`roller-twin recover {self.path}`") if mcaps else ""
             raise BagError(f"{self.path}: no metadata.yaml, not a rosbag2 bag directory{hint}")
+        info = _read_metadata(meta)
+        what = "the file list"
         try:
-            info = yaml.load(meta.read_text(), Loader=_SAFE_LOADER)["rosbag2_bagfile_information"]
             self.storage = str(info.get("storage_identifier", "mcap"))
-            rel = info.get("relative_file_paths") or []
-            self.message_count = int(info.get("message_count", 0))
-            for t in info.get("topics_with_message_count") or []:
+            rel = [str(r) for r in (info.get("relative_file_paths") or [])]
+            what = "message_count"
+            self.message_count = int(info.get("message_count", 0) or 0)
+            what = "starting_time / duration"
+            start, dur = info.get("starting_time"), info.get("duration")
+            if self.message_count and isinstance(start, dict) and isinstance(dur, dict):
+                self.start_ns = int(start["nanoseconds_since_epoch"])
+                self.end_ns = self.start_ns + int(dur["nanoseconds"])
+            for k, t in enumerate(info.get("topics_with_message_count") or []):
+                what = f"topic entry {k + 1}"
                 tm = t["topic_metadata"]
                 qos = tm.get("offered_qos_profiles", "")
-                self.topics[tm["name"]] = TopicInfo(
-                    tm["name"], tm["type"], serialization=tm.get("serialization_format", "cdr"),
-                    count=int(t.get("message_count", 0)),
+                self.topics[str(tm["name"])] = TopicInfo(
+                    str(tm["name"]), str(tm["type"]), serialization=tm.get("serialization_format", "cdr"),
+                    count=int(t.get("message_count", 0) or 0),
                     qos=qos if isinstance(qos, str) else yaml.safe_dump(qos),
-                    type_hash=tm.get("type_description_hash", ""))
-        except (yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise BagError(f"{meta}: not a valid rosbag2 metadata file ({exc.__class__.__name__}: {exc})") \
-                from None
+                    type_hash=str(tm.get("type_description_hash", "") or ""))
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise BagError(f"{meta}: not a valid rosbag2 metadata file: {what} is missing or malformed "
+                           f"(rebuild it with `roller-twin recover {self.path}`)") from None
         if info.get("compression_mode"):
             raise BagError(f"{self.path}: rosbag2 {info['compression_mode']}-compressed bags are not "
                            "supported (decompress with `ros2 bag convert`)")
@@ -426,6 +466,10 @@ class BagReader:
                 self._merge_topics(mf, counts=mf.summary_counts)
                 if mf.summary_counts is not None:
                     self.message_count = (self.message_count or 0) + sum(mf.summary_counts.values())
+                if mf.time_range is not None:
+                    t0, t1 = mf.time_range
+                    self.start_ns = t0 if self.start_ns is None else min(self.start_ns, t0)
+                    self.end_ns = t1 if self.end_ns is None else max(self.end_ns, t1)
             finally:
                 mf.close()
 

@@ -7,11 +7,18 @@
 3. writes a report (Markdown tables: ks MAPE per method against the truth, contact-loss share,
    frequency range used, lost samples; live-vs-replay identity) and a PNG of the pass.
 Parameters: config/demo.yaml (one section per node), then the options below.
+
+Outputs (:mod:`roller_twin.output`): the bag and the report directory are checked first (not
+the parameter or scenario file, not replaced without ``--overwrite``); the bag is recorded into
+``BAG.partial`` and renamed when closed, the report directory is written under a temporary name
+and renamed when complete, so a failed or interrupted demo leaves the previous results as they
+were. Before running, the demo looks on its ROS domain for another publisher of the twin's
+topics (another demo or twin): with one there, both runs would read each other's messages, so it
+refuses with one line naming ROS_DOMAIN_ID.
 """
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 import threading
 import time
@@ -43,6 +50,8 @@ def add_arguments(p) -> None:
                    help="simulated seconds (default: the scenario's, 100 s for the sand bed)")
     p.add_argument("--bag", default=None, help="where to record the run (default: bags/demo_<scenario>)")
     p.add_argument("--out", default=None, help="report directory (default: demo_out/<scenario>)")
+    p.add_argument("--overwrite", action="store_true", help="replace the bag and the report directory if they "
+                   "exist (from an earlier demo)")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -73,19 +82,62 @@ def _node_sections(params_file: Path) -> dict[str, dict]:
     return out
 
 
+TWIN_TOPICS = ("/roller/vibration", "/twin/truth", "/roller/soil_stiffness", "/roller/excitation_command",
+               "/clock")
+REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
+
+
+def other_publishers(context, topics=TWIN_TOPICS, wait: float = 1.5) -> dict[str, list[str]]:
+    """Publishers of ``topics`` already on this ROS domain (topic -> node names), looked for
+    during up to ``wait`` s of discovery (returns as soon as one is seen)."""
+    from rclpy.node import Node
+    node = Node("roller_twin_demo_graph_check", context=context)
+    try:
+        end = time.monotonic() + wait
+        while True:
+            found = {}
+            for t in topics:
+                infos = node.get_publishers_info_by_topic(t)
+                if infos:
+                    found[t] = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
+            if found or time.monotonic() >= end:
+                return found
+            time.sleep(0.05)
+    finally:
+        node.destroy_node()
+
+
+class DomainBusy(RuntimeError):
+    """Another publisher of the twin's topics is on this ROS domain."""
+
+
+def _refuse_if_busy(context) -> None:
+    busy = other_publishers(context)
+    if busy:
+        topic, nodes = next(iter(busy.items()))
+        domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
+        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publish(es) {topic} "
+                           "(another demo or twin?); both runs would mix their messages. Stop it or run with "
+                           "another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID=43")
+
+
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
-             out: str | Path | None = None, quiet: bool = False, context=None) -> dict:
+             out: str | Path | None = None, quiet: bool = False, context=None,
+             overwrite: bool = False) -> dict:
     """Run, record, replay and report; returns paths and headline numbers.
 
-    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID)."""
+    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID).
+    ``overwrite``: replace the bag and report directory of an earlier run."""
     import rclpy
 
     from ..bag.replay import replay
+    from ..nodes.recorder import BagRecorder
     from ..nodes.scenario import load_scenario
-    from ..nodes.simulator import RECORD_TOPICS, recording
+    from ..nodes.simulator import RECORD_TOPICS
     from ..nodes.twin import Twin
+    from ..output import BAG_FILES, check_outputs, prepare_output
     from ..report.run_report import write_report
 
     params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
@@ -115,17 +167,19 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
-    replay_bag = out / "replay"
-    for d in (bag, replay_bag):
-        if d.exists():
-            shutil.rmtree(d)
-    out.mkdir(parents=True, exist_ok=True)
-    bag.parent.mkdir(parents=True, exist_ok=True)
+    inputs = [params_file] + ([Path(scenario)] if Path(scenario).suffix in (".yaml", ".yml") else [])
+    check_outputs([(bag, "dir", "--bag", BAG_FILES), (out, "dir", "--out", REPORT_FILES)], inputs, overwrite)
 
     own_context = context is None
     if own_context:
         context = rclpy.Context()
         rclpy.init(context=context, args=[])
+    try:
+        _refuse_if_busy(context)
+    except BaseException:
+        if own_context and context.ok():
+            rclpy.shutdown(context=context)
+        raise
     t0 = time.perf_counter()
     total = float(sim["duration"])
     _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
@@ -144,8 +198,13 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         ticker = threading.Thread(target=report_progress, daemon=True)
         ticker.start()
         try:
-            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
+            # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
+            recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
+            try:
                 twin.run()
+            finally:
+                recorder.wait_idle()
+                recorder.close()
         finally:
             stop.set()
             sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
@@ -161,7 +220,31 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
 
     t1 = time.perf_counter()
-    result = replay(bag, replay_bag, csv_path=out / "estimates.csv", progress=replay_progress)
+    pending = prepare_output(out, inputs=inputs + [bag], overwrite=overwrite, kind="dir", label="--out",
+                             replace_only=REPORT_FILES)
+    try:
+        Path(pending.tmp).mkdir()
+        summary = _replay_and_report(pending.tmp, out, bag, replay, write_report, replay_progress, quiet,
+                                     t1, scenario, name, controller, total, sim, run_wall, sim_stats)
+        pending.commit()
+    except BaseException:
+        pending.discard()
+        raise
+    if not quiet:
+        facts = summary
+        print(summary["metrics"].table())
+        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
+        print(f"\nreport:     {summary['report']}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
+              f"run bag:    {bag}\nreplay bag: {summary['replay_bag']}\n"
+              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
+    return summary
+
+
+def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, replay_progress, quiet, t1,
+                       scenario, name, controller, total, sim, run_wall, sim_stats) -> dict:
+    """Replay the bag into ``tmp`` (the report directory's temporary) and write the report."""
+    replay_bag = out / "replay"
+    result = replay(bag, tmp / "replay", csv_path=tmp / "estimates.csv", progress=replay_progress)
     replay_wall = time.perf_counter() - t1
     _progress(f"demo: replay {result.summary()}; writing the report", quiet)
 
@@ -173,7 +256,9 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
              f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
              f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
              f"{result.estimates} estimates ({result.valid} valid)"]
-    report, metrics, facts = write_report(out, bag, replay_bag, title=f"roller_twin demo: {name}", extra_lines=extra)
+    _, metrics, facts = write_report(tmp, bag, tmp / "replay", title=f"roller_twin demo: {name}",
+                                     extra_lines=extra, shown_dir=out)
+    report = out / "report.md"
     published = next(m for m in metrics.methods if m.method == "ks")
     summary = {
         "bag": bag, "replay_bag": replay_bag, "report": report, "png": out / "run.png",
@@ -181,12 +266,6 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
         "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
     }
-    if not quiet:
-        print(metrics.table())
-        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
-        print(f"\nreport:     {report}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
-              f"run bag:    {bag}\nreplay bag: {replay_bag}\n"
-              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
     return summary
 
 
@@ -195,7 +274,11 @@ def run(args) -> int:
         print("\n".join(list_scenarios()))
         return 0
     os.environ.setdefault("MPLBACKEND", "Agg")
-    run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
-             frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
-             quiet=args.quiet)
+    try:
+        run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
+                 frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
+                 quiet=args.quiet, overwrite=args.overwrite)
+    except DomainBusy as exc:
+        print(f"roller-twin demo: error: {exc}", file=sys.stderr)
+        return 1
     return 0

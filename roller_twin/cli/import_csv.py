@@ -1,7 +1,13 @@
-"""`roller-twin import-csv FILE -o OUT`: a DAQ CSV export -> RollerVibration bag."""
+"""`roller-twin import-csv FILE -o OUT`: a DAQ CSV export -> RollerVibration bag.
+
+Exit status (README): 0 done; 1 the file cannot be imported (one line: missing column, times
+not increasing, not UTF-8, ...) or OUT cannot be written, nothing written; 2 bad command line;
+3 damaged but imported (unreadable cells: their samples are NaN, one warning line per kind).
+"""
 from __future__ import annotations
 
 import math
+import sys
 
 NAME = "import-csv"
 HELP = ("convert a DAQ CSV export (time, drum/frame acceleration, eccentric angle or "
@@ -46,7 +52,9 @@ def add_arguments(p) -> None:
     g.add_argument("--sample-rate", type=float, default=0.0, help="Hz (default: from the time column)")
     g.add_argument("--samples-per-message", type=int, default=200)
     g.add_argument("--topic", default="/roller/vibration")
-    g.add_argument("--delimiter", default="", help="(default: detected)")
+    g.add_argument("--delimiter", default="", help="column delimiter (default: detected from the header row)")
+    g.add_argument("--decimal", choices=(".", ","), default="",
+                   help="decimal mark (default: detected; ',' for e.g. '1,5' numbers with ';' delimiters)")
 
 
 def run(args) -> int:
@@ -56,9 +64,14 @@ def run(args) -> int:
              "frame_acc_unit", "frame_gravity",
              "drum_sign", "frame_sign", "angle_col", "angle_unit", "angle_sign", "angle_offset", "pulse_col",
              "pulse_threshold", "pulse_angle", "frequency_col", "frequency_unit", "eccentric_moment",
-             "sample_rate", "samples_per_message", "topic", "delimiter")
+             "sample_rate", "samples_per_message", "topic", "delimiter", "decimal")
     cfg = CsvImportConfig.from_params({n: getattr(args, n) for n in names})
     report = import_csv(args.csv, args.output, cfg, overwrite=args.overwrite)
+    for problem in report.problems:
+        print(f"roller-twin import-csv: warning: {problem}", file=sys.stderr)
     print(report.summary())
     print(f"wrote {args.output}")
-    return 0
+    if report.problems:
+        print(f"roller-twin import-csv: error: input damaged ({len(report.problems)} problem(s)); every "
+              "readable sample was imported", file=sys.stderr)
+    return report.exit_code

@@ -2,7 +2,8 @@
 
 Each subcommand module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and
 ``run(args) -> int``. Modules are imported lazily so `roller-twin --help` stays fast.
-Errors a user can fix (bad input file, bad parameter) print one line and exit non-zero.
+Errors a user can fix (bad input file, bad parameter) print one line and exit non-zero:
+1 input/output, 2 command line or parameters, 3 damaged input processed (roller_twin.errors).
 """
 from __future__ import annotations
 
@@ -57,16 +58,20 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0 if command is None else 2
+    from ..errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_USAGE, UsageError
+    from ..params import ParamError
+    from ..signals import install_sigterm_handler
+    install_sigterm_handler()   # SIGTERM like Ctrl-C: outputs are discarded, not left half-written
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:
         print("roller-twin: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except (ValueError, OSError) as exc:
-        # user-fixable problems (ParamError is a ValueError) get one clear line, no traceback
+        # user-fixable problems get one clear line, no traceback (exit status: roller_twin.errors)
         msg = str(exc).strip() or exc.__class__.__name__
         print(f"roller-twin {command}: error: {msg}", file=sys.stderr)
-        return 1
+        return EXIT_USAGE if isinstance(exc, (UsageError, ParamError)) else EXIT_ERROR
 
 
 if __name__ == "__main__":

@@ -22,9 +22,10 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ..errors import UsageError
 from ..params import Param, ParamError, validate
 
-__all__ = ["TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
+__all__ = ["message_class", "TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
 
 # node topics (CONTRACT)
@@ -38,6 +39,16 @@ TOPICS = {
 }
 
 EXECUTORS = ("single", "events")
+
+
+def message_class(msgtype: str):
+    """The rclpy message class of 'pkg/msg/Type' (ValueError if it cannot be imported)."""
+    import importlib
+    try:
+        pkg, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError):
+        raise ValueError(f"message type {msgtype} is not available in this Python environment") from None
 
 _BIG = 1.0e300
 
@@ -200,8 +211,88 @@ def make_executor(kind: str, context=None):
     raise ValueError(f"executor {kind!r}: must be one of {', '.join(EXECUTORS)}")
 
 
+_ROS_FLAGS_WITH_VALUE = ("--params-file", "-p", "--param", "-r", "--remap", "-e", "--enclave",
+                         "--log-level", "--log-config-file", "--log-file-name")
+
+
+def _yaml_problem(path: str) -> str | None:
+    """What is wrong with a --params-file, in words (None: it looks like a parameter file)."""
+    import yaml
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except FileNotFoundError:
+        return "no such file"
+    except IsADirectoryError:
+        return "is a directory, not a parameter file"
+    except UnicodeDecodeError:
+        return "not UTF-8 text"
+    except OSError as exc:
+        return f"cannot read it ({exc.strerror})"
+    try:
+        tree = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        return "not valid YAML" + (f" (line {mark.line + 1})" if mark is not None else "")
+    if tree is None:
+        return None
+    if not isinstance(tree, dict):
+        return "the top level must map node names to {ros__parameters: {...}}"
+    for node, body in tree.items():
+        if not isinstance(body, dict) or not isinstance(body.get("ros__parameters", None), (dict, type(None))):
+            return f"node {node!r}: expected a 'ros__parameters' mapping"
+    return None
+
+
+def check_ros_args(argv: Sequence[str]) -> None:
+    """Raise ValueError (one line, in words) for a malformed ``--ros-args`` section: a missing,
+    unreadable, non-YAML or non-mapping ``--params-file``, ``-p`` without ``NAME:=VALUE``, a
+    remap without ``FROM:=TO``, a flag without its value. rclpy's own error for these is a
+    traceback with C source locations."""
+    ros = False
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        a = args[i]
+        i += 1
+        if a == "--ros-args":
+            ros = True
+            continue
+        if a == "--":
+            ros = False
+            continue
+        if not ros or a not in _ROS_FLAGS_WITH_VALUE:
+            continue
+        if i >= len(args) or args[i] in ("--ros-args", "--"):
+            raise UsageError(f"--ros-args {a}: needs a value")
+        value = args[i]
+        i += 1
+        if a == "--params-file":
+            problem = _yaml_problem(value)
+            if problem:
+                raise UsageError(f"--params-file {value}: {problem}")
+        elif a in ("-p", "--param"):
+            name, sep, _ = value.partition(":=")
+            if not sep or not name:
+                raise UsageError(f"-p {value}: expected NAME:=VALUE")
+        elif a in ("-r", "--remap"):
+            src, sep, dst = value.partition(":=")
+            if not sep or not src or not dst:
+                raise UsageError(f"-r {value}: expected FROM:=TO")
+
+
+def _rcl_message(exc: Exception) -> str:
+    """rclpy's argument error without its C source locations."""
+    import re
+    msg = str(exc).strip().replace("Failed to parse ROS arguments: ", "")
+    msg = re.sub(r",? at /\S+:\d+", "", msg)
+    return " ".join(msg.split())
+
+
 def split_args(argv: Sequence[str] | None) -> tuple[list[str], list[str]]:
-    """(full argv for rclpy.init, the non-ROS arguments after the program name)."""
+    """(full argv for rclpy.init, the non-ROS arguments after the program name).
+
+    Raises ValueError (one line) for malformed ROS arguments (:func:`check_ros_args`)."""
     from rclpy.utilities import remove_ros_args
     if argv is None:
         argv = list(sys.argv) or ["roller_twin"]  # argv[0] is the program (may be "-c")
@@ -209,22 +300,33 @@ def split_args(argv: Sequence[str] | None) -> tuple[list[str], list[str]]:
         argv = list(argv)
         if not argv or argv[0].startswith("-"):
             argv = ["roller_twin"] + argv
-    return argv, remove_ros_args(args=argv)[1:]
+    check_ros_args(argv[1:])
+    try:
+        rest = remove_ros_args(args=argv)[1:]
+    except Exception as exc:  # noqa: BLE001 - rclpy's RCLInvalidROSArgsError (private type)
+        raise UsageError(f"invalid ROS arguments: {_rcl_message(exc)}") from None
+    return argv, rest
 
 
 def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentParser,
              body: Callable[[argparse.Namespace, Any], int | None]) -> int:
     """Parse, rclpy.init, run ``body(args, context)``, shut down. Returns the exit code.
 
-    ParamError / ValueError / OSError from ``body`` print ``prog: error: ...`` (exit 2);
-    Ctrl-C or an external shutdown exit 0."""
-    full, rest = split_args(argv)
+    Exit status (README, :mod:`roller_twin.errors`): bad ROS arguments, a bad parameter or
+    option (ParamError / UsageError) print ``prog: error: ...`` and give 2; an input or output
+    that cannot be used (OSError, ValueError: e.g. an existing bag directory, no such topic)
+    gives 1; Ctrl-C, SIGTERM or an external shutdown give 0 (the node closes what it writes)."""
+    try:
+        full, rest = split_args(argv)
+    except UsageError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(rest)
     context = rclpy.Context()
     try:
         rclpy.init(args=full, context=context)
     except Exception as exc:  # malformed --ros-args (rclpy raises its own error types)
-        print(f"{prog}: error: {exc}".strip(), file=sys.stderr)
+        print(f"{prog}: error: invalid ROS arguments: {_rcl_message(exc)}", file=sys.stderr)
         return 2
     code = 0
     try:
@@ -233,10 +335,14 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         code = 0
     except ExternalShutdownException:
         code = 0
-    except (ParamError, ValueError, OSError) as exc:
+    except (ParamError, UsageError) as exc:
+        msg = " ".join(str(exc).split()) if "\n  - " not in str(exc) else str(exc).strip()
+        print(f"{prog}: error: {msg or exc.__class__.__name__}", file=sys.stderr)
+        code = 2
+    except (ValueError, OSError) as exc:
         msg = str(exc).strip() or exc.__class__.__name__
         print(f"{prog}: error: {msg}", file=sys.stderr)
-        code = 2
+        code = 1
     finally:
         try:
             if context.ok():
@@ -261,7 +367,9 @@ def spin_node(node, executor_kind: str, context) -> int:
 
 def run_in_own_context(body, args) -> int:
     """``body(args, context)`` in a fresh rclpy Context (for the roller-twin subcommands that
-    talk ROS); Ctrl-C returns 0."""
+    talk ROS); Ctrl-C and SIGTERM return 0."""
+    from ..signals import install_sigterm_handler
+    install_sigterm_handler()
     context = rclpy.Context()
     rclpy.init(context=context)
     try:

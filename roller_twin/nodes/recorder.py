@@ -2,32 +2,47 @@
 
 :class:`BagRecorder` attaches to any node (the simulator's ``--record DIR`` uses it): each topic
 is subscribed with ``raw=True``, so the CDR bytes the publisher sent are written unchanged,
-stamped with the node clock's receive time (simulated time under ``use_sim_time``). Topic
+stamped with the node clock's receive time (simulated time under ``use_sim_time``). A bag
+recorded on simulated time carries simulated-time stamps only: a ``/clock`` message is stamped
+with the time it carries, and messages that arrive before the clock has started wait for the
+first simulated time (never the wall clock). Topic
 types come from the graph (or are known for the twin's own topics); topics that appear later
 are picked up by a periodic graph check. The subscription QoS follows the publishers (reliable
 unless a publisher is best effort; transient-local if all are), and the publishers' offered
 QoS is stored in the bag. Data is flushed to disk at least every ``flush_period`` s (a timer),
 so a SIGKILL loses at most that much; ``close()`` finishes the bag. SIGTERM is turned into a
 KeyboardInterrupt (as SIGINT is) when it has its default action, so the ``finally`` of the
-process's main closes the bag on both. A bag left unfinished is rebuilt with
-``roller-twin recover DIR``.
+process's main closes the bag on both.
+
+Where it writes (:mod:`roller_twin.output`): ``DIR`` is checked first (not replaced without
+``overwrite``, only a bag directory is replaced); the recording goes into ``DIR.partial`` and is
+renamed to ``DIR`` when it is closed, so ``DIR`` only ever holds a finished bag. A recording
+killed (SIGKILL, power loss) stays as ``DIR.partial`` and is rebuilt into ``DIR`` with
+``roller-twin recover DIR``. The command line (``roller-twin record``, the ``recorder``
+executable) is in :mod:`roller_twin.cli.record`; here :func:`record` takes a
+:class:`RecordConfig`.
 """
 from __future__ import annotations
 
-import argparse
-import importlib
+import math
+import struct
 import sys
 import threading
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..bag.typestore import typestore
 from ..bag.writer import BagWriter, Qos
-from .common import TOPICS, run_in_own_context, run_main
+from ..output import BAG_FILES, PARTIAL_SUFFIX, OutputError, prepare_output
+from ..errors import UsageError
+from ..signals import install_sigterm_handler
+from .common import TOPICS, message_class
 
-__all__ = ["BagRecorder", "main", "KNOWN_TYPES", "message_class", "install_sigterm_handler"]
+__all__ = ["BagRecorder", "KNOWN_TYPES", "RecordConfig", "record", "partial_path", "clock_stamp"]
 
 KNOWN_TYPES = {
     TOPICS["vibration"]: "roller_twin_msgs/msg/RollerVibration",
@@ -40,13 +55,41 @@ KNOWN_TYPES = {
 DEFAULT_TOPICS = tuple(KNOWN_TYPES)
 
 
-def message_class(msgtype: str):
-    """The rclpy message class of 'pkg/msg/Type' (ValueError if it cannot be imported)."""
-    try:
-        pkg, kind, name = msgtype.split("/")
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-    except (ValueError, ImportError, AttributeError):
-        raise ValueError(f"message type {msgtype} is not available in this Python environment") from None
+@dataclass(frozen=True)
+class RecordConfig:
+    """What to record where (the ``roller-twin record`` / ``recorder`` options, validated)."""
+
+    output: str
+    topics: tuple[str, ...] | None = DEFAULT_TOPICS   # None: every topic
+    overwrite: bool = False
+    flush_period: float = 1.0
+    compression: str = "zstd"
+    duration: float = 0.0                              # s of wall time; 0: until stopped
+
+    def __post_init__(self):
+        if not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration) and self.duration >= 0):
+            raise UsageError(f"--duration {self.duration!r}: must be a finite number of seconds >= 0 "
+                             "(0 = until Ctrl-C)")
+        if not (isinstance(self.flush_period, (int, float)) and math.isfinite(self.flush_period)
+                and self.flush_period > 0):
+            raise UsageError(f"--flush-period {self.flush_period!r}: must be a finite number of seconds > 0")
+        if self.compression not in ("zstd", "lz4", "none"):
+            raise UsageError(f"--compression {self.compression!r}: must be zstd, lz4 or none")
+
+
+def partial_path(out_dir) -> Path:
+    """Where a recording into ``out_dir`` lives until it is closed: ``DIR.partial``."""
+    p = Path(out_dir)
+    return p.with_name(p.name + PARTIAL_SUFFIX)
+
+
+def clock_stamp(data: bytes) -> int | None:
+    """The time (ns) a serialized rosgraph_msgs/Clock carries (None if it does not decode)."""
+    if len(data) < 12:
+        return None
+    endian = "<" if data[1] & 1 else ">"
+    sec, nsec = struct.unpack_from(endian + "iI", data, 4)
+    return sec * 1_000_000_000 + nsec
 
 
 def _policy_name(value) -> str:
@@ -70,9 +113,20 @@ class BagRecorder:
         self.host = node
         self.topics = None if topics is None else list(dict.fromkeys(topics))
         self.depth = int(depth)
-        self.writer = BagWriter(out_dir, compression=compression, flush_period=flush_period,
-                                overwrite=overwrite, custom_data={"recorded_by": "roller_twin recorder"})
-        self.path = self.writer.path
+        target = Path(out_dir)
+        partial = partial_path(target)
+        if partial.exists():
+            raise OutputError(f"{partial} exists: an unfinished recording into {target}; rebuild it with "
+                              f"`roller-twin recover {target}` or remove it")
+        self._out = prepare_output(target, overwrite=overwrite, kind="dir", replace_only=BAG_FILES,
+                                   tmp=partial)
+        self.writer = BagWriter(partial, compression=compression, flush_period=flush_period,
+                                custom_data={"recorded_by": "roller_twin recorder"},
+                                file_name=f"{target.name}_0.mcap")
+        self.path = target            # the finished bag (after close); recording into self.partial
+        self.partial = partial
+        self._sim_ns = None           # latest simulated time seen (sim-time host)
+        self._early: list = []        # messages before simulated time started
         self._subs: dict[str, object] = {}
         self._lock = threading.Lock()
         self._closed = False
@@ -133,18 +187,38 @@ class BagRecorder:
         self._subs[topic] = self.node.create_subscription(
             cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
 
-    def _stamp(self) -> int:
+    def _stamp(self, topic: str, data: bytes) -> int | None:
+        """Receive time (ns) on the host's clock; None: simulated time has not started yet."""
         try:
-            stamp = self.host.get_clock().now().nanoseconds
-        except Exception:  # noqa: BLE001 - host node destroyed: wall clock
-            stamp = 0
-        return stamp if stamp > 0 else time.time_ns()   # simulated time not started yet: wall
+            clock = self.host.get_clock()
+            stamp = clock.now().nanoseconds
+            sim = bool(getattr(clock, "ros_time_is_active", False))
+        except Exception:  # noqa: BLE001 - host node destroyed
+            stamp, sim = 0, self._sim_ns is not None
+        if not sim:
+            return stamp if stamp > 0 else time.time_ns()
+        if topic == TOPICS["clock"]:
+            t = clock_stamp(data)
+            if t is not None and t >= 0:
+                stamp = max(stamp, t)     # the time it brings (the host may not have applied it yet)
+                self._sim_ns = stamp if self._sim_ns is None else max(self._sim_ns, stamp)
+        if stamp > 0:
+            self._sim_ns = stamp if self._sim_ns is None else max(self._sim_ns, stamp)
+            return stamp
+        return self._sim_ns
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        stamp = self._stamp()
         with self._lock:
-            if not self._closed:
-                self.writer.write(topic, stamp, data)
+            if self._closed:
+                return
+            stamp = self._stamp(topic, data)
+            if stamp is None:           # simulated time not started: wait for its first value
+                self._early.append((topic, data))
+                return
+            for t, d in self._early:
+                self.writer.write(t, stamp, d)
+            self._early.clear()
+            self.writer.write(topic, stamp, data)
 
     def _drain(self) -> int:
         """Take every message queued in the subscriptions (no wait set per message)."""
@@ -208,7 +282,15 @@ class BagRecorder:
         self._drain()
         with self._lock:
             self._closed = True
+            for t, d in self._early:    # simulated time never started: its origin
+                self.writer.write(t, 0, d)
+            self._early.clear()
             self.writer.close()
+        try:
+            self._out.commit(discard_on_error=False)   # DIR.partial -> DIR
+        except OutputError as exc:
+            self.path = self.partial
+            self.host.get_logger().error(f"recording kept in {self.partial}: {exc}")
         try:
             self._executor.shutdown(timeout_sec=0.5)
         except Exception:  # noqa: BLE001
@@ -223,40 +305,15 @@ def _full_qos(q: dict) -> dict:
     return Qos(reliability=q["reliability"], durability=q["durability"], depth=q["depth"]).as_dict()
 
 
-def _sigterm_as_interrupt(*_):
-    raise KeyboardInterrupt
-
-
-def install_sigterm_handler() -> bool:
-    """Make SIGTERM raise KeyboardInterrupt in the main thread (as Ctrl-C does), so the
-    ``finally`` blocks of a node's main close the bag. Only if SIGTERM has its default action."""
-    import signal
-    if threading.current_thread() is not threading.main_thread():
-        return False
-    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
-        return False
-    signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
-    return True
-
-
-def build_parser(prog: str = "recorder") -> argparse.ArgumentParser:
-    from ..cli.record import add_arguments
-    p = argparse.ArgumentParser(prog=prog, description="record roller_twin topics into a rosbag2 MCAP bag "
-                                "(closed cleanly on Ctrl-C/SIGTERM; an unfinished bag is rebuilt with "
-                                "`roller-twin recover DIR`)")
-    add_arguments(p)
-    return p
-
-
-def _record(args, context) -> int:
-    if args.flush_period <= 0:
-        raise ValueError("--flush-period must be > 0")
+def record(config: RecordConfig, context) -> int:
+    """Record until ``config.duration`` s (wall) have passed or the context shuts down
+    (Ctrl-C, SIGTERM); the bag is closed (and renamed into place) in every case."""
     node = Node("recorder", context=context)
-    topics = None if args.all else (args.topics or list(DEFAULT_TOPICS))
-    recorder = BagRecorder(node, args.output, topics, flush_period=args.flush_period,
-                           compression=args.compression, overwrite=args.overwrite)
-    print(f"recorder: recording into {recorder.path} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-    end = time.monotonic() + args.duration if args.duration > 0 else None
+    recorder = BagRecorder(node, config.output, config.topics, flush_period=config.flush_period,
+                           compression=config.compression, overwrite=config.overwrite)
+    print(f"recorder: recording into {recorder.partial} (Ctrl-C to stop; {recorder.path} when closed)",
+          file=sys.stderr, flush=True)
+    end = time.monotonic() + config.duration if config.duration > 0 else None
     try:
         while context.ok() and (end is None or time.monotonic() < end):
             time.sleep(0.05)
@@ -266,16 +323,3 @@ def _record(args, context) -> int:
               flush=True)
         node.destroy_node()
     return 0
-
-
-def record_from_args(args) -> int:
-    """Run the recorder for parsed `roller-twin record` arguments (own rclpy context)."""
-    return run_in_own_context(_record, args)
-
-
-def main(argv=None) -> int:
-    return run_main("recorder", argv, build_parser(), _record)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

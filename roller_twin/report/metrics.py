@@ -13,7 +13,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
+from ..streams import STATUS, ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 
 __all__ = ["TruthSeries", "MethodError", "RunMetrics", "truth_series", "method_errors", "run_metrics",
            "METHODS"]
@@ -124,6 +124,8 @@ class RunMetrics:
     lost_samples: int
     gaps: int
     distance_m: float
+    gap_estimates: int = 0                 # estimates whose status has the GAP bit (lost samples)
+    index_restarts: int = 0                # first_index stepping back in recorded order
     extra: dict = field(default_factory=dict)
 
     def table(self) -> str:
@@ -146,7 +148,10 @@ class RunMetrics:
                   f"| excitation frequency commanded | {cf[0]:.2f} – {cf[1]:.2f} Hz |",
                   f"| eccentric moment commanded | {em[0]:.3f} – {em[1]:.3f} kg·m |",
                   f"| samples | {self.samples} |",
-                  f"| lost samples (gaps) | {self.lost_samples} ({self.gaps}) |"]
+                  f"| lost samples (gaps) | {self.lost_samples} ({self.gaps}) |",
+                  f"| estimates reporting lost samples (GAP bit) | {self.gap_estimates} |"]
+        if self.index_restarts:
+            lines.append(f"| sample index restarts (stream restarted or two sources) | {self.index_restarts} |")
         return "\n".join(lines)
 
 
@@ -156,16 +161,28 @@ def _range(values) -> tuple[float, float]:
 
 
 def stream_gaps(blocks: Sequence[VibrationBlock]) -> tuple[int, int, int]:
-    """(samples, lost samples, gaps) of a vibration stream from its first_index sequence."""
+    """(samples, lost samples, gaps) of a vibration stream from its first_index sequence, in
+    recorded order (as the estimator sees it: not sorted, so two interleaved sources or a
+    restart do not hide each other's gaps; see :func:`index_restarts`)."""
     samples = lost = gaps = 0
     expected = None
-    for b in sorted(blocks, key=lambda b: b.first_index):
+    for b in blocks:
         if expected is not None and b.first_index > expected:
             lost += b.first_index - expected
             gaps += 1
         samples += len(b)
         expected = b.first_index + len(b)
     return samples, lost, gaps
+
+
+def index_restarts(blocks: Sequence[VibrationBlock]) -> int:
+    """How often first_index steps back in recorded order."""
+    n, expected = 0, None
+    for b in blocks:
+        if expected is not None and b.first_index < expected:
+            n += 1
+        expected = b.first_index + len(b)
+    return n
 
 
 def run_metrics(estimates: Sequence[StiffnessEstimate], truth: TruthSeries,
@@ -190,4 +207,6 @@ def run_metrics(estimates: Sequence[StiffnessEstimate], truth: TruthSeries,
         eccentric_moment_range=_range([c.eccentric_moment for c in commands]),
         samples=samples, lost_samples=lost, gaps=gaps,
         distance_m=float(dist.max() - dist.min()) if len(dist) else math.nan,
+        gap_estimates=sum(1 for e in estimates if int(e.status) & STATUS["GAP"]),
+        index_restarts=index_restarts(vibration),
     )

@@ -92,7 +92,7 @@ def compare_estimates(live: Sequence[StiffnessEstimate], replayed: Sequence[Stif
 
 
 def _write_metrics_csv(path: Path, metrics: RunMetrics) -> None:
-    with open(path, "w", newline="") as f:
+    with open(path, "w", newline="") as f:   # inside the report's temporary directory
         w = csv.writer(f)
         w.writerow(["method", "estimates", "mape_pct", "worst_pct", "bias_pct", "p95_pct"])
         for m in metrics.methods:
@@ -101,11 +101,15 @@ def _write_metrics_csv(path: Path, metrics: RunMetrics) -> None:
 
 
 def write_report(out_dir: str | Path, run_bag: str | Path, replay_bag: str | Path, *, title: str = "",
-                 extra_lines: Sequence[str] = ()) -> tuple[Path, RunMetrics, dict]:
-    """Write ``report.md``, ``metrics.csv`` and ``run.png`` into ``out_dir``.
+                 extra_lines: Sequence[str] = (), shown_dir: str | Path | None = None
+                 ) -> tuple[Path, RunMetrics, dict]:
+    """Write ``report.md``, ``metrics.csv`` and ``run.png`` into ``out_dir`` (a directory the
+    caller writes through :mod:`roller_twin.output`, e.g. the demo's temporary report directory;
+    ``shown_dir``: the name the report gives it, default ``out_dir``).
 
     Returns (report path, metrics, facts) where facts holds the live-vs-replay comparison."""
     out = Path(out_dir)
+    shown = Path(shown_dir) if shown_dir is not None else out
     out.mkdir(parents=True, exist_ok=True)
     run = read_run(run_bag)
     replayed = read_estimates(replay_bag)
@@ -129,8 +133,12 @@ def write_report(out_dir: str | Path, run_bag: str | Path, replay_bag: str | Pat
               f"identical field by field." + ("" if not diffs else " Differences: " + "; ".join(diffs)), ""]
     if run.problems:
         lines += ["Problems reading the run bag: " + "; ".join(run.problems), ""]
-    lines += ["## Files", "", f"- run bag: `{run_bag}`", f"- replay bag: `{replay_bag}`",
-              f"- plots: `{png}`", f"- metrics: `{out / 'metrics.csv'}`", ""]
+    def where(p) -> Path:
+        p = Path(p)
+        return shown / p.relative_to(out) if p.is_relative_to(out) else p
+
+    lines += ["## Files", "", f"- run bag: `{run_bag}`", f"- replay bag: `{where(replay_bag)}`",
+              f"- plots: `{where(png)}`", f"- metrics: `{shown / 'metrics.csv'}`", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))
     facts = {"live_identical": same, "live_compared": compared, "live_differences": diffs,
