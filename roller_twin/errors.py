@@ -1,13 +1,18 @@
 """Errors a user fixes on the command line, and the exit statuses (README, "Exit status").
 
+``roller-twin`` commands:
+
 - 0: done.
-- 1: an input cannot be used or an output cannot be written (``OSError``, ``ValueError``: not
-  a bag, no such topic, an output that exists or is an input, ...). Nothing was written.
-- 2: the command line is wrong: an option value (:class:`UsageError`), a parameter or
-  parameter file (``roller_twin.params.ParamError``), ROS arguments, argparse usage.
+- 1: error: an input cannot be used, an output cannot be written (exists, is or holds an
+  input, disk full), a bad option value or parameter. Nothing was written.
+- 2: the command line does not parse (argparse usage).
 - 3: the input is damaged but was processed: everything readable is in the outputs, each
   kind of problem on one warning line with its count.
-- 130: ``roller-twin`` interrupted (Ctrl-C, SIGTERM); the nodes exit 0 on Ctrl-C/SIGTERM.
+- 130: interrupted (Ctrl-C, SIGTERM): outputs discarded, targets as they were.
+
+The executables (``simulator``, ``estimator``, ``controller``, ``twin``, ``recorder``,
+``play``): 0 done or stopped (Ctrl-C, SIGTERM), 2 any error (bad ROS arguments, parameter
+file, parameter, option, input, output), 3 (``play``) damaged bag played as far as readable.
 
 Every error is one line on stderr, ``PROG: error: ...``, never a traceback.
 """
@@ -19,4 +24,4 @@ EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_DAMAGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 13
 
 
 class UsageError(ValueError):
-    """A bad option value or malformed ROS argument (exit status 2)."""
+    """A bad option value or malformed ROS argument (a ValueError: exit status as above)."""

@@ -8,7 +8,8 @@ Three rules, enforced in one place (issue 13):
     ``replay run_0.mcap --csv run_0.mcap``, ``--csv BAG/metadata.yaml`` and
     ``-o DIR --overwrite`` with the input inside DIR all fail with one line.
 (b) **Nothing is replaced without asking.** An existing target is replaced only with
-    ``overwrite=True`` (the commands' ``--overwrite``); a directory is replaced only if it
+    ``overwrite=True`` (the commands' ``--overwrite``; an empty directory counts as free);
+    a directory is replaced only if it
     holds nothing but what the command itself writes (``replace_only`` suffixes, e.g. a bag's
     ``.mcap``/``.yaml``), so ``-o ~ --overwrite`` cannot delete a home directory.
 (c) **All or nothing.** The output is written under a temporary name beside the target
@@ -124,6 +125,8 @@ def _check_replace(target: Path, kind: str, overwrite: bool, label: str,
     """Rule (b)."""
     if not (target.exists() or target.is_symlink()):
         return
+    if kind == "dir" and target.is_dir() and not target.is_symlink() and not any(target.iterdir()):
+        return   # an empty directory: nothing to lose
     if not overwrite:
         raise OutputError(f"{_name(label, target)} exists already; give --overwrite to replace it or "
                           "choose another output")
@@ -192,7 +195,7 @@ def _clean_stale(target: Path) -> None:
     for p in siblings:
         if not p.name.startswith(prefix):
             continue
-        pid = p.name[len(prefix):].split("-", 1)[0]
+        pid = p.name[len(prefix):].split("-", 1)[0].split(".", 1)[0]
         if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
             _remove(p)
 
@@ -317,8 +320,9 @@ def prepare_output(target, *, inputs: Iterable = (), overwrite: bool = False, ki
     if not target.parent.is_dir():
         raise OutputError(f"{_name(label, target)}: {target.parent} is not a directory")
     _clean_stale(target)
-    if tmp is None:
-        tmp = target.parent / f".{target.name}{_TMP_TAG}{os.getpid()}-{secrets.token_hex(4)}"
+    if tmp is None:   # a file keeps its suffix at the end (writers that go by it: savefig)
+        tail = target.suffix if kind == "file" else ""
+        tmp = target.parent / f".{target.name}{_TMP_TAG}{os.getpid()}-{secrets.token_hex(4)}{tail}"
     tmp = Path(tmp)
     try:   # fail now (read-only directory, no space for an inode), not after the work
         fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)

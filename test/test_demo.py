@@ -42,7 +42,7 @@ def test_demo_lists_scenarios_and_rejects_unknown_ones(capsys):
     assert "dd138_sand_bed" in list_scenarios()
     assert main(["demo", "--list"]) == 0
     assert "dd138_sand_bed" in capsys.readouterr().out
-    assert main(["demo", "--scenario", "no_such_bed", "--quiet"]) == 2   # a bad option value (README: exit 2)
+    assert main(["demo", "--scenario", "no_such_bed", "--quiet"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_bed" in err[0]
 

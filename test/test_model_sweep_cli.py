@@ -55,13 +55,13 @@ def test_sweep_high_eccentric_options(tmp_path):
     assert np.all(data[:, 5] == 0)                  # Fc min is 0 during flight
     assert np.all(data[:, 1] > data[:, 2])          # free flight: top peak exceeds bottom
     rc = main(["sweep", "--m0e0", "2.32", "--freq", "25", "--soil", "lundberg", "--E", "80e6",
-               "--nu", "0.3", "--drum-length", "2.0", "--out", str(out), "--quiet"])
+               "--nu", "0.3", "--drum-length", "2.0", "--out", str(out), "--quiet", "--overwrite"])
     assert rc == 0 and _read(out)[1].shape == (1, 7)
     # the combined law takes both --k2 and --E/--nu; hardening raises the bottom peak
     rows = {}
     for law, extra in (("lundberg", []), ("lundberg+power", ["--k2", "1.06"])):
         rc = main(["sweep", "--m0e0", "2.32", "--freq", "30", "--soil", law, "--E", "100e6",
-                   "--nu", "0.25", "--out", str(out), "--quiet"] + extra)
+                   "--nu", "0.25", "--out", str(out), "--quiet", "--overwrite"] + extra)
         assert rc == 0
         rows[law] = _read(out)[1][0]
     assert rows["lundberg+power"][2] > rows["lundberg"][2]

@@ -3,7 +3,7 @@
 Each subcommand module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and
 ``run(args) -> int``. Modules are imported lazily so `roller-twin --help` stays fast.
 Errors a user can fix (bad input file, bad parameter) print one line and exit non-zero:
-1 input/output, 2 command line or parameters, 3 damaged input processed (roller_twin.errors).
+1 error, 2 command-line syntax (argparse), 3 damaged input processed (roller_twin.errors).
 """
 from __future__ import annotations
 
@@ -58,8 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0 if command is None else 2
-    from ..errors import EXIT_ERROR, EXIT_INTERRUPTED, EXIT_USAGE, UsageError
-    from ..params import ParamError
+    from ..errors import EXIT_ERROR, EXIT_INTERRUPTED
     from ..signals import install_sigterm_handler
     install_sigterm_handler()   # SIGTERM like Ctrl-C: outputs are discarded, not left half-written
     try:
@@ -71,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         # user-fixable problems get one clear line, no traceback (exit status: roller_twin.errors)
         msg = str(exc).strip() or exc.__class__.__name__
         print(f"roller-twin {command}: error: {msg}", file=sys.stderr)
-        return EXIT_USAGE if isinstance(exc, (UsageError, ParamError)) else EXIT_ERROR
+        return EXIT_ERROR
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import time
 from ..model.machine import MachineParams
 from ..model.soil import CURVED_DRUM_LAWS, HARDENING_LAWS, SOIL_LAWS, SoilParams
 from ..model.sweep import frequency_sweep, parse_frequencies, plot_sweep, write_csv
+from ..output import atomic_output, check_outputs
 
 NAME = "sweep"
 HELP = "steady-state frequency response (top/bottom amplitude, phase, contact loss) to CSV"
@@ -45,6 +46,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--drum-radius", type=float, default=None, help="drum radius R, m (default 0.76)")
     parser.add_argument("--out", required=True, help="CSV file to write")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="also write a PNG plot")
+    parser.add_argument("--overwrite", action="store_true", help="replace --out / --plot if they exist")
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
@@ -64,6 +66,7 @@ def run(args) -> int:
         mkw["drum_radius"] = args.drum_radius
     machine = MachineParams(**mkw)
     freqs = parse_frequencies(args.freq)
+    check_outputs([(args.out, "file", "--out"), (args.plot, "file", "--plot")], overwrite=args.overwrite)
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
     not_steady = []
@@ -82,13 +85,15 @@ def run(args) -> int:
 
     rows = frequency_sweep(machine, soil, model=args.model, frequencies=freqs,
                            eccentric_moment=args.m0e0, progress=progress)
-    write_csv(rows, args.out)
+    with atomic_output(args.out, overwrite=args.overwrite, label="--out") as tmp:
+        write_csv(rows, tmp)
     if not_steady:
         print(f"sweep: warning: no verified steady state at {', '.join(f'{f:g}' for f in not_steady)} Hz "
               f"(values from the best orbit found)", file=sys.stderr)
     if args.plot:
-        plot_sweep({f"m0e0 {args.m0e0:g} kg·m": rows}, args.plot,
-                   title=f"{args.model}, ks {args.ks:.3g} N/m, cs {args.cs:.3g} N·s/m, {args.soil}")
+        with atomic_output(args.plot, overwrite=args.overwrite, label="--plot") as tmp:
+            plot_sweep({f"m0e0 {args.m0e0:g} kg·m": rows}, tmp,
+                       title=f"{args.model}, ks {args.ks:.3g} N/m, cs {args.cs:.3g} N·s/m, {args.soil}")
     if not args.quiet:
         print(f"sweep: wrote {args.out} ({len(rows)} frequencies)"
               + (f" and {args.plot}" if args.plot else ""), file=sys.stderr)

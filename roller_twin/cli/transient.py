@@ -27,6 +27,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--tolerance", type=float, default=2.0, help="settling band, %% (default 2)")
     parser.add_argument("--csv", type=Path, help="write the table as CSV")
     parser.add_argument("--plot", type=Path, help="write a PNG of transient %% and settling cycles")
+    parser.add_argument("--overwrite", action="store_true", help="replace --csv / --plot if they exist")
 
 
 def parse_steps(text: str) -> list[float]:
@@ -71,20 +72,20 @@ def plot_study(study, path: Path, title: str = "") -> None:
     fig.suptitle(title or f"ks step at {study.frequency:g} Hz, m0e0 {study.eccentric_moment:g} kg*m, "
                  f"ks {study.ks / 1e6:g} MN/m, cs {study.cs / 1e3:g} kN*s/m")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def write_csv(study, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join([study.CSV_HEADER] + study.csv_rows()) + "\n")
+    Path(path).write_text("\n".join([study.CSV_HEADER] + study.csv_rows()) + "\n")
 
 
 def run(args) -> int:
     from ..model.transient import PAPER_FIG12, transient_study
+    from ..output import atomic_output, check_outputs
 
     steps = parse_steps(args.steps)
+    check_outputs([(args.csv, "file", "--csv"), (args.plot, "file", "--plot")], overwrite=args.overwrite)
     if args.phases < 1:
         raise ValueError("--phases must be >= 1")
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
@@ -123,9 +124,11 @@ def run(args) -> int:
         print("note: the contact force goes negative in some runs: a real drum would lift off "
               "(the contact-only 2DOF model does not)", file=sys.stderr)
     if args.csv:
-        write_csv(study, args.csv)
+        with atomic_output(args.csv, overwrite=args.overwrite, label="--csv") as tmp:
+            write_csv(study, tmp)
         print(f"wrote {args.csv}", file=sys.stderr)
     if args.plot:
-        plot_study(study, args.plot)
+        with atomic_output(args.plot, overwrite=args.overwrite, label="--plot") as tmp:
+            plot_study(study, tmp)
         print(f"wrote {args.plot}", file=sys.stderr)
     return 0

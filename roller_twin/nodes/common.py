@@ -313,9 +313,9 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
     """Parse, rclpy.init, run ``body(args, context)``, shut down. Returns the exit code.
 
     Exit status (README, :mod:`roller_twin.errors`): bad ROS arguments, a bad parameter or
-    option (ParamError / UsageError) print ``prog: error: ...`` and give 2; an input or output
-    that cannot be used (OSError, ValueError: e.g. an existing bag directory, no such topic)
-    gives 1; Ctrl-C, SIGTERM or an external shutdown give 0 (the node closes what it writes)."""
+    option, an input or output that cannot be used (ParamError / ValueError / OSError) print
+    ``prog: error: ...`` (one line) and give 2; Ctrl-C, SIGTERM or an external shutdown give 0
+    (the node closes what it writes)."""
     try:
         full, rest = split_args(argv)
     except UsageError as exc:
@@ -335,14 +335,10 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         code = 0
     except ExternalShutdownException:
         code = 0
-    except (ParamError, UsageError) as exc:
-        msg = " ".join(str(exc).split()) if "\n  - " not in str(exc) else str(exc).strip()
-        print(f"{prog}: error: {msg or exc.__class__.__name__}", file=sys.stderr)
-        code = 2
-    except (ValueError, OSError) as exc:
+    except (ParamError, ValueError, OSError) as exc:
         msg = str(exc).strip() or exc.__class__.__name__
         print(f"{prog}: error: {msg}", file=sys.stderr)
-        code = 1
+        code = 2
     finally:
         try:
             if context.ok():
