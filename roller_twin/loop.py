@@ -396,14 +396,28 @@ class Collector:
 class BagSink:
     """``on_message`` recording to a rosbag2 MCAP bag as the twin's recorder does: each message
     stamped with the simulated time at which it was published (the receive time of a recorder
-    on simulated time). ``topics``: what to record (default :data:`RECORD_TOPICS` and any extra
-    publisher's topics). Call :meth:`close` (or use ``with``)."""
+    on simulated time). ``topics``: what to record (default: everything, extra publishers'
+    topics included). Written through :mod:`roller_twin.output` into ``DIR.partial``, renamed to
+    ``DIR`` by :meth:`close` (``with``: an exception discards it); an existing bag is replaced
+    only with ``overwrite``."""
 
-    def __init__(self, path: str | Path, topics: Iterable[str] | None = None, overwrite: bool = False):
+    def __init__(self, path: str | Path, topics: Iterable[str] | None = None, overwrite: bool = False,
+                 inputs: Iterable = (), label: str = ""):
         from .bag.writer import BagWriter
+        from .output import BAG_FILES, PARTIAL_SUFFIX, OutputError, prepare_output
         self.path = Path(path)
         self.topics = None if topics is None else set(topics)
-        self.writer = BagWriter(self.path, overwrite=overwrite)
+        partial = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
+        if partial.exists() and not overwrite:
+            raise OutputError(f"{partial} exists: an unfinished recording into {self.path} (remove it, or "
+                              "give overwrite)")
+        if partial.exists():
+            import shutil
+            shutil.rmtree(partial)
+        self._out = prepare_output(self.path, inputs=inputs, overwrite=overwrite, kind="dir",
+                                   replace_only=BAG_FILES, label=label, tmp=partial)
+        self.writer = BagWriter(partial, custom_data={"recorded_by": "roller_twin loop"},
+                                file_name=f"{self.path.name}_0.mcap")
 
     def __call__(self, topic: str, record, receive_ns: int) -> None:
         if self.topics is not None and topic not in self.topics:
@@ -424,11 +438,20 @@ class BagSink:
             self.writer.add_topic(topic, msgtype)
         self.writer.write(topic, receive_ns, data)
 
-    def close(self) -> None:
+    def close(self) -> Path:
+        """Finish the bag and move it into place; returns its path."""
         self.writer.close()
+        return self._out.commit()
+
+    def discard(self) -> None:
+        self.writer.close()
+        self._out.discard()
 
     def __enter__(self) -> "BagSink":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.discard()

@@ -81,7 +81,7 @@ def test_command_reports_bad_bags_in_one_line_each_and_exits_3(fleet, tmp_path, 
     assert main(["replay-many", *inputs, "-o", str(out), "-q"]) == 1
     assert "exists already" in capsys.readouterr().err
     assert main(["replay-many", str(src / "twin_steady"), "-o", str(src / "twin_steady" / "x"), "-q"]) == 1
-    assert "overwrite the input" in capsys.readouterr().err
+    assert "lies inside the input" in capsys.readouterr().err
     assert main(["replay-many", str(src / "nothing_*"), "-o", str(tmp_path / "o2"), "-q"]) == 1
     assert "no bag matches" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == before and not (tmp_path / "o2").exists()

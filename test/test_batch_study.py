@@ -143,7 +143,7 @@ def test_study_command_keeps_bags_and_never_overwrites_without_permission(tmp_pa
     assert read_table(out / "runs.parquet") == rows
     assert main(args + ["--overwrite"]) == 0
     assert main(["study", str(spec), "-o", str(tmp_path), "-q"]) == 1   # would overwrite the spec
-    assert "overwrite the input" in capsys.readouterr().err
+    assert "contains the input" in capsys.readouterr().err
 
 
 def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
@@ -154,16 +154,17 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     try:
         with Client(cluster) as client:
             pids = set(client.run(os.getpid).values())
-            killed = []
+        killed = []
 
-            def kill_one(done, row):
-                if not killed:   # one run finished, others are running: kill a worker process
-                    pid = sorted(pids)[0]
-                    os.kill(pid, signal.SIGKILL)
-                    killed.append(pid)
+        def kill_one(done, row):
+            if not killed:   # one run finished, others are running: kill a worker process
+                pid = sorted(pids)[0]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
 
-            res = run_study(spec, tmp_path / "out", scheduler=cluster.scheduler_address, progress=kill_one,
-                            show_progress=False)
+        res = run_study(spec, tmp_path / "out", scheduler=cluster.scheduler_address, progress=kill_one,
+                        show_progress=False)
+        with Client(cluster) as client:
             client.wait_for_workers(2, timeout=60)
             new_pids = set(client.run(os.getpid).values())
     finally:
@@ -173,4 +174,4 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     assert [r["run"] for r in rows] == list(range(8))
     assert [r["status"] for r in rows] == [r2["status"] for r2 in res.rows]
     assert sum(r["status"] == "ok" for r in rows) == 4     # every good run completed
-    assert not any("task lost" in r["reason"] for r in rows)
+    assert not any("task lost" in r["reason"] for r in rows), [r["reason"] for r in rows]

@@ -101,12 +101,13 @@ def run_tasks(client, fn: Callable, items: Sequence, *, keys: Sequence[str],
     position = {f.key: i for i, f in enumerate(futures)}
     results: list = [None] * len(futures)
     done = 0
-    for fut in as_completed(futures):
+    for fut, value in as_completed(futures, with_results=True, raise_errors=False):
         i = position[fut.key]
-        try:
-            results[i] = fut.result()
-        except Exception as exc:   # noqa: BLE001 - any task failure becomes that item's row
-            results[i] = on_error(items[i], exc)
+        if fut.status == "error" or isinstance(value, BaseException):
+            exc = value if isinstance(value, BaseException) else RuntimeError(str(value))
+            results[i] = on_error(items[i], exc)   # the task failed for good: that item's row says so
+        else:
+            results[i] = value
         done += 1
         if progress is not None:
             progress(done, results[i])

@@ -157,7 +157,9 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
 
     paths = expand_inputs(inputs)
     names = bag_names(paths)
-    sources = list(paths) + ([options.params] if options.params else [])
+    from ..bag.replay import protected_inputs
+    sources = [q for p in paths if p.exists() for q in protected_inputs(p)] + list(paths) \
+        + ([options.params] if options.params else [])
     check_output(out, overwrite=overwrite, inputs=sources)
     make_estimator(options.params, warn)   # a bad parameter file fails here, before anything runs
     t0 = time.perf_counter()

@@ -292,12 +292,14 @@ def run_one(task: dict) -> dict:
             sink = BagSink(task["bag"], overwrite=True)   # a rerun (worker lost) starts it afresh
             sinks.append(sink)
         result = run_loop(config, on_message=sinks)
+        if sink is not None:
+            sink, done = None, sink
+            done.close()
         m = run_metrics(rec.estimates, truth_series(rec.truth), rec.vibration, rec.commands)
     except Exception as exc:   # noqa: BLE001 - numerical failure, bad combination: the row says why
-        return _failed(task, f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500], time.perf_counter() - t0)
-    finally:
         if sink is not None:
-            sink.close()
+            sink.discard()
+        return _failed(task, f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500], time.perf_counter() - t0)
     ks = m.methods[0]
     return {"run": task["run"], **task["values"], "status": "ok", "reason": "",
             "ks_mape_pct": ks.mape_pct, "ks_worst_pct": ks.worst_pct, "ks_bias_pct": ks.bias_pct,

@@ -7,11 +7,18 @@
 3. writes a report (Markdown tables: ks MAPE per method against the truth, contact-loss share,
    frequency range used, lost samples; live-vs-replay identity) and a PNG of the pass.
 Parameters: config/demo.yaml (one section per node), then the options below.
+
+Outputs (:mod:`roller_twin.output`): the bag and the report directory are checked first (not
+the parameter or scenario file, not replaced without ``--overwrite``); the bag is recorded into
+``BAG.partial`` and renamed when closed, the report directory is written under a temporary name
+and renamed when complete, so a failed or interrupted demo leaves the previous results as they
+were. Before running, the demo looks on its ROS domain for another publisher of the twin's
+topics (another demo or twin): with one there, both runs would read each other's messages, so it
+refuses with one line naming ROS_DOMAIN_ID.
 """
 from __future__ import annotations
 
 import os
-import shutil
 import sys
 import threading
 import time
@@ -44,6 +51,8 @@ def add_arguments(p) -> None:
                    help="simulated seconds (default: the scenario's, 100 s for the sand bed)")
     p.add_argument("--bag", default=None, help="where to record the run (default: bags/demo_<scenario>)")
     p.add_argument("--out", default=None, help="report directory (default: demo_out/<scenario>)")
+    p.add_argument("--overwrite", action="store_true", help="replace the bag and the report directory if they "
+                   "exist (from an earlier demo)")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--engine", choices=ENGINES, default="ros",
                    help="ros: the twin's nodes over rclpy (default); loop: the same closed loop in-process "
@@ -60,17 +69,59 @@ def _progress(text: str, quiet: bool) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
+TWIN_TOPICS = ("/roller/vibration", "/twin/truth", "/roller/soil_stiffness", "/roller/excitation_command",
+               "/clock")
+REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
+
+
+def other_publishers(context, topics=TWIN_TOPICS, wait: float = 1.5) -> dict[str, list[str]]:
+    """Publishers of ``topics`` already on this ROS domain (topic -> node names), looked for
+    during up to ``wait`` s of discovery (returns as soon as one is seen)."""
+    from rclpy.node import Node
+    node = Node("roller_twin_demo_graph_check", context=context)
+    try:
+        end = time.monotonic() + wait
+        while True:
+            found = {}
+            for t in topics:
+                infos = node.get_publishers_info_by_topic(t)
+                if infos:
+                    found[t] = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
+            if found or time.monotonic() >= end:
+                return found
+            time.sleep(0.05)
+    finally:
+        node.destroy_node()
+
+
+class DomainBusy(RuntimeError):
+    """Another publisher of the twin's topics is on this ROS domain."""
+
+
+def _refuse_if_busy(context) -> None:
+    busy = other_publishers(context)
+    if busy:
+        topic, nodes = next(iter(busy.items()))
+        domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
+        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publish(es) {topic} "
+                           "(another demo or twin?); both runs would mix their messages. Stop it or run with "
+                           "another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID=43")
+
+
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
-             out: str | Path | None = None, quiet: bool = False, context=None, engine: str = "ros") -> dict:
+             out: str | Path | None = None, quiet: bool = False, context=None,
+             overwrite: bool = False, engine: str = "ros") -> dict:
     """Run, record, replay and report; returns paths and headline numbers.
 
-    ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same
-    closed loop in-process without ROS, :mod:`roller_twin.loop`). ``context``: an initialised
-    rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID; "ros" only)."""
+    ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same closed
+    loop in-process without ROS, :mod:`roller_twin.loop`: no rclpy import, no ROS domain used).
+    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
+    "ros" only). ``overwrite``: replace the bag and report directory of an earlier run."""
     from ..bag.replay import replay
     from ..loop import twin_sections
+    from ..output import BAG_FILES, check_outputs, prepare_output
     from ..report.run_report import write_report
 
     if engine not in ENGINES:
@@ -78,6 +129,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
 
     # scenario first, then the parameter file (default config/demo.yaml), then the options; the
     # controller's nominal excitation is where the simulator starts (no start-up ramp)
+    params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
     if duration is not None and not duration > 0:
         raise ValueError(f"--duration must be > 0 s (got {duration})")
     options = {"simulator": {} if duration is None else {"duration": float(duration)},
@@ -95,21 +147,31 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
-    replay_bag = out / "replay"
-    for d in (bag, replay_bag):
-        if d.exists():
-            shutil.rmtree(d)
-    out.mkdir(parents=True, exist_ok=True)
-    bag.parent.mkdir(parents=True, exist_ok=True)
+    inputs = [params_file] + ([Path(scenario)] if Path(scenario).suffix in (".yaml", ".yml") else [])
+    check_outputs([(bag, "dir", "--bag", BAG_FILES), (out, "dir", "--out", REPORT_FILES)], inputs, overwrite)
 
+    own_context = False
+    if engine == "ros":   # a ROS domain of our own: refuse one with another twin on it
+        import rclpy
+        own_context = context is None
+        if own_context:
+            context = rclpy.Context()
+            rclpy.init(context=context, args=[])
+        try:
+            _refuse_if_busy(context)
+        except BaseException:
+            if own_context and context.ok():
+                rclpy.shutdown(context=context)
+            raise
     t0 = time.perf_counter()
     total = float(sim["duration"])
-    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
-              f"{controller.get('strategy', 'fixed')}, {engine} engine; recording to {bag}", quiet)
     if engine == "loop":
-        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, t0, quiet)
+        _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
+                  f"{controller.get('strategy', 'fixed')}, in-process loop; recording to {bag}", quiet)
+        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, t0, quiet)
     else:
-        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, t0, quiet, context)
+        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context,
+                             own_context, name)
     run_wall = time.perf_counter() - t0
     _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
 
@@ -117,7 +179,31 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
 
     t1 = time.perf_counter()
-    result = replay(bag, replay_bag, csv_path=out / "estimates.csv", progress=replay_progress)
+    pending = prepare_output(out, inputs=inputs + [bag], overwrite=overwrite, kind="dir", label="--out",
+                             replace_only=REPORT_FILES)
+    try:
+        Path(pending.tmp).mkdir()
+        summary = _replay_and_report(pending.tmp, out, bag, replay, write_report, replay_progress, quiet,
+                                     t1, scenario, name, controller, total, sim, run_wall, sim_stats)
+        pending.commit()
+    except BaseException:
+        pending.discard()
+        raise
+    if not quiet:
+        facts = summary
+        print(summary["metrics"].table())
+        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
+        print(f"\nreport:     {summary['report']}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
+              f"run bag:    {bag}\nreplay bag: {summary['replay_bag']}\n"
+              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
+    return summary
+
+
+def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, replay_progress, quiet, t1,
+                       scenario, name, controller, total, sim, run_wall, sim_stats) -> dict:
+    """Replay the bag into ``tmp`` (the report directory's temporary) and write the report."""
+    replay_bag = out / "replay"
+    result = replay(bag, tmp / "replay", csv_path=tmp / "estimates.csv", progress=replay_progress)
     replay_wall = time.perf_counter() - t1
     _progress(f"demo: replay {result.summary()}; writing the report", quiet)
 
@@ -125,11 +211,13 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
              f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
              f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
              f"{sim.get('samples_per_message', 1)} samples per message.", "",
-             f"- closed-loop run ({engine} engine): {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
+             f"- closed-loop run ({sim_stats['engine']} engine): {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
              f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
              f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
              f"{result.estimates} estimates ({result.valid} valid)"]
-    report, metrics, facts = write_report(out, bag, replay_bag, title=f"roller_twin demo: {name}", extra_lines=extra)
+    _, metrics, facts = write_report(tmp, bag, tmp / "replay", title=f"roller_twin demo: {name}",
+                                     extra_lines=extra, shown_dir=out)
+    report = out / "report.md"
     published = next(m for m in metrics.methods if m.method == "ks")
     summary = {
         "bag": bag, "replay_bag": replay_bag, "report": report, "png": out / "run.png",
@@ -137,28 +225,23 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
         "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
     }
-    if not quiet:
-        print(metrics.table())
-        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
-        print(f"\nreport:     {report}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
-              f"run bag:    {bag}\nreplay bag: {replay_bag}\n"
-              f"(open the bags in Foxglove with foxglove/roller_twin.json)")
     return summary
 
 
 
-def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float, quiet: bool, context) -> dict:
-    """The twin's three nodes on one executor in ``context`` (or a new one), recorded to ``bag``."""
+def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float, quiet: bool,
+             context, own_context: bool, name: str) -> dict:
+    """The twin's three nodes on one executor in ``context``, recorded to ``bag`` (an own
+    context is shut down at the end)."""
     import rclpy
 
-    from ..nodes.simulator import RECORD_TOPICS, recording
+    from ..nodes.recorder import BagRecorder
+    from ..nodes.simulator import RECORD_TOPICS
     from ..nodes.twin import Twin
 
     total = float(sim["duration"])
-    own_context = context is None
-    if own_context:
-        context = rclpy.Context()
-        rclpy.init(context=context, args=[])
+    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
+              f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
     try:
         twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
         stop = threading.Event()
@@ -173,12 +256,17 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float,
         ticker = threading.Thread(target=report_progress, daemon=True)
         ticker.start()
         try:
-            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
+            # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
+            recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
+            try:
                 twin.run()
+            finally:
+                recorder.wait_idle()
+                recorder.close()
         finally:
             stop.set()
             sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
-                         "commands": twin.simulator.commands}
+                         "commands": twin.simulator.commands, "engine": "ros"}
             twin.destroy()
     finally:
         if own_context and context.ok():
@@ -186,7 +274,8 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float,
     return sim_stats
 
 
-def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float, quiet: bool) -> dict:
+def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float,
+              quiet: bool) -> dict:
     """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
     from ..loop import BagSink, LoopConfig, run_loop
 
@@ -198,16 +287,21 @@ def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, t0: float
         _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
                   f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
 
-    with BagSink(bag) as sink:
+    with BagSink(bag, overwrite=overwrite) as sink:
         result = run_loop(config, on_message=sink, progress=report_progress, progress_period=2.0)
-    return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied}
+    return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied,
+            "engine": "loop"}
 
 def run(args) -> int:
     if args.list:
         print("\n".join(list_scenarios()))
         return 0
     os.environ.setdefault("MPLBACKEND", "Agg")
-    run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
-             frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
-             quiet=args.quiet, engine=args.engine)
+    try:
+        run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
+                 frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
+                 quiet=args.quiet, overwrite=args.overwrite, engine=args.engine)
+    except DomainBusy as exc:
+        print(f"roller-twin demo: error: {exc}", file=sys.stderr)
+        return 1
     return 0

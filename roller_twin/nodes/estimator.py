@@ -20,7 +20,7 @@ import time
 from rclpy.node import Node
 
 from ..estimation.estimator import SoilStiffnessEstimator
-from .common import (EXECUTORS, TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
+from .common import (EXECUTORS, NODE_TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
                      subscription)
 from .convert import estimate_to_msg, vibration_from_msg
 from .node_params import ESTIMATOR_NODE_PARAMS, estimator_core
@@ -39,10 +39,10 @@ class EstimatorNode(Node):
         self.estimator = SoilStiffnessEstimator.from_params(estimator_core(self.values))
         from diagnostic_msgs.msg import DiagnosticArray
         from roller_twin_msgs.msg import RollerVibration, SoilStiffness
-        self.pub = publisher(self, SoilStiffness, TOPICS["estimate"], event_qos(100))
-        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.sub = subscription(self, RollerVibration, TOPICS["vibration"], self._on_vibration,
-                                            sensor_qos(self.values["input_depth"]))
+        self.pub = publisher(self, SoilStiffness, NODE_TOPICS["estimate"], event_qos(100))
+        self.diag_pub = publisher(self, DiagnosticArray, NODE_TOPICS["diagnostics"], event_qos(10))
+        self.sub = subscription(self, RollerVibration, NODE_TOPICS["vibration"], self._on_vibration,
+                                            sensor_qos(self.values["input_depth"], self.values["sensor_reliability"]))
         self.diag_timer = self.create_timer(self.values["diagnostics_period"], self._on_diagnostics)
         self.index = IndexTracker()
         self.input_latency = Window()

@@ -17,7 +17,7 @@ from ..control import CONTROLLER_PARAMS
 from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
 from ..model.machine import MACHINE_PARAMS
 from ..params import Param
-from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
+from .scenario import SCENARIO_PARAM, SENSOR_RELIABILITY, SIMULATOR_PARAMS
 
 __all__ = ["TOPICS", "ESTIMATOR_NODE_PARAMS", "CONTROLLER_NODE_PARAMS", "ESTIMATOR_NODE_ONLY", "CONTROLLER_NODE_ONLY",
            "TWIN_NAMES", "NODE_PARAMS", "estimator_core", "controller_core"]
@@ -36,6 +36,7 @@ _ESTIMATOR_ONLY = (
     Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
     Param("input_depth", 2000, "QoS history depth of the vibration subscription (messages)", "",
           min=1, max=1000000),
+    SENSOR_RELIABILITY,
 )
 _CONTROLLER_ONLY = (
     Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
