@@ -3,7 +3,6 @@
 # roller_twin/model/machine.py (MACHINE_PARAMS, DD138 defaults from van Susante & Mooney 2008).
 estimator:
   ros__parameters:
-    sensor_reliability: reliable   # QoS of the vibration subscription: reliable | best_effort (must match the publisher)
     window:
       mode: cycle              # 'cycle' (segmented by the eccentric angle) or 'time'
       cycles: 1                # excitation cycles per estimate

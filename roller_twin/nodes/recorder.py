@@ -102,7 +102,9 @@ class BagRecorder:
     The subscriptions live on a node of the recorder's own (same context as ``node``) served by
     its own executor thread, which takes every queued message at each wake-up: recording does not
     depend on how often the host process spins, and nothing queued is lost at ``close()``.
-    Receive stamps come from ``node``'s clock (simulated time if the host uses it).
+    Receive stamps come from ``node``'s clock (simulated time if the host uses it). Relative topic
+    names (the nodes' ``NODE_TOPICS``) are resolved in ``node``'s namespace, so a namespaced twin
+    records under the names it publishes (``/roller/...`` in the default namespace).
     """
 
     def __init__(self, node: Node, out_dir: str, topics=DEFAULT_TOPICS, *, flush_period: float = 1.0,
@@ -111,7 +113,7 @@ class BagRecorder:
         from rclpy.executors import SingleThreadedExecutor
 
         self.host = node
-        self.topics = None if topics is None else list(dict.fromkeys(topics))
+        self.topics = None if topics is None else list(dict.fromkeys(node.resolve_topic_name(t) for t in topics))
         self.depth = int(depth)
         target = Path(out_dir)
         partial = partial_path(target)

@@ -329,7 +329,7 @@ def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
     if getattr(node, "sim_time", False) and not node.get_parameter("use_sim_time").value:
         from rclpy.parameter import Parameter
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-    topics = [node.resolve_topic_name(t) for t in topics]     # /roller/... in the default namespace
+    topics = list(topics)
     if getattr(node, "sim_time", False) and TOPICS["clock"] not in topics:
         topics.append(TOPICS["clock"])
     return BagRecorder(node, out_dir, topics)
