@@ -13,8 +13,8 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-__all__ = ["VibrationBlock", "StiffnessEstimate", "ExcitationCommand", "TruthBlock",
-           "STATUS", "status_text"]
+__all__ = ["VibrationBlock", "StiffnessEstimate", "ExcitationCommand", "TruthBlock", "GnssFix",
+           "STATUS", "status_text", "FIX_STATUS"]
 
 def _arr():
     """A dataclass field defaulting to a new empty float64 array."""
@@ -76,9 +76,33 @@ class TruthBlock:
     frame_roll: np.ndarray = _arr()
     travel_distance: np.ndarray = _arr()
     travel_speed: np.ndarray = _arr()
+    site_x: np.ndarray = _arr()
+    site_y: np.ndarray = _arr()
 
     def __len__(self) -> int:
         return len(self.ks)
+
+
+# sensor_msgs/NavSatStatus status values
+FIX_STATUS = {"UNKNOWN": -2, "NO_FIX": -1, "FIX": 0, "SBAS_FIX": 1, "GBAS_FIX": 2}
+
+
+@dataclass
+class GnssFix:
+    """One sensor_msgs/NavSatFix message: WGS84 latitude/longitude (deg), altitude (m above the
+    ellipsoid), ``status`` (:data:`FIX_STATUS`; GBAS_FIX = RTK), ``service`` bits (GPS 1,
+    GLONASS 2, COMPASS 4, GALILEO 8), ENU position covariance (m^2, row-major 3x3) and its type
+    (0 unknown, 1 approximated, 2 diagonal known, 3 known)."""
+
+    stamp_ns: int
+    latitude: float
+    longitude: float
+    altitude: float = 0.0
+    status: int = 0
+    service: int = 1
+    position_covariance: np.ndarray = field(default_factory=lambda: np.zeros(9))
+    position_covariance_type: int = 0
+    frame_id: str = "gnss"
 
 
 # SoilStiffness status bits (identical to the constants in SoilStiffness.msg)

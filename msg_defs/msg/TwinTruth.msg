@@ -18,3 +18,8 @@ float64[] drum_roll             # rad, drum roll about the travel axis (4DOF onl
 float64[] frame_roll            # rad, frame roll about the travel axis (4DOF only, else empty)
 float64[] travel_distance       # m, position x along the travel path
 float64[] travel_speed          # m/s
+# site (scenarios with a lift): the drum centre in the lift's local frame — x along the lift
+# from its start corner (the scenario's WGS84 origin) in the direction of its azimuth, y across
+# to the left. Empty in scenarios without a site.
+float64[] site_x                # m
+float64[] site_y                # m

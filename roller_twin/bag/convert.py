@@ -18,17 +18,17 @@ from __future__ import annotations
 import math
 import operator
 import struct
-from dataclasses import fields
+from dataclasses import MISSING, fields
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
-from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, legacy_typestore, typestore
+from ..streams import ExcitationCommand, GnssFix, StiffnessEstimate, TruthBlock, VibrationBlock
+from .typestore import EXCITATION, FIX, STIFFNESS, TRUTH, VIBRATION, legacy_typestore, typestore
 
 __all__ = ["split_stamp", "join_stamp", "encode_vibration", "encode_stiffness", "decode_vibration",
            "decode_vibrations", "merge_vibrations", "to_message", "from_message",
-           "serialize", "deserialize", "RECORD_TYPES", "CdrError"]
+           "serialize", "deserialize", "RECORD_TYPES", "CdrError", "encode_fix", "decode_fix"]
 
 _CDR_LE = b"\x00\x01\x00\x00"  # CDR little-endian encapsulation header
 _VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle",
@@ -443,15 +443,49 @@ def from_message(msg, msgtype: str | None = None):
             if "frame_id" in [x.name for x in fields(cls)]:
                 kwargs["frame_id"] = msg.header.frame_id
             continue
-        v = getattr(msg, f.name, f.default)   # a field newer than the message: its default
+        if hasattr(msg, f.name):
+            v = getattr(msg, f.name)
+        else:   # a field newer than the message: its default
+            v = f.default_factory() if f.default is MISSING else f.default
         if isinstance(v, np.ndarray):
             v = v.astype(bool) if f.name == "in_contact" else v.astype(float)
         kwargs[f.name] = v
     return cls(**kwargs)
 
 
+def encode_fix(fix: GnssFix) -> bytes:
+    """CDR bytes of the sensor_msgs/NavSatFix message for ``fix``."""
+    t = typestore().types
+    cov = np.ascontiguousarray(fix.position_covariance, dtype=np.float64).ravel()
+    if cov.size != 9:
+        raise ValueError(f"position_covariance needs 9 values, got {cov.size}")
+    msg = t[FIX](header=_header(fix.stamp_ns, fix.frame_id),
+                 status=t["sensor_msgs/msg/NavSatStatus"](status=int(fix.status), service=int(fix.service)),
+                 latitude=float(fix.latitude), longitude=float(fix.longitude),
+                 altitude=float(fix.altitude), position_covariance=cov,
+                 position_covariance_type=int(fix.position_covariance_type))
+    return bytes(typestore().serialize_cdr(msg, FIX))
+
+
+def decode_fix(data) -> GnssFix:
+    """GnssFix from CDR bytes of a sensor_msgs/NavSatFix (raises CdrError on bad bytes)."""
+    try:
+        msg = typestore().deserialize_cdr(data, FIX)
+    except Exception as exc:  # rosbags raises assorted errors on bad bytes
+        raise CdrError(f"cannot decode {FIX}: {exc}") from None
+    return GnssFix(stamp_ns=join_stamp(msg.header.stamp.sec, msg.header.stamp.nanosec),
+                   latitude=float(msg.latitude), longitude=float(msg.longitude),
+                   altitude=float(msg.altitude), status=int(msg.status.status),
+                   service=int(msg.status.service),
+                   position_covariance=np.asarray(msg.position_covariance, float).copy(),
+                   position_covariance_type=int(msg.position_covariance_type),
+                   frame_id=msg.header.frame_id)
+
+
 def serialize(record) -> tuple[str, bytes]:
     """(message type, CDR bytes) for a streams record."""
+    if isinstance(record, GnssFix):
+        return FIX, encode_fix(record)
     if isinstance(record, VibrationBlock):
         return VIBRATION, encode_vibration(record)
     if type(record) is StiffnessEstimate:

@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 __all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
-           "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "typestore", "message_definition",
+           "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "FIX", "typestore", "message_definition",
            "type_hash", "register_from_definition", "own_types", "legacy_typestore"]
 
 PACKAGE = "roller_twin_msgs"
@@ -31,6 +31,7 @@ IMU = "sensor_msgs/msg/Imu"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
 DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
+FIX = "sensor_msgs/msg/NavSatFix"
 
 _SEPARATOR = "=" * 80
 
@@ -58,7 +59,8 @@ def typestore() -> Typestore:
 # Earlier versions of our own messages, for reading bags recorded before a field was added:
 # (type, marker line where the newer fields start in today's .msg text). Bags keep decoding
 # (the missing fields take their defaults) instead of failing on the shorter CDR.
-_LEGACY_CUTS = ((STIFFNESS, "\n# pooling"),)   # v1: SoilStiffness without pooled_cycles
+_LEGACY_CUTS = ((STIFFNESS, "\n# pooling"),    # v1: SoilStiffness without pooled_cycles
+                (TRUTH, "\n# site"))           # v1: TwinTruth without site_x, site_y
 
 
 @lru_cache(maxsize=1)

@@ -21,6 +21,7 @@ SUBCOMMANDS = {
     "record": "record",
     "recover": "recover",
     "demo": "demo",
+    "map": "map",
 }
 
 

@@ -25,7 +25,7 @@ _VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "ex
                "contact_force")
 _TRUTH_ARRAYS = ("ks", "cs", "soil_mass", "drum_displacement", "soil_displacement",
                  "frame_displacement", "drum_velocity", "contact_force", "drum_roll", "frame_roll",
-                 "travel_distance", "travel_speed")
+                 "travel_distance", "travel_speed", "site_x", "site_y")
 _EST_FIELDS = tuple(StiffnessEstimate.field_names())
 _EST_UINT = ("cycle_index", "first_sample_index", "sample_count", "status", "pooled_cycles")
 _EST_BOOL = ("valid", "soil_mass_identified")

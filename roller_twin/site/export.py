@@ -1,0 +1,245 @@
+"""IC map exports: GeoJSON, cell CSV, Veta-style point file, coverage report (text only; the
+PNG maps are in :mod:`.plots`). Every function returns the file's text; :func:`write_outputs`
+is the one place that puts files on disk.
+
+- ``cells.geojson`` — RFC 7946 FeatureCollection, one Polygon per cell (WGS84 lon/lat, closed
+  counter-clockwise ring SW-SE-NE-NW-SW), properties ``easting_m, northing_m, passes, ks, cmv,
+  frequency_hz, eccentric_moment, speed_m_s, last_time_s, ks_pass_1 ..`` (null where unknown;
+  JSON has no NaN).
+- ``cells.csv`` — one row per cell: ``easting_m, northing_m`` (cell centre in the local ENU
+  frame of the map), ``lat_deg, lon_deg`` (centre) and the same columns; empty field = unknown.
+- ``points_veta.csv`` — the estimate stream in the tagged-data style Veta reads (FHWA; agreed
+  with the manufacturers for AASHTO PP 80/81 data): a ``# key: value`` header block (coordinate
+  reference = WGS 84 / UTM zone as EPSG code, gridding, footprint, units) then one row per
+  estimate: ``timestamp`` (ISO 8601 UTC), ``easting, northing`` (UTM, m), ``icmv`` (ks, MN/m;
+  empty when the estimate is invalid), ``icmv-vibration-amplitude`` (drum amplitude, mm),
+  ``icmv-vibration-frequency`` (Hz), ``machine-speed`` (km/h), ``pass`` (pass number of the cell
+  under the drum centre), ``gps-quality`` (NMEA GGA quality: 4 RTK fixed, 2 differential,
+  1 autonomous, 0 none).
+- ``coverage.md`` — area mapped, share of it with >= 1, 2, ... passes, and with a target ks
+  the share at or above the target after each pass.
+
+``last_time_s``: end of the cell's last pass, seconds on the input's clock (UNIX time for a
+recorded roller, simulated time for the twin's bags).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from .geo import utm_epsg, utm_from_geodetic
+from .map import CellMap, gps_quality
+
+__all__ = ["CELL_COLUMNS", "VETA_COLUMNS", "cell_columns", "cells_geojson", "cells_csv",
+           "points_veta_csv", "coverage_table", "coverage_md", "write_outputs", "map_outputs",
+           "OUTPUT_FILES"]
+
+CELL_COLUMNS = ("passes", "ks", "cmv", "frequency_hz", "eccentric_moment", "speed_m_s", "last_time_s")
+VETA_COLUMNS = ("timestamp", "easting", "northing", "icmv", "icmv-vibration-amplitude",
+                "icmv-vibration-frequency", "machine-speed", "pass", "gps-quality")
+
+
+def cell_columns(m: CellMap) -> dict[str, np.ndarray]:
+    """Column name -> per-cell values (the contract's columns, then ks_pass_1 .. ks_pass_K)."""
+    cols = {"passes": m.passes, "ks": m.ks, "cmv": m.cmv, "frequency_hz": m.frequency_hz,
+            "eccentric_moment": m.eccentric_moment, "speed_m_s": m.speed_m_s,
+            "last_time_s": m.last_time_s + m.t0_ns * 1e-9}
+    for k in range(m.max_passes):
+        cols[f"ks_pass_{k + 1}"] = m.ks_pass[:, k]
+    return cols
+
+
+def _value(v):
+    if isinstance(v, (np.integer, int)):
+        return int(v)
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def cells_geojson(m: CellMap) -> str:
+    c = m.config.cell
+    x0, y0 = m.i * c, m.j * c
+    ex = np.stack([x0, x0 + c, x0 + c, x0, x0], axis=1)
+    ny = np.stack([y0, y0, y0 + c, y0 + c, y0], axis=1)
+    lat, lon, _ = m.frame.to_geodetic(ex, ny, 0.0)
+    cols = cell_columns(m)
+    feats = []
+    for k in range(m.n_cells):
+        ring = [[round(float(lo), 9), round(float(la), 9)] for lo, la in zip(lon[k], lat[k])]
+        props = {"easting_m": float(m.east[k]), "northing_m": float(m.north[k])}
+        props.update({name: _value(v[k]) for name, v in cols.items()})
+        feats.append({"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [ring]},
+                      "properties": props})
+    doc = {"type": "FeatureCollection", "features": feats}
+    if m.n_cells:
+        doc["bbox"] = [round(float(lon.min()), 9), round(float(lat.min()), 9),
+                       round(float(lon.max()), 9), round(float(lat.max()), 9)]
+    return json.dumps(doc, allow_nan=False, separators=(",", ":")) + "\n"
+
+
+def _fmt(v, digits=6) -> str:
+    if isinstance(v, (np.integer, int)):
+        return str(int(v))
+    v = float(v)
+    return "" if not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def cells_csv(m: CellMap) -> str:
+    lat, lon, _ = m.frame.to_geodetic(m.east, m.north, 0.0)
+    cols = cell_columns(m)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["easting_m", "northing_m", "lat_deg", "lon_deg", *cols])
+    for k in range(m.n_cells):
+        w.writerow([f"{m.east[k]:.3f}", f"{m.north[k]:.3f}", f"{lat[k]:.9f}", f"{lon[k]:.9f}",
+                    *(_fmt(v[k], 15 if name == "last_time_s" else 8) for name, v in cols.items())])
+    return buf.getvalue()
+
+
+def _iso(ns: int) -> str:
+    dt = datetime.fromtimestamp(ns // 1_000_000_000, tz=timezone.utc)
+    return dt.strftime("%Y-%m-%dT%H:%M:%S") + f".{(ns % 1_000_000_000) // 1_000_000:03d}Z"
+
+
+def points_veta_csv(m: CellMap, lot_name: str = "roller_twin", machine_name: str = "roller_twin") -> str:
+    p = m.points
+    lat, lon, _ = m.frame.to_geodetic(p.east, p.north, 0.0)
+    zone_lat, zone_lon = m.frame.lat0, m.frame.lon0
+    _, _, zone, north = utm_from_geodetic(zone_lat, zone_lon)
+    if p.t.size:
+        e, n, _, _ = utm_from_geodetic(lat, lon, zone=zone)
+    else:
+        e = n = np.zeros(0)
+    epsg = utm_epsg(zone, north)
+    head = {
+        "format": "tagged IC data (Veta style), one row per stiffness estimate",
+        "data-lot-name": lot_name,
+        "machine-type": "compactor",
+        "machine-name": machine_name,
+        "spatial-reference-authority": "EPSG",
+        "spatial-reference-id": str(epsg),
+        "spatial-reference-name": f"WGS 84 / UTM zone {zone}{'N' if north else 'S'}",
+        "gridding-process": "ungridded",
+        "gridding-width": f"{m.config.cell:g}",
+        "gridding-height": f"{m.config.cell:g}",
+        "footprint-perpendicular": f"{m.config.drum_width:g}",
+        "footprint-parallel": f"{m.config.cell:g}",
+        "offset-perpendicular": "0",
+        "offset-parallel": "0",
+        "recording-interval": "continuous",
+        "measurement-name": "ks (soil stiffness, roller_twin estimator)",
+        "icmv-compaction-mode": "vibratory",
+        "units": "easting m, northing m, icmv MN/m, icmv-vibration-amplitude mm, "
+                 "icmv-vibration-frequency Hz, machine-speed km/h",
+        "local-origin": f"lat {m.frame.lat0:.9f} lon {m.frame.lon0:.9f} (cells.csv easting_m/northing_m)",
+    }
+    buf = io.StringIO()
+    for k, v in head.items():
+        buf.write(f"# {k}: {v}\n")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(VETA_COLUMNS)
+    q = gps_quality(p.status)
+    for k in range(p.t.size):
+        ks = p.ks[k] / 1e6 if p.valid[k] and math.isfinite(p.ks[k]) else math.nan
+        w.writerow([_iso(int(p.stamp_ns[k])), f"{e[k]:.3f}", f"{n[k]:.3f}", _fmt(ks),
+                    _fmt(p.drum_amplitude[k] * 1e3, 5), _fmt(p.frequency[k], 6),
+                    _fmt(abs(p.speed[k]) * 3.6, 4), int(p.pass_number[k]), int(q[k])])
+    return buf.getvalue()
+
+
+def coverage_table(m: CellMap, target_ks: float | None = None) -> dict:
+    """Shares of the mapped area: ``passes[k]`` = share with >= k passes (k = 1 .. max);
+    ``at_target[k]`` = share with ks of pass k >= target (cells with fewer passes count as not
+    reached; NaN-free). Area in m^2."""
+    n = max(m.n_cells, 1)
+    out = {"area_m2": m.area, "cells": m.n_cells, "cell_m": m.config.cell,
+           "passes": {k: float(np.count_nonzero(m.passes >= k)) / n for k in range(1, m.max_passes + 1)}}
+    if target_ks is not None:
+        reached = np.nan_to_num(m.ks_pass, nan=-np.inf) >= target_ks
+        out["at_target"] = {k: float(np.count_nonzero(reached[:, k - 1])) / n
+                            for k in range(1, m.max_passes + 1)}
+        out["target_ks"] = float(target_ks)
+    return out
+
+
+def coverage_md(m: CellMap, target_ks: float | None = None, title: str = "IC coverage",
+                inputs: Sequence[str] = ()) -> str:
+    cov = coverage_table(m, target_ks)
+    lines = [f"# {title}", ""]
+    if inputs:
+        lines += ["Input: " + ", ".join(f"`{i}`" for i in inputs), ""]
+    lines += [f"Grid: {m.config.cell:g} m cells in a local east/north frame at lat "
+              f"{m.frame.lat0:.7f}, lon {m.frame.lon0:.7f}; drum footprint {m.config.drum_width:g} m.",
+              f"Area mapped: **{cov['area_m2']:.1f} m²** ({cov['cells']} cells with at least one pass); "
+              f"{m.points.t.size} estimates placed, {int(np.count_nonzero(m.points.valid))} valid.", ""]
+    lines += ["| passes ≥ | share of area |", "|---:|---:|"]
+    for k, share in cov["passes"].items():
+        lines.append(f"| {k} | {100 * share:.1f} % |")
+    if target_ks is not None:
+        lines += ["", f"Target ks = {target_ks / 1e6:.4g} MN/m: share of the area at or above it "
+                  "after pass k (ks of that pass, median of its valid estimates over the cell):", "",
+                  "| pass | share ≥ target |", "|---:|---:|"]
+        for k, share in cov["at_target"].items():
+            lines.append(f"| {k} | {100 * share:.1f} % |")
+    if m.problems:
+        lines += ["", "Input problems (skipped):", ""] + [f"- {p}" for p in m.problems]
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(out: str | Path, files: Mapping[str, bytes | str], *, overwrite: bool = False,
+                  inputs: Sequence[str | Path] = ()) -> Path:
+    """Write ``files`` (name -> content) into the directory ``out`` all at once: into a fresh
+    temporary directory beside it, then renamed into place, so ``out`` is either absent, the old
+    one, or complete. An existing ``out`` needs ``overwrite``; ``out`` may never be or contain an
+    input, nor lie inside one. Raises OSError with one line."""
+    out = Path(out)
+    target = out.resolve()
+    for src in inputs:
+        s = Path(src).resolve()
+        if target == s or s.is_relative_to(target) or target.is_relative_to(s):
+            raise OSError(f"output {out} would overwrite the input {src}: choose another -o")
+    if out.exists() and not overwrite:
+        raise OSError(f"{out} exists already (use --overwrite to replace it)")
+    if out.exists() and not out.is_dir():
+        raise OSError(f"{out} exists and is not a directory")
+    parent = target.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    try:
+        for name, data in files.items():
+            (tmp / name).write_bytes(data.encode() if isinstance(data, str) else data)
+        old = None
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
+            os.replace(target, old / "x")
+        os.replace(tmp, target)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+OUTPUT_FILES = ("cells.geojson", "cells.csv", "points_veta.csv", "passes.png", "ks.png", "coverage.md")
+
+
+def map_outputs(m: CellMap, target_ks: float | None = None, inputs: Sequence[str] = (),
+                title: str = "IC coverage") -> dict[str, bytes | str]:
+    """Every output file of ``roller-twin map`` (name -> content, :data:`OUTPUT_FILES`)."""
+    from .plots import ks_png, passes_png
+    lot = Path(inputs[0]).name if inputs else "roller_twin"
+    return {"cells.geojson": cells_geojson(m), "cells.csv": cells_csv(m),
+            "points_veta.csv": points_veta_csv(m, lot_name=lot),
+            "passes.png": passes_png(m), "ks.png": ks_png(m, target_ks=target_ks),
+            "coverage.md": coverage_md(m, target_ks, title=title, inputs=inputs)}
