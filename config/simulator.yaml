@@ -51,6 +51,8 @@ simulator:
           ends: [15.0]  # patches: end of each patch [m]
           ks: [116000000.0]  # patches: ks inside each patch (mode set) or factor (mode scale) [N/m or 1] (>= 0)
           cs: []  # patches: cs (or factor) per patch; empty: from the damping rule [N*s/m or 1]
+          y_starts: []  # patches over an area (site): start across the lift of each patch; empty: every patch spans the whole width [m]
+          y_ends: []  # patches over an area: end across the lift of each patch [m]
           edge: 0.0  # patches: width of the linear taper inside each end [m] (>= 0)
           mode: set  # patches: 'set' replaces the base, 'scale' multiplies it (one of set, scale)
         random:
@@ -60,6 +62,8 @@ simulator:
           seed: 1  # random field: seed (same seed, same soil) (>= 0)
           start: 0.0  # random field: start of the drawn stretch (end values held beyond) [m]
           length: 200.0  # random field: length of the drawn stretch [m] (> 0 and <= 100000)
+          width: 0.0  # random field over an area (site): width across the lift of the drawn field (0: a 1-D field along x) [m] (>= 0 and <= 10000)
+          y_start: 0.0  # random field over an area: start of the drawn width [m]
           damping_exponent: 0.5  # random field: cs varies as (ks/mean)^exponent (>= 0 and <= 2)
     sensors:
       noise_rms: 0.05  # white noise RMS over the full bandwidth (absolute) [m/s^2] (>= 0)
@@ -77,3 +81,36 @@ simulator:
       eccentric_moment_rate: 0.5  # largest rate of change of m0e0 (0: instantaneous) [kg*m/s] (>= 0)
       frequency: 30.0  # initial (and initial target) frequency [Hz] (>= 0 and <= 200)
       eccentric_moment: 0.98  # initial (and initial target) m0e0 (DD138 low setting) [kg*m] (>= 0 and <= 100)
+    site:
+      enabled: false  # scenario has a site: a lift driven lane by lane (then travel_speed is the speed along the pass plan and duration 0 means the plan's duration)
+      length: 30.0  # lift length (along x, the azimuth) [m] (>= 1 and <= 5000)
+      width: 6.0  # lift width (across, y to the left) [m] (>= 0.1 and <= 500)
+      origin:
+        latitude: 47.3769  # WGS84 latitude of the lift's start corner (x = y = 0) [deg] (>= -89 and <= 89)
+        longitude: 8.5417  # WGS84 longitude of the start corner [deg] (>= -180 and <= 180)
+        altitude: 400.0  # height of the lift above the WGS84 ellipsoid [m] (>= -500 and <= 9000)
+      azimuth: 90.0  # direction of the lift's x axis, clockwise from north (90: east) [deg] (>= 0 and <= 360)
+      lanes:
+        overlap: 0.15  # overlap of neighbouring lanes [m] (>= 0 and <= 2)
+      plan:
+        pattern: forward_reverse  # forward_reverse: forward and reverse on each lane, then the next; turn_around: always forward, one pass per lane per coverage (one of forward_reverse, turn_around)
+        passes_per_lane: 4  # passes of every lane (>= 1 and <= 100)
+        run_out: 1.5  # passes start and end this far beyond the lift ends [m] (>= 0 and <= 50)
+        lane_change_length: 3.0  # forward_reverse: S-curve length of a lane change in the run-out [m] (>= 0.5 and <= 50)
+      cell: 0.25  # site grid (compaction state) cell size [m] (>= 0.05 and <= 2)
+      gnss:
+        rate: 10.0  # GNSS fixes per second [Hz] (>= 0.1 and <= 100)
+        noise: 0.02  # horizontal position noise, 1 sigma per axis (RTK: ~0.01-0.03) [m] (>= 0 and <= 100)
+        vertical_noise: 0.04  # vertical position noise, 1 sigma [m] (>= 0 and <= 100)
+        status: GBAS_FIX  # NavSatStatus reported (GBAS_FIX: RTK fixed) (one of FIX, SBAS_FIX, GBAS_FIX)
+        seed: 7  # seed of the position noise (>= 0)
+      compaction:
+        enabled: true  # cells stiffen with every pass (false: the soil field stays as built)
+        plateau_ratio: 1.8  # ks after many passes / initial ks (eq. 1: r) (>= 1 and <= 20)
+        effort_scale: 1.5  # reference passes per e-folding of the remaining gain (eq. 1: E_c) (> 0 and <= 1000)
+        reference_force: 40000.0  # contact-force amplitude of a reference pass (eq. 2: F_ref) [N] (> 0)
+        reference_frequency: 30.0  # frequency of a reference pass (eq. 2: f_ref) [Hz] (> 0)
+        reference_speed: 1.0  # travel speed of a reference pass (eq. 2: v_ref) [m/s] (> 0)
+        load_exponent: 1.0  # effort grows as (F_a / F_ref)^alpha (eq. 2: alpha) (>= 0 and <= 5)
+        loosening: 0.0  # surface loosening in jump mode: effort times (1 - beta * contact-loss share) (eq. 2: beta; 0 off) (>= 0 and <= 100)
+        damping_exponent: 0.5  # cs = cs0 * (ks / ks0)^d as the cell stiffens (>= 0 and <= 2)

@@ -24,6 +24,13 @@ Profiles
                                  e.g. a ramp trend times a random field times a stiff patch.
     :class:`ConcatenatedProfile` composition along x: different profiles on consecutive segments.
 
+Over an area (a site's lift, :mod:`.site`): :meth:`SoilProfile.ks_cs_xy` gives the soil at
+points (x, y) — x along the lift (the 1-D profiles' x), y across it. A profile varies with x
+alone unless built for the area: patches may be limited across (``y_starts``/``y_ends``), and a
+random field with ``width > 0`` is drawn on a 2-D grid (the same kernel separably along x and
+y: exp(-|dx|/L - |dy|/L) for "exponential", exp(-(d/L)^2) for "gaussian"). 1-D use
+(``ks_cs(x)``) is unchanged.
+
 Damping when only ks is given: ``cs = cs_ref * (ks / ks_ref) ** damping_exponent``. The exponent
 0 keeps cs constant; 0.5 follows radiation damping of a footing on an elastic half space
 (ks ~ G r, cs ~ r^2 sqrt(G rho), so cs ~ sqrt(ks) at fixed contact size) — a documented choice.
@@ -100,6 +107,20 @@ class SoilProfile:
         if arr.ndim == 0:
             return float(ks[0]), float(cs[0])
         return ks.reshape(arr.shape), cs.reshape(arr.shape)
+
+    def ks_cs_xy(self, x, y):
+        """Soil (ks N/m, cs N*s/m) at points (x, y) in m (x along the path / lift, y across);
+        arrays broadcast. A profile without y-dependence gives ``ks_cs(x)``."""
+        ax, ay = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(ay))):
+            raise ValueError("profile position (x, y) must be finite")
+        ks, cs = self._eval_xy(ax.ravel(), ay.ravel())
+        if ax.ndim == 0:
+            return float(ks[0]), float(cs[0])
+        return ks.reshape(ax.shape), cs.reshape(ax.shape)
+
+    def _eval_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._eval(x)
 
     def ks(self, x):
         """Soil stiffness only (N/m)."""
@@ -214,7 +235,8 @@ class PatchProfile(SoilProfile):
 
     def __init__(self, base: SoilProfile, starts: Sequence[float], ends: Sequence[float],
                  ks: Sequence[float], cs: Sequence[float] | None = None, edge: float = 0.0,
-                 mode: str = "set", damping_exponent: float = 0.0):
+                 mode: str = "set", damping_exponent: float = 0.0,
+                 y_starts: Sequence[float] | None = None, y_ends: Sequence[float] | None = None):
         if mode not in ("set", "scale"):
             raise ValueError(f"patch mode must be 'set' or 'scale', got {mode!r}")
         self.base, self.mode = base, mode
@@ -240,6 +262,17 @@ class PatchProfile(SoilProfile):
             if self.patch_cs.size != n:
                 raise ValueError(f"patch cs needs {n} entries, got {self.patch_cs.size}")
         self.ks_ref, self.cs_ref = base.ks_ref, base.cs_ref
+        # extent across (area use only): empty = the whole width
+        if y_starts is None or len(y_starts) == 0:
+            self.y_starts, self.y_ends = np.full(n, -np.inf), np.full(n, np.inf)
+        else:
+            self.y_starts = _finite_array("patch y_starts", y_starts)
+            self.y_ends = _finite_array("patch y_ends", y_ends if y_ends is not None else [])
+            if self.y_starts.size != n or self.y_ends.size != n:
+                raise ValueError(f"patch y_starts and y_ends need {n} entries each (one per patch), "
+                                 f"got {self.y_starts.size}, {self.y_ends.size}")
+            if np.any(self.y_ends <= self.y_starts):
+                raise ValueError("each patch needs y_end > y_start")
 
     def _weight(self, x, a, b):
         """Patch membership in [0, 1] on [a, b) with linear tapers of width edge."""
@@ -248,10 +281,18 @@ class PatchProfile(SoilProfile):
         return np.clip(np.minimum((x - a) / self.edge, (b - x) / self.edge), 0.0, 1.0)
 
     def _eval(self, x):
-        ks, cs = self.base._eval(x)
+        return self._apply(x, self.base._eval(x), None)
+
+    def _eval_xy(self, x, y):
+        return self._apply(x, self.base._eval_xy(x, y), y)
+
+    def _apply(self, x, base, y):
+        ks, cs = base
         ks, cs = ks.copy(), cs.copy()
-        for a, b, pk, pc in zip(self.starts, self.ends, self.patch_ks, self.patch_cs):
+        for k, (a, b, pk, pc) in enumerate(zip(self.starts, self.ends, self.patch_ks, self.patch_cs)):
             w = self._weight(x, a, b)
+            if y is not None and np.isfinite(self.y_starts[k]):
+                w = np.minimum(w, self._weight(y, self.y_starts[k], self.y_ends[k]))
             if self.mode == "set":
                 ks = (1 - w) * ks + w * pk
                 cs = (1 - w) * cs + w * pc
@@ -279,7 +320,8 @@ class RandomFieldProfile(SoilProfile):
 
     def __init__(self, ks_mean: float, cs_mean: float, cov: float, correlation_length: float,
                  kernel: str = "exponential", seed: int = 0, start: float = 0.0,
-                 length: float = 100.0, spacing: float | None = None, damping_exponent: float = 0.5):
+                 length: float = 100.0, spacing: float | None = None, damping_exponent: float = 0.5,
+                 width: float = 0.0, y_start: float = 0.0):
         self.ks_ref = float(_positive("ks_mean", ks_mean)[0])
         self.cs_ref = float(_nonneg("cs_mean", cs_mean)[0])
         self.cov = float(_nonneg("cov", cov)[0])
@@ -301,6 +343,47 @@ class RandomFieldProfile(SoilProfile):
         self.gaussian = self._draw(n, np.random.default_rng(self.seed))
         self.grid_ks = np.exp(self.mu + self.sigma * self.gaussian)
         self._rule = _DampingRule(self.ks_ref, self.cs_ref, damping_exponent)
+        self.width = float(_nonneg("width", width)[0])
+        self.y_start = float(_finite_array("y_start", y_start)[0])
+        self.area_ks = None
+        if self.width > 0:
+            self._draw_area(np.random.default_rng([self.seed, 2]))
+
+    def _draw_area(self, rng: np.random.Generator) -> None:
+        """The 2-D field (area use): the 1-D kernel applied along x, then along y, to white noise;
+        grid spacing correlation_length / 10 (bilinear interpolation between nodes)."""
+        h = min(self.correlation_length / 10.0, 0.25)
+        nx = int(math.ceil(self.length / h)) + 1
+        ny = int(math.ceil(self.width / h)) + 1
+        if nx * ny > 4_000_000:
+            raise ValueError(f"2-D random field grid too large ({nx} x {ny}): shorten length/width")
+        self.area_x = self.start + h * np.arange(nx)
+        self.area_y = self.y_start + h * np.arange(ny)
+        saved = self.spacing
+        self.spacing = h
+        try:
+            g = np.stack([self._draw(nx, rng) for _ in range(ny)], axis=1)       # along x
+            g = np.apply_along_axis(lambda col: self._filter(col, rng), 1, g)     # along y
+        finally:
+            self.spacing = saved
+        self.area_ks = np.exp(self.mu + self.sigma * g)
+
+    def _filter(self, row: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Correlate one row of independent standard Gaussians along its axis (unit variance)."""
+        n = row.size
+        if self.kernel == "exponential":
+            a = math.exp(-self.spacing / self.correlation_length)
+            out = np.empty(n)
+            out[0] = row[0]
+            out[1:] = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], row[1:], zi=[a * row[0]])[0]
+            return out
+        s = self.correlation_length / 2.0
+        half = int(math.ceil(4.0 * s / self.spacing))
+        d = self.spacing * np.arange(-half, half + 1)
+        k = np.exp(-0.5 * (d / s) ** 2)
+        k /= math.sqrt(np.sum(k * k))
+        padded = np.concatenate([rng.standard_normal(half), row, rng.standard_normal(half)])
+        return fftconvolve(padded, k, mode="valid")
 
     def _draw(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Standard Gaussian samples on the grid with the chosen autocorrelation."""
@@ -327,6 +410,17 @@ class RandomFieldProfile(SoilProfile):
         ks = np.interp(x, self.grid, self.grid_ks)
         return ks, self._rule(ks)
 
+    def _eval_xy(self, x, y):
+        if self.area_ks is None:
+            return self._eval(x)
+        from scipy.interpolate import RegularGridInterpolator
+
+        f = RegularGridInterpolator((self.area_x, self.area_y), self.area_ks, method="linear")
+        pts = np.stack([np.clip(x, self.area_x[0], self.area_x[-1]),
+                        np.clip(y, self.area_y[0], self.area_y[-1])], axis=1)
+        ks = f(pts)
+        return ks, self._rule(ks)
+
     def __repr__(self):
         return (f"RandomFieldProfile(ks_mean={self.ks_ref:g}, cov={self.cov:g}, "
                 f"correlation_length={self.correlation_length:g}, kernel={self.kernel!r}, "
@@ -342,10 +436,15 @@ class ModulatedProfile(SoilProfile):
         self.ks_ref, self.cs_ref = base.ks_ref, base.cs_ref
 
     def _eval(self, x):
-        ks, cs = self.base._eval(x)
+        return self._combine(self.base._eval(x), [m._eval(x) for m in self.modulators])
+
+    def _eval_xy(self, x, y):
+        return self._combine(self.base._eval_xy(x, y), [m._eval_xy(x, y) for m in self.modulators])
+
+    def _combine(self, base, mods):
+        ks, cs = base
         ks, cs = ks.copy(), cs.copy()
-        for m in self.modulators:
-            mk, mc = m._eval(x)
+        for m, (mk, mc) in zip(self.modulators, mods):
             ks *= mk / m.ks_ref
             if m.cs_ref > 0:
                 cs *= mc / m.cs_ref
@@ -368,12 +467,15 @@ class ConcatenatedProfile(SoilProfile):
         self.ks_ref, self.cs_ref = self.profiles[0].ks_ref, self.profiles[0].cs_ref
 
     def _eval(self, x):
+        return self._eval_xy(x, None)
+
+    def _eval_xy(self, x, y):
         idx = np.searchsorted(self.boundaries, x, side="right")
         ks, cs = np.empty_like(x), np.empty_like(x)
         for i, p in enumerate(self.profiles):
             sel = idx == i
             if np.any(sel):
-                ks[sel], cs[sel] = p._eval(x[sel])
+                ks[sel], cs[sel] = p._eval(x[sel]) if y is None else p._eval_xy(x[sel], y[sel])
         return ks, cs
 
 
@@ -403,6 +505,9 @@ PROFILE_PARAMS = (
           "N/m or 1", min=0.0),
     Param("patch.cs", [], "patches: cs (or factor) per patch; empty: from the damping rule",
           "N*s/m or 1"),
+    Param("patch.y_starts", [], "patches over an area (site): start across the lift of each patch; "
+          "empty: every patch spans the whole width", "m"),
+    Param("patch.y_ends", [], "patches over an area: end across the lift of each patch", "m"),
     Param("patch.edge", 0.0, "patches: width of the linear taper inside each end", "m", min=0.0),
     Param("patch.mode", "set", "patches: 'set' replaces the base, 'scale' multiplies it",
           choices=("set", "scale")),
@@ -417,6 +522,9 @@ PROFILE_PARAMS = (
           "m"),
     Param("random.length", 200.0, "random field: length of the drawn stretch", "m", min=0.0,
           min_exclusive=True, max=100000.0),
+    Param("random.width", 0.0, "random field over an area (site): width across the lift of the "
+          "drawn field (0: a 1-D field along x)", "m", min=0.0, max=10000.0),
+    Param("random.y_start", 0.0, "random field over an area: start of the drawn width", "m"),
     Param("random.damping_exponent", 0.5, "random field: cs varies as (ks/mean)^exponent", "",
           min=0.0, max=2.0),
 )
@@ -469,14 +577,17 @@ def profile_from_params(values: Mapping[str, Any], prefix: str = PROFILE_PREFIX)
             profile = PatchProfile(UniformProfile(p["ks"], p["cs"]), p["patch.starts"],
                                    p["patch.ends"], p["patch.ks"],
                                    _numbers(prefix + "patch.cs", p["patch.cs"]),
-                                   edge=p["patch.edge"], mode=p["patch.mode"], damping_exponent=exp)
+                                   edge=p["patch.edge"], mode=p["patch.mode"], damping_exponent=exp,
+                                   y_starts=_numbers(prefix + "patch.y_starts", p["patch.y_starts"]),
+                                   y_ends=_numbers(prefix + "patch.y_ends", p["patch.y_ends"]))
         if kind == "random" and p["random.cov"] == 0.0:
             raise ValueError(f"needs {prefix}random.cov > 0")
         if p["random.cov"] > 0.0:
             field = RandomFieldProfile(1.0, 1.0, p["random.cov"], p["random.correlation_length"],
                                        kernel=p["random.kernel"], seed=p["random.seed"],
                                        start=p["random.start"], length=p["random.length"],
-                                       damping_exponent=p["random.damping_exponent"])
+                                       damping_exponent=p["random.damping_exponent"],
+                                       width=p["random.width"], y_start=p["random.y_start"])
             profile = ModulatedProfile(profile, field)
     except ParamError:
         raise

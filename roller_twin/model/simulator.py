@@ -14,6 +14,11 @@ mean, so θ = ∫Ω dt is exact at the samples and never jumps, and the eccentri
 the tangential term −m0e0 Ω̇ cos θ of the ramp (:func:`.kernel.eccentric_force`; ≈ 73 N at the
 default 5 Hz/s slew with m0e0 2.32 kg·m). Without an actuator a command changes Ω at once. Contact switches inside an interval are located
 exactly by the event-locating integrator (:mod:`.kernel`).
+
+With a ``site`` (:class:`.site.Site`) the drum follows the site's pass plan instead: ks/cs at
+sample k are those of the cells under the drum at t_k (the site's compaction state), the truth
+carries the path distance, the signed speed and the lift-frame position (``site_x``,
+``site_y``), and after every block the contact force loads the cells (:mod:`.compaction`).
 """
 from __future__ import annotations
 
@@ -66,7 +71,7 @@ class RollerSimulator:
                  model: str = "3dof", sample_rate: float = 2000.0, frequency: float = 30.0,
                  eccentric_moment: float = 0.98, travel_speed: float = 0.0, profile=None,
                  sensors=None, actuator=None, start_time_ns: int = 0, settle: bool = True,
-                 rtol: float = 1e-10, scheme: str = "events"):
+                 rtol: float = 1e-10, scheme: str = "events", site=None):
         self._setup = ModelSetup(machine, SoilParams() if soil is None else soil, model)
         self.sample_rate = _number("sample_rate", sample_rate, positive=True)
         f = _number("frequency", frequency, positive=True)
@@ -87,6 +92,7 @@ class RollerSimulator:
                                          callable(getattr(actuator, "update", None))):
             raise ParamError(["actuator must provide set_target(f, m0e0) and update(dt)"])
         self.profile, self.sensors, self.actuator = profile, sensors, actuator
+        self.site = site
         self.model = model
         self._dt = 1.0 / self.sample_rate
         self._ns_per_sample = Fraction(10 ** 9) / Fraction(self.sample_rate)
@@ -99,7 +105,11 @@ class RollerSimulator:
             self._freq, self._me = float(actuator.frequency), float(actuator.eccentric_moment)
         else:
             self._freq, self._me = f, me
-        ks0, cs0 = self._soil_at(np.array([0.0]))
+        if site is None:
+            ks0, cs0 = self._soil_at(np.array([0.0]))
+        else:
+            start = site.soil_at(np.array([0.0]))
+            ks0, cs0 = start["ks"], start["cs"]
         self._y = self._setup.static_state(float(ks0[0]))
         self._mode = 1
         if settle and self._freq > 0 and self._me > 0:
@@ -173,8 +183,13 @@ class RollerSimulator:
             steps = om * dt
         th = self._theta + np.concatenate([[0.0], np.cumsum(steps[:-1])]) if n else np.zeros(0)
         v = self.travel_speed
-        x = self._x + v * dt * np.arange(n)
-        ks, cs = self._soil_at(x)
+        where = None
+        if self.site is None:
+            x = self._x + v * dt * np.arange(n)
+            ks, cs = self._soil_at(x)
+        else:
+            where = self.site.soil_at((i0 + np.arange(n)) * dt)
+            x, ks, cs = where["s"], where["ks"], where["cs"]
         tloc = np.arange(n + 1) * dt
         if n and self.scheme == "rk4":
             res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
@@ -196,7 +211,11 @@ class RollerSimulator:
         else:
             y, acc, fc, mode = np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
         self._index += n
-        self._x += v * dt * n
+        if where is None:
+            self._x += v * dt * n
+        else:
+            self.site.load(where, dt, f_s, fc, mode == 1)
+            self._x = float(self.site.plan.at(self._index * dt)[2])
         stamp = self.start_time_ns + math.floor(i0 * self._ns_per_sample + Fraction(1, 2))  # half up
         drum_up = -acc[:, 0]
         frame_up = -acc[:, 1]
@@ -218,7 +237,8 @@ class RollerSimulator:
                            frame_displacement=-y[:, 2], drum_velocity=-y[:, 1],
                            contact_force=fc.copy(), in_contact=mode == 1,
                            drum_roll=np.zeros(0), frame_roll=np.zeros(0),
-                           travel_distance=x, travel_speed=np.full(n, v))
+                           travel_distance=x, travel_speed=np.full(n, v) if where is None else where["speed"],
+                           **({} if where is None else {"site_x": where["x"], "site_y": where["y"]}))
         return vib, truth
 
     def _reported_ks(self, ks):

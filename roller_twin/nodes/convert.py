@@ -19,7 +19,7 @@ from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, Vibratio
 
 __all__ = ["time_msg", "stamp_ns", "vibration_to_msg", "vibration_from_msg", "truth_to_msg",
            "truth_from_msg", "estimate_to_msg", "estimate_from_msg", "command_to_msg",
-           "command_from_msg"]
+           "command_from_msg", "fix_to_msg"]
 
 _VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency",
                "contact_force")
@@ -141,3 +141,16 @@ def finite_or_nan(x) -> float:
     except (TypeError, ValueError):
         return math.nan
     return v if math.isfinite(v) else math.nan
+
+
+def fix_to_msg(fix):
+    """sensor_msgs/NavSatFix from a streams GnssFix."""
+    from sensor_msgs.msg import NavSatFix, NavSatStatus
+    msg = NavSatFix()
+    msg.header.stamp = time_msg(fix.stamp_ns)
+    msg.header.frame_id = fix.frame_id
+    msg.status = NavSatStatus(status=int(fix.status), service=int(fix.service))
+    msg.latitude, msg.longitude, msg.altitude = float(fix.latitude), float(fix.longitude), float(fix.altitude)
+    msg.position_covariance = [float(c) for c in np.asarray(fix.position_covariance, float).ravel()]
+    msg.position_covariance_type = int(fix.position_covariance_type)
+    return msg

@@ -23,11 +23,12 @@ from ..model.machine import MACHINE_PARAMS, MachineParams
 from ..model.profile import PROFILE_PARAMS, PROFILE_PREFIX, profile_from_params
 from ..model.sensors import SENSOR_PARAMS, SENSOR_PREFIX, SensorModel
 from ..model.simulator import RollerSimulator
+from ..model.site import SITE_PARAMS, SITE_PREFIX, site_from_params
 from ..model.soil import SOIL_PARAMS, SoilParams
 from ..params import Param, node_section, validate
 
 __all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
-           "scenario_dir", "config_dir", "chunk_samples"]
+           "scenario_dir", "config_dir", "chunk_samples", "run_duration"]
 
 CLOCKS = ("real_time", "sim_time")
 
@@ -79,6 +80,7 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
     + _prefixed(PROFILE_PREFIX, PROFILE_PARAMS)
     + _prefixed(SENSOR_PREFIX, SENSOR_PARAMS, skip=("sample_rate",))
     + _prefixed(ACTUATOR_PREFIX, ACTUATOR_PARAMS)
+    + _prefixed(SITE_PREFIX, SITE_PARAMS)
 )
 
 
@@ -138,8 +140,16 @@ def build_simulator(values: Mapping[str, Any], start_time_ns: int = 0) -> Roller
     sensors = SensorModel.from_params({**{k: val for k, val in v.items() if k.startswith(SENSOR_PREFIX)},
                                        SENSOR_PREFIX + "sample_rate": v["sample_rate"]})
     actuator = ExcitationActuator.from_params(v)
+    site = site_from_params(v, profile, machine.drum_length, v["travel_speed"], machine.static_weight)
     return RollerSimulator(machine, soil, model=v["model"], sample_rate=v["sample_rate"],
                            frequency=actuator.frequency, eccentric_moment=actuator.eccentric_moment,
                            travel_speed=v["travel_speed"], profile=profile, sensors=sensors,
                            actuator=actuator, start_time_ns=int(start_time_ns), settle=v["settle"],
-                           rtol=v["rtol"])
+                           rtol=v["rtol"], site=site)
+
+
+def run_duration(values: Mapping[str, Any], sim: RollerSimulator) -> float:
+    """Simulated time to run (s): ``duration``, or with a site and duration 0 the pass plan's."""
+    if values["duration"] > 0 or sim.site is None:
+        return float(values["duration"])
+    return sim.site.duration

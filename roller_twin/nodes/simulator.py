@@ -39,14 +39,16 @@ from contextlib import contextmanager
 from rclpy.node import Node
 
 from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
-from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
-from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
+from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
+from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario, run_duration
 from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
 
+FIX_TOPIC = "roller/fix"   # relative: /roller/fix without a namespace (scenarios with a site)
+
 RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"],
-                 TOPICS["diagnostics"])
+                 TOPICS["diagnostics"], "/" + FIX_TOPIC)
 
 
 def _slices(vib, truth, spm: int):
@@ -95,7 +97,8 @@ class SimulatorNode(Node):
         self.fs = v["sample_rate"]
         self.spm = v["samples_per_message"]
         self.chunk = chunk_samples(v)
-        self.max_samples = int(round(v["duration"] * self.fs)) if v["duration"] > 0 else None
+        duration = run_duration(v, self.sim)
+        self.max_samples = int(round(duration * self.fs)) if duration > 0 else None
         from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
         from roller_twin_msgs.msg import ExcitationCommand, RollerVibration, SoilStiffness, TwinTruth
@@ -110,6 +113,11 @@ class SimulatorNode(Node):
         self.est_sub = (subscription(self, SoilStiffness, TOPICS["estimate"], self._on_estimate,
                                                  event_qos(100))
                         if self.sim_time and v["sim_time.max_lead"] > 0 else None)
+        self.fix_pub = None
+        if self.sim.site is not None:
+            from sensor_msgs.msg import NavSatFix
+            self.fix_pub = publisher(self, NavSatFix, FIX_TOPIC, event_qos(100))
+        self.fixes = 0
         self.diag_timer = None  # diagnostics are sent from run() on the wall clock
         # state and statistics
         self.work = 0                 # callbacks handled (for draining the executor)
@@ -163,6 +171,11 @@ class SimulatorNode(Node):
             self.truth_pub.publish(truth_to_msg(truth))
         self.messages += 1
         self.samples += len(vib)
+        if self.fix_pub is not None:   # the fixes due by this block's last sample
+            for fix in self.sim.site.fixes_until((vib.first_index + len(vib)) / self.fs,
+                                                 self.sim.start_time_ns):
+                self.fix_pub.publish(fix_to_msg(fix))
+                self.fixes += 1
 
     def _publish_clock(self, ns: int | None = None) -> None:
         """/clock = time of the next sample (the end of what has been computed), or ``ns``.
