@@ -98,6 +98,7 @@ simulator:
         run_out: 1.5  # passes start and end this far beyond the lift ends [m] (>= 0 and <= 50)
         lane_change_length: 3.0  # forward_reverse: S-curve length of a lane change in the run-out [m] (>= 0.5 and <= 50)
       cell: 0.25  # site grid (compaction state) cell size [m] (>= 0.05 and <= 2)
+      target_ks: 50000000.0  # acceptance target of the job: ks on 90 % of the lift (roller-twin site --target-ks overrides) [N/m] (> 0)
       gnss:
         rate: 10.0  # GNSS fixes per second [Hz] (>= 0.1 and <= 100)
         noise: 0.02  # horizontal position noise, 1 sigma per axis (RTK: ~0.01-0.03) [m] (>= 0 and <= 100)

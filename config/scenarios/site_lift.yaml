@@ -64,6 +64,7 @@ simulator:
         run_out: 1.5           # m
         lane_change_length: 3.0
       cell: 0.25               # m, compaction state grid
+      target_ks: 5.0e+7        # N/m: the job's acceptance target on 90 % of the lift
       gnss:
         rate: 10.0             # Hz
         noise: 0.02            # m

@@ -22,6 +22,7 @@ SUBCOMMANDS = {
     "recover": "recover",
     "demo": "demo",
     "map": "map",
+    "site": "site",
 }
 
 

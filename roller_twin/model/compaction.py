@@ -40,9 +40,12 @@ Mooney & Adam 2007; NCHRP 676: high amplitude reaches the plateau in fewer passe
 alpha = 1 (effort proportional to the force amplitude, per cycle). Slower travel and higher
 frequency give more impacts per metre (f / v), the usual rule for the impact spacing. Jump
 mode (double jump, chaotic motion) loosens the surface of granular soils (Adam & Kopf 2004;
-Anderegg & Kaufmann 2004); beta defaults to 0 (off). F_ref = 40 kN: F_a of the DD138 at
-0.98 kg*m and 30 Hz on 60 MN/m (simulated: 40 kN; peak-to-peak half 55 kN), so a standard
-low-amplitude pass at 1 m/s is one reference pass; f_ref = 30 Hz; v_ref = 1 m/s.
+Anderegg & Kaufmann 2004); beta defaults to 0 (off). F_ref = 40 kN, F_a of the DD138 at
+0.98 kg*m and 30 Hz on 60-90 MN/m (simulated: 0.8-1.4 reference passes per pass there), so a
+standard low-amplitude pass at 1 m/s is about one reference pass; f_ref = 30 Hz; v_ref = 1 m/s.
+Consequence of (2) with the simulated force: far above resonance (soft soil at a fixed 30 Hz)
+the drum's force amplitude is small and a pass compacts less (0.45 reference passes on 40 MN/m)
+— the reason the excitation strategy changes the passes needed.
 
 Units: N/m, N*s/m, N, Hz, m/s, s.
 """

@@ -70,6 +70,8 @@ _OWN = (
     Param("plan.lane_change_length", 3.0, "forward_reverse: S-curve length of a lane change in the "
           "run-out", "m", min=0.5, max=50.0),
     Param("cell", 0.25, "site grid (compaction state) cell size", "m", min=0.05, max=2.0),
+    Param("target_ks", 50.0e6, "acceptance target of the job: ks on 90 % of the lift "
+          "(roller-twin site --target-ks overrides)", "N/m", min=0.0, min_exclusive=True),
     Param("gnss.rate", 10.0, "GNSS fixes per second", "Hz", min=0.1, max=100.0),
     Param("gnss.noise", 0.02, "horizontal position noise, 1 sigma per axis (RTK: ~0.01-0.03)",
           "m", min=0.0, max=100.0),
@@ -97,6 +99,7 @@ class SiteConfig:
     run_out: float = 1.5
     lane_change_length: float = 3.0
     cell: float = 0.25
+    target_ks: float = 50.0e6
     gnss_rate: float = 10.0
     gnss_noise: float = 0.02
     gnss_vertical_noise: float = 0.04
@@ -113,6 +116,7 @@ class SiteConfig:
                    azimuth=v["azimuth"], overlap=v["lanes.overlap"], pattern=v["plan.pattern"],
                    passes_per_lane=int(v["plan.passes_per_lane"]), run_out=v["plan.run_out"],
                    lane_change_length=v["plan.lane_change_length"], cell=v["cell"],
+                   target_ks=v["target_ks"],
                    gnss_rate=v["gnss.rate"], gnss_noise=v["gnss.noise"],
                    gnss_vertical_noise=v["gnss.vertical_noise"], gnss_status=v["gnss.status"],
                    gnss_seed=int(v["gnss.seed"]),

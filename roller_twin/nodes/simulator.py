@@ -234,7 +234,7 @@ class SimulatorNode(Node):
         progress = progress or (lambda: self.work)
         self.wall_start = time.monotonic()
         v = self.values
-        until = f"for {v['duration']:g} s" if v["duration"] > 0 else "until stopped"
+        until = f"for {self.max_samples / self.fs:g} s" if self.max_samples is not None else "until stopped"
         self.get_logger().info(
             f"{v['model']} at {self.fs:g} Hz, {self.spm} samples/message, {v['clock']}, {until}; "
             f"excitation {self.sim.state().get('frequency', float('nan')):.4g} Hz")

@@ -31,6 +31,7 @@ import math
 import os
 import shutil
 import tempfile
+from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -41,7 +42,7 @@ from .geo import utm_epsg, utm_from_geodetic
 from .map import CellMap, gps_quality
 
 __all__ = ["CELL_COLUMNS", "VETA_COLUMNS", "cell_columns", "cells_geojson", "cells_csv",
-           "points_veta_csv", "coverage_table", "coverage_md", "write_outputs", "map_outputs",
+           "points_veta_csv", "coverage_table", "coverage_md", "write_outputs", "map_outputs", "staged_output", "write_files",
            "OUTPUT_FILES"]
 
 CELL_COLUMNS = ("passes", "ks", "cmv", "frequency_hz", "eccentric_moment", "speed_m_s", "last_time_s")
@@ -196,12 +197,13 @@ def coverage_md(m: CellMap, target_ks: float | None = None, title: str = "IC cov
     return "\n".join(lines) + "\n"
 
 
-def write_outputs(out: str | Path, files: Mapping[str, bytes | str], *, overwrite: bool = False,
-                  inputs: Sequence[str | Path] = ()) -> Path:
-    """Write ``files`` (name -> content) into the directory ``out`` all at once: into a fresh
-    temporary directory beside it, then renamed into place, so ``out`` is either absent, the old
-    one, or complete. An existing ``out`` needs ``overwrite``; ``out`` may never be or contain an
-    input, nor lie inside one. Raises OSError with one line."""
+@contextmanager
+def staged_output(out: str | Path, *, overwrite: bool = False, inputs: Sequence[str | Path] = ()):
+    """The one place outputs reach the disk: yields a fresh temporary directory beside ``out``
+    to fill; on success it is renamed into place, so ``out`` is either absent, the old one, or
+    complete (on an error the temporary directory is removed, ``out`` untouched). An existing
+    ``out`` needs ``overwrite``; ``out`` may never be or contain an input, nor lie inside one.
+    Raises OSError with one line."""
     out = Path(out)
     target = out.resolve()
     for src in inputs:
@@ -216,8 +218,7 @@ def write_outputs(out: str | Path, files: Mapping[str, bytes | str], *, overwrit
     parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
     try:
-        for name, data in files.items():
-            (tmp / name).write_bytes(data.encode() if isinstance(data, str) else data)
+        yield tmp
         old = None
         if target.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
@@ -228,18 +229,33 @@ def write_outputs(out: str | Path, files: Mapping[str, bytes | str], *, overwrit
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return out
+
+
+def write_files(directory: Path, files: Mapping[str, bytes | str]) -> None:
+    """``files`` (name -> content) into ``directory`` (a staged output)."""
+    for name, data in files.items():
+        (Path(directory) / name).write_bytes(data.encode() if isinstance(data, str) else data)
+
+
+def write_outputs(out: str | Path, files: Mapping[str, bytes | str], *, overwrite: bool = False,
+                  inputs: Sequence[str | Path] = ()) -> Path:
+    """Write ``files`` into the directory ``out`` all at once (:func:`staged_output`)."""
+    with staged_output(out, overwrite=overwrite, inputs=inputs) as tmp:
+        write_files(tmp, files)
+    return Path(out)
 
 
 OUTPUT_FILES = ("cells.geojson", "cells.csv", "points_veta.csv", "passes.png", "ks.png", "coverage.md")
 
 
 def map_outputs(m: CellMap, target_ks: float | None = None, inputs: Sequence[str] = (),
-                title: str = "IC coverage") -> dict[str, bytes | str]:
-    """Every output file of ``roller-twin map`` (name -> content, :data:`OUTPUT_FILES`)."""
+                title: str = "IC coverage", outline=None) -> dict[str, bytes | str]:
+    """Every output file of ``roller-twin map`` (name -> content, :data:`OUTPUT_FILES`);
+    ``outline``: a polygon (east, north in the map's frame) drawn on the PNGs."""
     from .plots import ks_png, passes_png
     lot = Path(inputs[0]).name if inputs else "roller_twin"
     return {"cells.geojson": cells_geojson(m), "cells.csv": cells_csv(m),
             "points_veta.csv": points_veta_csv(m, lot_name=lot),
-            "passes.png": passes_png(m), "ks.png": ks_png(m, target_ks=target_ks),
+            "passes.png": passes_png(m, outline=outline),
+            "ks.png": ks_png(m, target_ks=target_ks, outline=outline),
             "coverage.md": coverage_md(m, target_ks, title=title, inputs=inputs)}

@@ -36,7 +36,12 @@ def _nice(length: float) -> float:
     return 10 * p
 
 
-def _decorate(ax, extent, title: str, m: CellMap) -> None:
+def _decorate(ax, extent, title: str, m: CellMap, outline=None) -> None:
+    if outline is not None:
+        pts = np.asarray(outline, float)
+        ax.plot(np.append(pts[:, 0], pts[0, 0]), np.append(pts[:, 1], pts[0, 1]), color="red",
+                lw=1.2, ls="--", label="lift")
+        ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
     w, e, s, n = extent
     span = e - w
     bar = _nice(span / 5)
@@ -63,8 +68,8 @@ def _figure(extent):
     import matplotlib.pyplot as plt
     w, e, s, n = extent
     aspect = (n - s) * 1.3 / max(e - w, 1e-9)
-    width = 9.0
-    height = min(max(2.6 + width * 0.8 * aspect, 3.2), 12.0)
+    width = 10.0
+    height = min(max(2.6 + width * 0.8 * aspect, 3.8), 12.0)
     fig, ax = plt.subplots(figsize=(width, height), dpi=100)
     return plt, fig, ax
 
@@ -82,7 +87,8 @@ def _png(plt, fig) -> bytes:
     return buf.getvalue()
 
 
-def passes_png(m: CellMap, title: str = "Pass count per cell") -> bytes:
+def passes_png(m: CellMap, title: str = "Pass count per cell", outline=None) -> bytes:
+    """``outline``: optional polygon (east, north) drawn over the map (the lift)."""
     grid, extent = raster(m, m.passes.astype(float))
     plt, fig, ax = _figure(extent)
     from matplotlib.colors import BoundaryNorm, ListedColormap
@@ -93,11 +99,12 @@ def passes_png(m: CellMap, title: str = "Pass count per cell") -> bytes:
     im = ax.imshow(grid, origin="lower", extent=extent, cmap=cmap, norm=norm, interpolation="nearest")
     cb = fig.colorbar(im, cax=_cax(ax), ticks=np.arange(1, top + 1))
     cb.set_label("passes")
-    _decorate(ax, extent, title, m)
+    _decorate(ax, extent, title, m, outline)
     return _png(plt, fig)
 
 
-def ks_png(m: CellMap, title: str = "Soil stiffness ks, last pass", target_ks: float | None = None) -> bytes:
+def ks_png(m: CellMap, title: str = "Soil stiffness ks, last pass", target_ks: float | None = None,
+           outline=None) -> bytes:
     grid, extent = raster(m, m.ks / 1e6)
     plt, fig, ax = _figure(extent)
     finite = grid[np.isfinite(grid)]
@@ -112,5 +119,5 @@ def ks_png(m: CellMap, title: str = "Soil stiffness ks, last pass", target_ks: f
     if target_ks is not None and vmin <= target_ks / 1e6 <= vmax:
         cb.ax.axhline(target_ks / 1e6, color="red", lw=2)
         cb.set_label(f"ks (MN/m); red: target {target_ks / 1e6:.4g}")
-    _decorate(ax, extent, title, m)
+    _decorate(ax, extent, title, m, outline)
     return _png(plt, fig)

@@ -1,0 +1,52 @@
+"""`roller-twin site SCENARIO -o OUT`: the whole compaction job of a site scenario — every lane
+and pass closed loop in simulated time, recorded (OUT/bag), mapped (the files of `roller-twin
+map` in OUT/), and the passes needed until the target ks on 90 % of the lift, per pass, next to
+the truth (printed and in OUT/job.md). See roller_twin.site.job.
+
+Exit status: 0 done; 1 bad scenario or options (one line); 3 the job ran but its bag had
+problems (reported, one line each).
+"""
+from __future__ import annotations
+
+import os
+
+NAME = "site"
+HELP = ("the compaction job of a site scenario: all lanes and passes closed loop, recorded, mapped; "
+        "passes needed until a target ks on 90 % of the lift, estimated and true")
+
+
+def add_arguments(p) -> None:
+    p.add_argument("scenario", metavar="SCENARIO", help="site scenario: name in config/scenarios "
+                   "(e.g. site_lift) or a file")
+    p.add_argument("-o", "--output", metavar="OUT", required=True, help="output directory")
+    p.add_argument("--strategy", default=None, choices=("fixed", "resonance_tracking", "decoupling_guard"),
+                   help="controller strategy (default: from the parameter file, config/demo.yaml)")
+    p.add_argument("--target-ks", type=float, default=None, metavar="KS",
+                   help="target ks in N/m (default: the scenario's site.target_ks)")
+    p.add_argument("--frequency", type=float, default=None, help="Hz, initial = nominal frequency")
+    p.add_argument("--eccentric-moment", type=float, default=None,
+                   help="kg*m, eccentric moment (default: the scenario's; DD138 0.98 low, 2.32 high)")
+    p.add_argument("--params-file", default=None, help="twin parameter file (default: config/demo.yaml)")
+    p.add_argument("--cell", type=float, default=0.5, help="map cell size in m (default %(default)s)")
+    p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def run(args) -> int:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    from ..site.job import run_site_job
+
+    if args.target_ks is not None and not args.target_ks > 0:
+        raise ValueError(f"--target-ks must be > 0 N/m (got {args.target_ks})")
+    r = run_site_job(args.scenario, args.output, strategy=args.strategy, target_ks=args.target_ks,
+                     params_file=args.params_file, frequency=args.frequency,
+                     eccentric_moment=args.eccentric_moment, cell=args.cell, overwrite=args.overwrite,
+                     quiet=args.quiet)
+    print(r.table())
+    print(f"\n{r.verdict()}")
+    print(f"closed loop: {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s; whole job {r.total_wall_s:.1f} s; "
+          f"wrote {args.output}/ (bag/, job.md, cells.geojson, cells.csv, points_veta.csv, passes.png, ks.png, "
+          "coverage.md)")
+    for line in r.problems:
+        print(f"roller-twin site: warning: {line}")
+    return 3 if r.problems else 0

@@ -1,0 +1,252 @@
+"""The whole compaction job of a site scenario: every lane and pass closed loop, recorded, mapped,
+and the passes needed until a target stiffness on 90 % of the lift — estimated and true.
+
+1. The closed loop (simulator with the site, estimator, controller: :class:`~..nodes.twin.Twin`
+   in simulated time) drives the scenario's pass plan and records every topic, /roller/fix
+   included, to ``OUT/bag``.
+2. The bag is mapped (:mod:`.map`, origin = the lift's start corner): ``OUT/`` gets the files of
+   ``roller-twin map``.
+3. *Truth next to it*: the same map with each estimate's ks replaced by the ks the drum really
+   met over the estimate's samples (/twin/truth), so both go through the same cells and passes.
+4. For pass k = 1, 2, ...: the share of the lift (cells whose centre lies on it) whose ks at its
+   k-th pass (its last if it had fewer) is at or above the target, estimated and true, and the
+   share of the model's cells whose state after k passes is (what pass k + 1 meets). Passes to
+   target: the first pass at which the share reaches ``coverage`` (90 %). ``OUT/job.md`` holds the
+   table and the run's facts.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .export import map_outputs, staged_output, write_files
+from .inputs import read_job
+from .map import CellMap, MapConfig, build_map
+
+__all__ = ["JobResult", "run_site_job", "lift_shares", "passes_to_target"]
+
+COVERAGE = 0.9
+
+
+@dataclass
+class JobResult:
+    out: Path
+    scenario: str
+    strategy: str
+    target_ks: float
+    simulated_s: float
+    run_wall_s: float
+    total_wall_s: float
+    estimated: list[float]          # share of the lift at/above target at pass k (k = 1..)
+    truth: list[float]
+    model: list[float]              # share of model cells at/above target after k passes
+    passes_estimated: int | None    # first pass with share >= coverage (None: not reached)
+    passes_truth: int | None
+    passes_model: int | None
+    cells: int
+    estimates: int
+    valid: int
+    problems: list[str] = field(default_factory=list)
+
+    def table(self) -> str:
+        lines = [f"| pass | lift ≥ {self.target_ks / 1e6:.4g} MN/m: estimated | truth met by the drum | "
+                 "model state after the pass |", "|---:|---:|---:|---:|"]
+        for k in range(max(len(self.estimated), len(self.truth), len(self.model))):
+            cols = [f"{100 * v[k]:.1f} %" if k < len(v) else "" for v in (self.estimated, self.truth, self.model)]
+            lines.append(f"| {k + 1} | " + " | ".join(cols) + " |")
+        return "\n".join(lines)
+
+    def verdict(self) -> str:
+        def n(v):
+            return f"pass {v}" if v is not None else "not reached"
+        return (f"target {self.target_ks / 1e6:.4g} MN/m on {100 * COVERAGE:.0f} % of the lift: estimated "
+                f"{n(self.passes_estimated)}, truth {n(self.passes_truth)} (the model's state reaches it "
+                f"after {self.passes_model if self.passes_model is not None else '-'} passes; pass k meets "
+                "the state after pass k - 1)")
+
+
+def lift_shares(m: CellMap, on_lift: np.ndarray, target: float) -> list[float]:
+    """Share of the lift's cells whose ks at pass min(k, passes) is >= target, k = 1..max
+    (a pass without a valid estimate carries the cell's previous value forward)."""
+    if not on_lift.any() or m.max_passes == 0:
+        return []
+    ks = m.ks_pass[on_lift]
+    n = m.passes[on_lift]
+    filled = ks.copy()
+    for k in range(1, filled.shape[1]):          # carry forward over passes without a value
+        gap = np.isnan(filled[:, k])
+        filled[gap, k] = filled[gap, k - 1]
+    out = []
+    for k in range(1, m.max_passes + 1):
+        col = filled[np.arange(n.size), np.minimum(k, n) - 1]
+        out.append(float(np.mean(np.nan_to_num(col, nan=-np.inf) >= target)))
+    return out
+
+
+def passes_to_target(shares: list[float], coverage: float = COVERAGE) -> int | None:
+    return next((k + 1 for k, s in enumerate(shares) if s >= coverage), None)
+
+
+def _truth_estimates(bag: Path, estimates):
+    """Copies of ``estimates`` with ks = mean of the true ks over each estimate's samples."""
+    from ..bag.convert import deserialize
+    from ..bag.reader import BagReader
+    from ..bag.typestore import TRUTH
+
+    firsts, arrays = [], []
+    with BagReader(bag) as r:
+        for msg in r.messages(["/twin/truth"]):
+            t = deserialize(TRUTH, msg.data)
+            firsts.append(t.first_index)
+            arrays.append(t.ks)
+    if not firsts:
+        raise ValueError(f"{bag}: no /twin/truth to compare with")
+    order = np.argsort(firsts)
+    ks = np.concatenate([arrays[i] for i in order])
+    start = int(firsts[order[0]])
+    cum = np.concatenate([[0.0], np.cumsum(ks)])
+    out = []
+    for e in estimates:
+        a = int(e.first_sample_index) - start
+        b = a + int(e.sample_count)
+        if e.sample_count <= 0 or a < 0 or b > ks.size:
+            continue
+        out.append(replace(e, ks=float((cum[b] - cum[a]) / (b - a)), valid=True))
+    return out
+
+
+def _model_shares(site, target: float) -> list[float]:
+    st = site.state
+    cells = np.flatnonzero(site.on_lift())
+    if cells.size == 0:
+        return []
+    top = int(st.passes[cells].max())
+    out = []
+    for k in range(1, top + 1):
+        vals = [st.history[c][min(k, len(st.history[c])) - 1] if st.history.get(c) else st.ks0[c]
+                for c in cells]
+        out.append(float(np.mean(np.array(vals) >= target)))
+    return out
+
+
+def _progress(text: str, quiet: bool) -> None:
+    if not quiet:
+        print(text, file=sys.stderr, flush=True)
+
+
+def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
+                 target_ks: float | None = None, params_file: str | Path | None = None,
+                 frequency: float | None = None, eccentric_moment: float | None = None,
+                 cell: float = 0.5, overwrite: bool = False, quiet: bool = False,
+                 context=None) -> JobResult:
+    """Run, record, map and compare (module docstring). ``context``: an initialised rclpy
+    Context (default: a new one on ROS_DOMAIN_ID)."""
+    import rclpy
+
+    from ..cli.demo import _config_dir, _node_sections
+    from ..nodes.scenario import load_scenario
+    from ..nodes.simulator import RECORD_TOPICS, recording
+    from ..nodes.twin import Twin
+
+    t_start = time.perf_counter()
+    sections = _node_sections(Path(params_file) if params_file else _config_dir() / "demo.yaml")
+    sim_file = {k: v for k, v in sections["simulator"].items() if k not in ("scenario", "duration")}
+    sim = dict(load_scenario(scenario))
+    if not sim.get("site.enabled", False):
+        raise ValueError(f"scenario {scenario}: has no site (site.enabled: true)")
+    sim.update(sim_file)
+    sim["clock"] = "sim_time"
+    controller = dict(sections["controller"])
+    if strategy:
+        controller["strategy"] = strategy
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        value = option if option is not None else sim.get(f"actuator.{key}", controller.get(f"nominal.{key}"))
+        if value is not None:
+            controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
+    strategy = controller.get("strategy", "fixed")
+    name = Path(scenario).stem
+    with staged_output(out, overwrite=overwrite) as tmp:
+        bag = tmp / "bag"
+        own = context is None
+        if own:
+            context = rclpy.Context()
+            rclpy.init(context=context, args=[])
+        try:
+            twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
+            site = twin.simulator.sim.site
+            total = site.duration
+            _progress(f"site: {name}, {len(site.plan.lanes)} lanes x {site.cfg.passes_per_lane} passes "
+                      f"({site.cfg.pattern}), {total:.0f} s simulated, strategy {strategy}", quiet)
+            stop = threading.Event()
+            t0 = time.perf_counter()
+
+            def ticker():
+                while not stop.wait(5.0):
+                    done = twin.simulator.sim.time
+                    _progress(f"site: {done:6.1f}/{total:.0f} s simulated ({100 * done / total:3.0f} %)", quiet)
+
+            threading.Thread(target=ticker, daemon=True).start()
+            try:
+                with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
+                    twin.run()
+            finally:
+                stop.set()
+                run_wall = time.perf_counter() - t0
+                twin.destroy()
+        finally:
+            if own and context.ok():
+                rclpy.shutdown(context=context)
+        site.finish()
+        _progress(f"site: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); mapping", quiet)
+        machine_width = site.drum_width
+        target = float(target_ks) if target_ks is not None else site.cfg.target_ks
+        job = read_job([bag])
+        cfg = MapConfig(cell=cell, drum_width=machine_width, target_ks=target,
+                        origin=(site.cfg.latitude, site.cfg.longitude))
+        est_map = build_map(job.fixes, job.estimates, cfg)
+        truth_map = build_map(job.fixes, _truth_estimates(bag, job.estimates), cfg)
+        x, y = site.lift.from_enu(est_map.east, est_map.north)
+        on = site.lift.contains(x, y)
+        xt, yt = site.lift.from_enu(truth_map.east, truth_map.north)
+        on_t = site.lift.contains(xt, yt)
+        result = JobResult(
+            out=Path(out), scenario=name, strategy=strategy, target_ks=target, simulated_s=total,
+            run_wall_s=run_wall, total_wall_s=0.0,
+            estimated=lift_shares(est_map, on, target), truth=lift_shares(truth_map, on_t, target),
+            model=_model_shares(site, target), passes_estimated=None, passes_truth=None,
+            passes_model=None, cells=int(on.sum()), estimates=int(est_map.points.t.size),
+            valid=int(est_map.points.valid.sum()), problems=job.problems + est_map.problems)
+        result.passes_estimated = passes_to_target(result.estimated)
+        result.passes_truth = passes_to_target(result.truth)
+        result.passes_model = passes_to_target(result.model)
+        c = site.cfg
+        corners = np.array(site.lift.to_enu([0, c.length, c.length, 0], [0, 0, c.width, c.width])).T
+        files = map_outputs(est_map, target, inputs=[f"{name} (closed loop, strategy {strategy})"],
+                            title=f"IC coverage: {name}, strategy {strategy}", outline=corners)
+        result.total_wall_s = time.perf_counter() - t_start
+        files["job.md"] = _job_md(result, site)
+        write_files(tmp, files)
+    return result
+
+
+def _job_md(r: JobResult, site) -> str:
+    c = site.cfg
+    return "\n".join([
+        f"# Compaction job: {r.scenario}", "",
+        f"Lift {c.length:g} m x {c.width:g} m at lat {c.latitude:.6f}, lon {c.longitude:.6f}, azimuth "
+        f"{c.azimuth:g} deg; {len(site.plan.lanes)} lanes ({c.overlap:g} m overlap), {c.passes_per_lane} "
+        f"passes per lane ({c.pattern}); controller strategy `{r.strategy}`.",
+        f"Closed loop: {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s wall "
+        f"({r.simulated_s / max(r.run_wall_s, 1e-9):.1f}x real time); whole job {r.total_wall_s:.1f} s.",
+        f"Map: {r.cells} cells of the lift, {r.estimates} estimates ({r.valid} valid).", "",
+        r.table(), "", r.verdict(), "",
+        "Estimated: the map's ks (median of the pass's valid estimates per cell); truth: the same map of "
+        "the ks the drum met (/twin/truth over each estimate's samples); model: the compaction state "
+        "after the pass (what the next pass meets).", ""]
+        + ([f"Input problems: {'; '.join(r.problems)}", ""] if r.problems else []))
