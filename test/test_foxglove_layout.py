@@ -38,3 +38,21 @@ def test_layout_is_consistent_with_the_messages():
         if field:
             assert field in types, path
             assert bool(index) == types[field][1], f"{path}: array fields need an index, scalars none"
+
+
+def test_map_panel_follows_the_fix_beside_the_ks_plot():
+    doc = json.loads((REPO / "foxglove" / "roller_twin.json").read_text())
+    maps = [k for k in doc["configById"] if k.startswith("Map!")]
+    assert len(maps) == 1 and doc["configById"][maps[0]]["followTopic"] == "/roller/fix"
+
+    def parent_of(node, panel):
+        if isinstance(node, str):
+            return None
+        if panel in (node["first"], node["second"]):
+            return node
+        return parent_of(node["first"], panel) or parent_of(node["second"], panel)
+
+    split = parent_of(doc["layout"], maps[0])
+    assert {split["first"], split["second"]} == {maps[0], "Plot!ks"} and split["direction"] == "row"
+    from roller_twin.nodes.simulator import FIX_TOPIC, RECORD_TOPICS
+    assert "/" + FIX_TOPIC in RECORD_TOPICS       # the recorded bags carry the map's topic
