@@ -11,8 +11,8 @@ EXECUTABLES = {
     "estimator": "roller_twin.nodes.estimator:main",
     "controller": "roller_twin.nodes.controller:main",
     "twin": "roller_twin.nodes.twin:main",
-    "recorder": "roller_twin.nodes.recorder:main",
-    "play": "roller_twin.nodes.play:main",
+    "recorder": "roller_twin.cli.record:node_main",
+    "play": "roller_twin.cli.play:node_main",
     "roller-twin": "roller_twin.cli.main:main",
 }
 
@@ -25,6 +25,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
         ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + PACKAGE + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -32,6 +33,6 @@ setup(
     maintainer_email="roller-twin@example.org",
     description="Digital twin of a vibratory roller compactor for ROS 2",
     license="Apache-2.0",
-    python_requires=">=3.10",
+    python_requires=">=3.11,<3.14",
     entry_points={"console_scripts": [f"{k} = {v}" for k, v in EXECUTABLES.items()]},
 )

@@ -188,3 +188,16 @@ def test_utm_known_points():
     _, ns, _, north = utm_from_geodetic(-10.0, 20.0)
     assert not north and 8_800_000 < float(ns) < 9_000_000
     assert math.isfinite(float(ns))
+
+
+def test_truth_recorded_before_site_fields_still_decodes():
+    from pathlib import Path
+
+    from roller_twin.bag.convert import deserialize
+    from roller_twin.bag.reader import BagReader
+    from roller_twin.bag.typestore import TRUTH
+    bag = Path(__file__).resolve().parents[1] / "bags" / "twin_pass"
+    with BagReader(bag) as r:
+        m = next(iter(r.messages(["/twin/truth"])))
+        t = deserialize(TRUTH, m.data, r.topics[m.topic].definition)
+    assert len(t.ks) > 0 and t.site_x.size == 0 and t.site_y.size == 0

@@ -113,7 +113,7 @@ def test_output_is_never_overwritten_silently(bag, tmp_path, capsys):
     assert run(path, "-o", out, "--cell", 1.0, "--overwrite") == 0
     assert (out / "cells.csv").read_bytes() != before
     assert run(path, "-o", path) == 1
-    assert "overwrite the input" in capsys.readouterr().err
+    assert "is the input" in capsys.readouterr().err
 
 
 def test_bad_input_one_line_each_no_traceback(bag, tmp_path, capsys):

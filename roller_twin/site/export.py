@@ -1,6 +1,6 @@
 """IC map exports: GeoJSON, cell CSV, Veta-style point file, coverage report (text only; the
 PNG maps are in :mod:`.plots`). Every function returns the file's text; :func:`write_outputs`
-is the one place that puts files on disk.
+(through :mod:`roller_twin.output`) is the one place that puts files on disk.
 
 - ``cells.geojson`` — RFC 7946 FeatureCollection, one Polygon per cell (WGS84 lon/lat, closed
   counter-clockwise ring SW-SE-NE-NW-SW), properties ``easting_m, northing_m, passes, ks, cmv,
@@ -28,9 +28,6 @@ import csv
 import io
 import json
 import math
-import os
-import shutil
-import tempfile
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
@@ -38,6 +35,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from ..output import BAG_FILES, atomic_output
 from .geo import utm_epsg, utm_from_geodetic
 from .map import CellMap, gps_quality
 
@@ -197,38 +195,20 @@ def coverage_md(m: CellMap, target_ks: float | None = None, title: str = "IC cov
     return "\n".join(lines) + "\n"
 
 
+#: what the map and site commands write into OUT (an existing OUT holding anything else is kept)
+OUTPUT_SUFFIXES = (".geojson", ".csv", ".png", ".md") + BAG_FILES
+
+
 @contextmanager
 def staged_output(out: str | Path, *, overwrite: bool = False, inputs: Sequence[str | Path] = ()):
-    """The one place outputs reach the disk: yields a fresh temporary directory beside ``out``
-    to fill; on success it is renamed into place, so ``out`` is either absent, the old one, or
-    complete (on an error the temporary directory is removed, ``out`` untouched). An existing
-    ``out`` needs ``overwrite``; ``out`` may never be or contain an input, nor lie inside one.
-    Raises OSError with one line."""
-    out = Path(out)
-    target = out.resolve()
-    for src in inputs:
-        s = Path(src).resolve()
-        if target == s or s.is_relative_to(target) or target.is_relative_to(s):
-            raise OSError(f"output {out} would overwrite the input {src}: choose another -o")
-    if out.exists() and not overwrite:
-        raise OSError(f"{out} exists already (use --overwrite to replace it)")
-    if out.exists() and not out.is_dir():
-        raise OSError(f"{out} exists and is not a directory")
-    parent = target.parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    try:
-        yield tmp
-        old = None
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
-            os.replace(target, old / "x")
-        os.replace(tmp, target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    """Yields a fresh temporary directory beside ``out`` to fill; renamed into place when the
+    block ends cleanly, removed on any error (:func:`roller_twin.output.atomic_output`: inputs
+    protected, an existing ``out`` replaced only with ``overwrite`` and only if it holds nothing
+    but what these commands write)."""
+    with atomic_output(out, inputs=inputs, overwrite=overwrite, kind="dir", label="-o",
+                       replace_only=OUTPUT_SUFFIXES) as tmp:
+        Path(tmp).mkdir()
+        yield Path(tmp)
 
 
 def write_files(directory: Path, files: Mapping[str, bytes | str]) -> None:

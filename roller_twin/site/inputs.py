@@ -63,8 +63,9 @@ def read_job(paths: Sequence[str | Path], fix_topic: str = DEFAULT_FIX_TOPIC,
                 try:
                     if msg.topic == fix_topic:
                         job.fixes.append(decode_fix(msg.data))
-                    else:
-                        job.estimates.append(deserialize(STIFFNESS, msg.data))
+                    else:   # decoded with the bag's own schema (older message versions read too)
+                        job.estimates.append(deserialize(STIFFNESS, msg.data,
+                                                         reader.topics[msg.topic].definition))
                 except (CdrError, TypeError, ValueError):
                     bad[msg.topic] += 1
             for topic, n in bad.items():

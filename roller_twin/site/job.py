@@ -102,7 +102,7 @@ def _truth_estimates(bag: Path, estimates):
     firsts, arrays = [], []
     with BagReader(bag) as r:
         for msg in r.messages(["/twin/truth"]):
-            t = deserialize(TRUTH, msg.data)
+            t = deserialize(TRUTH, msg.data, r.topics[msg.topic].definition)
             firsts.append(t.first_index)
             arrays.append(t.ks)
     if not firsts:
