@@ -23,8 +23,8 @@ def truth_ks(bag: Path) -> np.ndarray:
     """ks in force at every sample index, from the bag's /twin/truth."""
     parts = []
     with BagReader(bag) as r:
-        for m in r.messages(["/twin/truth"]):
-            t = deserialize(TRUTH, m.data)
+        for m in r.messages(["/twin/truth"]):   # recorded before TwinTruth had site_x/y: own schema
+            t = deserialize(TRUTH, m.data, r.topics[m.topic].definition)
             parts.append((t.first_index, t.ks))
     parts.sort()
     assert all(a[0] + len(a[1]) == b[0] for a, b in zip(parts, parts[1:]))

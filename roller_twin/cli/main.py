@@ -22,6 +22,8 @@ SUBCOMMANDS = {
     "record": "record",
     "recover": "recover",
     "demo": "demo",
+    "map": "map",
+    "site": "site",
 }
 
 
