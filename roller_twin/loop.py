@@ -46,10 +46,10 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from .control import ControllerConfig, ExcitationController
 from .estimation.estimator import SoilStiffnessEstimator
-from .nodes.node_params import (CONTROLLER_NODE_PARAMS, ESTIMATOR_NODE_PARAMS, TOPICS, controller_core,
+from .nodes.node_params import (CONTROLLER_NODE_PARAMS, ESTIMATOR_NODE_PARAMS, FIX_TOPIC, TOPICS, controller_core,
                                 estimator_core)
 from .nodes.scenario import (SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, config_dir, load_scenario,
-                             message_slices)
+                             message_slices, run_duration)
 from .params import ParamError, read_param_file, validate
 from .streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 
@@ -57,6 +57,8 @@ __all__ = ["LoopConfig", "ClosedLoop", "LoopResult", "run_loop", "Collector", "B
            "Serialized", "node_sections", "twin_sections", "NODES", "RECORD_TOPICS"]
 
 NODES = ("simulator", "estimator", "controller")
+#: the GNSS fixes of a site scenario (the simulator node's topic in the default namespace)
+TOPIC_FIX = "/" + FIX_TOPIC
 #: what the twin records (``roller-twin demo``): every topic but /diagnostics, plus /clock
 RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"], TOPICS["clock"])
 
@@ -165,8 +167,8 @@ class LoopConfig:
             raise ParamError(problems)
         if values["controller"] is not None:
             ControllerConfig.from_params(controller_core(values["controller"]))   # cross-checks
-        if not values["simulator"]["duration"] > 0:
-            raise ParamError(["simulator: duration = 0: the loop needs a duration > 0 s"])
+        if not values["simulator"]["duration"] > 0 and not values["simulator"].get("site.enabled", False):
+            raise ParamError(["simulator: duration = 0: the loop needs a duration > 0 s (or a site's pass plan)"])
         return cls(values["simulator"], values["estimator"], values["controller"])
 
     @classmethod
@@ -182,6 +184,7 @@ class LoopConfig:
 
     @property
     def duration(self) -> float:
+        """Simulated seconds per run (the ``duration``; 0 with a site: its pass plan decides)."""
         return float(self.simulator["duration"])
 
 
@@ -243,7 +246,9 @@ class ClosedLoop:
         self.spm = int(v["samples_per_message"])
         self.chunk = chunk_samples(v)
         self.publish_truth = bool(v["publish_truth"])
-        self.max_samples = int(round(v["duration"] * self.fs))
+        self.max_samples = int(round(run_duration(v, self.simulator) * self.fs))
+        if self.max_samples <= 0:
+            raise ParamError(["simulator: duration = 0: the loop needs a duration > 0 s (or a site's pass plan)"])
         # the controller's timer: created at simulated time 0, period as rclpy computes it
         self.timer_period_ns = (int(float(1.0 / config.controller["command_rate"]) * 1e9)
                                 if config.controller is not None else 0)
@@ -289,6 +294,7 @@ class ClosedLoop:
         blocks = message_slices(vib, truth if self.publish_truth else None, self.spm)
         self._tick(clock_ns(0, sim.sample_index, self.fs))
         res = self.result
+        site = sim.site
         for v, t, _ in blocks:
             res.messages += 1
             res.samples += len(v)
@@ -296,6 +302,10 @@ class ClosedLoop:
                 self._emit(TOPICS["vibration"], v)
                 if t is not None:
                     self._emit(TOPICS["truth"], t)
+            if site is not None:   # the fixes due by this block's last sample (as the node)
+                for fix in site.fixes_until((v.first_index + len(v)) / self.fs, 0):
+                    if self.sinks:
+                        self._emit(TOPIC_FIX, fix)
         for pub in self.publishers:
             for topic, record in pub(self, self.now_ns) or ():
                 self._emit(topic, record)

@@ -19,7 +19,7 @@ from ..model.machine import MACHINE_PARAMS
 from ..params import Param
 from .scenario import SCENARIO_PARAM, SENSOR_RELIABILITY, SIMULATOR_PARAMS
 
-__all__ = ["TOPICS", "ESTIMATOR_NODE_PARAMS", "CONTROLLER_NODE_PARAMS", "ESTIMATOR_NODE_ONLY", "CONTROLLER_NODE_ONLY",
+__all__ = ["TOPICS", "FIX_TOPIC", "ESTIMATOR_NODE_PARAMS", "CONTROLLER_NODE_PARAMS", "ESTIMATOR_NODE_ONLY", "CONTROLLER_NODE_ONLY",
            "TWIN_NAMES", "NODE_PARAMS", "estimator_core", "controller_core"]
 
 # node topics (CONTRACT)
@@ -31,6 +31,10 @@ TOPICS = {
     "diagnostics": "/diagnostics",
     "clock": "/clock",
 }
+
+#: the simulator's GNSS fixes in site scenarios (relative, as the nodes name their topics:
+#: /roller/fix in the default namespace)
+FIX_TOPIC = "roller/fix"
 
 _ESTIMATOR_ONLY = (
     Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
