@@ -193,3 +193,23 @@ def test_loop_config_validates_like_the_parameter_files():
     assert cfg.simulator["actuator.frequency"] == 27.0 == cfg.controller["nominal.frequency"]
     assert cfg.simulator["actuator.eccentric_moment"] == 0.98   # config/demo.yaml over the scenario's 2.32
     assert isinstance(ClockTick(1), ClockTick)
+
+
+def test_site_scenario_loop_equals_ros_twin_fixes_included(ros_context):
+    from roller_twin.nodes.twin import Twin
+
+    s = twin_sections(None, "site_lift", overrides={"simulator": {"duration": 3.0}})
+    twin = Twin(context=ros_context, simulator={**s["simulator"], "clock": "sim_time"}, estimator=s["estimator"],
+                controller=s["controller"])
+    live = []
+    twin.estimator.on_estimate = live.append
+    twin.run()
+    ros_fixes = twin.simulator.fixes
+    twin.destroy()
+    rec = Collector()
+    run_loop(LoopConfig.from_sections(**s), on_message=rec)
+    fixes = [r for t, r, _ in rec.other if t == "/roller/fix"]
+    assert len(fixes) == ros_fixes == 30                      # 10 Hz RTK fixes, as the node publishes them
+    assert all(f.stamp_ns <= ns for (t, f, ns) in rec.other if t == "/roller/fix")
+    same, compared, diffs = compare_estimates(live, rec.estimates)
+    assert len(live) == len(rec.estimates) > 60 and same == compared, diffs
