@@ -15,12 +15,13 @@
 
     python bench/bench_scale.py [--duration 100] [--run-duration 20] [--bag-duration 60] [--runs 8] [--no-ros]
 
-The machine is shared: a busy neighbour lowers the speed-ups; each timed call is the best of
-``--repeat`` rounds.
+The machine is shared: a busy neighbour lowers the speed-ups; each time printed is the best of
+``--repeat`` rounds, the 1- and 2-worker rounds interleaved (both clusters stay up meanwhile).
 """
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import tempfile
@@ -68,32 +69,45 @@ def bench_ros(duration: float) -> dict:
     return {"sim": sim, "wall": wall, "cpu": cpu, "estimates": len(count)}
 
 
-def _warm(run_duration: float):
-    """Run on every worker once: imports, compiled kernels loaded."""
+def _warm_loop():
+    """Run on every worker once: imports, the loop's compiled kernels loaded."""
     from roller_twin.loop import LoopConfig, run_loop
     run_loop(LoopConfig.from_files(None, duration=0.5))
-    from roller_twin.bag import replay  # noqa: F401
     return os.getpid()
 
 
-def timed_on_cluster(workers: int, call, repeat: int) -> tuple[float, float]:
-    """(best wall time of call(address), cluster start-up + warm-up time)."""
+def _warm_replay(bag: str):
+    """Replay one bag on every worker once (into a scratch directory): the replay's kernels."""
+    from roller_twin.bag.replay import replay
+    with tempfile.TemporaryDirectory() as tmp:
+        replay(bag, Path(tmp) / "warm")
+    return os.getpid()
+
+
+def timed_on_clusters(call, repeat: int, warm=_warm_loop, *warm_args) -> tuple[dict, dict]:
+    """Best wall time of ``call(address, round)`` on a 1-worker and on a 2-worker LocalCluster,
+    the rounds interleaved (1, 2, 1, 2, ...: a busy stretch of the shared machine costs both);
+    returns ({workers: best s}, {workers: start-up + warm-up s})."""
     from distributed import Client, LocalCluster
 
-    t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None)
+    clusters, startup = {}, {}
     try:
-        with Client(cluster) as client:
-            client.run(_warm, 0.5)
-            startup = time.perf_counter() - t0
-            best = float("inf")
-            for i in range(repeat):
+        for w in (1, 2):
+            t0 = time.perf_counter()
+            clusters[w] = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       dashboard_address="127.0.0.1:0", silence_logs=logging.WARNING)
+            with Client(clusters[w]) as client:
+                client.run(warm, *warm_args)
+            startup[w] = time.perf_counter() - t0
+        best = {1: float("inf"), 2: float("inf")}
+        for i in range(repeat):
+            for w in (1, 2):
                 t1 = time.perf_counter()
-                call(cluster.scheduler_address, i)
-                best = min(best, time.perf_counter() - t1)
+                call(clusters[w].scheduler_address, f"{w}_{i}")
+                best[w] = min(best[w], time.perf_counter() - t1)
     finally:
-        cluster.close()
+        for c in clusters.values():
+            c.close()
     return best, startup
 
 
@@ -103,7 +117,7 @@ def main() -> int:
     ap.add_argument("--run-duration", type=float, default=20.0, help="s per study run")
     ap.add_argument("--runs", type=int, default=8, help="study runs = replay-many bags (>= 8)")
     ap.add_argument("--bag-duration", type=float, default=60.0, help="s per replay-many bag")
-    ap.add_argument("--repeat", type=int, default=1, help="timed rounds per measurement (best is printed)")
+    ap.add_argument("--repeat", type=int, default=3, help="timed rounds per measurement, interleaved (best printed)")
     ap.add_argument("--no-ros", action="store_true", help="skip the ROS twin")
     args = ap.parse_args()
 
@@ -130,13 +144,13 @@ def main() -> int:
                         f"  simulator.soil.profile.random.seed: {list(range(1, n_seeds + 1))}\n")
         runs = 2 * n_seeds
         print(f"\n== study: {runs} runs x {args.run_duration:g} s (sand bed, 2 strategies x {n_seeds} seeds)")
-        times = {}
+        def study(address, tag):
+            run_study(spec, tmp / f"study{tag}", scheduler=address, show_progress=False)
+
+        times, startup = timed_on_clusters(study, args.repeat)
         for w in (1, 2):
-            def study(address, i, w=w):
-                run_study(spec, tmp / f"study{w}_{i}", scheduler=address, show_progress=False)
-            times[w], startup = timed_on_cluster(w, study, args.repeat)
             print(f"{w} worker{'s' if w > 1 else ' '}: {times[w]:6.2f} s  ({runs * args.run_duration / times[w]:6.1f}x "
-                  f"real time; cluster start-up + warm-up {startup:.1f} s)")
+                  f"real time; cluster start-up + warm-up {startup[w]:.1f} s)")
         s_study = times[1] / times[2]
         print(f"speed-up 2 workers / 1: {s_study:.2f}x ({s_study / 2:.2f} per worker; goal >= 1.7x)")
 
@@ -145,12 +159,13 @@ def main() -> int:
         run_study(spec, tmp / "fleet", keep_bags=True, workers=2, show_progress=False)
         bags = sorted(str(p) for p in (tmp / "fleet" / "runs").iterdir())
         print(f"\n== replay-many: {len(bags)} bags x {args.bag_duration:g} s (recorded by the same study)")
+        def fleet(address, tag):
+            replay_many(bags, tmp / f"replay{tag}", scheduler=address, show_progress=False)
+
+        times, startup = timed_on_clusters(fleet, args.repeat, _warm_replay, bags[0])
         for w in (1, 2):
-            def fleet(address, i, w=w):
-                replay_many(bags, tmp / f"replay{w}_{i}", scheduler=address, show_progress=False)
-            times[w], startup = timed_on_cluster(w, fleet, args.repeat)
             print(f"{w} worker{'s' if w > 1 else ' '}: {times[w]:6.2f} s  ({len(bags) * args.bag_duration / times[w]:6.1f}x "
-                  f"real time; cluster start-up + warm-up {startup:.1f} s)")
+                  f"real time; cluster start-up + warm-up {startup[w]:.1f} s)")
         s_replay = times[1] / times[2]
         print(f"speed-up 2 workers / 1: {s_replay:.2f}x ({s_replay / 2:.2f} per worker; goal >= 1.7x)")
         print("(replay runs the compiled part of the analyses on two threads: one worker already uses "

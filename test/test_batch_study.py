@@ -150,7 +150,7 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     from distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None)
+                           dashboard_address="127.0.0.1:0")
     try:
         with Client(cluster) as client:
             pids = set(client.run(os.getpid).values())

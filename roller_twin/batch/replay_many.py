@@ -91,17 +91,37 @@ def bag_names(paths: Sequence[Path]) -> list[str]:
     return names
 
 
-def _read_estimates(bag: Path, topic: str) -> list[StiffnessEstimate]:
-    from ..bag.convert import deserialize
-    from ..bag.reader import BagReader
-    with BagReader(bag) as reader:
-        if topic not in reader.topics:
-            return []
-        return [deserialize(m.msgtype, m.data) for m in reader.messages([topic])]
+class _Capture:
+    """The estimator ``replay`` runs, keeping every estimate it hands over (what replay writes to
+    the output bag), so the fleet table needs no second read of that bag."""
+
+    def __init__(self, estimator):
+        self.estimator = estimator
+        self.estimates: list[StiffnessEstimate] = []
+
+    def process(self, block, sink=None):
+        if sink is None:
+            out = self.estimator.process(block)
+            self.estimates.extend(out)
+            return out
+
+        def both(batch):
+            self.estimates.extend(batch)
+            sink(batch)
+        return self.estimator.process(block, sink=both)
+
+    def flush(self):
+        out = self.estimator.flush()
+        self.estimates.extend(out)
+        return out
+
+    @property
+    def stats(self) -> dict:
+        return getattr(self.estimator, "stats", {})
 
 
 def replay_one(task: dict) -> dict:
-    """One bag (a Dask task): ``replay`` into ``task['output']``, then its estimates read back.
+    """One bag (a Dask task): ``replay`` into ``task['output']``, keeping its estimates.
     Returns ``{"row": bags.parquet row, "estimates": {column: values}}``; never raises for a bad
     bag (its row says why)."""
     from ..bag.replay import replay
@@ -113,10 +133,11 @@ def replay_one(task: dict) -> dict:
            "estimates": 0, "valid": 0, "problems": "", "wall_s": math.nan}
     columns = {c: [] for c, _ in ESTIMATE_COLUMNS}
     try:
-        result = replay(task["input"], task["output"], estimator=make_estimator(opts.params), topic=opts.topic,
+        capture = _Capture(make_estimator(opts.params))
+        result = replay(task["input"], task["output"], estimator=capture, topic=opts.topic,
                         output_topic=opts.output_topic, copy_input=opts.copy_input, adapter=opts.adapter,
                         merge=opts.merge, overwrite=True)   # overwrite: only a lost attempt's partial bag
-        estimates = _read_estimates(Path(task["output"]), opts.output_topic)
+        estimates = capture.estimates
     except (ValueError, OSError) as exc:   # replay refused the input: one line, as `replay` prints it
         row["problems"] = " ".join(str(exc).split()) or type(exc).__name__
         row["wall_s"] = time.perf_counter() - t0

@@ -108,6 +108,26 @@ def _refuse_if_busy(context) -> None:
                            "another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID=43")
 
 
+def _sections(params_file: Path, scenario, strategy, duration, frequency, eccentric_moment) -> dict:
+    """The three nodes' values: scenario first, then the parameter file, then the options; the
+    controller's nominal excitation is where the simulator starts (no start-up ramp)."""
+    from ..loop import twin_sections
+
+    if duration is not None and not duration > 0:
+        raise ValueError(f"--duration must be > 0 s (got {duration})")
+    options = {"simulator": {} if duration is None else {"duration": float(duration)},
+               "controller": {} if not strategy else {"strategy": strategy}}
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        if option is not None:
+            options["controller"][f"nominal.{key}"] = float(option)
+    sections = twin_sections(params_file, scenario, overrides=options)
+    sim = sections["simulator"]
+    sim["clock"] = "sim_time"
+    if not sim.get("duration"):
+        raise ValueError(f"scenario {sim['scenario']}: no duration; give --duration")
+    return sections
+
+
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
@@ -120,30 +140,17 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
     "ros" only). ``overwrite``: replace the bag and report directory of an earlier run."""
     from ..bag.replay import replay
-    from ..loop import twin_sections
     from ..output import BAG_FILES, check_outputs, prepare_output
     from ..report.run_report import write_report
 
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
 
-    # scenario first, then the parameter file (default config/demo.yaml), then the options; the
-    # controller's nominal excitation is where the simulator starts (no start-up ramp)
     params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
-    if duration is not None and not duration > 0:
-        raise ValueError(f"--duration must be > 0 s (got {duration})")
-    options = {"simulator": {} if duration is None else {"duration": float(duration)},
-               "controller": {} if not strategy else {"strategy": strategy}}
-    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
-        if option is not None:
-            options["controller"][f"nominal.{key}"] = float(option)
-    sections = twin_sections(params_file, scenario, overrides=options)
+    sections = _sections(params_file, scenario, strategy, duration, frequency, eccentric_moment)
     sim, controller = sections["simulator"], sections["controller"]
     scenario = sim.pop("scenario")
     name = Path(scenario).stem
-    sim["clock"] = "sim_time"
-    if not sim.get("duration"):
-        raise ValueError(f"scenario {scenario}: no duration; give --duration")
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
