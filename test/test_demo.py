@@ -55,7 +55,8 @@ def test_every_shipped_scenario_builds_a_running_simulator(name):
     from roller_twin.params import validate
 
     values = validate(SIMULATOR_PARAMS, load_scenario(name))
-    assert values["duration"] > 0 and values["travel_speed"] > 0
+    # finite: a duration, or a site's pass plan (duration 0 = the plan's duration)
+    assert (values["duration"] > 0 or values["site.enabled"]) and values["travel_speed"] > 0
     sim = build_simulator(values)
     vib, truth = sim.advance(200)
     assert np.isfinite(vib.drum_acceleration).all() and np.isfinite(truth.ks).all()
