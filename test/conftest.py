@@ -6,9 +6,12 @@ started by a test should get ``ros_env(domain_id)``.
 """
 from __future__ import annotations
 
+import ast
 import itertools
 import os
 import random
+import signal
+import subprocess
 import sys
 from pathlib import Path
 
@@ -79,3 +82,37 @@ def ros(ros_domain_id):
     for ctx in contexts:
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+
+
+def setup_executables() -> list[str]:
+    """The executables setup.py installs (its EXECUTABLES dict), read without running it."""
+    tree = ast.parse((REPO / "setup.py").read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "EXECUTABLES":
+            return list(ast.literal_eval(node.value))
+    raise AssertionError("EXECUTABLES not found in setup.py")
+
+
+def spawn_node(module: str, params: dict, env: dict, ros_args: tuple = ()) -> subprocess.Popen:
+    """``python -m roller_twin.nodes.<module> --ros-args [ros_args] -p k:=v ...`` from the repo."""
+    args = [sys.executable, "-m", f"roller_twin.nodes.{module}", "--ros-args", *ros_args]
+    for k, v in params.items():
+        args += ["-p", f"{k}:={v}"]
+    return subprocess.Popen(args, env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.fixture
+def procs():
+    """Started subprocesses by name; whatever the test's outcome, none survives it (SIGINT,
+    then SIGKILL after 10 s)."""
+    started: dict[str, subprocess.Popen] = {}
+    yield started
+    for p in started.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in started.values():
+        try:
+            p.communicate(timeout=10.0)
+        except (subprocess.TimeoutExpired, ValueError):
+            p.kill()
+            p.wait(5.0)

@@ -3,7 +3,6 @@ executable resolves the way `ros2 run` resolves it: get_package_prefix('roller_t
 lib/roller_twin/<exe> exists, is executable and runs --help."""
 from __future__ import annotations
 
-import ast
 import os
 import shutil
 import subprocess
@@ -12,16 +11,14 @@ from pathlib import Path
 
 import pytest
 
+from conftest import setup_executables
+
 REPO = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
 
 
 def executables() -> list[str]:
-    tree = ast.parse((REPO / "setup.py").read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "EXECUTABLES":
-            return list(ast.literal_eval(node.value))
-    raise AssertionError("EXECUTABLES not found in setup.py")
+    return setup_executables()
 
 
 @pytest.fixture(scope="module")

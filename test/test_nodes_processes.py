@@ -3,8 +3,6 @@ runs, and killing the estimator (SIGKILL) makes the controller hold its command 
 to the safe default at the envelope rate. The survivors exit 0 on SIGINT."""
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -17,31 +15,10 @@ pytest.importorskip("roller_twin_msgs.msg")
 from roller_twin.nodes.common import make_executor  # noqa: E402
 from roller_twin.nodes.probe import SpinThread, TopicProbe, isolated_domain  # noqa: E402
 
+from conftest import spawn_node  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 STALE, HOLD, RATE = 0.5, 1.0, 0.5  # s, s, kg*m/s (controller parameters below)
-
-
-def _spawn(module, params, env):
-    args = [sys.executable, "-m", f"roller_twin.nodes.{module}", "--ros-args"]
-    for k, v in params.items():
-        args += ["-p", f"{k}:={v}"]
-    return subprocess.Popen(args, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-@pytest.fixture
-def procs():
-    """Started subprocesses by name; whatever the test's outcome, none survives it."""
-    started: dict[str, subprocess.Popen] = {}
-    yield started
-    for p in started.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in started.values():
-        try:
-            p.wait(5.0)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5.0)
 
 
 # wall-clock real-time test on a shared 2-core machine: one rerun if the machine was busy
@@ -52,10 +29,10 @@ def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_defa
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), PYTHONUNBUFFERED="1")
     procs.update({
-        "simulator": _spawn("simulator", {"clock": "real_time", "samples_per_message": 20,
+        "simulator": spawn_node("simulator", {"clock": "real_time", "samples_per_message": 20,
                                           "actuator.eccentric_moment": 2.32, "publish_truth": "false"}, env),
-        "estimator": _spawn("estimator", {}, env),
-        "controller": _spawn("controller", {"strategy": "fixed", "nominal.eccentric_moment": 2.32,
+        "estimator": spawn_node("estimator", {}, env),
+        "controller": spawn_node("controller", {"strategy": "fixed", "nominal.eccentric_moment": 2.32,
                                             "safety.stale_timeout": STALE, "safety.hold_time": HOLD,
                                             "safety.eccentric_moment": 0.98, "safety.frequency": 30.0,
                                             "envelope.eccentric_moment_rate": RATE}, env),

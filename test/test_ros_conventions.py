@@ -16,25 +16,15 @@ from __future__ import annotations
 import ast
 import os
 import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
+from conftest import REPO, setup_executables, spawn_node
+
 LAUNCH = REPO / "launch" / "twin.launch.py"
-
-
-def _executables() -> set[str]:
-    tree = ast.parse((REPO / "setup.py").read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "EXECUTABLES":
-            return set(ast.literal_eval(node.value))
-    raise AssertionError("EXECUTABLES not found in setup.py")
 
 
 def _calls(tree: ast.AST, name: str) -> list[ast.Call]:
@@ -58,7 +48,7 @@ def test_launch_file_names_what_exists():
     nodes = _calls(tree, "Node")
     executables = {ast.literal_eval(_keyword(c, "executable")) for c in nodes}
     assert executables == {"simulator", "estimator", "controller"}
-    assert executables <= _executables()
+    assert executables <= set(setup_executables())
     assert all(getattr(_keyword(c, "package"), "id", "") == "PACKAGE" for c in nodes)
     assert 'PACKAGE = "roller_twin"' in LAUNCH.read_text()
     # every parameter file it reads exists and has the node's ros__parameters section
@@ -82,26 +72,8 @@ from roller_twin.nodes.common import make_executor  # noqa: E402
 from roller_twin.nodes.probe import SpinThread, TopicProbe, isolated_domain  # noqa: E402
 
 
-def _spawn(module: str, namespace: str, params: dict, env: dict) -> subprocess.Popen:
-    args = [sys.executable, "-m", f"roller_twin.nodes.{module}", "--ros-args", "-r", f"__ns:={namespace}"]
-    for k, v in params.items():
-        args += ["-p", f"{k}:={v}"]
-    return subprocess.Popen(args, env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-@pytest.fixture
-def procs():
-    started: dict[str, subprocess.Popen] = {}
-    yield started
-    for p in started.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in started.values():
-        try:
-            p.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.communicate(timeout=5.0)
+def _spawn(module: str, namespace: str, params: dict, env: dict):
+    return spawn_node(module, params, env, ros_args=("-r", f"__ns:={namespace}"))
 
 
 def _simulator(ks: float, reliability: str) -> dict:
