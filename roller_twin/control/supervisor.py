@@ -39,12 +39,19 @@ class SafetySupervisor:
         self.received = 0
         self.rejected = 0
         self._last_now: float | None = None
+        self._stale = False   # degraded because no usable estimate came: the reason's age follows now
 
-    def _degrade(self, when: float, reason: str) -> None:
+    def _degrade(self, when: float, reason: str, stale: bool = False) -> None:
         if self.mode == NORMAL:
             self.mode = HOLD
             self.degraded_since = when
         self.reason = reason
+        self._stale = stale
+
+    def _stale_reason(self, now: float) -> str:
+        """The time since the last usable estimate (or since start), as of ``now``."""
+        return (f"no usable estimate for {now - self.last_usable:.3g} s"
+                + ("" if self.ever_usable else " since start"))
 
     def step(self, now: float, reason_unusable: str | None, has_estimate: bool,
              estimate_stamp: float = math.nan) -> bool:
@@ -86,9 +93,9 @@ class SafetySupervisor:
             return recovered
         timeout = self.stale_timeout if self.ever_usable else self.startup_timeout
         if self.mode == NORMAL and now - self.last_usable > timeout:
-            self._degrade(self.last_usable + timeout,
-                          f"no usable estimate for {now - self.last_usable:.3g} s"
-                          + ("" if self.ever_usable else " since start"))
+            self._degrade(self.last_usable + timeout, self._stale_reason(now), stale=True)
+        elif self.mode != NORMAL and self._stale:
+            self.reason = self._stale_reason(now)   # the age keeps growing while nothing usable comes
         if self.mode == HOLD and now - self.degraded_since >= self.hold_time:
             self.mode = FALLBACK
         return recovered
