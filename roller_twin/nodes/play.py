@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..bag.reader import BagReader
 from ..errors import UsageError
 from ..signals import install_sigterm_handler
-from .common import TOPICS, message_class
+from .common import NODE_TOPICS, TOPICS, message_class
 
 __all__ = ["BagPlayer", "PlayConfig", "play", "MAX_JUMP_S"]
 
@@ -107,7 +107,7 @@ class BagPlayer:
         self.clock_pub = None
         if clock_hz > 0:
             from rosgraph_msgs.msg import Clock
-            self.clock_pub = node.create_publisher(Clock, TOPICS["clock"], 10)
+            self.clock_pub = node.create_publisher(Clock, NODE_TOPICS["clock"], 10)
         self.problems: list[str] = []
 
     def _publisher(self, topic: str, msgtype: str, qos_text: str = ""):
