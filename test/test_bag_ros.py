@@ -161,7 +161,7 @@ def test_play_timing_offset_loop_clock_and_remap(tmp_path, ros_context):
     assert got[:40] == list(range(2000, 4000, 100)) * 2
     assert 0.4 < elapsed < 3.0
     t1 = T0 + 10**9
-    assert len(clocks) >= 10 and all(t1 <= c <= T0 + 2 * 10**9 for c in clocks)
+    assert len(clocks) >= 10 and all(t1 <= c <= T0 + 2 * 10**9 for c in clocks), [c - T0 for c in clocks]
     node.destroy_node()
     pnode.destroy_node()
 

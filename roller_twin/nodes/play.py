@@ -145,12 +145,14 @@ class BagPlayer:
         sec, nsec = divmod(int(bag_ns), 1_000_000_000)
         self.clock_pub.publish(Clock(clock=Time(sec=sec, nanosec=nsec)))
 
-    def _sleep_until(self, wall: float, bag_at) -> None:
-        """Sleep until wall time ``wall`` (monotonic s), publishing /clock on the way."""
+    def _sleep_until(self, wall: float, bag_at, limit: int | None = None) -> None:
+        """Sleep until wall time ``wall`` (monotonic s), publishing /clock on the way (never
+        beyond ``limit``, the bag time of the message waited for, even when woken late)."""
         while not self.stop_event.is_set():
             now = time.monotonic()
             if self.clock_pub is not None and now >= self._next_clock:
-                self._publish_clock(bag_at(now))
+                t = bag_at(now)
+                self._publish_clock(t if limit is None else min(t, limit))
                 self._next_clock += 1.0 / self.clock_hz
                 if self._next_clock < now:
                     self._next_clock = now + 1.0 / self.clock_hz
@@ -198,7 +200,7 @@ class BagPlayer:
                     else:
                         due = wall0 + (m.log_time - t0) * 1e-9 / self.rate
                         if due > time.monotonic() or self.clock_pub is not None:
-                            self._sleep_until(due, bag_at)
+                            self._sleep_until(due, bag_at, m.log_time)
                         played = m.log_time
                     pub.publish(m.data)
                     count += 1
