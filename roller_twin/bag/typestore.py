@@ -28,7 +28,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 __all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
-           "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "typestore", "message_definition",
+           "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "FIX", "typestore", "message_definition",
            "type_hash", "register_from_definition", "own_types", "msg_dir", "store_for",
            "definition_hash"]
 
@@ -43,6 +43,7 @@ IMU = "sensor_msgs/msg/Imu"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
 DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
+FIX = "sensor_msgs/msg/NavSatFix"
 
 _SEPARATOR = "=" * 80
 
