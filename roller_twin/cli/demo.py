@@ -199,8 +199,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         ticker.start()
         try:
             # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
-            topics = [twin.estimator.resolve_topic_name(t) for t in RECORD_TOPICS] + ["/clock"]
-            recorder = BagRecorder(twin.estimator, str(bag), topics, overwrite=overwrite)
+            recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
             try:
                 twin.run()
             finally:
