@@ -55,7 +55,7 @@ def test_twin_record_has_sim_time_stamps_only(twin_bag):
     assert {m.topic for m in msgs} >= {"/clock", "/roller/vibration", "/roller/soil_stiffness"}
     assert all(0 <= m.log_time <= 3 * 10**9 for m in msgs)   # simulated time, never the wall clock
     clocks = [m for m in msgs if m.topic == "/clock"]
-    assert all(m.log_time >= clock_stamp(m.data) for m in clocks)
+    assert all(a.log_time <= b.log_time for a, b in zip(msgs, msgs[1:]))   # in receive order
 
 
 def play_all(ros_context, bag, **kw):

@@ -3,9 +3,10 @@
 :class:`BagRecorder` attaches to any node (the simulator's ``--record DIR`` uses it): each topic
 is subscribed with ``raw=True``, so the CDR bytes the publisher sent are written unchanged,
 stamped with the node clock's receive time (simulated time under ``use_sim_time``). A bag
-recorded on simulated time carries simulated-time stamps only: a ``/clock`` message is stamped
-with the time it carries, and messages that arrive before the clock has started wait for the
-first simulated time (never the wall clock). Topic
+recorded on simulated time carries simulated-time stamps only, never the wall clock: a ``/clock``
+message that arrives before the host has applied any simulated time is stamped with the time it
+carries, later messages before the host's clock has started with that time, and messages before
+any simulated time at all wait for the first one. Topic
 types come from the graph (or are known for the twin's own topics); topics that appear later
 are picked up by a periodic graph check. The subscription QoS follows the publishers (reliable
 unless a publisher is best effort; transient-local if all are), and the publishers' offered
@@ -199,11 +200,12 @@ class BagRecorder:
             stamp, sim = 0, self._sim_ns is not None
         if not sim:
             return stamp if stamp > 0 else time.time_ns()
-        if topic == TOPICS["clock"]:
+        if stamp <= 0 and topic == TOPICS["clock"]:
+            # the host has not applied any simulated time yet: the time this /clock brings (once
+            # the host runs, /clock is stamped like everything else: in receive order)
             t = clock_stamp(data)
-            if t is not None and t >= 0:
-                stamp = max(stamp, t)     # the time it brings (the host may not have applied it yet)
-                self._sim_ns = stamp if self._sim_ns is None else max(self._sim_ns, stamp)
+            if t is not None and t > 0:
+                stamp = t if self._sim_ns is None else max(self._sim_ns, t)
         if stamp > 0:
             self._sim_ns = stamp if self._sim_ns is None else max(self._sim_ns, stamp)
             return stamp
