@@ -81,7 +81,7 @@ def test_second_twin_on_the_domain_is_refused(ros_context, ros_domain_id, tmp_pa
     other = Node("other_twin", context=ros_context)
     other.create_publisher(RollerVibration, "/roller/vibration", sensor_qos())
     try:
-        with pytest.raises(DomainBusy, match=rf"ROS_DOMAIN_ID={ros_domain_id} is in use: /other_twin"):
+        with pytest.raises(DomainBusy, match=rf"ROS_DOMAIN_ID={ros_domain_id} is in use: (/other_twin|another process) already publishes /roller/vibration"):
             run_demo(duration=1.0, bag=tmp_path / "bag", out=tmp_path / "out", quiet=True, context=ros_context)
     finally:
         other.destroy_node()

@@ -99,7 +99,8 @@ def other_publishers(context, topics=TWIN_TOPICS, wait: float = 1.5) -> dict[str
             for t in topics:
                 infos = node.get_publishers_info_by_topic(t)
                 if infos:
-                    found[t] = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
+                    found[t] = sorted({"another process" if "_UNKNOWN_" in i.node_name + i.node_namespace
+                                       else f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
             if found or time.monotonic() >= end:
                 return found
             time.sleep(0.05)
@@ -116,9 +117,10 @@ def _refuse_if_busy(context) -> None:
     if busy:
         topic, nodes = next(iter(busy.items()))
         domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publish(es) {topic} "
-                           "(another demo or twin?); both runs would mix their messages. Stop it or run with "
-                           "another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID=43")
+        other = int(domain) + 1 if domain.isdigit() and int(domain) < 101 else 1
+        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publishes {topic} "
+                         "(another demo or twin?); both runs would mix their messages. Stop it or run with "
+                         f"another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID={other}")
 
 
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
