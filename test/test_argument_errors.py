@@ -74,7 +74,8 @@ def test_second_twin_on_the_domain_is_refused(ros_context, ros_domain_id, tmp_pa
     line naming ROS_DOMAIN_ID, and writes nothing."""
     from rclpy.node import Node
 
-    from roller_twin.cli.demo import DomainBusy, run_demo
+    from roller_twin.cli.demo import run_demo
+    from roller_twin.nodes.common import DomainBusy
     from roller_twin.nodes.common import sensor_qos
     from roller_twin_msgs.msg import RollerVibration
     monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain_id))
@@ -108,3 +109,22 @@ def test_fallback_reason_reports_the_time_since_the_last_usable_estimate():
     for k in range(1, 31):
         s.step(0.1 * k, None, False)
     assert s.mode == FALLBACK and s.reason == "no usable estimate for 3 s"   # before: "0.6 s" forever
+
+
+def test_twin_refuses_a_busy_domain(ros_context, ros_domain_id, tmp_path, monkeypatch, capfd):
+    from rclpy.node import Node
+
+    from roller_twin.nodes.common import sensor_qos
+    from roller_twin.nodes.twin import main as twin_main
+    from roller_twin_msgs.msg import RollerVibration
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(ros_domain_id))
+    other = Node("first_twin", context=ros_context)
+    other.create_publisher(RollerVibration, "/roller/vibration", sensor_qos())
+    try:
+        rc = twin_main(["twin", "--record", str(tmp_path / "r"), "--ros-args", "-p", "clock:=sim_time",
+                        "-p", "duration:=1.0"])
+    finally:
+        other.destroy_node()
+    err = capfd.readouterr().err
+    assert rc == 2 and f"twin: error: ROS_DOMAIN_ID={ros_domain_id} is in use" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -82,45 +82,7 @@ def _node_sections(params_file: Path) -> dict[str, dict]:
     return out
 
 
-TWIN_TOPICS = ("/roller/vibration", "/twin/truth", "/roller/soil_stiffness", "/roller/excitation_command",
-               "/clock")
 REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
-
-
-def other_publishers(context, topics=TWIN_TOPICS, wait: float = 1.5) -> dict[str, list[str]]:
-    """Publishers of ``topics`` already on this ROS domain (topic -> node names), looked for
-    during up to ``wait`` s of discovery (returns as soon as one is seen)."""
-    from rclpy.node import Node
-    node = Node("roller_twin_demo_graph_check", context=context)
-    try:
-        end = time.monotonic() + wait
-        while True:
-            found = {}
-            for t in topics:
-                infos = node.get_publishers_info_by_topic(t)
-                if infos:
-                    found[t] = sorted({"another process" if "_UNKNOWN_" in i.node_name + i.node_namespace
-                                       else f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
-            if found or time.monotonic() >= end:
-                return found
-            time.sleep(0.05)
-    finally:
-        node.destroy_node()
-
-
-class DomainBusy(RuntimeError):
-    """Another publisher of the twin's topics is on this ROS domain."""
-
-
-def _refuse_if_busy(context) -> None:
-    busy = other_publishers(context)
-    if busy:
-        topic, nodes = next(iter(busy.items()))
-        domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-        other = int(domain) + 1 if domain.isdigit() and int(domain) < 101 else 1
-        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publishes {topic} "
-                         "(another demo or twin?); both runs would mix their messages. Stop it or run with "
-                         f"another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID={other}")
 
 
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
@@ -176,18 +138,17 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     if own_context:
         context = rclpy.Context()
         rclpy.init(context=context, args=[])
-    try:
-        _refuse_if_busy(context)
-    except BaseException:
-        if own_context and context.ok():
-            rclpy.shutdown(context=context)
-        raise
     t0 = time.perf_counter()
     total = float(sim["duration"])
     _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
               f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
     try:
         twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
+        try:
+            twin.refuse_if_busy(wait=1.5)   # another demo/twin on this ROS domain: refuse, one line
+        except BaseException:
+            twin.destroy()
+            raise
         stop = threading.Event()
 
         def report_progress():
@@ -272,6 +233,7 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
 
 
 def run(args) -> int:
+    from ..nodes.common import DomainBusy
     if args.list:
         print("\n".join(list_scenarios()))
         return 0
@@ -280,7 +242,7 @@ def run(args) -> int:
         run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
                  frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
                  quiet=args.quiet, overwrite=args.overwrite)
-    except DomainBusy as exc:
+    except DomainBusy as exc:   # the ROS domain is in use
         print(f"roller-twin demo: error: {exc}", file=sys.stderr)
         return 1
     return 0

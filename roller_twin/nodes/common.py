@@ -275,6 +275,53 @@ def _yaml_problem(path: str) -> str | None:
     return None
 
 
+class DomainBusy(RuntimeError):
+    """Another publisher of the twin's topics is on this ROS domain (see :func:`refuse_if_busy`)."""
+
+
+def foreign_publishers(node, topics: Iterable[str], own: Iterable[tuple[str, str]] = (),
+                       wait: float = 1.0) -> dict[str, list[str]]:
+    """Publishers of ``topics`` (resolved in ``node``'s namespace) that are not the nodes ``own``
+    ((name, namespace) pairs): topic -> node names, looked for during up to ``wait`` s of
+    discovery (returns as soon as one is seen)."""
+    import time
+    own = {(n, ns.rstrip("/") or "/") for n, ns in own}
+    names = [node.resolve_topic_name(t) for t in topics]
+    end = time.monotonic() + wait
+    while True:
+        found: dict[str, list[str]] = {}
+        for t in names:
+            for i in node.get_publishers_info_by_topic(t):
+                if (i.node_name, i.node_namespace.rstrip("/") or "/") in own:
+                    continue
+                who = ("another process" if "_UNKNOWN_" in i.node_name + i.node_namespace
+                       else f"{i.node_namespace.rstrip('/')}/{i.node_name}")
+                found.setdefault(t, [])
+                if who not in found[t]:
+                    found[t].append(who)
+        if found or time.monotonic() >= end:
+            return found
+        time.sleep(0.05)
+
+
+def refuse_if_busy(node, topics: Iterable[str], own: Iterable[tuple[str, str]] = (), wait: float = 1.0) -> None:
+    """Raise :class:`DomainBusy` (one line naming ROS_DOMAIN_ID) when another process already
+    publishes one of ``topics``: two twins on one domain read each other's messages (issue 13)."""
+    import os
+    busy = foreign_publishers(node, topics, own, wait)
+    if busy:
+        topic, nodes = next(iter(busy.items()))
+        domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
+        other = int(domain) + 1 if domain.isdigit() and int(domain) < 101 else 1
+        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publishes {topic} "
+                         "(another demo or twin?); both runs would mix their messages. Stop it or run with "
+                         f"another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID={other}")
+
+
+TWIN_TOPICS = (NODE_TOPICS["vibration"], NODE_TOPICS["truth"], NODE_TOPICS["estimate"], NODE_TOPICS["command"],
+               TOPICS["clock"])
+
+
 def check_ros_args(argv: Sequence[str]) -> None:
     """Raise ValueError (one line, in words) for a malformed ``--ros-args`` section: a missing,
     unreadable, non-YAML or non-mapping ``--params-file``, ``-p`` without ``NAME:=VALUE``, a
@@ -366,7 +413,7 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         code = 0
     except ExternalShutdownException:
         code = 0
-    except (ParamError, ValueError, OSError) as exc:
+    except (ParamError, ValueError, OSError, DomainBusy) as exc:
         msg = str(exc).strip() or exc.__class__.__name__
         print(f"{prog}: error: {msg}", file=sys.stderr)
         code = 2

@@ -19,7 +19,7 @@ import time
 
 from rclpy.parameter import Parameter
 
-from .common import EXECUTORS, make_executor, run_main
+from .common import EXECUTORS, TWIN_TOPICS, make_executor, refuse_if_busy, run_main
 from .controller import CONTROLLER_NODE_PARAMS, ControllerNode
 from .estimator import ESTIMATOR_NODE_PARAMS, EstimatorNode
 from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
@@ -80,6 +80,12 @@ class Twin:
         while (self.context is None or self.context.ok()) and time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)
 
+    def refuse_if_busy(self, wait: float = 1.0) -> None:
+        """DomainBusy (one line naming ROS_DOMAIN_ID) if another process publishes this twin's
+        topics (same names: same domain and namespace); call before :meth:`run`."""
+        own = [(n.get_name(), n.get_namespace()) for n in self.nodes]
+        refuse_if_busy(self.simulator, TWIN_TOPICS, own, wait)
+
     def destroy(self) -> None:
         for node in self.nodes:
             node.destroy_node()
@@ -96,6 +102,11 @@ def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     def body(args, context):
         twin = Twin(context=context, executor=args.executor)
+        try:
+            twin.refuse_if_busy()
+        except BaseException:
+            twin.destroy()
+            raise
         # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
         topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
         try:
