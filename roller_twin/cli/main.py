@@ -24,6 +24,8 @@ SUBCOMMANDS = {
     "demo": "demo",
     "map": "map",
     "site": "site",
+    "study": "study",
+    "replay-many": "replay_many",
 }
 
 
