@@ -201,3 +201,27 @@ def test_truth_recorded_before_site_fields_still_decodes():
         m = next(iter(r.messages(["/twin/truth"])))
         t = deserialize(TRUTH, m.data, r.topics[m.topic].definition)
     assert len(t.ks) > 0 and t.site_x.size == 0 and t.site_y.size == 0
+
+
+def test_shares_after_each_pass_carry_the_last_value():
+    from roller_twin.site.export import coverage_table, shares_at_target
+    tr = Track(-2.0, LANES[0]).lane(14.0).lane(-2.0).s_curve(-3.0, LANES[1]).lane(14.0)
+    t, x, y = tr.sample()
+    # lane 1: pass 1 at 40, pass 2 at 60 MN/m; lane 2 (one pass, after t = 35 s) at 60 MN/m,
+    # except x < 6 m where its estimates are invalid
+    est = estimates_along(t, lambda tt: 40e6 if tt < 16.0 else 60e6)
+    xe = np.interp([(e.stamp_ns - T0_NS) / 1e9 for e in est], t, x)
+    ye = np.interp([(e.stamp_ns - T0_NS) / 1e9 for e in est], t, y)
+    for e, a, b in zip(est, xe, ye):
+        if b > 2.0 and a < 6.0:
+            e.valid = False
+    m = build_map(fixes_of(t, x, y), est, CFG)
+    on = (m.east > 0) & (m.east < 12) & (m.north > 0) & (m.north < 3.5)
+    lane1 = on & (m.north < 1.5)
+    lane2 = on & (m.north > 2.0)
+    assert shares_at_target(m, 50e6, lane1) == [0.0, 1.0, 1.0]   # 3: the overlap row
+    # lane 2 cells have one pass: 60 MN/m where valid, no value (never reached) where invalid
+    s2 = shares_at_target(m, 50e6, lane2)
+    assert s2[0] == s2[1] == s2[2] == pytest.approx(np.mean(m.east[lane2] > 6.0), abs=0.05)
+    cov = coverage_table(m, 50e6)
+    assert cov["at_target"][2] >= cov["at_target"][1] and set(cov["passes"]) == {1, 2, 3}

@@ -40,7 +40,7 @@ from .geo import utm_epsg, utm_from_geodetic
 from .map import CellMap, gps_quality
 
 __all__ = ["CELL_COLUMNS", "VETA_COLUMNS", "cell_columns", "cells_geojson", "cells_csv",
-           "points_veta_csv", "coverage_table", "coverage_md", "write_outputs", "map_outputs", "staged_output", "write_files",
+           "points_veta_csv", "shares_at_target", "coverage_table", "coverage_md", "write_outputs", "map_outputs", "staged_output", "write_files",
            "OUTPUT_FILES"]
 
 CELL_COLUMNS = ("passes", "ks", "cmv", "frequency_hz", "eccentric_moment", "speed_m_s", "last_time_s")
@@ -156,17 +156,32 @@ def points_veta_csv(m: CellMap, lot_name: str = "roller_twin", machine_name: str
     return buf.getvalue()
 
 
+def shares_at_target(m: CellMap, target: float, cells: np.ndarray | None = None) -> list[float]:
+    """Share of the cells (all, or the boolean mask ``cells``) whose ks at their pass min(k, passes)
+    is >= target, for k = 1 .. max passes: "after pass k", a cell that had fewer passes keeps
+    the value of its last one, and a pass without a valid estimate carries the previous value."""
+    sel = np.ones(m.n_cells, dtype=bool) if cells is None else np.asarray(cells, bool)
+    if not sel.any() or m.max_passes == 0:
+        return []
+    filled = m.ks_pass[sel].copy()
+    n = m.passes[sel]
+    for k in range(1, filled.shape[1]):
+        gap = np.isnan(filled[:, k])
+        filled[gap, k] = filled[gap, k - 1]
+    rows = np.arange(n.size)
+    return [float(np.mean(np.nan_to_num(filled[rows, np.minimum(k, n) - 1], nan=-np.inf) >= target))
+            for k in range(1, m.max_passes + 1)]
+
+
 def coverage_table(m: CellMap, target_ks: float | None = None) -> dict:
     """Shares of the mapped area: ``passes[k]`` = share with >= k passes (k = 1 .. max);
-    ``at_target[k]`` = share with ks of pass k >= target (cells with fewer passes count as not
-    reached; NaN-free). Area in m^2."""
+    ``at_target[k]`` = share at or above the target after pass k (:func:`shares_at_target`).
+    Area in m^2."""
     n = max(m.n_cells, 1)
     out = {"area_m2": m.area, "cells": m.n_cells, "cell_m": m.config.cell,
            "passes": {k: float(np.count_nonzero(m.passes >= k)) / n for k in range(1, m.max_passes + 1)}}
     if target_ks is not None:
-        reached = np.nan_to_num(m.ks_pass, nan=-np.inf) >= target_ks
-        out["at_target"] = {k: float(np.count_nonzero(reached[:, k - 1])) / n
-                            for k in range(1, m.max_passes + 1)}
+        out["at_target"] = dict(enumerate(shares_at_target(m, target_ks), start=1))
         out["target_ks"] = float(target_ks)
     return out
 
@@ -186,7 +201,8 @@ def coverage_md(m: CellMap, target_ks: float | None = None, title: str = "IC cov
         lines.append(f"| {k} | {100 * share:.1f} % |")
     if target_ks is not None:
         lines += ["", f"Target ks = {target_ks / 1e6:.4g} MN/m: share of the area at or above it "
-                  "after pass k (ks of that pass, median of its valid estimates over the cell):", "",
+                  "after pass k (ks of the cell's k-th pass, median of its valid estimates; a cell with "
+                  "fewer passes keeps its last):", "",
                   "| pass | share ≥ target |", "|---:|---:|"]
         for k, share in cov["at_target"].items():
             lines.append(f"| {k} | {100 * share:.1f} % |")

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .export import map_outputs, staged_output, write_files
+from .export import map_outputs, shares_at_target, staged_output, write_files
 from .inputs import read_job
 from .map import CellMap, MapConfig, build_map
 
@@ -72,21 +72,8 @@ class JobResult:
 
 
 def lift_shares(m: CellMap, on_lift: np.ndarray, target: float) -> list[float]:
-    """Share of the lift's cells whose ks at pass min(k, passes) is >= target, k = 1..max
-    (a pass without a valid estimate carries the cell's previous value forward)."""
-    if not on_lift.any() or m.max_passes == 0:
-        return []
-    ks = m.ks_pass[on_lift]
-    n = m.passes[on_lift]
-    filled = ks.copy()
-    for k in range(1, filled.shape[1]):          # carry forward over passes without a value
-        gap = np.isnan(filled[:, k])
-        filled[gap, k] = filled[gap, k - 1]
-    out = []
-    for k in range(1, m.max_passes + 1):
-        col = filled[np.arange(n.size), np.minimum(k, n) - 1]
-        out.append(float(np.mean(np.nan_to_num(col, nan=-np.inf) >= target)))
-    return out
+    """Share of the lift's cells at or above ``target`` after pass k (:func:`.export.shares_at_target`)."""
+    return shares_at_target(m, target, on_lift)
 
 
 def passes_to_target(shares: list[float], coverage: float = COVERAGE) -> int | None:
@@ -247,6 +234,8 @@ def _job_md(r: JobResult, site) -> str:
         f"Map: {r.cells} cells of the lift, {r.estimates} estimates ({r.valid} valid).", "",
         r.table(), "", r.verdict(), "",
         "Estimated: the map's ks (median of the pass's valid estimates per cell); truth: the same map of "
-        "the ks the drum met (/twin/truth over each estimate's samples); model: the compaction state "
-        "after the pass (what the next pass meets).", ""]
+        "the ks the drum met (/twin/truth over each estimate's samples, i.e. averaged over the drum "
+        "width like the estimate); model: share of the model's own cells "
+        f"({c.cell:g} m) whose state after the pass is at or above the target (what the next pass "
+        "meets, cell by cell: the drum averages across its width, the map cannot resolve this).", ""]
         + ([f"Input problems: {'; '.join(r.problems)}", ""] if r.problems else []))
