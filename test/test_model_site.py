@@ -219,3 +219,12 @@ def test_config_records_default_to_their_param_specs():
         SiteConfig.from_params({"site.plan.pattern": "spiral"})
     with pytest.raises(ValueError, match="plateau_ratio"):
         SiteConfig.from_params({"site.compaction.plateau_ratio": 0.5})
+
+
+def test_plan_duration_of_scenario_values():
+    from roller_twin.model.site import plan_duration
+    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
+    from roller_twin.params import validate
+    values = load_scenario("site_lift")
+    sim = build_simulator(validate(SIMULATOR_PARAMS, values))
+    assert plan_duration(values) == pytest.approx(sim.site.duration) and 400 < sim.site.duration < 420

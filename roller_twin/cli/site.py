@@ -28,6 +28,9 @@ def add_arguments(p) -> None:
                    help="kg*m, eccentric moment (default: the scenario's; DD138 0.98 low, 2.32 high)")
     p.add_argument("--params-file", default=None, help="twin parameter file (default: config/demo.yaml)")
     p.add_argument("--cell", type=float, default=0.5, help="map cell size in m (default %(default)s)")
+    p.add_argument("--engine", choices=("auto", "loop", "ros"), default="auto",
+                   help="closed loop in-process without ROS (loop) or through the in-process ROS twin "
+                        "(ros); auto: the loop where available (default)")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
@@ -41,7 +44,7 @@ def run(args) -> int:
     r = run_site_job(args.scenario, args.output, strategy=args.strategy, target_ks=args.target_ks,
                      params_file=args.params_file, frequency=args.frequency,
                      eccentric_moment=args.eccentric_moment, cell=args.cell, overwrite=args.overwrite,
-                     quiet=args.quiet)
+                     quiet=args.quiet, engine=args.engine)
     print(r.table())
     print(f"\n{r.verdict()}")
     print(f"closed loop: {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s; whole job {r.total_wall_s:.1f} s; "

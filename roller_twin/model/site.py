@@ -44,7 +44,7 @@ from ..streams import FIX_STATUS, GnssFix
 from .compaction import COMPACTION_PARAMS, CompactionParams, CompactionState
 
 __all__ = ["SITE_PARAMS", "SITE_PREFIX", "SiteConfig", "Lift", "PassPlan", "Site", "GnssReceiver",
-           "build_plan", "site_from_params"]
+           "build_plan", "site_from_params", "plan_duration"]
 
 SITE_PREFIX = "site."
 PATTERNS = ("forward_reverse", "turn_around")
@@ -365,6 +365,16 @@ class Site:
     def on_lift(self) -> np.ndarray:
         """Cells whose centres lie on the lift."""
         return self.lift.contains(self.cell_x, self.cell_y)
+
+
+def plan_duration(values: Mapping[str, Any]) -> float:
+    """Duration (s) of the pass plan of validated simulator values with a site (drum width
+    ``machine.drum_length``, speed ``travel_speed``)."""
+    from .machine import MachineParams
+    cfg = SiteConfig.from_params({k: v for k, v in values.items() if k.startswith(SITE_PREFIX)})
+    machine = MachineParams.from_params({k: v for k, v in values.items() if k.startswith("machine.")},
+                                        prefix="machine.")
+    return build_plan(cfg, machine.drum_length, abs(float(values.get("travel_speed", 0.0)))).duration
 
 
 def site_from_params(values: Mapping[str, Any], profile, drum_width: float, speed: float,

@@ -39,6 +39,7 @@ class JobResult:
     out: Path
     scenario: str
     strategy: str
+    engine: str
     target_ks: float
     simulated_s: float
     run_wall_s: float
@@ -122,6 +123,81 @@ def _model_shares(site, target: float) -> list[float]:
     return out
 
 
+def _loop_available() -> bool:
+    import importlib.util
+    return importlib.util.find_spec("roller_twin.loop") is not None
+
+
+def _announce(site, total, name, strategy, engine, quiet):
+    _progress(f"site: {name}, {len(site.plan.lanes)} lanes x {site.cfg.passes_per_lane} passes "
+              f"({site.cfg.pattern}), {total:.0f} s simulated, strategy {strategy} ({engine})", quiet)
+
+
+def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context):
+    """The closed loop through the in-process ROS twin (simulated time), recorded to ``bag``."""
+    import rclpy
+
+    from ..nodes.simulator import RECORD_TOPICS, recording
+    from ..nodes.twin import Twin
+
+    own = context is None
+    if own:
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
+    try:
+        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
+        site = twin.simulator.sim.site
+        total = site.duration
+        _announce(site, total, name, strategy, "ROS twin", quiet)
+        stop = threading.Event()
+        t0 = time.perf_counter()
+
+        def ticker():
+            while not stop.wait(5.0):
+                done = twin.simulator.sim.time
+                _progress(f"site: {done:6.1f}/{total:.0f} s simulated ({100 * done / total:3.0f} %)", quiet)
+
+        threading.Thread(target=ticker, daemon=True).start()
+        try:
+            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
+                twin.run()
+        finally:
+            stop.set()
+            run_wall = time.perf_counter() - t0
+            twin.destroy()
+    finally:
+        if own and context.ok():
+            rclpy.shutdown(context=context)
+    return site, total, run_wall
+
+
+def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=None):
+    """The closed loop in-process without ROS (:mod:`roller_twin.loop`), recorded to ``bag``
+    with the same topics as the twin records, /roller/fix published once per chunk."""
+    from ..loop import RECORD_TOPICS, BagSink, ClosedLoop, LoopConfig
+    from ..model.site import plan_duration
+    from ..nodes.simulator import FIX_TOPIC
+
+    sim = dict(sim)
+    if not sim.get("duration"):
+        sim["duration"] = plan_duration(sim)
+    cfg = LoopConfig.from_sections(sim, estimator, controller)
+    fix_topic = "/" + FIX_TOPIC
+
+    def fixes(loop, now_ns):
+        return [(fix_topic, f) for f in loop.simulator.site.fixes_until(loop.simulator.time, 0)]
+
+    t0 = time.perf_counter()
+    with BagSink(bag, topics=tuple(RECORD_TOPICS) + (fix_topic,)) as sink:
+        loop = ClosedLoop(cfg, sink, publishers=[fixes])
+        site = loop.simulator.site
+        total = site.duration
+        _announce(site, total, name, strategy, "loop", quiet)
+        loop.run(progress=lambda done, dur: _progress(
+            f"site: {done:6.1f}/{dur:.0f} s simulated ({100 * done / dur:3.0f} %)", quiet), progress_period=5.0)
+    return site, total, time.perf_counter() - t0
+
+
 def _progress(text: str, quiet: bool) -> None:
     if not quiet:
         print(text, file=sys.stderr, flush=True)
@@ -131,15 +207,13 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
                  target_ks: float | None = None, params_file: str | Path | None = None,
                  frequency: float | None = None, eccentric_moment: float | None = None,
                  cell: float = 0.5, overwrite: bool = False, quiet: bool = False,
-                 context=None) -> JobResult:
-    """Run, record, map and compare (module docstring). ``context``: an initialised rclpy
-    Context (default: a new one on ROS_DOMAIN_ID)."""
-    import rclpy
-
+                 engine: str = "auto", context=None) -> JobResult:
+    """Run, record, map and compare (module docstring). ``engine``: "loop" (in-process, no ROS:
+    :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this
+    build has it). ``context``: an initialised rclpy Context for "ros" (default: a new one on
+    ROS_DOMAIN_ID)."""
     from ..cli.demo import _config_dir, _node_sections
     from ..nodes.scenario import load_scenario
-    from ..nodes.simulator import RECORD_TOPICS, recording
-    from ..nodes.twin import Twin
 
     t_start = time.perf_counter()
     sections = _node_sections(Path(params_file) if params_file else _config_dir() / "demo.yaml")
@@ -158,37 +232,17 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
             controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
     strategy = controller.get("strategy", "fixed")
     name = Path(scenario).stem
+    if engine == "auto":
+        engine = "loop" if _loop_available() else "ros"
+    if engine not in ("loop", "ros"):
+        raise ValueError(f"engine {engine!r}: must be auto, loop or ros")
+    if engine == "loop" and not _loop_available():
+        raise ValueError("engine loop: roller_twin.loop is not available in this build (use --engine ros)")
     with staged_output(out, overwrite=overwrite) as tmp:
         bag = tmp / "bag"
-        own = context is None
-        if own:
-            context = rclpy.Context()
-            rclpy.init(context=context, args=[])
-        try:
-            twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
-            site = twin.simulator.sim.site
-            total = site.duration
-            _progress(f"site: {name}, {len(site.plan.lanes)} lanes x {site.cfg.passes_per_lane} passes "
-                      f"({site.cfg.pattern}), {total:.0f} s simulated, strategy {strategy}", quiet)
-            stop = threading.Event()
-            t0 = time.perf_counter()
-
-            def ticker():
-                while not stop.wait(5.0):
-                    done = twin.simulator.sim.time
-                    _progress(f"site: {done:6.1f}/{total:.0f} s simulated ({100 * done / total:3.0f} %)", quiet)
-
-            threading.Thread(target=ticker, daemon=True).start()
-            try:
-                with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
-                    twin.run()
-            finally:
-                stop.set()
-                run_wall = time.perf_counter() - t0
-                twin.destroy()
-        finally:
-            if own and context.ok():
-                rclpy.shutdown(context=context)
+        runner = _run_loop if engine == "loop" else _run_ros
+        site, total, run_wall = runner(sim, sections["estimator"], controller, bag, name, strategy,
+                                       quiet, context)
         site.finish()
         _progress(f"site: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); mapping", quiet)
         machine_width = site.drum_width
@@ -203,7 +257,8 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
         xt, yt = site.lift.from_enu(truth_map.east, truth_map.north)
         on_t = site.lift.contains(xt, yt)
         result = JobResult(
-            out=Path(out), scenario=name, strategy=strategy, target_ks=target, simulated_s=total,
+            out=Path(out), scenario=name, strategy=strategy, engine=engine, target_ks=target,
+            simulated_s=total,
             run_wall_s=run_wall, total_wall_s=0.0,
             estimated=lift_shares(est_map, on, target), truth=lift_shares(truth_map, on_t, target),
             model=_model_shares(site, target), passes_estimated=None, passes_truth=None,
@@ -229,7 +284,8 @@ def _job_md(r: JobResult, site) -> str:
         f"Lift {c.length:g} m x {c.width:g} m at lat {c.latitude:.6f}, lon {c.longitude:.6f}, azimuth "
         f"{c.azimuth:g} deg; {len(site.plan.lanes)} lanes ({c.overlap:g} m overlap), {c.passes_per_lane} "
         f"passes per lane ({c.pattern}); controller strategy `{r.strategy}`.",
-        f"Closed loop: {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s wall "
+        f"Closed loop ({'in-process loop' if r.engine == 'loop' else 'in-process ROS twin'}, simulated "
+        f"time): {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s wall "
         f"({r.simulated_s / max(r.run_wall_s, 1e-9):.1f}x real time); whole job {r.total_wall_s:.1f} s.",
         f"Map: {r.cells} cells of the lift, {r.estimates} estimates ({r.valid} valid).", "",
         r.table(), "", r.verdict(), "",
