@@ -148,3 +148,12 @@ def test_bad_input_one_line_each_no_traceback(bag, tmp_path, capsys):
     assert run(renamed, "-o", tmp_path / "ren", "--fix-topic", "/gnss/fix") == 3   # no estimates
     assert "no estimate topic" in capsys.readouterr().err
     assert (tmp_path / "ren" / "passes.png").exists()
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["map", "--help"], ["site", "--help"]])
+def test_help_renders(argv, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: roller-twin" in out and ("map" in out or "site" in out)

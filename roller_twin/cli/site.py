@@ -12,7 +12,7 @@ import os
 
 NAME = "site"
 HELP = ("the compaction job of a site scenario: all lanes and passes closed loop, recorded, mapped; "
-        "passes needed until a target ks on 90 % of the lift, estimated and true")
+        "passes needed until a target ks on 90 per cent of the lift, estimated and true")
 
 
 def add_arguments(p) -> None:
