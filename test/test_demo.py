@@ -54,9 +54,13 @@ def test_every_shipped_scenario_builds_a_running_simulator(name):
     from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
     from roller_twin.params import validate
 
+    from roller_twin.nodes.scenario import run_duration
+
     values = validate(SIMULATOR_PARAMS, load_scenario(name))
-    assert values["duration"] > 0 and values["travel_speed"] > 0
     sim = build_simulator(values)
+    # a site scenario's duration 0 means its pass plan's duration
+    assert run_duration(values, sim) > 0 and values["travel_speed"] > 0
+    assert values["duration"] > 0 or values["site.enabled"]
     vib, truth = sim.advance(200)
     assert np.isfinite(vib.drum_acceleration).all() and np.isfinite(truth.ks).all()
     assert (truth.ks > 1e6).all() and (truth.ks < 1e9).all()

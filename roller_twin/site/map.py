@@ -427,21 +427,26 @@ def _place_estimates(estimates: Sequence[StiffnessEstimate], track: FixTrack,
     dur = np.array([e.duration for e in estimates], float)
     dur = np.where(np.isfinite(dur) & (dur > 0) & (dur < 10), dur, 0.0)
     tc = (stamp - track.t0_ns) * 1e-9 - dur / 2.0
-    tr_of = np.full(tc.size, -1)
+    # traverses are in time order and meet only at their turning points: the last one that
+    # starts at or before t holds t if it has not ended (else t lies in a gap of the fixes)
     starts = np.array([tr.t_start for tr in traverses])
     ends = np.array([tr.t_end for tr in traverses])
-    for k, tr in enumerate(traverses):
-        inside = (tc >= starts[k]) & (tc <= ends[k]) & (tr_of < 0)
-        tr_of[inside] = k
+    tr_of = np.full(tc.size, -1)
+    if starts.size:
+        k = np.searchsorted(starts, tc, side="right") - 1
+        ok = (k >= 0) & (tc <= ends[np.clip(k, 0, None)])
+        tr_of[ok] = k[ok]
     outside = tr_of < 0
     if outside.any():
         problems.append(f"{int(outside.sum())} of {tc.size} estimates lie outside the time range of "
                         "the usable fixes: skipped")
     sel = np.flatnonzero(~outside)
     east, north, heading, speed, s_at = (np.zeros(sel.size) for _ in range(5))
+    order = np.argsort(tr_of[sel], kind="stable")
+    bounds = np.searchsorted(tr_of[sel][order], np.arange(len(traverses) + 1))
     for k, tr in enumerate(traverses):
-        m = tr_of[sel] == k
-        if not m.any():
+        m = order[bounds[k]:bounds[k + 1]]
+        if m.size == 0:
             continue
         tt = tc[sel][m]
         t_u, u = np.unique(tr.t, return_index=True)
