@@ -225,3 +225,26 @@ def test_shares_after_each_pass_carry_the_last_value():
     assert s2[0] == s2[1] == s2[2] == pytest.approx(np.mean(m.east[lane2] > 6.0), abs=0.05)
     cov = coverage_table(m, 50e6)
     assert cov["at_target"][2] >= cov["at_target"][1] and set(cov["passes"]) == {1, 2, 3}
+
+
+def test_rotated_lane_footprint_follows_the_heading():
+    """A lane at 30 degrees from east, forward and back: cells well inside the drum band have 2
+    passes, cells well outside none (the grid stays east/north)."""
+    a = math.radians(30.0)
+    u = np.array([math.cos(a), math.sin(a)])
+    v = np.array([-u[1], u[0]])
+    p0 = np.array([3.0, 2.0])
+    tr = Track(*p0)
+    tr.line_to(*(p0 + 16.0 * u)).line_to(*p0)
+    m = map_of(tr)
+    got = counts(m)
+    for i in range(-5, 40):
+        for j in range(-5, 25):
+            c = np.array([(i + 0.5) * CELL, (j + 0.5) * CELL]) - p0
+            along, across = c @ u, c @ v
+            if not 1.0 < along < 15.0:
+                continue
+            if abs(across) < W / 2 - 0.1:
+                assert got.get((i, j), 0) == 2, (i, j, along, across)
+            elif abs(across) > W / 2 + 0.1:
+                assert got.get((i, j), 0) == 0, (i, j, along, across)
