@@ -69,63 +69,14 @@ def _progress(text: str, quiet: bool) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-TWIN_TOPICS = ("/roller/vibration", "/twin/truth", "/roller/soil_stiffness", "/roller/excitation_command",
-               "/clock")
 REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
 
 
-def other_publishers(context, topics=TWIN_TOPICS, wait: float = 1.5) -> dict[str, list[str]]:
-    """Publishers of ``topics`` already on this ROS domain (topic -> node names), looked for
-    during up to ``wait`` s of discovery (returns as soon as one is seen)."""
-    from rclpy.node import Node
-    node = Node("roller_twin_demo_graph_check", context=context)
-    try:
-        end = time.monotonic() + wait
-        while True:
-            found = {}
-            for t in topics:
-                infos = node.get_publishers_info_by_topic(t)
-                if infos:
-                    found[t] = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
-            if found or time.monotonic() >= end:
-                return found
-            time.sleep(0.05)
-    finally:
-        node.destroy_node()
-
-
-class DomainBusy(RuntimeError):
-    """Another publisher of the twin's topics is on this ROS domain."""
-
-
-def _refuse_if_busy(context) -> None:
-    busy = other_publishers(context)
-    if busy:
-        topic, nodes = next(iter(busy.items()))
-        domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publish(es) {topic} "
-                           "(another demo or twin?); both runs would mix their messages. Stop it or run with "
-                           "another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID=43")
-
-
-def _sections(params_file: Path, scenario, strategy, duration, frequency, eccentric_moment) -> dict:
-    """The three nodes' values: scenario first, then the parameter file, then the options; the
-    controller's nominal excitation is where the simulator starts (no start-up ramp)."""
-    from ..loop import twin_sections
-
-    if duration is not None and not duration > 0:
-        raise ValueError(f"--duration must be > 0 s (got {duration})")
-    options = {"simulator": {} if duration is None else {"duration": float(duration)},
-               "controller": {} if not strategy else {"strategy": strategy}}
-    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
-        if option is not None:
-            options["controller"][f"nominal.{key}"] = float(option)
-    sections = twin_sections(params_file, scenario, overrides=options)
-    sim = sections["simulator"]
-    sim["clock"] = "sim_time"
-    if not sim.get("duration"):
-        raise ValueError(f"scenario {sim['scenario']}: no duration; give --duration")
-    return sections
+def _node_sections(params_file: Path) -> dict[str, dict]:
+    """The simulator / estimator / controller sections of a twin parameter file: one rule,
+    :func:`roller_twin.loop.node_sections` (here for the callers that import it from the demo)."""
+    from ..loop import node_sections
+    return node_sections(params_file)
 
 
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
@@ -140,36 +91,36 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
     "ros" only). ``overwrite``: replace the bag and report directory of an earlier run."""
     from ..bag.replay import replay
+    from ..loop import twin_sections
     from ..output import BAG_FILES, check_outputs, prepare_output
     from ..report.run_report import write_report
 
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
 
+    # scenario first, then the parameter file (default config/demo.yaml), then the options; the
+    # controller's nominal excitation is where the simulator starts (no start-up ramp)
     params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
-    sections = _sections(params_file, scenario, strategy, duration, frequency, eccentric_moment)
+    if duration is not None and not duration > 0:
+        raise ValueError(f"--duration must be > 0 s (got {duration})")
+    options = {"simulator": {} if duration is None else {"duration": float(duration)},
+               "controller": {} if not strategy else {"strategy": strategy}}
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        if option is not None:
+            options["controller"][f"nominal.{key}"] = float(option)
+    sections = twin_sections(params_file, scenario, overrides=options)
     sim, controller = sections["simulator"], sections["controller"]
     scenario = sim.pop("scenario")
     name = Path(scenario).stem
+    sim["clock"] = "sim_time"
+    if not sim.get("duration"):
+        raise ValueError(f"scenario {scenario}: no duration; give --duration")
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
     inputs = [params_file] + ([Path(scenario)] if Path(scenario).suffix in (".yaml", ".yml") else [])
     check_outputs([(bag, "dir", "--bag", BAG_FILES), (out, "dir", "--out", REPORT_FILES)], inputs, overwrite)
 
-    own_context = False
-    if engine == "ros":   # a ROS domain of our own: refuse one with another twin on it
-        import rclpy
-        own_context = context is None
-        if own_context:
-            context = rclpy.Context()
-            rclpy.init(context=context, args=[])
-        try:
-            _refuse_if_busy(context)
-        except BaseException:
-            if own_context and context.ok():
-                rclpy.shutdown(context=context)
-            raise
     t0 = time.perf_counter()
     total = float(sim["duration"])
     if engine == "loop":
@@ -177,8 +128,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
                   f"{controller.get('strategy', 'fixed')}, in-process loop; recording to {bag}", quiet)
         sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, t0, quiet)
     else:
-        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context,
-                             own_context, name)
+        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context, name)
     run_wall = time.perf_counter() - t0
     _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
 
@@ -235,11 +185,11 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
     return summary
 
 
-
 def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float, quiet: bool,
-             context, own_context: bool, name: str) -> dict:
-    """The twin's three nodes on one executor in ``context``, recorded to ``bag`` (an own
-    context is shut down at the end)."""
+             context, name: str) -> dict:
+    """The twin's three nodes on one executor in ``context`` (None: a context of our own on
+    ROS_DOMAIN_ID, shut down at the end), recorded to ``bag``. Refuses (DomainBusy) a domain
+    where another process publishes the twin's topics."""
     import rclpy
 
     from ..nodes.recorder import BagRecorder
@@ -247,10 +197,19 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
     from ..nodes.twin import Twin
 
     total = float(sim["duration"])
+    own_context = context is None
+    if own_context:
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
     _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
               f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
     try:
         twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
+        try:
+            twin.refuse_if_busy(wait=1.5)   # another demo/twin on this ROS domain: refuse, one line
+        except BaseException:
+            twin.destroy()
+            raise
         stop = threading.Event()
 
         def report_progress():
@@ -299,7 +258,9 @@ def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite
     return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied,
             "engine": "loop"}
 
+
 def run(args) -> int:
+    from ..nodes.common import DomainBusy
     if args.list:
         print("\n".join(list_scenarios()))
         return 0
@@ -308,7 +269,7 @@ def run(args) -> int:
         run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
                  frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
                  quiet=args.quiet, overwrite=args.overwrite, engine=args.engine)
-    except DomainBusy as exc:
+    except DomainBusy as exc:   # the ROS domain is in use
         print(f"roller-twin demo: error: {exc}", file=sys.stderr)
         return 1
     return 0
