@@ -8,6 +8,7 @@
 - 2: the command line does not parse (argparse usage).
 - 3: the input is damaged but was processed: everything readable is in the outputs, each
   kind of problem on one warning line with its count.
+- 4 (``study``): some runs failed; each is a row with its reason, every output was written.
 - 130: interrupted (Ctrl-C, SIGTERM): outputs discarded, targets as they were.
 
 The executables (``simulator``, ``estimator``, ``controller``, ``twin``, ``recorder``,
@@ -18,9 +19,10 @@ Every error is one line on stderr, ``PROG: error: ...``, never a traceback.
 """
 from __future__ import annotations
 
-__all__ = ["UsageError", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_DAMAGED", "EXIT_INTERRUPTED"]
+__all__ = ["UsageError", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_DAMAGED", "EXIT_RUNS_FAILED",
+           "EXIT_INTERRUPTED"]
 
-EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_DAMAGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_DAMAGED, EXIT_RUNS_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 
 
 class UsageError(ValueError):

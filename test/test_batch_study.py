@@ -142,6 +142,14 @@ def test_study_command_keeps_bags_and_never_overwrites_without_permission(tmp_pa
     assert "exists already" in capsys.readouterr().err
     assert read_table(out / "runs.parquet") == rows
     assert main(args + ["--overwrite"]) == 0
+    # a failing combination: its row, one line on stderr, exit status 4, every output written
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("duration: 1.0\ngrid:\n  controller.envelope.frequency_max: [40.0, 25.0]\n")
+    capsys.readouterr()
+    assert main(["study", str(bad), "-o", str(tmp_path / "bad"), "--workers", "1", "-q"]) == 4
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("roller-twin study: run 1 failed: ParamError") and "envelope" in err[0]
+    assert [r["status"] for r in read_table(tmp_path / "bad" / "runs.parquet")] == ["ok", "failed"]
     assert main(["study", str(spec), "-o", str(tmp_path), "-q"]) == 1   # would overwrite the spec
     assert "contains the input" in capsys.readouterr().err
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..errors import EXIT_DAMAGED
+
 NAME = "replay-many"
 HELP = "replay many bags (directories, .mcap files, globs) through the estimator in parallel on Dask"
 
-EXIT_DAMAGED = 3
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

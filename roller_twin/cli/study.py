@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..errors import EXIT_RUNS_FAILED
+
 NAME = "study"
 HELP = "closed-loop runs over a parameter grid / Monte Carlo samples, in parallel on Dask (no ROS)"
-
-EXIT_RUNS_FAILED = 4
 
 
 def add_dask_arguments(p: argparse.ArgumentParser) -> None:
