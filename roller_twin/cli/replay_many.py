@@ -17,7 +17,6 @@ NAME = "replay-many"
 HELP = "replay many bags (directories, .mcap files, globs) through the estimator in parallel on Dask"
 
 
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from .replay import add_adapter_arguments
     from .study import add_dask_arguments
