@@ -10,7 +10,8 @@ message-level semantics of the one-process ``twin`` in ``clock: sim_time``:
 2. per chunk (:func:`~roller_twin.nodes.scenario.chunk_samples`, a whole number of
    ``samples_per_message`` blocks, about ``chunk_duration``): the simulator advances the chunk
    with the excitation commanded so far (through the actuator's rate limits), publishes /clock =
-   the time of the next sample, then the chunk's RollerVibration (and TwinTruth) blocks;
+   the time of the next sample, then the chunk's RollerVibration (and TwinTruth) blocks, each
+   followed by a site scenario's GNSS fixes (/roller/fix) due by its last sample;
 3. then everything that is due runs, as the twin's drain of its executor does: the estimator
    takes every block and publishes each completed cycle's estimate at once (stamped at the end
    of its interval); the controller, on the new clock, first its ``command_rate`` timer when a
