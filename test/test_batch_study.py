@@ -19,7 +19,7 @@ from roller_twin.report.metrics import run_metrics, truth_series
 SPEC = """\
 scenario: dd138_sand_bed
 params: {params}
-duration: 1.5
+duration: 1.0
 grid:
   controller.strategy: [fixed, resonance_tracking]
   controller.envelope.frequency_min: [20.0, 35.0]   # 35 Hz: nominal 30 Hz outside the envelope
@@ -63,7 +63,7 @@ def test_study_rows_follow_the_contract_fail_per_run_and_do_not_depend_on_worker
             assert r["status"] == "failed" and "nominal.frequency = 30 Hz: must be inside the envelope" in r["reason"]
             assert math.isnan(r["ks_mape_pct"]) and r["lost_samples"] is None
         else:
-            assert r["status"] == "ok" and r["reason"] == "" and r["sim_s"] == 1.5 and r["lost_samples"] == 0
+            assert r["status"] == "ok" and r["reason"] == "" and r["sim_s"] == 1.0 and r["lost_samples"] == 0
             assert 0 < r["ks_mape_pct"] < 10 and 0.5 < r["valid_fraction"] <= 1.0 and r["wall_s"] > 0
     # identical for 1 and 2 workers (except the wall time)
     rows2 = read_table(tmp_path / "two" / "runs.parquet")
@@ -72,7 +72,7 @@ def test_study_rows_follow_the_contract_fail_per_run_and_do_not_depend_on_worker
     # an independent recomputation of one row: the loop with the same values, metrics from its records
     r = rows[5]
     s = twin_sections(load_spec(spec).params, "dd138_sand_bed", overrides={
-        "simulator": {"duration": 1.5, "soil.profile.random.cov": r["simulator.soil.profile.random.cov"]},
+        "simulator": {"duration": 1.0, "soil.profile.random.cov": r["simulator.soil.profile.random.cov"]},
         "controller": {"strategy": "resonance_tracking", "envelope.frequency_min": 20.0}})
     rec = Collector()
     run_loop(LoopConfig.from_sections(**s), on_message=rec)
@@ -175,6 +175,9 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
         with Client(cluster) as client:
             client.wait_for_workers(2, timeout=60)
             new_pids = set(client.run(os.getpid).values())
+            # the scheduler's story: some run was sent to a worker ("processing") more than once
+            starts = [sum(1 for ev in client.story(f"roller-twin-run-{i}")
+                          if ev[0] == "scheduler" and ev[3] == "processing") for i in range(8)]
     finally:
         cluster.close()
     assert killed and killed[0] not in new_pids            # the nanny started a new worker process
@@ -183,3 +186,4 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     assert [r["status"] for r in rows] == [r2["status"] for r2 in res.rows]
     assert sum(r["status"] == "ok" for r in rows) == 4     # every good run completed
     assert not any("task lost" in r["reason"] for r in rows), [r["reason"] for r in rows]
+    assert max(starts) >= 2, starts                          # ... and was rerun after the kill
