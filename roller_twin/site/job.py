@@ -212,11 +212,11 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
     :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this
     build has it). ``context``: an initialised rclpy Context for "ros" (default: a new one on
     ROS_DOMAIN_ID)."""
-    from ..cli.demo import _config_dir, _node_sections
-    from ..nodes.scenario import load_scenario
+    from ..loop import node_sections
+    from ..nodes.scenario import config_dir, load_scenario
 
     t_start = time.perf_counter()
-    sections = _node_sections(Path(params_file) if params_file else _config_dir() / "demo.yaml")
+    sections = node_sections(Path(params_file) if params_file else config_dir() / "demo.yaml")
     sim_file = {k: v for k, v in sections["simulator"].items() if k not in ("scenario", "duration")}
     sim = dict(load_scenario(scenario))
     if not sim.get("site.enabled", False):
