@@ -72,13 +72,6 @@ def _progress(text: str, quiet: bool) -> None:
 REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
 
 
-def _node_sections(params_file: Path) -> dict[str, dict]:
-    """The simulator / estimator / controller sections of a twin parameter file: one rule,
-    :func:`roller_twin.loop.node_sections` (here for the callers that import it from the demo)."""
-    from ..loop import node_sections
-    return node_sections(params_file)
-
-
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
