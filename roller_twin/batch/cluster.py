@@ -48,11 +48,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *, pro
             client.close()
         return
     n = workers or default_workers()
-    # processes talk TCP on the loopback interface only (the scheduler's HTTP endpoint too, on a
-    # free port); threads (processes=False) in-process
-    where = {"host": "127.0.0.1", "dashboard_address": "127.0.0.1:0"} if processes else {"dashboard_address": None}
+    # processes talk TCP on the loopback interface only, threads (processes=False) in-process; the
+    # scheduler's HTTP endpoint listens on a free loopback port
+    where = {"host": "127.0.0.1"} if processes else {}
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, silence_logs=logging.ERROR,
-                           **where)
+                           dashboard_address="127.0.0.1:0", **where)
     try:
         client = Client(cluster)
         try:
