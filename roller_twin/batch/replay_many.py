@@ -60,7 +60,7 @@ def expand_inputs(patterns: Sequence[str]) -> list[Path]:
     error (ValueError), a plain path that does not exist stays (its bag's row will say so)."""
     out: list[Path] = []
     for pat in patterns:
-        if glob.has_magic(pat):
+        if any(c in pat for c in "*?["):   # a glob pattern
             hits = sorted(glob.glob(pat))
             if not hits:
                 raise ValueError(f"no bag matches {pat}")
