@@ -24,19 +24,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..errors import UsageError
 from ..params import Param, ParamError, validate
+from .node_params import TOPICS  # the node topics (CONTRACT), defined without rclpy
 
 __all__ = ["message_class", "TOPICS", "NODE_TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
-
-# node topics (CONTRACT)
-TOPICS = {
-    "vibration": "/roller/vibration",
-    "truth": "/twin/truth",
-    "command": "/roller/excitation_command",
-    "estimate": "/roller/soil_stiffness",
-    "diagnostics": "/diagnostics",
-    "clock": "/clock",
-}
 
 # the names the nodes publish and subscribe under: relative, so that a node namespace
 # (``--ros-args -r __ns:=/roller2``, a launch file's ``namespace``) moves a whole twin; in the
