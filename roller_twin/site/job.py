@@ -212,7 +212,8 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
     :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this
     build has it). ``context``: an initialised rclpy Context for "ros" (default: a new one on
     ROS_DOMAIN_ID)."""
-    from ..cli.demo import _config_dir, _node_sections
+    from ..cli.demo import _config_dir
+    from ..loop import node_sections as _node_sections
     from ..nodes.scenario import load_scenario
 
     t_start = time.perf_counter()
