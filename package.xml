@@ -24,7 +24,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- mcap, zstandard and lz4 have no rosdep keys: pip install -r requirements/pip-only.txt
+  <!-- mcap, zstandard, lz4, dask[distributed] and pyarrow have no rosdep keys (rosdistro
+       rosdep/python.yaml): pip install -r requirements/pip-only.txt
        (pinned; it also pins numba and rosbags to the tested versions) -->
 
   <test_depend>python3-pytest</test_depend>
