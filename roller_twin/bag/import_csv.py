@@ -302,95 +302,122 @@ def _check_times(t: np.ndarray, prev: int | None, first_row: int, cfg: CsvImport
                          f"{n_bad} such row(s) in this part of the file: sort it by time and remove duplicate rows")
 
 
-def _import(csv_path: Path, out, cfg: CsvImportConfig, rep: ImportReport, chunk_rows: int) -> None:
+class _BlockWriter:
+    """Samples -> RollerVibration messages in the output bag (``emit`` of :func:`_process`):
+    every complete block is written as soon as it is known (block cuts depend on the data
+    only); the last, possibly partial, block waits until more samples come or ``final``.
+    The bag is created with the first block; ``fs`` is None until the rate is known."""
+
+    def __init__(self, out, csv_path: Path, cfg: CsvImportConfig, state: dict, rep: ImportReport):
+        self.out, self.csv_path, self.cfg, self.state, self.rep = out, csv_path, cfg, state, rep
+        self.fs = cfg.sample_rate or None
+        self.writer: BagWriter | None = None
+        self.hold: list = []   # samples not yet written
+
+    def __call__(self, t, drum, frame, theta, freq, final=False) -> None:
+        """Queue samples; write every complete block."""
+        cfg, state = self.cfg, self.state
+        if t is not None and len(t):
+            self.hold.append((t, drum, frame, theta, freq))
+        if not self.hold:
+            return
+        hold = self.hold
+        cols = [np.concatenate([h[i] for h in hold]) if hold[0][i] is not None else None for i in range(5)]
+        t_all = cols[0]
+        starts, _, _ = block_starts(t_all, self.fs, state["prev_t"], cfg.samples_per_message)
+        release = t_all.size if final else starts[-1]
+        if release == 0:
+            self.hold = [tuple(cols)]
+            return
+        if self.writer is None:
+            self.writer = BagWriter(self.out.tmp, file_name=f"{self.out.target.name}_0.mcap",
+                                    custom_data={"imported_from": self.csv_path.name})
+        part = [None if c is None else c[:release] for c in cols]
+        blocks, state["next_index"] = split_blocks(*part, self.fs, cfg.eccentric_moment, state["next_index"],
+                                                   state["prev_t"], cfg.samples_per_message, cfg.frame_id)
+        for b in blocks:
+            self.writer.write_record(cfg.topic, b)
+        self.rep.messages += len(blocks)
+        self.rep.samples += release
+        state["prev_t"] = int(t_all[release - 1])
+        rest = [None if c is None else c[release:] for c in cols]
+        self.hold = [tuple(rest)] if rest[0].size else []
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+
+
+def _si_samples(cols: dict, cfg: CsvImportConfig, t_start: int, state: dict, rep: ImportReport,
+                csv_path: Path) -> dict:
+    """One chunk of CSV columns -> samples in SI units: t (int ns since the epoch, rows without a
+    usable time dropped, times checked to increase), drum/frame acceleration (m/s^2, sign
+    applied, gravity removed), angle (rad) or the raw pulse, frequency (rad/s) if given."""
     kt, ka = _TIME[cfg.time_unit], _ACC[cfg.acc_unit]
     g = G0 if cfg.gravity == "included" else 0.0
     kaf = _ACC[cfg.frame_acc_unit or cfg.acc_unit]
     gf = G0 if (cfg.frame_gravity or cfg.gravity) == "included" else 0.0
-    fs = cfg.sample_rate or None
+    row0 = rep.rows
+    rep.rows += len(cols[cfg.time_col])
+    with np.errstate(over="ignore", invalid="ignore"):
+        t = np.round(cols[cfg.time_col] * kt)   # ns relative to start_time (exact in float64)
+        finite_t = np.isfinite(t) & (np.abs(t) < 9e18 - abs(t_start))
+        if not finite_t.all():
+            rep.no_time += int((~finite_t).sum())
+            rep.dropped += int((~finite_t).sum())
+            cols = {c: v[finite_t] for c, v in cols.items()}
+            t = t[finite_t]
+        t = t.astype(np.int64) + t_start
+        _check_times(t, state["last_time"], row0, cfg, csv_path)
+        if t.size:
+            state["last_time"] = int(t[-1])
+        new = dict(t=t, drum=_finite(cfg.drum_sign * cols[cfg.drum_col] * ka - g, rep))
+        new["frame"] = (_finite(cfg.frame_sign * cols[cfg.frame_col] * kaf - gf, rep)
+                        if cfg.frame_col else None)
+        if cfg.angle_col:
+            new["angle"] = _finite(cols[cfg.angle_col] * _ANGLE[cfg.angle_unit], rep)
+        else:
+            new["pulse"] = cols[cfg.pulse_col]
+        if cfg.frequency_col:
+            new["freq"] = _finite(cols[cfg.frequency_col] * _FREQ[cfg.frequency_unit], rep)
+    return new
+
+
+def _median_rate(t: np.ndarray) -> float | None:
+    """Sample rate (Hz) from the median time step, once there are at least 8 steps."""
+    d = np.diff(t)
+    d = d[d > 0]
+    return 1e9 / float(np.median(d)) if d.size >= 8 else None
+
+
+def _import(csv_path: Path, out, cfg: CsvImportConfig, rep: ImportReport, chunk_rows: int) -> None:
     t_start = int(round(cfg.start_time * 1e6)) * 1000   # ns, integer (us resolution)
     pend: dict[str, np.ndarray] | None = None     # samples waiting for lookahead
     state = dict(next_index=0, prev_t=None, unwrap=None, last_pulse=None, row0=0, last_time=None)
-    writer: BagWriter | None = None
-
-    hold: list = []   # samples not yet written: the last (possibly partial) block stays here
-
-    def emit(t, drum, frame, theta, freq, final=False):
-        """Queue samples; write every complete block (block cuts depend on the data only)."""
-        nonlocal writer, hold
-        if t is not None and len(t):
-            hold.append((t, drum, frame, theta, freq))
-        if not hold:
-            return
-        cols = [np.concatenate([h[i] for h in hold]) if hold[0][i] is not None else None for i in range(5)]
-        t_all = cols[0]
-        starts, _, _ = block_starts(t_all, fs, state["prev_t"], cfg.samples_per_message)
-        release = t_all.size if final else starts[-1]
-        if release == 0:
-            hold = [tuple(cols)]
-            return
-        if writer is None:
-            writer = BagWriter(out.tmp, file_name=f"{out.target.name}_0.mcap",
-                               custom_data={"imported_from": csv_path.name})
-        part = [None if c is None else c[:release] for c in cols]
-        blocks, state["next_index"] = split_blocks(*part, fs, cfg.eccentric_moment, state["next_index"],
-                                                   state["prev_t"], cfg.samples_per_message, cfg.frame_id)
-        for b in blocks:
-            writer.write_record(cfg.topic, b)
-        rep.messages += len(blocks)
-        rep.samples += release
-        state["prev_t"] = int(t_all[release - 1])
-        rest = [None if c is None else c[release:] for c in cols]
-        hold = [tuple(rest)] if rest[0].size else []
-
+    emit = _BlockWriter(out, csv_path, cfg, state, rep)
     try:
         for cols in _rows(csv_path, cfg, chunk_rows, rep):
-            row0 = rep.rows
-            rep.rows += len(cols[cfg.time_col])
-            with np.errstate(over="ignore", invalid="ignore"):
-                t = np.round(cols[cfg.time_col] * kt)   # ns relative to start_time (exact in float64)
-                finite_t = np.isfinite(t) & (np.abs(t) < 9e18 - abs(t_start))
-                if not finite_t.all():
-                    rep.no_time += int((~finite_t).sum())
-                    rep.dropped += int((~finite_t).sum())
-                    cols = {c: v[finite_t] for c, v in cols.items()}
-                    t = t[finite_t]
-                t = t.astype(np.int64) + t_start
-                _check_times(t, state["last_time"], row0, cfg, csv_path)
-                if t.size:
-                    state["last_time"] = int(t[-1])
-                new = dict(t=t, drum=_finite(cfg.drum_sign * cols[cfg.drum_col] * ka - g, rep))
-                new["frame"] = (_finite(cfg.frame_sign * cols[cfg.frame_col] * kaf - gf, rep)
-                                if cfg.frame_col else None)
-                if cfg.angle_col:
-                    new["angle"] = _finite(cols[cfg.angle_col] * _ANGLE[cfg.angle_unit], rep)
-                else:
-                    new["pulse"] = cols[cfg.pulse_col]
-                if cfg.frequency_col:
-                    new["freq"] = _finite(cols[cfg.frequency_col] * _FREQ[cfg.frequency_unit], rep)
+            new = _si_samples(cols, cfg, t_start, state, rep, csv_path)
             pend = new if pend is None else {k: (None if v is None else np.concatenate([pend[k], v]))
                                               for k, v in new.items()}
-            if fs is None:
-                d = np.diff(pend["t"])
-                d = d[d > 0]
-                if d.size < 8:
+            if emit.fs is None:
+                emit.fs = _median_rate(pend["t"])
+                if emit.fs is None:
                     continue
-                fs = 1e9 / float(np.median(d))
-                rep.sample_rate = fs
-            pend = _process(pend, cfg, fs, state, emit, rep, final=False)
-        if pend is not None and fs is None:
+                rep.sample_rate = emit.fs
+            pend = _process(pend, cfg, emit.fs, state, emit, rep, final=False)
+        if pend is not None and emit.fs is None:
             raise ValueError(f"{csv_path}: too few rows ({rep.rows}) to determine the sample rate; give "
                              "--sample-rate")
         if pend is not None:
-            _process(pend, cfg, fs, state, emit, rep, final=True)
+            _process(pend, cfg, emit.fs, state, emit, rep, final=True)
         emit(None, None, None, None, None, final=True)
-        if writer is None:
+        if emit.writer is None:
             raise ValueError(f"{csv_path}: no usable samples"
                              + (" (no once-per-revolution pulse found)" if cfg.pulse_col else ""))
     finally:
-        if writer is not None:
-            writer.close()
-    rep.sample_rate = fs or 0.0
+        emit.close()
+    rep.sample_rate = emit.fs or 0.0
 
 
 def _finite(x: np.ndarray, rep: ImportReport) -> np.ndarray:
@@ -412,69 +439,88 @@ def _cut(p: dict, a: int, b: int | None = None) -> dict:
 
 def _process(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport, final: bool):
     """Emit the samples of ``p`` whose angle and frequency are determined; return the rest."""
-    n = p["t"].size
-    if n == 0:
+    if p["t"].size == 0:
         return p
-    frame = p["frame"]
     if cfg.angle_col:
-        ang = cfg.angle_sign * p["angle"] + cfg.angle_offset
-        prev = state["unwrap"]                 # (unwrapped, raw) of the last emitted finite angle
-        un, filled = _unwrap(ang, prev)
-        h = max(1, _samples_per_rev(un, fs) // 2)   # half a revolution each side for the frequency
-        use = n if final else n - min(n, 2 * h)
-        if use <= 0:
-            return p
-        if cfg.frequency_col:
-            freq = p["freq"][:use]
-        else:
-            hist = state.get("hist")
-            ext = filled if hist is None else np.concatenate([hist, filled])
-            off = 0 if hist is None else hist.size
-            i = np.arange(use) + off
-            lo, hi = np.maximum(i - h, 0), np.minimum(i + h, ext.size - 1)
-            freq = np.abs(ext[hi] - ext[lo]) / (TWO_PI * (hi - lo) / fs)
-            state["hist"] = ext[max(0, off + use - h):off + use]
-        theta = wrap_angle(un[:use])
-        theta[~np.isfinite(un[:use])] = np.nan
-        emit(p["t"][:use], p["drum"][:use], None if frame is None else frame[:use], theta, freq)
-        fin = np.flatnonzero(np.isfinite(un[:use]))
-        if fin.size:
-            state["unwrap"] = (float(un[fin[-1]]), float(ang[fin[-1]]))
-        return _cut(p, use)
+        return _process_angle(p, cfg, fs, state, emit, final)
+    return _process_pulse(p, cfg, fs, state, emit, rep, final)
 
-    # pulse input: theta is known between two rising edges (crossing times interpolated)
-    x = p["pulse"]
+
+def _process_angle(p, cfg: CsvImportConfig, fs: float, state, emit, final: bool):
+    """Angle input: unwrap it; the frequency (unless a column gives it) is the angle advance
+    over half a revolution each side, so the last revolution waits for what follows."""
+    n = p["t"].size
+    frame = p["frame"]
+    ang = cfg.angle_sign * p["angle"] + cfg.angle_offset
+    prev = state["unwrap"]                 # (unwrapped, raw) of the last emitted finite angle
+    un, filled = _unwrap(ang, prev)
+    h = max(1, _samples_per_rev(un, fs) // 2)   # half a revolution each side for the frequency
+    use = n if final else n - min(n, 2 * h)
+    if use <= 0:
+        return p
+    if cfg.frequency_col:
+        freq = p["freq"][:use]
+    else:
+        hist = state.get("hist")
+        ext = filled if hist is None else np.concatenate([hist, filled])
+        off = 0 if hist is None else hist.size
+        i = np.arange(use) + off
+        lo, hi = np.maximum(i - h, 0), np.minimum(i + h, ext.size - 1)
+        freq = np.abs(ext[hi] - ext[lo]) / (TWO_PI * (hi - lo) / fs)
+        state["hist"] = ext[max(0, off + use - h):off + use]
+    theta = wrap_angle(un[:use])
+    theta[~np.isfinite(un[:use])] = np.nan
+    emit(p["t"][:use], p["drum"][:use], None if frame is None else frame[:use], theta, freq)
+    fin = np.flatnonzero(np.isfinite(un[:use]))
+    if fin.size:
+        state["unwrap"] = (float(un[fin[-1]]), float(ang[fin[-1]]))
+    return _cut(p, use)
+
+
+def _pulse_threshold(x: np.ndarray, cfg: CsvImportConfig, state) -> float | None:
+    """The pulse threshold: given, or halfway between the first chunk's extremes (None while
+    the pulse shows nothing to go by)."""
     if "thr" not in state:
         if not np.isfinite(x).any():
-            return _drop_stale(p, fs, rep, final)
+            return None
         lo, hi = np.nanmin(x), np.nanmax(x)
         if cfg.pulse_threshold:
             state["thr"] = cfg.pulse_threshold
         elif hi > lo:
             state["thr"] = 0.5 * (lo + hi)
         else:
-            return _drop_stale(p, fs, rep, final)
-    thr = state["thr"]
+            return None
+    return state["thr"]
+
+
+def _crossing(x: np.ndarray, t: np.ndarray, thr: float, e: int) -> float:
+    """Time (ns) at which the pulse crosses ``thr`` between samples e-1 and e (interpolated)."""
+    x0, x1 = x[e - 1], x[e]
+    frac = (thr - x0) / (x1 - x0) if x1 != x0 and np.isfinite(x0) and np.isfinite(x1) else 1.0
+    return float(t[e - 1]) + float(frac) * float(t[e] - t[e - 1])
+
+
+def _process_pulse(p, cfg: CsvImportConfig, fs: float, state, emit, rep: ImportReport, final: bool):
+    """Pulse input: theta is known between two rising edges (crossing times interpolated,
+    smoothed over _SMOOTH marks each side, so the last revolutions wait for what follows)."""
+    x = p["pulse"]
+    thr = _pulse_threshold(x, cfg, state)
+    if thr is None:
+        return _drop_stale(p, fs, rep, final)
     above = x > thr
     edges = np.flatnonzero(above[1:] & ~above[:-1]) + 1
     t = p["t"]
-
-    def crossing(e: int) -> float:
-        x0, x1 = x[e - 1], x[e]
-        frac = (thr - x0) / (x1 - x0) if x1 != x0 and np.isfinite(x0) and np.isfinite(x1) else 1.0
-        return float(t[e - 1]) + float(frac) * float(t[e] - t[e - 1])
-
     if state.get("edge_t") is None:          # waiting for the first pulse
         if edges.size == 0:
             return _drop_stale(p, fs, rep, final)
         e0 = int(edges[0])
         rep.dropped += e0
-        state["edge_t"] = crossing(e0)
+        state["edge_t"] = _crossing(x, t, thr, e0)
         state["hist_marks"] = []
-        p, x, t, above = _cut(p, e0), x[e0:], t[e0:], above[e0:]
+        p, x, t = _cut(p, e0), x[e0:], t[e0:]
         edges = edges[1:] - e0
     hist = state["hist_marks"]
-    raw = [state["edge_t"]] + [crossing(int(e)) for e in edges]   # raw[0]: the edge at p[0]
+    raw = [state["edge_t"]] + [_crossing(x, t, thr, int(e)) for e in edges]   # raw[0]: the edge at p[0]
     n_rev = len(raw) - 1 if final else len(raw) - 1 - _SMOOTH     # need _SMOOTH marks after the end
     if n_rev <= 0:
         if final:

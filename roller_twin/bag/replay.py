@@ -476,6 +476,99 @@ def protected_inputs(path) -> list[Path]:
     return out
 
 
+def _accepts_sink(est) -> bool:
+    """Estimators taking ``process(block, sink=)`` hand estimates over within a block."""
+    try:
+        return "sink" in inspect.signature(est.process).parameters
+    except (TypeError, ValueError, AttributeError):
+        return False
+
+
+class _ReplayOutputs:
+    """The outputs of one replay (bag with ``--copy-input``, CSV), written under temporary
+    names: :meth:`emit` writes estimates as they come, :meth:`commit` puts everything in
+    place, :meth:`discard` leaves the targets as they were."""
+
+    def __init__(self, input_path, output_path, csv_path, output_topic: str, overwrite: bool):
+        self.protected = protected_inputs(input_path)
+        # checked before anything is read: not an input, not existing (unless overwrite)
+        check_outputs([(output_path, "dir", "-o", BAG_FILES), (csv_path, "file", "--csv", None)],
+                      self.protected, overwrite)
+        self.input_path, self.output_path, self.csv_path = Path(input_path), output_path, csv_path
+        self.output_topic, self.overwrite = output_topic, overwrite
+        self.pending = []
+        self.writer = self.copier = self.csv_file = self.csv_out = None
+
+    def open(self, reader: BagReader, copy_input: bool, problems: list[str]) -> None:
+        """Prepare the targets (temporary names) and open the writers."""
+        if self.output_path is not None:
+            bag = prepare_output(self.output_path, inputs=self.protected, overwrite=self.overwrite,
+                                 kind="dir", label="-o", replace_only=BAG_FILES)
+            self.pending.append(bag)
+            self.writer = BagWriter(bag.tmp, file_name=f"{bag.target.name}_0.mcap",
+                                    custom_data={"replayed_from": str(self.input_path.name)})
+            self.writer.add_topic(self.output_topic, STIFFNESS)
+            if copy_input:
+                self.copier = _Copier(self.writer, reader, self.output_topic, problems)
+        if self.csv_path is not None:
+            csv_out = prepare_output(self.csv_path, inputs=self.protected, overwrite=self.overwrite,
+                                     label="--csv")
+            self.pending.append(csv_out)
+            self.csv_file = open(csv_out.tmp, "w", newline="")
+            self.csv_out = EstimateCsv(self.csv_file)
+
+    def emit(self, estimates: list[StiffnessEstimate]) -> None:
+        if self.writer is not None:
+            datas = [serialize(e)[1] for e in estimates]
+            self.writer.write_many(self.output_topic, [max(int(e.stamp_ns), 0) for e in estimates], datas)
+        if self.csv_out is not None:
+            self.csv_out.write(estimates)
+
+    def commit(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+        if self.csv_file is not None:
+            self.csv_file.close()
+        for p in self.pending:
+            p.commit()
+
+    def discard(self) -> None:
+        """Nothing half-written stays: the targets are as they were."""
+        if self.csv_file is not None:
+            self.csv_file.close()
+        if self.writer is not None:
+            try:
+                self.writer.close()
+            except Exception:  # noqa: BLE001 - discarded anyway
+                pass
+        for p in self.pending:
+            p.discard()
+
+
+class _Span:
+    """First and last time covered by the blocks seen (ns), for bag seconds."""
+
+    def __init__(self):
+        self.first = self.last = None
+
+    def add(self, b: VibrationBlock) -> None:
+        n = len(b)
+        if n and b.sample_rate > 0 and math.isfinite(b.sample_rate):
+            end = b.stamp_ns + n * 1e9 / b.sample_rate
+            self.first = b.stamp_ns if self.first is None else min(self.first, b.stamp_ns)
+            self.last = end if self.last is None else max(self.last, end)
+
+    @property
+    def seconds(self) -> float:
+        return (self.last - self.first) * 1e-9 if self.first is not None else 0.0
+
+
+def _no_messages(reader: BagReader, topic: str, adapter: AdapterConfig | None) -> ValueError:
+    where = f" (problems: {reader.problems[0]})" if reader.problems else ""
+    return ValueError(f"{reader.path}: no messages on "
+                      f"{topic if adapter is None else ', '.join(adapter.topics)}{where}")
+
+
 def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT_TOPIC,
            output_topic: str = DEFAULT_OUTPUT_TOPIC, copy_input: bool = False, csv_path=None,
            adapter: AdapterConfig | None = None, merge: bool = True, overwrite: bool = False,
@@ -490,114 +583,69 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     """
     t_wall = time.perf_counter()
     est = estimator or _default_estimator()
-    try:   # estimators taking process(block, sink=) hand estimates over within a block
-        sink_ok = "sink" in inspect.signature(est.process).parameters
-    except (TypeError, ValueError, AttributeError):
-        sink_ok = False
     result = ReplayResult(input=Path(input_path))
-    # outputs checked before anything is read: not an input, not existing (unless overwrite)
-    protected = protected_inputs(input_path)
-    check_outputs([(output_path, "dir", "-o", BAG_FILES), (csv_path, "file", "--csv", None)],
-                  protected, overwrite)
+    outputs = _ReplayOutputs(input_path, output_path, csv_path, output_topic, overwrite)
     reader = BagReader(input_path)
     result.problems = reader.problems
     _check_topics(reader, topic, adapter)
-    pending = []
-    bag_out = csv_out_p = None
-    if output_path is not None:
-        bag_out = prepare_output(output_path, inputs=protected, overwrite=overwrite, kind="dir",
-                                 label="-o", replace_only=BAG_FILES)
-        pending.append(bag_out)
-    if csv_path is not None:
-        csv_out_p = prepare_output(csv_path, inputs=protected, overwrite=overwrite, label="--csv")
-        pending.append(csv_out_p)
-    writer = copier = None
-    csv_file = csv_out = None
-    first_stamp = last_stamp = None
-    last_progress = time.perf_counter()
     check = StreamCheck(topic if adapter is None else "the adapted Imu/JointState stream")
+    span = _Span()
+    ok = False
+    try:
+        outputs.open(reader, copy_input, result.problems)
+        _replay_stream(reader, est, outputs, result, span, check, topic=topic, adapter=adapter, merge=merge,
+                       copy_all=copy_input and output_path is not None, progress=progress,
+                       progress_period=progress_period)
+        if result.messages == 0:
+            raise _no_messages(reader, topic, adapter)
+        outputs.commit()
+        ok = True
+    finally:
+        if not ok:
+            outputs.discard()
+    result.problems.extend(check.report())
+    if outputs.writer is not None:
+        result.output = Path(output_path)
+    result.csv = Path(csv_path) if csv_path is not None else None
+    result.bag_seconds = span.seconds
+    result.wall_seconds = time.perf_counter() - t_wall
+    result.stats = dict(getattr(est, "stats", {}))
+    return result
 
-    def open_outputs():
-        nonlocal writer, copier, csv_file, csv_out
-        if bag_out is not None and writer is None:
-            writer = BagWriter(bag_out.tmp, file_name=f"{bag_out.target.name}_0.mcap",
-                               custom_data={"replayed_from": str(Path(input_path).name)})
-            writer.add_topic(output_topic, STIFFNESS)
-            if copy_input:
-                copier = _Copier(writer, reader, output_topic, result.problems)
-        if csv_out_p is not None and csv_file is None:
-            csv_file = open(csv_out_p.tmp, "w", newline="")
-            csv_out = EstimateCsv(csv_file)
+
+def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: ReplayResult, span: _Span,
+                   check: StreamCheck, *, topic: str, adapter: AdapterConfig | None, merge: bool,
+                   copy_all: bool, progress, progress_period: float) -> None:
+    """Every block of the input through ``est``, its estimates to ``outputs`` as they come
+    (counted in ``result``), the raw messages to the copier; progress every period."""
+    sink_ok = _accepts_sink(est)
+    inputs = {topic} if adapter is None else set(adapter.topics)
+    last_progress = time.perf_counter()
 
     def emit(estimates):
         """Count and write a batch of estimates (bag, CSV)."""
         estimates = list(estimates)
         if not estimates:
             return
-        if writer is not None:
-            datas = [serialize(e)[1] for e in estimates]
-            writer.write_many(output_topic, [max(int(e.stamp_ns), 0) for e in estimates], datas)
+        outputs.emit(estimates)
         result.estimates += len(estimates)
         result.valid += sum(1 for e in estimates if e.valid)
-        if csv_out is not None:
-            csv_out.write(estimates)
 
-    ok = False
-    try:
-        open_outputs()
-        copy_all = copy_input and output_path is not None
-        inputs = {topic} if adapter is None else set(adapter.topics)
-        for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all):
-            if copier is not None:
-                copier.write(raw)
-            n_in = sum(1 for m in raw if m.topic in inputs) if copy_all else len(raw)
-            result.messages += n_in
-            for b in blocks:
-                n = len(b)
-                result.samples += n
-                check(b)
-                if n and b.sample_rate > 0 and math.isfinite(b.sample_rate):
-                    end = b.stamp_ns + n * 1e9 / b.sample_rate
-                    first_stamp = b.stamp_ns if first_stamp is None else min(first_stamp, b.stamp_ns)
-                    last_stamp = end if last_stamp is None else max(last_stamp, end)
-                if sink_ok:
-                    est.process(b, sink=emit)   # output overlaps the block's later analyses
-                else:
-                    emit(est.process(b))
-            now = time.perf_counter()
-            if progress is not None and now - last_progress >= progress_period:
-                last_progress = now
-                frac = reader.bytes_done / reader.bytes_total if reader.bytes_total else 0.0
-                progress(frac, (last_stamp - first_stamp) * 1e-9 if first_stamp is not None else 0.0,
-                         result.estimates)
-        emit(est.flush())
-        if result.messages == 0:
-            where = f" (problems: {reader.problems[0]})" if reader.problems else ""
-            raise ValueError(f"{reader.path}: no messages on "
-                             f"{topic if adapter is None else ', '.join(adapter.topics)}{where}")
-        if writer is not None:
-            writer.close()
-        if csv_file is not None:
-            csv_file.close()
-        for p in pending:
-            p.commit()
-        ok = True
-    finally:
-        if not ok:   # nothing half-written stays: the targets are as they were
-            if csv_file is not None:
-                csv_file.close()
-            if writer is not None:
-                try:
-                    writer.close()
-                except Exception:  # noqa: BLE001 - discarded anyway
-                    pass
-            for p in pending:
-                p.discard()
-    result.problems.extend(check.report())
-    if writer is not None:
-        result.output = Path(output_path)
-    result.csv = Path(csv_path) if csv_path is not None else None
-    result.bag_seconds = (last_stamp - first_stamp) * 1e-9 if first_stamp is not None else 0.0
-    result.wall_seconds = time.perf_counter() - t_wall
-    result.stats = dict(getattr(est, "stats", {}))
-    return result
+    for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all):
+        if outputs.copier is not None:
+            outputs.copier.write(raw)
+        result.messages += sum(1 for m in raw if m.topic in inputs) if copy_all else len(raw)
+        for b in blocks:
+            result.samples += len(b)
+            check(b)
+            span.add(b)
+            if sink_ok:
+                est.process(b, sink=emit)   # output overlaps the block's later analyses
+            else:
+                emit(est.process(b))
+        now = time.perf_counter()
+        if progress is not None and now - last_progress >= progress_period:
+            last_progress = now
+            frac = reader.bytes_done / reader.bytes_total if reader.bytes_total else 0.0
+            progress(frac, span.seconds, result.estimates)
+    emit(est.flush())

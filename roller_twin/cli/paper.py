@@ -306,89 +306,109 @@ def fig7(out: Path, quick: bool, progress) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
-def fig9(out: Path, quick: bool, progress) -> str:
+def _fig9_laws() -> dict:
+    """The four soil laws of Fig. 9, each as a function of m0e0 (k2 depends on the regime)."""
     from ..model.soil import SoilParams
-
-    freqs = np.arange(10.0, 45.01, 2.5 if quick else 0.5)
 
     def k2(me):
         return 1.03 if me == LOW else 1.06   # the paper: 1.03 for contact, 1.06 loss of contact
 
-    laws = {
+    return {
         "constant": lambda me: SoilParams(ks=62e6, cs=180e3, law="linear"),
         "hardening": lambda me: SoilParams(ks=62e6, cs=180e3, law="power", k2=k2(me)),
         "curved_drum": lambda me: SoilParams(ks=62e6, cs=180e3, law="lundberg", E=100e6, nu=0.25),
         "curved_drum_hardening": lambda me: SoilParams(ks=62e6, cs=180e3, law="lundberg+power",
                                                        E=100e6, nu=0.25, k2=k2(me)),
     }
+
+
+_FIG9_INTRO = [
+    "## Fig. 9 — nonlinear soil (3DOF steady state, cs 180 kN*s/m, ms 0.2 md)", "",
+    "Paper: measured bottom amplitudes exceed the top by 15–25 %; constant ks = 62 MN/m "
+    "underestimates the bottom by 10–20 % and overestimates the top in loss of contact by "
+    "~25 %; the curved drum (Lundberg, E 100 MN/m², ν 0.25) helps slightly; curved drum + "
+    "mild hardening (k2 1.03 contact / 1.06 loss of contact) matches the bottom.", "",
+    "Soil laws: constant ks 62 MN/m; power-law hardening about the static point "
+    "(k2 as in the paper); Lundberg curved drum (E 100 MN/m², ν 0.25, L 2.13 m, "
+    "R 0.76 m: secant ks at the static load ≈ 60 MN/m); curved drum + hardening (law "
+    "`lundberg+power`: Eq. 10 with E(z) = E (z/z0)^(k2−1)). \"in contact\" = the "
+    "frequencies ≥ 15 Hz where Fc stays > 0 (far below resonance the response is "
+    "quasi-static and a stiffening soil makes the top the larger peak).", "",
+    "| m0e0 | soil | resonance (Hz) | peak bottom (mm) | peak top (mm) | bottom/top at "
+    "resonance | bottom/top in contact (min–max) | bottom vs constant at its resonance |",
+    "|---|---|---|---|---|---|---|---|"]
+
+
+def _fig9_panel(ax, freqs: np.ndarray, me: float, out: Path, progress, lines: list[str],
+                summary: dict) -> None:
+    """One m0e0: sweep every soil law, add its table rows to ``lines`` and its
+    (bottom/top in contact min, max, frequency of max, bottom vs constant %) to ``summary``,
+    plot bottom and top, write fig9_<low|high>.csv."""
+    tag = "low" if me == LOW else "high"
+    cols, header, base = [freqs], ["frequency_hz"], None
+    for name, make in _fig9_laws().items():
+        top, bot, ph, sep, ok = _sweep(freqs, me, make(me))
+        cols += [top, bot, sep]
+        header += [f"top_mm_{name}", f"bottom_mm_{name}", f"separated_fraction_{name}"]
+        fr, pk = _peak_freq(freqs, bot)
+        at = float(np.interp(fr if base is None else base, freqs, bot))
+        if base is None:
+            base, base_at = fr, at
+        vs_const = 100 * (at / base_at - 1)
+        change = "(reference)" if name == "constant" else f"{vs_const:+.1f} %"
+        ratio = bot / top
+        contact = (sep == 0) & (freqs >= 15.0)
+        r_lo, r_hi, f_hi = (float(np.min(ratio[contact])), float(np.max(ratio[contact])),
+                            float(freqs[contact][np.argmax(ratio[contact])])) \
+            if np.any(contact) else (math.nan, math.nan, math.nan)
+        summary[(tag, name)] = (r_lo, r_hi, f_hi, vs_const)
+        lines.append(f"| {me:g} | {name} | {fr:.1f} | {pk:.3f} | {np.max(top):.3f} | "
+                     f"{float(np.interp(fr, freqs, ratio)):.3f} | {r_lo:.3f}–{r_hi:.3f} | "
+                     f"{change} |")
+        line, = ax.plot(freqs, bot, label=f"{name} bottom")
+        ax.plot(freqs, top, "--", color=line.get_color(), label=f"{name} top")
+        progress(f"fig 9: m0e0 {me:g} {name} done")
+    _write_csv(out / f"fig9_{tag}.csv", header, cols)
+    ax.set_title(f"m0e0 {me:g} kg*m ({'contact' if me == LOW else 'loss of contact'})",
+                 fontsize=9)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("|drum acc| / Omega^2 (mm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6)
+
+
+def _fig9_conclusion(summary: dict) -> list[str]:
+    """The closing paragraph: curved drum + hardening against the paper's measurements."""
+    lo_l, hi_l, f_l, vs_l = summary[("low", "curved_drum_hardening")]
+    lo_h, hi_h, f_h, vs_h = summary[("high", "curved_drum_hardening")]
+    return ["", f"Model, curved drum + hardening: in contact the bottom peak exceeds the top by "
+            f"{100 * (lo_l - 1):.0f}–{100 * (hi_l - 1):.0f} % (m0e0 {LOW:g}, k2 1.03; largest at "
+            f"{f_l:g} Hz) and {100 * (lo_h - 1):.0f}–{100 * (hi_h - 1):.0f} % (m0e0 {HIGH:g}, "
+            f"k2 1.06, outside the loss-of-contact band; largest at {f_h:g} Hz) — paper, "
+            f"measured: 15–25 %. At the resonance it "
+            f"raises the bottom peak over constant ks by {vs_l:+.1f} % (low) / {vs_h:+.1f} % "
+            f"(high) — paper: constant ks underestimates the bottom by 10–20 %. The "
+            f"asymmetry grows with the amplitude relative to the static deflection (≈1.3 mm): "
+            f"with the paper's mild k2 the small-amplitude contact case stays well below the "
+            f"measured 15–25 %, the large-amplitude contact response (high m0e0 below "
+            f"resonance) reaches it."]
+
+
+def fig9(out: Path, quick: bool, progress) -> str:
+    """Fig. 9: steady-state sweeps of four soil laws at a low and a high m0e0."""
+    freqs = np.arange(10.0, 45.01, 2.5 if quick else 0.5)
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    lines = ["## Fig. 9 — nonlinear soil (3DOF steady state, cs 180 kN*s/m, ms 0.2 md)", "",
-             "Paper: measured bottom amplitudes exceed the top by 15–25 %; constant ks = 62 MN/m "
-             "underestimates the bottom by 10–20 % and overestimates the top in loss of contact by "
-             "~25 %; the curved drum (Lundberg, E 100 MN/m², ν 0.25) helps slightly; curved drum + "
-             "mild hardening (k2 1.03 contact / 1.06 loss of contact) matches the bottom.", "",
-             "Soil laws: constant ks 62 MN/m; power-law hardening about the static point "
-             "(k2 as in the paper); Lundberg curved drum (E 100 MN/m², ν 0.25, L 2.13 m, "
-             "R 0.76 m: secant ks at the static load ≈ 60 MN/m); curved drum + hardening (law "
-             "`lundberg+power`: Eq. 10 with E(z) = E (z/z0)^(k2−1)). \"in contact\" = the "
-             "frequencies ≥ 15 Hz where Fc stays > 0 (far below resonance the response is "
-             "quasi-static and a stiffening soil makes the top the larger peak).", "",
-             "| m0e0 | soil | resonance (Hz) | peak bottom (mm) | peak top (mm) | bottom/top at "
-             "resonance | bottom/top in contact (min–max) | bottom vs constant at its resonance |",
-             "|---|---|---|---|---|---|---|---|"]
-    summary = {}
+    lines = list(_FIG9_INTRO)
+    summary: dict = {}
     for ax, me in zip(axes, (LOW, HIGH)):
-        tag = "low" if me == LOW else "high"
-        cols, header, base = [freqs], ["frequency_hz"], None
-        for name, make in laws.items():
-            top, bot, ph, sep, ok = _sweep(freqs, me, make(me))
-            cols += [top, bot, sep]
-            header += [f"top_mm_{name}", f"bottom_mm_{name}", f"separated_fraction_{name}"]
-            fr, pk = _peak_freq(freqs, bot)
-            at = float(np.interp(fr if base is None else base, freqs, bot))
-            if base is None:
-                base, base_at = fr, at
-            vs_const = 100 * (at / base_at - 1)
-            change = "(reference)" if name == "constant" else f"{vs_const:+.1f} %"
-            ratio = bot / top
-            contact = (sep == 0) & (freqs >= 15.0)
-            r_lo, r_hi, f_hi = (float(np.min(ratio[contact])), float(np.max(ratio[contact])),
-                                float(freqs[contact][np.argmax(ratio[contact])])) \
-                if np.any(contact) else (math.nan, math.nan, math.nan)
-            summary[(tag, name)] = (r_lo, r_hi, f_hi, vs_const)
-            lines.append(f"| {me:g} | {name} | {fr:.1f} | {pk:.3f} | {np.max(top):.3f} | "
-                         f"{float(np.interp(fr, freqs, ratio)):.3f} | {r_lo:.3f}–{r_hi:.3f} | "
-                         f"{change} |")
-            line, = ax.plot(freqs, bot, label=f"{name} bottom")
-            ax.plot(freqs, top, "--", color=line.get_color(), label=f"{name} top")
-            progress(f"fig 9: m0e0 {me:g} {name} done")
-        _write_csv(out / f"fig9_{tag}.csv", header, cols)
-        ax.set_title(f"m0e0 {me:g} kg*m ({'contact' if me == LOW else 'loss of contact'})",
-                     fontsize=9)
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("|drum acc| / Omega^2 (mm)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=6)
+        _fig9_panel(ax, freqs, me, out, progress, lines, summary)
     fig.suptitle("Fig. 9: constant vs hardening vs curved drum vs curved drum + hardening "
                  "(solid bottom, dashed top)", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "fig9.png", dpi=110)
     plt.close(fig)
-    lo_l, hi_l, f_l, vs_l = summary[("low", "curved_drum_hardening")]
-    lo_h, hi_h, f_h, vs_h = summary[("high", "curved_drum_hardening")]
-    lines += ["", f"Model, curved drum + hardening: in contact the bottom peak exceeds the top by "
-              f"{100 * (lo_l - 1):.0f}–{100 * (hi_l - 1):.0f} % (m0e0 {LOW:g}, k2 1.03; largest at "
-              f"{f_l:g} Hz) and {100 * (lo_h - 1):.0f}–{100 * (hi_h - 1):.0f} % (m0e0 {HIGH:g}, "
-              f"k2 1.06, outside the loss-of-contact band; largest at {f_h:g} Hz) — paper, "
-              f"measured: 15–25 %. At the resonance it "
-              f"raises the bottom peak over constant ks by {vs_l:+.1f} % (low) / {vs_h:+.1f} % "
-              f"(high) — paper: constant ks underestimates the bottom by 10–20 %. The "
-              f"asymmetry grows with the amplitude relative to the static deflection (≈1.3 mm): "
-              f"with the paper's mild k2 the small-amplitude contact case stays well below the "
-              f"measured 15–25 %, the large-amplitude contact response (high m0e0 below "
-              f"resonance) reaches it."]
-    return "\n".join(lines)
+    return "\n".join(lines + _fig9_conclusion(summary))
 
 
 # ---------------------------------------------------------------------------------------------
