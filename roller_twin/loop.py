@@ -387,19 +387,14 @@ class Collector:
     other: list[tuple[str, Any, int]] = field(default_factory=list)
     keep: tuple[str, ...] = ("vibration", "truth", "estimate", "command")
 
+    #: the kinds of record kept (``keep``) and the list each goes to
+    _LISTS = {"vibration": "vibration", "truth": "truth", "estimate": "estimates", "command": "commands"}
+
     def __call__(self, topic: str, record, receive_ns: int) -> None:
-        if topic == TOPICS["vibration"]:
-            if "vibration" in self.keep:
-                self.vibration.append(record)
-        elif topic == TOPICS["truth"]:
-            if "truth" in self.keep:
-                self.truth.append(record)
-        elif topic == TOPICS["estimate"]:
-            if "estimate" in self.keep:
-                self.estimates.append(record)
-        elif topic == TOPICS["command"]:
-            if "command" in self.keep:
-                self.commands.append(record)
+        kind = next((k for k in self._LISTS if TOPICS[k] == topic), None)
+        if kind is not None:
+            if kind in self.keep:
+                getattr(self, self._LISTS[kind]).append(record)
         elif topic != TOPICS["clock"]:
             self.other.append((topic, record, receive_ns))
 

@@ -200,22 +200,8 @@ def _clean_stale(target: Path) -> None:
             _remove(p)
 
 
-def _fsync_tree(path: Path) -> None:
-    files = [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()]
-    for f in files:
-        try:
-            fd = os.open(f, os.O_RDONLY)
-        except OSError:
-            continue
-        try:
-            os.fsync(fd)
-        except OSError:
-            pass
-        finally:
-            os.close(fd)
-
-
-def _fsync_dir(path: Path) -> None:
+def _fsync(path: Path) -> None:
+    """fsync one file or directory (best effort: what cannot be opened or synced is passed over)."""
     try:
         fd = os.open(path, os.O_RDONLY)
     except OSError:
@@ -226,6 +212,12 @@ def _fsync_dir(path: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def _fsync_tree(path: Path) -> None:
+    """fsync a file, or every file under a directory."""
+    for f in [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()]:
+        _fsync(f)
 
 
 @dataclass
@@ -266,7 +258,7 @@ class PendingOutput:
                     os.replace(old, t)
                     raise
                 _remove(old)
-            _fsync_dir(t.parent)
+            _fsync(t.parent)
         except OutputError:
             if discard_on_error:
                 self.discard()

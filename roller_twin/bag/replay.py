@@ -44,6 +44,7 @@ from .convert import CdrError, decode_vibration, decode_vibrations, serialize
 from .reader import BagReader, RawMessage
 from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typestore
 from .writer import BagWriter
+from ..errors import EXIT_DAMAGED   # README: damaged input, everything readable processed and written
 from ..output import BAG_FILES, check_outputs, prepare_output
 
 __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
@@ -51,7 +52,6 @@ __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_CO
            "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
 
 DEFAULT_TOPIC = "/roller/vibration"
-EXIT_DAMAGED = 3   # README: damaged input, everything readable processed and written
 DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
 CSV_COLUMNS = ["stamp_ns", "time_s"] + StiffnessEstimate.field_names() + ["status_text", "frame_id"]
 
@@ -426,7 +426,8 @@ class StreamCheck:
             self.nonfinite_samples += int(bad.sum())
             self.nonfinite_blocks += 1
             self._at("nan", b)
-        if not (isinstance(b.sample_rate, (int, float)) and math.isfinite(b.sample_rate) and b.sample_rate > 0):
+        rate_ok = isinstance(b.sample_rate, (int, float)) and math.isfinite(b.sample_rate) and b.sample_rate > 0
+        if not rate_ok:
             self.bad_rate += 1
             self._at("rate", b)
         if self._next_index is not None:
@@ -441,29 +442,26 @@ class StreamCheck:
             self.backwards += 1
             self._at("back", b)
         self._next_index = b.first_index + n
-        rate_ok = isinstance(b.sample_rate, (int, float)) and math.isfinite(b.sample_rate) and b.sample_rate > 0
         # the previous block's last sample, less half a sample period (stamps are rounded)
         self._last_end = (b.stamp_ns + (n - 0.5) * 1e9 / b.sample_rate if rate_ok and n else b.stamp_ns)
 
+    #: (count attribute, its warning line): formatted with the counts and the first times
+    _LINES = (
+        ("nonfinite_samples", "{nonfinite_samples} NaN/inf sample(s) in {nonfinite_blocks} message(s) on "
+                              "{topic} (first at t={nan:.6f} s); their intervals are flagged invalid"),
+        ("bad_rate", "{bad_rate} message(s) on {topic} with a sample_rate that is not a positive "
+                     "finite number (first at t={rate:.6f} s)"),
+        ("jumps", "first_index jumps forward {jumps} time(s) on {topic}: {lost} sample(s) "
+                  "missing (first at t={jump:.6f} s)"),
+        ("restarts", "first_index steps back {restarts} time(s) on {topic} (stream restarted or "
+                     "samples repeated; first at t={restart:.6f} s)"),
+        ("backwards", "time goes backwards {backwards} time(s) on {topic} (first at t={back:.6f} s)"),
+    )
+
     def report(self) -> list[str]:
-        t = self.first
-        out = []
-        if self.nonfinite_samples:
-            out.append(f"{self.nonfinite_samples} NaN/inf sample(s) in {self.nonfinite_blocks} message(s) on "
-                       f"{self.topic} (first at t={t['nan']:.6f} s); their intervals are flagged invalid")
-        if self.bad_rate:
-            out.append(f"{self.bad_rate} message(s) on {self.topic} with a sample_rate that is not a positive "
-                       f"finite number (first at t={t['rate']:.6f} s)")
-        if self.jumps:
-            out.append(f"first_index jumps forward {self.jumps} time(s) on {self.topic}: {self.lost} sample(s) "
-                       f"missing (first at t={t['jump']:.6f} s)")
-        if self.restarts:
-            out.append(f"first_index steps back {self.restarts} time(s) on {self.topic} (stream restarted or "
-                       f"samples repeated; first at t={t['restart']:.6f} s)")
-        if self.backwards:
-            out.append(f"time goes backwards {self.backwards} time(s) on {self.topic} (first at "
-                       f"t={t['back']:.6f} s)")
-        return out
+        """One line per kind of damage seen."""
+        values = {**vars(self), **self.first}
+        return [line.format(**values) for count, line in self._LINES if getattr(self, count)]
 
 
 def protected_inputs(path) -> list[Path]:

@@ -16,7 +16,7 @@ NAME = "map"
 HELP = ("IC maps from bags with /roller/fix (sensor_msgs/NavSatFix) and /roller/soil_stiffness: "
         "pass count and ks per cell, GeoJSON, CSV, Veta points, PNG maps, coverage report")
 
-EXIT_DAMAGED = 3
+from ..errors import EXIT_DAMAGED
 
 
 def _origin(text: str):

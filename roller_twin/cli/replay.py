@@ -16,7 +16,6 @@ HELP = ("run the soil stiffness estimator over a recorded or measured bag (rosba
         "as fast as possible; write the estimates as a bag and/or CSV")
 
 
-
 def add_adapter_arguments(p: argparse.ArgumentParser) -> None:
     """Options of the sensor_msgs/Imu + JointState input (shared with `play`-free tools)."""
     g = p.add_argument_group("measured input: sensor_msgs/Imu + sensor_msgs/JointState instead of "
@@ -53,20 +52,26 @@ def adapter_config(args):
         eccentric_moment=args.eccentric_moment, sample_rate=args.sample_rate))
 
 
+def add_replay_options(p, out: str = "OUT") -> None:
+    """The options of one replay, shared by `replay` and `replay-many` (on a parser or an
+    argument group; ``out`` names the output bag in the help)."""
+    p.add_argument("--copy-input", action="store_true", help=f"copy the input topics into {out}")
+    p.add_argument("--topic", default="/roller/vibration",
+                   help="RollerVibration input topic (default %(default)s)")
+    p.add_argument("--output-topic", default="/roller/soil_stiffness",
+                   help=f"estimate topic in {out} (default %(default)s)")
+    p.add_argument("--params", metavar="FILE",
+                   help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
+    p.add_argument("--no-merge", action="store_true",
+                   help="feed messages to the estimator one by one (same result, slower)")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", metavar="IN", help="rosbag2 bag directory or bare .mcap file")
     p.add_argument("-o", "--output", metavar="OUT", help="output rosbag2 MCAP bag directory")
     p.add_argument("--csv", metavar="FILE", help="also write the estimates as CSV")
-    p.add_argument("--copy-input", action="store_true", help="copy the input topics into OUT")
-    p.add_argument("--topic", default="/roller/vibration",
-                   help="RollerVibration input topic (default %(default)s)")
-    p.add_argument("--output-topic", default="/roller/soil_stiffness",
-                   help="estimate topic in OUT (default %(default)s)")
-    p.add_argument("--params", metavar="FILE",
-                   help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
+    add_replay_options(p)
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
-    p.add_argument("--no-merge", action="store_true",
-                   help="feed messages to the estimator one by one (same result, slower)")
     p.add_argument("--progress", action="store_true", help="show progress even when not on a terminal")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     add_adapter_arguments(p)

@@ -18,21 +18,14 @@ HELP = "replay many bags (directories, .mcap files, globs) through the estimator
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from .replay import add_adapter_arguments
+    from .replay import add_adapter_arguments, add_replay_options
     from .study import add_dask_arguments
 
     p.add_argument("inputs", metavar="INPUT", nargs="+", help="rosbag2 bag directories, .mcap files or globs")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="output directory")
     add_dask_arguments(p)
     g = p.add_argument_group("replay options (as roller-twin replay, for every bag)")
-    g.add_argument("--copy-input", action="store_true", help="copy the input topics into each output bag")
-    g.add_argument("--topic", default="/roller/vibration", help="RollerVibration input topic (default %(default)s)")
-    g.add_argument("--output-topic", default="/roller/soil_stiffness",
-                   help="estimate topic in the output bags (default %(default)s)")
-    g.add_argument("--params", metavar="FILE",
-                   help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
-    g.add_argument("--no-merge", action="store_true",
-                   help="feed messages to the estimator one by one (same result, slower)")
+    add_replay_options(g, out="each output bag")
     add_adapter_arguments(p)
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 
+from ..errors import EXIT_DAMAGED
+
 NAME = "site"
 HELP = ("the compaction job of a site scenario: all lanes and passes closed loop, recorded, mapped; "
         "passes needed until a target ks on 90 per cent of the lift, estimated and true")
@@ -52,4 +54,4 @@ def run(args) -> int:
           "coverage.md)")
     for line in r.problems:
         print(f"roller-twin site: warning: {line}")
-    return 3 if r.problems else 0
+    return EXIT_DAMAGED if r.problems else 0

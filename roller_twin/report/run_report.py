@@ -14,8 +14,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..bag.convert import deserialize
 from ..bag.reader import BagReader
+from ..bag.records import read_topics
 from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 from .metrics import RunMetrics, run_metrics, truth_series
 from .plots import plot_run
@@ -45,17 +45,12 @@ def read_run(path: str | Path) -> RunRecord:
     sinks = {TOPIC_VIBRATION: rec.vibration, TOPIC_TRUTH: rec.truth, TOPIC_COMMAND: rec.commands,
              TOPIC_ESTIMATE: rec.estimates}
     with BagReader(path) as reader:
-        wanted = [t for t in sinks if t in reader.topics]
-        definitions = {t: reader.topics[t].definition for t in wanted}
-        undecodable = 0
-        for msg in reader.messages(wanted):
-            try:
-                sinks[msg.topic].append(deserialize(msg.msgtype, msg.data, definitions[msg.topic]))
-            except (TypeError, ValueError):
-                undecodable += 1
+        got = read_topics(reader, [t for t in sinks if t in reader.topics])
         rec.problems = list(reader.problems)
-    if undecodable:
-        rec.problems.append(f"{undecodable} messages could not be decoded")
+    for topic, records in got.records.items():
+        sinks[topic].extend(records)
+    if got.bad:
+        rec.problems.append(f"{got.bad} messages could not be decoded")
     return rec
 
 

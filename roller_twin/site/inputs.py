@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from ..bag.convert import CdrError, decode_fix, deserialize
+from ..bag.convert import decode_fix
 from ..bag.reader import BagError, BagReader
+from ..bag.records import read_topics
 from ..bag.typestore import FIX, STIFFNESS
 from ..streams import GnssFix, StiffnessEstimate
 
@@ -58,17 +59,10 @@ def read_job(paths: Sequence[str | Path], fix_topic: str = DEFAULT_FIX_TOPIC,
                                     "passes only")
             else:
                 want.append(estimate_topic)
-            bad = {fix_topic: 0, estimate_topic: 0}
-            for msg in reader.messages(want):
-                try:
-                    if msg.topic == fix_topic:
-                        job.fixes.append(decode_fix(msg.data))
-                    else:   # decoded with the bag's own schema (older message versions read too)
-                        job.estimates.append(deserialize(STIFFNESS, msg.data,
-                                                         reader.topics[msg.topic].definition))
-                except (CdrError, TypeError, ValueError):
-                    bad[msg.topic] += 1
-            for topic, n in bad.items():
+            got = read_topics(reader, want, {fix_topic: lambda m: decode_fix(m.data)})
+            job.fixes.extend(got.records[fix_topic])
+            job.estimates.extend(got.records.get(estimate_topic, []))
+            for topic, n in got.undecodable.items():
                 if n:
                     job.problems.append(f"{path}: {n} undecodable messages on {topic}: skipped")
             job.problems.extend(reader.problems)

@@ -83,16 +83,15 @@ def passes_to_target(shares: list[float], coverage: float = COVERAGE) -> int | N
 
 def _truth_estimates(bag: Path, estimates):
     """Copies of ``estimates`` with ks = mean of the true ks over each estimate's samples."""
-    from ..bag.convert import deserialize
     from ..bag.reader import BagReader
-    from ..bag.typestore import TRUTH
+    from ..bag.records import read_topics
 
-    firsts, arrays = [], []
     with BagReader(bag) as r:
-        for msg in r.messages(["/twin/truth"]):
-            t = deserialize(TRUTH, msg.data, r.topics[msg.topic].definition)
-            firsts.append(t.first_index)
-            arrays.append(t.ks)
+        got = read_topics(r, ["/twin/truth"])
+    if got.bad:
+        raise ValueError(f"{bag}: {got.bad} /twin/truth message(s) could not be decoded")
+    truth = got.records["/twin/truth"]
+    firsts, arrays = [t.first_index for t in truth], [t.ks for t in truth]
     if not firsts:
         raise ValueError(f"{bag}: no /twin/truth to compare with")
     order = np.argsort(firsts)
