@@ -1,10 +1,11 @@
 """`roller-twin replay IN -o OUT`: run the soil stiffness estimator over a bag, offline.
 
-Exit status (README): 0 done; 1 the input cannot be replayed or an output cannot be written
-(one-line error, nothing written); 2 bad command line or parameter file; 3 the input is
-damaged (truncated/corrupt parts, undecodable messages, NaN/inf samples, first_index jumps or
-restarts, time going backwards, bad sample_rate): everything readable was processed and
-written, each kind of problem is reported on one warning line with its count.
+Exit status (README): 0 done; 1 the input cannot be replayed, an output cannot be written or
+an option value or the parameter file is bad (one-line error, nothing written); 2 the command
+line does not parse; 3 the input is damaged (truncated/corrupt parts, undecodable messages,
+NaN/inf samples, first_index jumps or restarts, time going backwards, bad sample_rate):
+everything readable was processed and written, each kind of problem is reported on one
+warning line with its count.
 """
 from __future__ import annotations
 

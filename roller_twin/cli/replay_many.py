@@ -2,7 +2,7 @@
 
 Each bag is one Dask task running `replay`'s code. OUT/<bag name>/ holds what `replay -o`
 writes for it, OUT/estimates.parquet every estimate (a `bag` column, the SoilStiffness fields),
-OUT/bags.parquet one row per bag. Exit status: 0 every bag ok; 1 bad arguments (nothing ran);
+OUT/bags.parquet one row per bag. Exit status: 0 every bag ok; 1 bad option values (nothing ran);
 3 some bag damaged or unreadable (reported on one line each and in its row; the others were
 processed), as `replay`.
 """
