@@ -135,7 +135,7 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
     import roller_twin.estimation.estimator as est_mod
     import roller_twin.estimation.kernels as kernels
     acc = {"kernel": 0.0, "analysis": 0.0}
-    core, bulk, analyse = kernels.analyse_core, est_mod.analyse_windows, est_mod.analyse_interval
+    core, analyse = kernels.analyse_core, est_mod.analyse_interval
 
     def timed(fn, key):
         def f(*a, **k):
@@ -147,7 +147,6 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
 
     kernels.analyse_core = timed(core, "kernel")
     est_mod.analyse_interval = timed(analyse, "analysis")
-    est_mod.analyse_windows = lambda *a, **k: None
     try:
         est = SoilStiffnessEstimator()
         t0 = time.process_time()
@@ -156,7 +155,7 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
             n += len(est.process(b))
         total = time.process_time() - t0
     finally:
-        kernels.analyse_core, est_mod.analyse_windows, est_mod.analyse_interval = core, bulk, analyse
+        kernels.analyse_core, est_mod.analyse_interval = core, analyse
     n = max(n, 1)
     return acc["kernel"] / n, (acc["analysis"] - acc["kernel"]) / n, (total - acc["analysis"]) / n, n
 

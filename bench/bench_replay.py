@@ -15,11 +15,8 @@ Everything is measured in this run, on bags written here (in a temporary directo
 Printed: seconds, real-time factor (bag seconds / wall seconds) and the ratio to the floor;
 each time is the best of ``--repeat`` rounds, a round running every measurement once (the
 machine is shared and its speed varies over seconds: interleaved, a slow stretch costs each
-measurement one round). Wall time: the compiled
-part of a block's analyses is shared between a helper thread and the caller (lock-free, window
-by window: analysis.analyse_windows), and replay writes the estimates while the helper thread
-computes the next ones (SoilStiffnessEstimator.process(sink=)), so the estimator, no-output and
-replay times use up to two cores.
+measurement one round). Wall time, single-threaded: the estimator
+runs no threads (throughput for many bags comes from running bags in parallel).
 Goals (for `replay IN -o OUT`): >= 500x real time with blocks, >= 100x with one message per
 sample; the --csv numbers are printed next to them.
 

@@ -41,9 +41,7 @@ estimator:
       use: fused               # frame term of Fc: 'fused' (mount model calibrated on the measured
                                # frame), 'measured' (its low harmonics) or 'model' (constants only)
       mount_prior_uncertainty: 0.1  # relative 1-sigma of the configured kdf (1 + i eta)
-      mount_memory: 300        # intervals the mount calibration remembers
-      mount_update_every: 256  # the calibrated impedance in force is renewed after 8, 16, 32, ...
-                               # intervals, then every 256
+      mount_memory: 300        # intervals the mount calibration remembers (renewed every interval)
     pooling:                   # published ks/cs: pooled over the latest consistent valid intervals
       target_uncertainty: 0.006  # ... until the relative noise of ks is below 0.6 % (0 = off)
       max_cycles: 12           # ... at most this many intervals (1 = off)

@@ -64,39 +64,3 @@ def test_differences_sees_one_bit():
     b = [dataclasses.replace(e) for e in a]
     b[1] = dataclasses.replace(b[1], ks=math.nextafter(b[1].ks, math.inf))
     assert [d[:2] for d in differences(a, b)] == [(1, "ks")]
-
-
-def _long_block(seconds: float = 12.0):
-    """One block of a steady pass, long enough for several bulk batches (mount epochs)."""
-    from roller_twin.model.simulator import RollerSimulator
-    from roller_twin.model.soil import SoilParams
-    sim = RollerSimulator(soil=SoilParams(ks=45e6, cs=180e3), frequency=31.0, eccentric_moment=0.98)
-    block, _ = sim.advance(int(seconds * sim.sample_rate))
-    return block
-
-
-def test_sink_gets_the_same_estimates_in_order():
-    """process(block, sink=) hands over the estimates while the block is analysed (so that
-    replay's output overlaps the helper thread's compiled work): the same ones, in order."""
-    from roller_twin.estimation.estimator import SoilStiffnessEstimator
-    block = _long_block()
-    plain = SoilStiffnessEstimator().process(block)
-    got, calls = [], []
-    est = SoilStiffnessEstimator()
-    assert est.process(block, sink=lambda batch: (calls.append(len(batch)), got.extend(batch))) == []
-    assert len(plain) > 300 and len(calls) > 5 and max(calls) <= 40
-    assert differences(plain, got) == [] and len(got) == len(plain)
-
-
-def test_sink_errors_propagate_unchanged():
-    """An error of the caller's sink (disk full, ...) is not the data's fault: it leaves
-    process() as raised, not as an invalid estimate."""
-    from roller_twin.estimation.estimator import SoilStiffnessEstimator
-
-    def full(batch):
-        raise OSError(28, "No space left on device")
-
-    est = SoilStiffnessEstimator()
-    with pytest.raises(OSError, match="No space left"):
-        est.process(_long_block(3.0), sink=full)
-    assert est.stats["rejected_blocks"] == 0

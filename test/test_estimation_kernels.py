@@ -132,82 +132,20 @@ def _bits(d: dict) -> dict:
     return {k: (repr(v) if isinstance(v, float) else v) for k, v in d.items()}
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_bulk_windows_equal_one_interval_at_a_time(threads):
-    """analysis.analyse_windows (kernels.analyse_shared, shared between threads) hands
-    analyse_interval the same compiled results as its own call: identical dicts, bit for bit;
-    windows without frame samples, with a saturated sample, too short, and the fused kernel
-    against its separate parts (window_summary, interval_core, loading_branch_modulus)."""
-    from roller_twin.estimation.analysis import _core_params, analyse_windows
-    fs, f, cyc = 2000.0, 30.0, 67
-    rng = np.random.default_rng(11)
-    n = 40 * cyc
-    th = 2 * np.pi * f * np.arange(n) / fs
-    drum = -0.0015 * (2 * np.pi * f) ** 2 * np.sin(th - 1.2) + rng.normal(0, 0.3, n)
-    frame = 0.1 * drum + rng.normal(0, 0.05, n)
-    theta, freq, m0e0 = np.mod(th, 2 * np.pi), np.full(n, f), np.full(n, 0.98)
-    frame_ok = np.ones(n, dtype=bool)
-    frame_ok[5 * cyc + 3] = False               # windows 4 and 5 analysed without the frame
-    sat = np.zeros(n, dtype=bool)
-    sat[9 * cyc + 10] = True                    # window 8: saturated
-    rows = [(k * cyc, (k + 1) * cyc, (k + 2) * cyc) for k in range(30)] + [(0, 10, 12)]
-    cfg = EstimatorConfig()
-    cores = analyse_windows(drum, frame, frame_ok, theta, freq, m0e0, sat, np.array(rows), fs,
-                            cfg, DD138, threads=threads)
-    assert cores is not None and len(cores) == len(rows)
-    assert cores[-1][0][K.R_CODE] == -1.0       # too short: left to analyse_interval
-    for (a, c, b), core in zip(rows, cores):
-        kw = dict(saturated=sat[c:b], residual_reference=0.01)
-        fr = frame[a:b] if frame_ok[a:b].all() else None
-        one = analyse_interval(drum[a:b], fr, theta[a:b], freq[a:b], m0e0[a:b], fs, c - a, cfg,
-                               DD138, **kw)
-        bulk = analyse_interval(drum[a:b], fr, theta[a:b], freq[a:b], m0e0[a:b], fs, c - a, cfg,
-                                DD138, core=core, **kw)
-        assert _bits(one) == _bits(bulk)
-        # the front end's call with a matching core: no sample arrays, the window length
-        bare = analyse_interval(None, None, None, None, None, fs, c - a, cfg, DD138, core=core,
-                                window_length=b - a, residual_reference=0.01)
-        assert _bits(one) == _bits(bare)
-        if b - c >= 3:
-            assert core[0][K.R_HAS_FRAME] == (1.0 if fr is not None else 0.0)
-    assert sum(1 for (a, c, b) in rows if not frame_ok[a:b].all()) == 2
-    # the fused kernel = its parts
-    a, c, b = rows[3]
-    P = _core_params(cfg, DD138)
-    r = K.analyse_core(drum[a:b], frame[a:b], True, theta[a:b], freq[a:b], m0e0[a:b], sat[c:b],
-                       c - a, fs, P, 0.2 * DD138.drum_mass, True)[0]
-    thu, f_mean, m_mean, f_min, f_max, m_min, m_max = K.window_summary(theta[a:b], freq[a:b],
-                                                                       m0e0[a:b], c - a)
-    w = 2 * np.pi * f_mean
-    parts = K.interval_core(drum[a:b], frame[a:b], True, False, theta[a:b], thu, freq[a:b], m0e0[a:b],
-                            c - a, w, m_mean, 12, True, 2, 0.15, 4, DD138.drum_mass,
-                            DD138.frame_mass, DD138.static_weight, DD138.mount_stiffness,
-                            DD138.mount_damping(w), 0.05, 0.2 * DD138.drum_mass, False,
-                            0.15 * DD138.drum_mass, 2 * DD138.drum_mass, 0.25)
-    assert r[:K.R_SIZE].tobytes() == parts[0].tobytes()
-    e = K.loading_branch_modulus(*parts[2:], 0.2 * DD138.drum_mass, parts[0][K.R_CS],
-                                 DD138.gravity, DD138.drum_length, DD138.drum_radius, 0.25, 6)[0]
-    assert r[K.R_E_MODULUS] == e and (r[K.R_F_MEAN], r[K.R_M_MAX]) == (f_mean, m_max)
-
-
-def test_estimator_bulk_path_equals_small_blocks(monkeypatch):
-    """A long block (the windows precomputed in bulk over two threads) gives the estimates of
-    the same samples in 40-sample blocks (at most one window per block: no bulk call)."""
+def test_one_long_block_equals_small_blocks():
+    """One 6000-sample block gives the estimates of the same samples in 40-sample blocks
+    (one front end for any block size: the same windows, the same mount calibration)."""
     import dataclasses
 
-    import roller_twin.estimation.estimator as est_mod
     from roller_twin.estimation.estimator import SoilStiffnessEstimator
     from roller_twin.model.simulator import RollerSimulator
     from roller_twin.model.soil import SoilParams
     from roller_twin.streams import VibrationBlock
     sim = RollerSimulator(soil=SoilParams(ks=90e6, cs=210e3), frequency=29.0, eccentric_moment=2.3)
     vib, _ = sim.advance(6000)      # partial loss of contact
-    calls = []
-    bulk = est_mod.analyse_windows
-    monkeypatch.setattr(est_mod, "analyse_windows", lambda *a, **k: calls.append(1) or bulk(*a, **k))
     big = SoilStiffnessEstimator()
     one = big.process(vib) + big.flush()
-    assert calls and len(one) > 80 and sum(e.valid for e in one) > 80
+    assert len(one) > 80 and sum(e.valid for e in one) > 80
     small = SoilStiffnessEstimator()
     many = []
     names = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency")
@@ -218,55 +156,4 @@ def test_estimator_bulk_path_equals_small_blocks(monkeypatch):
             sample_rate=vib.sample_rate, eccentric_moment=vib.eccentric_moment,
             **{k: getattr(vib, k)[a:b] for k in names}))
     many += small.flush()
-    # one bulk call per mount-calibration epoch (frame.use fused: the impedance in force is
-    # renewed after 8, 16, 32, ... intervals), none for the small blocks
-    starts = [0]
-    while starts[-1] < big._analysed:
-        starts.append(est_mod._epoch_end(starts[-1], big.config.frame_mount_update_every))
-    assert len(calls) == len(starts) - 1 >= 3
     assert [_bits(dataclasses.asdict(e)) for e in one] == [_bits(dataclasses.asdict(e)) for e in many]
-
-
-@pytest.mark.parametrize("threads", [1, 2])
-def test_shared_batch_window_that_raises_is_left_to_analyse_interval(monkeypatch, threads):
-    """A window whose compiled computation raises (on either thread) comes back as None (the
-    front end then runs analyse_interval's own kernel call there); the others are unharmed
-    and the batch still ends (no thread waits for the lost window)."""
-    from roller_twin.estimation import analysis
-    from roller_twin.estimation.analysis import analyse_windows
-    fetch_add, _, _ = K._python_atomics()
-    bad = {5, 17}
-
-    def flaky(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, fs, P, ms, out, claim, done,
-              slot, upto):   # kernels.analyse_shared, in Python, raising on the bad windows
-        last = -1
-        while True:
-            k = fetch_add(claim, 0, 1)
-            if k >= rows.shape[0]:
-                return last
-            slot[0] = k
-            if k in bad:
-                raise FloatingPointError(f"window {k}")
-            K._shared_window(drum, frame, frame_ok, theta, freq, m0e0, sat, rows, fs, P, ms, out, k)
-            slot[0] = -1
-            done[k] = 1
-            last = k
-            if k >= upto:
-                return last
-
-    fs, f, cyc = 2000.0, 30.0, 67
-    n = 26 * cyc
-    th = 2 * np.pi * f * np.arange(n) / fs
-    drum = -0.0015 * (2 * np.pi * f) ** 2 * np.sin(th - 1.2)
-    args = (drum, 0.1 * drum, np.ones(n, dtype=bool), np.mod(th, 2 * np.pi), np.full(n, f),
-            np.full(n, 0.98), np.zeros(n, dtype=bool))
-    rows = np.array([(k * cyc, (k + 1) * cyc, (k + 2) * cyc) for k in range(24)])
-    good = analyse_windows(*args, rows, fs, EstimatorConfig(), DD138, threads=threads)
-    monkeypatch.setattr(analysis.K, "analyse_shared", flaky)
-    assert analyse_windows(*args, rows, fs, EstimatorConfig(), DD138, threads=threads) is None
-    win = analyse_windows(*args, rows, fs, EstimatorConfig(), DD138, threads=threads,
-                          keys=list(range(24)))
-    got = [win.get(k) for k in range(24)]
-    win.close()
-    assert [k for k, c in enumerate(got) if c is None] == sorted(bad)
-    assert all(c[0].tobytes() == g[0].tobytes() for c, g in zip(got, good) if c is not None)

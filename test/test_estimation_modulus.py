@@ -133,13 +133,11 @@ def analysed(vib, monkeypatch, **params):
         last.clear()
         out = analyse(*a, **k)
         if last:
-            pairs.append((out, last[-1][2:]))
+            pairs.append((out.fields, last[-1][2:]))
         return out
 
     monkeypatch.setattr(K, "analyse_core", core_spy)
     monkeypatch.setattr(est_mod, "analyse_interval", analyse_spy)
-    # no bulk precomputation (analysis.analyse_windows): every interval calls analyse_core
-    monkeypatch.setattr(est_mod, "analyse_windows", lambda *a, **k: None)
     recs = [r for r in est.process(vib) if r.sample_count > 0]
     monkeypatch.undo()
     # the published record carries the same modulus as the analysis it came from

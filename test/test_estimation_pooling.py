@@ -82,17 +82,3 @@ def test_interval_impedance_inverts_the_mount_transfer():
     # first-order error propagation: d Kc = mf w^2 |a_d| / |a_f - a_d|^2 d a_f
     got2, _ = interval_impedance(af + 0.01, 0.01, ad, w, DD138.frame_mass)
     assert abs(abs(got2 - got) / sd - 1) < 0.01
-
-
-def test_mount_epochs_double_then_stay_fixed():
-    """The calibrated mount impedance is renewed at 8, 24, 56, ... analysed intervals (epochs
-    of 8, 16, 32, ...), then every ``every``; every interval maps to the next boundary."""
-    from roller_twin.estimation.estimator import _epoch_end
-    bounds = [0]
-    while bounds[-1] < 2000:
-        bounds.append(_epoch_end(bounds[-1], 256))
-    assert bounds[:8] == [0, 8, 24, 56, 120, 248, 504, 760]
-    assert all(b - a == 256 for a, b in zip(bounds[6:], bounds[7:]))
-    for a, b in zip(bounds, bounds[1:]):
-        assert all(_epoch_end(i, 256) == b for i in range(a, b))
-    assert [_epoch_end(i, 1) for i in range(4)] == [1, 2, 3, 4]

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import cmath
 import math
-import os
 
 import numpy as np
 
@@ -30,7 +29,7 @@ from .modulus import MIN_BRANCH_SAMPLES
 from .mount import interval_impedance
 from .regression import loop_regression
 
-__all__ = ["analyse_interval", "analyse_windows", "core_matches", "prior_soil_mass", "warm_up"]
+__all__ = ["analyse_interval", "prior_soil_mass", "warm_up"]
 
 TWO_PI = 2.0 * math.pi
 _NOT_STEADY, _JUMP_MODE, _SATURATED, _NO_FRAME = (STATUS[k] for k in (
@@ -97,14 +96,6 @@ def prior_soil_mass(cfg: EstimatorConfig, machine: MachineParams,
     return cfg.soil_mass_ratio * machine.drum_mass
 
 
-def core_matches(core, run_model_fit: bool, ms_prior: float,
-                 mount_impedance: complex | None) -> bool:
-    """Whether a precomputed ``core`` (:func:`analyse_windows`) stands for the kernel call
-    of an interval: no model fit there (it needs the arrays), same ms prior and mount."""
-    return (core is not None and not run_model_fit and core[1] == ms_prior
-            and core[2] == mount_impedance)
-
-
 def _invalid(status: int, reason: str, **extra) -> dict:
     out = dict(valid=False, status=status, reason=reason)
     out.update(extra)
@@ -125,9 +116,8 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
                      cfg: EstimatorConfig, machine: MachineParams,
                      saturated: np.ndarray | None = None, run_model_fit: bool = False,
                      soil_mass: float | None = None,
-                     residual_reference: float | None = None, core=None,
-                     mount_impedance: complex | None = None,
-                     window_length: int | None = None) -> dict:
+                     residual_reference: float | None = None,
+                     mount_impedance: complex | None = None) -> dict:
     """Estimate ks, cs, ICMVs and flags for ``[context:]`` of the window; returns a dict of
     :class:`~roller_twin.streams.StiffnessEstimate` fields (NaN where not computable).
 
@@ -139,18 +129,13 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     ``residual_reference``: typical harmonic-fit residual ratio of recent intervals (the
     front end's running median); a residual ``fit.transient_factor`` times larger marks a
     transient (``_residual`` returns this interval's ratio).
-    ``core``: this window's row of :func:`analyse_windows` (the compiled part computed
-    beforehand with the same samples), used unless the model fit runs here or another ms
-    prior or mount impedance applies (then the kernel runs here).
     ``mount_impedance``: Kc = kdf (1 + i eta) in N/m of the frame prediction (``frame.use``
     'fused'/'model' or no frame channel; None: the configured constants). With 'fused' and a
     frame channel, ``_mount_k`` / ``_mount_k_std`` carry this interval's measurement of Kc
     (:func:`.mount.interval_impedance`) for the front end's calibration.
     ``_ks_noise_std``: the regression's standard error of ks alone (no ms-prior term).
-    ``window_length``: the window's sample count, when the sample arrays are None (allowed
-    where :func:`core_matches`: the core then says whether the frame channel was used).
     """
-    n = drum_up.size if drum_up is not None else int(window_length)
+    n = drum_up.size
     status = 0
     if n - context < 3:
         return _invalid(STATUS["BAD_SAMPLES"], f"interval of {n - context} samples is too short")
@@ -172,22 +157,17 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     md = machine.drum_mass
     carried = soil_mass is not None and math.isfinite(soil_mass)
     ms_prior = prior_soil_mass(cfg, machine, soil_mass)
-    if core_matches(core, run_model_fit, ms_prior, mount_impedance):
-        r = core[0]   # computed by analyse_windows (arrays not needed without the model fit)
-        has_frame = r[K.R_HAS_FRAME] > 0.0
-        coef = fc = zd = vd = ad_down = contact = None
-    else:
-        has_frame = frame_up is not None
-        drum_up = np.ascontiguousarray(drum_up, dtype=float)
-        theta = np.ascontiguousarray(theta, dtype=float)
-        frequency = np.ascontiguousarray(frequency, dtype=float)
-        m0e0 = np.ascontiguousarray(m0e0, dtype=float)
-        frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
-        r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
-            drum_up, frame, has_frame, theta, frequency, m0e0,
-            _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
-            float(sample_rate), _core_params(cfg, machine, mount_impedance), float(ms_prior),
-            not run_model_fit)
+    has_frame = frame_up is not None
+    drum_up = np.ascontiguousarray(drum_up, dtype=float)
+    theta = np.ascontiguousarray(theta, dtype=float)
+    frequency = np.ascontiguousarray(frequency, dtype=float)
+    m0e0 = np.ascontiguousarray(m0e0, dtype=float)
+    frame = np.ascontiguousarray(frame_up, dtype=float) if has_frame else drum_up
+    r, coef, fc, zd, vd, ad_down, contact = K.analyse_core(
+        drum_up, frame, has_frame, theta, frequency, m0e0,
+        _NO_SAT if saturated is None else np.asarray(saturated, dtype=bool), context,
+        float(sample_rate), _core_params(cfg, machine, mount_impedance), float(ms_prior),
+        not run_model_fit)
     # the result vector unpacked in one go (R_* are 0 .. R_FULL_SIZE - 1 in order)
     (cmv, rmv, ccv, _sub, _sigma, _impact, window_loss, loss_fraction, amplitude, ad1_re,
      ad1_im, af1_re, af1_im, fc_max, fc_min, _fc_std, reg_ks, reg_cs, reg_ms, reg_ms_ident,
@@ -350,142 +330,6 @@ def analyse_interval(drum_up: np.ndarray, frame_up: np.ndarray | None, theta: np
     return out
 
 
-class _Worker:
-    """One helper thread running compiled batches (they release the GIL) for
-    :func:`analyse_windows`; started on first use."""
-
-    def __init__(self):
-        import queue
-        import threading
-        self.jobs: "queue.SimpleQueue" = queue.SimpleQueue()
-        self.thread = threading.Thread(target=self._run, name="roller-twin-analysis", daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        while True:
-            fn, args, done, box = self.jobs.get()
-            try:
-                fn(*args)
-            except BaseException as exc:  # noqa: BLE001 - handed to the caller
-                box.append(exc)
-            done.set()
-
-    def submit(self, fn, args):
-        import threading
-        done, box = threading.Event(), []
-        self.jobs.put((fn, args, done, box))
-        return done, box
-
-
-_WORKER: list = []
-if hasattr(os, "register_at_fork"):   # a forked child has no helper thread: start its own
-    os.register_at_fork(after_in_child=_WORKER.clear)
-PARALLEL_MIN_WINDOWS = 8   # below this many windows one thread does them all
-
-
-class _Windows:
-    """Compiled results of a batch of windows being computed by the helper thread and by the
-    caller, shared lock-free (:func:`.kernels.analyse_shared`): both claim the next window in
-    order, so the helper runs ahead of the caller, and the caller, when the window it needs
-    is not ready, computes the next unclaimed ones (which it needs next) instead of waiting.
-    Neither needs the GIL between windows (a thread waiting for the GIL held by running Python
-    code waits up to the switch interval, 5 ms), and every window is computed by the same
-    code whichever thread runs it."""
-
-    def __init__(self, keys, rows, args, tail, out, ms_prior, mount):
-        self.index = {key: k for k, key in enumerate(keys)}
-        self.n = rows.shape[0]
-        self.ms_prior, self.mount = ms_prior, mount
-        self.out = out
-        self.claim = np.zeros(1, dtype=np.int64)
-        self.done = np.zeros(self.n, dtype=np.int64)
-        self.slots = np.full((2, 1), -1, dtype=np.int64)   # window in flight: caller, helper
-        self.call = tuple(args) + (rows,) + tuple(tail) + (out, self.claim, self.done)
-        self.ready = 0      # windows 0 .. ready - 1 are published
-        self.lost: set = set()   # windows whose computation raised (then run one by one)
-        self.helper_done = None  # threading.Event: the helper's call has returned
-
-    def helper(self) -> None:
-        try:
-            K.analyse_shared(*self.call, self.slots[1], self.n)
-        except Exception:  # noqa: BLE001 - its window then runs in analyse_interval
-            self.lost.add(int(self.slots[1, 0]))
-
-    def get(self, key):
-        """``core`` for the window of ``key`` (None: unknown window or the kernel failed)."""
-        k = self.index.get(key)
-        if k is None:
-            return None
-        if k >= self.ready:
-            self.ready = K.ready_from(self.done, self.ready)
-            if k >= self.ready and not self._wait(k):
-                return None
-        return self.out[k], self.ms_prior, self.mount
-
-    def _wait(self, k: int) -> bool:
-        """Compute the next unclaimed windows until window k is published; False when its
-        computation raised."""
-        while not K.published(self.done, k):
-            if k in self.lost:
-                return False
-            try:
-                last = K.analyse_shared(*self.call, self.slots[0], k)
-            except Exception:  # noqa: BLE001 - as in helper()
-                self.lost.add(int(self.slots[0, 0]))
-                continue
-            if last < 0:   # nothing left to claim: the helper is computing window k
-                hd = self.helper_done
-                if (hd is None or hd.wait(50e-6)) and not K.published(self.done, k):
-                    self.lost.add(k)   # no helper, or its call ended without window k
-        return True
-
-    def close(self) -> None:
-        """Claim nothing more; wait for the helper's window in flight."""
-        K.close_claims(self.claim, self.n)
-        if self.helper_done is not None:
-            self.helper_done.wait()
-
-
-def analyse_windows(drum: np.ndarray, frame: np.ndarray, frame_ok: np.ndarray, theta: np.ndarray,
-                    frequency: np.ndarray, m0e0: np.ndarray, saturated: np.ndarray,
-                    rows: np.ndarray, sample_rate: float, cfg: EstimatorConfig,
-                    machine: MachineParams, soil_mass: float | None = None,
-                    threads: int = 2, keys=None, mount_impedance: complex | None = None):
-    """The compiled part of :func:`analyse_interval` for many windows of one set of column
-    arrays at once (rows[k] = first window row, first interval row, end row), on ``threads``
-    threads (the kernel releases the GIL; every window is computed by the same code whichever
-    thread runs it, so the results do not depend on the split).
-
-    Without ``keys``: returns one ``core`` argument of analyse_interval per window, or None
-    when the kernel raised (then analyse_interval runs the kernel per interval and meets the
-    error there, as without this). With ``keys`` (one per window): returns at once an object
-    whose ``get(key)`` gives that window's ``core`` (None where the kernel raised), computed
-    meanwhile by a helper thread and by the caller while it waits (consume the windows in
-    order; ``close()`` when done). Thread-safe (one shared helper thread; callers queue).
-    ``mount_impedance``: as for analyse_interval, the same for all these windows."""
-    ms_prior = prior_soil_mass(cfg, machine, soil_mass)
-    rows = np.ascontiguousarray(rows, dtype=np.int64)
-    nw = rows.shape[0]
-    out = np.empty((nw, K.R_FULL_SIZE))
-    args = [np.ascontiguousarray(drum, dtype=float), np.ascontiguousarray(frame, dtype=float),
-            np.ascontiguousarray(frame_ok, dtype=bool), np.ascontiguousarray(theta, dtype=float),
-            np.ascontiguousarray(frequency, dtype=float), np.ascontiguousarray(m0e0, dtype=float),
-            np.ascontiguousarray(saturated, dtype=bool)]
-    tail = (float(sample_rate), _core_params(cfg, machine, mount_impedance), float(ms_prior))
-    parallel = threads >= 2 and nw >= PARALLEL_MIN_WINDOWS
-    win = _Windows(range(nw) if keys is None else keys, rows, args, tail, out, ms_prior,
-                   mount_impedance)
-    if parallel:
-        if not (_WORKER and _WORKER[0].thread.is_alive()):
-            _WORKER[:] = [_Worker()]
-        win.helper_done = _WORKER[0].submit(win.helper, ())[0]
-    if keys is not None:
-        return win
-    cores = [win.get(k) for k in range(nw)]
-    win.close()
-    return None if any(c is None for c in cores) else cores
-
-
 _WARM: list = []
 
 
@@ -507,9 +351,5 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     analyse_interval(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
                      fs, n // 2, cfg or EstimatorConfig(), machine or DD138)
     K.wrap_starts(th, math.nan)   # the front end's segmentation kernel
-    analyse_windows(drum, 0.1 * drum, np.ones(n, dtype=bool), np.mod(th, 2.0 * math.pi),
-                    np.full(n, f), np.full(n, 1.0), np.zeros(n, dtype=bool),
-                    np.array([[0, n // 2, n]]), fs, cfg or EstimatorConfig(), machine or DD138,
-                    threads=1)   # the bulk kernel
     _WARM.append(True)
     return time.perf_counter() - t0

@@ -89,11 +89,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "mount impedance (prior of the 'fused' calibration; 0: trust it exactly)", "",
           min=0.0, max=10.0),
     Param("frame.mount_memory", 300, "intervals over which the mount calibration forgets old "
-          "data (exponential)", "", min=1, max=1000000),
-    Param("frame.mount_update_every", 256, "the calibrated mount impedance in force is renewed "
-          "after 8, 16, 32, ... analysed intervals, then every this many (counted from the "
-          "stream's start; the intervals of one such epoch are computed together, on two "
-          "threads offline)", "", min=1, max=100000),
+          "data (exponential); the impedance in force is renewed before every interval", "",
+          min=1, max=1000000),
     Param("pooling.target_uncertainty", 0.006, "published ks/cs pool the per-interval regressions "
           "of the latest consistent valid intervals until the relative 1-sigma noise of ks is "
           "below this (0: no pooling, one interval per estimate)", "", min=0.0, max=1.0),
@@ -156,7 +153,6 @@ class EstimatorConfig:
     frame_use: str = "fused"
     frame_mount_prior_uncertainty: float = 0.1
     frame_mount_memory: int = 300
-    frame_mount_update_every: int = 256
     pooling_target_uncertainty: float = 0.006
     pooling_max_cycles: int = 12
     pooling_consistency_sigma: float = 4.0

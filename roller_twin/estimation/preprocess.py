@@ -1,4 +1,4 @@
-"""Input checks and drift-free integration of accelerations.
+"""Drift-free integration of accelerations.
 
 Drift-free integration: over an analysis window the acceleration is fitted by least squares as a
 polynomial trend in time (accelerometer offset, drift, slow frame bounce; order ``trend_order``)
@@ -15,48 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..streams import VibrationBlock
 from . import kernels
 
-__all__ = ["block_problem", "HarmonicFit", "fit_harmonics"]
-
-
-def block_problem(block: VibrationBlock) -> str | None:
-    """Return why a block cannot be used at all (None if it can), without raising."""
-    try:
-        fs = float(block.sample_rate)
-    except (TypeError, ValueError):
-        return f"sample_rate {block.sample_rate!r} is not a number"
-    if not math.isfinite(fs) or fs <= 0.0:
-        return f"sample_rate {fs!r} Hz is not a positive finite number"
-    if block.drum_acceleration is None:
-        return "drum_acceleration missing"
-    try:
-        n = len(np.asarray(block.drum_acceleration).reshape(-1))
-    except Exception:  # noqa: BLE001 - any malformed payload is a reason, not a crash
-        return "drum_acceleration is not an array"
-    for name in ("eccentric_angle", "excitation_frequency"):
-        try:
-            m = len(np.asarray(getattr(block, name)).reshape(-1))
-        except Exception:  # noqa: BLE001
-            return f"{name} is not an array"
-        if m != n:
-            return f"{name} has {m} samples, drum_acceleration {n}"
-    frame = block.frame_acceleration
-    m = 0 if frame is None else len(np.asarray(frame).reshape(-1))
-    if m not in (0, n):
-        return f"frame_acceleration has {m} samples, drum_acceleration {n}"
-    try:
-        m0e0 = float(block.eccentric_moment)
-    except (TypeError, ValueError):
-        return f"eccentric_moment {block.eccentric_moment!r} is not a number"
-    if not math.isfinite(m0e0) or m0e0 < 0.0:
-        return f"eccentric_moment {m0e0!r} kg*m is not a finite non-negative number"
-    try:
-        int(block.first_index), int(block.stamp_ns)
-    except (TypeError, ValueError, OverflowError):
-        return "first_index/stamp_ns are not integers"
-    return None
+__all__ = ["HarmonicFit", "fit_harmonics"]
 
 
 @dataclass
