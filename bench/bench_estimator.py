@@ -22,12 +22,11 @@ W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked
 Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
 (the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
 cost per sample with one-sample messages. Times are CPU times of this process
-(time.process_time: the machine is shared; the compiled kernels of a block's windows are
-computed in bulk on two threads, so this is the CPU time of both, the wall time is lower), and
-their split between the compiled per-interval kernel (roller_twin.estimation.kernels), the rest
-of the interval analysis and the streaming front end (measured with the bulk precomputation
-off: each interval then runs the same kernel itself). The first estimator of a process loads the compiled kernels (numba cache, ~0.4 s; a
-compile of ~30 s after kernels.py changed); it happens at construction, outside the timings.
+(time.process_time: the machine is shared; the estimator is single-threaded), and their split
+between the compiled interval fit (roller_twin.estimation.interval_fit), the rest of the
+interval analysis and the streaming front end. The first estimator of a process loads the
+compiled kernels (numba cache, ~0.4 s; a compile of ~30 s after a step module changed); it
+happens at construction, outside the timings.
 Run:  python bench/bench_estimator.py [--quick]
 """
 from __future__ import annotations
@@ -126,16 +125,15 @@ def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
 
 
 def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
-    """CPU time per estimate (s) of the compiled per-interval kernel (kernels.analyse_core),
-    of the rest of the interval analysis (Python), and of the streaming front end (buffering,
-    segmentation, records), on the same pass in 1000-sample blocks, with the bulk
-    precomputation of a block's windows on two threads (analysis.analyse_windows) off, so that
-    each interval calls the kernel itself: the same computations, timed one by one. Timer
-    calls (~1 us) are included."""
+    """CPU time per estimate (s) of the compiled interval fit (interval_fit.fit_interval:
+    harmonic fit, drum motion, contact force), of the rest of the interval analysis (the
+    methods, ICMVs, modulus, publish rule), and of the streaming front end (buffering,
+    segmentation, pooling, records), on the same pass in 1000-sample blocks. Timer calls
+    (~1 us) are included."""
     import roller_twin.estimation.estimator as est_mod
-    import roller_twin.estimation.kernels as kernels
+    import roller_twin.estimation.interval as interval_mod
     acc = {"kernel": 0.0, "analysis": 0.0}
-    core, analyse = kernels.analyse_core, est_mod.analyse_interval
+    core, analyse = interval_mod.fit_interval, est_mod.analyse_interval
 
     def timed(fn, key):
         def f(*a, **k):
@@ -145,7 +143,7 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
             return r
         return f
 
-    kernels.analyse_core = timed(core, "kernel")
+    interval_mod.fit_interval = timed(core, "kernel")
     est_mod.analyse_interval = timed(analyse, "analysis")
     try:
         est = SoilStiffnessEstimator()
@@ -155,7 +153,7 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
             n += len(est.process(b))
         total = time.process_time() - t0
     finally:
-        kernels.analyse_core, est_mod.analyse_interval = core, analyse
+        interval_mod.fit_interval, est_mod.analyse_interval = core, analyse
     n = max(n, 1)
     return acc["kernel"] / n, (acc["analysis"] - acc["kernel"]) / n, (total - acc["analysis"]) / n, n
 

@@ -11,10 +11,9 @@ import pytest
 from scipy.optimize import least_squares
 
 import roller_twin.estimation.estimator as est_mod
-from roller_twin.estimation import kernels as K
+from roller_twin.estimation import modulus as K
 from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator
-from roller_twin.estimation.modulus import (fit_lundberg_branch, loading_branch_modulus,
-                                            lundberg_modulus_from_tangent)
+from roller_twin.estimation.modulus import fit_lundberg_branch, lundberg_modulus_from_tangent
 from roller_twin.model.machine import DD138
 from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
@@ -99,8 +98,9 @@ def test_branch_at_the_unloaded_edge_uses_the_offset_root_and_matches_scipy(monk
 def test_bad_branches_are_nan_with_a_reason():
     z = np.linspace(-4e-4, 4e-4, 20)
     F = 7e4 + 5e7 * z
-    assert "fewer than 6" in loading_branch_modulus(F, z, np.ones(20), np.zeros(20),
-                                                    np.arange(20) < 5, 500.0, CS, DD138).reason
+    e, _, _, n, code = K.branch_modulus(F, z, np.ones(20), np.zeros(20), np.arange(20) < 5,
+                                        500.0, CS, DD138.gravity, L, R, 0.25, 6)
+    assert (code, n) == (1, 5) and math.isnan(e)   # fewer than 6 loading-branch samples
     down = fit_lundberg_branch(7e4 - 5e7 * z, z, L, R)       # force falls as the drum goes down
     assert not down.valid and math.isnan(down.e_modulus) and "slope" in down.reason
     assert "non-finite" in fit_lundberg_branch(np.r_[F[:-1], np.nan], z, L, R).reason
@@ -118,25 +118,20 @@ def record(soil, f, m0e0, duration, seed):
 
 
 def analysed(vib, monkeypatch, **params):
-    """Per analysed interval: (result dict, first sample index, the interval arrays of the
-    compiled core fc, z, v, a (physics convention) and the contact mask)."""
-    pairs, last = [], []
-    core, analyse = K.analyse_core, est_mod.analyse_interval
+    """Per analysed interval: (its fields, first sample index, the interval arrays of the
+    interval fit Fc, z, v, a (physics convention) and the contact mask)."""
+    pairs = []
+    analyse = est_mod.analyse_interval
     est = SoilStiffnessEstimator(EstimatorConfig.from_params(params))
 
-    def core_spy(*a):
-        out = core(*a)
-        last.append(out)
-        return out
-
     def analyse_spy(*a, **k):
-        last.clear()
         out = analyse(*a, **k)
-        if last:
-            pairs.append((out.fields, last[-1][2:]))
+        if out.fit is not None:
+            f = out.fit
+            pairs.append((out.fields, (f.contact.fc, f.motion.z, f.motion.v, f.motion.a,
+                                       f.contact.contact)))
         return out
 
-    monkeypatch.setattr(K, "analyse_core", core_spy)
     monkeypatch.setattr(est_mod, "analyse_interval", analyse_spy)
     recs = [r for r in est.process(vib) if r.sample_count > 0]
     monkeypatch.undo()
@@ -213,13 +208,11 @@ def test_spring_force_of_the_loading_branch_and_compiled_equals_python_source():
     fc = lundberg_force(z + 1.3e-3, 100e6, 0.25) - ms * DD138.gravity + ms * a + CS * v
     contact = np.arange(n) > 3
     args = (fc, z, v, a, contact, ms, CS, DD138.gravity, L, R, 0.25, 6)
-    fast = K.loading_branch_modulus(*args)
+    fast = K.branch_modulus(*args)
     assert fast[0] == pytest.approx(100e6, rel=1e-9) and fast[1] == pytest.approx(1.3e-3, rel=1e-8)
     assert fast[4] == 0 and fast[3] == np.count_nonzero(contact & (v > 0))
-    fit = loading_branch_modulus(fc, z, v, a, contact, ms, CS, DD138)
-    assert (fit.e_modulus, fit.offset, fit.n) == (fast[0], fast[1], fast[3])
-    if not hasattr(K.loading_branch_modulus, "py_func"):
+    if not hasattr(K.branch_modulus, "py_func"):
         pytest.skip("numba not installed: the kernels already run as Python")
     noisy = (fc + np.random.default_rng(9).normal(0, 500.0, n),) + args[1:]
-    fast, slow = K.loading_branch_modulus(*noisy), K.loading_branch_modulus.py_func(*noisy)
+    fast, slow = K.branch_modulus(*noisy), K.branch_modulus.py_func(*noisy)
     assert np.isfinite(fast[0]) and np.allclose(fast, slow, rtol=1e-12, atol=0)

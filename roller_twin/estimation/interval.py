@@ -1,62 +1,208 @@
-"""The interval analysis: one window of clean samples in, one typed result out."""
+"""The interval analysis: one window of clean samples in, one typed :class:`IntervalResult` out.
+
+The pipeline (each step a module, its equations in its docstring; model notes:
+``../shared/reference/model_notes.md``):
+
+1. :mod:`.segmentation` - the window's excitation summary; excitation off, too slow or a
+   window of too few revolutions ends the analysis (LOW_AMPLITUDE), a spread frequency or
+   eccentric moment flags NOT_STEADY;
+2. :mod:`.harmonic_fit` - harmonic fit of the drum (and frame) acceleration;
+3. :mod:`.drum_motion` - drum displacement and velocity;
+4. :mod:`.contact_force` - frame term (measured or mount model), contact force, re-contact
+   impact, contact state (2-4 are one compiled call, :func:`.interval_fit.fit_interval`);
+5-7. the stiffness methods of :mod:`.methods` (loop regression, 3DOF model fit, corrected
+   harmonic);
+8. :mod:`.icmv` and :mod:`.modulus` - CMV/RMV/CCV and the Lundberg modulus;
+9-10. :mod:`.publish` - the publish rule (which method, validity, reasons) here, the pooling
+   of consecutive intervals in the stream (:func:`.publish.publish`).
+
+Inputs are message-boundary channels (accelerations positive up, m/s^2); everything inside is
+physics convention (z positive down). The window is ``context`` samples followed by the
+analysed interval: the harmonic fit uses the whole window, the contact statistics and the
+methods only the interval.
+"""
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from ..model.machine import MachineParams
-from .analysis import analyse_interval as _analyse, warm_up
+from ..streams import STATUS
 from .buffer import Window
 from .config import EstimatorConfig
+from .harmonic import phase_lag
+from .icmv import Icmv, icmv_values
+from .interval_fit import FitSettings, IntervalFit, fit_interval
+from .methods import run_methods
+from .modulus import MIN_BRANCH_SAMPLES, branch_modulus
+from .mount import interval_impedance
+from .numerics import TWO_PI
+from .publish import failed_interval, publish_rule
+from .records import Diagnostics, IntervalPrior, IntervalResult, MethodContext
+from .segmentation import WindowSummary, summarise_window
 
-__all__ = ["IntervalPrior", "Diagnostics", "IntervalResult", "analyse_interval", "warm_up"]
+__all__ = ["IntervalPrior", "IntervalResult", "analyse_interval", "prior_soil_mass", "warm_up"]
 
-
-class IntervalPrior(NamedTuple):
-    """What an interval's analysis takes from the stream before it."""
-
-    soil_mass: float | None = None          # kg, ms identified earlier (None: the prior ratio)
-    residual_reference: float | None = None  # running median harmonic-fit residual ratio
-    mount_impedance: complex | None = None   # N/m, Kc in force (None: configured constants)
-    run_model_fit: bool = False
-
-
-class Diagnostics(NamedTuple):
-    """What the stream keeps from an interval besides its published fields."""
-
-    residual_ratio: float = math.nan
-    ks_noise_std: float = math.nan
-    mount_calibrates: bool = False
-    mount_impedance: complex = complex(math.nan, math.nan)
-    mount_impedance_std: float = math.nan
-    identified_soil_mass: float | None = None
+_NO_CALIBRATION = (STATUS["NOT_STEADY"] | STATUS["JUMP_MODE"] | STATUS["SATURATED"]
+                   | STATUS["FIT_POOR"])   # intervals whose frame response may not be periodic
 
 
-class IntervalResult(NamedTuple):
-    fields: dict
-    diagnostics: Diagnostics
-
-
-_NO_CALIBRATION = None
+def prior_soil_mass(cfg: EstimatorConfig, machine: MachineParams, soil_mass: float | None) -> float:
+    """The ms (kg) an interval's regression starts from: ``soil_mass`` identified earlier
+    from the data, else the configured ratio times the drum mass."""
+    if soil_mass is not None and math.isfinite(soil_mass):
+        return soil_mass
+    return cfg.soil_mass_ratio * machine.drum_mass
 
 
 def analyse_interval(window: Window, context: int, sample_rate: float, cfg: EstimatorConfig,
                      machine: MachineParams, prior: IntervalPrior) -> IntervalResult:
-    from ..streams import STATUS
-    frame = window.frame if window.frame_ok.all() else None
-    res = _analyse(window.drum, frame, window.theta, window.freq, window.m0e0, sample_rate,
-                   context, cfg, machine, saturated=window.sat[context:],
-                   run_model_fit=prior.run_model_fit, soil_mass=prior.soil_mass,
-                   residual_reference=prior.residual_reference,
-                   mount_impedance=prior.mount_impedance)
-    no_cal = (STATUS["NOT_STEADY"] | STATUS["JUMP_MODE"] | STATUS["SATURATED"]
-              | STATUS["FIT_POOR"])
-    mk = res.pop("_mount_k", None)
-    mk_std = res.pop("_mount_k_std", math.nan)
-    d = Diagnostics(residual_ratio=res.pop("_residual", math.nan),
-                    ks_noise_std=res.pop("_ks_noise_std", math.nan),
-                    mount_calibrates=mk is not None and not res["status"] & no_cal,
-                    mount_impedance=mk if mk is not None else complex(math.nan, math.nan),
-                    mount_impedance_std=mk_std,
-                    identified_soil_mass=res.pop("_identified_soil_mass", None))
-    return IntervalResult(res, d)
+    """Estimate ks, cs, ICMVs and flags for samples ``[context:]`` of ``window`` (finite
+    samples; the frame is used where ``frame_ok`` holds on every sample, else predicted
+    through the mounts, NO_FRAME)."""
+    m_int = window.drum.size - context
+    if m_int < 3:
+        return _ended(STATUS["BAD_SAMPLES"], f"interval of {m_int} samples is too short")
+    has_frame = bool(window.frame_ok.all())
+    s = summarise_window(window.theta, window.freq, window.m0e0, window.sat, context)
+    status = (STATUS["SATURATED"] if s.saturated else 0) | (0 if has_frame else STATUS["NO_FRAME"])
+    status, k_max, ended = _excitation(s, sample_rate, cfg, status)
+    if ended is not None:
+        return ended
+    omega, half = TWO_PI * s.f_mean, s.turns >= 1.9
+    order = min(cfg.trend_order, 1) if s.turns < 1.9 else cfg.trend_order
+    fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
+                       _settings(cfg, machine, prior.mount_impedance, omega, order))
+    icmv = icmv_values(fit.spectrum)
+    status, loss = _motion_flags(fit, icmv, half, status, cfg)
+    carried = prior.soil_mass is not None and math.isfinite(prior.soil_mass)
+    ctx = MethodContext(cfg, machine, omega, s.f_mean, s.m_mean, m_int, has_frame,
+                        bool(status & STATUS["JUMP_MODE"]), loss,
+                        prior_soil_mass(cfg, machine, prior.soil_mass), carried,
+                        cfg.soil_mass_identify, prior.run_model_fit)
+    results, ctx = run_methods(fit, ctx)
+    fields = _response(s, fit, icmv, ctx, results)
+    fields, noise = publish_rule(fields, results, status, s, fit, ctx, prior.residual_reference)
+    return IntervalResult(fields, _diagnostics(fields, fit, ctx, results, noise), fit)
+
+
+def _ended(status: int, reason: str, **values) -> IntervalResult:
+    return IntervalResult({**failed_interval(status, reason), **values}, Diagnostics())
+
+
+def _excitation(s: WindowSummary, sample_rate: float, cfg: EstimatorConfig, status: int):
+    """(status, harmonics to fit, IntervalResult when the window cannot be analysed)."""
+    if not (s.f_mean >= cfg.min_frequency) or s.m_mean <= 0.0:
+        return status, 0, _ended(
+            status | STATUS["LOW_AMPLITUDE"],
+            f"excitation off or too slow: {s.f_mean:.3g} Hz, m0e0 {s.m_mean:.3g} kg*m "
+            f"(min_frequency {cfg.min_frequency:g} Hz)",
+            frequency=s.f_mean, eccentric_moment=s.m_mean)
+    if ((s.f_max - s.f_min) / s.f_mean > cfg.steady_frequency_tolerance
+            or s.m_max - s.m_min > cfg.steady_eccentric_moment_tolerance * s.m_mean):
+        status |= STATUS["NOT_STEADY"]
+    k_max = int(min(cfg.harmonics, math.floor(0.8 * (0.5 * sample_rate) / s.f_mean)))
+    if k_max < 1 or s.turns < 0.9:
+        return status, k_max, _ended(
+            status | STATUS["LOW_AMPLITUDE"],
+            f"window covers {s.turns:.2f} revolutions at {s.f_mean:.3g} Hz / "
+            f"{sample_rate:g} Hz sampling: not analysable",
+            frequency=s.f_mean, eccentric_moment=s.m_mean)
+    return status, k_max, None
+
+
+def _settings(cfg: EstimatorConfig, machine: MachineParams, mount: complex | None,
+              omega: float, trend_order: int) -> FitSettings:
+    """Mount Kc = kdf (1 + i eta) in force (None: the machine's constants), cdf = kdf eta / Omega."""
+    if mount is None:
+        kdf, eta = machine.mount_stiffness, machine.mount_loss_factor
+    else:
+        kdf, eta = mount.real, mount.imag / mount.real
+    return FitSettings(int(trend_order), float(cfg.subharmonic_rmv), float(cfg.frame_harmonics),
+                       cfg.frame_use == "measured", float(machine.drum_mass),
+                       float(machine.frame_mass), float(machine.static_weight), float(kdf),
+                       float(kdf * eta / omega), float(cfg.contact_threshold))
+
+
+def _motion_flags(fit: IntervalFit, icmv: Icmv, half: bool, status: int, cfg: EstimatorConfig):
+    """(status, contact-loss fraction): CONTACT_LOSS, JUMP_MODE (airborne: a flat "contact
+    force" is a flight, the drum never touched the soil in the interval; or a strong Omega/2
+    subharmonic, RMV > jump.rmv_threshold, with loss of contact in the window)."""
+    c = fit.contact
+    loss = c.loss_fraction
+    if c.airborne:
+        loss = 1.0
+        status |= STATUS["JUMP_MODE"]
+    if loss > 0.0:
+        status |= STATUS["CONTACT_LOSS"]
+    if half and icmv.rmv > cfg.jump_rmv_threshold and (loss > 0.0 or c.window_loss):
+        status |= STATUS["JUMP_MODE"]
+    return status, loss
+
+
+def _response(s: WindowSummary, fit: IntervalFit, icmv: Icmv, ctx: MethodContext,
+              results: dict) -> dict:
+    """The interval's measured response and every method's ks/cs (SoilStiffness fields)."""
+    w2 = ctx.omega**2
+    fe1 = -1j * s.m_mean * w2  # Fe = m0e0 Omega^2 sin(theta) = Re(-i m0e0 Omega^2 e^{i theta})
+    c, reg = fit.contact, results["regression"]
+    ms_used = reg.soil_mass if math.isfinite(reg.soil_mass) else ctx.ms_prior
+    out = dict(frequency=s.f_mean, eccentric_moment=s.m_mean,
+               phase_lag=phase_lag(fe1, -fit.motion.a1 / w2), drum_amplitude=fit.motion.amplitude,
+               contact_loss_fraction=ctx.loss_fraction, contact_force_max=c.fc_max,
+               contact_force_min=c.fc_min, cmv=icmv.cmv, rmv=icmv.rmv, ccv=icmv.ccv,
+               soil_mass=ms_used, soil_mass_identified=reg.soil_mass_identified)
+    for name, res in results.items():
+        out[f"ks_{name}"], out[f"cs_{name}"] = res.ks, res.cs
+    if math.isfinite(reg.ks) and reg.ks > 0:
+        m = ctx.machine
+        out["e_modulus"] = branch_modulus(
+            c.fc, fit.motion.z, fit.motion.v, fit.motion.a, c.contact, ms_used, reg.cs,
+            m.gravity, m.drum_length, m.drum_radius, ctx.cfg.modulus_poisson_ratio,
+            MIN_BRANCH_SAMPLES)[0]
+    return out
+
+
+def _diagnostics(fields: dict, fit: IntervalFit, ctx: MethodContext, results: dict,
+                 noise: tuple) -> Diagnostics:
+    """Residual ratio and ks noise (``noise``), the mount measurement (frame.use fused with a
+    frame channel: the window fit's standard error counted over the interval only, since
+    successive windows share their context samples), an ms identified by a method."""
+    residual, ks_noise = noise
+    mk, mk_std, calibrates = complex(math.nan, math.nan), math.nan, False
+    if ctx.has_frame and ctx.cfg.frame_use == "fused":
+        f = fit.frame
+        mk, mk_std = interval_impedance(f.measured_a1, f.measured_rms * math.sqrt(2.0 / ctx.m_int),
+                                        fit.motion.a1, ctx.omega, ctx.machine.frame_mass)
+        calibrates = not fields["status"] & _NO_CALIBRATION
+    ident = [r.identified_soil_mass for r in results.values()
+             if math.isfinite(r.identified_soil_mass)]
+    return Diagnostics(residual, ks_noise, calibrates, mk, mk_std, ident[-1] if ident else None)
+
+
+_WARM: list = []
+
+
+def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = None) -> float:
+    """Load the compiled kernels (numba on-disk cache; compiles on the very first run) by
+    analysing a synthetic two-revolution window, once per process; returns the seconds spent
+    (0 when already done). The estimator calls it at construction, so the first analysed
+    interval of a live stream does not pay the load."""
+    if _WARM:
+        return 0.0
+    import time
+
+    import numpy as np
+
+    from ..model.machine import DD138
+    from .segmentation import wrap_starts
+    t0 = time.perf_counter()
+    fs, f = 2000.0, 30.0
+    n = int(2 * fs / f)
+    th = 2.0 * math.pi * f * np.arange(n) / fs
+    drum = -0.002 * (2.0 * math.pi * f) ** 2 * np.sin(th - 1.0)
+    win = Window(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
+                 np.ones(n, dtype=bool), np.zeros(n, dtype=bool))
+    analyse_interval(win, n // 2, fs, cfg or EstimatorConfig(), machine or DD138, IntervalPrior())
+    wrap_starts(th, math.nan)   # the front end's segmentation kernel
+    _WARM.append(True)
+    return time.perf_counter() - t0

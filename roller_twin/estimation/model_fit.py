@@ -1,4 +1,4 @@
-"""Method 3: inverse fit of the 3DOF roller model (paper Eqs. 1-9) to one analysis window.
+"""Step 7 (optional), method 3: inverse fit of the 3DOF roller model (paper Eqs. 1-9) to one analysis window.
 
 The measured drum acceleration harmonics (orders 1..n_harmonics of Omega, phase-referenced to
 the eccentric angle) and the frame's first harmonic are matched by the periodic steady state of
@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.machine import MachineParams
+from .harmonic_fit import complex_amplitude
+from .records import MethodResult
 
-__all__ = ["ModelFit", "fit_3dof", "model_harmonics"]
+__all__ = ["ModelFit", "fit_3dof", "model_harmonics", "model_fit_method"]
 
 
 @dataclass
@@ -108,16 +110,44 @@ def fit_3dof(drum_harmonics: np.ndarray, frame_first: complex | None, frequency:
                    evaluations=count[0], ms=(float(sol.x[2]) if identify_ms else ms_ratio0)
                    * machine.drum_mass)
     if identify_ms:
-        try:
-            J = sol.jac
-            dof = max(m - J.shape[1], 1)
-            cov = np.linalg.inv(J.T @ J) * (2.0 * float(sol.cost) / dof)
-            out.ms_std = math.sqrt(max(cov[2, 2], 0.0)) * machine.drum_mass
-        except np.linalg.LinAlgError:
-            out.ms_std = math.inf
+        out.ms_std = _ms_std(sol, machine.drum_mass)
         # at a bound or unresolved: not identified
         at_bound = sol.x[2] <= 1e-6 or sol.x[2] >= 1.5 - 1e-6
         out.ms_identified = bool(sol.success and not at_bound)
     if not sol.success:
         out.reason = f"model fit did not converge ({sol.message})"
     return out
+
+
+def _ms_std(sol, drum_mass: float) -> float:
+    """1-sigma of the identified ms (kg) from the least-squares Jacobian (Gauss-Newton
+    covariance scaled by the residual variance)."""
+    try:
+        J = sol.jac
+        dof = max(sol.fun.size - J.shape[1], 1)
+        cov = np.linalg.inv(J.T @ J) * (2.0 * float(sol.cost) / dof)
+        return math.sqrt(max(cov[2, 2], 0.0)) * drum_mass
+    except np.linalg.LinAlgError:
+        return math.inf
+
+
+def model_fit_method(fit, ctx, results: dict) -> MethodResult | None:
+    """Method 3 on an interval fit: runs where asked (``model_fit.every``), the regression
+    gave a start and the drum is not bouncing; identifies ms/md in loss of contact
+    (``model_fit.identify_soil_mass``, from ``model_fit.min_loss_fraction``)."""
+    reg = results.get("regression")
+    if not (ctx.run_model_fit and reg is not None and math.isfinite(reg.ks)
+            and not fit.contact.airborne and not ctx.jump):
+        return None
+    cfg, md = ctx.cfg, ctx.machine.drum_mass
+    hf = fit.fit
+    drum_h = np.array([complex_amplitude(hf, float(k), 0)
+                       for k in range(1, min(cfg.model_fit_harmonics, hf.n_orders) + 1)])
+    frame1 = complex_amplitude(hf, 1.0, 1) if ctx.has_frame else None
+    identify = (cfg.model_fit_identify_soil_mass
+                and ctx.loss_fraction >= max(cfg.model_fit_min_loss_fraction, 1e-9))
+    mfit = fit_3dof(drum_h, frame1, ctx.f_mean, ctx.m_mean, ctx.machine, reg.ks, reg.cs,
+                    ctx.ms_prior / md, identify_ms=identify)
+    return MethodResult(ks=mfit.ks, cs=mfit.cs, soil_mass=mfit.ms,
+                        soil_mass_identified=mfit.ms_identified, reason=mfit.reason,
+                        identified_soil_mass=mfit.ms if mfit.ms_identified else math.nan)

@@ -1,26 +1,122 @@
-"""Publish step: from one interval's result to the SoilStiffness fields that go out.
+"""Steps 9-10: the publish rule of one interval, and pooling into the published ks/cs.
 
-Published ks/cs of a valid loop-regression interval are pooled with the latest consistent
-valid intervals (:mod:`.pooling`); any other interval empties the pool and is published as
-analysed. ``ks_uncertainty`` of a pooled estimate combines the pooled noise with the part of
-the interval's uncertainty that does not average out (the soil-mass prior).
+Publish rule (:func:`publish_rule`): the loop regression (method 1) is published - it is exact
+for the 3DOF contact law in contact *and* in partial loss of contact, while the harmonic
+method (method 2) assumes harmonic, permanently coupled motion; the harmonic result is
+published instead only when the regression has too few contact samples but the drum never
+left the soil. The interval is invalid (``reason`` says why, joined by "; ") when the
+regression R^2 is below ``fit.min_quality`` or regression and harmonic disagree in full
+contact by more than ``fit.max_disagreement`` (FIT_POOR), the response is not periodic over
+the window (harmonic-fit residual above ``fit.max_residual``, or ``fit.transient_factor``
+times the recent median: FIT_POOR), a sample is saturated, the excitation is not steady, the
+drum amplitude is below ``min_amplitude`` (LOW_AMPLITUDE), the drum bounces (jump mode, with
+``jump.invalidate``), the frame channel is missing with ``frame.missing: invalid``, or ks <= 0.
+
+Pooling (:func:`publish`): ks/cs of a valid loop-regression interval are pooled with the
+latest consistent valid intervals (:mod:`.pooling`); any other interval empties the pool and
+is published as analysed.
 """
 from __future__ import annotations
 
 import math
 
+from ..streams import STATUS
 from .pooling import StiffnessPooler
+from .uncertainty import pooled_uncertainty
 
-__all__ = ["publish", "failed_interval"]
+__all__ = ["failed_interval", "publish_rule", "publish"]
 
 
 def failed_interval(status: int, reason: str) -> dict:
-    """Fields of an invalid record without an analysis (gap, bad samples, failed analysis)."""
+    """Fields of an invalid record without a stiffness (gap, bad samples, failed analysis)."""
     return dict(valid=False, status=status, reason=reason)
 
 
+def _published_method(results: dict, loss: float, cfg) -> tuple:
+    """(method name, its result or None, status bits, reasons) of the published ks."""
+    reg, harm = results["regression"], results["harmonic"]
+    if math.isfinite(reg.ks):
+        if reg.quality < cfg.fit_min_quality:
+            return "regression", reg, STATUS["FIT_POOR"], [
+                f"loop regression R^2 {reg.quality:.3f} < {cfg.fit_min_quality:g}"]
+        return "regression", reg, 0, []
+    if loss == 0.0 and math.isfinite(harm.ks):
+        return "harmonic", harm, 0, []
+    return "", None, 0, [f"no stiffness: {reg.reason or 'regression failed'} "
+                         f"(contact-loss fraction {loss:.2f})"]
+
+
+def _periodic_residual(fit, cfg, reference: float | None) -> tuple[float, bool]:
+    """(harmonic-fit residual RMS / drum RMS, whether it marks a non-periodic response)."""
+    drum_std = fit.drum_std
+    ratio = fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
+    transient = (reference is not None and ratio > cfg.fit_residual_floor
+                 and ratio > cfg.fit_transient_factor * reference)
+    return ratio, ratio > cfg.fit_max_residual or transient
+
+
+def _flag_reasons(status: int, s, fit, fields: dict, cfg) -> tuple[int, list]:
+    """Reasons from the status bits and the response (saturation, unsteady excitation, low
+    amplitude, jump mode, missing frame)."""
+    reasons = []
+    if status & STATUS["SATURATED"]:
+        reasons.append("accelerometer saturated")
+    if status & STATUS["NOT_STEADY"]:
+        m_spread = s.m_max - s.m_min
+        reasons.append(f"excitation not steady (frequency spread "
+                       f"{100 * (s.f_max - s.f_min) / s.f_mean:.1f} %"
+                       + (f", eccentric moment spread {100 * m_spread / s.m_mean:.1f} %"
+                          if m_spread > 0 else "") + ")")
+    amplitude = fields["drum_amplitude"]
+    if amplitude < cfg.min_amplitude:
+        status |= STATUS["LOW_AMPLITUDE"]
+        reasons.append(f"drum amplitude {amplitude:.3g} m below min_amplitude "
+                       f"{cfg.min_amplitude:g} m")
+    if fit.contact.airborne:
+        reasons.append("contact force does not vary over the interval (std < 5 % of the "
+                       "eccentric force): drum airborne, jump mode")
+    elif status & STATUS["JUMP_MODE"] and cfg.jump_invalidate:
+        reasons.append(f"jump mode (RMV {fields['rmv']:.2f} > {cfg.jump_rmv_threshold:g})")
+    if status & STATUS["NO_FRAME"] and cfg.frame_missing == "invalid":
+        reasons.append("frame acceleration channel missing")
+    return status, reasons
+
+
+def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
+                 residual_reference: float | None) -> tuple[dict, tuple[float, float]]:
+    """The interval's SoilStiffness fields (before pooling) and (residual ratio, ks noise)."""
+    cfg, loss = ctx.cfg, ctx.loss_fraction
+    if fields["soil_mass_identified"]:
+        status |= STATUS["SOIL_MASS_IDENTIFIED"]
+    method, res, bits, reasons = _published_method(results, loss, cfg)
+    status |= bits
+    ks = res.ks if res is not None else math.nan
+    ks_h = results["harmonic"].ks
+    if (method == "regression" and loss == 0.0 and math.isfinite(ks_h)
+            and abs(ks - ks_h) > cfg.fit_max_disagreement * abs(ks)):
+        status |= STATUS["FIT_POOR"]
+        reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
+                       f"disagree in contact")
+    ratio, not_periodic = _periodic_residual(fit, cfg, residual_reference)
+    if not_periodic:
+        status |= STATUS["FIT_POOR"]
+        reasons.append(f"response not periodic over the window (harmonic-fit residual "
+                       f"{100 * ratio:.0f} % of the drum acceleration): transient, "
+                       f"jump or chaotic motion")
+    status, more = _flag_reasons(status, s, fit, fields, cfg)
+    reasons += more
+    if math.isfinite(ks) and ks <= 0.0:
+        reasons.append(f"non-physical ks {ks:.3g} N/m")
+    fields.update(ks=ks, cs=res.cs if res is not None else math.nan,
+                  ks_uncertainty=res.ks_uncertainty if res is not None else math.nan,
+                  quality=res.quality if res is not None else math.nan, method=method,
+                  status=status, valid=not reasons, reason="; ".join(reasons))
+    noise = res.ks_std if method == "regression" else math.nan
+    return fields, (ratio, noise)
+
+
 def publish(res, pool: StiffnessPooler) -> dict:
-    """The SoilStiffness fields of an analysed interval ``res`` (:class:`.interval.IntervalResult`)
+    """The SoilStiffness fields of an analysed interval ``res`` (:class:`.records.IntervalResult`)
     after pooling (``pool`` keeps the recent valid intervals)."""
     out = dict(res.fields)
     noise = res.diagnostics.ks_noise_std
@@ -32,7 +128,6 @@ def publish(res, pool: StiffnessPooler) -> dict:
     if n == 1 and sd == noise:   # this interval alone, as analysed
         out["pooled_cycles"] = 1
         return out
-    unc = out["ks_uncertainty"]
-    prior2 = max(unc * unc - noise * noise, 0.0)   # the ms-prior part (does not average out)
-    out.update(ks=ks, cs=cs, ks_uncertainty=math.sqrt(sd * sd + prior2), pooled_cycles=n)
+    out.update(ks=ks, cs=cs, ks_uncertainty=pooled_uncertainty(out["ks_uncertainty"], noise, sd),
+               pooled_cycles=n)
     return out
