@@ -57,7 +57,7 @@ def test_harmonic_fit_recovers_known_trend_and_harmonics():
     th = 2 * np.pi * f * np.arange(n) / fs + 0.01 * np.sin(np.arange(n))   # measured, uneven
     tau = np.linspace(-1, 1, n)
     y = 0.5 - 0.2 * tau + 0.1 * tau**2 + 3.0 * np.cos(th) - 2.0 * np.sin(th) + 0.4 * np.sin(5 * th)
-    spec, fit = fit_channels(y, 0.1 * y, True, th, 12, False, 2, 0.15)
+    spec, _, fit = fit_channels(y, 0.1 * y, True, th, 12, False, 2, 0.15)
     want = np.zeros(27)
     want[:3] = 0.5, -0.2, 0.1
     want[3], want[4], want[3 + 2 * 4 + 1] = 3.0, -2.0, 0.4

@@ -33,10 +33,9 @@ numerics.uses(__file__, numerics, drum_motion)
 
 
 class FrameTerm(NamedTuple):
-    """Frame acceleration in Fc per sample (down, m/s^2) and its first harmonic (complex);
-    the measured frame's first harmonic (down) and fit residual RMS (NaN without a frame)."""
+    """First harmonic (complex, down, m/s^2) of the frame acceleration in Fc; the measured
+    frame's first harmonic (down) and fit residual RMS (NaN without a frame)."""
 
-    a: np.ndarray
     a1: complex
     measured_a1: complex
     measured_rms: float
@@ -90,10 +89,11 @@ def _mount_transfer(fit, frame_harmonics, measured, omega, kdf, cdf, mf):
 
 
 @njit(error_model="numpy")
-def frame_term(fit, has_frame, measured, frame_harmonics, omega, kdf, cdf, mf):
-    """:class:`FrameTerm`: ``measured`` takes the frame channel's low harmonics (needs
-    ``has_frame``), else the mount model with kdf (N/m), cdf (N*s/m), mf (kg)."""
-    coef, n_trend, n_ord, step, X = fit.coef, fit.n_trend, fit.n_orders, fit.step, fit.X
+def frame_term(basis, fit, has_frame, measured, frame_harmonics, omega, kdf, cdf, mf):
+    """(:class:`FrameTerm`, frame acceleration in Fc per sample (down, m/s^2)): ``measured``
+    takes the frame channel's low harmonics (needs ``has_frame``), else the mount model with
+    kdf (N/m), cdf (N*s/m), mf (kg)."""
+    coef, n_trend, n_ord, step, X = fit.coef, fit.n_trend, fit.n_orders, fit.step, basis.X
     k1 = int(round(1.0 / step)) - 1          # index of order 1
     m_a1 = complex(math.nan, math.nan)
     m_rms = math.nan
@@ -116,22 +116,23 @@ def frame_term(fit, has_frame, measured, frame_harmonics, omega, kdf, cdf, mf):
         for j in range(n_ord):
             fsum += X[i, n_trend + 2 * j] * fr_c[j] + X[i, n_trend + 2 * j + 1] * fr_s[j]
         af[i] = -fsum
-    return FrameTerm(af, a1, m_a1, m_rms)
+    return FrameTerm(a1, m_a1, m_rms), af
 
 
 @njit(error_model="numpy")
-def contact_force(fit, freq, m0e0, motion, frame, md, mf, weight):
+def contact_force(basis, fit, freq, m0e0, motion, harmonic_up, frame_a, md, mf, weight):
     """:class:`ContactForce` over the window: Fc_i = m0e0_i (2 pi f_i)^2 sin(theta_i) + W
-    - md z''_d,i - mf z''_f,i (N); sigma = md * residual RMS of the drum fit."""
+    - md z''_d,i - mf z''_f,i (N) with the frame acceleration ``frame_a`` (down); the smooth
+    Fc with the drum's ``harmonic_up`` part; sigma = md * residual RMS of the drum fit."""
     n = freq.size
-    s1 = fit.sin1
+    s1 = basis.sin1
     fc = np.empty(n)
     fcs = np.empty(n)
     for i in range(n):
         w = TWO_PI * freq[i]
         fe = m0e0[i] * w * w * s1[i]     # sin(theta)
-        fc[i] = fe + weight + md * (-motion.a[i]) + mf * (-frame.a[i])
-        fcs[i] = fe + weight + md * motion.harmonic_up[i] + mf * (-frame.a[i])
+        fc[i] = fe + weight + md * (-motion.a[i]) + mf * (-frame_a[i])
+        fcs[i] = fe + weight + md * harmonic_up[i] + mf * (-frame_a[i])
     return ContactForce(fc, fcs, md * fit.rms[0])
 
 
@@ -213,7 +214,7 @@ def correct_impact(motion, force, th, omega, md, weight, context):
         fc[i] -= f_off
         fcs[i] -= f_off
     a1 = motion.a1 + dv * (2.0 / T) * np.exp(-1j * th_imp)
-    return DrumMotion(zd, vd, ad, motion.harmonic_up, a1, motion.amplitude), force, True
+    return DrumMotion(zd, vd, ad, a1, motion.amplitude), force, True
 
 
 @njit(error_model="numpy")

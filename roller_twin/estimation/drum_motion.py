@@ -24,23 +24,22 @@ __all__ = ["DrumMotion", "drum_motion", "interval_part"]
 
 
 class DrumMotion(NamedTuple):
-    """Drum motion per sample, positive down: z (m), z' (m/s), z'' (m/s^2); the harmonic part
-    of the measured (up) acceleration (m/s^2); the first harmonic of z'' (complex, m/s^2);
-    half the peak-to-peak z over the samples (m, the drum amplitude)."""
+    """Drum motion per sample, positive down: z (m), z' (m/s), z'' (m/s^2); the first
+    harmonic of z'' (complex, m/s^2); half the peak-to-peak z (m, the drum amplitude)."""
 
     z: np.ndarray
     v: np.ndarray
     a: np.ndarray
-    harmonic_up: np.ndarray
     a1: complex
     amplitude: float
 
 
 @njit(error_model="numpy")
-def drum_motion(fit, drum, omega):
-    """:class:`DrumMotion` over the window from the integration fit (see the module
-    docstring); ``drum`` the measured acceleration (up, m/s^2), omega = 2 pi f_mean (rad/s)."""
-    X, coef, n_trend, n_ord, step = fit.X, fit.coef, fit.n_trend, fit.n_orders, fit.step
+def drum_motion(basis, fit, drum, omega):
+    """(:class:`DrumMotion` over the window, the harmonic part of the measured acceleration
+    (up, m/s^2)) from the integration fit (see the module docstring); ``drum`` the measured
+    acceleration (up, m/s^2), omega = 2 pi f_mean (rad/s)."""
+    X, coef, n_trend, n_ord, step = basis.X, fit.coef, fit.n_trend, fit.n_orders, fit.step
     n = drum.size
     cj = np.empty(n_ord)
     sj = np.empty(n_ord)
@@ -79,13 +78,12 @@ def drum_motion(fit, drum, omega):
         ad[i] = -(drum[i] - tr)
     k1 = int(round(1.0 / step)) - 1          # index of order 1
     a1 = -(coef[n_trend + 2 * k1, 0] - 1j * coef[n_trend + 2 * k1 + 1, 0])
-    return DrumMotion(zd, vd, ad, harm, a1, 0.5 * (zd.max() - zd.min()))
+    return DrumMotion(zd, vd, ad, a1, 0.5 * (zd.max() - zd.min())), harm
 
 
 @njit(error_model="numpy")
 def interval_part(motion, context):
     """The motion over the interval [context:] of the window (copies; amplitude of it)."""
     z = motion.z[context:].copy()
-    return DrumMotion(z, motion.v[context:].copy(), motion.a[context:].copy(),
-                      motion.harmonic_up[context:].copy(), motion.a1,
+    return DrumMotion(z, motion.v[context:].copy(), motion.a[context:].copy(), motion.a1,
                       0.5 * (z.max() - z.min()))

@@ -31,7 +31,7 @@ from ..model._jit import njit
 from . import numerics
 from .numerics import base_angles, basis_from, double_angles, fit_design, harmonic_amplitude, lstsq
 
-__all__ = ["Spectrum", "HarmonicFit", "spectrum_fit", "fit_channels", "complex_amplitude"]
+__all__ = ["Spectrum", "HarmonicFit", "Basis", "spectrum_fit", "fit_channels", "complex_amplitude"]
 numerics.uses(__file__, numerics)
 
 
@@ -48,20 +48,25 @@ class Spectrum(NamedTuple):
 
 
 class HarmonicFit(NamedTuple):
-    """The integration fit: design ``X`` (n, n_trend + 2 n_orders), coefficients ``coef``
-    (p, channels: drum, then frame when measured), residual RMS per channel (n - p degrees
-    of freedom, m/s^2), order step (1 or 0.5), trend terms, orders, cos/sin(theta) per
-    sample and whether the Omega/2 family is in it (``subharmonic``)."""
+    """The integration fit: coefficients ``coef`` (n_trend + 2 n_orders, channels: drum, then
+    frame when measured), residual RMS per channel (n - p degrees of freedom, m/s^2), order
+    step (1 or 0.5), trend terms, orders, whether the Omega/2 family is in it."""
 
-    X: np.ndarray
     coef: np.ndarray
     rms: np.ndarray
     step: float
     n_trend: int
     n_orders: int
+    subharmonic: bool
+
+
+class Basis(NamedTuple):
+    """Per sample of the window: the integration fit's design ``X`` (n, n_trend + 2
+    n_orders) and cos/sin(theta)."""
+
+    X: np.ndarray
     cos1: np.ndarray
     sin1: np.ndarray
-    subharmonic: bool
 
 
 @njit(error_model="numpy")
@@ -83,8 +88,9 @@ def spectrum_fit(drum, cb, sb, step, k_max):
 
 @njit(error_model="numpy")
 def fit_channels(drum, frame, has_frame, th, k_max, half, trend_order, subharmonic_rmv):
-    """(:class:`Spectrum`, :class:`HarmonicFit`) of a window: ``th`` the unwrapped angle
-    (rad), ``k_max`` harmonics of Omega, ``half``: >= 2 revolutions (Omega/2 observable)."""
+    """(:class:`Spectrum`, :class:`Basis`, :class:`HarmonicFit`) of a window: ``th`` the
+    unwrapped angle (rad), ``k_max`` harmonics of Omega, ``half``: >= 2 revolutions (Omega/2
+    observable)."""
     step_s = 0.5 if half else 1.0
     cb, sb = base_angles(th, step_s)   # one cos/sin per sample, of theta/2 or theta
     if half:
@@ -105,7 +111,7 @@ def fit_channels(drum, frame, has_frame, th, k_max, half, trend_order, subharmon
         S[:, 1] = frame
     X = basis_from(cb, sb, n_ord, n_trend) if sub else basis_from(c1, s1, n_ord, n_trend)
     coef, rms = fit_design(X, S)
-    return spec, HarmonicFit(X, coef, rms, step, n_trend, n_ord, c1, s1, sub)
+    return spec, Basis(X, c1, s1), HarmonicFit(coef, rms, step, n_trend, n_ord, sub)
 
 
 def complex_amplitude(fit: HarmonicFit, order: float, col: int) -> complex:

@@ -56,13 +56,13 @@ def fit_interval(window, th, has_frame, context, omega, m_mean, k_max, half, s):
     """:class:`IntervalFit` of a window (:class:`.buffer.Window`, ``context`` lead-in
     samples) with the unwrapped angle ``th``, omega = 2 pi f_mean, mean m0e0 over the
     interval, ``k_max`` harmonics, ``half`` (>= 2 revolutions) and settings ``s``."""
-    spec, fit = fit_channels(window.drum, window.frame, has_frame, th, k_max, half,
-                             s.trend_order, s.subharmonic_rmv)
-    motion = drum_motion.drum_motion(fit, window.drum, omega)
-    frame = frame_term(fit, has_frame, has_frame and s.measured_frame, s.frame_harmonics,
-                       omega, s.kdf, s.cdf, s.mf)
-    force = contact_force.contact_force(fit, window.freq, window.m0e0, motion, frame, s.md,
-                                        s.mf, s.weight)
+    spec, basis, fit = fit_channels(window.drum, window.frame, has_frame, th, k_max, half,
+                                    s.trend_order, s.subharmonic_rmv)
+    motion, harmonic_up = drum_motion.drum_motion(basis, fit, window.drum, omega)
+    frame, frame_a = frame_term(basis, fit, has_frame, has_frame and s.measured_frame,
+                                s.frame_harmonics, omega, s.kdf, s.cdf, s.mf)
+    force = contact_force.contact_force(basis, fit, window.freq, window.m0e0, motion,
+                                        harmonic_up, frame_a, s.md, s.mf, s.weight)
     motion, force, impact = correct_impact(motion, force, th, omega, s.md, s.weight, context)
     contact = contact_state(force, impact, context, s.contact_threshold, s.weight, m_mean,
                             omega)
