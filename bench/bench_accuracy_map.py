@@ -12,6 +12,14 @@ same data, the first design being the baseline:
 - ``fused, per cycle``: frame term from the calibrated mount model (``frame.use: fused``);
 - ``fused + pooling``: the defaults (``pooling.*`` on).
 
+Then, with the defaults: passes at 1 m/s over +-50 % steps of ks (every 1 m), in contact
+(m0e0 0.98 kg*m) and with loss of contact (2.32 kg*m): the cycles after each step until the
+estimates stay within 5 % of the new ks (goal <= 4), and the calibration of ks_uncertainty
+(goal: 90-98 % of the estimates within 2 sigma of the truth, median sigma 0.7-1.5x the RMS
+error) per regime - contact (one cycle per estimate), pooled (pooled_cycles > 1, in contact),
+loss of contact - on the map cells and the step passes (truth: the mean true ks over each
+interval).
+
     python bench/bench_accuracy_map.py [--seeds 3] [--cycles 40] [--png out/accuracy_map.png]
                                        [--set pooling.target_uncertainty=0.006 ...]
 """
@@ -28,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator  # noqa: E402
 from roller_twin.model.machine import DD138  # noqa: E402
+from roller_twin.model.profile import StepProfile  # noqa: E402
 from roller_twin.model.sensors import measure_like_a_roller  # noqa: E402
 from roller_twin.model.simulator import RollerSimulator  # noqa: E402
 from roller_twin.model.soil import SoilParams  # noqa: E402
@@ -42,6 +51,73 @@ SETTINGS = {
     "fused + pooling": {},
 }
 SETTLE = 9   # estimates skipped at the start of a run
+# step passes: (ks before, ks after, m0e0 kg*m, frequency Hz); steps every 1 m at 1 m/s
+STEPS = ((40e6, 60e6, 0.98, 25.0), (40e6, 20e6, 0.98, 25.0), (40e6, 20e6, 0.98, 40.0),
+         (60e6, 30e6, 2.32, 30.0), (60e6, 90e6, 2.32, 30.0), (40e6, 60e6, 2.32, 27.0),
+         (80e6, 40e6, 2.32, 33.0), (50e6, 75e6, 2.32, 25.0))
+STEP_AT = (1.0, 2.0, 3.0)   # s
+
+
+def step_run(ks0: float, ks1: float, m0e0: float, f: float, seed: int):
+    """(measured block, true ks per sample) of a 4 s pass over ks0, ks1, ks0, ks1."""
+    prof = StepProfile(list(STEP_AT), [ks0, ks1, ks0, ks1], [CS] * 4)
+    sim = RollerSimulator(DD138, SoilParams(ks=ks0, cs=CS), frequency=f, eccentric_moment=m0e0,
+                          sample_rate=FS, travel_speed=1.0, profile=prof)
+    vib, truth = sim.advance(int(4.0 * FS))
+    measure_like_a_roller(vib, seed=seed)
+    return vib, truth.ks
+
+
+def interval_truth(truth_ks: np.ndarray, r) -> float:
+    a, n = r.first_sample_index, r.sample_count
+    return float(np.mean(truth_ks[a:a + n]))
+
+
+def settling_cycles(res, truth_ks: np.ndarray) -> list[int]:
+    """Per step: estimates after it (entirely on the new soil) until all later ones before the
+    next step are valid and within 5 % of the new ks."""
+    out = []
+    for k, t in enumerate(STEP_AT):
+        i0, i1 = int(t * FS), int(STEP_AT[k + 1] * FS) if k + 1 < len(STEP_AT) else 8000
+        after = [r for r in res if r.first_sample_index >= i0
+                 and r.first_sample_index + r.sample_count <= i1]
+        new = truth_ks[i0]
+        ok = [r.valid and abs(r.ks / new - 1) < 0.05 for r in after]
+        n = len(ok)
+        while n > 0 and ok[n - 1]:
+            n -= 1
+        out.append(n)
+    return out
+
+
+def calibration(samples: list) -> dict:
+    """Per regime: (estimates, fraction within 2 sigma, median sigma / rms error, rms error
+    %, median sigma %) of (ks, truth, sigma, loss fraction, pooled cycles) tuples."""
+    if not samples:
+        return {}
+    a = np.array(samples, dtype=float)
+    ks, truth, sigma, loss, pooled = a.T
+    regimes = {"contact": (loss == 0) & (pooled == 1), "pooled": (loss == 0) & (pooled > 1),
+               "loss of contact": loss > 0, "all (mixed)": np.ones(len(a), dtype=bool)}
+    out = {}
+    for name, m in regimes.items():
+        if m.sum() == 0:
+            continue
+        rel = (ks[m] - truth[m]) / truth[m]
+        rms = float(np.sqrt(np.mean(rel**2)))
+        med = float(np.median(sigma[m] / truth[m]))
+        out[name] = (int(m.sum()), float(np.mean(np.abs(ks[m] - truth[m]) <= 2 * sigma[m])),
+                     med / rms, 100 * rms, 100 * med)
+    return out
+
+
+def print_calibration(title: str, cal: dict) -> None:
+    print(f"\n# ks_uncertainty calibration: {title}\n")
+    print("| regime | estimates | within 2 sigma (goal 90-98 %) | median sigma / rms error "
+          "(goal 0.7-1.5) | rms error % | median sigma % |")
+    print("|---|---|---|---|---|---|")
+    for name, (n, inside, ratio, rms, med) in cal.items():
+        print(f"| {name} | {n} | {100 * inside:.1f} % | {ratio:.2f} | {rms:.2f} | {med:.2f} |")
 
 
 def measured_run(ks: float, f: float, cycles: int, seed: int):
@@ -79,6 +155,7 @@ def main(argv=None) -> int:
     cs_worst = {n: np.zeros(shape) for n in SETTINGS}
     pooled = {n: np.zeros(shape) for n in SETTINGS}
     t0 = time.perf_counter()
+    cal_map: list = []
     cells = len(KS) * len(FREQ)
     for i, ks in enumerate(KS):
         for j, f in enumerate(FREQ):
@@ -94,6 +171,9 @@ def main(argv=None) -> int:
                     if bad:
                         print(f"  {name} ks {ks / 1e6:.0f} f {f:.0f}: {len(bad)} invalid: {bad[0]}")
                     errs[name] += [r.ks / ks - 1 for r in res if r.valid]
+                    if name == "fused + pooling":
+                        cal_map += [(r.ks, ks, r.ks_uncertainty, r.contact_loss_fraction,
+                                     r.pooled_cycles) for r in res if r.valid]
                     cerr[name] += [r.cs / CS - 1 for r in res if r.valid]
                     npool[name] += [r.pooled_cycles for r in res if r.valid]
             for name in SETTINGS:
@@ -125,6 +205,33 @@ def main(argv=None) -> int:
           + ("met" if worst["fused + pooling"].max() < 0.03
              and cs_worst["fused + pooling"].max() < 0.10 else "NOT met")
           + " with the defaults")
+
+    print_calibration(f"accuracy map cells (fused + pooling, {len(cal_map)} estimates)",
+                      calibration(cal_map))
+    cal_steps: list = []
+    print("\n# +-50 % steps at 1 m/s (every 1 m), defaults: cycles to settle within 5 %\n")
+    print("| ks MN/m | m0e0 kg*m | f Hz | cycles after each step (per seed) | contact-loss |")
+    print("|---|---|---|---|---|")
+    worst_settle = 0
+    for ks0, ks1, m0e0, f in STEPS:
+        per_seed, losses = [], []
+        for seed in range(args.seeds):
+            vib, truth_ks = step_run(ks0, ks1, m0e0, f, 2000 + seed)
+            res = [r for r in SoilStiffnessEstimator(configs["fused + pooling"]).process(vib)
+                   if r.sample_count > 0]
+            per_seed.append(settling_cycles(res, truth_ks))
+            valid = [r for r in res[SETTLE:] if r.valid]
+            losses += [r.contact_loss_fraction for r in valid]
+            cal_steps += [(r.ks, interval_truth(truth_ks, r), r.ks_uncertainty,
+                           r.contact_loss_fraction, r.pooled_cycles) for r in valid]
+        worst_settle = max(worst_settle, max(max(c) for c in per_seed))
+        print(f"| {ks0 / 1e6:.0f} -> {ks1 / 1e6:.0f} | {m0e0:.2f} | {f:.0f} | "
+              + " ; ".join(",".join(str(c) for c in cs) for cs in per_seed)
+              + f" | {np.mean(losses):.2f} |")
+    print(f"step settling: worst {worst_settle} cycles (goal <= 4) -> "
+          + ("met" if worst_settle <= 4 else "NOT met"))
+    print_calibration(f"step passes ({len(cal_steps)} estimates)", calibration(cal_steps))
+    print_calibration("map cells and step passes together", calibration(cal_map + cal_steps))
 
     import matplotlib
     matplotlib.use("Agg")

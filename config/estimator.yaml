@@ -13,9 +13,11 @@ estimator:
     trend_order: 2             # offset/drift/slow-motion polynomial removed before integrating
     soil_mass:
       ratio: 0.2               # prior ms/md (paper: ms = 0.2 md)
-      prior_uncertainty: 0.25  # relative 1-sigma of the prior
+      prior_uncertainty: 0.0   # relative 1-sigma of the prior, added to ks_uncertainty (0: left out)
       identify: false          # try to identify ms in loss-of-contact cycles
       max_relative_error: 0.15 # accept identified ms when sigma(ms) < 0.15 md
+    uncertainty:
+      loss_of_contact_error: 0.015  # relative 1-sigma model error of ks with loss of contact
     contact:
       threshold: 0.05          # contact when Fc > 0.05 * static weight (and > 3 sigma noise)
       min_fraction: 0.25       # minimum contact part of a cycle for the loop regression

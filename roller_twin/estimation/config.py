@@ -32,8 +32,15 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "before integrating (0: offset only)", "", min=0, max=4),
     Param("soil_mass.ratio", 0.2, "prior apparent soil mass ms / md (used where ms is not "
           "identifiable, e.g. steady contact)", "", min=0.0, max=2.0),
-    Param("soil_mass.prior_uncertainty", 0.25, "relative 1-sigma uncertainty of the ms prior "
-          "(enters ks_uncertainty as Omega^2 * dms)", "", min=0.0, max=2.0),
+    Param("soil_mass.prior_uncertainty", 0.0, "relative 1-sigma uncertainty of the ms prior, "
+          "added to ks_uncertainty as Omega^2 * dms (0: ks is the stiffness for the configured "
+          "apparent soil mass, and its uncertainty leaves the prior out; see "
+          "estimation.uncertainty)", "", min=0.0, max=2.0),
+    Param("uncertainty.loss_of_contact_error", 0.015, "relative 1-sigma model error of the "
+          "loop-regression ks with loss of contact (the samples miss the re-contact impact, "
+          "whose restoration is approximate), reached at a contact-loss fraction of 0.2 "
+          "(linear below, 0 in contact); calibrated on simulated passes "
+          "(bench/bench_accuracy_map.py)", "", min=0.0, max=1.0),
     Param("soil_mass.identify", False, "try to identify ms by the loop regression in "
           "loss-of-contact cycles (off by default: the integrated displacement's small "
           "systematic errors leak into ms, see the report)"),
@@ -130,7 +137,8 @@ class EstimatorConfig:
     frame_harmonics: int = 4
     trend_order: int = 2
     soil_mass_ratio: float = 0.2
-    soil_mass_prior_uncertainty: float = 0.25
+    soil_mass_prior_uncertainty: float = 0.0
+    uncertainty_loss_of_contact_error: float = 0.015
     soil_mass_identify: bool = False
     soil_mass_max_relative_error: float = 0.15
     contact_threshold: float = 0.05
