@@ -18,7 +18,8 @@ estimates stay within 5 % of the new ks (goal <= 4), and the calibration of ks_u
 (goal: 90-98 % of the estimates within 2 sigma of the truth, median sigma 0.7-1.5x the RMS
 error) per regime - contact (one cycle per estimate), pooled (pooled_cycles > 1, in contact),
 loss of contact - on the map cells and the step passes (truth: the mean true ks over each
-interval).
+interval; on the step passes without the estimates that straddle a step or start within the 4
+settling cycles after it).
 
     python bench/bench_accuracy_map.py [--seeds 3] [--cycles 40] [--png out/accuracy_map.png]
                                        [--set pooling.target_uncertainty=0.006 ...]
@@ -88,6 +89,13 @@ def settling_cycles(res, truth_ks: np.ndarray) -> list[int]:
             n -= 1
         out.append(n)
     return out
+
+
+def settling(r, f: float) -> bool:
+    """Whether an estimate straddles a step or starts within the 4 settling cycles after it
+    (their truth is the soil they average or lag behind: the settling metric covers them)."""
+    a, b = r.first_sample_index, r.first_sample_index + r.sample_count
+    return any(a < t * FS + 4 * FS / f and b > t * FS for t in STEP_AT)
 
 
 def calibration(samples: list) -> dict:
@@ -220,7 +228,7 @@ def main(argv=None) -> int:
             res = [r for r in SoilStiffnessEstimator(configs["fused + pooling"]).process(vib)
                    if r.sample_count > 0]
             per_seed.append(settling_cycles(res, truth_ks))
-            valid = [r for r in res[SETTLE:] if r.valid]
+            valid = [r for r in res[SETTLE:] if r.valid and not settling(r, f)]
             losses += [r.contact_loss_fraction for r in valid]
             cal_steps += [(r.ks, interval_truth(truth_ks, r), r.ks_uncertainty,
                            r.contact_loss_fraction, r.pooled_cycles) for r in valid]
@@ -230,7 +238,8 @@ def main(argv=None) -> int:
               + f" | {np.mean(losses):.2f} |")
     print(f"step settling: worst {worst_settle} cycles (goal <= 4) -> "
           + ("met" if worst_settle <= 4 else "NOT met"))
-    print_calibration(f"step passes ({len(cal_steps)} estimates)", calibration(cal_steps))
+    print_calibration(f"step passes ({len(cal_steps)} estimates, settling cycles excluded)",
+                      calibration(cal_steps))
     print_calibration("map cells and step passes together", calibration(cal_map + cal_steps))
 
     import matplotlib

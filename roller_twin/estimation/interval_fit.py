@@ -52,10 +52,9 @@ class IntervalFit(NamedTuple):
 
 
 @njit(error_model="numpy")
-def fit_interval(window, th, has_frame, context, omega, m_mean, k_max, half, s):
-    """:class:`IntervalFit` of a window (:class:`.buffer.Window`, ``context`` lead-in
-    samples) with the unwrapped angle ``th``, omega = 2 pi f_mean, mean m0e0 over the
-    interval, ``k_max`` harmonics, ``half`` (>= 2 revolutions) and settings ``s``."""
+def _fit_interval(window, th, has_frame, context, omega, m_mean, k_max, half, s):
+    """The compiled pipeline of :func:`fit_interval`; its step results leave it as plain
+    tuples (numba boxes a NamedTuple ~2 us slower than a tuple: 8 per interval)."""
     spec, basis, fit = fit_channels(window.drum, window.frame, has_frame, th, k_max, half,
                                     s.trend_order, s.subharmonic_rmv)
     motion, harmonic_up = drum_motion.drum_motion(basis, fit, window.drum, omega)
@@ -66,6 +65,17 @@ def fit_interval(window, th, has_frame, context, omega, m_mean, k_max, half, s):
     motion, force, impact = correct_impact(motion, force, th, omega, s.md, s.weight, context)
     contact = contact_state(force, impact, context, s.contact_threshold, s.weight, m_mean,
                             omega)
-    return IntervalFit(spec, fit, interval_part(motion, context), frame, contact,
-                       std(window.drum))
+    return (spec[:], fit[:], interval_part(motion, context)[:], frame[:], contact[:],
+            std(window.drum))
 
+
+def fit_interval(window, th, has_frame: bool, context: int, omega: float, m_mean: float,
+                 k_max: int, half: bool, s: FitSettings) -> IntervalFit:
+    """:class:`IntervalFit` of a window (:class:`.buffer.Window`, ``context`` lead-in
+    samples) with the unwrapped angle ``th``, omega = 2 pi f_mean (rad/s), the mean m0e0
+    over the interval (kg*m), ``k_max`` harmonics, ``half`` (>= 2 revolutions) and
+    settings ``s``."""
+    spec, fit, motion, frame, contact, drum_std = _fit_interval(
+        window, th, has_frame, context, omega, m_mean, k_max, half, s)
+    return IntervalFit(Spectrum(*spec), HarmonicFit(*fit), DrumMotion(*motion),
+                       FrameTerm(*frame), ContactState(*contact), drum_std)

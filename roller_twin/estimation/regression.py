@@ -59,17 +59,24 @@ def _scaled(Z, V, A, sz, sv, sa, with_acc):
     return X
 
 
-@njit(error_model="numpy")
-def loop_regression(fc, z, v, acc, mask, ms_prior, identify_ms, ms_max_std, ms_lo, ms_hi,
-                    min_samples):
+def loop_regression(fc, z, v, acc, mask, ms_prior: float, identify_ms: bool, ms_max_std: float,
+                    ms_lo: float, ms_hi: float, min_samples: int) -> LoopFit:
     """:class:`LoopFit` of Fc on (z, z', [z''], 1) over the samples where ``mask``; ms is
     kept when ``identify_ms`` and its standard error is below ``ms_max_std`` (kg) and it lies
     in [ms_lo, ms_hi], else Fc - ms_prior z'' is regressed on (z, z', 1)."""
+    return LoopFit(*_loop_regression(fc, z, v, acc, mask, ms_prior, identify_ms, ms_max_std,
+                                     ms_lo, ms_hi, min_samples))
+
+
+@njit(error_model="numpy")
+def _loop_regression(fc, z, v, acc, mask, ms_prior, identify_ms, ms_max_std, ms_lo, ms_hi,
+                     min_samples):
+    """The compiled :func:`loop_regression` (a plain tuple of the LoopFit fields)."""
     idx = np.nonzero(mask)[0]
     m = idx.size
     nan = math.nan
     if m < min_samples:
-        return LoopFit(nan, nan, nan, False, nan, nan, nan, nan, m, 1)
+        return nan, nan, nan, False, nan, nan, nan, nan, m, 1
     F, Z, V, A = fc[idx], z[idx], v[idx], acc[idx]
     sz = max(std(Z), 1e-12)
     sv = max(std(V), 1e-12)
@@ -79,14 +86,12 @@ def loop_regression(fc, z, v, acc, mask, ms_prior, identify_ms, ms_max_std, ms_l
         ms = coef[2] / sa
         ms_std = sd[2] / sa
         if ms_std < ms_max_std and ms_lo <= ms <= ms_hi:
-            return LoopFit(coef[0] / sz, coef[1] / sv, ms, True, sd[0] / sz, sd[1] / sv, ms_std,
-                           r2, m, 0)
+            return coef[0] / sz, coef[1] / sv, ms, True, sd[0] / sz, sd[1] / sv, ms_std, r2, m, 0
     y = np.empty(m)
     for i in range(m):
         y[i] = F[i] - ms_prior * A[i]
     coef, sd, r2 = regress(_scaled(Z, V, A, sz, sv, sa, False), y)
-    return LoopFit(coef[0] / sz, coef[1] / sv, ms_prior, False, sd[0] / sz, sd[1] / sv, nan, r2,
-                   m, 0)
+    return coef[0] / sz, coef[1] / sv, ms_prior, False, sd[0] / sz, sd[1] / sv, nan, r2, m, 0
 
 
 def regression_method(fit, ctx, results: dict) -> MethodResult:

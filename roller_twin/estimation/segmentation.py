@@ -61,8 +61,13 @@ def wrap_starts(theta: np.ndarray, previous: float = math.nan) -> np.ndarray:
     return _wrap_starts(np.ascontiguousarray(theta, dtype=float), float(previous))
 
 
+def summarise_window(theta, freq, m0e0, sat, context: int) -> WindowSummary:
+    """:class:`WindowSummary` of a window (see :func:`_summary`)."""
+    return WindowSummary(*_summary(theta, freq, m0e0, sat, context))
+
+
 @njit(error_model="numpy")
-def summarise_window(theta, freq, m0e0, sat, context):
+def _summary(theta, freq, m0e0, sat, context):
     """:class:`WindowSummary` of a window (``context`` lead-in samples): means over the
     interval [context:], f_mean = sum f_i / m, extremes over the window, turns =
     (theta_last - theta_first) / 2 pi of the unwrapped angle."""
@@ -84,5 +89,5 @@ def summarise_window(theta, freq, m0e0, sat, context):
     saturated = False
     for i in range(context, n):
         saturated = saturated or sat[i]
-    return WindowSummary(th, f_sum / k, m_sum / k, f_min, f_max, m_min, m_max,
-                         (th[-1] - th[0]) / TWO_PI, saturated)
+    return (th, f_sum / k, m_sum / k, f_min, f_max, m_min, m_max, (th[-1] - th[0]) / TWO_PI,
+            saturated)   # a tuple: crosses into Python faster than a NamedTuple
