@@ -49,7 +49,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_6b53f63c5ab1d41885b611d1bb97104bb298a6744d4515ac5b367d9f33c87b0d
+      type_description_hash: RIHS01_dad94c2378ce016602524c3355f54c3a9ab59653275a4151fbb52e33b4c3b516
     message_count: 200
   - topic_metadata:
       name: /roller/soil_stiffness
