@@ -35,7 +35,7 @@ def test_recurrence_basis_matches_direct_trigonometry_up_to_order_40():
     rng = np.random.default_rng(2)
     th = np.cumsum(rng.uniform(0.05, 0.15, 400))          # ~ 6 turns, uneven steps
     for step in (1.0, 0.5):
-        X = K.harmonic_basis(th, 40, step, 3)
+        X = K.basis_from(*K.base_angles(th, step), 40, 3)
         orders = step * np.arange(1, 41)
         assert np.abs(X[:, 3::2] - np.cos(np.outer(th, orders))).max() < 1e-12
         assert np.abs(X[:, 4::2] - np.sin(np.outer(th, orders))).max() < 1e-12

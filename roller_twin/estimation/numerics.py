@@ -25,7 +25,7 @@ import numpy as np
 from ..model._jit import drop_stale_cache, njit
 
 __all__ = ["TWO_PI", "uses", "mean", "std", "unwrap", "lstsq", "regress", "base_angles",
-           "double_angles", "basis_from", "harmonic_basis", "fit_design", "harmonic_amplitude"]
+           "double_angles", "basis_from", "fit_design", "harmonic_amplitude"]
 
 TWO_PI = 2.0 * math.pi
 _EPS = 2.220446049250313e-16   # float64 machine epsilon (numpy's lstsq rcond=None: eps*max(n,p))
@@ -210,14 +210,6 @@ def basis_from(c1, s1, n_orders, n_trend):
             X[i, n_trend + 2 * j + 1] = s
             c, s = c * cb - s * sb, s * cb + c * sb
     return X
-
-
-@njit(error_model="numpy")
-def harmonic_basis(th, n_orders, step, n_trend):
-    """Design matrix (n, n_trend + 2 n_orders): [1, tau, tau^2, ..., cos(s th), sin(s th),
-    cos(2 s th), sin(2 s th), ...], s = ``step``, tau = linspace(-1, 1, n)."""
-    c, sn = base_angles(th, step)
-    return basis_from(c, sn, n_orders, n_trend)
 
 
 @njit(error_model="numpy")
