@@ -26,6 +26,7 @@ from pathlib import Path
 
 NAME = "demo"
 HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record, replay, report"
+ENGINES = ("ros", "loop")
 
 def _config_dir() -> Path:
     from ..nodes.scenario import config_dir   # no rclpy import there
@@ -53,6 +54,9 @@ def add_arguments(p) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the bag and the report directory if they "
                    "exist (from an earlier demo)")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--engine", choices=ENGINES, default="ros",
+                   help="ros: the twin's nodes over rclpy (default); loop: the same closed loop in-process "
+                        "without ROS (roller_twin.loop), several times faster")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -65,154 +69,59 @@ def _progress(text: str, quiet: bool) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-def _node_sections(params_file: Path) -> dict[str, dict]:
-    from ..params import read_param_file
-    nodes = read_param_file(params_file)
-    unknown = [n for n in nodes if n.split("/")[-1] not in ("simulator", "estimator", "controller", "**")]
-    if unknown:
-        raise ValueError(f"{params_file}: sections must be simulator, estimator, controller (not {unknown[0]!r})")
-    out = {"simulator": {}, "estimator": {}, "controller": {}}
-    for key, values in nodes.items():
-        name = key.split("/")[-1]
-        if name == "**":
-            for d in out.values():
-                d.update(values)
-        else:
-            out[name].update(values)
-    return out
-
-
-TWIN_TOPICS = ("/roller/vibration", "/twin/truth", "/roller/soil_stiffness", "/roller/excitation_command",
-               "/clock")
 REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
-
-
-def other_publishers(context, topics=TWIN_TOPICS, wait: float = 1.5) -> dict[str, list[str]]:
-    """Publishers of ``topics`` already on this ROS domain (topic -> node names), looked for
-    during up to ``wait`` s of discovery (returns as soon as one is seen)."""
-    from rclpy.node import Node
-    node = Node("roller_twin_demo_graph_check", context=context)
-    try:
-        end = time.monotonic() + wait
-        while True:
-            found = {}
-            for t in topics:
-                infos = node.get_publishers_info_by_topic(t)
-                if infos:
-                    found[t] = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
-            if found or time.monotonic() >= end:
-                return found
-            time.sleep(0.05)
-    finally:
-        node.destroy_node()
-
-
-class DomainBusy(RuntimeError):
-    """Another publisher of the twin's topics is on this ROS domain."""
-
-
-def _refuse_if_busy(context) -> None:
-    busy = other_publishers(context)
-    if busy:
-        topic, nodes = next(iter(busy.items()))
-        domain = os.environ.get("ROS_DOMAIN_ID", "0") or "0"
-        raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use: {', '.join(nodes)} already publish(es) {topic} "
-                           "(another demo or twin?); both runs would mix their messages. Stop it or run with "
-                           "another ROS_DOMAIN_ID, e.g. ROS_DOMAIN_ID=43")
 
 
 def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
              out: str | Path | None = None, quiet: bool = False, context=None,
-             overwrite: bool = False) -> dict:
+             overwrite: bool = False, engine: str = "ros") -> dict:
     """Run, record, replay and report; returns paths and headline numbers.
 
-    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID).
-    ``overwrite``: replace the bag and report directory of an earlier run."""
-    import rclpy
-
+    ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same closed
+    loop in-process without ROS, :mod:`roller_twin.loop`: no rclpy import, no ROS domain used).
+    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
+    "ros" only). ``overwrite``: replace the bag and report directory of an earlier run."""
     from ..bag.replay import replay
-    from ..nodes.recorder import BagRecorder
-    from ..nodes.scenario import load_scenario
-    from ..nodes.simulator import RECORD_TOPICS
-    from ..nodes.twin import Twin
+    from ..loop import twin_sections
     from ..output import BAG_FILES, check_outputs, prepare_output
     from ..report.run_report import write_report
 
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
+
+    # scenario first, then the parameter file (default config/demo.yaml), then the options; the
+    # controller's nominal excitation is where the simulator starts (no start-up ramp)
     params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
-    sections = _node_sections(params_file)
-    sim_file = sections["simulator"]
-    scenario = scenario or sim_file.pop("scenario", None) or "dd138_sand_bed"
-    sim_file.pop("scenario", None)
+    if duration is not None and not duration > 0:
+        raise ValueError(f"--duration must be > 0 s (got {duration})")
+    options = {"simulator": {} if duration is None else {"duration": float(duration)},
+               "controller": {} if not strategy else {"strategy": strategy}}
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        if option is not None:
+            options["controller"][f"nominal.{key}"] = float(option)
+    sections = twin_sections(params_file, scenario, overrides=options)
+    sim, controller = sections["simulator"], sections["controller"]
+    scenario = sim.pop("scenario")
     name = Path(scenario).stem
-    sim = dict(load_scenario(scenario))       # scenario first, then the parameter file, then options
-    sim.update(sim_file)
     sim["clock"] = "sim_time"
-    if duration is not None:
-        if not duration > 0:
-            raise ValueError(f"--duration must be > 0 s (got {duration})")
-        sim["duration"] = float(duration)
     if not sim.get("duration"):
         raise ValueError(f"scenario {scenario}: no duration; give --duration")
-    controller = dict(sections["controller"])
-    if strategy:
-        controller["strategy"] = strategy
-    # one excitation: the controller's nominal is where the simulator starts (no start-up ramp);
-    # option > parameter file (controller nominal.*) > scenario (actuator.*)
-    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
-        value = option if option is not None else controller.get(f"nominal.{key}", sim.get(f"actuator.{key}"))
-        if value is not None:
-            controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
     out = Path(out) if out else root / "demo_out" / name
     inputs = [params_file] + ([Path(scenario)] if Path(scenario).suffix in (".yaml", ".yml") else [])
     check_outputs([(bag, "dir", "--bag", BAG_FILES), (out, "dir", "--out", REPORT_FILES)], inputs, overwrite)
 
-    own_context = context is None
-    if own_context:
-        context = rclpy.Context()
-        rclpy.init(context=context, args=[])
-    try:
-        _refuse_if_busy(context)
-    except BaseException:
-        if own_context and context.ok():
-            rclpy.shutdown(context=context)
-        raise
     t0 = time.perf_counter()
     total = float(sim["duration"])
-    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
-              f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
-    try:
-        twin = Twin(context=context, simulator=sim, estimator=sections["estimator"], controller=controller)
-        stop = threading.Event()
-
-        def report_progress():
-            while not stop.wait(2.0):
-                done = twin.simulator.sim.time
-                wall = time.perf_counter() - t0
-                _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
-                          f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
-
-        ticker = threading.Thread(target=report_progress, daemon=True)
-        ticker.start()
-        try:
-            # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
-            recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
-            try:
-                twin.run()
-            finally:
-                recorder.wait_idle()
-                recorder.close()
-        finally:
-            stop.set()
-            sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
-                         "commands": twin.simulator.commands}
-            twin.destroy()
-    finally:
-        if own_context and context.ok():
-            rclpy.shutdown(context=context)
+    if engine == "loop":
+        _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
+                  f"{controller.get('strategy', 'fixed')}, in-process loop; recording to {bag}", quiet)
+        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, t0, quiet)
+    else:
+        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context, name)
     run_wall = time.perf_counter() - t0
     _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
 
@@ -252,7 +161,7 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
              f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
              f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
              f"{sim.get('samples_per_message', 1)} samples per message.", "",
-             f"- closed-loop run: {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
+             f"- closed-loop run ({sim_stats['engine']} engine): {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
              f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
              f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
              f"{result.estimates} estimates ({result.valid} valid)"]
@@ -269,7 +178,82 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
     return summary
 
 
+def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float, quiet: bool,
+             context, name: str) -> dict:
+    """The twin's three nodes on one executor in ``context`` (None: a context of our own on
+    ROS_DOMAIN_ID, shut down at the end), recorded to ``bag``. Refuses (DomainBusy) a domain
+    where another process publishes the twin's topics."""
+    import rclpy
+
+    from ..nodes.recorder import BagRecorder
+    from ..nodes.simulator import RECORD_TOPICS
+    from ..nodes.twin import Twin
+
+    total = float(sim["duration"])
+    own_context = context is None
+    if own_context:
+        context = rclpy.Context()
+        rclpy.init(context=context, args=[])
+    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
+              f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
+    try:
+        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
+        try:
+            twin.refuse_if_busy(wait=1.5)   # another demo/twin on this ROS domain: refuse, one line
+        except BaseException:
+            twin.destroy()
+            raise
+        stop = threading.Event()
+
+        def report_progress():
+            while not stop.wait(2.0):
+                done = twin.simulator.sim.time
+                wall = time.perf_counter() - t0
+                _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
+                          f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
+
+        ticker = threading.Thread(target=report_progress, daemon=True)
+        ticker.start()
+        try:
+            # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
+            recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
+            try:
+                twin.run()
+            finally:
+                recorder.wait_idle()
+                recorder.close()
+        finally:
+            stop.set()
+            sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
+                         "commands": twin.simulator.commands, "engine": "ros"}
+            twin.destroy()
+    finally:
+        if own_context and context.ok():
+            rclpy.shutdown(context=context)
+    return sim_stats
+
+
+def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float,
+              quiet: bool) -> dict:
+    """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
+    from ..loop import BagSink, LoopConfig, run_loop
+
+    config = LoopConfig.from_sections(sim, estimator, controller)
+    total = config.duration
+
+    def report_progress(done: float, _total: float) -> None:
+        wall = time.perf_counter() - t0
+        _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
+                  f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
+
+    with BagSink(bag, overwrite=overwrite) as sink:
+        result = run_loop(config, on_message=sink, progress=report_progress, progress_period=2.0)
+    return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied,
+            "engine": "loop"}
+
+
 def run(args) -> int:
+    from ..nodes.common import DomainBusy
     if args.list:
         print("\n".join(list_scenarios()))
         return 0
@@ -277,8 +261,8 @@ def run(args) -> int:
     try:
         run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
                  frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
-                 quiet=args.quiet, overwrite=args.overwrite)
-    except DomainBusy as exc:
+                 quiet=args.quiet, overwrite=args.overwrite, engine=args.engine)
+    except DomainBusy as exc:   # the ROS domain is in use
         print(f"roller-twin demo: error: {exc}", file=sys.stderr)
         return 1
     return 0
