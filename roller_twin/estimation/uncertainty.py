@@ -2,7 +2,7 @@
 
 For one interval's loop regression (method 1):
 
-    sigma^2 = sigma_noise^2 + sigma_model^2 + sigma_prior^2
+    sigma^2 = sigma_noise^2 + sigma_model^2 + sigma_prior^2 + (1e-8 ks)^2
 
 - ``sigma_noise``: the regression's standard error of ks (covariance of the least squares,
   scaled by the residual variance): the accelerometer noise carried through Fc, z, z', z''.
@@ -21,6 +21,10 @@ For one interval's loop regression (method 1):
   measurement) and leaves this term out; set it to the relative uncertainty of ms at the
   site to include it (0.25 makes sigma ~8 % of ks at 30 Hz: it then dominates).
 
+- a numerical floor of 1e-8 * ks: on noise-free data sigma_noise is the round-off of the
+  least squares (ks reproduces to ~5e-11 there), which differs between BLAS builds; the floor
+  (100x the observed round-off) keeps ks_uncertainty reproducible to 1e-9 across machines.
+
 A pooled estimate (:mod:`.pooling`, ``pooled_cycles`` > 1) averages the noise (sigma_noise of
 the pool = 1 / sqrt(sum of weights)); the model and prior terms do not average out and are
 taken from the newest interval. The bench prints the calibration per regime: the fraction of
@@ -32,9 +36,11 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["regression_uncertainty", "model_error", "pooled_uncertainty", "LOSS_RAMP"]
+__all__ = ["regression_uncertainty", "model_error", "pooled_uncertainty", "LOSS_RAMP",
+           "NUMERICAL_FLOOR"]
 
 LOSS_RAMP = 0.2   # contact-loss fraction from which the full model error applies
+NUMERICAL_FLOOR = 1e-8   # relative: sigma is never below the least squares' resolution
 
 
 def model_error(ks: float, loss_fraction: float, cfg) -> float:
@@ -45,7 +51,7 @@ def model_error(ks: float, loss_fraction: float, cfg) -> float:
 def regression_uncertainty(loop, ctx, identified: bool) -> float:
     """ks_uncertainty (N/m) of a loop regression ``loop`` (:class:`.regression.LoopFit`)
     in the context ``ctx`` (:class:`.records.MethodContext`)."""
-    var = loop.ks_std * loop.ks_std
+    var = loop.ks_std * loop.ks_std + (NUMERICAL_FLOOR * loop.ks) ** 2
     if ctx.loss_fraction > 0.0:
         var += model_error(loop.ks, ctx.loss_fraction, ctx.cfg) ** 2
     if not identified or ctx.ms_carried:
