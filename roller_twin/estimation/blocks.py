@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..model._jit import njit
 from ..streams import VibrationBlock
 
 __all__ = ["BlockColumns", "block_problem", "block_columns"]
@@ -30,7 +31,7 @@ class BlockColumns(NamedTuple):
 
 
 def _length(x) -> int:
-    return len(np.asarray(x).reshape(-1))
+    return x.size if isinstance(x, np.ndarray) else len(np.asarray(x).reshape(-1))
 
 
 def block_problem(block: VibrationBlock) -> str | None:
@@ -75,6 +76,26 @@ def _scalar_problem(block: VibrationBlock) -> str | None:
     return None
 
 
+@njit(error_model="numpy")
+def _check_samples(drum, frame, theta, freq, has_frame, lim, m0e0):
+    """(good, saturated, saturated count, m0e0 column, frame-present column) per sample:
+    good = every used channel finite; saturated = |a| >= lim on the drum or (with a frame)
+    the frame channel (lim <= 0: off)."""
+    n = drum.size
+    good = np.empty(n, dtype=np.bool_)
+    sat = np.zeros(n, dtype=np.bool_)
+    m0e0_col = np.full(n, m0e0)
+    frame_ok = np.full(n, has_frame)
+    count = 0
+    for i in range(n):
+        g = math.isfinite(drum[i]) and math.isfinite(theta[i]) and math.isfinite(freq[i])
+        good[i] = g and (math.isfinite(frame[i]) or not has_frame)
+        if lim > 0.0 and (abs(drum[i]) >= lim or (has_frame and abs(frame[i]) >= lim)):
+            sat[i] = True
+            count += 1
+    return good, sat, count, m0e0_col, frame_ok
+
+
 def block_columns(block: VibrationBlock, drum: np.ndarray, saturation_level: float
                   ) -> BlockColumns:
     """Columns of a usable block (``drum``: its drum channel as float64, n > 0 samples);
@@ -84,19 +105,10 @@ def block_columns(block: VibrationBlock, drum: np.ndarray, saturation_level: flo
     frame = np.zeros(0) if frame is None else np.asarray(frame, dtype=float).reshape(-1)
     theta = np.asarray(block.eccentric_angle, dtype=float).reshape(-1)
     freq = np.asarray(block.excitation_frequency, dtype=float).reshape(-1)
-    has_frame = frame.size == n and bool(np.any(np.isfinite(frame)))
+    has_frame = frame.size == n and bool(np.isfinite(frame).any())
     if not has_frame:
         frame = np.zeros(n)
-    good = np.isfinite(drum) & np.isfinite(theta) & np.isfinite(freq)
-    if has_frame:
-        good &= np.isfinite(frame)
-    sat = np.zeros(n, dtype=bool)
-    if saturation_level > 0:
-        lim = 0.999 * saturation_level
-        with np.errstate(invalid="ignore"):
-            sat = np.abs(drum) >= lim
-            if has_frame:
-                sat |= np.abs(frame) >= lim
-    columns = (drum, frame, theta, freq, np.full(n, float(block.eccentric_moment)),
-               np.full(n, has_frame), sat)
-    return BlockColumns(columns, good, has_frame, int(np.count_nonzero(sat)))
+    lim = 0.999 * saturation_level if saturation_level > 0 else 0.0
+    good, sat, count, m0e0, frame_ok = _check_samples(drum, frame, theta, freq, has_frame, lim,
+                                                      float(block.eccentric_moment))
+    return BlockColumns((drum, frame, theta, freq, m0e0, frame_ok, sat), good, has_frame, count)
