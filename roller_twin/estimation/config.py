@@ -32,8 +32,15 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "before integrating (0: offset only)", "", min=0, max=4),
     Param("soil_mass.ratio", 0.2, "prior apparent soil mass ms / md (used where ms is not "
           "identifiable, e.g. steady contact)", "", min=0.0, max=2.0),
-    Param("soil_mass.prior_uncertainty", 0.25, "relative 1-sigma uncertainty of the ms prior "
-          "(enters ks_uncertainty as Omega^2 * dms)", "", min=0.0, max=2.0),
+    Param("soil_mass.prior_uncertainty", 0.0, "relative 1-sigma uncertainty of the ms prior, "
+          "added to ks_uncertainty as Omega^2 * dms (0: ks is the stiffness for the configured "
+          "apparent soil mass, and its uncertainty leaves the prior out; see "
+          "estimation.uncertainty)", "", min=0.0, max=2.0),
+    Param("uncertainty.loss_of_contact_error", 0.015, "relative 1-sigma model error of the "
+          "loop-regression ks with loss of contact (the samples miss the re-contact impact, "
+          "whose restoration is approximate), reached at a contact-loss fraction of 0.2 "
+          "(linear below, 0 in contact); calibrated on simulated passes "
+          "(bench/bench_accuracy_map.py)", "", min=0.0, max=1.0),
     Param("soil_mass.identify", False, "try to identify ms by the loop regression in "
           "loss-of-contact cycles (off by default: the integrated displacement's small "
           "systematic errors leak into ms, see the report)"),
@@ -89,11 +96,8 @@ ESTIMATOR_PARAMS: tuple[Param, ...] = (
           "mount impedance (prior of the 'fused' calibration; 0: trust it exactly)", "",
           min=0.0, max=10.0),
     Param("frame.mount_memory", 300, "intervals over which the mount calibration forgets old "
-          "data (exponential)", "", min=1, max=1000000),
-    Param("frame.mount_update_every", 256, "the calibrated mount impedance in force is renewed "
-          "after 8, 16, 32, ... analysed intervals, then every this many (counted from the "
-          "stream's start; the intervals of one such epoch are computed together, on two "
-          "threads offline)", "", min=1, max=100000),
+          "data (exponential); the impedance in force is renewed before every interval", "",
+          min=1, max=1000000),
     Param("pooling.target_uncertainty", 0.006, "published ks/cs pool the per-interval regressions "
           "of the latest consistent valid intervals until the relative 1-sigma noise of ks is "
           "below this (0: no pooling, one interval per estimate)", "", min=0.0, max=1.0),
@@ -133,7 +137,8 @@ class EstimatorConfig:
     frame_harmonics: int = 4
     trend_order: int = 2
     soil_mass_ratio: float = 0.2
-    soil_mass_prior_uncertainty: float = 0.25
+    soil_mass_prior_uncertainty: float = 0.0
+    uncertainty_loss_of_contact_error: float = 0.015
     soil_mass_identify: bool = False
     soil_mass_max_relative_error: float = 0.15
     contact_threshold: float = 0.05
@@ -156,7 +161,6 @@ class EstimatorConfig:
     frame_use: str = "fused"
     frame_mount_prior_uncertainty: float = 0.1
     frame_mount_memory: int = 300
-    frame_mount_update_every: int = 256
     pooling_target_uncertainty: float = 0.006
     pooling_max_cycles: int = 12
     pooling_consistency_sigma: float = 4.0
