@@ -4,9 +4,7 @@ The input (rosbag2 directory or bare .mcap, see :mod:`roller_twin.bag.reader`) i
 chunk at a time; RollerVibration messages are decoded with numpy and runs of consecutive
 messages merged into large blocks (the estimator is block-split independent, and only blocks
 it would judge identically are merged, see :func:`roller_twin.bag.convert.merge_vibrations`),
-so a bag with one message per sample replays as fast as one with blocks. Estimates are written
-as the estimator hands them over within a block (``process(block, sink=)``), while its helper
-thread computes the compiled part of the next intervals. sensor_msgs/Imu +
+so a bag with one message per sample replays as fast as one with blocks. sensor_msgs/Imu +
 JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
 are written as they come (output bag, CSV): memory stays flat however long the bag. The
 output side is cheap per estimate (~20 us: direct CDR encoding, :meth:`BagWriter.write_many`,
@@ -29,7 +27,6 @@ cannot be replayed at all (no such topic, wrong message type, not a bag) raises
 from __future__ import annotations
 
 import csv
-import inspect
 import math
 import operator
 import re
@@ -474,14 +471,6 @@ def protected_inputs(path) -> list[Path]:
     return out
 
 
-def _accepts_sink(est) -> bool:
-    """Estimators taking ``process(block, sink=)`` hand estimates over within a block."""
-    try:
-        return "sink" in inspect.signature(est.process).parameters
-    except (TypeError, ValueError, AttributeError):
-        return False
-
-
 class _ReplayOutputs:
     """The outputs of one replay (bag with ``--copy-input``, CSV), written under temporary
     names: :meth:`emit` writes estimates as they come, :meth:`commit` puts everything in
@@ -616,7 +605,6 @@ def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: Repl
                    copy_all: bool, progress, progress_period: float) -> None:
     """Every block of the input through ``est``, its estimates to ``outputs`` as they come
     (counted in ``result``), the raw messages to the copier; progress every period."""
-    sink_ok = _accepts_sink(est)
     inputs = {topic} if adapter is None else set(adapter.topics)
     last_progress = time.perf_counter()
 
@@ -637,10 +625,7 @@ def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: Repl
             result.samples += len(b)
             check(b)
             span.add(b)
-            if sink_ok:
-                est.process(b, sink=emit)   # output overlaps the block's later analyses
-            else:
-                emit(est.process(b))
+            emit(est.process(b))
         now = time.perf_counter()
         if progress is not None and now - last_progress >= progress_period:
             last_progress = now

@@ -99,16 +99,10 @@ class _Capture:
         self.estimator = estimator
         self.estimates: list[StiffnessEstimate] = []
 
-    def process(self, block, sink=None):
-        if sink is None:
-            out = self.estimator.process(block)
-            self.estimates.extend(out)
-            return out
-
-        def both(batch):
-            self.estimates.extend(batch)
-            sink(batch)
-        return self.estimator.process(block, sink=both)
+    def process(self, block):
+        out = self.estimator.process(block)
+        self.estimates.extend(out)
+        return out
 
     def flush(self):
         out = self.estimator.flush()
