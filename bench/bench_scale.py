@@ -168,8 +168,6 @@ def main() -> int:
                   f"real time; cluster start-up + warm-up {startup[w]:.1f} s)")
         s_replay = times[1] / times[2]
         print(f"speed-up 2 workers / 1: {s_replay:.2f}x ({s_replay / 2:.2f} per worker; goal >= 1.7x)")
-        print("(replay runs the compiled part of the analyses on two threads: one worker already uses "
-              "part of the second core)")
     return 0
 
 
