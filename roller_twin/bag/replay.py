@@ -4,12 +4,10 @@ The input (rosbag2 directory or bare .mcap, see :mod:`roller_twin.bag.reader`) i
 chunk at a time; RollerVibration messages are decoded with numpy and runs of consecutive
 messages merged into large blocks (the estimator is block-split independent, and only blocks
 it would judge identically are merged, see :func:`roller_twin.bag.convert.merge_vibrations`),
-so a bag with one message per sample replays as fast as one with blocks. Estimates are written
-as the estimator hands them over within a block (``process(block, sink=)``), while its helper
-thread computes the compiled part of the next intervals. sensor_msgs/Imu +
+so a bag with one message per sample replays as fast as one with blocks. sensor_msgs/Imu +
 JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
 are written as they come (output bag, CSV): memory stays flat however long the bag. The
-output side is cheap per estimate (~20 us: direct CDR encoding, :meth:`BagWriter.write_many`,
+output side is cheap per estimate (direct CDR encoding, :meth:`BagWriter.write_many`,
 :class:`EstimateCsv`, the one CSV writer of estimates), with the same bytes as the
 straightforward path (rosbags serializer, csv.writer of :func:`estimate_row`); most of what
 remains is float repr for the CSV.
@@ -29,7 +27,6 @@ cannot be replayed at all (no such topic, wrong message type, not a bag) raises
 from __future__ import annotations
 
 import csv
-import inspect
 import math
 import operator
 import re
@@ -490,10 +487,6 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     """
     t_wall = time.perf_counter()
     est = estimator or _default_estimator()
-    try:   # estimators taking process(block, sink=) hand estimates over within a block
-        sink_ok = "sink" in inspect.signature(est.process).parameters
-    except (TypeError, ValueError, AttributeError):
-        sink_ok = False
     result = ReplayResult(input=Path(input_path))
     # outputs checked before anything is read: not an input, not existing (unless overwrite)
     protected = protected_inputs(input_path)
@@ -560,10 +553,7 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
                     end = b.stamp_ns + n * 1e9 / b.sample_rate
                     first_stamp = b.stamp_ns if first_stamp is None else min(first_stamp, b.stamp_ns)
                     last_stamp = end if last_stamp is None else max(last_stamp, end)
-                if sink_ok:
-                    est.process(b, sink=emit)   # output overlaps the block's later analyses
-                else:
-                    emit(est.process(b))
+                emit(est.process(b))
             now = time.perf_counter()
             if progress is not None and now - last_progress >= progress_period:
                 last_progress = now
