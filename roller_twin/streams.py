@@ -14,11 +14,31 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 __all__ = ["VibrationBlock", "StiffnessEstimate", "ExcitationCommand", "TruthBlock",
-           "STATUS", "status_text"]
+           "STATUS", "status_text", "VIBRATION_ARRAYS", "TRUTH_ARRAYS", "float_arrays",
+           "split_stamp", "join_stamp"]
+
+_NS_PER_S = 1_000_000_000
+
+
+def split_stamp(stamp_ns: int) -> tuple[int, int]:
+    """Integer nanoseconds -> (sec, nanosec) with 0 <= nanosec < 1e9 (builtin_interfaces/Time)."""
+    sec, nsec = divmod(int(stamp_ns), _NS_PER_S)
+    return sec, nsec
+
+
+def join_stamp(sec: int, nanosec: int) -> int:
+    """(sec, nanosec) of a builtin_interfaces/Time -> integer nanoseconds."""
+    return int(sec) * _NS_PER_S + int(nanosec)
+
 
 def _arr():
-    """A dataclass field defaulting to a new empty float64 array."""
-    return field(default_factory=lambda: np.zeros(0))
+    """A dataclass field defaulting to a new empty float64 array (a message's float64[] field)."""
+    return field(default_factory=lambda: np.zeros(0), metadata={"float64_array": True})
+
+
+def float_arrays(cls) -> tuple[str, ...]:
+    """Names of a record's float64[] fields, in message order."""
+    return tuple(f.name for f in fields(cls) if f.metadata.get("float64_array"))
 
 
 @dataclass
@@ -79,6 +99,10 @@ class TruthBlock:
 
     def __len__(self) -> int:
         return len(self.ks)
+
+
+VIBRATION_ARRAYS = float_arrays(VibrationBlock)
+TRUTH_ARRAYS = float_arrays(TruthBlock)
 
 
 # SoilStiffness status bits (identical to the constants in SoilStiffness.msg)

@@ -23,7 +23,8 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
+from ..streams import (VIBRATION_ARRAYS, ExcitationCommand, StiffnessEstimate, TruthBlock,
+                       VibrationBlock, join_stamp, split_stamp)
 from .typestore import EXCITATION, STIFFNESS, TRUTH, VIBRATION, legacy_typestore, typestore
 
 __all__ = ["split_stamp", "join_stamp", "encode_vibration", "encode_stiffness", "decode_vibration",
@@ -31,8 +32,6 @@ __all__ = ["split_stamp", "join_stamp", "encode_vibration", "encode_stiffness", 
            "serialize", "deserialize", "RECORD_TYPES", "CdrError"]
 
 _CDR_LE = b"\x00\x01\x00\x00"  # CDR little-endian encapsulation header
-_VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle",
-               "excitation_frequency", "contact_force")
 _MERGE_FINITE = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency")
 
 RECORD_TYPES = {VibrationBlock: VIBRATION, StiffnessEstimate: STIFFNESS,
@@ -42,17 +41,6 @@ _TYPE_RECORDS = {v: k for k, v in RECORD_TYPES.items()}
 
 class CdrError(ValueError):
     """A serialized message does not decode (truncated, wrong type, bad encapsulation)."""
-
-
-def split_stamp(stamp_ns: int) -> tuple[int, int]:
-    """Integer nanoseconds -> (sec, nanosec) with 0 <= nanosec < 1e9."""
-    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-    return sec, nsec
-
-
-def join_stamp(sec: int, nanosec: int) -> int:
-    """(sec, nanosec) -> integer nanoseconds."""
-    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 # --------------------------------------------------------------------------- RollerVibration
@@ -70,7 +58,7 @@ def encode_vibration(block: VibrationBlock) -> bytes:
     parts.append(b"\x00" * pad + struct.pack("<Qdd", int(block.first_index), float(block.sample_rate),
                                              float(block.eccentric_moment)))
     pos += pad + 24
-    for name in _VIB_ARRAYS:
+    for name in VIBRATION_ARRAYS:
         arr = _f64(getattr(block, name))
         pad = -pos % 4
         parts.append(b"\x00" * pad + struct.pack("<I", arr.size))
@@ -103,7 +91,7 @@ def decode_vibration(data) -> VibrationBlock:
         first_index, rate, moment = struct.unpack_from("<Qdd", body, pos)
         pos += 24
         arrays = {}
-        for name in _VIB_ARRAYS:
+        for name in VIBRATION_ARRAYS:
             pos += -pos % 4
             (n,) = struct.unpack_from("<I", body, pos)
             pos += 4
@@ -129,7 +117,7 @@ def _layout(body: memoryview):
     pos += -pos % 8
     pos += 24
     counts, offsets, count_at = [], [], []
-    for _ in _VIB_ARRAYS:
+    for _ in VIBRATION_ARRAYS:
         pos += -pos % 4
         (n,) = struct.unpack_from("<I", body, pos)
         count_at.append(pos)
@@ -164,7 +152,7 @@ def _decode_uniform(raw: np.ndarray, flen: int, counts, offsets, merge: bool = F
         frame_ids = [bytes(r).decode("utf-8", "replace") for r in names]
     empty = np.zeros(0)
     cols = [(name, raw[:, off:off + 8 * c].copy().view("<f8") if c else None)
-            for name, c, off in zip(_VIB_ARRAYS, counts, offsets)]
+            for name, c, off in zip(VIBRATION_ARRAYS, counts, offsets)]
     bounds = _run_bounds(stamps, first, rate, moment, one_name, counts, dict(cols),
                          stamp_tolerance_ns) if merge else None
     stamps, first, rate, moment = stamps.tolist(), first.tolist(), rate.tolist(), moment.tolist()
@@ -315,7 +303,7 @@ def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance_ns: float
         elif run:
             a = run[0]
             arrays = {name: (np.concatenate([getattr(b, name) for b in run])
-                             if len(getattr(a, name)) else np.zeros(0)) for name in _VIB_ARRAYS}
+                             if len(getattr(a, name)) else np.zeros(0)) for name in VIBRATION_ARRAYS}
             out.append(VibrationBlock(stamp_ns=a.stamp_ns, first_index=a.first_index,
                                       sample_rate=a.sample_rate, eccentric_moment=a.eccentric_moment,
                                       frame_id=a.frame_id, **arrays))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .integrate import TWO_PI, ModelSetup, run_segments
+from .segments import TWO_PI, ModelSetup, run_segments
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 

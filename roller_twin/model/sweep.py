@@ -14,7 +14,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from .integrate import ModelSetup
+from .segments import ModelSetup
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 from .steady_state import SteadyResponse, _orbit, cycle_metrics

@@ -27,7 +27,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .integrate import TWO_PI, ModelSetup, run_segments
+from .segments import TWO_PI, ModelSetup, run_segments
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 from .steady_state import linear_contact_response

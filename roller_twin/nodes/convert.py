@@ -15,17 +15,13 @@ from builtin_interfaces.msg import Time
 from roller_twin_msgs.msg import ExcitationCommand as ExcitationCommandMsg
 from roller_twin_msgs.msg import RollerVibration, SoilStiffness, TwinTruth
 
-from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
+from ..streams import (TRUTH_ARRAYS, VIBRATION_ARRAYS, ExcitationCommand, StiffnessEstimate,
+                       TruthBlock, VibrationBlock, join_stamp, split_stamp)
 
 __all__ = ["time_msg", "stamp_ns", "vibration_to_msg", "vibration_from_msg", "truth_to_msg",
            "truth_from_msg", "estimate_to_msg", "estimate_from_msg", "command_to_msg",
            "command_from_msg"]
 
-_VIB_ARRAYS = ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency",
-               "contact_force")
-_TRUTH_ARRAYS = ("ks", "cs", "soil_mass", "drum_displacement", "soil_displacement",
-                 "frame_displacement", "drum_velocity", "contact_force", "drum_roll", "frame_roll",
-                 "travel_distance", "travel_speed")
 _EST_FIELDS = tuple(StiffnessEstimate.field_names())
 _EST_UINT = ("cycle_index", "first_sample_index", "sample_count", "status", "pooled_cycles")
 _EST_BOOL = ("valid", "soil_mass_identified")
@@ -37,12 +33,13 @@ def time_msg(ns: int) -> Time:
     ns = int(ns)
     if ns < 0:
         raise ValueError(f"time stamp {ns} ns is negative")
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = split_stamp(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_ns(t: Time) -> int:
     """Integer nanoseconds of a builtin_interfaces/Time."""
-    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+    return join_stamp(t.sec, t.nanosec)
 
 
 def _to_seq(values) -> array.array:
@@ -65,7 +62,7 @@ def vibration_to_msg(block: VibrationBlock, msg: RollerVibration | None = None) 
     msg.first_index = int(block.first_index)
     msg.sample_rate = float(block.sample_rate)
     msg.eccentric_moment = float(block.eccentric_moment)
-    for name in _VIB_ARRAYS:
+    for name in VIBRATION_ARRAYS:
         setattr(msg, name, _to_seq(getattr(block, name)))
     return msg
 
@@ -74,7 +71,7 @@ def vibration_from_msg(msg: RollerVibration) -> VibrationBlock:
     return VibrationBlock(stamp_ns=stamp_ns(msg.header.stamp), first_index=int(msg.first_index),
                           sample_rate=float(msg.sample_rate), eccentric_moment=float(msg.eccentric_moment),
                           frame_id=msg.header.frame_id,
-                          **{name: _from_seq(getattr(msg, name)) for name in _VIB_ARRAYS})
+                          **{name: _from_seq(getattr(msg, name)) for name in VIBRATION_ARRAYS})
 
 
 def truth_to_msg(block: TruthBlock, msg: TwinTruth | None = None) -> TwinTruth:
@@ -84,7 +81,7 @@ def truth_to_msg(block: TruthBlock, msg: TwinTruth | None = None) -> TwinTruth:
     msg.first_index = int(block.first_index)
     msg.sample_rate = float(block.sample_rate)
     msg.model = str(block.model)
-    for name in _TRUTH_ARRAYS:
+    for name in TRUTH_ARRAYS:
         setattr(msg, name, _to_seq(getattr(block, name)))
     msg.in_contact = np.asarray(block.in_contact, dtype=bool).ravel().tolist()
     return msg
@@ -94,7 +91,7 @@ def truth_from_msg(msg: TwinTruth) -> TruthBlock:
     return TruthBlock(stamp_ns=stamp_ns(msg.header.stamp), first_index=int(msg.first_index),
                       sample_rate=float(msg.sample_rate), model=msg.model,
                       in_contact=np.array(msg.in_contact, dtype=bool),
-                      **{name: _from_seq(getattr(msg, name)) for name in _TRUTH_ARRAYS})
+                      **{name: _from_seq(getattr(msg, name)) for name in TRUTH_ARRAYS})
 
 
 def estimate_to_msg(est: StiffnessEstimate, msg: SoilStiffness | None = None) -> SoilStiffness:
