@@ -202,3 +202,21 @@ def test_actuator_ramp_in_the_stepping_simulator_matches_solve_ivp():
                      (-truth.soil_displacement, 4)):
         assert np.max(np.abs(got - ref[:, col])) < 1e-8
     assert np.max(np.abs(-truth.drum_velocity - ref[:, 1])) < 1e-6
+
+
+def test_tight_kernel_matches_tight_solve_ivp_from_rest_through_impacts():
+    """Both integrators at rtol 1e-12 from static rest (first lift-off, impacts with the
+    momentum merge, 8 cycles): event times agree to 1e-11 s, states to 1e-13 m and 1e-10 m/s
+    (amplitudes ~1e-3 m, ~0.3 m/s; observed ~1e-14 m and ~4e-12 m/s)."""
+    soil = SoilParams(ks=72e6, cs=230e3)
+    f, me, t_end = 27.0, 2.32, 8 / 27.0
+    te = np.linspace(0, t_end, 1601)
+    tr = simulate(soil=soil, frequency=f, eccentric_moment=me, t_end=t_end, t_eval=te, rtol=1e-12)
+    _, ref, ref_contact, ref_events, _ = reference_trajectory(
+        soil=soil, frequency=f, eccentric_moment=me, y0=_states(tr)[0],
+        t_end=t_end, t_eval=te, rtol=1e-12)
+    assert len(ref_events) >= 10 and list(tr.events_kind[:2]) == [1, 2]
+    np.testing.assert_allclose(tr.events_t, ref_events, atol=1e-11)
+    assert np.array_equal(tr.contact, ref_contact)
+    err = np.max(np.abs(_states(tr) - ref), axis=0)
+    assert np.all(err[[0, 2, 4]] < 1e-13) and np.all(err[[1, 3, 5]] < 1e-10)

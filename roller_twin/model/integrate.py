@@ -63,6 +63,19 @@ class Trajectory:
         return self.eccentric_moment * om * om * np.sin(self.theta)
 
 
+def _trajectory(t, res: SegmentResult, **inputs) -> Trajectory:
+    """A Trajectory from the outputs of a segment run at the times t and the input columns
+    (theta, frequency, eccentric_moment, ks, cs, x; final_state/final_contact to override)."""
+    y = res.y
+    fields = dict(t=t, zd=y[:, 0], vd=y[:, 1], zf=y[:, 2], vf=y[:, 3], zs=y[:, 4], vs=y[:, 5],
+                  ad=res.acc[:, 0], af=res.acc[:, 1], as_=res.acc[:, 2], fc=res.fc,
+                  contact=res.mode == 1, events_t=res.event_t, events_kind=res.event_kind,
+                  n_steps=res.n_steps, n_rejected=res.n_rejected, final_state=res.y_end,
+                  final_contact=res.mode_end == 1)
+    fields.update(inputs)
+    return Trajectory(**fields)
+
+
 def _as_input(v, t, name):
     if callable(v):
         out = np.asarray(v(t), float) * np.ones_like(t)
@@ -135,12 +148,8 @@ def simulate(machine: MachineParams = DD138, soil: SoilParams | None = None, *, 
     res = run_segments(setup, y0, mode0, tseg, om, theta, me, ks, cs, tout, rtol=rtol, gap_state=gap)
     idx = np.clip(np.searchsorted(tseg, tout, side="right") - 1, 0, len(ts) - 1)
     th_out = wrap_angle(theta[idx] + om[idx] * (tout - ts[idx]))
-    y = res.y
-    return Trajectory(tout, y[:, 0], y[:, 1], y[:, 2], y[:, 3], y[:, 4], y[:, 5], res.acc[:, 0],
-                      res.acc[:, 1], res.acc[:, 2], res.fc, res.mode == 1, th_out, f[idx], me[idx],
-                      ks[idx], cs[idx], travel_speed * tout, res.event_t, res.event_kind,
-                      res.n_steps, res.n_rejected, res.y_end, res.mode_end == 1)
-
+    return _trajectory(tout, res, theta=th_out, frequency=f[idx], eccentric_moment=me[idx],
+                       ks=ks[idx], cs=cs[idx], x=travel_speed * tout)
 
 def simulate_rk4(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
                  model: str = "3dof", t_end: float, frequency: float = 30.0,
@@ -162,11 +171,9 @@ def simulate_rk4(machine: MachineParams = DD138, soil: SoilParams | None = None,
     # one extra step so that the final state is also an output row
     r = run_rk4(setup, y, mode, dt, np.full(n + 1, om), theta0 + om * dt * steps,
                 eccentric_moment, setup.soil.ks, setup.soil.cs)
-    yout, aout, fout, mout = r.y, r.acc, r.fc, r.mode
     t = steps * dt
     ones = np.ones(n + 1)
-    return Trajectory(t, yout[:, 0], yout[:, 1], yout[:, 2], yout[:, 3], yout[:, 4], yout[:, 5],
-                      aout[:, 0], aout[:, 1], aout[:, 2], fout, mout == 1,
-                      wrap_angle(theta0 + om * t), frequency * ones, eccentric_moment * ones,
-                      setup.soil.ks * ones, setup.soil.cs * ones, 0.0 * t, np.zeros(0),
-                      np.zeros(0, dtype=np.int64), n, 0, yout[-1].copy(), bool(mout[-1] == 1))
+    return _trajectory(t, r, theta=wrap_angle(theta0 + om * t), frequency=frequency * ones,
+                       eccentric_moment=eccentric_moment * ones, ks=setup.soil.ks * ones,
+                       cs=setup.soil.cs * ones, x=0.0 * t, final_state=r.y[-1].copy(),
+                       final_contact=bool(r.mode[-1] == 1), n_steps=n)

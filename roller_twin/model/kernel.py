@@ -28,16 +28,20 @@ cdf = kdf η / om[i] is held at the segment's start speed. Not modelled: the for
 changing eccentric moment (−2 ṁ Ω cos θ − m̈ sin θ for m = m0e0(t), which depends on how the
 adjustable eccentric moves its masses).
 
-Integration: DOP853 (8th order, embedded 5th/3rd error estimate, 7th-order dense output) with
-steps clipped to segment ends. After every accepted step the event function (Fc in contact,
-gap zs − zd separated) is checked at the step end and — unless both ends are far from zero
-relative to the change across the step — at 3 interior dense-output points, plus a golden-section
-search for an interior minimum when a sampled value comes close to zero, so short dips are not
-stepped over. The crossing is bracketed and refined by bisection on the dense output to
-1e-13 s; the switch is applied on the side of the root where the new mode is consistent.
-Right after a lift-off the gap grows like t³ and is below the interpolation noise, so
-re-contact is armed only once the gap exceeds 100·rtol·z0 (z0 the static deflection; 1.2e-11 m
-at rtol 1e-10) — or the drum penetrates the soil by more than that.
+Integration, in the shape of SciPy's ``OdeSolver``: :func:`dop853_step` makes one accepted
+DOP853 step (8th order, embedded 5th/3rd error estimate; steps clipped to segment ends),
+:func:`dense_coefficients` / :func:`dense_state` give its 7th-order dense output, and
+:func:`locate_event` finds the first zero of the event function g on the step (g = Fc in
+contact, the gap zs − zd when separated; one locator for both kinds). :func:`integrate` is the
+outer loop: it runs the segments, applies the switching rules at located events and writes the
+outputs. Event search: g is checked at the step end and — unless both ends are far from zero
+relative to the change across the step — at NSUB − 1 interior dense-output points, plus a
+golden-section search for an interior minimum when a sampled value comes close to zero, so
+short dips are not stepped over; the first crossing is bracketed and refined by bisection on
+the dense output to 1e-13 s, and the switch is applied on the side of the root where the new
+mode is consistent. Right after a lift-off the gap grows like t³ and is below the interpolation
+noise, so re-contact is armed only once the gap exceeds 100·rtol·z0 (z0 the static deflection;
+1.2e-11 m at rtol 1e-10) — or the drum penetrates the soil by more than that.
 
 :func:`rk4_steps` is the paper's reference scheme (fixed-step RK4, switching tested at the
 steps only) for comparison.
@@ -45,6 +49,7 @@ steps only) for comparison.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -56,12 +61,24 @@ from .soil import soil_force
 # the compiled integrator inlines soil_force: recompile when soil.py is newer than the cache
 drop_stale_cache(__file__, [_soil.__file__])
 
-# indices into the parameter vector p
+# indices into the parameter vector p (filled by segments.ModelSetup)
 P_MD, P_MF, P_MS, P_KDF, P_ETA, P_G, P_LAW, P_K2, P_W, P_MODEL, P_OMFLOOR, P_FSCALE, P_ZSCALE = range(13)
 N_PARAMS = 13
+# indices into the state vector y and the acceleration output
+Y_ZD, Y_VD, Y_ZF, Y_VF, Y_ZS, Y_VS = range(6)
+N_STATE = 6
+A_DRUM, A_FRAME, A_SOIL = range(3)
+# modes, event kinds, integrate() status codes
+SEPARATED, CONTACT = 0, 1
 EV_LIFTOFF, EV_IMPACT, EV_TOUCH = 1, 2, 3
+ST_OK, ST_MAX_STEPS, ST_UNDERFLOW, ST_NONFINITE = 0, 1, 2, 3
 NSUB = 4  # dense-output sub-samples per step for the event check
-K_LIFT, K_TOUCH = EV_LIFTOFF, EV_TOUCH
+GOLDEN = 0.6180339887498949  # (√5 − 1)/2
+T_RESOLUTION = 1e-13  # s: event times are bisected to this
+
+# The per-stage and per-event-sample functions are inlined into their callers at numba's IR
+# level: LLVM alone leaves deriv() a call, which costs ~40 % of the run time.
+_HOT = "always"
 
 _AA = np.ascontiguousarray(_A)
 _BB = np.ascontiguousarray(_B)
@@ -70,43 +87,51 @@ _DD = np.ascontiguousarray(_D)
 _EE3 = np.ascontiguousarray(_E3)
 _EE5 = np.ascontiguousarray(_E5)
 
+Segment = namedtuple("Segment", "t0 me om dom th0 cdf ks cs la lc")
+Segment.__doc__ = """Inputs constant on one segment starting at t0 (s): m0e0 me (kg·m), Ω = om + dom·τ
+(rad/s, rad/s²), θ0 th0 (rad), mount damping cdf (N·s/m), soil ks, cs, Lundberg la, lc."""
+EventFunction = namedtuple("EventFunction", "mode gap_off scale")
+EventFunction.__doc__ = """The event function g of one mode: Fc in contact, the gap (+ gap_off while
+re-contact is not armed) when separated; scale = the size of g (W or z0) for the dip search."""
+# Only scalars go into these tuples: numba reference-counts an array each time it is taken out
+# of a tuple, which in the per-step helpers would cost as much as the stages. Arrays are passed
+# as arguments: the stages K (16 x ny), dense coefficients F (7 x ny), the step's end state
+# ynew, a trial state ytmp, a derivative dy, the event samples gs.
 
-@njit
+
+@njit(inline=_HOT)
 def deriv(mode, y, fe, cdf, ks, cs, la, lc, p, dy):
     """Fill dy = dy/dt; return the contact force Fc (N, compression > 0; 0 when separated)."""
-    md = p[0]
-    mf = p[1]
-    ms = p[2]
-    kdf = p[3]
-    g = p[5]
-    law = int(p[6])
-    k2 = p[7]
-    W = p[8]
-    zd = y[0]
-    vd = y[1]
-    fm = kdf * (y[0] - y[2]) + cdf * (y[1] - y[3])
-    dy[0] = vd
-    dy[2] = y[3]
-    dy[3] = g + fm / mf
-    if mode == 1:
-        P, _k = soil_force(zd, law, ks, k2, W, la, lc)
+    md = p[P_MD]
+    mf = p[P_MF]
+    ms = p[P_MS]
+    g = p[P_G]
+    zd = y[Y_ZD]
+    vd = y[Y_VD]
+    fm = p[P_KDF] * (zd - y[Y_ZF]) + cdf * (vd - y[Y_VF])
+    dy[Y_ZD] = vd
+    dy[Y_ZF] = y[Y_VF]
+    dy[Y_VF] = g + fm / mf
+    law = int(p[P_LAW])
+    if mode == CONTACT:
+        P, _k = soil_force(zd, law, ks, p[P_K2], p[P_W], la, lc)
         ad = (fe + (md + ms) * g - P - cs * vd - fm) / (md + ms)
-        dy[1] = ad
-        dy[4] = vd
-        dy[5] = ad
+        dy[Y_VD] = ad
+        dy[Y_ZS] = vd
+        dy[Y_VS] = ad
         return ms * ad - ms * g + P + cs * vd
-    dy[1] = (fe - fm) / md + g
-    P, _k = soil_force(y[4], law, ks, k2, W, la, lc)
+    dy[Y_VD] = (fe - fm) / md + g
+    P, _k = soil_force(y[Y_ZS], law, ks, p[P_K2], p[P_W], la, lc)
     if ms > 0.0:
-        dy[4] = y[5]
-        dy[5] = g - (P + cs * y[5]) / ms
+        dy[Y_ZS] = y[Y_VS]
+        dy[Y_VS] = g - (P + cs * y[Y_VS]) / ms
     else:
-        dy[4] = -P / cs
-        dy[5] = 0.0
+        dy[Y_ZS] = -P / cs
+        dy[Y_VS] = 0.0
     return 0.0
 
 
-@njit
+@njit(inline=_HOT)
 def eccentric_force(me, om, dom, th0, tau):
     """Fe (N, down) at time tau (s) into a segment whose speed ramps linearly,
     Ω = om + dom·tau (rad/s, rad/s²), θ = th0 + om·tau + ½ dom·tau²:
@@ -120,49 +145,88 @@ def eccentric_force(me, om, dom, th0, tau):
 
 
 @njit
-def _event_value(mode, y, fe, cdf, ks, cs, la, lc, p, work, gap_off):
-    """Fc in contact; gap zs − zd (+ gap_off while re-contact is not yet armed) when separated."""
-    if mode == 1:
-        return deriv(1, y, fe, cdf, ks, cs, la, lc, p, work)
-    return y[4] - y[0] + gap_off
+def segment_inputs(t0, i, om, dom, th, me, ks, cs, la, lc, p):
+    """The :data:`Segment` of row i of the per-segment input arrays, starting at t0 (s); the
+    hysteretic mount damping cdf = kdf η / max(Ω, Ω_floor) is held at the start speed."""
+    omega = om[i]
+    cdf = p[P_KDF] * p[P_ETA] / max(omega, p[P_OMFLOOR])
+    return Segment(t0, me[i], omega, dom[i], th[i], cdf, ks[i], cs[i], la[i], lc[i])
 
 
+@njit(inline=_HOT)
+def rhs(mode, seg, p, t, y, dy):
+    """dy/dt at time t (s, on the segment's clock) into dy; returns Fc (:func:`deriv`)."""
+    fe = eccentric_force(seg.me, seg.om, seg.dom, seg.th0, t - seg.t0)
+    return deriv(mode, y, fe, seg.cdf, seg.ks, seg.cs, seg.la, seg.lc, p, dy)
+
+
+# ------------------------------------------------------------------------ switching rules
 @njit
 def _merge(y, p):
     """Momentum-conserving merge of drum and soil (Eq. 7); positions averaged (Eq. 8)."""
-    md = p[0]
-    ms = p[2]
-    z = 0.5 * (y[0] + y[4])
-    v = (ms * y[5] + md * y[1]) / (ms + md)
-    y[0] = z
-    y[4] = z
-    y[1] = v
-    y[5] = v
+    md = p[P_MD]
+    ms = p[P_MS]
+    z = 0.5 * (y[Y_ZD] + y[Y_ZS])
+    v = (ms * y[Y_VS] + md * y[Y_VD]) / (ms + md)
+    y[Y_ZD] = z
+    y[Y_ZS] = z
+    y[Y_VD] = v
+    y[Y_VS] = v
 
 
 @njit
-def _make_consistent(mode, y, fe, cdf, ks, cs, la, lc, p, work, gap_off):
-    """Apply the switching rules to a state; return (new mode, event kind or 0)."""
-    if p[9] != 0.0:
-        return 1, 0
-    if mode == 1:
-        fc = deriv(1, y, fe, cdf, ks, cs, la, lc, p, work)
-        if fc <= 0.0:
-            y[4] = y[0]
-            y[5] = y[1]
-            return 0, EV_LIFTOFF
-        return 1, 0
-    if y[4] - y[0] + gap_off < 0.0:
-        _merge(y, p)
-        fc = deriv(1, y, fe, cdf, ks, cs, la, lc, p, work)
-        if fc > 0.0:
-            return 1, EV_IMPACT
-        return 0, EV_TOUCH
-    return 0, 0
+def _lift_off(y):
+    """The soil leaves with the drum: zs = zd, vs = vd."""
+    y[Y_ZS] = y[Y_ZD]
+    y[Y_VS] = y[Y_VD]
 
 
 @njit
-def _stages(s0, s1, mode, y, K, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs, la, lc, p):
+def _recontact(seg, p, t, y, dy):
+    """Merge drum and soil; (mode, kind): an impact when the merged Fc > 0, else a touch
+    (the bodies only graze and stay separated)."""
+    _merge(y, p)
+    if rhs(CONTACT, seg, p, t, y, dy) > 0.0:
+        return CONTACT, EV_IMPACT
+    return SEPARATED, EV_TOUCH
+
+
+@njit
+def _switch(mode, seg, p, t, y, dy):
+    """Apply the switch at a located event; returns (new mode, event kind)."""
+    if mode == CONTACT:
+        _lift_off(y)
+        return SEPARATED, EV_LIFTOFF
+    return _recontact(seg, p, t, y, dy)
+
+
+@njit
+def _make_consistent(mode, seg, p, t, y, dy, gap_off):
+    """Apply the switching rules to a state (at a segment start); (new mode, event kind or 0)."""
+    if p[P_MODEL] != 0.0:
+        return CONTACT, 0
+    if mode == CONTACT:
+        if rhs(CONTACT, seg, p, t, y, dy) <= 0.0:
+            _lift_off(y)
+            return SEPARATED, EV_LIFTOFF
+        return CONTACT, 0
+    if y[Y_ZS] - y[Y_ZD] + gap_off < 0.0:
+        return _recontact(seg, p, t, y, dy)
+    return SEPARATED, 0
+
+
+@njit
+def _armed_offset(kind, gap_off, gap_eps):
+    """The re-contact arming offset after an event: disarmed (gap_eps) after a lift-off or a
+    touch, as the gap then starts from zero below the interpolation noise."""
+    if kind == EV_LIFTOFF or kind == EV_TOUCH:
+        return gap_eps
+    return gap_off
+
+
+# ------------------------------------------------------------------------ DOP853 step
+@njit(inline=_HOT)
+def _stages(s0, s1, mode, seg, p, t, hh, y, K, ytmp, dy):
     """DOP853 stages K[s0:s1] of the step t -> t + hh from y and the stages before them."""
     ny = K.shape[1]
     for s in range(s0, s1):
@@ -171,21 +235,93 @@ def _stages(s0, s1, mode, y, K, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks
             for j in range(s):
                 acc += _AA[s, j] * K[j, k]
             ytmp[k] = y[k] + hh * acc
-        ts = t + _CC[s] * hh
-        fe = eccentric_force(me, om, dom, th0, ts - t0)
-        deriv(mode, ytmp, fe, cdf, ks, cs, la, lc, p, work)
+        rhs(mode, seg, p, t + _CC[s] * hh, ytmp, dy)
         for k in range(ny):
-            K[s, k] = work[k]
+            K[s, k] = dy[k]
+
+
+@njit(inline=_HOT)
+def _attempt(mode, seg, p, t, hh, y, f0, atol, rtol, K, ynew, ytmp, dy):
+    """One DOP853 step t -> t + hh from y (f0 = f(t, y)): ynew, stages K[0:13]
+    (K[12] = f(t + hh, ynew)). Returns (error norm, ynew finite, Fc at ynew); the norm is
+    Hairer's combined 5th/3rd-order estimate (accept when <= 1)."""
+    ny = y.shape[0]
+    for k in range(ny):
+        K[0, k] = f0[k]
+    _stages(1, 12, mode, seg, p, t, hh, y, K, ytmp, dy)
+    for k in range(ny):
+        acc = 0.0
+        for j in range(12):
+            acc += _BB[j] * K[j, k]
+        ynew[k] = y[k] + hh * acc
+    fc_new = rhs(mode, seg, p, t + hh, ynew, dy)
+    e5 = 0.0
+    e3 = 0.0
+    finite = True
+    for k in range(ny):
+        K[12, k] = dy[k]
+        sc = atol[k] + rtol * max(abs(y[k]), abs(ynew[k]))
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(13):
+            a5 += _EE5[j] * K[j, k]
+            a3 += _EE3[j] * K[j, k]
+        a5 /= sc
+        a3 /= sc
+        e5 += a5 * a5
+        e3 += a3 * a3
+        if not math.isfinite(ynew[k]):
+            finite = False
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0, finite, fc_new
+    return hh * e5 / math.sqrt((e5 + 0.01 * e3) * ny), finite, fc_new
+
+
+@njit(inline=_HOT)
+def dop853_step(mode, seg, p, t, tend, y, f0, h, atol, rtol, K, ynew, ytmp, dy):
+    """One accepted DOP853 step from t with proposed size h, clipped to end at tend (a step
+    within 1e-6·h of tend is stretched to it); a rejected attempt is retried smaller.
+
+    Returns (status, hh taken, next proposal h, error norm, clipped, rejections, Fc at the
+    end); the end state is ynew, its derivative K[12]. Status ST_OK, ST_UNDERFLOW (the
+    step became < 1e-14 of t) or ST_NONFINITE (a non-finite state at a step < 1e-12 s)."""
+    nrej = 0
+    while True:
+        hh = h
+        clipped = t + 1.000001 * hh >= tend
+        if clipped:
+            hh = tend - t
+        if hh <= 1e-14 * max(1.0, abs(t)):
+            return ST_UNDERFLOW, hh, h, 0.0, clipped, nrej, 0.0
+        errn, finite, fc_new = _attempt(mode, seg, p, t, hh, y, f0, atol, rtol, K, ynew, ytmp, dy)
+        if not finite:
+            if hh < 1e-12:
+                return ST_NONFINITE, hh, h, errn, clipped, nrej, fc_new
+            h = 0.2 * hh
+        elif errn > 1.0:
+            h = hh * max(0.2, 0.9 * errn ** (-1.0 / 8.0))
+        else:
+            return ST_OK, hh, h, errn, clipped, nrej, fc_new
+        nrej += 1
 
 
 @njit
-def _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs,
-                        la, lc, p):
+def _next_step_size(h, hh, errn, clipped):
+    """Step size after an accepted step of hh with error norm errn (growth at most 10×; a step
+    clipped to a segment end does not shrink the proposal)."""
+    fac = 10.0 if errn == 0.0 else min(10.0, 0.9 * errn ** (-1.0 / 8.0))
+    if clipped:
+        return max(h, hh * fac)
+    return hh * fac
+
+
+# ------------------------------------------------------------------------ dense output
+@njit
+def dense_coefficients(mode, seg, p, t, hh, y, ynew, K, F, ytmp, dy):
     """DOP853 dense output of the step t -> t + hh (y -> ynew, stages K[0:13]): the three
-    extra stages K[13:16] and the interpolation coefficients F (7 x ny) for _dense_eval."""
-    ny = ynew.shape[0]
-    _stages(13, 16, mode, y, K, ytmp, work, t, hh, me, om, dom, th0, t0, cdf, ks, cs, la, lc, p)
-    for k in range(ny):
+    extra stages K[13:16] and the interpolation coefficients F (7 x ny) for dense_state."""
+    _stages(13, 16, mode, seg, p, t, hh, y, K, ytmp, dy)
+    for k in range(y.shape[0]):
         dlt = ynew[k] - y[k]
         F[0, k] = dlt
         F[1, k] = hh * K[0, k] - dlt
@@ -197,10 +333,11 @@ def _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, me, om, dom, th0
             F[3 + r, k] = hh * acc
 
 
-@njit
-def _dense_eval(x, y0, F, out):
-    n = y0.shape[0]
-    for k in range(n):
+@njit(inline=_HOT)
+def dense_state(x, y0, F, out):
+    """The state at the fraction x (0 <= x <= 1) of the step from y0 with dense coefficients F,
+    into out."""
+    for k in range(y0.shape[0]):
         v = 0.0
         for i in range(7):
             v += F[6 - i, k]
@@ -211,323 +348,260 @@ def _dense_eval(x, y0, F, out):
         out[k] = v + y0[k]
 
 
+# ------------------------------------------------------------------------ events
+@njit(inline=_HOT)
+def event_value(g, seg, p, t, y, dy):
+    """The event function at time t, state y: Fc in contact, gap zs − zd (+ offset) separated."""
+    if g.mode == CONTACT:
+        return rhs(CONTACT, seg, p, t, y, dy)
+    return y[Y_ZS] - y[Y_ZD] + g.gap_off
+
+
+@njit(inline=_HOT)
+def _g_at(g, seg, p, t, hh, y0, F, x, ytmp, dy):
+    """The event function at the fraction x of the step t -> t + hh, on its dense output."""
+    dense_state(x, y0, F, ytmp)
+    return event_value(g, seg, p, t + x * hh, ytmp, dy)
+
+
 @njit
-def _write_output(io, mode, y, fe, cdf, ks, cs, la, lc, p, work, yout, aout, fcout, modeout):
-    fc = deriv(mode, y, fe, cdf, ks, cs, la, lc, p, work)
-    for k in range(6):
+def may_cross(g0, g1, scale, om_h):
+    """Whether g can reach 0 inside a step with end values g0, g1 (om_h = Ω·step, the phase
+    advance): false only when both ends are far from zero relative to the change across the
+    step and the curvature an excitation cycle can add."""
+    return min(g0, g1) < 4.0 * abs(g1 - g0) + 0.05 * scale + om_h * om_h * max(abs(g0), abs(g1))
+
+
+@njit
+def _golden_dip(g, seg, p, t, hh, y0, F, a, b, ytmp, dy):
+    """Golden-section search on [a, b] for the minimum of g, stopped as soon as g <= 0:
+    (a, x) with g(x) <= 0 — a bracket whose lower end has g > 0 — or (0, -1) if g stays > 0."""
+    a0 = a
+    c1 = b - GOLDEN * (b - a)
+    c2 = a + GOLDEN * (b - a)
+    g1 = _g_at(g, seg, p, t, hh, y0, F, c1, ytmp, dy)
+    g2 = _g_at(g, seg, p, t, hh, y0, F, c2, ytmp, dy)
+    for _it in range(40):
+        if g1 <= 0.0 or g2 <= 0.0:
+            break
+        if g1 < g2:
+            b, c2, g2 = c2, c1, g1
+            c1 = b - GOLDEN * (b - a)
+            g1 = _g_at(g, seg, p, t, hh, y0, F, c1, ytmp, dy)
+        else:
+            a, c1, g1 = c1, c2, g2
+            c2 = a + GOLDEN * (b - a)
+            g2 = _g_at(g, seg, p, t, hh, y0, F, c2, ytmp, dy)
+        if b - a < 1e-9:
+            break
+    if g1 <= 0.0:
+        return a0, c1
+    if g2 <= 0.0:
+        return a0, c2
+    return 0.0, -1.0
+
+
+@njit
+def _bracket(g, seg, p, t, hh, y0, F, g0, g1, ytmp, dy, gs):
+    """(xlo, xhi): step fractions with g(xlo) > 0 >= g(xhi) around the first zero, from
+    NSUB − 1 interior samples (and a golden-section search at a sampled minimum close to
+    zero); xhi = -1 when no zero is found."""
+    xlo = 0.0
+    xhi = -1.0
+    if g1 <= 0.0:
+        xlo = (NSUB - 1.0) / NSUB
+        xhi = 1.0
+    gs[0] = g0
+    gs[NSUB] = g1
+    gmin = 1e300
+    jmin = -1
+    xprev = 0.0
+    for j in range(1, NSUB):
+        x = j / NSUB
+        gv = _g_at(g, seg, p, t, hh, y0, F, x, ytmp, dy)
+        if gv <= 0.0:
+            return xprev, x
+        gs[j] = gv
+        if gv < gmin:
+            gmin = gv
+            jmin = j
+        xprev = x
+    # only a sampled local minimum close to zero can hide a dip below it
+    if (xhi < 0.0 and jmin >= 1 and gmin < 0.05 * g.scale
+            and gmin <= gs[jmin - 1] and gmin <= gs[jmin + 1]):
+        return _golden_dip(g, seg, p, t, hh, y0, F, (jmin - 1) / NSUB, (jmin + 1) / NSUB, ytmp, dy)
+    return xlo, xhi
+
+
+@njit
+def _bisect(g, seg, p, t, hh, y0, F, xlo, xhi, ytmp, dy):
+    """Bisection of the bracket g(xlo) > 0 >= g(xhi) to T_RESOLUTION; returns the upper end."""
+    for _it in range(200):
+        if (xhi - xlo) * hh <= T_RESOLUTION:
+            break
+        xm = 0.5 * (xlo + xhi)
+        if _g_at(g, seg, p, t, hh, y0, F, xm, ytmp, dy) <= 0.0:
+            xhi = xm
+        else:
+            xlo = xm
+    return xhi
+
+
+@njit
+def locate_event(g, seg, p, t, hh, y0, F, g0, g1, ytmp, dy, gs):
+    """The first zero of the event function g on the step t -> t + hh with dense output
+    (y0, F) and end values g0 > 0, g1: the step fraction x in (0, 1] of the switch
+    (g(x) <= 0, g > 0 less than T_RESOLUTION before it), or -1.0 when g stays positive."""
+    xlo, xhi = _bracket(g, seg, p, t, hh, y0, F, g0, g1, ytmp, dy, gs)
+    if xhi < 0.0:
+        return -1.0
+    return _bisect(g, seg, p, t, hh, y0, F, xlo, xhi, ytmp, dy)
+
+
+# ------------------------------------------------------------------------ output
+@njit
+def _write_output(yout, aout, fcout, modeout, io, mode, seg, p, t, y, dy):
+    """Row io of the outputs: state y at time t, its accelerations, Fc and the mode."""
+    fc = rhs(mode, seg, p, t, y, dy)
+    for k in range(N_STATE):
         yout[io, k] = y[k]
-    aout[io, 0] = work[1]
-    aout[io, 1] = work[3]
-    aout[io, 2] = work[5]
+    aout[io, A_DRUM] = dy[Y_VD]
+    aout[io, A_FRAME] = dy[Y_VF]
+    aout[io, A_SOIL] = dy[Y_VS]
     fcout[io] = fc
     modeout[io] = mode
 
 
+@njit
+def _emit_state(tout, yout, aout, fcout, modeout, io, t_last, mode, seg, p, t, y, dy):
+    """Outputs at the times tout[io:] <= t_last from the state y at time t; returns the next io."""
+    while io < tout.shape[0] and tout[io] <= t_last:
+        _write_output(yout, aout, fcout, modeout, io, mode, seg, p, t, y, dy)
+        io += 1
+    return io
+
+
+@njit
+def _emit_dense(tout, yout, aout, fcout, modeout, io, t_stop, mode, seg, p, t, hh, y, ynew, K, F,
+                have_dense, ytmp, dy):
+    """Outputs at the times tout[io:] < t_stop inside the step t -> t + hh, from its dense
+    output (built here if it is not yet); returns the next io."""
+    if io < tout.shape[0] and tout[io] < t_stop and not have_dense:
+        dense_coefficients(mode, seg, p, t, hh, y, ynew, K, F, ytmp, dy)
+    while io < tout.shape[0] and tout[io] < t_stop:
+        dense_state((tout[io] - t) / hh, y, F, ytmp)
+        _write_output(yout, aout, fcout, modeout, io, mode, seg, p, tout[io], ytmp, dy)
+        io += 1
+    return io
+
+
+@njit
+def _copy(src, dst):
+    """dst[:] = src, as a loop (a slice assignment costs more for 6 numbers)."""
+    for k in range(src.shape[0]):
+        dst[k] = src[k]
+
+
+@njit
+def _record_event(evt, evkind, nev, t, kind):
+    """Store event number nev (time, kind) while there is room; returns the new count."""
+    if nev < evt.shape[0]:
+        evt[nev] = t
+        evkind[nev] = kind
+    return nev + 1
+
+
+@njit
+def _restart(mode, seg, p, gap_off, t, y, f0, dy):
+    """f0 = f(t, y) and the event function value g0 at a (re)start of the stepping."""
+    fc = rhs(mode, seg, p, t, y, f0)
+    if mode == CONTACT:
+        return fc
+    return max(y[Y_ZS] - y[Y_ZD] + gap_off, 0.0)
+
+
+# ------------------------------------------------------------------------ outer loop
 @njit
 def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
               tout, yout, aout, fcout, modeout, evt, evkind, max_steps, gapbuf):
     """Integrate across all segments; y is updated in place to the final state.
 
     Outputs (state, accelerations [z̈d, z̈f, z̈s], Fc, mode) at the sorted times ``tout``
-    (within [tseg[0], tseg[-1]]); events (time, kind 1 lift-off / 2 impact / 3 touch) into
-    ``evt``/``evkind`` up to their capacity. Returns (mode, n_events, status, h, n_steps,
-    n_rejected); status 0 ok, 1 max_steps exceeded, 2 step size underflow, 3 non-finite state.
+    (within [tseg[0], tseg[-1]]); events (time, kind EV_*) into ``evt``/``evkind`` up to their
+    capacity. Returns (mode, n_events, status ST_*, h, n_steps, n_rejected).
 
     gapbuf[0] (in/out) is the re-contact arming offset: right after a lift-off the gap is
     O(t³) and below the interpolation noise, so re-contact is only detected once the gap has
     exceeded gap_eps = 100·rtol·z0 (or the drum penetrates the soil by more than gap_eps).
     """
-    n = om.shape[0]
-    m = tout.shape[0]
-    cap = evt.shape[0]
-    ny = 6
-    K = np.empty((16, ny))
-    F = np.empty((7, ny))
-    ynew = np.empty(ny)
-    ytmp = np.empty(ny)
-    work = np.empty(ny)
-    f0 = np.empty(ny)
+    K = np.empty((16, N_STATE))
+    F = np.empty((7, N_STATE))
+    ynew = np.empty(N_STATE)
+    ytmp = np.empty(N_STATE)
+    dy = np.empty(N_STATE)
+    f0 = np.empty(N_STATE)
     gs = np.empty(NSUB + 1)
-    io = 0
-    nev = 0
-    status = 0
-    nsteps = 0
-    nrej = 0
+    io = nev = nsteps = nrej = 0
     h = h0
-    is3 = p[9] == 0.0
-    fscale = p[11]
-    zscale = p[12]
-    gap_eps = 100.0 * rtol * zscale
+    check_events = p[P_MODEL] == 0.0
+    gap_eps = 100.0 * rtol * p[P_ZSCALE]
     gap_off = gapbuf[0]
     t = tseg[0]
-    for i in range(n):
-        t = tseg[i]
-        tend = tseg[i + 1]
-        omega = om[i]
-        cdf = p[3] * p[4] / max(omega, p[10])
-        mei = me[i]
-        domi = dom[i]
-        ksi = ks[i]
-        csi = cs[i]
-        lai = la[i]
-        lci = lc[i]
-        fe = eccentric_force(mei, omega, domi, th[i], 0.0)
-        mode, kind = _make_consistent(mode, y, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-        if kind == K_LIFT or kind == K_TOUCH:
-            gap_off = gap_eps
+    for i in range(om.shape[0]):
+        seg = segment_inputs(tseg[i], i, om, dom, th, me, ks, cs, la, lc, p)
+        t, tend = tseg[i], tseg[i + 1]
+        mode, kind = _make_consistent(mode, seg, p, t, y, dy, gap_off)
         if kind != 0:
-            if nev < cap:
-                evt[nev] = t
-                evkind[nev] = kind
-            nev += 1
-        while io < m and tout[io] <= t:
-            _write_output(io, mode, y, fe, cdf, ksi, csi, lai, lci, p, work, yout, aout, fcout, modeout)
-            io += 1
-        gscale = fscale if mode == 1 else zscale
-        fe = eccentric_force(mei, omega, domi, th[i], 0.0)
-        g0 = _event_value(mode, y, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-        deriv(mode, y, fe, cdf, ksi, csi, lai, lci, p, f0)
+            gap_off = _armed_offset(kind, gap_off, gap_eps)
+            nev = _record_event(evt, evkind, nev, t, kind)
+        io = _emit_state(tout, yout, aout, fcout, modeout, io, t, mode, seg, p, t, y, dy)
+        g0 = _restart(mode, seg, p, gap_off, t, y, f0, dy)
         while t < tend:
             if nsteps >= max_steps:
-                return mode, nev, 1, h, nsteps, nrej
-            clipped = False
-            hh = h
-            if t + hh >= tend or t + 1.000001 * hh >= tend:
-                hh = tend - t
-                clipped = True
-            if hh <= 1e-14 * max(1.0, abs(t)):
-                return mode, nev, 2, h, nsteps, nrej
-            # ---- one DOP853 step -------------------------------------------------------
-            for k in range(ny):
-                K[0, k] = f0[k]
-            _stages(1, 12, mode, y, K, ytmp, work, t, hh, mei, omega, domi, th[i], tseg[i], cdf,
-                    ksi, csi, lai, lci, p)
-            for k in range(ny):
-                acc = 0.0
-                for j in range(12):
-                    acc += _BB[j] * K[j, k]
-                ynew[k] = y[k] + hh * acc
-            t1 = t + hh
-            fe1 = eccentric_force(mei, omega, domi, th[i], t1 - tseg[i])
-            deriv(mode, ynew, fe1, cdf, ksi, csi, lai, lci, p, work)
-            for k in range(ny):
-                K[12, k] = work[k]
-            e5 = 0.0
-            e3 = 0.0
-            finite = True
-            for k in range(ny):
-                sc = atol[k] + rtol * max(abs(y[k]), abs(ynew[k]))
-                a5 = 0.0
-                a3 = 0.0
-                for j in range(13):
-                    a5 += _EE5[j] * K[j, k]
-                    a3 += _EE3[j] * K[j, k]
-                a5 /= sc
-                a3 /= sc
-                e5 += a5 * a5
-                e3 += a3 * a3
-                if not math.isfinite(ynew[k]):
-                    finite = False
-            if not finite:
-                if hh < 1e-12:
-                    return mode, nev, 3, h, nsteps, nrej
-                h = 0.2 * hh
-                nrej += 1
-                continue
-            if e5 == 0.0 and e3 == 0.0:
-                errn = 0.0
-            else:
-                errn = hh * e5 / math.sqrt((e5 + 0.01 * e3) * ny)
-            if errn > 1.0:
-                h = hh * max(0.2, 0.9 * errn ** (-1.0 / 8.0))
-                nrej += 1
-                continue
+                return mode, nev, ST_MAX_STEPS, h, nsteps, nrej
+            status, hh, h, errn, clipped, rejected, fc1 = dop853_step(
+                mode, seg, p, t, tend, y, f0, h, atol, rtol, K, ynew, ytmp, dy)
+            nrej += rejected
+            if status != ST_OK:
+                return mode, nev, status, h, nsteps, nrej
             nsteps += 1
-            # ---- accepted: events and outputs --------------------------------------------
-            have_dense = False
-            g1 = _event_value(mode, ynew, fe1, cdf, ksi, csi, lai, lci, p, work, gap_off) if is3 else 1.0
-            xlo = 0.0
-            xhi = -1.0
-            if is3:
-                if g1 <= 0.0:
-                    xhi = 1.0
-                    xlo = (NSUB - 1.0) / NSUB
-                need_sub = min(g0, g1) < (4.0 * abs(g1 - g0) + 0.05 * gscale
-                                          + (omega * hh) ** 2 * max(abs(g0), abs(g1)))
-                if need_sub:
-                    # dense-output coefficients (3 extra stages)
-                    _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, mei, omega, domi, th[i],
-                                         tseg[i], cdf, ksi, csi, lai, lci, p)
-                    have_dense = True
-                    gmin = 1e300
-                    jmin = -1
-                    xprev = 0.0
-                    gs[0] = g0
-                    gs[NSUB] = g1
-                    for j in range(1, NSUB):
-                        x = j / NSUB
-                        _dense_eval(x, y, F, ytmp)
-                        fe = eccentric_force(mei, omega, domi, th[i], t + x * hh - tseg[i])
-                        gv = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                        if gv <= 0.0:
-                            xlo = xprev
-                            xhi = x
-                            break
-                        gs[j] = gv
-                        if gv < gmin:
-                            gmin = gv
-                            jmin = j
-                        xprev = x
-                    # only a sampled local minimum close to zero can hide a dip below it
-                    if (xhi < 0.0 and jmin >= 1 and gmin < 0.05 * gscale
-                            and gmin <= gs[jmin - 1] and gmin <= gs[jmin + 1]):
-                        # golden-section search for an interior minimum near jmin
-                        a = (jmin - 1) / NSUB
-                        b = (jmin + 1) / NSUB
-                        gr = 0.6180339887498949
-                        c1 = b - gr * (b - a)
-                        c2 = a + gr * (b - a)
-                        _dense_eval(c1, y, F, ytmp)
-                        fe = eccentric_force(mei, omega, domi, th[i], t + c1 * hh - tseg[i])
-                        g_c1 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                        _dense_eval(c2, y, F, ytmp)
-                        fe = eccentric_force(mei, omega, domi, th[i], t + c2 * hh - tseg[i])
-                        g_c2 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                        for _it in range(40):
-                            if g_c1 <= 0.0 or g_c2 <= 0.0:
-                                break
-                            if g_c1 < g_c2:
-                                b = c2
-                                c2 = c1
-                                g_c2 = g_c1
-                                c1 = b - gr * (b - a)
-                                _dense_eval(c1, y, F, ytmp)
-                                fe = eccentric_force(mei, omega, domi, th[i], t + c1 * hh - tseg[i])
-                                g_c1 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                            else:
-                                a = c1
-                                c1 = c2
-                                g_c1 = g_c2
-                                c2 = a + gr * (b - a)
-                                _dense_eval(c2, y, F, ytmp)
-                                fe = eccentric_force(mei, omega, domi, th[i], t + c2 * hh - tseg[i])
-                                g_c2 = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                            if b - a < 1e-9:
-                                break
-                        if g_c1 <= 0.0:
-                            xlo = (jmin - 1) / NSUB
-                            xhi = c1
-                        elif g_c2 <= 0.0:
-                            xlo = (jmin - 1) / NSUB
-                            xhi = c2
-            if xhi > 0.0:
-                if not have_dense:
-                    # g1 <= 0 was found without sub-sampling; build the dense output now
-                    _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, mei, omega, domi, th[i],
-                                         tseg[i], cdf, ksi, csi, lai, lci, p)
-                    have_dense = True
-                    xlo = 0.0
-                # the lower end must have g > 0: step back through the sub-grid if needed
-                # bisection to 1e-13 s
-                for _it in range(200):
-                    if (xhi - xlo) * hh <= 1e-13:
-                        break
-                    xm = 0.5 * (xlo + xhi)
-                    _dense_eval(xm, y, F, ytmp)
-                    fe = eccentric_force(mei, omega, domi, th[i], t + xm * hh - tseg[i])
-                    gv = _event_value(mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                    if gv <= 0.0:
-                        xhi = xm
-                    else:
-                        xlo = xm
-                te = t + xhi * hh
-                # outputs strictly before the event
-                while io < m and tout[io] < te:
-                    x = (tout[io] - t) / hh
-                    _dense_eval(x, y, F, ytmp)
-                    fe = eccentric_force(mei, omega, domi, th[i], tout[io] - tseg[i])
-                    _write_output(io, mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work,
-                                  yout, aout, fcout, modeout)
-                    io += 1
-                if xhi >= 1.0:
-                    for k in range(ny):
-                        y[k] = ynew[k]
-                else:
-                    _dense_eval(xhi, y, F, ytmp)
-                    for k in range(ny):
-                        y[k] = ytmp[k]
-                t = te
-                if xhi >= 1.0 and clipped:
-                    t = tend
-                fe = eccentric_force(mei, omega, domi, th[i], t - tseg[i])
-                if mode == 1:
-                    # lift-off: the soil leaves with the drum
-                    y[4] = y[0]
-                    y[5] = y[1]
-                    mode = 0
-                    kind = EV_LIFTOFF
-                    gap_off = gap_eps
-                else:
-                    _merge(y, p)
-                    fc = deriv(1, y, fe, cdf, ksi, csi, lai, lci, p, work)
-                    if fc > 0.0:
-                        mode = 1
-                        kind = EV_IMPACT
-                    else:
-                        kind = EV_TOUCH
-                        gap_off = gap_eps
-                if nev < cap:
-                    evt[nev] = t
-                    evkind[nev] = kind
-                nev += 1
-                gscale = fscale if mode == 1 else zscale
-                g0 = _event_value(mode, y, fe, cdf, ksi, csi, lai, lci, p, work, gap_off)
-                if mode == 0 and g0 <= 0.0:
-                    g0 = 0.0
-                deriv(mode, y, fe, cdf, ksi, csi, lai, lci, p, f0)
-                if xhi < 1.0 and not clipped:
-                    h = max(hh * xhi, hh * 0.25)
+            g = EventFunction(mode, gap_off, p[P_FSCALE] if mode == CONTACT else p[P_ZSCALE])
+            g1 = (fc1 if mode == CONTACT else ynew[Y_ZS] - ynew[Y_ZD] + gap_off) if check_events else 1.0
+            x = -1.0
+            have_dense = check_events and may_cross(g0, g1, g.scale, seg.om * hh)
+            if have_dense:
+                dense_coefficients(mode, seg, p, t, hh, y, ynew, K, F, ytmp, dy)
+                x = locate_event(g, seg, p, t, hh, y, F, g0, g1, ytmp, dy, gs)
+            if x > 0.0:   # a switch at t + x·hh: outputs before it, then the new mode from there
+                io = _emit_dense(tout, yout, aout, fcout, modeout, io, t + x * hh, mode, seg, p, t, hh,
+                                 y, ynew, K, F, True, ytmp, dy)
+                if x < 1.0:
+                    dense_state(x, y, F, ynew)
+                _copy(ynew, y)
+                t = tend if (x >= 1.0 and clipped) else t + x * hh
+                mode, kind = _switch(mode, seg, p, t, y, dy)
+                gap_off = _armed_offset(kind, gap_off, gap_eps)
+                nev = _record_event(evt, evkind, nev, t, kind)
+                g0 = _restart(mode, seg, p, gap_off, t, y, f0, dy)
+                if x < 1.0 and not clipped:
+                    h = max(hh * x, hh * 0.25)
                 continue
-            # ---- no event in this step ---------------------------------------------------
-            while io < m and tout[io] < t1:
-                if not have_dense:
-                    _dense_coefficients(mode, y, ynew, K, F, ytmp, work, t, hh, mei, omega, domi, th[i],
-                                         tseg[i], cdf, ksi, csi, lai, lci, p)
-                    have_dense = True
-                x = (tout[io] - t) / hh
-                _dense_eval(x, y, F, ytmp)
-                fe = eccentric_force(mei, omega, domi, th[i], tout[io] - tseg[i])
-                _write_output(io, mode, ytmp, fe, cdf, ksi, csi, lai, lci, p, work,
-                              yout, aout, fcout, modeout)
-                io += 1
-            for k in range(ny):
-                y[k] = ynew[k]
+            io = _emit_dense(tout, yout, aout, fcout, modeout, io, t + hh, mode, seg, p, t, hh,
+                             y, ynew, K, F, have_dense, ytmp, dy)
+            _copy(ynew, y)
+            for k in range(N_STATE):
                 f0[k] = K[12, k]
             g0 = g1
-            if mode == 0 and gap_off > 0.0 and y[4] - y[0] > gap_eps:
-                gap_off = 0.0
-                g0 = y[4] - y[0]
-            t = tend if clipped else t1
-            if errn == 0.0:
-                fac = 10.0
-            else:
-                fac = min(10.0, 0.9 * errn ** (-1.0 / 8.0))
-            if clipped:
-                h = max(h, hh * fac)
-            else:
-                h = hh * fac
-    # outputs at the very end
-    if n > 0:
-        i = n - 1
-        omega = om[i]
-        cdf = p[3] * p[4] / max(omega, p[10])
-        fe = eccentric_force(me[i], omega, dom[i], th[i], t - tseg[i])
-        while io < m:
-            _write_output(io, mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work,
-                          yout, aout, fcout, modeout)
-            io += 1
+            if mode == SEPARATED and gap_off > 0.0 and y[Y_ZS] - y[Y_ZD] > gap_eps:
+                gap_off = 0.0   # the gap has opened clearly: re-contact armed
+                g0 = y[Y_ZS] - y[Y_ZD]
+            t = tend if clipped else t + hh
+            h = _next_step_size(h, hh, errn, clipped)
+    if om.shape[0] > 0:
+        seg = segment_inputs(tseg[om.shape[0] - 1], om.shape[0] - 1, om, dom, th, me, ks, cs, la, lc, p)
+        io = _emit_state(tout, yout, aout, fcout, modeout, io, math.inf, mode, seg, p, t, y, dy)
     gapbuf[0] = gap_off
-    return mode, nev, status, h, nsteps, nrej
+    return mode, nev, ST_OK, h, nsteps, nrej
 
 
 @njit
@@ -539,45 +613,36 @@ def rk4_steps(y, mode, dt, om, dom, th, me, ks, cs, la, lc, p, yout, aout, fcout
     switching instants are quantised to dt. Output row k = state at the start of step k
     (len(om) rows); y is updated to the state after the last step. Returns the final mode."""
     n = om.shape[0]
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    yt = np.empty(6)
-    work = np.empty(6)
+    k1 = np.empty(N_STATE)
+    k2 = np.empty(N_STATE)
+    k3 = np.empty(N_STATE)
+    k4 = np.empty(N_STATE)
+    yt = np.empty(N_STATE)
+    dy = np.empty(N_STATE)
     for step in range(n + 1):
-        i = min(step, n - 1)
-        omega = om[i]
-        cdf = p[3] * p[4] / max(omega, p[10])
-        mei = me[i]
-        domi = dom[i]
-        th0 = th[i]
-        fe = eccentric_force(mei, omega, domi, th0, 0.0 if step < n else dt)
-        if p[9] == 0.0:
-            if mode == 1:
-                if deriv(1, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work) <= 0.0:
-                    mode = 0
-                    y[4] = y[0]
-                    y[5] = y[1]
-            elif y[0] >= y[4]:
+        seg = segment_inputs(0.0, min(step, n - 1), om, dom, th, me, ks, cs, la, lc, p)
+        if p[P_MODEL] == 0.0:   # switching tested at the step start (after the last step: at dt)
+            tau = 0.0 if step < n else dt
+            if mode == CONTACT:
+                if rhs(CONTACT, seg, p, tau, y, dy) <= 0.0:
+                    mode = SEPARATED
+                    _lift_off(y)
+            elif y[Y_ZD] >= y[Y_ZS]:
                 _merge(y, p)
-                mode = 1
+                mode = CONTACT
         if step == n:
             break
-        _write_output(step, mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, work, yout, aout,
-                      fcout, modeout)
-        deriv(mode, y, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k1)
-        for k in range(6):
+        _write_output(yout, aout, fcout, modeout, step, mode, seg, p, 0.0, y, dy)
+        rhs(mode, seg, p, 0.0, y, k1)
+        for k in range(N_STATE):
             yt[k] = y[k] + 0.5 * dt * k1[k]
-        fe = eccentric_force(mei, omega, domi, th0, 0.5 * dt)
-        deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k2)
-        for k in range(6):
+        rhs(mode, seg, p, 0.5 * dt, yt, k2)
+        for k in range(N_STATE):
             yt[k] = y[k] + 0.5 * dt * k2[k]
-        deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k3)
-        for k in range(6):
+        rhs(mode, seg, p, 0.5 * dt, yt, k3)
+        for k in range(N_STATE):
             yt[k] = y[k] + dt * k3[k]
-        fe = eccentric_force(mei, omega, domi, th0, dt)
-        deriv(mode, yt, fe, cdf, ks[i], cs[i], la[i], lc[i], p, k4)
-        for k in range(6):
+        rhs(mode, seg, p, dt, yt, k4)
+        for k in range(N_STATE):
             y[k] += dt * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0
     return mode
