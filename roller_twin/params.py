@@ -1,7 +1,12 @@
 """Parameter specifications, validation and ROS 2 parameter-file loading.
 
-One mechanism serves the pure core and the nodes: each concern declares a tuple of
-:class:`Param` (name, default, unit, bounds, description); :func:`validate` checks a mapping
+One mechanism serves the pure core and the nodes: each concern declares its parameters once,
+as the fields of a frozen config dataclass made with :func:`param` (default, description, unit,
+bounds; the dotted parameter name when it differs from the field name). :func:`record_params`
+derives the :class:`Param` specs from them (which the nodes turn into ROS parameter
+descriptors and the tests compare with config/*.yaml), :func:`record_from_params` builds the
+record from a flat parameter dict and :func:`validate_record` checks a record built directly.
+A few option sets without a record declare :class:`Param` tuples directly. :func:`validate` checks a mapping
 of values against it (unknown keys, wrong types, NaN, out-of-range, bad choices) and reports
 *every* problem in one :class:`ParamError`; :func:`load_param_file` reads a ROS 2 parameter
 file (``node: {ros__parameters: {...}}``, nested keys flattened with dots, as ROS 2 does).
@@ -12,14 +17,14 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import yaml
 
 __all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file", "yaml_load",
-           "node_section"]
+           "node_section", "param", "record_params", "record_from_params", "validate_record"]
 
 
 class _RosYamlLoader(yaml.SafeLoader):
@@ -134,6 +139,65 @@ class Param:
         if self.choices is not None and value not in self.choices:
             return value, f"{self.name} = {value!r}: must be {self.bounds_text()}"
         return value, None
+
+
+def param(default: Any, description: str, unit: str = "", *, name: str | None = None,
+          to_record: Callable[[Any], Any] | None = None, **bounds) -> Any:
+    """A dataclass field that declares one parameter: its default (in parameter-file units),
+    description, unit and bounds (the keywords of :class:`Param`: min, max, min_exclusive,
+    max_exclusive, choices). ``name``: the dotted parameter name when it is not the field
+    name; ``to_record``: conversion from the file's unit to the record's (e.g. math.radians),
+    applied to the default as well."""
+    spec = Param(name or "", default, description, unit, **bounds)
+    _, problem = replace(spec, name=name or "default").check(default)
+    if problem:   # a declaration error, caught at import
+        raise ValueError(f"parameter default out of its own bounds: {problem}")
+    value = to_record(default) if to_record is not None else default
+    meta = {"param": spec, "to_record": to_record}
+    if isinstance(value, list):
+        return field(default_factory=lambda: list(value), metadata=meta)
+    return field(default=value, metadata=meta)
+
+
+def _declared(cls) -> list[tuple[Any, Param]]:
+    """(dataclass field, its Param spec named) for every field of cls made with :func:`param`."""
+    out = []
+    for f in fields(cls):
+        spec = f.metadata.get("param")
+        if spec is not None:
+            out.append((f, spec if spec.name else replace(spec, name=f.name)))
+    return out
+
+
+def record_params(cls, prefix: str = "") -> tuple[Param, ...]:
+    """The Param specs a config dataclass declares with :func:`param`, in field order, their
+    names preceded by ``prefix``."""
+    return tuple(replace(spec, name=prefix + spec.name) if prefix else spec
+                 for _, spec in _declared(cls))
+
+
+def record_from_params(cls, values: Mapping[str, Any] | None = None, source: str = "",
+                       allow_unknown: bool = False, prefix: str = "", **extra):
+    """Validate a flat dotted-name dict (names preceded by ``prefix``) against the record's
+    specs — every problem reported at once, :class:`ParamError` — and build the record
+    (``to_record`` conversions applied); ``extra``: values of fields that are not parameters."""
+    v = validate(record_params(cls, prefix), dict(values or {}), source=source,
+                 allow_unknown=allow_unknown)
+    kwargs = dict(extra)
+    for f, spec in _declared(cls):
+        conv = f.metadata["to_record"]
+        value = v[prefix + spec.name]
+        kwargs[f.name] = conv(value) if conv is not None else value
+    return cls(**kwargs)
+
+
+def validate_record(record, source: str = "") -> None:
+    """Check a record's field values against their specs (for a record built directly rather
+    than from a parameter dict); raises :class:`ParamError` naming every bad value. Fields
+    with a ``to_record`` conversion are checked by their own record's rules, not here."""
+    pairs = [(f, spec) for f, spec in _declared(type(record)) if f.metadata["to_record"] is None]
+    validate([spec for _, spec in pairs], {spec.name: getattr(record, f.name) for f, spec in pairs},
+             source=source or type(record).__name__)
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -2,10 +2,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import pytest
 
-from roller_twin.params import Param, ParamError, load_param_file, validate
+from roller_twin.params import (Param, ParamError, load_param_file, param, record_from_params,
+                                record_params, validate, validate_record)
 
 SPECS = (
     Param("mass", 10.0, "a mass", "kg", min=0.0, min_exclusive=True),
@@ -63,13 +65,70 @@ def test_param_file_errors_are_one_clear_message(tmp_path):
 
 
 def test_record_defaults_equal_the_parameter_specs():
-    """Each validated config record repeats its defaults next to the Param specs (typed,
-    readable dataclasses): the library defaults (Cls()) and those a node gets without a
-    parameter file (Cls.from_params({})) must be the same values."""
+    """The library defaults (Cls()) and those a node gets without a parameter file
+    (Cls.from_params({})) are the same values — including fields whose file unit differs
+    (the controller's phase angles: degrees in the file, radians in the record)."""
     from roller_twin.bag.adapters import AdapterConfig
     from roller_twin.control.config import ControllerConfig
     from roller_twin.estimation.config import EstimatorConfig
     from roller_twin.model.machine import MachineParams
+    from roller_twin.model.rocking import RockingModel
     from roller_twin.model.soil import SoilParams
     for cls in (AdapterConfig, ControllerConfig, EstimatorConfig, MachineParams, SoilParams):
         assert cls() == cls.from_params({}), cls.__name__
+    assert RockingModel() == RockingModel.from_params({})
+    assert ControllerConfig().phase_setpoint == math.radians(100.0)
+
+
+def test_records_declare_each_parameter_once():
+    """Every field of these config records is its parameter's only declaration (param()): the
+    exported spec tuples are derived from the fields, name for name and default for default."""
+    from dataclasses import fields
+
+    from roller_twin.bag.adapters import ADAPTER_PARAMS, AdapterConfig
+    from roller_twin.control.config import CONTROLLER_PARAMS, ControllerConfig
+    from roller_twin.model.machine import MACHINE_PARAMS, MachineParams
+    from roller_twin.model.rocking import ROCKING_PARAMS, RockingModel
+    from roller_twin.model.soil import SOIL_PARAMS, SoilParams
+    from roller_twin.params import record_params
+    for cls, specs, not_params in ((AdapterConfig, ADAPTER_PARAMS, ()),
+                                   (ControllerConfig, CONTROLLER_PARAMS, ()),
+                                   (MachineParams, MACHINE_PARAMS, ()),
+                                   (RockingModel, ROCKING_PARAMS, ("machine",)),
+                                   (SoilParams, SOIL_PARAMS, ())):
+        assert [f.name for f in fields(cls) if "param" not in f.metadata] == list(not_params)
+        assert specs == record_params(cls)
+        assert len(specs) == len(fields(cls)) - len(not_params)
+
+
+@dataclass(frozen=True)
+class _Rec:
+    mass: float = param(10.0, "a mass", "kg", min=0.0, min_exclusive=True)
+    angle: float = param(90.0, "an angle", "deg", name="geometry.angle", to_record=math.radians,
+                         min=0.0, max=180.0)
+    law: str = param("linear", "soil law", choices=("linear", "power"))
+    freqs: list = param([20.0], "list", "Hz", min=1.0)
+    note: str = "not a parameter"
+
+
+def test_param_fields_give_specs_records_and_every_problem():
+    specs = record_params(_Rec)
+    assert [p.name for p in specs] == ["mass", "geometry.angle", "law", "freqs"]
+    assert specs[1].default == 90.0 and specs[1].unit == "deg" and _Rec().angle == math.radians(90.0)
+    r = record_from_params(_Rec, {"geometry.angle": 45, "freqs": [2, 3]}, note="x")
+    assert r.angle == math.radians(45.0) and r.freqs == [2.0, 3.0] and r.note == "x"
+    assert _Rec().freqs is not _Rec().freqs        # a list default is not shared
+    with pytest.raises(ParamError) as err:
+        record_from_params(_Rec, {"mass": 0.0, "geometry.angle": 200.0, "law": "cubic",
+                                  "angle": 1.0}, source="test")
+    assert len(err.value.problems) == 4
+    text = str(err.value)
+    assert "in test" in text and "mass = 0 kg: must be > 0" in text
+    assert "geometry.angle = 200 deg: must be >= 0 and <= 180" in text
+    assert "unknown parameter 'angle' (did you mean geometry.angle?)" in text
+    pre = record_from_params(_Rec, {"sub.mass": 2.0}, prefix="sub.")
+    assert pre.mass == 2.0 and [p.name for p in record_params(_Rec, "sub.")][0] == "sub.mass"
+    with pytest.raises(ParamError, match="mass = -1 kg"):
+        validate_record(_Rec(mass=-1.0))
+    with pytest.raises(ValueError, match="out of its own bounds"):
+        param(-1.0, "bad default", min=0.0)

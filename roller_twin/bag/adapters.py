@@ -27,12 +27,12 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
-from ..params import Param, validate
+from ..params import param, record_from_params, record_params, validate_record
 from ..streams import VibrationBlock
 
 __all__ = ["ADAPTER_PARAMS", "AdapterConfig", "ImuJointAdapter", "decode_imu_accels", "wrap_angle",
@@ -40,58 +40,51 @@ __all__ = ["ADAPTER_PARAMS", "AdapterConfig", "ImuJointAdapter", "decode_imu_acc
 
 TWO_PI = 2.0 * math.pi
 
-ADAPTER_PARAMS = (
-    Param("drum_topic", "/drum/imu", "sensor_msgs/Imu topic of the drum (axle) accelerometer"),
-    Param("frame_topic", "/frame/imu", "sensor_msgs/Imu topic of the frame accelerometer ('' = none)"),
-    Param("joint_topic", "/eccentric/joint_states", "sensor_msgs/JointState topic of the eccentric"),
-    Param("joint_name", "", "joint name of the eccentric shaft ('' = the first joint)"),
-    Param("drum_axis", "z", "accelerometer axis that is vertical", choices=("x", "y", "z")),
-    Param("drum_sign", 1, "+1 if that axis points up, -1 if down", choices=(-1, 1)),
-    Param("frame_axis", "z", "frame accelerometer axis that is vertical", choices=("x", "y", "z")),
-    Param("frame_sign", 1, "+1 if that axis points up, -1 if down", choices=(-1, 1)),
-    Param("gravity_included", True, "accelerations include gravity (REP 145); subtract it"),
-    Param("gravity", 9.81, "gravity subtracted from the vertical reading", "m/s^2", min=0.0, max=20.0),
-    Param("angle_sign", 1, "+1 if the joint position increases with the eccentric angle", choices=(-1, 1)),
-    Param("angle_offset", 0.0, "theta = angle_sign * position + angle_offset (eccentric lowest at pi/2)",
-          "rad", min=-2 * math.pi, max=2 * math.pi),
-    Param("eccentric_moment", 0.98, "eccentric moment m0e0 in force (not carried by the messages)",
-          "kg*m", min=0.0, min_exclusive=True, max=20.0),
-    Param("sample_rate", 0.0, "drum sample rate; 0 = estimate from the drum stamps", "Hz", min=0.0,
-          max=1e6),
-    Param("max_latency", 0.5, "longest wait for the frame/joint streams before emitting NaN", "s",
-          min=0.0, max=60.0),
-)
+_AXES = ("x", "y", "z")
+_SIGNS = (-1, 1)
 
 
 @dataclass(frozen=True)
 class AdapterConfig:
-    drum_topic: str = "/drum/imu"
-    frame_topic: str = "/frame/imu"
-    joint_topic: str = "/eccentric/joint_states"
-    joint_name: str = ""
-    drum_axis: str = "z"
-    drum_sign: int = 1
-    frame_axis: str = "z"
-    frame_sign: int = 1
-    gravity_included: bool = True
-    gravity: float = 9.81
-    angle_sign: int = 1
-    angle_offset: float = 0.0
-    eccentric_moment: float = 0.98
-    sample_rate: float = 0.0
-    max_latency: float = 0.5
+    """How the Imu/JointState streams of a measured roller map onto a VibrationBlock (each field
+    declares its parameter once; ``ADAPTER_PARAMS`` is derived from them)."""
+
+    drum_topic: str = param("/drum/imu", "sensor_msgs/Imu topic of the drum (axle) accelerometer")
+    frame_topic: str = param("/frame/imu", "sensor_msgs/Imu topic of the frame accelerometer "
+                             "('' = none)")
+    joint_topic: str = param("/eccentric/joint_states", "sensor_msgs/JointState topic of the eccentric")
+    joint_name: str = param("", "joint name of the eccentric shaft ('' = the first joint)")
+    drum_axis: str = param("z", "accelerometer axis that is vertical", choices=_AXES)
+    drum_sign: int = param(1, "+1 if that axis points up, -1 if down", choices=_SIGNS)
+    frame_axis: str = param("z", "frame accelerometer axis that is vertical", choices=_AXES)
+    frame_sign: int = param(1, "+1 if that axis points up, -1 if down", choices=_SIGNS)
+    gravity_included: bool = param(True, "accelerations include gravity (REP 145); subtract it")
+    gravity: float = param(9.81, "gravity subtracted from the vertical reading", "m/s^2", min=0.0,
+                           max=20.0)
+    angle_sign: int = param(1, "+1 if the joint position increases with the eccentric angle",
+                            choices=_SIGNS)
+    angle_offset: float = param(0.0, "theta = angle_sign * position + angle_offset (eccentric "
+                                "lowest at pi/2)", "rad", min=-2 * math.pi, max=2 * math.pi)
+    eccentric_moment: float = param(0.98, "eccentric moment m0e0 in force (not carried by the "
+                                    "messages)", "kg*m", min=0.0, min_exclusive=True, max=20.0)
+    sample_rate: float = param(0.0, "drum sample rate; 0 = estimate from the drum stamps", "Hz",
+                               min=0.0, max=1e6)
+    max_latency: float = param(0.5, "longest wait for the frame/joint streams before emitting NaN",
+                               "s", min=0.0, max=60.0)
 
     def __post_init__(self):
-        validate(ADAPTER_PARAMS, {f.name: getattr(self, f.name) for f in fields(self)},
-                 source="Imu/JointState adapter")
+        validate_record(self, "Imu/JointState adapter")
 
     @classmethod
     def from_params(cls, values: dict) -> "AdapterConfig":
-        return cls(**validate(ADAPTER_PARAMS, values, source="Imu/JointState adapter"))
+        return record_from_params(cls, values, source="Imu/JointState adapter")
 
     @property
     def topics(self) -> list[str]:
         return [t for t in (self.drum_topic, self.frame_topic, self.joint_topic) if t]
+
+
+ADAPTER_PARAMS = record_params(AdapterConfig)
 
 
 def wrap_angle(theta: np.ndarray) -> np.ndarray:

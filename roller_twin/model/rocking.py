@@ -58,14 +58,14 @@ periodic steady state) with scipy's DOP853.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
-from ..params import Param, validate
+from ..params import param, record_from_params, record_params, validate_record
 from .machine import DD138, MachineParams
 
 __all__ = ["RockingModel", "RockingResponse", "RockingSimulation", "ROCKING_PARAMS",
@@ -73,59 +73,45 @@ __all__ = ["RockingModel", "RockingResponse", "RockingSimulation", "ROCKING_PARA
 
 DOF_NAMES = ("drum_vertical", "drum_roll", "frame_vertical", "frame_roll")
 
-ROCKING_PARAMS = (
-    Param("ks", 58.0e6, "soil stiffness (paper Fig. 7: 58 MN/m)", "N/m", min=0.0,
-          min_exclusive=True),
-    Param("cs", 180.0e3, "soil damping (paper Fig. 7: 180 kN*s/m)", "N*s/m", min=0.0),
-    Param("ms_ratio", 0.2, "apparent soil mass / drum mass", "", min=0.0, max=5.0),
-    Param("contact_length", 0.0, "length of drum-soil contact Lc (0: the drum length)", "m",
-          min=0.0, max=5.0),
-    Param("soil_distribution", "parabolic", "soil along the drum: parabolic over Lc (rigid drum "
-          "on sand), uniform over Lc, or ks/2 at each end", choices=("parabolic", "distributed", "ends")),
-    Param("soil_roll_inertia", True, "spread the apparent soil mass along Lc like the soil "
-          "pressure (adds to the drum roll inertia)"),
-    Param("soil_offset", 0.0, "centre of the soil support along the axle y0", "m", min=-2.5, max=2.5),
-    Param("mount_arm", 0.0, "half distance between the two mount groups a (0: L/2)", "m", min=0.0,
-          max=5.0),
-    Param("eccentric_offset", 0.1, "position of the eccentric force along the axle", "m",
-          min=-2.5, max=2.5),
-    Param("sensor_arm", 0.0, "position of the end sensors (+-) along the axle (0: L/2)", "m",
-          min=0.0, max=5.0),
-    Param("roll_damping_factor", 0.3, "soil roll damping relative to the dashpots spread like ks "
-          "(< 1: rocking footings radiate far less than vertical ones; 0.3 keeps ~material "
-          "damping)", "", min=0.0, max=10.0),
-)
-
-
 @dataclass(frozen=True)
 class RockingModel:
-    """Parameters of the 4DOF contact model (see the module docstring for the choices)."""
+    """Parameters of the 4DOF contact model (see the module docstring for the choices); each
+    field but ``machine`` declares its parameter (``ROCKING_PARAMS``)."""
 
     machine: MachineParams = DD138
-    ks: float = 58.0e6
-    cs: float = 180.0e3
-    ms_ratio: float = 0.2
-    contact_length: float = 0.0
-    soil_distribution: str = "parabolic"
-    soil_roll_inertia: bool = True
-    soil_offset: float = 0.0
-    mount_arm: float = 0.0
-    eccentric_offset: float = 0.1
-    sensor_arm: float = 0.0
-    roll_damping_factor: float = 0.3
+    ks: float = param(58.0e6, "soil stiffness (paper Fig. 7: 58 MN/m)", "N/m", min=0.0,
+                      min_exclusive=True)
+    cs: float = param(180.0e3, "soil damping (paper Fig. 7: 180 kN*s/m)", "N*s/m", min=0.0)
+    ms_ratio: float = param(0.2, "apparent soil mass / drum mass", "", min=0.0, max=5.0)
+    contact_length: float = param(0.0, "length of drum-soil contact Lc (0: the drum length)", "m",
+                                  min=0.0, max=5.0)
+    soil_distribution: str = param(
+        "parabolic", "soil along the drum: parabolic over Lc (rigid drum on sand), uniform over "
+        "Lc, or ks/2 at each end", choices=("parabolic", "distributed", "ends"))
+    soil_roll_inertia: bool = param(True, "spread the apparent soil mass along Lc like the soil "
+                                    "pressure (adds to the drum roll inertia)")
+    soil_offset: float = param(0.0, "centre of the soil support along the axle y0", "m", min=-2.5,
+                               max=2.5)
+    mount_arm: float = param(0.0, "half distance between the two mount groups a (0: L/2)", "m",
+                             min=0.0, max=5.0)
+    eccentric_offset: float = param(0.1, "position of the eccentric force along the axle", "m",
+                                    min=-2.5, max=2.5)
+    sensor_arm: float = param(0.0, "position of the end sensors (+-) along the axle (0: L/2)", "m",
+                              min=0.0, max=5.0)
+    roll_damping_factor: float = param(
+        0.3, "soil roll damping relative to the dashpots spread like ks (< 1: rocking footings "
+        "radiate far less than vertical ones; 0.3 keeps ~material damping)", "", min=0.0, max=10.0)
 
     def __post_init__(self):
-        validate(ROCKING_PARAMS, {p.name: getattr(self, p.name) for p in ROCKING_PARAMS},
-                 source="RockingModel")
+        validate_record(self, "RockingModel")
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], prefix: str = "rocking.",
                     machine: MachineParams = DD138) -> "RockingModel":
         """Build from flat parameters ``prefix + name`` (others ignored, unknown ones rejected)."""
-        specs = tuple(replace(s, name=prefix + s.name) for s in ROCKING_PARAMS)
         mine = {k: v for k, v in values.items() if k.startswith(prefix)}
-        full = validate(specs, mine, source="rocking parameters")
-        return cls(machine=machine, **{k[len(prefix):]: v for k, v in full.items()})
+        return record_from_params(cls, mine, source="rocking parameters", prefix=prefix,
+                                  machine=machine)
 
     # geometry with defaults resolved -------------------------------------------------------
     @property
@@ -211,6 +197,9 @@ class RockingModel:
     def static_displacement(self) -> np.ndarray:
         """Static equilibrium q under gravity (m, rad; down positive)."""
         return np.linalg.solve(self.stiffness_matrix(), self.gravity_load())
+
+
+ROCKING_PARAMS = record_params(RockingModel)
 
 
 @dataclass

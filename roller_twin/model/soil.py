@@ -38,11 +38,11 @@ vectorised :meth:`SoilParams.force` / :meth:`SoilParams.tangent_stiffness` call 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import Param, ParamError, validate
+from ..params import ParamError, param, record_from_params, record_params, validate_record
 from ._jit import njit
 from .machine import MachineParams
 
@@ -57,43 +57,31 @@ CURVED_DRUM_LAWS = ("lundberg", "lundberg+power")   # laws that use E, nu, L, R
 HARDENING_LAWS = ("power", "lundberg+power")        # laws that use k2
 _LUNDBERG_CONST = 1.8864
 
-SOIL_PARAMS = (
-    Param("ks", 58e6, "soil stiffness (linear/power law; Lundberg: reference for profile scaling)",
-          "N/m", min=0.0, min_exclusive=True),
-    Param("cs", 210e3, "soil viscous damping", "N*s/m", min=0.0),
-    Param("ms_ratio", 0.2, "apparent soil mass as a fraction of the drum mass (ms = ms_ratio*md)", "",
-          min=0.0, max=5.0),
-    Param("law", "linear", "soil spring law", "", choices=tuple(SOIL_LAWS)),
-    Param("k2", 1.0, "power-law exponent (law=power, lundberg+power): secant stiffness scaled by "
-          "(z/z0)^(k2-1)", "", min=0.0, min_exclusive=True, max=5.0),
-    Param("E", 100e6, "soil Young's modulus (law=lundberg, lundberg+power)", "Pa", min=0.0,
-          min_exclusive=True),
-    Param("nu", 0.25, "soil Poisson's ratio (law=lundberg, lundberg+power)", "", min=0.0, max=0.5,
-          max_exclusive=True),
-)
-
-
 @dataclass(frozen=True)
 class SoilParams:
     """Soil under the drum (SI units). Validated on construction (clear error naming the bound)."""
 
-    ks: float = 58e6
-    cs: float = 210e3
-    ms_ratio: float = 0.2
-    law: str = "linear"
-    k2: float = 1.0
-    E: float = 100e6
-    nu: float = 0.25
+    ks: float = param(58e6, "soil stiffness (linear/power law; Lundberg: reference for profile "
+                      "scaling)", "N/m", min=0.0, min_exclusive=True)
+    cs: float = param(210e3, "soil viscous damping", "N*s/m", min=0.0)
+    ms_ratio: float = param(0.2, "apparent soil mass as a fraction of the drum mass "
+                            "(ms = ms_ratio*md)", "", min=0.0, max=5.0)
+    law: str = param("linear", "soil spring law", "", choices=tuple(SOIL_LAWS))
+    k2: float = param(1.0, "power-law exponent (law=power, lundberg+power): secant stiffness "
+                      "scaled by (z/z0)^(k2-1)", "", min=0.0, min_exclusive=True, max=5.0)
+    E: float = param(100e6, "soil Young's modulus (law=lundberg, lundberg+power)", "Pa", min=0.0,
+                     min_exclusive=True)
+    nu: float = param(0.25, "soil Poisson's ratio (law=lundberg, lundberg+power)", "", min=0.0,
+                      max=0.5, max_exclusive=True)
 
     def __post_init__(self):
-        validate(SOIL_PARAMS, {f.name: getattr(self, f.name) for f in fields(self)},
-                 source="SoilParams")
+        validate_record(self, "SoilParams")
 
     @classmethod
     def from_params(cls, values: dict, prefix: str = "") -> "SoilParams":
         """Build from a flat parameter dict (keys ``prefix + name``); unknown keys rejected."""
         mine = {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
-        return cls(**validate(SOIL_PARAMS, mine, source="soil parameters"))
+        return record_from_params(cls, mine, source="soil parameters")
 
     @property
     def law_code(self) -> int:
@@ -153,6 +141,9 @@ class SoilParams:
         if P.ndim == 0:
             return float(P), float(K)
         return P, K
+
+
+SOIL_PARAMS = record_params(SoilParams)
 
 
 def lundberg_coefficients(E, nu: float, L: float, R: float):
