@@ -69,14 +69,20 @@ class _Channel:
     metadata: dict
 
 
-def _decompress(data: bytes, compression: str, size: int) -> bytes:
+def _decompress(data: bytes, compression: str, size: int, partial: bool = False) -> bytes:
+    """MCAP chunk data decompressed to its ``size`` bytes; ``partial``: data cut short (a file
+    that ends inside a chunk), decompressed as far as it goes."""
     if compression == "":
         return data
     if compression == "zstd":
         import zstandard
+        if partial:
+            return zstandard.ZstdDecompressor().decompressobj().decompress(data)
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
     if compression == "lz4":
         import lz4.frame
+        if partial:
+            return lz4.frame.LZ4FrameDecompressor().decompress(data)
         return lz4.frame.decompress(data)
     raise ValueError(f"unsupported chunk compression {compression!r}")
 
@@ -285,18 +291,7 @@ class _McapFile:
         try:
             _, _, usize, _ = struct.unpack_from("<QQQI", body, 0)
             comp, p = _str(body, 28)
-            data = body[p + 8:]
-            if comp == "zstd":
-                import zstandard
-                buf = zstandard.ZstdDecompressor().decompressobj().decompress(data)
-            elif comp == "lz4":
-                import lz4.frame
-                dec = lz4.frame.LZ4FrameDecompressor()
-                buf = dec.decompress(data)
-            elif comp == "":
-                buf = data
-            else:
-                raise ValueError(f"unsupported chunk compression {comp!r}")
+            buf = _decompress(body[p + 8:], comp, usize, partial=True)
             kept = self._records(memoryview(buf)[:usize], at, partial=True)
         except Exception as exc:  # noqa: BLE001 - whatever the decompressor says, report it
             self.problems.append(f"{self.path.name}: truncated at byte {self.size} inside the chunk at byte "

@@ -13,8 +13,9 @@ info/play`` accept it:
   RIHS01 type hashes. (``compression_mode`` is empty: chunk compression is internal to MCAP,
   as with rosbag2's ``zstd_fast`` storage preset.)
 
-Crash safety: a chunk is closed and flushed to the OS whenever it reaches ``chunk_size`` or
-``flush_period`` seconds (wall clock) have passed since the last flush, so after a SIGKILL
+Crash safety: the open chunk is closed and flushed to the OS (mcap's public
+``Writer.flush``) whenever it reaches ``chunk_size`` or ``flush_period`` seconds (wall clock)
+have passed since the last flush, so after a SIGKILL
 everything up to the last flushed chunk is readable (:mod:`roller_twin.bag.reader` reads a
 file without summary; :mod:`roller_twin.bag.recover` rebuilds the summary and metadata.yaml).
 Message bytes are CDR (rclpy ``raw=True`` bytes or :mod:`roller_twin.bag.convert` output),
@@ -22,17 +23,13 @@ written unchanged. Timestamps are integer nanoseconds.
 """
 from __future__ import annotations
 
-import io
 import os
-import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
-from mcap.opcode import Opcode
-from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer as McapWriter
 
 from .. import __version__
@@ -44,6 +41,7 @@ __all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml",
 ROSBAG2_VERSION = 9
 LIBRARY = f"roller_twin {__version__} (mcap-python)"
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE as rosbag2 writes it
+_MESSAGE_OVERHEAD = 31  # bytes of an MCAP Message record besides the data (header + fields)
 
 
 class WriterError(OSError):
@@ -166,7 +164,8 @@ class BagWriter:
             raise WriterError(f"cannot create bag directory {self.path}: {exc.strerror}") from None
         self.file_name = file_name or f"{self.path.name}_0.mcap"
         self._stream = open(self.path / self.file_name, "wb")
-        self._mcap = McapWriter(self._stream, chunk_size=1 << 62, compression=comp[compression])
+        # chunks end at our flushes (size or age); mcap's own limit is only a backstop
+        self._mcap = McapWriter(self._stream, chunk_size=2 * chunk_size, compression=comp[compression])
         self._mcap.start(profile="ros2", library=LIBRARY)
         self.chunk_size = chunk_size
         self.flush_period = flush_period
@@ -208,13 +207,34 @@ class BagWriter:
     # ------------------------------------------------------------------ data
     def write(self, topic: str, stamp_ns: int, data: bytes, publish_ns: int | None = None) -> None:
         """Append one serialized (CDR) message, received at ``stamp_ns`` (ns)."""
+        stats = self._stats(topic)
+        self._add(stats, stamp_ns, data, publish_ns)
+        if self._pending and time.monotonic() - self._last_flush >= self.flush_period:
+            self.flush()
+
+    def write_many(self, topic: str, stamps_ns, datas) -> None:
+        """Append many serialized messages of one topic (``stamps_ns[i]`` receive time of
+        ``datas[i]``, ns): the same file as calling :meth:`write` for each."""
+        stats = self._stats(topic)
+        if len(stamps_ns) != len(datas):
+            raise ValueError(f"{topic}: {len(stamps_ns)} stamps for {len(datas)} messages")
+        for stamp_ns, data in zip(stamps_ns, datas):
+            self._add(stats, stamp_ns, data, None)
+        if self._pending and time.monotonic() - self._last_flush >= self.flush_period:
+            self.flush()
+
+    def _stats(self, topic: str) -> TopicStats:
         self._check_open()
         stats = self.topics.get(topic)
         if stats is None:
             raise WriterError(f"topic {topic} was not declared (add_topic first)")
+        return stats
+
+    def _add(self, stats: TopicStats, stamp_ns, data: bytes, publish_ns) -> None:
+        """One message into the open chunk; the chunk is closed once it holds chunk_size bytes."""
         stamp_ns = int(stamp_ns)
         if stamp_ns < 0:
-            raise ValueError(f"{topic}: negative receive time {stamp_ns} ns cannot be stored")
+            raise ValueError(f"{stats.name}: negative receive time {stamp_ns} ns cannot be stored")
         self._mcap.add_message(stats.channel_id, stamp_ns, data,
                                stamp_ns if publish_ns is None else int(publish_ns), stats.count)
         stats.count += 1
@@ -222,35 +242,8 @@ class BagWriter:
             self.start_ns = stamp_ns
         if stamp_ns > self.end_ns:
             self.end_ns = stamp_ns
-        self._pending += len(data) + 31
-        if self._pending >= self.chunk_size or time.monotonic() - self._last_flush >= self.flush_period:
-            self.flush()
-
-    def write_many(self, topic: str, stamps_ns, datas) -> None:
-        """Append many serialized messages of one topic (``stamps_ns[i]`` receive time of
-        ``datas[i]``, ns): the same file as calling :meth:`write` for each, less overhead."""
-        self._check_open()
-        stats = self.topics.get(topic)
-        if stats is None:
-            raise WriterError(f"topic {topic} was not declared (add_topic first)")
-        if len(stamps_ns) != len(datas):
-            raise ValueError(f"{topic}: {len(stamps_ns)} stamps for {len(datas)} messages")
-        add = _direct_adder(self._mcap) or self._mcap.add_message
-        cid = stats.channel_id
-        for stamp_ns, data in zip(stamps_ns, datas):
-            stamp_ns = int(stamp_ns)
-            if stamp_ns < 0:
-                raise ValueError(f"{topic}: negative receive time {stamp_ns} ns cannot be stored")
-            add(cid, stamp_ns, data, stamp_ns, stats.count)
-            stats.count += 1
-            if stamp_ns < self.start_ns:
-                self.start_ns = stamp_ns
-            if stamp_ns > self.end_ns:
-                self.end_ns = stamp_ns
-            self._pending += len(data) + 31
-            if self._pending >= self.chunk_size:
-                self.flush()
-        if self._pending and time.monotonic() - self._last_flush >= self.flush_period:
+        self._pending += len(data) + _MESSAGE_OVERHEAD
+        if self._pending >= self.chunk_size:
             self.flush()
 
     def write_record(self, topic: str, record, stamp_ns: int | None = None) -> None:
@@ -318,50 +311,6 @@ class BagWriter:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-_MESSAGE_RECORD = struct.Struct("<BQHIQQ")  # MCAP Message: opcode, length, channel, sequence, log, publish
-
-
-def _direct_adder(mcap: McapWriter):
-    """``add(channel_id, log_time, data, publish_time, sequence)`` appending a Message record
-    to the open chunk of ``mcap`` (mcap-python 1.x, chunked) without the per-message objects
-    of ``Writer.add_message``: the same bytes, indexes and statistics (tested). None when the
-    writer's internals are not the expected ones (then ``add_message`` is used)."""
-    cb = getattr(mcap, "_Writer__chunk_builder", None)
-    st = getattr(mcap, "_Writer__statistics", None)
-    rw = getattr(cb, "record_writer", None)
-    if (cb is None or st is None or not isinstance(getattr(rw, "_buffer", None), io.BytesIO)
-            or not hasattr(cb, "message_indices") or not hasattr(st, "channel_message_counts")):
-        return None
-    pack = _MESSAGE_RECORD.pack
-    counts = st.channel_message_counts
-
-    def add(channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int) -> None:
-        if st.message_count == 0:
-            st.message_start_time = log_time
-        elif log_time < st.message_start_time:
-            st.message_start_time = log_time
-        if log_time > st.message_end_time:
-            st.message_end_time = log_time
-        counts[channel_id] += 1
-        st.message_count += 1
-        if cb.num_messages == 0:
-            cb.message_start_time = log_time
-        elif log_time < cb.message_start_time:
-            cb.message_start_time = log_time
-        if log_time > cb.message_end_time:
-            cb.message_end_time = log_time
-        index = cb.message_indices.get(channel_id)
-        if index is None:
-            index = cb.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
-        buf = rw._buffer  # replaced whenever a chunk is finished
-        index.records.append((log_time, buf.tell()))
-        cb.num_messages += 1
-        buf.write(pack(Opcode.MESSAGE, 22 + len(data), channel_id, sequence, log_time, publish_time))
-        buf.write(data)
-
-    return add
 
 
 def _remove_bag(path: Path) -> None:
