@@ -375,8 +375,9 @@ def _encode_stiffness_fast(e: StiffnessEstimate) -> bytes:
 
 def encode_stiffness(e: StiffnessEstimate) -> bytes:
     """CDR bytes of the SoilStiffness message for ``e``: byte for byte what rosbags'
-    ``serialize_cdr(to_message(e))`` gives (tested), ~20x faster. Values rosbags would not
-    take either (out-of-range integers, wrong types) raise ``ValueError`` as :func:`serialize`."""
+    ``serialize_cdr(to_message(e))`` gives (tested), packed with struct instead of building the
+    message objects. Values rosbags would not take either (out-of-range integers, wrong
+    types) raise ``ValueError`` as :func:`serialize`."""
     try:
         return _encode_stiffness_fast(e)
     except (struct.error, TypeError, ValueError, OverflowError, AttributeError):

@@ -23,7 +23,7 @@ from typing import Iterator, NamedTuple, Sequence
 
 import yaml
 
-# yaml.safe_load's loader, with libyaml's parser when PyYAML has it (same data, ~10x faster)
+# yaml.safe_load's loader, with libyaml's parser when PyYAML has it (same data, faster)
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 __all__ = ["BagReader", "BagError", "RawMessage", "TopicInfo", "MCAP_MAGIC"]

@@ -528,11 +528,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
 
     Outputs (state, accelerations [z̈d, z̈f, z̈s], Fc, mode) at the sorted times ``tout``
     (within [tseg[0], tseg[-1]]); events (time, kind EV_*) into ``evt``/``evkind`` up to their
-    capacity. Returns (mode, n_events, status ST_*, h, n_steps, n_rejected).
-
-    gapbuf[0] (in/out) is the re-contact arming offset: right after a lift-off the gap is
-    O(t³) and below the interpolation noise, so re-contact is only detected once the gap has
-    exceeded gap_eps = 100·rtol·z0 (or the drum penetrates the soil by more than gap_eps).
+    capacity. Returns (mode, n_events, status ST_*, h, n_steps, n_rejected). gapbuf[0]
+    (in/out): the re-contact arming offset (0 armed, else gap_eps = 100·rtol·z0; see above).
     """
     K = np.empty((16, N_STATE))
     F = np.empty((7, N_STATE))

@@ -74,29 +74,18 @@ def reference_soil_force(soil: SoilParams, machine: MachineParams = DD138):
     return P
 
 
-def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
-                         frequency: float, eccentric_moment: float, y0, t_end: float, t_eval,
-                         theta0: float = 0.0, rtol: float = 1e-10, atol: float | None = None,
-                         max_step: float = np.inf, frequency_rate: float = 0.0,
-                         tangential_force: bool = True, hold_mount_damping: bool = False):
-    """3DOF with loss of contact. Returns (t_eval, states (n, 6), contact (n,), event times,
-    number of right-hand-side evaluations). y0 = [zd, vd, zf, vf, zs, vs]; contact at the start
-    if zs == zd. ``max_step`` bounds the step so that short switching episodes cannot be
-    stepped over (solve_ivp only tests events at step ends).
-
-    ``frequency_rate`` (Hz/s): the eccentric speed ramps, f(t) = frequency + frequency_rate·t,
-    θ(t) = θ0 + 2π (frequency·t + ½ frequency_rate·t²), and Fe = m0e0 (Ω² sin θ − Ω̇ cos θ)
-    (the tangential term dropped with ``tangential_force=False``). The mount damping
-    cdf = kdf η / Ω follows Ω(t), or stays at Ω(0) with ``hold_mount_damping``."""
-    soil = SoilParams() if soil is None else soil
+def _phase_equations(machine, soil, frequency, eccentric_moment, theta0, frequency_rate,
+                     tangential_force, hold_mount_damping):
+    """Right-hand sides and event functions of the two phases for solve_ivp:
+    (contact rhs of [zd, vd, zf, vf] (Eqs. 1–2), contact force Fc (Eq. 3), separated rhs of
+    [zd, vd, zf, vf, zs, vs] (Eqs. 4–6), gap zs − zd); see :func:`reference_trajectory`."""
     md, mf, g = machine.drum_mass, machine.frame_mass, machine.gravity
     ms = soil.ms_ratio * md
     kdf = machine.mount_stiffness
     om0 = 2 * math.pi * frequency
     dom = 2 * math.pi * frequency_rate
     eta = machine.mount_loss_factor
-    ks, cs = soil.ks, soil.cs
-
+    cs = soil.cs
     P = reference_soil_force(soil, machine)
 
     def fe(t):
@@ -125,6 +114,28 @@ def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None
     def gap(t, u):
         return u[4] - u[0]
 
+    return contact_rhs, contact_force, sep_rhs, gap
+
+
+def reference_trajectory(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
+                         frequency: float, eccentric_moment: float, y0, t_end: float, t_eval,
+                         theta0: float = 0.0, rtol: float = 1e-10, atol: float | None = None,
+                         max_step: float = np.inf, frequency_rate: float = 0.0,
+                         tangential_force: bool = True, hold_mount_damping: bool = False):
+    """3DOF with loss of contact. Returns (t_eval, states (n, 6), contact (n,), event times,
+    number of right-hand-side evaluations). y0 = [zd, vd, zf, vf, zs, vs]; contact at the start
+    if zs == zd. ``max_step`` bounds the step so that short switching episodes cannot be
+    stepped over (solve_ivp only tests events at step ends).
+
+    ``frequency_rate`` (Hz/s): the eccentric speed ramps, f(t) = frequency + frequency_rate·t,
+    θ(t) = θ0 + 2π (frequency·t + ½ frequency_rate·t²), and Fe = m0e0 (Ω² sin θ − Ω̇ cos θ)
+    (the tangential term dropped with ``tangential_force=False``). The mount damping
+    cdf = kdf η / Ω follows Ω(t), or stays at Ω(0) with ``hold_mount_damping``."""
+    soil = SoilParams() if soil is None else soil
+    md, ms = machine.drum_mass, soil.ms_ratio * machine.drum_mass
+    contact_rhs, contact_force, sep_rhs, gap = _phase_equations(
+        machine, soil, frequency, eccentric_moment, theta0, frequency_rate, tangential_force,
+        hold_mount_damping)
     contact_force.terminal, contact_force.direction = True, -1
     gap.terminal, gap.direction = True, -1
     t_eval = np.asarray(t_eval, float)

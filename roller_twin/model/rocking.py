@@ -18,7 +18,7 @@ indicate rocking resonance occurs around 29 Hz"):
     is soft; e.g. Terzaghi & Peck, Das: *Principles of Foundation Engineering*). The paper's
     tests were on sandy soil. Roll stiffness ks * (Lc^2/20 + y0^2).
   * ``"distributed"``: uniform Winkler support, roll stiffness ks * (Lc^2/12 + y0^2) (the
-    pressure of a flexible load; the previous default).
+    pressure of a flexible load).
   * ``"ends"``: ks/2 at each end, roll stiffness ks * Lc^2 / 4 (the mode moves far higher).
 
   Coupling ks * y0 for an off-centre support (zero for a centred soil).
@@ -46,7 +46,7 @@ What the defaults give (DD138, L = 2.13 m, m0e0 0.98): undamped modes 4.2 (frame
 peak 29.8 Hz); the end amplitudes (|acc|/Omega^2 at y = +-L/2, the paper's Fig. 7 quantity)
 peak at 30.3 Hz (the end on the eccentric's side) and 28.4 Hz (the other end) — the paper's
 "around 29 Hz". For comparison (all else default): uniform soil 33.4 Hz mode / end peaks
-34.5 and 31.8 Hz; uniform soil and factor 1 (the previous defaults) 33.4 Hz with a single end
+34.5 and 31.8 Hz; uniform soil and factor 1 33.4 Hz with a single end
 peak at 37.0 Hz; parabolic soil with factor 1: 29.5 Hz mode, one end peak at 31.1 Hz; no soil
 roll inertia: 31.8 Hz; soil at the drum ends: 54 Hz.
 

@@ -175,26 +175,9 @@ class RollerSimulator:
         v = self.travel_speed
         x = self._x + v * dt * np.arange(n)
         ks, cs = self._soil_at(x)
-        tloc = np.arange(n + 1) * dt
-        if n and self.scheme == "rk4":
-            res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
-            self._y, self._mode = res.y_end.copy(), res.mode_end
-            y, acc, fc, mode = res.y, res.acc, res.fc, res.mode
+        y, acc, fc, mode = self._run(dt, om, dom, th, me, ks, cs)
+        if n:
             self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
-        elif n:
-            change = np.ones(n, dtype=bool)
-            change[1:] = (om[1:] != om[:-1]) | (dom[1:] != dom[:-1]) | (me[1:] != me[:-1]) | \
-                (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
-            starts = np.flatnonzero(change)
-            tseg = np.concatenate([tloc[starts], [tloc[n]]])
-            res = run_segments(self._setup, self._y, self._mode, tseg, om[starts], th[starts],
-                               me[starts], ks[starts], cs[starts], tloc[:n], rtol=self.rtol,
-                               gap_state=self._gap, omega_rate=dom[starts])
-            self._y, self._mode = res.y_end.copy(), res.mode_end
-            y, acc, fc, mode = res.y, res.acc, res.fc, res.mode
-            self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
-        else:
-            y, acc, fc, mode = np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
         self._index += n
         self._x += v * dt * n
         stamp = self.start_time_ns + math.floor(i0 * self._ns_per_sample + Fraction(1, 2))  # half up
@@ -220,6 +203,28 @@ class RollerSimulator:
                            drum_roll=np.zeros(0), frame_roll=np.zeros(0),
                            travel_distance=x, travel_speed=np.full(n, v))
         return vib, truth
+
+    def _run(self, dt, om, dom, th, me, ks, cs):
+        """Integrate len(om) sample intervals of dt from the current state with the per-sample
+        inputs (Ω, Ω̇, θ at the interval start, m0e0, ks, cs); consecutive equal samples form
+        one segment. Returns the (states, accelerations, Fc, mode) at the sample starts."""
+        n = len(om)
+        if n == 0:
+            return np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
+        if self.scheme == "rk4":
+            res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
+        else:
+            tloc = np.arange(n + 1) * dt
+            change = np.ones(n, dtype=bool)
+            change[1:] = (om[1:] != om[:-1]) | (dom[1:] != dom[:-1]) | (me[1:] != me[:-1]) | \
+                (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
+            starts = np.flatnonzero(change)
+            tseg = np.concatenate([tloc[starts], [tloc[n]]])
+            res = run_segments(self._setup, self._y, self._mode, tseg, om[starts], th[starts],
+                               me[starts], ks[starts], cs[starts], tloc[:n], rtol=self.rtol,
+                               gap_state=self._gap, omega_rate=dom[starts])
+        self._y, self._mode = res.y_end.copy(), res.mode_end
+        return res.y, res.acc, res.fc, res.mode
 
     def _reported_ks(self, ks):
         """Stiffness in force: ks for linear/power (power: the secant at the static point);
