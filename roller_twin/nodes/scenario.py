@@ -23,17 +23,27 @@ from ..model.machine import MACHINE_PARAMS, MachineParams
 from ..model.profile import PROFILE_PARAMS, PROFILE_PREFIX, profile_from_params
 from ..model.sensors import SENSOR_PARAMS, SENSOR_PREFIX, SensorModel
 from ..model.simulator import RollerSimulator
+from ..model.site import SITE_PARAMS, SITE_PREFIX, site_from_params
 from ..model.soil import SOIL_PARAMS, SoilParams
 from ..params import Param, node_section, validate
 
 __all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
-           "scenario_dir", "config_dir", "chunk_samples"]
+           "scenario_dir", "config_dir", "chunk_samples", "run_duration"]
 
 CLOCKS = ("real_time", "sim_time")
 
 SCENARIO_PARAM = Param("scenario", "", "scenario file (ROS 2 parameter file, section 'simulator' or "
                        "'/**') whose values become this node's defaults; '' for none")
 
+
+
+# QoS reliability of the sensor stream (vibration, truth): reliable by default (every sample
+# reaches the estimator, as the bags need); best_effort is the REP 2003 sensor-data profile for
+# lossy links (a lost message then shows as a first_index gap). Publisher and subscriber must
+# agree: a reliable subscriber does not match a best-effort publisher (reported in the log).
+SENSOR_RELIABILITY = Param("sensor_reliability", "reliable", "QoS reliability of the sensor stream "
+                           "(vibration, truth): reliable, or best_effort (REP 2003 sensor data)",
+                           choices=("reliable", "best_effort"))
 
 def _prefixed(prefix: str, specs, skip=()) -> tuple[Param, ...]:
     return tuple(replace(p, name=prefix + p.name) for p in specs if p.name not in skip)
@@ -59,6 +69,7 @@ _OWN = (
           "ahead samples are computed; sim time: /clock period)", "s", min=0.0005, max=1.0),
     Param("output_depth", 2000, "QoS history depth of the vibration/truth publishers (messages)",
           "", min=1, max=1000000),
+    SENSOR_RELIABILITY,
     Param("diagnostics_period", 1.0, "period of /diagnostics messages (wall clock)", "s",
           min=0.05, max=3600.0),
     Param("sim_time.max_lead", 0.05, "sim_time pacing: run at most this far beyond the end of the "
@@ -79,6 +90,7 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
     + _prefixed(PROFILE_PREFIX, PROFILE_PARAMS)
     + _prefixed(SENSOR_PREFIX, SENSOR_PARAMS, skip=("sample_rate",))
     + _prefixed(ACTUATOR_PREFIX, ACTUATOR_PARAMS)
+    + _prefixed(SITE_PREFIX, SITE_PARAMS)
 )
 
 
@@ -138,8 +150,16 @@ def build_simulator(values: Mapping[str, Any], start_time_ns: int = 0) -> Roller
     sensors = SensorModel.from_params({**{k: val for k, val in v.items() if k.startswith(SENSOR_PREFIX)},
                                        SENSOR_PREFIX + "sample_rate": v["sample_rate"]})
     actuator = ExcitationActuator.from_params(v)
+    site = site_from_params(v, profile, machine.drum_length, v["travel_speed"], machine.static_weight)
     return RollerSimulator(machine, soil, model=v["model"], sample_rate=v["sample_rate"],
                            frequency=actuator.frequency, eccentric_moment=actuator.eccentric_moment,
                            travel_speed=v["travel_speed"], profile=profile, sensors=sensors,
                            actuator=actuator, start_time_ns=int(start_time_ns), settle=v["settle"],
-                           rtol=v["rtol"])
+                           rtol=v["rtol"], site=site)
+
+
+def run_duration(values: Mapping[str, Any], sim: RollerSimulator) -> float:
+    """Simulated time to run (s): ``duration``, or with a site and duration 0 the pass plan's."""
+    if values["duration"] > 0 or sim.site is None:
+        return float(values["duration"])
+    return sim.site.duration

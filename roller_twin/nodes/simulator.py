@@ -38,15 +38,18 @@ from contextlib import contextmanager
 
 from rclpy.node import Node
 
-from .common import EXECUTORS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
-from .convert import command_from_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
-from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario
+from .common import EXECUTORS, NODE_TOPICS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
+from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
+from .scenario import SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, load_scenario, run_duration
 from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
 
-RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"],
-                 TOPICS["diagnostics"])
+FIX_TOPIC = "roller/fix"   # relative (as NODE_TOPICS): /roller/fix without a namespace; site scenarios
+
+# what --record keeps: the twin's topics as its nodes name them (resolved in the node's namespace)
+RECORD_TOPICS = (NODE_TOPICS["vibration"], NODE_TOPICS["truth"], NODE_TOPICS["command"],
+                 NODE_TOPICS["estimate"], NODE_TOPICS["diagnostics"], FIX_TOPIC)
 
 
 def _slices(vib, truth, spm: int):
@@ -95,21 +98,27 @@ class SimulatorNode(Node):
         self.fs = v["sample_rate"]
         self.spm = v["samples_per_message"]
         self.chunk = chunk_samples(v)
-        self.max_samples = int(round(v["duration"] * self.fs)) if v["duration"] > 0 else None
+        duration = run_duration(v, self.sim)
+        self.max_samples = int(round(duration * self.fs)) if duration > 0 else None
         from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
         from roller_twin_msgs.msg import ExcitationCommand, RollerVibration, SoilStiffness, TwinTruth
-        self.vib_pub = publisher(self, RollerVibration, TOPICS["vibration"], sensor_qos(v["output_depth"]))
-        self.truth_pub = (publisher(self, TwinTruth, TOPICS["truth"], sensor_qos(v["output_depth"]))
+        self.vib_pub = publisher(self, RollerVibration, NODE_TOPICS["vibration"], sensor_qos(v["output_depth"], v["sensor_reliability"]))
+        self.truth_pub = (publisher(self, TwinTruth, NODE_TOPICS["truth"], sensor_qos(v["output_depth"], v["sensor_reliability"]))
                           if v["publish_truth"] else None)
-        self.diag_pub = publisher(self, DiagnosticArray, TOPICS["diagnostics"], event_qos(10))
-        self.clock_pub = publisher(self, Clock, TOPICS["clock"], event_qos(10)) if self.sim_time else None
+        self.diag_pub = publisher(self, DiagnosticArray, NODE_TOPICS["diagnostics"], event_qos(10))
+        self.clock_pub = publisher(self, Clock, NODE_TOPICS["clock"], event_qos(10)) if self.sim_time else None
         self._clock_msg = Clock()
-        self.cmd_sub = subscription(self, ExcitationCommand, TOPICS["command"], self._on_command,
+        self.cmd_sub = subscription(self, ExcitationCommand, NODE_TOPICS["command"], self._on_command,
                                                 event_qos(100))
-        self.est_sub = (subscription(self, SoilStiffness, TOPICS["estimate"], self._on_estimate,
+        self.est_sub = (subscription(self, SoilStiffness, NODE_TOPICS["estimate"], self._on_estimate,
                                                  event_qos(100))
                         if self.sim_time and v["sim_time.max_lead"] > 0 else None)
+        self.fix_pub = None
+        if self.sim.site is not None:
+            from sensor_msgs.msg import NavSatFix
+            self.fix_pub = publisher(self, NavSatFix, FIX_TOPIC, event_qos(100))
+        self.fixes = 0
         self.diag_timer = None  # diagnostics are sent from run() on the wall clock
         # state and statistics
         self.work = 0                 # callbacks handled (for draining the executor)
@@ -163,6 +172,11 @@ class SimulatorNode(Node):
             self.truth_pub.publish(truth_to_msg(truth))
         self.messages += 1
         self.samples += len(vib)
+        if self.fix_pub is not None:   # the fixes due by this block's last sample
+            for fix in self.sim.site.fixes_until((vib.first_index + len(vib)) / self.fs,
+                                                 self.sim.start_time_ns):
+                self.fix_pub.publish(fix_to_msg(fix))
+                self.fixes += 1
 
     def _publish_clock(self, ns: int | None = None) -> None:
         """/clock = time of the next sample (the end of what has been computed), or ``ns``.
@@ -221,7 +235,7 @@ class SimulatorNode(Node):
         progress = progress or (lambda: self.work)
         self.wall_start = time.monotonic()
         v = self.values
-        until = f"for {v['duration']:g} s" if v["duration"] > 0 else "until stopped"
+        until = f"for {self.max_samples / self.fs:g} s" if self.max_samples is not None else "until stopped"
         self.get_logger().info(
             f"{v['model']} at {self.fs:g} Hz, {self.spm} samples/message, {v['clock']}, {until}; "
             f"excitation {self.sim.state().get('frequency', float('nan')):.4g} Hz")
@@ -291,7 +305,7 @@ class SimulatorNode(Node):
                         else self._est_end_ns + max_lead
                     if sim_ns <= limit:
                         break
-                    if self._est_end_ns is None and self.count_publishers(TOPICS["estimate"]) == 0:
+                    if self._est_end_ns is None and self.count_publishers(NODE_TOPICS["estimate"]) == 0:
                         break  # no estimator in the graph (yet): nothing to wait for
                     if time.monotonic() - waited > timeout:
                         self.pacing_timeouts += 1
