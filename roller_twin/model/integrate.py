@@ -13,6 +13,7 @@ from typing import Callable
 
 import numpy as np
 
+from . import kernel as K
 from .machine import DD138, MachineParams
 from .segments import (MODELS, OMEGA_FLOOR, TWO_PI, ModelSetup, SegmentResult, run_rk4,
                        run_segments, static_equilibrium, wrap_angle)
@@ -66,9 +67,10 @@ class Trajectory:
 def _trajectory(t, res: SegmentResult, **inputs) -> Trajectory:
     """A Trajectory from the outputs of a segment run at the times t and the input columns
     (theta, frequency, eccentric_moment, ks, cs, x; final_state/final_contact to override)."""
-    y = res.y
-    fields = dict(t=t, zd=y[:, 0], vd=y[:, 1], zf=y[:, 2], vf=y[:, 3], zs=y[:, 4], vs=y[:, 5],
-                  ad=res.acc[:, 0], af=res.acc[:, 1], as_=res.acc[:, 2], fc=res.fc,
+    y, a = res.y, res.acc
+    fields = dict(t=t, zd=y[:, K.Y_ZD], vd=y[:, K.Y_VD], zf=y[:, K.Y_ZF], vf=y[:, K.Y_VF],
+                  zs=y[:, K.Y_ZS], vs=y[:, K.Y_VS], ad=a[:, K.A_DRUM], af=a[:, K.A_FRAME],
+                  as_=a[:, K.A_SOIL], fc=res.fc,
                   contact=res.mode == 1, events_t=res.event_t, events_kind=res.event_kind,
                   n_steps=res.n_steps, n_rejected=res.n_rejected, final_state=res.y_end,
                   final_contact=res.mode_end == 1)

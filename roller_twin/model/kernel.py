@@ -68,7 +68,8 @@ N_PARAMS = 13
 Y_ZD, Y_VD, Y_ZF, Y_VF, Y_ZS, Y_VS = range(6)
 N_STATE = 6
 A_DRUM, A_FRAME, A_SOIL = range(3)
-# modes, event kinds, integrate() status codes
+# models (p[P_MODEL]), modes, event kinds, integrate() status codes
+MODEL_3DOF, MODEL_2DOF = 0, 1
 SEPARATED, CONTACT = 0, 1
 EV_LIFTOFF, EV_IMPACT, EV_TOUCH = 1, 2, 3
 ST_OK, ST_MAX_STEPS, ST_UNDERFLOW, ST_NONFINITE = 0, 1, 2, 3
@@ -77,7 +78,7 @@ GOLDEN = 0.6180339887498949  # (√5 − 1)/2
 T_RESOLUTION = 1e-13  # s: event times are bisected to this
 
 # The per-stage and per-event-sample functions are inlined into their callers at numba's IR
-# level: LLVM alone leaves deriv() a call, which costs ~40 % of the run time.
+# level: LLVM alone leaves deriv() and its callers as calls, which doubles the run time.
 _HOT = "always"
 
 _AA = np.ascontiguousarray(_A)
@@ -94,9 +95,9 @@ EventFunction = namedtuple("EventFunction", "mode gap_off scale")
 EventFunction.__doc__ = """The event function g of one mode: Fc in contact, the gap (+ gap_off while
 re-contact is not armed) when separated; scale = the size of g (W or z0) for the dip search."""
 # Only scalars go into these tuples: numba reference-counts an array each time it is taken out
-# of a tuple, which in the per-step helpers would cost as much as the stages. Arrays are passed
-# as arguments: the stages K (16 x ny), dense coefficients F (7 x ny), the step's end state
-# ynew, a trial state ytmp, a derivative dy, the event samples gs.
+# of a tuple (in the per-step helpers that makes the run ~10 % slower). Arrays are passed as
+# arguments: the stages K (16 x ny), dense coefficients F (7 x ny), the step's end state ynew,
+# a trial state ytmp, a derivative dy, the event samples gs.
 
 
 @njit(inline=_HOT)
@@ -203,7 +204,7 @@ def _switch(mode, seg, p, t, y, dy):
 @njit
 def _make_consistent(mode, seg, p, t, y, dy, gap_off):
     """Apply the switching rules to a state (at a segment start); (new mode, event kind or 0)."""
-    if p[P_MODEL] != 0.0:
+    if p[P_MODEL] != MODEL_3DOF:
         return CONTACT, 0
     if mode == CONTACT:
         if rhs(CONTACT, seg, p, t, y, dy) <= 0.0:
@@ -540,7 +541,7 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
     gs = np.empty(NSUB + 1)
     io = nev = nsteps = nrej = 0
     h = h0
-    check_events = p[P_MODEL] == 0.0
+    check_events = p[P_MODEL] == MODEL_3DOF
     gap_eps = 100.0 * rtol * p[P_ZSCALE]
     gap_off = gapbuf[0]
     t = tseg[0]
@@ -618,7 +619,7 @@ def rk4_steps(y, mode, dt, om, dom, th, me, ks, cs, la, lc, p, yout, aout, fcout
     dy = np.empty(N_STATE)
     for step in range(n + 1):
         seg = segment_inputs(0.0, min(step, n - 1), om, dom, th, me, ks, cs, la, lc, p)
-        if p[P_MODEL] == 0.0:   # switching tested at the step start (after the last step: at dt)
+        if p[P_MODEL] == MODEL_3DOF:   # switching tested at the step start (after the last step: at dt)
             tau = 0.0 if step < n else dt
             if mode == CONTACT:
                 if rhs(CONTACT, seg, p, tau, y, dy) <= 0.0:

@@ -21,7 +21,7 @@ from .soil import SoilParams
 __all__ = ["MODELS", "OMEGA_FLOOR", "TWO_PI", "ModelSetup", "SegmentResult", "run_segments",
            "run_rk4", "static_equilibrium", "wrap_angle"]
 
-MODELS = {"3dof": 0, "2dof": 1}
+MODELS = {"3dof": K.MODEL_3DOF, "2dof": K.MODEL_2DOF}
 TWO_PI = 2.0 * math.pi
 OMEGA_FLOOR = TWO_PI * 1.0  # rad/s: cdf = kdf·η/max(Ω, 2π·1 Hz) so a stopped eccentric stays finite
 
