@@ -89,9 +89,11 @@ def test_records_declare_each_parameter_once():
     from roller_twin.control.config import CONTROLLER_PARAMS, ControllerConfig
     from roller_twin.model.machine import MACHINE_PARAMS, MachineParams
     from roller_twin.model.rocking import ROCKING_PARAMS, RockingModel
+    from roller_twin.model.sensors import SENSOR_PARAMS, SensorModel
     from roller_twin.model.soil import SOIL_PARAMS, SoilParams
     from roller_twin.params import record_params
     for cls, specs, not_params in ((AdapterConfig, ADAPTER_PARAMS, ()),
+                                   (SensorModel, SENSOR_PARAMS, ()),
                                    (ControllerConfig, CONTROLLER_PARAMS, ()),
                                    (MachineParams, MACHINE_PARAMS, ()),
                                    (RockingModel, ROCKING_PARAMS, ("machine",)),

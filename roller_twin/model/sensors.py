@@ -24,32 +24,18 @@ readings as one call (up to rounding of the drift's running sum). Defaults: nois
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..params import Param, validate
+from ..params import param, record_from_params, record_params, validate
 
 __all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX", "measure_like_a_roller"]
 
 STANDARD_GRAVITY = 9.80665
 
 SENSOR_PREFIX = "sensors."
-
-SENSOR_PARAMS = (
-    Param("sample_rate", 2000.0, "accelerometer sample rate", "Hz", min=0.0, min_exclusive=True,
-          max=1.0e6),
-    Param("noise_rms", 0.05, "white noise RMS over the full bandwidth (absolute)", "m/s^2", min=0.0),
-    Param("offset", 0.0, "constant bias (drum and frame)", "m/s^2", min=-1000.0, max=1000.0),
-    Param("drift", 0.0, "bias random walk intensity (bias step = drift*sqrt(dt)*N(0,1))",
-          "m/s^2/sqrt(s)", min=0.0),
-    Param("range", 50.0 * STANDARD_GRAVITY, "full scale: readings clip at +-range (0: unlimited)",
-          "m/s^2", min=0.0),
-    Param("quantisation", 0.0, "resolution (LSB); readings round to multiples (0: ideal)", "m/s^2",
-          min=0.0),
-    Param("seed", 0, "seed of the noise generator", "", min=0),
-)
 
 
 @dataclass
@@ -67,23 +53,30 @@ class Measurement:
                     (self.frame_saturated is not None and np.any(self.frame_saturated)))
 
 
+@dataclass(eq=False, repr=False)
 class SensorModel:
-    """Drum and frame accelerometers (see module docstring for the model and units)."""
+    """Drum and frame accelerometers (see module docstring for the model and units). Each
+    setting is a field declaring its parameter (``SENSOR_PARAMS``); the noise and drift state
+    starts from ``seed`` (:meth:`reset`)."""
 
-    def __init__(self, sample_rate: float = 2000.0, noise_rms: float = 0.05, offset: float = 0.0,
-                 quantisation: float = 0.0, range: float = 50.0 * STANDARD_GRAVITY,
-                 drift: float = 0.0, seed: int = 0):
-        values = validate(SENSOR_PARAMS, dict(sample_rate=sample_rate, noise_rms=noise_rms,
-                                              offset=offset, quantisation=quantisation,
-                                              range=range, drift=drift, seed=seed),
-                          source="SensorModel")
-        self.sample_rate = values["sample_rate"]
-        self.noise_rms = values["noise_rms"]
-        self.offset = values["offset"]
-        self.quantisation = values["quantisation"]
-        self.range = values["range"]
-        self.drift = values["drift"]
-        self.seed = values["seed"]
+    sample_rate: float = param(2000.0, "accelerometer sample rate", "Hz", min=0.0,
+                               min_exclusive=True, max=1.0e6)
+    noise_rms: float = param(0.05, "white noise RMS over the full bandwidth (absolute)", "m/s^2",
+                             min=0.0)
+    offset: float = param(0.0, "constant bias (drum and frame)", "m/s^2", min=-1000.0, max=1000.0)
+    drift: float = param(0.0, "bias random walk intensity (bias step = drift*sqrt(dt)*N(0,1))",
+                         "m/s^2/sqrt(s)", min=0.0)
+    range: float = param(50.0 * STANDARD_GRAVITY, "full scale: readings clip at +-range "
+                         "(0: unlimited)", "m/s^2", min=0.0)
+    quantisation: float = param(0.0, "resolution (LSB); readings round to multiples (0: ideal)",
+                                "m/s^2", min=0.0)
+    seed: int = param(0, "seed of the noise generator", "", min=0)
+
+    def __post_init__(self):
+        values = validate(record_params(type(self)), {f.name: getattr(self, f.name)
+                                                      for f in fields(self)}, source="SensorModel")
+        for name, value in values.items():   # coerced (ints to floats)
+            setattr(self, name, value)
         if self.range > 0 and self.quantisation > self.range:
             raise ValueError(f"SensorModel: quantisation {self.quantisation:g} m/s^2 exceeds the "
                              f"range {self.range:g} m/s^2")
@@ -93,10 +86,8 @@ class SensorModel:
     def from_params(cls, values: Mapping[str, Any], prefix: str = SENSOR_PREFIX) -> "SensorModel":
         """Build from flat parameters: keys ``prefix + name`` (others ignored; unknown ones under
         the prefix rejected with a :class:`~roller_twin.params.ParamError`)."""
-        specs = tuple(replace(s, name=prefix + s.name) for s in SENSOR_PARAMS)
         mine = {k: v for k, v in values.items() if k.startswith(prefix)}
-        full = validate(specs, mine, source="sensor parameters")
-        return cls(**{k[len(prefix):]: v for k, v in full.items()})
+        return record_from_params(cls, mine, source="sensor parameters", prefix=prefix)
 
     def reset(self) -> None:
         """Restart the noise stream and the drift from the seed."""
@@ -177,6 +168,9 @@ class SensorModel:
         return (f"SensorModel(sample_rate={self.sample_rate:g}, noise_rms={self.noise_rms:g}, "
                 f"offset={self.offset:g}, quantisation={self.quantisation:g}, "
                 f"range={self.range:g}, drift={self.drift:g}, seed={self.seed})")
+
+
+SENSOR_PARAMS = record_params(SensorModel)
 
 
 def measure_like_a_roller(vib, noise: float = 0.02, offset: float = 0.5, drift: float = 0.01,
