@@ -584,8 +584,9 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                 if x < 1.0 and not clipped:
                     h = max(hh * x, hh * 0.25)
                 continue
-            io = _emit_dense(tout, yout, aout, fcout, modeout, io, t + hh, mode, seg, p, t, hh,
-                             y, ynew, K, F, have_dense, ytmp, dy)
+            if io < tout.shape[0] and tout[io] < t + hh:   # outputs inside this step
+                io = _emit_dense(tout, yout, aout, fcout, modeout, io, t + hh, mode, seg, p, t, hh,
+                                 y, ynew, K, F, have_dense, ytmp, dy)
             _copy(ynew, y)
             for k in range(N_STATE):
                 f0[k] = K[12, k]
