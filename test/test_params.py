@@ -134,3 +134,17 @@ def test_param_fields_give_specs_records_and_every_problem():
         validate_record(_Rec(mass=-1.0))
     with pytest.raises(ValueError, match="out of its own bounds"):
         param(-1.0, "bad default", min=0.0)
+
+
+def test_controller_file_lists_every_declared_parameter_at_its_default():
+    """config/controller.yaml documents the controller: each parameter declared on
+    ControllerConfig appears there with its declared default (the simulator's file is checked
+    the same way in test_nodes_simulator)."""
+    from pathlib import Path
+
+    from roller_twin.control.config import CONTROLLER_PARAMS
+    from roller_twin.params import node_section
+    path = Path(__file__).resolve().parents[1] / "config" / "controller.yaml"
+    values = node_section(path, "controller", required=True)
+    assert validate(CONTROLLER_PARAMS, values, allow_unknown=True) == validate(CONTROLLER_PARAMS, {})
+    assert {p.name for p in CONTROLLER_PARAMS} <= set(values)
