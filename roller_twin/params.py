@@ -24,7 +24,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import yaml
 
 __all__ = ["Param", "ParamError", "validate", "flatten", "load_param_file", "read_param_file", "yaml_load",
-           "node_section", "param", "record_params", "record_from_params", "validate_record"]
+           "node_section", "param", "record_params", "record_from_params", "record_values",
+           "validate_record"]
 
 
 class _RosYamlLoader(yaml.SafeLoader):
@@ -191,13 +192,19 @@ def record_from_params(cls, values: Mapping[str, Any] | None = None, source: str
     return cls(**kwargs)
 
 
+def record_values(record) -> dict[str, Any]:
+    """A record's parameter values as a flat dotted-name dict. Fields with a ``to_record``
+    conversion are left out (their file value is not kept)."""
+    return {spec.name: getattr(record, f.name) for f, spec in _declared(type(record))
+            if f.metadata["to_record"] is None}
+
+
 def validate_record(record, source: str = "") -> None:
     """Check a record's field values against their specs (for a record built directly rather
     than from a parameter dict); raises :class:`ParamError` naming every bad value. Fields
     with a ``to_record`` conversion are checked by their own record's rules, not here."""
-    pairs = [(f, spec) for f, spec in _declared(type(record)) if f.metadata["to_record"] is None]
-    validate([spec for _, spec in pairs], {spec.name: getattr(record, f.name) for f, spec in pairs},
-             source=source or type(record).__name__)
+    specs = [spec for f, spec in _declared(type(record)) if f.metadata["to_record"] is None]
+    validate(specs, record_values(record), source=source or type(record).__name__)
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import pytest
 
 from roller_twin.params import (Param, ParamError, load_param_file, param, record_from_params,
-                                record_params, validate, validate_record)
+                                record_params, record_values, validate, validate_record)
 
 SPECS = (
     Param("mass", 10.0, "a mass", "kg", min=0.0, min_exclusive=True),
@@ -132,6 +132,7 @@ def test_param_fields_give_specs_records_and_every_problem():
     assert pre.mass == 2.0 and [p.name for p in record_params(_Rec, "sub.")][0] == "sub.mass"
     with pytest.raises(ParamError, match="mass = -1 kg"):
         validate_record(_Rec(mass=-1.0))
+    assert record_values(_Rec()) == {"mass": 10.0, "law": "linear", "freqs": [20.0]}
     with pytest.raises(ValueError, match="out of its own bounds"):
         param(-1.0, "bad default", min=0.0)
 
