@@ -5,7 +5,9 @@ started on its periodic orbit so every cycle is the steady state. Accuracy = lar
 error of the steady-state peaks (max downward / upward drum acceleration, max Fc) on the last
 cycle, against a tight solution (this kernel at rtol 1e-13, checked against solve_ivp at 1e-12).
 Baseline measured in the same run: scipy solve_ivp (DOP853 with terminal events, rtol 1e-10).
-Prints ratios; single core. Usage: python bench/bench_integrator.py [--quick]
+Prints ratios, then the time per step split into stepping, event location and 2 kHz dense
+output (the real-time factor the stepping alone allows is the limit of the method at that
+tolerance); single core. Usage: python bench/bench_integrator.py [--quick]
 """
 from __future__ import annotations
 
@@ -74,6 +76,28 @@ def first_call_latency():
     return warm, cold
 
 
+def time_split(repeat):
+    """Where a step's time goes: DOP853 stepping alone (2DOF: no events), + event location
+    (3DOF with loss of contact), + dense output at 2 kHz; and the real-time factor the stepping
+    alone would allow (the limit of this method at that tolerance)."""
+    print("time per step (10 s simulated, 27 Hz, m0e0 2.32):")
+    for rtol in (1e-10, 1e-11):
+        cells = {}
+        for model, outputs in (("2dof", None), ("3dof", None), ("3dof", 2000.0)):
+            t_eval = np.array([9.99]) if outputs is None else None
+            run = lambda: simulate(soil=SOIL, model=model, frequency=F, eccentric_moment=ME,
+                                   t_end=10.0, t_eval=t_eval, rtol=rtol)
+            t, tr = best_time(run, repeat)
+            cells[model, outputs] = (t / tr.n_steps, tr.n_steps / 10.0, t / 10.0)
+        step, _, _ = cells["2dof", None]
+        ev, steps3, per_s3 = cells["3dof", None]
+        out, _, per_s_out = cells["3dof", 2000.0]
+        print(f"  rtol {rtol:.0e}: stepping {step * 1e9:.0f} ns/step; with events {ev * 1e9:.0f} "
+              f"ns/step ({steps3:.0f} steps/s, {1 / per_s3:.0f}x real time); with 2 kHz output "
+              f"{out * 1e9:.0f} ns/step ({1 / per_s_out:.0f}x); stepping alone at "
+              f"{steps3:.0f} steps/s would allow {1 / (step * steps3):.0f}x")
+
+
 def main(quick: bool = False):
     global THETA0
     orbit = periodic_orbit(soil=SOIL, frequency=F, eccentric_moment=ME)
@@ -125,6 +149,7 @@ def main(quick: bool = False):
         rtol, per_s, err = ok[0]
         print(f"peak error <= {label}: rtol {rtol:.0e} (error {err:.1e}): {1 / per_s:.0f}x faster than "
               f"real time, {t_ivp / per_s:.0f}x faster than solve_ivp at rtol 1e-10")
+    time_split(2 if quick else 5)
     warm, cold = first_call_latency()
     print(f"first-call latency (import + RollerSimulator(settle=True) + advance(100)): "
           f"{warm:.2f} s with the numba cache, {cold:.1f} s cold (compiling)")
