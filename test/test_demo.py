@@ -51,13 +51,14 @@ def test_demo_lists_scenarios_and_rejects_unknown_ones(capsys):
 def test_every_shipped_scenario_builds_a_running_simulator(name):
     import numpy as np
 
-    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
+    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario, run_duration
     from roller_twin.params import validate
 
     values = validate(SIMULATOR_PARAMS, load_scenario(name))
     # finite: a duration, or a site's pass plan (duration 0 = the plan's duration)
     assert (values["duration"] > 0 or values["site.enabled"]) and values["travel_speed"] > 0
     sim = build_simulator(values)
+    assert run_duration(values, sim) > 0
     vib, truth = sim.advance(200)
     assert np.isfinite(vib.drum_acceleration).all() and np.isfinite(truth.ks).all()
     assert (truth.ks > 1e6).all() and (truth.ks < 1e9).all()
