@@ -87,6 +87,7 @@ def test_records_declare_each_parameter_once():
 
     from roller_twin.bag.adapters import ADAPTER_PARAMS, AdapterConfig
     from roller_twin.control.config import CONTROLLER_PARAMS, ControllerConfig
+    from roller_twin.estimation.config import ESTIMATOR_PARAMS, EstimatorConfig
     from roller_twin.model.machine import MACHINE_PARAMS, MachineParams
     from roller_twin.model.rocking import ROCKING_PARAMS, RockingModel
     from roller_twin.model.sensors import SENSOR_PARAMS, SensorModel
@@ -95,6 +96,7 @@ def test_records_declare_each_parameter_once():
     for cls, specs, not_params in ((AdapterConfig, ADAPTER_PARAMS, ()),
                                    (SensorModel, SENSOR_PARAMS, ()),
                                    (ControllerConfig, CONTROLLER_PARAMS, ()),
+                                   (EstimatorConfig, ESTIMATOR_PARAMS, ()),
                                    (MachineParams, MACHINE_PARAMS, ()),
                                    (RockingModel, ROCKING_PARAMS, ("machine",)),
                                    (SoilParams, SOIL_PARAMS, ())):
