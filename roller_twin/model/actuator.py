@@ -17,6 +17,7 @@ from dataclasses import replace
 from typing import Any, Mapping
 
 from ..params import Param, ParamError, validate
+from .ramp import approach, ramp_arrays
 
 __all__ = ["ExcitationActuator", "ACTUATOR_PARAMS", "ACTUATOR_PREFIX"]
 
@@ -50,23 +51,6 @@ def _finite(name: str, value: Any) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return v
-
-
-def _approach(actual: float, target: float, rate: float, dt: float) -> tuple[float, float]:
-    """Move ``actual`` toward ``target`` at most ``rate*dt``; return (end value, mean over dt)."""
-    if actual == target:
-        return actual, actual
-    if rate == 0.0 or dt == 0.0:
-        return (target, target) if rate == 0.0 else (actual, actual)
-    gap = target - actual
-    t_reach = abs(gap) / rate
-    sign = 1.0 if gap > 0 else -1.0
-    if t_reach >= dt:
-        end = actual + sign * rate * dt
-        return end, 0.5 * (actual + end)
-    # reaches the target within the step: ramp for t_reach, then hold
-    mean = (0.5 * (actual + target) * t_reach + target * (dt - t_reach)) / dt
-    return target, mean
 
 
 class ExcitationActuator:
@@ -141,11 +125,23 @@ class ExcitationActuator:
         dt = _finite("dt", dt)
         if dt < 0.0:
             raise ValueError(f"dt must be >= 0, got {dt!r}")
-        self.frequency, self.last_mean_frequency = _approach(
+        self.frequency, self.last_mean_frequency = approach(
             self.frequency, self.target_frequency, self.frequency_slew, dt)
-        self.eccentric_moment, self.last_mean_eccentric_moment = _approach(
+        self.eccentric_moment, self.last_mean_eccentric_moment = approach(
             self.eccentric_moment, self.target_eccentric_moment, self.eccentric_moment_rate, dt)
         return self.frequency, self.eccentric_moment
+
+    def ramp(self, n: int, dt: float):
+        """``n`` consecutive :meth:`update` steps of ``dt`` s (> 0) at once, bit-identical to them
+        (:func:`.ramp.ramp_steps`). Returns arrays of length n: frequency (Hz) at each step's
+        start, its mean over the step, m0e0 (kg*m) at the start, its mean."""
+        f0, fm, self.frequency = ramp_arrays(self.frequency, self.target_frequency,
+                                             self.frequency_slew, dt, n)
+        m0, mm, self.eccentric_moment = ramp_arrays(self.eccentric_moment, self.target_eccentric_moment,
+                                                    self.eccentric_moment_rate, dt, n)
+        if n:
+            self.last_mean_frequency, self.last_mean_eccentric_moment = float(fm[-1]), float(mm[-1])
+        return f0, fm, m0, mm
 
     def time_to_target(self) -> float:
         """Seconds until both actual values reach their targets (0 if there)."""

@@ -88,9 +88,9 @@ class RollerSimulator:
             raise ParamError(["profile must provide ks_cs(x) -> (ks, cs)"])
         if sensors is not None and not callable(getattr(sensors, "measure", None)):
             raise ParamError(["sensors must provide measure(drum_acc_up, frame_acc_up)"])
-        if actuator is not None and not (callable(getattr(actuator, "set_target", None)) and
-                                         callable(getattr(actuator, "update", None))):
-            raise ParamError(["actuator must provide set_target(f, m0e0) and update(dt)"])
+        if actuator is not None and not all(callable(getattr(actuator, m, None))
+                                            for m in ("set_target", "update", "ramp")):
+            raise ParamError(["actuator must provide set_target(f, m0e0), update(dt) and ramp(n, dt)"])
         self.profile, self.sensors, self.actuator = profile, sensors, actuator
         self.site = site
         self.model = model
@@ -134,9 +134,8 @@ class RollerSimulator:
         if self.profile is None:
             s = self._setup.soil
             return np.full(x.shape, s.ks), np.full(x.shape, s.cs)
-        ks, cs = self.profile.ks_cs(x)
-        ks = np.broadcast_to(np.asarray(ks, float), x.shape).copy()
-        cs = np.broadcast_to(np.asarray(cs, float), x.shape).copy()
+        ks, cs = (np.array(a, float) if np.shape(a) == x.shape else
+                  np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in self.profile.ks_cs(x))
         if not (np.isfinite(ks) & (ks > 0) & np.isfinite(cs) & (cs >= 0)).all():
             raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
         return ks, cs
@@ -157,30 +156,7 @@ class RollerSimulator:
         n = int(n_samples)
         dt = self._dt
         i0 = self._index
-        f_s = np.empty(n)
-        me_s = np.empty(n)
-        om = np.empty(n)
-        dom = np.zeros(n)
-        me = np.empty(n)
-        act = self.actuator
-        if act is not None:
-            om_mean = np.empty(n)
-            for k in range(n):
-                f_s[k] = act.frequency
-                me_s[k] = act.eccentric_moment
-                act.update(dt)
-                om[k] = TWO_PI * f_s[k]
-                om_mean[k] = TWO_PI * act.last_mean_frequency
-                me[k] = act.last_mean_eccentric_moment
-            # Ω ramps linearly over each interval from its start value with the exact mean
-            dom = 2.0 * (om_mean - om) / dt
-            steps = om_mean * dt
-        else:
-            f_s[:] = self._freq
-            me_s[:] = self._me
-            om[:] = TWO_PI * self._freq
-            me[:] = self._me
-            steps = om * dt
+        f_s, om, dom, me_s, me, steps = self._excitation(n, dt)
         th = self._theta + np.concatenate([[0.0], np.cumsum(steps[:-1])]) if n else np.zeros(0)
         v = self.travel_speed
         where = None
@@ -199,7 +175,8 @@ class RollerSimulator:
         else:
             self.site.load(where, dt, f_s, fc, mode == 1)
             self._x = float(self.site.plan.at(self._index * dt)[2])
-        stamp = self.start_time_ns + math.floor(i0 * self._ns_per_sample + Fraction(1, 2))  # half up
+        r = self._ns_per_sample   # stamp = floor(i0 * ns_per_sample + 1/2) (half up), exact in integers
+        stamp = self.start_time_ns + (2 * i0 * r.numerator + r.denominator) // (2 * r.denominator)
         drum_up = -acc[:, 0]
         frame_up = -acc[:, 1]
         if self.sensors is not None and n:
@@ -223,6 +200,21 @@ class RollerSimulator:
                            travel_distance=x, travel_speed=np.full(n, v) if where is None else where["speed"],
                            **({} if where is None else {"site_x": where["x"], "site_y": where["y"]}))
         return vib, truth
+
+    def _excitation(self, n, dt):
+        """Per-sample inputs of the next n intervals: (f at the start Hz, Ω at the start rad/s,
+        Ω̇ rad/s², m0e0 at the start, its interval mean kg·m, θ step = mean Ω·dt rad)."""
+        act = self.actuator
+        if act is None:
+            f_s = np.full(n, self._freq)
+            me_s = np.full(n, self._me)
+            om = TWO_PI * f_s
+            return f_s, om, np.zeros(n), me_s, me_s.copy(), om * dt
+        f_s, f_mean, me_s, me = act.ramp(n, dt)
+        om = TWO_PI * f_s
+        om_mean = TWO_PI * f_mean
+        # Ω ramps linearly over each interval from its start value with the exact mean
+        return f_s, om, 2.0 * (om_mean - om) / dt, me_s, me, om_mean * dt
 
     def _run(self, dt, om, dom, th, me, ks, cs):
         """Integrate len(om) sample intervals of dt from the current state with the per-sample
