@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -193,13 +193,7 @@ class LoopConfig:
 def _as_message(est: StiffnessEstimate) -> StiffnessEstimate:
     """The estimate as the controller gets it from a SoilStiffness message (the fields' message
     types: Python int / bool / str / float), so that it computes with the same values."""
-    from dataclasses import replace
-    out = {}
-    for name in StiffnessEstimate.field_names():
-        v = getattr(est, name)
-        t = _FIELD_TYPES[name]
-        out[name] = t(v)
-    return replace(est, stamp_ns=int(est.stamp_ns), **out)
+    return replace(est, stamp_ns=int(est.stamp_ns), **{name: t(getattr(est, name)) for name, t in _FIELD_TYPES.items()})
 
 
 def _field_types() -> dict:

@@ -155,7 +155,7 @@ class SensorModel:
     @staticmethod
     def _checked(name: str, values) -> np.ndarray:
         try:
-            arr = np.array(values, dtype=float, ndmin=1)
+            arr = np.atleast_1d(np.asarray(values, dtype=float))   # read only: _channel makes new arrays
         except (TypeError, ValueError):
             raise ValueError(f"{name} must be an array of numbers") from None
         if arr.ndim != 1:

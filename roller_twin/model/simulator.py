@@ -157,7 +157,9 @@ class RollerSimulator:
         dt = self._dt
         i0 = self._index
         f_s, om, dom, me_s, me, steps = self._excitation(n, dt)
-        th = self._theta + np.concatenate([[0.0], np.cumsum(steps[:-1])]) if n else np.zeros(0)
+        th = np.zeros(n)   # θ at the interval starts: θ0 + cumulative steps
+        np.cumsum(steps[:-1], out=th[1:])
+        th += self._theta
         v = self.travel_speed
         where = None
         if self.site is None:
@@ -183,6 +185,7 @@ class RollerSimulator:
             drum_meas, frame_meas = self.sensors.measure(drum_up, frame_up)
         else:
             drum_meas, frame_meas = drum_up.copy(), frame_up.copy()
+        act = self.actuator
         block_me = float(np.mean(me_s)) if n else (self._me if act is None else float(act.eccentric_moment))
         vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                              eccentric_moment=block_me,
