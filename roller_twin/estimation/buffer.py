@@ -88,4 +88,4 @@ class SampleBuffer:
     def window(self, a: int, b: int) -> Window:
         """Views of absolute samples a .. b (all stored)."""
         i, j = a - self.base + self.off, b - self.base + self.off
-        return Window(*(arr[i:j] for arr in self.cols))
+        return Window._make([arr[i:j] for arr in self.cols])

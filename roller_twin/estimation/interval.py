@@ -62,8 +62,9 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     m_int = window.drum.size - context
     if m_int < 3:
         return _ended(STATUS["BAD_SAMPLES"], f"interval of {m_int} samples is too short")
-    has_frame = bool(window.frame_ok.all())
-    s = summarise_window(window.theta, window.freq, window.m0e0, window.sat, context)
+    s = summarise_window(window.theta, window.freq, window.m0e0, window.sat, window.frame_ok,
+                         context)
+    has_frame = s.has_frame
     status = (STATUS["SATURATED"] if s.saturated else 0) | (0 if has_frame else STATUS["NO_FRAME"])
     status, k_max, ended = _excitation(s, sample_rate, cfg, status)
     if ended is not None:

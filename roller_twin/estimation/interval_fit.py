@@ -52,21 +52,23 @@ class IntervalFit(NamedTuple):
 
 
 @njit(error_model="numpy")
-def _fit_interval(window, th, has_frame, context, omega, m_mean, k_max, half, s):
-    """The compiled pipeline of :func:`fit_interval`; its step results leave it as plain
-    tuples (numba boxes a NamedTuple ~2 us slower than a tuple: 8 per interval)."""
-    spec, basis, fit = fit_channels(window.drum, window.frame, has_frame, th, k_max, half,
-                                    s.trend_order, s.subharmonic_rmv)
-    motion, harmonic_up = drum_motion.drum_motion(basis, fit, window.drum, omega)
+def _fit_interval(drum, frame, freq, m0e0, th, has_frame, context, omega, m_mean, k_max, half,
+                  s):
+    """The compiled pipeline of :func:`fit_interval`; the window's channels come in as
+    arrays, the step results leave it as plain tuples (numba takes and boxes a NamedTuple
+    ~1-2 us slower than arrays or a tuple)."""
+    spec, basis, fit = fit_channels(drum, frame, has_frame, th, k_max, half, s.trend_order,
+                                    s.subharmonic_rmv)
+    motion, harmonic_up = drum_motion.drum_motion(basis, fit, drum, omega)
     frame, frame_a = frame_term(basis, fit, has_frame, has_frame and s.measured_frame,
                                 s.frame_harmonics, omega, s.kdf, s.cdf, s.mf)
-    force = contact_force.contact_force(basis, fit, window.freq, window.m0e0, motion,
+    force = contact_force.contact_force(basis, fit, freq, m0e0, motion,
                                         harmonic_up, frame_a, s.md, s.mf, s.weight)
     motion, force, impact = correct_impact(motion, force, th, omega, s.md, s.weight, context)
     contact = contact_state(force, impact, context, s.contact_threshold, s.weight, m_mean,
                             omega)
     return (spec[:], fit[:], interval_part(motion, context)[:], frame[:], contact[:],
-            std(window.drum))
+            std(drum))
 
 
 def fit_interval(window, th, has_frame: bool, context: int, omega: float, m_mean: float,
@@ -76,6 +78,7 @@ def fit_interval(window, th, has_frame: bool, context: int, omega: float, m_mean
     over the interval (kg*m), ``k_max`` harmonics, ``half`` (>= 2 revolutions) and
     settings ``s``."""
     spec, fit, motion, frame, contact, drum_std = _fit_interval(
-        window, th, has_frame, context, omega, m_mean, k_max, half, s)
+        window.drum, window.frame, window.freq, window.m0e0, th, has_frame, context, omega,
+        m_mean, k_max, half, s)
     return IntervalFit(Spectrum(*spec), HarmonicFit(*fit), DrumMotion(*motion),
                        FrameTerm(*frame), ContactState(*contact), drum_std)

@@ -25,7 +25,8 @@ numerics.uses(__file__, numerics)
 class WindowSummary(NamedTuple):
     """Excitation over one window: the unwrapped angle (rad), mean frequency (Hz) and mean
     eccentric moment (kg*m) over the interval, their extremes over the whole window, the
-    revolutions covered and whether a sample of the interval is saturated."""
+    revolutions covered, whether a sample of the interval is saturated and whether every
+    sample of the window has a frame sample."""
 
     theta: np.ndarray
     f_mean: float
@@ -36,6 +37,7 @@ class WindowSummary(NamedTuple):
     m_max: float
     turns: float
     saturated: bool
+    has_frame: bool
 
 
 @njit(error_model="numpy")
@@ -61,13 +63,13 @@ def wrap_starts(theta: np.ndarray, previous: float = math.nan) -> np.ndarray:
     return _wrap_starts(np.ascontiguousarray(theta, dtype=float), float(previous))
 
 
-def summarise_window(theta, freq, m0e0, sat, context: int) -> WindowSummary:
+def summarise_window(theta, freq, m0e0, sat, frame_ok, context: int) -> WindowSummary:
     """:class:`WindowSummary` of a window (see :func:`_summary`)."""
-    return WindowSummary(*_summary(theta, freq, m0e0, sat, context))
+    return WindowSummary(*_summary(theta, freq, m0e0, sat, frame_ok, context))
 
 
 @njit(error_model="numpy")
-def _summary(theta, freq, m0e0, sat, context):
+def _summary(theta, freq, m0e0, sat, frame_ok, context):
     """:class:`WindowSummary` of a window (``context`` lead-in samples): means over the
     interval [context:], f_mean = sum f_i / m, extremes over the window, turns =
     (theta_last - theta_first) / 2 pi of the unwrapped angle."""
@@ -89,5 +91,8 @@ def _summary(theta, freq, m0e0, sat, context):
     saturated = False
     for i in range(context, n):
         saturated = saturated or sat[i]
+    has_frame = True
+    for i in range(n):
+        has_frame = has_frame and frame_ok[i]
     return (th, f_sum / k, m_sum / k, f_min, f_max, m_min, m_max, (th[-1] - th[0]) / TWO_PI,
-            saturated)   # a tuple: crosses into Python faster than a NamedTuple
+            saturated, has_frame)   # a tuple: crosses into Python faster than a NamedTuple
