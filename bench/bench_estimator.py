@@ -124,16 +124,22 @@ def baseline_per_cycle(vib: VibrationBlock, n_cycles: int) -> float:
     return (time.process_time() - t0) / n_cycles
 
 
-def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
+def cost_split(vib: VibrationBlock) -> tuple[float, float, float, float, int]:
     """CPU time per estimate (s) of the compiled interval fit (interval_fit.fit_interval:
-    harmonic fit, drum motion, contact force), of the rest of the interval analysis (the
-    methods, ICMVs, modulus, publish rule), and of the streaming front end (buffering,
-    segmentation, pooling, records), on the same pass in 1000-sample blocks. Timer calls
-    (~1 us) are included."""
+    harmonic fit, drum motion, contact force), of the other compiled steps the analysis calls
+    (window summary, loop regression, modulus branch fit), of the rest of the interval
+    analysis in Python (the methods' wrappers, ICMVs, publish rule, typed results), and of the
+    streaming front end (buffering, segmentation, pooling, records), on the same pass in
+    1000-sample blocks. Each step is timed at its Python call (numba dispatch included; timer
+    calls, ~1 us each, too)."""
     import roller_twin.estimation.estimator as est_mod
     import roller_twin.estimation.interval as interval_mod
-    acc = {"kernel": 0.0, "analysis": 0.0}
-    core, analyse = interval_mod.fit_interval, est_mod.analyse_interval
+    import roller_twin.estimation.regression as regression_mod
+    acc = {"kernel": 0.0, "steps": 0.0, "analysis": 0.0}
+    patched = [(interval_mod, "fit_interval", "kernel"), (est_mod, "analyse_interval", "analysis"),
+               (interval_mod, "summarise_window", "steps"),
+               (regression_mod, "loop_regression", "steps"), (interval_mod, "branch_modulus", "steps")]
+    originals = [getattr(mod, name) for mod, name, _ in patched]
 
     def timed(fn, key):
         def f(*a, **k):
@@ -143,8 +149,8 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
             return r
         return f
 
-    interval_mod.fit_interval = timed(core, "kernel")
-    est_mod.analyse_interval = timed(analyse, "analysis")
+    for (mod, name, key), fn in zip(patched, originals):
+        setattr(mod, name, timed(fn, key))
     try:
         est = SoilStiffnessEstimator()
         t0 = time.process_time()
@@ -153,9 +159,11 @@ def cost_split(vib: VibrationBlock) -> tuple[float, float, float, int]:
             n += len(est.process(b))
         total = time.process_time() - t0
     finally:
-        interval_mod.fit_interval, est_mod.analyse_interval = core, analyse
+        for (mod, name, _), fn in zip(patched, originals):
+            setattr(mod, name, fn)
     n = max(n, 1)
-    return acc["kernel"] / n, (acc["analysis"] - acc["kernel"]) / n, (total - acc["analysis"]) / n, n
+    k, c = acc["kernel"] / n, acc["steps"] / n
+    return k, c, acc["analysis"] / n - k - c, (total - acc["analysis"]) / n, n
 
 
 def main(argv=None) -> int:
@@ -251,10 +259,10 @@ def main(argv=None) -> int:
           f"{cycle / per_est:.0f} x faster than real time |")
     print(f"| streaming, one-sample messages | {1e6 * per_sample:.1f} us/sample | "
           f"{per_sample * FS * 100:.1f} % of one core at {FS:g} Hz |")
-    k, a, f, _ = cost_split(vib)
-    print(f"| where the time goes, per estimate | kernel {1e6 * k:.0f} us, analysis (Python) "
-          f"{1e6 * a:.0f} us, streaming front end {1e6 * f:.0f} us | "
-          f"{k / (k + a + f):.0%} in the compiled kernel |")
+    k, c, a, f, _ = cost_split(vib)
+    print(f"| where the time goes, per estimate | kernel {1e6 * k:.0f} us, other compiled steps "
+          f"{1e6 * c:.0f} us, analysis (Python) {1e6 * a:.0f} us, streaming front end "
+          f"{1e6 * f:.0f} us | {(k + c) / (k + c + a + f):.0%} in compiled code |")
     if model_cost:
         c = float(np.mean(model_cost))
         print(f"| 3DOF model fit (method 3, optional) | {1e3 * c:.0f} ms per fit | "
