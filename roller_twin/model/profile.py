@@ -289,7 +289,10 @@ class PatchProfile(SoilProfile):
     def _apply(self, x, base, y):
         ks, cs = base
         ks, cs = ks.copy(), cs.copy()
+        lo, hi = (float(x.min()), float(x.max())) if x.size else (0.0, 0.0)
         for k, (a, b, pk, pc) in enumerate(zip(self.starts, self.ends, self.patch_ks, self.patch_cs)):
+            if hi < a or lo >= b:   # w = 0 everywhere: the blend below would return ks, cs as they are
+                continue
             w = self._weight(x, a, b)
             if y is not None and np.isfinite(self.y_starts[k]):
                 w = np.minimum(w, self._weight(y, self.y_starts[k], self.y_ends[k]))
