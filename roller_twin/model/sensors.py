@@ -120,7 +120,7 @@ class SensorModel:
             out = out + self.noise_rms * self._noise_rng[k].standard_normal(n)
         if self.range > 0.0:
             saturated = np.abs(out) >= self.range
-            out = np.clip(out, -self.range, self.range)
+            out = np.minimum(np.maximum(out, -self.range), self.range)   # = clip (out is finite)
         else:
             saturated = np.zeros(n, dtype=bool)
         if self.quantisation > 0.0:

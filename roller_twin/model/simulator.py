@@ -31,6 +31,7 @@ from ..params import ParamError
 from ..streams import TruthBlock, VibrationBlock
 from .integrate import TWO_PI, ModelSetup, run_rk4, run_segments, wrap_angle
 from .machine import DD138, MachineParams
+from .segment_starts import segment_starts
 from .soil import SoilParams
 
 __all__ = ["RollerSimulator"]
@@ -136,7 +137,7 @@ class RollerSimulator:
             return np.full(x.shape, s.ks), np.full(x.shape, s.cs)
         ks, cs = (np.array(a, float) if np.shape(a) == x.shape else
                   np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in self.profile.ks_cs(x))
-        if not (np.isfinite(ks) & (ks > 0) & np.isfinite(cs) & (cs >= 0)).all():
+        if len(ks) and not (ks.min() > 0 and math.isfinite(ks.max()) and cs.min() >= 0 and math.isfinite(cs.max())):
             raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
         return ks, cs
 
@@ -230,10 +231,7 @@ class RollerSimulator:
             res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
         else:
             tloc = np.arange(n + 1) * dt
-            change = np.ones(n, dtype=bool)
-            change[1:] = (om[1:] != om[:-1]) | (dom[1:] != dom[:-1]) | (me[1:] != me[:-1]) | \
-                (ks[1:] != ks[:-1]) | (cs[1:] != cs[:-1])
-            starts = np.flatnonzero(change)
+            starts = segment_starts(om, dom, me, ks, cs)
             tseg = np.concatenate([tloc[starts], [tloc[n]]])
             res = run_segments(self._setup, self._y, self._mode, tseg, om[starts], th[starts],
                                me[starts], ks[starts], cs[starts], tloc[:n], rtol=self.rtol,
