@@ -137,7 +137,7 @@ class RollerSimulator:
             return np.full(x.shape, s.ks), np.full(x.shape, s.cs)
         ks, cs = (np.array(a, float) if np.shape(a) == x.shape else
                   np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in self.profile.ks_cs(x))
-        if len(ks) and not (ks.min() > 0 and math.isfinite(ks.max()) and cs.min() >= 0 and math.isfinite(cs.max())):
+        if not (np.isfinite(ks) & (ks > 0) & np.isfinite(cs) & (cs >= 0)).all():
             raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
         return ks, cs
 
