@@ -30,12 +30,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import param, record_from_params, record_params, validate
+from .sensor_kernel import channel_readings
 
 __all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX", "measure_like_a_roller"]
 
 STANDARD_GRAVITY = 9.80665
 
 SENSOR_PREFIX = "sensors."
+_EMPTY = np.zeros(0)
 
 
 @dataclass
@@ -110,19 +112,18 @@ class SensorModel:
 
     def _channel(self, true: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         n = true.size
-        out = true + self.offset
-        if self.drift > 0.0 and n:
+        walk = z = _EMPTY
+        use_walk, use_noise = self.drift > 0.0 and n > 0, self.noise_rms > 0.0 and n > 0
+        if use_walk:
             steps = self.drift * math.sqrt(self.dt) * self._drift_rng[k].standard_normal(n)
             walk = self._bias[k] + np.cumsum(steps)
-            out = out + walk
             self._bias[k] = walk[-1]
-        if self.noise_rms > 0.0 and n:
-            out = out + self.noise_rms * self._noise_rng[k].standard_normal(n)
-        if self.range > 0.0:
-            saturated = np.abs(out) >= self.range
-            out = np.minimum(np.maximum(out, -self.range), self.range)   # = clip (out is finite)
-        else:
-            saturated = np.zeros(n, dtype=bool)
+        if use_noise:
+            z = self._noise_rng[k].standard_normal(n)
+        out = np.empty(n)
+        saturated = np.empty(n, dtype=bool)
+        channel_readings(true, self.offset, walk, use_walk, self.noise_rms, z, use_noise, self.range, out,
+                         saturated)
         if self.quantisation > 0.0:
             q = self.quantisation
             out = q * np.round(out / q)
