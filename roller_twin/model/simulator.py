@@ -232,10 +232,11 @@ class RollerSimulator:
         else:
             tloc = np.arange(n + 1) * dt
             starts = segment_starts(om, dom, me, ks, cs)
-            tseg = np.concatenate([tloc[starts], [tloc[n]]])
-            res = run_segments(self._setup, self._y, self._mode, tseg, om[starts], th[starts],
-                               me[starts], ks[starts], cs[starts], tloc[:n], rtol=self.rtol,
-                               gap_state=self._gap, omega_rate=dom[starts])
+            seg, tseg = (om, th, me, ks, cs, dom), tloc   # every interval a segment: as they are
+            if len(starts) < n:
+                seg, tseg = tuple(a[starts] for a in seg), np.concatenate([tloc[starts], [tloc[n]]])
+            res = run_segments(self._setup, self._y, self._mode, tseg, *seg[:5], tloc[:n], rtol=self.rtol,
+                               gap_state=self._gap, omega_rate=seg[5])
         self._y, self._mode = res.y_end.copy(), res.mode_end
         return res.y, res.acc, res.fc, res.mode
 
