@@ -21,7 +21,7 @@ import numpy as np
 
 from ._jit import njit
 
-__all__ = ["approach", "ramp_steps"]
+__all__ = ["approach", "ramp_steps", "ramp_arrays"]
 
 
 @njit
