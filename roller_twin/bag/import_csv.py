@@ -29,12 +29,12 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..params import Param, validate
+from ..params import param, record_from_params, record_params, validate_record
 from .adapters import TWO_PI, block_starts, split_blocks, wrap_angle
 from ..output import BAG_FILES, prepare_output
 from .writer import BagWriter
@@ -47,76 +47,52 @@ _ACC = {"m/s2": 1.0, "g": G0, "mm/s2": 1e-3}
 _ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
 _FREQ = {"Hz": 1.0, "rpm": 1.0 / 60.0}
 
-CSV_IMPORT_PARAMS = (
-    Param("time_col", "time", "time column"),
-    Param("time_unit", "s", "unit of the time column", choices=tuple(_TIME)),
-    Param("start_time", 0.0, "added to the times (s since the epoch) ", "s", min=0.0),
-    Param("drum_col", "drum", "drum acceleration column"),
-    Param("frame_col", "", "frame acceleration column ('' = none)"),
-    Param("acc_unit", "m/s2", "unit of the acceleration columns", choices=tuple(_ACC)),
-    Param("gravity", "excluded", "does a sensor at rest read 1 g ('included') or 0 ('excluded')?",
-          choices=("included", "excluded")),
-    Param("frame_acc_unit", "", "unit of the frame column ('' = acc_unit)", choices=("",) + tuple(_ACC)),
-    Param("frame_gravity", "", "gravity in the frame column ('' = as gravity)",
-          choices=("", "included", "excluded")),
-    Param("drum_sign", 1, "+1 if the drum sensor axis points up, -1 if down", choices=(-1, 1)),
-    Param("frame_sign", 1, "+1 if the frame sensor axis points up, -1 if down", choices=(-1, 1)),
-    Param("angle_col", "", "eccentric angle column ('' = use pulse_col)"),
-    Param("angle_unit", "rad", "unit of the angle column", choices=tuple(_ANGLE)),
-    Param("angle_sign", 1, "+1 if the angle increases with the eccentric rotation", choices=(-1, 1)),
-    Param("angle_offset", 0.0, "theta = angle_sign * angle + angle_offset", "rad",
-          min=-2 * math.pi, max=2 * math.pi),
-    Param("pulse_col", "", "once-per-revolution pulse column ('' = use angle_col)"),
-    Param("pulse_threshold", 0.0, "pulse level (0 = half-way between the first chunk's min and max)"),
-    Param("pulse_angle", math.pi / 2, "theta at the pulse's rising edge", "rad", min=0.0,
-          max=2 * math.pi),
-    Param("frequency_col", "", "excitation frequency column ('' = from the angle)"),
-    Param("frequency_unit", "Hz", "unit of the frequency column", choices=tuple(_FREQ)),
-    Param("eccentric_moment", 0.98, "eccentric moment m0e0 in force", "kg*m", min=0.0,
-          min_exclusive=True, max=20.0),
-    Param("sample_rate", 0.0, "sample rate (0 = from the time column)", "Hz", min=0.0, max=1e6),
-    Param("samples_per_message", 200, "samples per RollerVibration message", "", min=1, max=100000),
-    Param("topic", "/roller/vibration", "topic of the messages"),
-    Param("frame_id", "drum", "header.frame_id of the messages"),
-    Param("delimiter", "", "column delimiter ('' = detect from the header row)"),
-    Param("decimal", "", "decimal mark ('' = detect: ',' when the delimiter is ';' and the numbers "
-          "use commas)", choices=("", ".", ",")),
-)
+_SIGN = (-1, 1)
 
 
 @dataclass(frozen=True)
 class CsvImportConfig:
-    time_col: str = "time"
-    time_unit: str = "s"
-    start_time: float = 0.0
-    drum_col: str = "drum"
-    frame_col: str = ""
-    acc_unit: str = "m/s2"
-    gravity: str = "excluded"
-    frame_acc_unit: str = ""
-    frame_gravity: str = ""
-    drum_sign: int = 1
-    frame_sign: int = 1
-    angle_col: str = ""
-    angle_unit: str = "rad"
-    angle_sign: int = 1
-    angle_offset: float = 0.0
-    pulse_col: str = ""
-    pulse_threshold: float = 0.0
-    pulse_angle: float = math.pi / 2
-    frequency_col: str = ""
-    frequency_unit: str = "Hz"
-    eccentric_moment: float = 0.98
-    sample_rate: float = 0.0
-    samples_per_message: int = 200
-    topic: str = "/roller/vibration"
-    frame_id: str = "drum"
-    delimiter: str = ""
-    decimal: str = ""
+    """How to read one DAQ CSV export (see the module text); each option declared once."""
+
+    time_col: str = param("time", "time column")
+    time_unit: str = param("s", "unit of the time column", choices=tuple(_TIME))
+    start_time: float = param(0.0, "added to the times (s since the epoch) ", "s", min=0.0)
+    drum_col: str = param("drum", "drum acceleration column")
+    frame_col: str = param("", "frame acceleration column ('' = none)")
+    acc_unit: str = param("m/s2", "unit of the acceleration columns", choices=tuple(_ACC))
+    gravity: str = param("excluded", "does a sensor at rest read 1 g ('included') or 0 ('excluded')?",
+                         choices=("included", "excluded"))
+    frame_acc_unit: str = param("", "unit of the frame column ('' = acc_unit)",
+                                choices=("",) + tuple(_ACC))
+    frame_gravity: str = param("", "gravity in the frame column ('' = as gravity)",
+                               choices=("", "included", "excluded"))
+    drum_sign: int = param(1, "+1 if the drum sensor axis points up, -1 if down", choices=_SIGN)
+    frame_sign: int = param(1, "+1 if the frame sensor axis points up, -1 if down", choices=_SIGN)
+    angle_col: str = param("", "eccentric angle column ('' = use pulse_col)")
+    angle_unit: str = param("rad", "unit of the angle column", choices=tuple(_ANGLE))
+    angle_sign: int = param(1, "+1 if the angle increases with the eccentric rotation", choices=_SIGN)
+    angle_offset: float = param(0.0, "theta = angle_sign * angle + angle_offset", "rad",
+                                min=-2 * math.pi, max=2 * math.pi)
+    pulse_col: str = param("", "once-per-revolution pulse column ('' = use angle_col)")
+    pulse_threshold: float = param(0.0, "pulse level (0 = half-way between the first chunk's min "
+                                   "and max)")
+    pulse_angle: float = param(math.pi / 2, "theta at the pulse's rising edge", "rad", min=0.0,
+                               max=2 * math.pi)
+    frequency_col: str = param("", "excitation frequency column ('' = from the angle)")
+    frequency_unit: str = param("Hz", "unit of the frequency column", choices=tuple(_FREQ))
+    eccentric_moment: float = param(0.98, "eccentric moment m0e0 in force", "kg*m", min=0.0,
+                                    min_exclusive=True, max=20.0)
+    sample_rate: float = param(0.0, "sample rate (0 = from the time column)", "Hz", min=0.0, max=1e6)
+    samples_per_message: int = param(200, "samples per RollerVibration message", "", min=1,
+                                     max=100000)
+    topic: str = param("/roller/vibration", "topic of the messages")
+    frame_id: str = param("drum", "header.frame_id of the messages")
+    delimiter: str = param("", "column delimiter ('' = detect from the header row)")
+    decimal: str = param("", "decimal mark ('' = detect: ',' when the delimiter is ';' and the "
+                         "numbers use commas)", choices=("", ".", ","))
 
     def __post_init__(self):
-        validate(CSV_IMPORT_PARAMS, {f.name: getattr(self, f.name) for f in fields(self)},
-                 source="CSV import")
+        validate_record(self, "CSV import")
         if bool(self.angle_col) == bool(self.pulse_col):
             raise ValueError("give exactly one of the eccentric angle column and the pulse column")
         if self.delimiter and self.decimal and self.delimiter == self.decimal:
@@ -124,7 +100,10 @@ class CsvImportConfig:
 
     @classmethod
     def from_params(cls, values: dict) -> "CsvImportConfig":
-        return cls(**validate(CSV_IMPORT_PARAMS, values, source="CSV import"))
+        return record_from_params(cls, values, source="CSV import")
+
+
+CSV_IMPORT_PARAMS = record_params(CsvImportConfig)
 
 
 @dataclass

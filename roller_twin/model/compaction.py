@@ -52,49 +52,48 @@ Units: N/m, N*s/m, N, Hz, m/s, s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import Param, validate
+from ..params import param, record_from_params, record_params
 
 __all__ = ["CompactionParams", "COMPACTION_PARAMS", "CompactionState", "stiffness_at", "pass_dose"]
 
-COMPACTION_PARAMS = (
-    Param("enabled", True, "cells stiffen with every pass (false: the soil field stays as built)"),
-    Param("plateau_ratio", 1.8, "ks after many passes / initial ks (eq. 1: r)", "", min=1.0, max=20.0),
-    Param("effort_scale", 1.5, "reference passes per e-folding of the remaining gain (eq. 1: E_c)",
-          "", min=0.0, min_exclusive=True, max=1000.0),
-    Param("reference_force", 40.0e3, "contact-force amplitude of a reference pass (eq. 2: F_ref)",
-          "N", min=0.0, min_exclusive=True),
-    Param("reference_frequency", 30.0, "frequency of a reference pass (eq. 2: f_ref)", "Hz",
-          min=0.0, min_exclusive=True),
-    Param("reference_speed", 1.0, "travel speed of a reference pass (eq. 2: v_ref)", "m/s",
-          min=0.0, min_exclusive=True),
-    Param("load_exponent", 1.0, "effort grows as (F_a / F_ref)^alpha (eq. 2: alpha)", "", min=0.0, max=5.0),
-    Param("loosening", 0.0, "surface loosening in jump mode: effort times (1 - beta * contact-loss "
-          "share) (eq. 2: beta; 0 off)", "", min=0.0, max=100.0),
-    Param("damping_exponent", 0.5, "cs = cs0 * (ks / ks0)^d as the cell stiffens", "", min=0.0, max=2.0),
-)
+_POS = dict(min=0.0, min_exclusive=True)
 
 
 @dataclass(frozen=True)
 class CompactionParams:
-    enabled: bool = True
-    plateau_ratio: float = 1.8
-    effort_scale: float = 1.5
-    reference_force: float = 40.0e3
-    reference_frequency: float = 30.0
-    reference_speed: float = 1.0
-    load_exponent: float = 1.0
-    loosening: float = 0.0
-    damping_exponent: float = 0.5
+    """The parameters of eqs. (1) and (2), each declared once (defaults: see the module text)."""
+
+    enabled: bool = param(True, "cells stiffen with every pass (false: the soil field stays as built)")
+    plateau_ratio: float = param(1.8, "ks after many passes / initial ks (eq. 1: r)", "",
+                                 min=1.0, max=20.0)
+    effort_scale: float = param(1.5, "reference passes per e-folding of the remaining gain "
+                                "(eq. 1: E_c)", "", max=1000.0, **_POS)
+    reference_force: float = param(40.0e3, "contact-force amplitude of a reference pass "
+                                   "(eq. 2: F_ref)", "N", **_POS)
+    reference_frequency: float = param(30.0, "frequency of a reference pass (eq. 2: f_ref)", "Hz",
+                                       **_POS)
+    reference_speed: float = param(1.0, "travel speed of a reference pass (eq. 2: v_ref)", "m/s",
+                                   **_POS)
+    load_exponent: float = param(1.0, "effort grows as (F_a / F_ref)^alpha (eq. 2: alpha)", "",
+                                 min=0.0, max=5.0)
+    loosening: float = param(0.0, "surface loosening in jump mode: effort times (1 - beta * "
+                             "contact-loss share) (eq. 2: beta; 0 off)", "", min=0.0, max=100.0)
+    damping_exponent: float = param(0.5, "cs = cs0 * (ks / ks0)^d as the cell stiffens", "",
+                                    min=0.0, max=2.0)
 
     @classmethod
     def from_params(cls, values, prefix: str = "") -> "CompactionParams":
+        """Build from a flat parameter dict (keys ``prefix + name``; others ignored, unknown ones
+        under the prefix rejected, every bad value named)."""
         mine = {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
-        v = validate(COMPACTION_PARAMS, mine, source="compaction parameters")
-        return cls(**{f.name: v[f.name] for f in fields(cls)})
+        return record_from_params(cls, mine, source="compaction parameters")
+
+
+COMPACTION_PARAMS = record_params(CompactionParams)
 
 
 def stiffness_at(ks0, effort, p: CompactionParams):
