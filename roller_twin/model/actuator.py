@@ -13,31 +13,77 @@ after :meth:`ExcitationActuator.update`, ``last_mean_frequency`` is the mean of 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass
 from typing import Any, Mapping
 
-from ..params import Param, ParamError, validate
+from ..params import ParamError, param, record_from_params, record_params, validate_record
 
-__all__ = ["ExcitationActuator", "ACTUATOR_PARAMS", "ACTUATOR_PREFIX"]
+__all__ = ["ExcitationActuator", "ActuatorConfig", "ACTUATOR_PARAMS", "ACTUATOR_PREFIX"]
 
 ACTUATOR_PREFIX = "actuator."
 
-ACTUATOR_PARAMS = (
-    Param("frequency_min", 0.0, "lowest excitation frequency the drive allows (0: vibration off)",
-          "Hz", min=0.0, max=200.0),
-    Param("frequency_max", 45.0, "highest excitation frequency the drive allows", "Hz", min=0.0,
-          max=200.0),
-    Param("eccentric_moment_min", 0.0, "smallest eccentric moment m0e0", "kg*m", min=0.0, max=100.0),
-    Param("eccentric_moment_max", 2.32, "largest eccentric moment m0e0 (DD138 high setting)",
-          "kg*m", min=0.0, max=100.0),
-    Param("frequency_slew", 5.0, "largest rate of change of the frequency (0: instantaneous)",
-          "Hz/s", min=0.0),
-    Param("eccentric_moment_rate", 0.5, "largest rate of change of m0e0 (0: instantaneous)",
-          "kg*m/s", min=0.0),
-    Param("frequency", 30.0, "initial (and initial target) frequency", "Hz", min=0.0, max=200.0),
-    Param("eccentric_moment", 0.98, "initial (and initial target) m0e0 (DD138 low setting)", "kg*m",
-          min=0.0, max=100.0),
-)
+_SOURCE = "ExcitationActuator"
+
+
+@dataclass(frozen=True)
+class ActuatorConfig:
+    """The drive's bounds, rate limits and initial state (parameters ``actuator.*``), each
+    declared once. Checked on construction: every bad value named at once, then min <= max of
+    each bound pair and the initial values inside their bounds."""
+
+    frequency_min: float = param(0.0, "lowest excitation frequency the drive allows (0: vibration "
+                                 "off)", "Hz", min=0.0, max=200.0)
+    frequency_max: float = param(45.0, "highest excitation frequency the drive allows", "Hz",
+                                 min=0.0, max=200.0)
+    eccentric_moment_min: float = param(0.0, "smallest eccentric moment m0e0", "kg*m", min=0.0,
+                                        max=100.0)
+    eccentric_moment_max: float = param(2.32, "largest eccentric moment m0e0 (DD138 high setting)",
+                                        "kg*m", min=0.0, max=100.0)
+    frequency_slew: float = param(5.0, "largest rate of change of the frequency (0: instantaneous)",
+                                  "Hz/s", min=0.0)
+    eccentric_moment_rate: float = param(0.5, "largest rate of change of m0e0 (0: instantaneous)",
+                                         "kg*m/s", min=0.0)
+    frequency: float = param(30.0, "initial (and initial target) frequency", "Hz", min=0.0,
+                             max=200.0)
+    eccentric_moment: float = param(0.98, "initial (and initial target) m0e0 (DD138 low setting)",
+                                    "kg*m", min=0.0, max=100.0)
+
+    def __post_init__(self):
+        validate_record(self, _SOURCE)
+        fmin, fmax = self.frequency_bounds
+        mmin, mmax = self.eccentric_moment_bounds
+        problems = []
+        if fmin > fmax:
+            problems.append(f"frequency bounds ({fmin:g}, {fmax:g}) Hz: min must be <= max")
+        if mmin > mmax:
+            problems.append(f"eccentric moment bounds ({mmin:g}, {mmax:g}) kg*m: min must be <= max")
+        if problems:
+            raise ParamError(problems, _SOURCE)
+        if not fmin <= self.frequency <= fmax:
+            raise ParamError([f"initial frequency {self.frequency:g} Hz outside bounds "
+                              f"[{fmin:g}, {fmax:g}]"], _SOURCE)
+        if not mmin <= self.eccentric_moment <= mmax:
+            raise ParamError([f"initial eccentric moment {self.eccentric_moment:g} kg*m outside "
+                              f"bounds [{mmin:g}, {mmax:g}]"], _SOURCE)
+
+    @property
+    def frequency_bounds(self) -> tuple[float, float]:
+        return float(self.frequency_min), float(self.frequency_max)
+
+    @property
+    def eccentric_moment_bounds(self) -> tuple[float, float]:
+        return float(self.eccentric_moment_min), float(self.eccentric_moment_max)
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], prefix: str = ACTUATOR_PREFIX) -> "ActuatorConfig":
+        """Build from flat parameters (keys ``prefix + name``; others ignored, unknown ones under
+        the prefix rejected, every bad value named)."""
+        mine = {k: v for k, v in values.items() if k.startswith(prefix)}
+        return record_from_params(cls, mine, source="actuator parameters", prefix=prefix)
+
+
+ACTUATOR_PARAMS = record_params(ActuatorConfig)
+_DEFAULT = ActuatorConfig()
 
 
 def _finite(name: str, value: Any) -> float:
@@ -72,37 +118,29 @@ def _approach(actual: float, target: float, rate: float, dt: float) -> tuple[flo
 class ExcitationActuator:
     """Rate-limited, bounded excitation drive (frequency in Hz, eccentric moment in kg*m)."""
 
-    def __init__(self, frequency_bounds: tuple[float, float] = (0.0, 45.0),
-                 eccentric_moment_bounds: tuple[float, float] = (0.0, 2.32),
-                 frequency_slew: float = 5.0, eccentric_moment_rate: float = 0.5,
-                 frequency: float = 30.0, eccentric_moment: float = 0.98):
+    def __init__(self, frequency_bounds: tuple[float, float] = _DEFAULT.frequency_bounds,
+                 eccentric_moment_bounds: tuple[float, float] = _DEFAULT.eccentric_moment_bounds,
+                 frequency_slew: float = _DEFAULT.frequency_slew,
+                 eccentric_moment_rate: float = _DEFAULT.eccentric_moment_rate,
+                 frequency: float = _DEFAULT.frequency,
+                 eccentric_moment: float = _DEFAULT.eccentric_moment):
         fmin, fmax = (_finite("frequency_bounds", b) for b in frequency_bounds)
         mmin, mmax = (_finite("eccentric_moment_bounds", b) for b in eccentric_moment_bounds)
-        validate(ACTUATOR_PARAMS, dict(frequency_min=fmin, frequency_max=fmax,
-                                       eccentric_moment_min=mmin, eccentric_moment_max=mmax,
-                                       frequency_slew=frequency_slew,
-                                       eccentric_moment_rate=eccentric_moment_rate,
-                                       frequency=frequency, eccentric_moment=eccentric_moment),
-                 source="ExcitationActuator")
-        problems = []
-        if fmin > fmax:
-            problems.append(f"frequency bounds ({fmin:g}, {fmax:g}) Hz: min must be <= max")
-        if mmin > mmax:
-            problems.append(f"eccentric moment bounds ({mmin:g}, {mmax:g}) kg*m: min must be <= max")
-        if problems:
-            raise ParamError(problems, "ExcitationActuator")
-        if not fmin <= frequency <= fmax:
-            raise ParamError([f"initial frequency {frequency:g} Hz outside bounds "
-                              f"[{fmin:g}, {fmax:g}]"], "ExcitationActuator")
-        if not mmin <= eccentric_moment <= mmax:
-            raise ParamError([f"initial eccentric moment {eccentric_moment:g} kg*m outside bounds "
-                              f"[{mmin:g}, {mmax:g}]"], "ExcitationActuator")
-        self.frequency_bounds = (fmin, fmax)
-        self.eccentric_moment_bounds = (mmin, mmax)
-        self.frequency_slew = float(frequency_slew)
-        self.eccentric_moment_rate = float(eccentric_moment_rate)
-        self.frequency = float(frequency)
-        self.eccentric_moment = float(eccentric_moment)
+        self._init(ActuatorConfig(frequency_min=fmin, frequency_max=fmax,
+                                  eccentric_moment_min=mmin, eccentric_moment_max=mmax,
+                                  frequency_slew=frequency_slew,
+                                  eccentric_moment_rate=eccentric_moment_rate,
+                                  frequency=frequency, eccentric_moment=eccentric_moment))
+
+    def _init(self, cfg: ActuatorConfig) -> None:
+        #: the (checked) settings the actuator was built from
+        self.config = cfg
+        self.frequency_bounds = cfg.frequency_bounds
+        self.eccentric_moment_bounds = cfg.eccentric_moment_bounds
+        self.frequency_slew = float(cfg.frequency_slew)
+        self.eccentric_moment_rate = float(cfg.eccentric_moment_rate)
+        self.frequency = float(cfg.frequency)
+        self.eccentric_moment = float(cfg.eccentric_moment)
         self.target_frequency = self.frequency
         self.target_eccentric_moment = self.eccentric_moment
         self.last_mean_frequency = self.frequency
@@ -111,18 +149,18 @@ class ExcitationActuator:
         self.clamped = False
 
     @classmethod
+    def from_config(cls, cfg: ActuatorConfig) -> "ExcitationActuator":
+        """An actuator at the initial state of ``cfg``."""
+        act = cls.__new__(cls)
+        act._init(cfg)
+        return act
+
+    @classmethod
     def from_params(cls, values: Mapping[str, Any], prefix: str = ACTUATOR_PREFIX
                     ) -> "ExcitationActuator":
         """Build from flat parameters (keys ``prefix + name``; others ignored, unknown ones under
         the prefix rejected)."""
-        specs = tuple(replace(s, name=prefix + s.name) for s in ACTUATOR_PARAMS)
-        mine = {k: v for k, v in values.items() if k.startswith(prefix)}
-        p = {k[len(prefix):]: v for k, v in validate(specs, mine, source="actuator parameters").items()}
-        return cls(frequency_bounds=(p["frequency_min"], p["frequency_max"]),
-                   eccentric_moment_bounds=(p["eccentric_moment_min"], p["eccentric_moment_max"]),
-                   frequency_slew=p["frequency_slew"],
-                   eccentric_moment_rate=p["eccentric_moment_rate"],
-                   frequency=p["frequency"], eccentric_moment=p["eccentric_moment"])
+        return cls.from_config(ActuatorConfig.from_params(values, prefix))
 
     def set_target(self, frequency: float, eccentric_moment: float) -> tuple[float, float]:
         """Command new targets (Hz, kg*m); values outside the bounds are clamped (``clamped``

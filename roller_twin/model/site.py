@@ -33,15 +33,15 @@ Altitude = the origin's altitude (the ground under the drum centre; the lift is 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..params import Param, ParamError, validate
+from ..params import Param, ParamError, param, record_from_params, record_params, validate
 from ..site.geo import LocalFrame
 from ..streams import FIX_STATUS, GnssFix
-from .compaction import COMPACTION_PARAMS, CompactionParams, CompactionState
+from .compaction import CompactionParams, CompactionState
 
 __all__ = ["SITE_PARAMS", "SITE_PREFIX", "SiteConfig", "Lift", "PassPlan", "Site", "GnssReceiver",
            "build_plan", "site_from_params", "plan_duration"]
@@ -49,78 +49,66 @@ __all__ = ["SITE_PARAMS", "SITE_PREFIX", "SiteConfig", "Lift", "PassPlan", "Site
 SITE_PREFIX = "site."
 PATTERNS = ("forward_reverse", "turn_around")
 
-_OWN = (
-    Param("enabled", False, "scenario has a site: a lift driven lane by lane (then travel_speed is "
-          "the speed along the pass plan and duration 0 means the plan's duration)"),
-    Param("length", 30.0, "lift length (along x, the azimuth)", "m", min=1.0, max=5000.0),
-    Param("width", 6.0, "lift width (across, y to the left)", "m", min=0.1, max=500.0),
-    Param("origin.latitude", 47.3769, "WGS84 latitude of the lift's start corner (x = y = 0)",
-          "deg", min=-89.0, max=89.0),
-    Param("origin.longitude", 8.5417, "WGS84 longitude of the start corner", "deg", min=-180.0, max=180.0),
-    Param("origin.altitude", 400.0, "height of the lift above the WGS84 ellipsoid", "m",
-          min=-500.0, max=9000.0),
-    Param("azimuth", 90.0, "direction of the lift's x axis, clockwise from north (90: east)", "deg",
-          min=0.0, max=360.0),
-    Param("lanes.overlap", 0.15, "overlap of neighbouring lanes", "m", min=0.0, max=2.0),
-    Param("plan.pattern", "forward_reverse", "forward_reverse: forward and reverse on each lane, then "
-          "the next; turn_around: always forward, one pass per lane per coverage", choices=PATTERNS),
-    Param("plan.passes_per_lane", 4, "passes of every lane", "", min=1, max=100),
-    Param("plan.run_out", 1.5, "passes start and end this far beyond the lift ends", "m",
-          min=0.0, max=50.0),
-    Param("plan.lane_change_length", 3.0, "forward_reverse: S-curve length of a lane change in the "
-          "run-out", "m", min=0.5, max=50.0),
-    Param("cell", 0.25, "site grid (compaction state) cell size", "m", min=0.05, max=2.0),
-    Param("target_ks", 50.0e6, "acceptance target of the job: ks on 90 % of the lift "
-          "(roller-twin site --target-ks overrides)", "N/m", min=0.0, min_exclusive=True),
-    Param("gnss.rate", 10.0, "GNSS fixes per second", "Hz", min=0.1, max=100.0),
-    Param("gnss.noise", 0.02, "horizontal position noise, 1 sigma per axis (RTK: ~0.01-0.03)",
-          "m", min=0.0, max=100.0),
-    Param("gnss.vertical_noise", 0.04, "vertical position noise, 1 sigma", "m", min=0.0, max=100.0),
-    Param("gnss.status", "GBAS_FIX", "NavSatStatus reported (GBAS_FIX: RTK fixed)",
-          choices=("FIX", "SBAS_FIX", "GBAS_FIX")),
-    Param("gnss.seed", 7, "seed of the position noise", "", min=0),
-)
-
-SITE_PARAMS: tuple[Param, ...] = _OWN + tuple(replace(p, name="compaction." + p.name)
-                                               for p in COMPACTION_PARAMS)
+_POS = dict(min=0.0, min_exclusive=True)
 
 
 @dataclass(frozen=True)
 class SiteConfig:
-    length: float = 30.0
-    width: float = 6.0
-    latitude: float = 47.3769
-    longitude: float = 8.5417
-    altitude: float = 400.0
-    azimuth: float = 90.0
-    overlap: float = 0.15
-    pattern: str = "forward_reverse"
-    passes_per_lane: int = 4
-    run_out: float = 1.5
-    lane_change_length: float = 3.0
-    cell: float = 0.25
-    target_ks: float = 50.0e6
-    gnss_rate: float = 10.0
-    gnss_noise: float = 0.02
-    gnss_vertical_noise: float = 0.04
-    gnss_status: str = "GBAS_FIX"
-    gnss_seed: int = 7
+    """The lift, its pass plan, the site grid and the GNSS receiver (parameters ``site.*``),
+    each declared once; ``compaction``: the record of ``site.compaction.*``."""
+
+    enabled: bool = param(False, "scenario has a site: a lift driven lane by lane (then "
+                          "travel_speed is the speed along the pass plan and duration 0 means the "
+                          "plan's duration)")
+    length: float = param(30.0, "lift length (along x, the azimuth)", "m", min=1.0, max=5000.0)
+    width: float = param(6.0, "lift width (across, y to the left)", "m", min=0.1, max=500.0)
+    latitude: float = param(47.3769, "WGS84 latitude of the lift's start corner (x = y = 0)",
+                            "deg", name="origin.latitude", min=-89.0, max=89.0)
+    longitude: float = param(8.5417, "WGS84 longitude of the start corner", "deg",
+                             name="origin.longitude", min=-180.0, max=180.0)
+    altitude: float = param(400.0, "height of the lift above the WGS84 ellipsoid", "m",
+                            name="origin.altitude", min=-500.0, max=9000.0)
+    azimuth: float = param(90.0, "direction of the lift's x axis, clockwise from north (90: east)",
+                           "deg", min=0.0, max=360.0)
+    overlap: float = param(0.15, "overlap of neighbouring lanes", "m", name="lanes.overlap",
+                           min=0.0, max=2.0)
+    pattern: str = param("forward_reverse", "forward_reverse: forward and reverse on each lane, "
+                         "then the next; turn_around: always forward, one pass per lane per "
+                         "coverage", name="plan.pattern", choices=PATTERNS)
+    passes_per_lane: int = param(4, "passes of every lane", "", name="plan.passes_per_lane",
+                                 min=1, max=100)
+    run_out: float = param(1.5, "passes start and end this far beyond the lift ends", "m",
+                           name="plan.run_out", min=0.0, max=50.0)
+    lane_change_length: float = param(3.0, "forward_reverse: S-curve length of a lane change in "
+                                      "the run-out", "m", name="plan.lane_change_length",
+                                      min=0.5, max=50.0)
+    cell: float = param(0.25, "site grid (compaction state) cell size", "m", min=0.05, max=2.0)
+    target_ks: float = param(50.0e6, "acceptance target of the job: ks on 90 % of the lift "
+                             "(roller-twin site --target-ks overrides)", "N/m", **_POS)
+    gnss_rate: float = param(10.0, "GNSS fixes per second", "Hz", name="gnss.rate",
+                             min=0.1, max=100.0)
+    gnss_noise: float = param(0.02, "horizontal position noise, 1 sigma per axis (RTK: "
+                              "~0.01-0.03)", "m", name="gnss.noise", min=0.0, max=100.0)
+    gnss_vertical_noise: float = param(0.04, "vertical position noise, 1 sigma", "m",
+                                       name="gnss.vertical_noise", min=0.0, max=100.0)
+    gnss_status: str = param("GBAS_FIX", "NavSatStatus reported (GBAS_FIX: RTK fixed)",
+                             name="gnss.status", choices=("FIX", "SBAS_FIX", "GBAS_FIX"))
+    gnss_seed: int = param(7, "seed of the position noise", "", name="gnss.seed", min=0)
     compaction: CompactionParams = CompactionParams()
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], prefix: str = SITE_PREFIX) -> "SiteConfig":
+        """Build from flat parameters (keys ``prefix + name``, others ignored); every bad or
+        unknown value under the prefix, compaction ones included, named in one ParamError."""
         mine = {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
         v = validate(SITE_PARAMS, mine, source="site parameters")
-        return cls(length=v["length"], width=v["width"], latitude=v["origin.latitude"],
-                   longitude=v["origin.longitude"], altitude=v["origin.altitude"],
-                   azimuth=v["azimuth"], overlap=v["lanes.overlap"], pattern=v["plan.pattern"],
-                   passes_per_lane=int(v["plan.passes_per_lane"]), run_out=v["plan.run_out"],
-                   lane_change_length=v["plan.lane_change_length"], cell=v["cell"],
-                   target_ks=v["target_ks"],
-                   gnss_rate=v["gnss.rate"], gnss_noise=v["gnss.noise"],
-                   gnss_vertical_noise=v["gnss.vertical_noise"], gnss_status=v["gnss.status"],
-                   gnss_seed=int(v["gnss.seed"]),
-                   compaction=CompactionParams.from_params(v, prefix="compaction."))
+        own = {p.name: v[p.name] for p in record_params(cls)}
+        return record_from_params(cls, own, source="site parameters",
+                                  compaction=CompactionParams.from_params(v, prefix="compaction."))
+
+
+SITE_PARAMS: tuple[Param, ...] = (record_params(SiteConfig)
+                                  + record_params(CompactionParams, prefix="compaction."))
 
 
 class Lift:
