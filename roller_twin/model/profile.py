@@ -36,24 +36,24 @@ Damping when only ks is given: ``cs = cs_ref * (ks / ks_ref) ** damping_exponent
 (ks ~ G r, cs ~ r^2 sqrt(G rho), so cs ~ sqrt(ks) at fixed contact size) — a documented choice.
 
 :func:`profile_from_params` builds a profile from flat parameters (``soil.profile.*`` keys, spec
-:data:`PROFILE_PARAMS`), :func:`sample_profile` samples the truth on a grid for plots,
+:data:`PROFILE_PARAMS`, record :class:`ProfileConfig`), :func:`sample_profile` samples the truth on a grid for plots,
 :func:`travel_distance` integrates a speed record to positions.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.signal import fftconvolve, lfilter
 
-from ..params import Param, ParamError, validate
+from ..params import ParamError, param, record_from_params, record_params
 
 __all__ = [
     "SoilProfile", "UniformProfile", "StepProfile", "RampProfile", "PatchProfile",
     "RandomFieldProfile", "ModulatedProfile", "ConcatenatedProfile",
-    "PROFILE_PARAMS", "PROFILE_PREFIX", "PROFILE_TYPES", "profile_from_params",
+    "ProfileConfig", "PROFILE_PARAMS", "PROFILE_PREFIX", "PROFILE_TYPES", "profile_from_params",
     "sample_profile", "travel_distance",
 ]
 
@@ -484,50 +484,66 @@ class ConcatenatedProfile(SoilProfile):
 PROFILE_PREFIX = "soil.profile."
 PROFILE_TYPES = ("uniform", "steps", "ramp", "patches", "random")
 
-PROFILE_PARAMS = (
-    Param("type", "uniform", "soil profile along the path: uniform | steps | ramp | patches | "
-          "random (uniform ks, cs times a random field)", choices=PROFILE_TYPES),
-    Param("ks", 58.0e6, "reference soil stiffness (uniform value; base of patches and random)",
-          "N/m", min=0.0, min_exclusive=True),
-    Param("cs", 210.0e3, "reference soil damping (uniform value; base of patches and random)",
-          "N*s/m", min=0.0),
-    Param("damping_exponent", 0.0, "where cs is not given: cs = cs_ref*(ks/ks_ref)^exponent "
-          "(0: constant cs, 0.5: radiation-damping scaling)", "", min=0.0, max=2.0),
-    Param("positions", [20.0], "steps: positions where the next value starts; ramp: breakpoints",
-          "m"),
-    Param("ks_values", [58.0e6, 87.0e6], "steps: len(positions)+1 values; ramp: len(positions) "
-          "values", "N/m", min=0.0),
-    Param("cs_values", [], "like ks_values; empty: cs from the damping rule with cs at "
-          "ks_values[0] equal to cs", "N*s/m"),
-    Param("patch.starts", [10.0], "patches: start of each patch", "m"),
-    Param("patch.ends", [15.0], "patches: end of each patch", "m"),
-    Param("patch.ks", [116.0e6], "patches: ks inside each patch (mode set) or factor (mode scale)",
-          "N/m or 1", min=0.0),
-    Param("patch.cs", [], "patches: cs (or factor) per patch; empty: from the damping rule",
-          "N*s/m or 1"),
-    Param("patch.y_starts", [], "patches over an area (site): start across the lift of each patch; "
-          "empty: every patch spans the whole width", "m"),
-    Param("patch.y_ends", [], "patches over an area: end across the lift of each patch", "m"),
-    Param("patch.edge", 0.0, "patches: width of the linear taper inside each end", "m", min=0.0),
-    Param("patch.mode", "set", "patches: 'set' replaces the base, 'scale' multiplies it",
-          choices=("set", "scale")),
-    Param("random.cov", 0.0, "random field: coefficient of variation of ks (0: none); applies on "
-          "top of any profile type (required > 0 for type random)", "", min=0.0, max=3.0),
-    Param("random.correlation_length", 2.0, "random field: correlation length of log(ks)", "m",
-          min=0.0, min_exclusive=True),
-    Param("random.kernel", "exponential", "random field: autocorrelation shape",
-          choices=("exponential", "gaussian")),
-    Param("random.seed", 1, "random field: seed (same seed, same soil)", "", min=0),
-    Param("random.start", 0.0, "random field: start of the drawn stretch (end values held beyond)",
-          "m"),
-    Param("random.length", 200.0, "random field: length of the drawn stretch", "m", min=0.0,
-          min_exclusive=True, max=100000.0),
-    Param("random.width", 0.0, "random field over an area (site): width across the lift of the "
-          "drawn field (0: a 1-D field along x)", "m", min=0.0, max=10000.0),
-    Param("random.y_start", 0.0, "random field over an area: start of the drawn width", "m"),
-    Param("random.damping_exponent", 0.5, "random field: cs varies as (ks/mean)^exponent", "",
-          min=0.0, max=2.0),
-)
+@dataclass(frozen=True)
+class ProfileConfig:
+    """The soil profile's parameters (``soil.profile.*``), each declared once; which of them
+    apply depends on ``type`` (see the descriptions). :func:`profile_from_params` builds the
+    profile from it."""
+
+    type: str = param("uniform", "soil profile along the path: uniform | steps | ramp | patches | "
+                      "random (uniform ks, cs times a random field)", choices=PROFILE_TYPES)
+    ks: float = param(58.0e6, "reference soil stiffness (uniform value; base of patches and "
+                      "random)", "N/m", min=0.0, min_exclusive=True)
+    cs: float = param(210.0e3, "reference soil damping (uniform value; base of patches and "
+                      "random)", "N*s/m", min=0.0)
+    damping_exponent: float = param(0.0, "where cs is not given: cs = cs_ref*(ks/ks_ref)^exponent "
+                                    "(0: constant cs, 0.5: radiation-damping scaling)", "",
+                                    min=0.0, max=2.0)
+    positions: list = param([20.0], "steps: positions where the next value starts; ramp: "
+                            "breakpoints", "m")
+    ks_values: list = param([58.0e6, 87.0e6], "steps: len(positions)+1 values; ramp: "
+                            "len(positions) values", "N/m", min=0.0)
+    cs_values: list = param([], "like ks_values; empty: cs from the damping rule with cs at "
+                            "ks_values[0] equal to cs", "N*s/m")
+    patch_starts: list = param([10.0], "patches: start of each patch", "m", name="patch.starts")
+    patch_ends: list = param([15.0], "patches: end of each patch", "m", name="patch.ends")
+    patch_ks: list = param([116.0e6], "patches: ks inside each patch (mode set) or factor (mode "
+                           "scale)", "N/m or 1", name="patch.ks", min=0.0)
+    patch_cs: list = param([], "patches: cs (or factor) per patch; empty: from the damping rule",
+                           "N*s/m or 1", name="patch.cs")
+    patch_y_starts: list = param([], "patches over an area (site): start across the lift of each "
+                                 "patch; empty: every patch spans the whole width", "m",
+                                 name="patch.y_starts")
+    patch_y_ends: list = param([], "patches over an area: end across the lift of each patch", "m",
+                               name="patch.y_ends")
+    patch_edge: float = param(0.0, "patches: width of the linear taper inside each end", "m",
+                              name="patch.edge", min=0.0)
+    patch_mode: str = param("set", "patches: 'set' replaces the base, 'scale' multiplies it",
+                            name="patch.mode", choices=("set", "scale"))
+    random_cov: float = param(0.0, "random field: coefficient of variation of ks (0: none); "
+                              "applies on top of any profile type (required > 0 for type random)",
+                              "", name="random.cov", min=0.0, max=3.0)
+    random_correlation_length: float = param(2.0, "random field: correlation length of log(ks)",
+                                             "m", name="random.correlation_length", min=0.0,
+                                             min_exclusive=True)
+    random_kernel: str = param("exponential", "random field: autocorrelation shape",
+                               name="random.kernel", choices=("exponential", "gaussian"))
+    random_seed: int = param(1, "random field: seed (same seed, same soil)", "",
+                             name="random.seed", min=0)
+    random_start: float = param(0.0, "random field: start of the drawn stretch (end values held "
+                                "beyond)", "m", name="random.start")
+    random_length: float = param(200.0, "random field: length of the drawn stretch", "m",
+                                 name="random.length", min=0.0, min_exclusive=True, max=100000.0)
+    random_width: float = param(0.0, "random field over an area (site): width across the lift of "
+                                "the drawn field (0: a 1-D field along x)", "m",
+                                name="random.width", min=0.0, max=10000.0)
+    random_y_start: float = param(0.0, "random field over an area: start of the drawn width", "m",
+                                  name="random.y_start")
+    random_damping_exponent: float = param(0.5, "random field: cs varies as (ks/mean)^exponent",
+                                           "", name="random.damping_exponent", min=0.0, max=2.0)
+
+
+PROFILE_PARAMS = record_params(ProfileConfig)
 
 
 def _numbers(name: str, values: Any) -> list[float]:
@@ -552,42 +568,40 @@ def profile_from_params(values: Mapping[str, Any], prefix: str = PROFILE_PREFIX)
               profile: {type: steps, cs: 210000.0, positions: [10.0, 20.0],
                         ks_values: [30.0e6, 45.0e6, 30.0e6]}
     """
-    specs = tuple(replace(s, name=prefix + s.name) for s in PROFILE_PARAMS)
     mine = {k: v for k, v in values.items() if k.startswith(prefix)}
-    full = validate(specs, mine, source="soil profile parameters")
-    p = {k[len(prefix):]: v for k, v in full.items()}
-    kind = p["type"]
-    exp = p["damping_exponent"]
+    p = record_from_params(ProfileConfig, mine, source="soil profile parameters", prefix=prefix)
+    kind = p.type
+    exp = p.damping_exponent
 
     def wrap(problem: ValueError) -> ParamError:
         return ParamError([f"{prefix}type = {kind!r}: {problem}"], "soil profile parameters")
 
     try:
         if kind in ("uniform", "random"):
-            profile: SoilProfile = UniformProfile(p["ks"], p["cs"])
+            profile: SoilProfile = UniformProfile(p.ks, p.cs)
         elif kind == "steps":
-            profile = StepProfile(p["positions"], p["ks_values"],
-                                  _numbers(prefix + "cs_values", p["cs_values"]),
-                                  cs_ref=p["cs"], damping_exponent=exp)
+            profile = StepProfile(p.positions, p.ks_values,
+                                  _numbers(prefix + "cs_values", p.cs_values),
+                                  cs_ref=p.cs, damping_exponent=exp)
         elif kind == "ramp":
-            profile = RampProfile(p["positions"], p["ks_values"],
-                                  _numbers(prefix + "cs_values", p["cs_values"]),
-                                  cs_ref=p["cs"], damping_exponent=exp)
+            profile = RampProfile(p.positions, p.ks_values,
+                                  _numbers(prefix + "cs_values", p.cs_values),
+                                  cs_ref=p.cs, damping_exponent=exp)
         else:  # patches
-            profile = PatchProfile(UniformProfile(p["ks"], p["cs"]), p["patch.starts"],
-                                   p["patch.ends"], p["patch.ks"],
-                                   _numbers(prefix + "patch.cs", p["patch.cs"]),
-                                   edge=p["patch.edge"], mode=p["patch.mode"], damping_exponent=exp,
-                                   y_starts=_numbers(prefix + "patch.y_starts", p["patch.y_starts"]),
-                                   y_ends=_numbers(prefix + "patch.y_ends", p["patch.y_ends"]))
-        if kind == "random" and p["random.cov"] == 0.0:
+            profile = PatchProfile(UniformProfile(p.ks, p.cs), p.patch_starts,
+                                   p.patch_ends, p.patch_ks,
+                                   _numbers(prefix + "patch.cs", p.patch_cs),
+                                   edge=p.patch_edge, mode=p.patch_mode, damping_exponent=exp,
+                                   y_starts=_numbers(prefix + "patch.y_starts", p.patch_y_starts),
+                                   y_ends=_numbers(prefix + "patch.y_ends", p.patch_y_ends))
+        if kind == "random" and p.random_cov == 0.0:
             raise ValueError(f"needs {prefix}random.cov > 0")
-        if p["random.cov"] > 0.0:
-            field = RandomFieldProfile(1.0, 1.0, p["random.cov"], p["random.correlation_length"],
-                                       kernel=p["random.kernel"], seed=p["random.seed"],
-                                       start=p["random.start"], length=p["random.length"],
-                                       damping_exponent=p["random.damping_exponent"],
-                                       width=p["random.width"], y_start=p["random.y_start"])
+        if p.random_cov > 0.0:
+            field = RandomFieldProfile(1.0, 1.0, p.random_cov, p.random_correlation_length,
+                                       kernel=p.random_kernel, seed=p.random_seed,
+                                       start=p.random_start, length=p.random_length,
+                                       damping_exponent=p.random_damping_exponent,
+                                       width=p.random_width, y_start=p.random_y_start)
             profile = ModulatedProfile(profile, field)
     except ParamError:
         raise
