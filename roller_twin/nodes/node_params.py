@@ -17,7 +17,7 @@ from ..control import CONTROLLER_PARAMS
 from ..estimation.config import ESTIMATOR_PARAMS, MACHINE_PREFIX
 from ..model.machine import MACHINE_PARAMS
 from ..params import Param
-from .scenario import SCENARIO_PARAM, SENSOR_RELIABILITY, SIMULATOR_PARAMS
+from .scenario import DIAGNOSTICS_PERIOD, SCENARIO_PARAM, SENSOR_RELIABILITY, SIMULATOR_PARAMS
 
 __all__ = ["TOPICS", "FIX_TOPIC", "ESTIMATOR_NODE_PARAMS", "CONTROLLER_NODE_PARAMS", "ESTIMATOR_NODE_ONLY", "CONTROLLER_NODE_ONLY",
            "TWIN_NAMES", "NODE_PARAMS", "estimator_core", "controller_core"]
@@ -37,13 +37,13 @@ TOPICS = {
 FIX_TOPIC = "roller/fix"
 
 _ESTIMATOR_ONLY = (
-    Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
+    DIAGNOSTICS_PERIOD,
     Param("input_depth", 2000, "QoS history depth of the vibration subscription (messages)", "",
           min=1, max=1000000),
     SENSOR_RELIABILITY,
 )
 _CONTROLLER_ONLY = (
-    Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s", min=0.05, max=3600.0),
+    DIAGNOSTICS_PERIOD,
 )
 ESTIMATOR_NODE_ONLY = tuple(p.name for p in _ESTIMATOR_ONLY)
 CONTROLLER_NODE_ONLY = tuple(p.name for p in _CONTROLLER_ONLY)

@@ -45,6 +45,10 @@ SENSOR_RELIABILITY = Param("sensor_reliability", "reliable", "QoS reliability of
                            "(vibration, truth): reliable, or best_effort (REP 2003 sensor data)",
                            choices=("reliable", "best_effort"))
 
+#: the /diagnostics period of every node (the simulator's is on the wall clock)
+DIAGNOSTICS_PERIOD = Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s",
+                           min=0.05, max=3600.0)
+
 def _prefixed(prefix: str, specs, skip=()) -> tuple[Param, ...]:
     return tuple(replace(p, name=prefix + p.name) for p in specs if p.name not in skip)
 
@@ -70,8 +74,7 @@ _OWN = (
     Param("output_depth", 2000, "QoS history depth of the vibration/truth publishers (messages)",
           "", min=1, max=1000000),
     SENSOR_RELIABILITY,
-    Param("diagnostics_period", 1.0, "period of /diagnostics messages (wall clock)", "s",
-          min=0.05, max=3600.0),
+    replace(DIAGNOSTICS_PERIOD, description=DIAGNOSTICS_PERIOD.description + " (wall clock)"),
     Param("sim_time.max_lead", 0.05, "sim_time pacing: run at most this far beyond the end of the "
           "next expected estimate (last SoilStiffness stamp + its duration); 0 disables pacing",
           "s", min=0.0, max=100.0),
