@@ -6,7 +6,6 @@ not increasing, not UTF-8, ...) or OUT cannot be written, nothing written; 2 bad
 """
 from __future__ import annotations
 
-import math
 import sys
 
 NAME = "import-csv"
@@ -14,58 +13,72 @@ HELP = ("convert a DAQ CSV export (time, drum/frame acceleration, eccentric angl
         "once-per-revolution pulse; units on the command line) into a RollerVibration bag")
 
 
+def _option(group, name: str, help: str | None = None, required: bool = False) -> None:
+    """``--name`` for the import option ``name``: type, default and choices from its one
+    declaration (:data:`~roller_twin.bag.csv_config.CSV_IMPORT_PARAMS`); the help is the
+    option's description (with its unit and default) unless ``help`` says more for the command line. A
+    required option has no default; '' (= "as another option" or "detect") is the default, not
+    a choice, on the command line."""
+    from ..bag.csv_config import CSV_IMPORT_PARAMS
+    spec = next(s for s in CSV_IMPORT_PARAMS if s.name == name)
+    kw = {} if spec.type is str else {"type": spec.type}
+    if spec.choices is not None:
+        kw["choices"] = tuple(c for c in spec.choices if c != "")
+    if required:
+        kw["required"] = True
+    else:
+        kw["default"] = spec.default
+    text = help or (spec.description + (f", {spec.unit}" if spec.unit else "")
+                    + ("" if required or spec.default == "" else f" (default: {spec.default})"))
+    group.add_argument("--" + name.replace("_", "-"), help=text.replace("%", "%%"), **kw)
+
+
 def add_arguments(p) -> None:
     p.add_argument("csv", metavar="FILE", help="CSV file with a header row")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="output bag directory")
     p.add_argument("--overwrite", action="store_true")
     g = p.add_argument_group("columns and units")
-    g.add_argument("--time-col", default="time")
-    g.add_argument("--time-unit", choices=("s", "ms", "us", "ns"), default="s")
-    g.add_argument("--start-time", type=float, default=0.0,
-                   help="s since the epoch added to the times (relative DAQ clocks)")
-    g.add_argument("--drum-col", default="drum")
-    g.add_argument("--frame-col", default="", help="frame acceleration column (default: none)")
-    g.add_argument("--acc-unit", choices=("m/s2", "g", "mm/s2"), required=True)
-    g.add_argument("--gravity", choices=("included", "excluded"), required=True,
-                   help="'included': a sensor at rest reads 1 g (DC/MEMS) and g is subtracted; "
-                        "'excluded': AC-coupled sensors")
-    g.add_argument("--frame-acc-unit", choices=("m/s2", "g", "mm/s2"), default="",
-                   help="unit of the frame column (default: --acc-unit)")
-    g.add_argument("--frame-gravity", choices=("included", "excluded"), default="",
-                   help="gravity in the frame column (default: --gravity)")
-    g.add_argument("--drum-sign", type=int, choices=(-1, 1), default=1, help="+1 sensor axis up, -1 down")
-    g.add_argument("--frame-sign", type=int, choices=(-1, 1), default=1)
+    _option(g, "time_col")
+    _option(g, "time_unit")
+    _option(g, "start_time", "s since the epoch added to the times (relative DAQ clocks)")
+    _option(g, "drum_col")
+    _option(g, "frame_col", "frame acceleration column (default: none)")
+    _option(g, "acc_unit", required=True)
+    _option(g, "gravity", "'included': a sensor at rest reads 1 g (DC/MEMS) and g is subtracted; "
+                          "'excluded': AC-coupled sensors", required=True)
+    _option(g, "frame_acc_unit", "unit of the frame column (default: --acc-unit)")
+    _option(g, "frame_gravity", "gravity in the frame column (default: --gravity)")
+    _option(g, "drum_sign", "+1 sensor axis up, -1 down")
+    _option(g, "frame_sign")
     a = g.add_mutually_exclusive_group(required=True)
-    a.add_argument("--angle-col", default="", help="eccentric angle column")
-    a.add_argument("--pulse-col", default="", help="once-per-revolution pulse column")
-    g.add_argument("--angle-unit", choices=("rad", "deg"), default="rad")
-    g.add_argument("--angle-sign", type=int, choices=(-1, 1), default=1)
-    g.add_argument("--angle-offset", type=float, default=0.0,
-                   help="rad, theta = sign*angle + offset (the eccentric is lowest at theta = pi/2)")
-    g.add_argument("--pulse-threshold", type=float, default=0.0,
-                   help="pulse level (default: half-way between min and max)")
-    g.add_argument("--pulse-angle", type=float, default=math.pi / 2,
-                   help="theta at the pulse, rad (default pi/2: pulse with the eccentric lowest)")
-    g.add_argument("--frequency-col", default="", help="excitation frequency column (default: from the angle)")
-    g.add_argument("--frequency-unit", choices=("Hz", "rpm"), default="Hz")
-    g.add_argument("--eccentric-moment", type=float, required=True, help="m0e0 in kg*m")
-    g.add_argument("--sample-rate", type=float, default=0.0, help="Hz (default: from the time column)")
-    g.add_argument("--samples-per-message", type=int, default=200)
-    g.add_argument("--topic", default="/roller/vibration")
-    g.add_argument("--delimiter", default="", help="column delimiter (default: detected from the header row)")
-    g.add_argument("--decimal", choices=(".", ","), default="",
-                   help="decimal mark (default: detected; ',' for e.g. '1,5' numbers with ';' delimiters)")
+    _option(a, "angle_col", "eccentric angle column")
+    _option(a, "pulse_col", "once-per-revolution pulse column")
+    _option(g, "angle_unit")
+    _option(g, "angle_sign")
+    _option(g, "angle_offset", "rad, theta = sign*angle + offset (the eccentric is lowest at "
+                               "theta = pi/2)")
+    _option(g, "pulse_threshold", "pulse level (default: half-way between min and max)")
+    _option(g, "pulse_angle", "theta at the pulse, rad (default pi/2: pulse with the eccentric "
+                              "lowest)")
+    _option(g, "frequency_col", "excitation frequency column (default: from the angle)")
+    _option(g, "frequency_unit")
+    _option(g, "eccentric_moment", "m0e0 in kg*m", required=True)
+    _option(g, "sample_rate", "Hz (default: from the time column)")
+    _option(g, "samples_per_message")
+    _option(g, "topic")
+    _option(g, "delimiter", "column delimiter (default: detected from the header row)")
+    _option(g, "decimal", "decimal mark (default: detected; ',' for e.g. '1,5' numbers with ';' "
+                          "delimiters)")
 
 
 def run(args) -> int:
     from ..bag.import_csv import CsvImportConfig, import_csv
 
-    names = ("time_col", "time_unit", "start_time", "drum_col", "frame_col", "acc_unit", "gravity",
-             "frame_acc_unit", "frame_gravity",
-             "drum_sign", "frame_sign", "angle_col", "angle_unit", "angle_sign", "angle_offset", "pulse_col",
-             "pulse_threshold", "pulse_angle", "frequency_col", "frequency_unit", "eccentric_moment",
-             "sample_rate", "samples_per_message", "topic", "delimiter", "decimal")
-    cfg = CsvImportConfig.from_params({n: getattr(args, n) for n in names})
+    from ..bag.csv_config import CSV_IMPORT_PARAMS
+
+    # every import option the command line has (frame_id: the default, "drum")
+    cfg = CsvImportConfig.from_params({p.name: getattr(args, p.name) for p in CSV_IMPORT_PARAMS
+                                       if hasattr(args, p.name)})
     report = import_csv(args.csv, args.output, cfg, overwrite=args.overwrite)
     for problem in report.problems:
         print(f"roller-twin import-csv: warning: {problem}", file=sys.stderr)
