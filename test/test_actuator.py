@@ -85,3 +85,29 @@ def test_from_params_and_bad_configuration():
         ExcitationActuator(frequency_bounds=(40.0, 10.0), frequency=20.0)
     with pytest.raises(ParamError, match="outside bounds"):
         ExcitationActuator(frequency_bounds=(10.0, 20.0), frequency=30.0)
+
+
+def test_constructor_defaults_are_the_declared_parameters_and_every_problem_is_named():
+    """ExcitationActuator() is the actuator of ActuatorConfig() (the one declaration of the
+    actuator.* parameters) and of a parameter set without actuator.* keys; bad values are all
+    named in one error, by their parameter names."""
+    from roller_twin.model.actuator import ACTUATOR_PARAMS, ActuatorConfig
+    defaults = {p.name: p.default for p in ACTUATOR_PARAMS}
+    a, b = ExcitationActuator(), ExcitationActuator.from_params({})
+    c = ExcitationActuator.from_config(ActuatorConfig())
+    for act in (a, b, c):
+        assert act.frequency_bounds == (defaults["frequency_min"], defaults["frequency_max"])
+        assert act.eccentric_moment_bounds == (defaults["eccentric_moment_min"],
+                                               defaults["eccentric_moment_max"])
+        assert (act.frequency_slew, act.eccentric_moment_rate) == (defaults["frequency_slew"],
+                                                                   defaults["eccentric_moment_rate"])
+        assert (act.frequency, act.eccentric_moment) == (defaults["frequency"], defaults["eccentric_moment"])
+        assert act.config == ActuatorConfig()
+    with pytest.raises(ParamError) as err:
+        ExcitationActuator(frequency_slew=-1.0, eccentric_moment_rate="fast", frequency=250.0)
+    assert len(err.value.problems) == 3 and "in ExcitationActuator" in str(err.value)
+    assert "frequency_slew = -1 Hz/s: must be >= 0" in str(err.value)
+    with pytest.raises(ParamError) as err:
+        ExcitationActuator.from_params({"actuator.frequency_max": 300.0, "actuator.frequency_min": -1.0})
+    assert {p.split(" =")[0] for p in err.value.problems} == {"actuator.frequency_max",
+                                                              "actuator.frequency_min"}

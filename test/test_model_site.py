@@ -219,6 +219,15 @@ def test_config_records_default_to_their_param_specs():
         SiteConfig.from_params({"site.plan.pattern": "spiral"})
     with pytest.raises(ValueError, match="plateau_ratio"):
         SiteConfig.from_params({"site.compaction.plateau_ratio": 0.5})
+    from roller_twin.params import ParamError
+    with pytest.raises(ParamError) as err:   # own and compaction values, all named at once
+        SiteConfig.from_params({"site.width": 0.0, "site.gnss.seed": -1, "site.compaction.loosening": -1.0,
+                                "site.origin.lattitude": 47.0})
+    assert [p.split(" ")[0] for p in err.value.problems] == ["width", "gnss.seed",
+                                                             "compaction.loosening", "unknown"]
+    assert SiteConfig.from_params({"site.origin.latitude": 46.5, "site.compaction.enabled": False,
+                                   "x.y": 1}) == SiteConfig(latitude=46.5,
+                                                            compaction=CompactionParams(enabled=False))
 
 
 def test_plan_duration_of_scenario_values():

@@ -74,8 +74,16 @@ def test_record_defaults_equal_the_parameter_specs():
     from roller_twin.model.machine import MachineParams
     from roller_twin.model.rocking import RockingModel
     from roller_twin.model.soil import SoilParams
-    for cls in (AdapterConfig, ControllerConfig, EstimatorConfig, MachineParams, SoilParams):
+    from roller_twin.bag.import_csv import CsvImportConfig
+    from roller_twin.model.actuator import ActuatorConfig
+    from roller_twin.model.compaction import CompactionParams
+    from roller_twin.model.profile import ProfileConfig
+    from roller_twin.model.site import SiteConfig
+    for cls in (AdapterConfig, ControllerConfig, EstimatorConfig, MachineParams, SoilParams,
+                CompactionParams, SiteConfig, ActuatorConfig):
         assert cls() == cls.from_params({}), cls.__name__
+    assert CsvImportConfig(angle_col="a") == CsvImportConfig.from_params({"angle_col": "a"})
+    assert ProfileConfig() == record_from_params(ProfileConfig, {})
     assert RockingModel() == RockingModel.from_params({})
     assert ControllerConfig().phase_setpoint == math.radians(100.0)
 
@@ -92,8 +100,20 @@ def test_records_declare_each_parameter_once():
     from roller_twin.model.rocking import ROCKING_PARAMS, RockingModel
     from roller_twin.model.sensors import SENSOR_PARAMS, SensorModel
     from roller_twin.model.soil import SOIL_PARAMS, SoilParams
+    from roller_twin.bag.import_csv import CSV_IMPORT_PARAMS, CsvImportConfig
+    from roller_twin.model.actuator import ACTUATOR_PARAMS, ActuatorConfig
+    from roller_twin.model.compaction import COMPACTION_PARAMS, CompactionParams
+    from roller_twin.model.profile import PROFILE_PARAMS, ProfileConfig
+    from roller_twin.model.site import SITE_PARAMS, SiteConfig
     from roller_twin.params import record_params
-    for cls, specs, not_params in ((AdapterConfig, ADAPTER_PARAMS, ()),
+    # the site's specs are its own fields' and then its compaction record's, as site.compaction.*
+    assert SITE_PARAMS == record_params(SiteConfig) + record_params(CompactionParams, "compaction.")
+    for cls, specs, not_params in ((CompactionParams, COMPACTION_PARAMS, ()),
+                                   (CsvImportConfig, CSV_IMPORT_PARAMS, ()),
+                                   (ActuatorConfig, ACTUATOR_PARAMS, ()),
+                                   (SiteConfig, SITE_PARAMS[:len(fields(SiteConfig)) - 1], ("compaction",)),
+                                   (ProfileConfig, PROFILE_PARAMS, ()),
+                                   (AdapterConfig, ADAPTER_PARAMS, ()),
                                    (SensorModel, SENSOR_PARAMS, ()),
                                    (ControllerConfig, CONTROLLER_PARAMS, ()),
                                    (EstimatorConfig, ESTIMATOR_PARAMS, ()),
@@ -151,3 +171,40 @@ def test_controller_file_lists_every_declared_parameter_at_its_default():
     values = node_section(path, "controller", required=True)
     assert validate(CONTROLLER_PARAMS, values, allow_unknown=True) == validate(CONTROLLER_PARAMS, {})
     assert {p.name for p in CONTROLLER_PARAMS} <= set(values)
+
+
+def test_simulator_file_lists_every_declared_parameter_at_its_default():
+    """config/simulator.yaml documents the simulator: every parameter of its set — the records'
+    actuator.*, site.*, site.compaction.* and soil.profile.* included — appears there, at its
+    declared default."""
+    from pathlib import Path
+
+    from roller_twin.model.actuator import ACTUATOR_PARAMS
+    from roller_twin.model.profile import PROFILE_PARAMS
+    from roller_twin.model.site import SITE_PARAMS
+    from roller_twin.nodes.scenario import SIMULATOR_PARAMS
+    from roller_twin.params import node_section
+    path = Path(__file__).resolve().parents[1] / "config" / "simulator.yaml"
+    values = node_section(path, "simulator", required=True)
+    names = {p.name for p in SIMULATOR_PARAMS}
+    assert names <= set(values)
+    for prefix, specs in (("actuator.", ACTUATOR_PARAMS), ("site.", SITE_PARAMS),
+                          ("soil.profile.", PROFILE_PARAMS)):
+        assert {prefix + p.name for p in specs} <= names
+    assert validate(SIMULATOR_PARAMS, values, allow_unknown=True) == validate(SIMULATOR_PARAMS, {})
+
+
+def test_import_csv_command_line_defaults_are_the_declared_ones():
+    """roller-twin import-csv takes its option defaults from CSV_IMPORT_PARAMS: a command line
+    with only the required options gives the record of the declared defaults."""
+    from roller_twin.bag.import_csv import CSV_IMPORT_PARAMS, CsvImportConfig
+    from roller_twin.cli.main import build_parser
+    args = build_parser("import-csv").parse_args(
+        ["import-csv", "f.csv", "-o", "out", "--acc-unit", "g", "--gravity", "included",
+         "--angle-col", "theta", "--eccentric-moment", "1.5"])
+    given = {"acc_unit": "g", "gravity": "included", "angle_col": "theta", "eccentric_moment": 1.5}
+    for p in CSV_IMPORT_PARAMS:
+        if p.name != "frame_id":                 # not on the command line
+            assert getattr(args, p.name) == given.get(p.name, p.default), p.name
+    assert CsvImportConfig.from_params({p.name: getattr(args, p.name) for p in CSV_IMPORT_PARAMS
+                                        if hasattr(args, p.name)}) == CsvImportConfig(**given)
