@@ -208,3 +208,20 @@ def test_import_csv_command_line_defaults_are_the_declared_ones():
             assert getattr(args, p.name) == given.get(p.name, p.default), p.name
     assert CsvImportConfig.from_params({p.name: getattr(args, p.name) for p in CSV_IMPORT_PARAMS
                                         if hasattr(args, p.name)}) == CsvImportConfig(**given)
+
+
+def test_replay_adapter_options_default_to_the_adapter_record():
+    """replay's Imu/JointState options take their defaults from AdapterConfig's fields; with
+    --imu-drum alone the adapter is the record's default but for the drum topic and the
+    (opt-in) frame topic."""
+    from roller_twin.bag.adapters import AdapterConfig
+    from roller_twin.cli.main import build_parser
+    from roller_twin.cli.replay import adapter_config
+    for cmd in ("replay", "replay-many"):
+        argv = [cmd, "in"] + (["-o", "out"] if cmd == "replay-many" else []) + ["--imu-drum", "/d"]
+        args = build_parser(cmd).parse_args(argv)
+        assert adapter_config(args) == AdapterConfig(drum_topic="/d", frame_topic="")
+    args = build_parser("replay").parse_args(["replay", "in", "--imu-drum", "/d", "--joint", "/j",
+                                              "--drum-sign", "-1", "--gravity", "9.8"])
+    cfg = adapter_config(args)
+    assert (cfg.joint_topic, cfg.drum_sign, cfg.gravity) == ("/j", -1, 9.8)

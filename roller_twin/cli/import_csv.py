@@ -8,29 +8,17 @@ from __future__ import annotations
 
 import sys
 
+from .options import add_param_option
+
 NAME = "import-csv"
 HELP = ("convert a DAQ CSV export (time, drum/frame acceleration, eccentric angle or "
         "once-per-revolution pulse; units on the command line) into a RollerVibration bag")
 
 
 def _option(group, name: str, help: str | None = None, required: bool = False) -> None:
-    """``--name`` for the import option ``name``: type, default and choices from its one
-    declaration (:data:`~roller_twin.bag.csv_config.CSV_IMPORT_PARAMS`); the help is the
-    option's description (with its unit and default) unless ``help`` says more for the command line. A
-    required option has no default; '' (= "as another option" or "detect") is the default, not
-    a choice, on the command line."""
+    """``--name`` for the import option ``name``, from its declaration (type, default, choices)."""
     from ..bag.csv_config import CSV_IMPORT_PARAMS
-    spec = next(s for s in CSV_IMPORT_PARAMS if s.name == name)
-    kw = {} if spec.type is str else {"type": spec.type}
-    if spec.choices is not None:
-        kw["choices"] = tuple(c for c in spec.choices if c != "")
-    if required:
-        kw["required"] = True
-    else:
-        kw["default"] = spec.default
-    text = help or (spec.description + (f", {spec.unit}" if spec.unit else "")
-                    + ("" if required or spec.default == "" else f" (default: {spec.default})"))
-    group.add_argument("--" + name.replace("_", "-"), help=text.replace("%", "%%"), **kw)
+    add_param_option(group, CSV_IMPORT_PARAMS, name, help, required=required)
 
 
 def add_arguments(p) -> None:

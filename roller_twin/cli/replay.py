@@ -12,32 +12,40 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .options import add_param_option
+
 NAME = "replay"
 HELP = ("run the soil stiffness estimator over a recorded or measured bag (rosbag2 dir or .mcap), "
         "as fast as possible; write the estimates as a bag and/or CSV")
 
 
 def add_adapter_arguments(p: argparse.ArgumentParser) -> None:
-    """Options of the sensor_msgs/Imu + JointState input (shared with `play`-free tools)."""
+    """Options of the sensor_msgs/Imu + JointState input (shared with `play`-free tools); type,
+    default and choices of each from its AdapterConfig field. --imu-frame alone defaults to ''
+    (no frame stream unless named), not to the record's '/frame/imu'."""
+    from ..bag.adapters import ADAPTER_PARAMS
+
     g = p.add_argument_group("measured input: sensor_msgs/Imu + sensor_msgs/JointState instead of "
                              "RollerVibration (REP 145: gravity included)")
     g.add_argument("--imu-drum", metavar="TOPIC", help="drum accelerometer Imu topic (enables this input)")
     g.add_argument("--imu-frame", metavar="TOPIC", default="", help="frame accelerometer Imu topic")
-    g.add_argument("--joint", metavar="TOPIC", default="/eccentric/joint_states",
-                   help="eccentric JointState topic (default %(default)s)")
-    g.add_argument("--joint-name", default="", help="eccentric joint name (default: first joint)")
-    g.add_argument("--drum-axis", choices=("x", "y", "z"), default="z", help="vertical axis of the drum IMU")
-    g.add_argument("--drum-sign", type=int, choices=(-1, 1), default=1, help="+1 axis points up, -1 down")
-    g.add_argument("--frame-axis", choices=("x", "y", "z"), default="z")
-    g.add_argument("--frame-sign", type=int, choices=(-1, 1), default=1)
+
+    def option(name, help=None, **kw):   # type, default, choices: the parameter's declaration
+        add_param_option(g, ADAPTER_PARAMS, name, help, **kw)
+    option("joint_topic", "eccentric JointState topic (default %(default)s)", flag="--joint",
+           metavar="TOPIC")
+    option("joint_name", "eccentric joint name (default: first joint)")
+    option("drum_axis", "vertical axis of the drum IMU")
+    option("drum_sign", "+1 axis points up, -1 down")
+    option("frame_axis")
+    option("frame_sign")
     g.add_argument("--no-gravity", action="store_true",
                    help="the IMUs already removed gravity (not REP 145)")
-    g.add_argument("--gravity", type=float, default=9.81, help="m/s^2 subtracted (default %(default)s)")
-    g.add_argument("--angle-sign", type=int, choices=(-1, 1), default=1)
-    g.add_argument("--angle-offset", type=float, default=0.0,
-                   help="rad: theta = sign*position + offset; eccentric lowest at theta = pi/2")
-    g.add_argument("--eccentric-moment", type=float, default=0.98, help="m0e0 in kg*m (default %(default)s)")
-    g.add_argument("--sample-rate", type=float, default=0.0, help="Hz (default: from the drum stamps)")
+    option("gravity", "m/s^2 subtracted (default %(default)s)")
+    option("angle_sign")
+    option("angle_offset", "rad: theta = sign*position + offset; eccentric lowest at theta = pi/2")
+    option("eccentric_moment", "m0e0 in kg*m (default %(default)s)")
+    option("sample_rate", "Hz (default: from the drum stamps)")
 
 
 def adapter_config(args):
@@ -46,7 +54,7 @@ def adapter_config(args):
         return None
     from ..bag.adapters import AdapterConfig
     return AdapterConfig.from_params(dict(
-        drum_topic=args.imu_drum, frame_topic=args.imu_frame, joint_topic=args.joint,
+        drum_topic=args.imu_drum, frame_topic=args.imu_frame, joint_topic=args.joint_topic,
         joint_name=args.joint_name, drum_axis=args.drum_axis, drum_sign=args.drum_sign,
         frame_axis=args.frame_axis, frame_sign=args.frame_sign, gravity_included=not args.no_gravity,
         gravity=args.gravity, angle_sign=args.angle_sign, angle_offset=args.angle_offset,

@@ -1,0 +1,35 @@
+"""Command-line options made from parameter specs (:class:`~roller_twin.params.Param`): the
+option's type, default and choices come from the parameter's one declaration, so a command
+line never repeats them."""
+from __future__ import annotations
+
+from typing import Iterable
+
+from ..params import Param
+
+__all__ = ["add_param_option"]
+
+
+def add_param_option(group, specs: Iterable[Param], name: str, help: str | None = None, *,
+                     required: bool = False, flag: str | None = None, metavar: str | None = None
+                     ) -> None:
+    """Add ``--name`` (or ``flag``; dest: the parameter name) for the parameter ``name`` of
+    ``specs`` to ``group`` (a parser, argument group or mutually exclusive group). The help is
+    the parameter's description with its unit and default, unless ``help`` (argparse
+    %-format) says more for the command line. A required option has no default; '' ("as another option", "detect") is the
+    default, never a choice, on the command line."""
+    spec = next(s for s in specs if s.name == name)
+    kw = {} if spec.type is str else {"type": spec.type}
+    if spec.choices is not None:
+        kw["choices"] = tuple(c for c in spec.choices if c != "")
+    if required:
+        kw["required"] = True
+    else:
+        kw["default"] = spec.default
+    if help is None:   # argparse %-formats help: the generated text is escaped, ``help`` is not
+        help = (spec.description + (f", {spec.unit}" if spec.unit else "")
+                + ("" if required or spec.default == "" else f" (default: {spec.default})")
+                ).replace("%", "%%")
+    if metavar is not None:
+        kw["metavar"] = metavar
+    group.add_argument(flag or "--" + name.replace("_", "-"), dest=name, help=help, **kw)
