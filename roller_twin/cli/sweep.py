@@ -15,10 +15,12 @@ from __future__ import annotations
 import sys
 import time
 
+from ..model.actuator import ActuatorConfig
 from ..model.machine import MachineParams
-from ..model.soil import CURVED_DRUM_LAWS, HARDENING_LAWS, SOIL_LAWS, SoilParams
+from ..model.soil import CURVED_DRUM_LAWS, HARDENING_LAWS, SOIL_PARAMS, SoilParams
 from ..model.sweep import frequency_sweep, parse_frequencies, plot_sweep, write_csv
 from ..output import atomic_output, check_outputs
+from .options import add_param_option
 
 NAME = "sweep"
 HELP = "steady-state frequency response (top/bottom amplitude, phase, contact loss) to CSV"
@@ -27,23 +29,26 @@ HELP = "steady-state frequency response (top/bottom amplitude, phase, contact lo
 def add_arguments(parser) -> None:
     parser.add_argument("--model", choices=("3dof", "2dof"), default="3dof",
                         help="3dof: drum-frame-soil with loss of contact; 2dof: contact only")
-    parser.add_argument("--ks", type=float, default=58e6, help="soil stiffness, N/m (default 58e6)")
-    parser.add_argument("--cs", type=float, default=210e3, help="soil damping, N*s/m (default 210e3)")
-    parser.add_argument("--m0e0", type=float, default=0.98, help="eccentric moment, kg*m (default 0.98)")
+    soil, machine = SoilParams(), MachineParams()    # defaults: the declared ones
+    add_param_option(parser, SOIL_PARAMS, "ks", "soil stiffness, N/m (default %(default)g)")
+    add_param_option(parser, SOIL_PARAMS, "cs", "soil damping, N*s/m (default %(default)g)")
+    parser.add_argument("--m0e0", type=float, default=ActuatorConfig().eccentric_moment,
+                        help="eccentric moment, kg*m (default %(default)g)")
     parser.add_argument("--freq", default="10:45:1", help="start:stop:step or comma list, Hz (default 10:45:1)")
-    parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass (default 0.2)")
-    parser.add_argument("--soil", choices=tuple(SOIL_LAWS), default="linear",
-                        help="soil spring law: linear, power (hardening/softening), lundberg "
-                        "(curved drum) or lundberg+power (curved drum with hardening, the "
-                        "paper's Fig. 9 model); default linear")
+    add_param_option(parser, SOIL_PARAMS, "ms_ratio", "apparent soil mass / drum mass (default %(default)g)")
+    add_param_option(parser, SOIL_PARAMS, "law", "soil spring law: linear, power (hardening/softening), "
+                     "lundberg (curved drum) or lundberg+power (curved drum with hardening, the "
+                     "paper's Fig. 9 model); default %(default)s", flag="--soil")
     parser.add_argument("--k2", type=float, default=None,
-                        help="power-law exponent (--soil power or lundberg+power; default 1)")
+                        help=f"power-law exponent (--soil power or lundberg+power; default {soil.k2:g})")
     parser.add_argument("--E", type=float, default=None,
-                        help="soil modulus, Pa (--soil lundberg or lundberg+power; default 100e6)")
+                        help=f"soil modulus, Pa (--soil lundberg or lundberg+power; default {soil.E:g})")
     parser.add_argument("--nu", type=float, default=None,
-                        help="Poisson's ratio (--soil lundberg or lundberg+power; default 0.25)")
-    parser.add_argument("--drum-length", type=float, default=None, help="drum length L, m (default 2.13)")
-    parser.add_argument("--drum-radius", type=float, default=None, help="drum radius R, m (default 0.76)")
+                        help=f"Poisson's ratio (--soil lundberg or lundberg+power; default {soil.nu:g})")
+    parser.add_argument("--drum-length", type=float, default=None,
+                        help=f"drum length L, m (default {machine.drum_length:g})")
+    parser.add_argument("--drum-radius", type=float, default=None,
+                        help=f"drum radius R, m (default {machine.drum_radius:g})")
     parser.add_argument("--out", required=True, help="CSV file to write")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="also write a PNG plot")
     parser.add_argument("--overwrite", action="store_true", help="replace --out / --plot if they exist")
@@ -51,14 +56,13 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    if args.k2 is not None and args.soil not in HARDENING_LAWS:
-        raise ValueError(f"--k2 applies to --soil power or lundberg+power only (got --soil {args.soil})")
-    if (args.E is not None or args.nu is not None) and args.soil not in CURVED_DRUM_LAWS:
+    if args.k2 is not None and args.law not in HARDENING_LAWS:
+        raise ValueError(f"--k2 applies to --soil power or lundberg+power only (got --soil {args.law})")
+    if (args.E is not None or args.nu is not None) and args.law not in CURVED_DRUM_LAWS:
         raise ValueError(f"--E/--nu apply to --soil lundberg or lundberg+power only "
-                         f"(got --soil {args.soil})")
-    soil = SoilParams(ks=args.ks, cs=args.cs, ms_ratio=args.ms_ratio, law=args.soil,
-                      k2=1.0 if args.k2 is None else args.k2,
-                      E=100e6 if args.E is None else args.E, nu=0.25 if args.nu is None else args.nu)
+                         f"(got --soil {args.law})")
+    given = {k: getattr(args, k) for k in ("k2", "E", "nu") if getattr(args, k) is not None}
+    soil = SoilParams(ks=args.ks, cs=args.cs, ms_ratio=args.ms_ratio, law=args.law, **given)
     mkw = {}
     if args.drum_length is not None:
         mkw["drum_length"] = args.drum_length
@@ -93,7 +97,7 @@ def run(args) -> int:
     if args.plot:
         with atomic_output(args.plot, overwrite=args.overwrite, label="--plot") as tmp:
             plot_sweep({f"m0e0 {args.m0e0:g} kg·m": rows}, tmp,
-                       title=f"{args.model}, ks {args.ks:.3g} N/m, cs {args.cs:.3g} N·s/m, {args.soil}")
+                       title=f"{args.model}, ks {args.ks:.3g} N/m, cs {args.cs:.3g} N·s/m, {args.law}")
     if not args.quiet:
         print(f"sweep: wrote {args.out} ({len(rows)} frequencies)"
               + (f" and {args.plot}" if args.plot else ""), file=sys.stderr)
