@@ -28,10 +28,12 @@ def _origin(text: str):
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from ..site.map import MapConfig   # its defaults are the options' defaults
+
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="rosbag2 bag directories or .mcap files")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="output directory")
-    p.add_argument("--cell", type=float, default=0.5, help="grid cell size in m (default %(default)s)")
-    p.add_argument("--drum-width", type=float, default=2.13,
+    p.add_argument("--cell", type=float, default=MapConfig.cell, help="grid cell size in m (default %(default)s)")
+    p.add_argument("--drum-width", type=float, default=MapConfig.drum_width,
                    help="drum footprint across the heading in m (default %(default)s, DD138)")
     p.add_argument("--target-ks", type=float, default=None, metavar="KS",
                    help="target soil stiffness in N/m: coverage per pass at or above it")

@@ -18,6 +18,8 @@ HELP = ("the compaction job of a site scenario: all lanes and passes closed loop
 
 
 def add_arguments(p) -> None:
+    from ..site.map import MapConfig   # its defaults are the options' defaults
+
     p.add_argument("scenario", metavar="SCENARIO", help="site scenario: name in config/scenarios "
                    "(e.g. site_lift) or a file")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="output directory")
@@ -29,7 +31,7 @@ def add_arguments(p) -> None:
     p.add_argument("--eccentric-moment", type=float, default=None,
                    help="kg*m, eccentric moment (default: the scenario's; DD138 0.98 low, 2.32 high)")
     p.add_argument("--params-file", default=None, help="twin parameter file (default: config/demo.yaml)")
-    p.add_argument("--cell", type=float, default=0.5, help="map cell size in m (default %(default)s)")
+    p.add_argument("--cell", type=float, default=MapConfig.cell, help="map cell size in m (default %(default)s)")
     p.add_argument("--engine", choices=("auto", "loop", "ros"), default="auto",
                    help="closed loop in-process without ROS (loop) or through the in-process ROS twin "
                         "(ros); auto: the loop where available (default)")

@@ -205,7 +205,7 @@ def _progress(text: str, quiet: bool) -> None:
 def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
                  target_ks: float | None = None, params_file: str | Path | None = None,
                  frequency: float | None = None, eccentric_moment: float | None = None,
-                 cell: float = 0.5, overwrite: bool = False, quiet: bool = False,
+                 cell: float = MapConfig.cell, overwrite: bool = False, quiet: bool = False,
                  engine: str = "auto", context=None) -> JobResult:
     """Run, record, map and compare (module docstring). ``engine``: "loop" (in-process, no ROS:
     :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this

@@ -50,6 +50,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..model.machine import DD138
 from ..streams import FIX_STATUS, GnssFix, StiffnessEstimate
 from .geo import LocalFrame
 
@@ -64,7 +65,7 @@ class MapConfig:
     """Map options (see the module docstring)."""
 
     cell: float = 0.5                  # m, grid cell size
-    drum_width: float = 2.13           # m, footprint across the heading
+    drum_width: float = DD138.drum_length  # m, footprint across the heading (DD138 drum)
     target_ks: float | None = None     # N/m, for the coverage table
     origin: tuple[float, float] | None = None  # (lat, lon) deg; None: the first usable fix
     max_speed: float = 6.0             # m/s, faster apparent motion between fixes = a jump
