@@ -89,3 +89,67 @@ def test_command_reports_bad_bags_in_one_line_each_and_exits_3(fleet, tmp_path, 
     assert main(["replay-many", str(src / "twin_steady"), "-o", str(out), "--overwrite", "-q"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["bags.parquet", "estimates.parquet", "twin_steady"]
     assert ReplayOptions().topic == "/roller/vibration"
+
+
+def test_a_rerun_replaces_its_part_whole_and_the_parts_merge_in_bag_order(tmp_path):
+    """A task rerun (its worker was lost after writing) leaves one complete part; the merged
+    table is the parts in the order given, each bag's rows once, as the estimates replay wrote."""
+    from roller_twin.batch.replay_many import ESTIMATE_COLUMNS, replay_one
+    from roller_twin.batch.tables import merge_parquet
+
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    tasks = [{"bag": name, "input": str(BAGS / name), "output": str(tmp_path / name),
+              "part": str(parts / f"{i}.parquet"), "options": ReplayOptions()}
+             for i, name in enumerate(("twin_steady", "twin_per_sample"))]
+    first = replay_one(tasks[0])
+    again = replay_one(tasks[0])   # the rerun: the same row, the part (and OUT/<bag>) replaced
+    assert {k: v for k, v in first.items() if k != "wall_s"} == {k: v for k, v in again.items() if k != "wall_s"}
+    rows = [again, replay_one(tasks[1])]
+    assert sorted(p.name for p in parts.iterdir()) == ["0.parquet", "1.parquet"]   # no temporaries left
+    n = merge_parquet([tasks[1]["part"], None, str(parts / "missing.parquet"), tasks[0]["part"]],
+                      ESTIMATE_COLUMNS, tmp_path / "all.parquet")
+    merged = read_table(tmp_path / "all.parquet")
+    assert n == len(merged) == rows[0]["estimates"] + rows[1]["estimates"]
+    assert list(merged[0]) == [c for c, _ in ESTIMATE_COLUMNS]
+    for bag, row in (("twin_per_sample", rows[1]), ("twin_steady", rows[0])):
+        mine = [r for r in merged if r["bag"] == bag]
+        expected = read_estimates(tmp_path / bag)
+        assert len(mine) == row["estimates"] == len(expected) > 50
+        assert [r["stamp_ns"] for r in mine] == [e.stamp_ns for e in expected]
+        assert [str(r["ks"]) for r in mine] == [str(e.ks) for e in expected]
+    assert [r["bag"] for r in merged] == ["twin_per_sample"] * rows[1]["estimates"] + ["twin_steady"] * rows[0]["estimates"]
+
+
+def test_bag_names_never_take_a_table_or_scratch_name():
+    from pathlib import Path
+
+    from roller_twin.batch.replay_many import PARTS_DIR, bag_names
+    paths = [Path("a/estimates.parquet"), Path("b/run.mcap"), Path("c/run"), Path(f"d/{PARTS_DIR}"),
+             Path("e/bags.parquet")]
+    assert bag_names(paths) == ["estimates.parquet-2", "run", "run-2", f"{PARTS_DIR}-2", "bags.parquet-2"]
+
+
+def test_the_parameter_file_is_checked_in_the_client_without_loading_the_estimator(tmp_path):
+    import subprocess
+    import sys
+
+    from roller_twin.cli.replay import check_estimator_params, make_estimator
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("estimator:\n  ros__parameters:\n    window.cycles: 0\n    use_sim_time: true\n")
+    warned = []
+    with pytest.raises(ValueError) as built:
+        make_estimator(str(bad))
+    with pytest.raises(ValueError) as checked:
+        check_estimator_params(str(bad), warned.append)
+    assert str(checked.value) == str(built.value) and "window.cycles" in str(checked.value)
+    assert warned == ["ignoring parameters that are not estimator settings: use_sim_time"]
+    nodes = tmp_path / "nodes.yaml"
+    nodes.write_text("controller:\n  ros__parameters:\n    strategy: fixed\n")
+    with pytest.raises(ValueError, match="no 'estimator' section"):
+        check_estimator_params(str(nodes))
+    # cheap: the compiled kernels (numba) are not even imported
+    code = ("import sys; from roller_twin.cli.replay import check_estimator_params; "
+            f"check_estimator_params({str(REPO / 'config' / 'demo.yaml')!r}); print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
+    assert out.stdout.strip() == "False"

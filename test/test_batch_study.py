@@ -187,3 +187,29 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     assert sum(r["status"] == "ok" for r in rows) == 4     # every good run completed
     assert not any("task lost" in r["reason"] for r in rows), [r["reason"] for r in rows]
     assert max(starts) >= 2, starts                          # ... and was rerun after the kill
+
+
+def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spec, tmp_path):
+    """The client ships values and overrides (no parameter trees); the worker's assembly is
+    exactly twin_sections of them, and a run whose files fail is its row's reason."""
+    import pickle
+
+    from roller_twin.batch.study import check_setup, run_one, run_sections, study_tasks
+
+    s = load_spec(spec)
+    check_setup(s)
+    tasks = study_tasks(s)
+    assert len(tasks) == 8 and all(len(pickle.dumps(t)) < 1000 for t in tasks)
+    t = tasks[5]
+    assert run_sections(t) == twin_sections(s.params, "dd138_sand_bed", overrides={
+        "simulator": {"duration": 1.0, "soil.profile.random.cov": t["values"]["simulator.soil.profile.random.cov"]},
+        "controller": {"strategy": "resonance_tracking", "envelope.frequency_min": 20.0},
+        "estimator": {}})
+    gone = tmp_path / "gone.yaml"   # a scenario file that disappeared after the spec was checked
+    row = run_one({**t, "setup": (t["setup"][0], str(gone), t["setup"][2])})
+    assert row["status"] == "failed" and "gone.yaml" in row["reason"] and row["run"] == 5
+    assert row["controller.strategy"] == "resonance_tracking" and math.isnan(row.get("ks_mape_pct", math.nan))
+    bad = tmp_path / "bad.yaml"   # the base set-up is checked before anything runs
+    bad.write_text(f"scenario: {gone}\ngrid:\n  controller.strategy: [fixed]\n")
+    with pytest.raises((ParamError, OSError)):
+        check_setup(load_spec(bad))

@@ -10,12 +10,23 @@ task per bag running ``replay``'s code (:func:`roller_twin.bag.replay.replay`, n
 
 A damaged bag (``replay`` processed what was readable and listed problems) or an unreadable one
 (``replay`` refused it) is reported in its row; the other bags are processed. Bag names are the
-directory name (or the .mcap file's stem); a name that repeats gets ``-2``, ``-3`` ....
+directory name (or the .mcap file's stem); a name that repeats (or is one of the tables' names)
+gets ``-2``, ``-3`` ....
+
+Work split: each task writes everything of its bag itself: ``OUT/<bag name>/`` (replay) and
+its part of the estimates table (a Parquet file in a scratch directory of the staged output,
+written atomically, so a rerun after a lost worker replaces it whole), and returns only its
+``bags.parquet`` row. The client merges the parts in bag order with pyarrow (one part in
+memory at a time) and removes the scratch directory: no estimate goes through the scheduler or
+is converted value by value in the client, and the tables are the same for any number of
+workers.
 """
 from __future__ import annotations
 
 import glob
 import math
+import operator
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,8 +34,8 @@ from typing import Callable, Sequence
 
 from ..streams import StiffnessEstimate
 
-__all__ = ["expand_inputs", "bag_names", "replay_one", "replay_many", "BAG_COLUMNS", "ESTIMATE_COLUMNS",
-           "ReplayManyResult", "ReplayOptions"]
+__all__ = ["expand_inputs", "bag_names", "replay_one", "replay_many", "estimate_columns", "BAG_COLUMNS",
+           "ESTIMATE_COLUMNS", "PARTS_DIR", "ReplayManyResult", "ReplayOptions"]
 
 BAG_COLUMNS = [("bag", "str"), ("input", "str"), ("status", "str"), ("messages", "int"), ("samples", "int"),
                ("estimates", "int"), ("valid", "int"), ("problems", "str"), ("wall_s", "float")]
@@ -79,9 +90,16 @@ def expand_inputs(patterns: Sequence[str]) -> list[Path]:
     return unique
 
 
+#: the scratch directory of the estimate parts inside the staged output (removed before it is
+#: renamed into place); like the tables' names, never a bag's output name
+PARTS_DIR = ".estimate-parts"
+_RESERVED = ("estimates.parquet", "bags.parquet", PARTS_DIR)
+
+
 def bag_names(paths: Sequence[Path]) -> list[str]:
-    """Output names: the bag directory's name or the .mcap's stem, made unique."""
-    names, used = [], {}
+    """Output names: the bag directory's name or the .mcap's stem, made unique (and never the
+    name of a table or of the scratch directory)."""
+    names, used = [], dict.fromkeys(_RESERVED, 1)
     for p in paths:
         base = p.stem if p.suffix == ".mcap" else p.name
         base = base or "bag"
@@ -114,10 +132,30 @@ class _Capture:
         return getattr(self.estimator, "stats", {})
 
 
+_FIELDS = StiffnessEstimate.field_names()
+_VALUES = operator.attrgetter("stamp_ns", *_FIELDS, "frame_id")
+
+
+def estimate_columns(bag: str, estimates: Sequence[StiffnessEstimate]) -> dict[str, list]:
+    """The estimates.parquet columns of one bag's estimates (ESTIMATE_COLUMNS order)."""
+    names = ["stamp_ns", *_FIELDS, "frame_id"]
+    values = list(zip(*map(_VALUES, estimates))) if estimates else [()] * len(names)
+    return {"bag": [bag] * len(estimates), **{n: list(v) for n, v in zip(names, values)}}
+
+
+def _write_part(part: str, bag: str, estimates: Sequence[StiffnessEstimate]) -> None:
+    """This bag's rows of estimates.parquet, written whole or not at all (a rerun replaces it)."""
+    from ..output import atomic_output
+    from .tables import write_parquet
+
+    with atomic_output(Path(part), overwrite=True, label="estimates part") as tmp:
+        write_parquet(estimate_columns(bag, estimates), ESTIMATE_COLUMNS, tmp)
+
+
 def replay_one(task: dict) -> dict:
-    """One bag (a Dask task): ``replay`` into ``task['output']``, keeping its estimates.
-    Returns ``{"row": bags.parquet row, "estimates": {column: values}}``; never raises for a bad
-    bag (its row says why)."""
+    """One bag (a Dask task): ``replay`` into ``task['output']``, its estimates into the Parquet
+    part ``task['part']``. Returns the bags.parquet row (small: this is all that goes back to
+    the client); never raises for a bad bag (its row says why)."""
     from ..bag.replay import replay
     from ..cli.replay import make_estimator
 
@@ -125,27 +163,21 @@ def replay_one(task: dict) -> dict:
     t0 = time.perf_counter()
     row = {"bag": task["bag"], "input": task["input"], "status": "failed", "messages": 0, "samples": 0,
            "estimates": 0, "valid": 0, "problems": "", "wall_s": math.nan}
-    columns = {c: [] for c, _ in ESTIMATE_COLUMNS}
     try:
         capture = _Capture(make_estimator(opts.params))
         result = replay(task["input"], task["output"], estimator=capture, topic=opts.topic,
                         output_topic=opts.output_topic, copy_input=opts.copy_input, adapter=opts.adapter,
                         merge=opts.merge, overwrite=True)   # overwrite: only a lost attempt's partial bag
-        estimates = capture.estimates
     except (ValueError, OSError) as exc:   # replay refused the input: one line, as `replay` prints it
         row["problems"] = " ".join(str(exc).split()) or type(exc).__name__
         row["wall_s"] = time.perf_counter() - t0
-        return {"row": row, "estimates": columns}
+        return row
+    if capture.estimates:
+        _write_part(task["part"], task["bag"], capture.estimates)
     row.update(status="damaged" if result.problems else "ok", messages=result.messages, samples=result.samples,
                estimates=result.estimates, valid=result.valid, problems="; ".join(result.problems),
                wall_s=time.perf_counter() - t0)
-    for e in estimates:
-        columns["bag"].append(task["bag"])
-        columns["stamp_ns"].append(int(e.stamp_ns))
-        for name in StiffnessEstimate.field_names():
-            columns[name].append(getattr(e, name))
-        columns["frame_id"].append(e.frame_id)
-    return {"row": row, "estimates": columns}
+    return row
 
 
 @dataclass
@@ -165,46 +197,46 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
                 progress: Callable[[int, dict], None] | None = None, warn: Callable[[str], None] = lambda s: None
                 ) -> ReplayManyResult:
     """Replay every input bag on Dask and write OUT (see the module docstring)."""
-    from ..cli.replay import make_estimator
+    from ..bag.replay import protected_inputs
+    from ..cli.replay import check_estimator_params
     from .cluster import ProgressLine, dask_client, run_tasks
     from .output import check_output, staged_output
-    from .tables import write_table
+    from .tables import merge_parquet, write_table
 
     paths = expand_inputs(inputs)
     names = bag_names(paths)
-    from ..bag.replay import protected_inputs
     sources = [q for p in paths if p.exists() for q in protected_inputs(p)] + list(paths) \
         + ([options.params] if options.params else [])
     check_output(out, overwrite=overwrite, inputs=sources)
-    make_estimator(options.params, warn)   # a bad parameter file fails here, before anything runs
+    check_estimator_params(options.params, warn)   # a bad parameter file fails here, before anything runs
     t0 = time.perf_counter()
     with staged_output(out, overwrite=overwrite, inputs=sources) as stage:
-        tasks = [{"bag": n, "input": str(p), "output": str(stage / n), "options": options}
-                 for n, p in zip(names, paths)]
+        parts = stage / PARTS_DIR
+        parts.mkdir()
+        tasks = [{"bag": n, "input": str(p), "output": str(stage / n), "part": str(parts / f"{i}.parquet"),
+                  "options": options} for i, (n, p) in enumerate(zip(names, paths))]
         bar = ProgressLine("replay-many", len(tasks), "bags", show=show_progress)
         bad = 0
 
-        def on_done(done: int, res: dict) -> None:
+        def on_done(done: int, row: dict) -> None:
             nonlocal bad
-            bad += res["row"]["status"] != "ok"
+            bad += row["status"] != "ok"
             bar.update(done, bad)
             if progress is not None:
-                progress(done, res["row"])
+                progress(done, row)
 
         def lost(task, exc):
-            return {"row": {"bag": task["bag"], "input": task["input"], "status": "failed", "messages": 0,
-                            "samples": 0, "estimates": 0, "valid": 0, "wall_s": math.nan,
-                            "problems": f"task lost: {type(exc).__name__}: {exc}"},
-                    "estimates": {c: [] for c, _ in ESTIMATE_COLUMNS}}
+            return {"bag": task["bag"], "input": task["input"], "status": "failed", "messages": 0,
+                    "samples": 0, "estimates": 0, "valid": 0, "wall_s": math.nan,
+                    "problems": f"task lost: {type(exc).__name__}: {exc}"}
 
         with dask_client(workers, scheduler, processes=processes) as client:
-            results = run_tasks(client, replay_one, tasks, keys=[f"roller-twin-replay-{i}" for i in range(len(tasks))],
-                                on_error=lost, progress=on_done)
+            rows = run_tasks(client, replay_one, tasks, keys=[f"roller-twin-replay-{i}" for i in range(len(tasks))],
+                             on_error=lost, progress=on_done)
         bar.close()
-        rows = [r["row"] for r in results]
-        est = {c: [v for r in results for v in r["estimates"][c]] for c, _ in ESTIMATE_COLUMNS}
-        n = len(est["bag"])
-        write_table([{c: est[c][i] for c, _ in ESTIMATE_COLUMNS} for i in range(n)], ESTIMATE_COLUMNS,
-                    stage / "estimates.parquet")
+        # the parts of the bags whose task returned (not of a bag lost for good: its row says so)
+        merge_parquet([None if r["status"] == "failed" else t["part"] for t, r in zip(tasks, rows)], ESTIMATE_COLUMNS,
+                      stage / "estimates.parquet")
+        shutil.rmtree(parts)
         write_table(rows, BAG_COLUMNS, stage / "bags.parquet")
     return ReplayManyResult(rows, Path(out), time.perf_counter() - t0)

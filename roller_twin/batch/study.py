@@ -23,6 +23,11 @@ parameter file, then the run's values; the controller's nominal excitation is wh
 simulator starts). The spec is checked before anything runs: unknown keys, bad values (the
 parameter files' messages), an empty grid. A run that fails (a combination the parameter
 cross-checks reject, a numerical failure) is a row with ``status`` failed and its ``reason``.
+
+Work split: the client only checks the spec and the base set-up and ships each run as a small
+task (its values and overrides); the worker assembles and validates the run's parameters, runs
+the loop, computes the metrics (and writes its bag with ``--keep-bags``) and returns one row.
+The client's share is the tables and the summary, so it stays small however many runs.
 """
 from __future__ import annotations
 
@@ -36,7 +41,8 @@ from typing import Any, Callable
 
 from ..params import ParamError, validate, yaml_load
 
-__all__ = ["StudySpec", "load_spec", "study_tasks", "run_one", "run_study", "METRIC_COLUMNS", "StudyResult"]
+__all__ = ["StudySpec", "load_spec", "check_setup", "study_tasks", "run_sections", "run_one", "run_study",
+           "METRIC_COLUMNS", "StudyResult"]
 
 SPEC_KEYS = ("scenario", "params", "duration", "grid", "samples")
 SAMPLE_KEYS = ("n", "seed", "uniform")
@@ -247,25 +253,33 @@ def _column_value(kind: str, v):
     return json.dumps(v) if isinstance(v, (list, tuple)) else v
 
 
-def study_tasks(spec: StudySpec, bag_dir: Path | None = None) -> list[dict]:
-    """Every run as a self-contained task (parameter values resolved here, so workers need no
-    config files): ``{"run", "values", "sections", "bag"}``. Checks the base set-up first (the
-    parameter file, the scenario): its problems raise ParamError before anything runs."""
+def check_setup(spec: StudySpec) -> None:
+    """The base set-up of every run (the parameter file, the scenario, the duration) as the
+    runs will assemble it: its problems raise ParamError (or OSError) before anything runs."""
     from ..loop import LoopConfig, twin_sections
 
-    base = twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {}))
-    LoopConfig.from_sections(**base)
-    tasks = []
-    for i, values in enumerate(spec.runs()):
-        try:
-            sections = twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, values))
-            problem = ""
-        except (ParamError, OSError, ValueError) as exc:   # e.g. a scenario file of the grid
-            sections, problem = None, " ".join(str(exc).split())
-        tasks.append({"run": i, "values": {k: _column_value(spec.kinds[k], v) for k, v in values.items()},
-                      "sections": sections, "problem": problem,
-                      "bag": str(bag_dir / str(i)) if bag_dir is not None else None})
-    return tasks
+    LoopConfig.from_sections(**twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {})))
+
+
+def study_tasks(spec: StudySpec, bag_dir: Path | None = None) -> list[dict]:
+    """Every run as a small self-contained task: ``{"run", "values", "setup", "bag"}``, with
+    ``setup`` = (parameter file, scenario, per-node overrides) that the worker assembles (files
+    read there, in parallel; workers see the same paths, like the output). Nothing is read here:
+    check the base set-up first with :func:`check_setup`."""
+    params = str(spec.params) if spec.params is not None else None
+    return [{"run": i, "values": {k: _column_value(spec.kinds[k], v) for k, v in values.items()},
+             "setup": (params, spec.scenario, _overrides(spec, values)),
+             "bag": str(bag_dir / str(i)) if bag_dir is not None else None}
+            for i, values in enumerate(spec.runs())]
+
+
+def run_sections(task: dict) -> dict[str, dict]:
+    """The raw per-node values of a task's run (:func:`roller_twin.loop.twin_sections` of its
+    set-up), as ``roller-twin demo`` assembles its pass."""
+    from ..loop import twin_sections
+
+    params, scenario, overrides = task["setup"]
+    return twin_sections(params, scenario, overrides=overrides)
 
 
 def _failed(task: dict, reason: str, wall: float = math.nan) -> dict:
@@ -281,11 +295,13 @@ def run_one(task: dict) -> dict:
     from ..report.metrics import run_metrics, truth_series
 
     t0 = time.perf_counter()
-    if task.get("sections") is None:
-        return _failed(task, task.get("problem") or "no parameters", 0.0)
+    try:   # a run's own files (e.g. a scenario file of the grid): its problem is its row's reason
+        sections = run_sections(task)
+    except (ParamError, OSError, ValueError) as exc:
+        return _failed(task, " ".join(str(exc).split()), time.perf_counter() - t0)
     sink = None
     try:
-        config = LoopConfig.from_sections(**task["sections"])
+        config = LoopConfig.from_sections(**sections)
         rec = Collector()
         sinks = [rec]
         if task.get("bag"):
@@ -334,7 +350,7 @@ def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = N
     spec = load_spec(spec_path)
     inputs = [spec.path] + ([spec.params] if spec.params else [])
     check_output(out, overwrite=overwrite, inputs=inputs)
-    study_tasks(spec)   # every problem of the set-up before anything runs
+    check_setup(spec)   # every problem of the set-up before anything runs
     t0 = time.perf_counter()
     with staged_output(out, overwrite=overwrite, inputs=inputs) as stage:
         tasks = study_tasks(spec, stage / "runs" if keep_bags else None)

@@ -8,9 +8,9 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
-__all__ = ["write_table", "read_table"]
+__all__ = ["write_table", "read_table", "arrow_table", "write_parquet", "merge_parquet"]
 
 _ARROW = {"float": "float64", "int": "int64", "str": "string", "bool": "bool_"}   # pyarrow type factories
 
@@ -30,6 +30,44 @@ def _value(kind: str, v: Any):
     return str(v)
 
 
+def _schema(columns: Sequence[tuple[str, str]]):
+    import pyarrow as pa
+    return pa.schema([(c, getattr(pa, _ARROW[k])()) for c, k in columns])
+
+
+def arrow_table(data: Mapping[str, Sequence], columns: Sequence[tuple[str, str]]):
+    """A pyarrow Table with exactly ``columns`` [(name, kind)] from column lists ``data``
+    (name -> values, all of one length), the values coerced as :func:`write_table` does."""
+    import pyarrow as pa
+    return pa.Table.from_pydict({c: [_value(k, v) for v in data[c]] for c, k in columns}, schema=_schema(columns))
+
+
+def write_parquet(data: Mapping[str, Sequence], columns: Sequence[tuple[str, str]], parquet: str | Path) -> int:
+    """Write column lists ``data`` (see :func:`arrow_table`) to ``parquet``; returns the rows."""
+    import pyarrow.parquet as pq
+    table = arrow_table(data, columns)
+    pq.write_table(table, str(parquet))
+    return table.num_rows
+
+
+def merge_parquet(parts: Iterable[str | Path | None], columns: Sequence[tuple[str, str]], parquet: str | Path) -> int:
+    """Concatenate Parquet files of exactly ``columns`` (in the order given; None or a file
+    that does not exist is skipped) into ``parquet``, one part in memory at a time (each part
+    becomes row groups of the result). Returns the rows written."""
+    import pyarrow.parquet as pq
+
+    schema = _schema(columns)
+    rows = 0
+    with pq.ParquetWriter(str(parquet), schema) as writer:
+        for part in parts:
+            if part is None or not Path(part).is_file():
+                continue
+            table = pq.read_table(str(part), schema=schema)
+            writer.write_table(table)
+            rows += table.num_rows
+    return rows
+
+
 def write_table(rows: Sequence[Mapping[str, Any]], columns: Sequence[tuple[str, str]], parquet: str | Path,
                 csv_path: str | Path | None = None) -> None:
     """Write ``rows`` (dicts) with exactly ``columns`` [(name, kind)] to ``parquet`` (and CSV)."""
@@ -38,8 +76,7 @@ def write_table(rows: Sequence[Mapping[str, Any]], columns: Sequence[tuple[str, 
 
     names = [c for c, _ in columns]
     data = {c: [_value(k, r.get(c)) for r in rows] for c, k in columns}
-    schema = pa.schema([(c, getattr(pa, _ARROW[k])()) for c, k in columns])
-    table = pa.Table.from_pydict(data, schema=schema)
+    table = pa.Table.from_pydict(data, schema=_schema(columns))
     pq.write_table(table, str(parquet))
     if csv_path is not None:
         with open(csv_path, "w", newline="") as f:

@@ -86,16 +86,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_adapter_arguments(p)
 
 
-def make_estimator(params_file: str | None, warn=lambda s: None):
-    """SoilStiffnessEstimator from the 'estimator' section of a parameter file (or defaults).
-    Keys that are not estimator or machine.* parameters (node settings) are ignored, with a
-    warning naming them."""
+def estimator_params(params_file: str | None, warn=lambda s: None) -> dict:
+    """The flat estimator values (estimator and ``machine.*`` keys) of a parameter file's
+    'estimator' section (``{}`` without a file). Keys that are not estimator or machine.*
+    parameters (node settings) are left out, with a warning naming them."""
     from ..estimation.config import ESTIMATOR_PARAMS
-    from ..estimation.estimator import SoilStiffnessEstimator
     from ..params import read_param_file
 
     if not params_file:
-        return SoilStiffnessEstimator()
+        return {}
     nodes = read_param_file(params_file)
     values: dict = {}
     found = False
@@ -110,7 +109,25 @@ def make_estimator(params_file: str | None, warn=lambda s: None):
     other = sorted(set(values) - set(mine))
     if other:
         warn(f"ignoring parameters that are not estimator settings: {', '.join(other)}")
-    return SoilStiffnessEstimator.from_params(mine)
+    return mine
+
+
+def check_estimator_params(params_file: str | None, warn=lambda s: None) -> None:
+    """Validate a parameter file's estimator values as :func:`make_estimator` does (same
+    errors), without building the estimator (no compiled kernels loaded: cheap in a client
+    that only hands the file to workers)."""
+    from ..estimation.config import split_params
+    split_params(estimator_params(params_file, warn))
+
+
+def make_estimator(params_file: str | None, warn=lambda s: None):
+    """SoilStiffnessEstimator from the 'estimator' section of a parameter file (or defaults),
+    see :func:`estimator_params`."""
+    from ..estimation.estimator import SoilStiffnessEstimator
+
+    if not params_file:
+        return SoilStiffnessEstimator()
+    return SoilStiffnessEstimator.from_params(estimator_params(params_file, warn))
 
 
 def run(args) -> int:
