@@ -8,20 +8,28 @@
    (= per core: the loop is single-threaded). Goal: loop >= 100x real time per core.
 2. ``roller-twin study`` of ``--runs`` runs (>= 8: the sand bed at 4 soil seeds x 2 strategies)
    on a LocalCluster of 1 and of 2 worker processes; then ``roller-twin replay-many`` of the
-   bags of the same study run for ``--bag-duration`` s (one per run) on 1 and 2 workers. Each cluster is started and warmed up (every
-   worker has imported and run the code once) before the timed call, so the times are those of
-   the tasks as on a running cluster (start-up: printed apart). Goal: speed-up >= 1.7x
-   (0.85 per worker) on this 2-core machine.
+   bags of the same study run for ``--bag-duration`` s (one per run) on 1 and 2 workers. The
+   whole command is timed (spec checks, tasks, tables, summary, output directory: what a user
+   waits for), on the commands' own embedded cluster, started and warmed up before (every
+   worker ran the code once, then one untimed call per cluster: the times are those of a
+   running cluster; start-up printed apart). Goal: speed-up >= 1.7x (0.85 per worker) on this
+   2-core machine.
 
-    python bench/bench_scale.py [--duration 100] [--run-duration 20] [--bag-duration 60] [--runs 8] [--no-ros]
+    python bench/bench_scale.py [--duration 100] [--run-duration 20] [--bag-duration 60] [--runs 8]
+                                [--repeat 5] [--no-ros]
 
-The machine is shared: a busy neighbour lowers the speed-ups; each time printed is the best of
-``--repeat`` rounds, the 1- and 2-worker rounds interleaved (both clusters stay up meanwhile).
+The machine is shared: a busy neighbour lowers the speed-ups (a 2-worker round needs both
+cores). The 1- and 2-worker rounds are interleaved in alternating order (both clusters stay
+up meanwhile); every round is printed with its CPU share (the workers' CPU seconds over
+wall x workers: the host's other load shows there, this VM sees no steal time), then the best
+(the least disturbed round: the verdict) and the median, and for the best round the mean task
+time and the time outside the tasks (client, scheduler, imbalance).
 """
 from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
 import tempfile
@@ -84,31 +92,80 @@ def _warm_replay(bag: str):
     return os.getpid()
 
 
+def _workers_cpu_s(address: str) -> float:
+    """CPU seconds the cluster's worker processes have used so far (queried outside the timing)."""
+    from distributed import Client
+    with Client(address) as client:
+        return sum(client.run(time.process_time).values())
+
+
 def timed_on_clusters(call, repeat: int, warm=_warm_loop, *warm_args) -> tuple[dict, dict]:
-    """Best wall time of ``call(address, round)`` on a 1-worker and on a 2-worker LocalCluster,
-    the rounds interleaved (1, 2, 1, 2, ...: a busy stretch of the shared machine costs both);
-    returns ({workers: best s}, {workers: start-up + warm-up s})."""
-    from distributed import Client, LocalCluster
+    """Wall times of ``call(address, tag) -> rows`` on a 1-worker and on a 2-worker LocalCluster
+    (the commands' own embedded cluster, :func:`roller_twin.batch.cluster.local_cluster`).
+
+    Both clusters are started and warmed up first (every worker ran ``warm``, then one untimed
+    ``call`` on each: client and workers have imported and run everything once), then
+    ``repeat`` rounds, interleaved and in alternating order (1 2, 2 1, 1 2, ...: a busy
+    stretch of the shared machine, or a systematic order effect, costs both). Returns
+    ({workers: [(wall s, rows, CPU share, client CPU s), ...]}, {workers: start-up s}), CPU
+    share = the workers' CPU s over the round / (wall s x workers): 1 when every worker had a
+    core to itself all the time; lower when the shared host (or the client) took it; client
+    CPU s: this process's (the command's own work, and the embedded schedulers)."""
+    from distributed import Client
+
+    from roller_twin.batch.cluster import local_cluster
 
     clusters, startup = {}, {}
     try:
         for w in (1, 2):
             t0 = time.perf_counter()
-            clusters[w] = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                       dashboard_address="127.0.0.1:0", silence_logs=logging.WARNING)
+            clusters[w] = local_cluster(w, silence_logs=logging.WARNING)
             with Client(clusters[w]) as client:
                 client.run(warm, *warm_args)
+            call(clusters[w].scheduler_address, f"{w}_warm")
             startup[w] = time.perf_counter() - t0
-        best = {1: float("inf"), 2: float("inf")}
+        rounds: dict[int, list] = {1: [], 2: []}
         for i in range(repeat):
-            for w in (1, 2):
-                t1 = time.perf_counter()
-                call(clusters[w].scheduler_address, f"{w}_{i}")
-                best[w] = min(best[w], time.perf_counter() - t1)
+            for w in ((1, 2) if i % 2 == 0 else (2, 1)):
+                address = clusters[w].scheduler_address
+                c0 = _workers_cpu_s(address)
+                t1, p1 = time.perf_counter(), time.process_time()
+                rows = call(address, f"{w}_{i}")
+                wall, own = time.perf_counter() - t1, time.process_time() - p1
+                rounds[w].append((wall, rows, (_workers_cpu_s(address) - c0) / (wall * w), own))
     finally:
         for c in clusters.values():
             c.close()
-    return best, startup
+    return rounds, startup
+
+
+def _task_mean(rows) -> float:
+    """Mean wall time of the tasks of one call (from the rows' wall_s)."""
+    import statistics
+    return statistics.mean([r["wall_s"] for r in rows if r.get("wall_s") == r.get("wall_s")] or [math.nan])
+
+
+def report(rounds: dict, startup: dict, work_s: float, unit: str) -> float:
+    """Print every round, the best and the median, where the time went; returns the speed-up
+    of the best rounds (the least disturbed by other users of the machine)."""
+    import statistics
+
+    best = {w: min(r[0] for r in rounds[w]) for w in (1, 2)}
+    median = {w: statistics.median(r[0] for r in rounds[w]) for w in (1, 2)}
+    for w in (1, 2):
+        wall, rows, share, own = min(rounds[w], key=lambda r: r[0])
+        print(f"{w} worker{'s' if w > 1 else ' '}: best {best[w]:6.2f} s ({work_s / best[w]:6.1f}x real time), "
+              f"median {median[w]:6.2f} s; rounds: " + "  ".join(f"{r[0]:.2f} ({r[2]:.2f})" for r in rounds[w]))
+        print(f"           best round: {len(rows)} {unit} of {_task_mean(rows):.3f} s each (mean task wall), "
+              f"{wall - len(rows) * _task_mean(rows) / w:+.2f} s outside the tasks (client, scheduler, imbalance), "
+              f"client process {own:.2f} CPU s; "
+              f"cluster start-up + warm-up {startup[w]:.1f} s")
+    print("           (in parentheses: the round's CPU share, workers' CPU s / (wall s x workers): < 1 where "
+          "the shared host, or the client's own work, kept a worker from its core)")
+    s_best, s_med = best[1] / best[2], median[1] / median[2]
+    print(f"speed-up 2 workers / 1: {s_best:.2f}x best ({s_best / 2:.2f} per worker; goal >= 1.7x: "
+          f"{'met' if s_best >= 1.7 else 'NOT met'}), {s_med:.2f}x median")
+    return s_best
 
 
 def main() -> int:
@@ -117,9 +174,13 @@ def main() -> int:
     ap.add_argument("--run-duration", type=float, default=20.0, help="s per study run")
     ap.add_argument("--runs", type=int, default=8, help="study runs = replay-many bags (>= 8)")
     ap.add_argument("--bag-duration", type=float, default=60.0, help="s per replay-many bag")
-    ap.add_argument("--repeat", type=int, default=3, help="timed rounds per measurement, interleaved (best printed)")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="timed rounds per measurement, interleaved (every round printed, the best and the median)")
     ap.add_argument("--no-ros", action="store_true", help="skip the ROS twin")
     args = ap.parse_args()
+    logging.getLogger("distributed").setLevel(logging.WARNING)   # no INFO lines of the clusters' closing
+    print(f"load average at the start (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
+          f"on {os.cpu_count()} cores")
 
     print(f"== closed loop, sand-bed pass, {args.duration:g} s, 50-sample blocks (config/demo.yaml)")
     loop = bench_loop(args.duration)
@@ -145,29 +206,23 @@ def main() -> int:
         runs = 2 * n_seeds
         print(f"\n== study: {runs} runs x {args.run_duration:g} s (sand bed, 2 strategies x {n_seeds} seeds)")
         def study(address, tag):
-            run_study(spec, tmp / f"study{tag}", scheduler=address, show_progress=False)
+            return run_study(spec, tmp / f"study{tag}", scheduler=address, show_progress=False).rows
 
-        times, startup = timed_on_clusters(study, args.repeat)
-        for w in (1, 2):
-            print(f"{w} worker{'s' if w > 1 else ' '}: {times[w]:6.2f} s  ({runs * args.run_duration / times[w]:6.1f}x "
-                  f"real time; cluster start-up + warm-up {startup[w]:.1f} s)")
-        s_study = times[1] / times[2]
-        print(f"speed-up 2 workers / 1: {s_study:.2f}x ({s_study / 2:.2f} per worker; goal >= 1.7x)")
+        rounds, startup = timed_on_clusters(study, args.repeat)
+        report(rounds, startup, runs * args.run_duration, "runs")
 
         # the fleet: the same study with --bag-duration s per run, its bags kept (not timed)
         spec.write_text(spec.read_text().replace(f"duration: {args.run_duration}", f"duration: {args.bag_duration}"))
         run_study(spec, tmp / "fleet", keep_bags=True, workers=2, show_progress=False)
         bags = sorted(str(p) for p in (tmp / "fleet" / "runs").iterdir())
         print(f"\n== replay-many: {len(bags)} bags x {args.bag_duration:g} s (recorded by the same study)")
-        def fleet(address, tag):
-            replay_many(bags, tmp / f"replay{tag}", scheduler=address, show_progress=False)
 
-        times, startup = timed_on_clusters(fleet, args.repeat, _warm_replay, bags[0])
-        for w in (1, 2):
-            print(f"{w} worker{'s' if w > 1 else ' '}: {times[w]:6.2f} s  ({len(bags) * args.bag_duration / times[w]:6.1f}x "
-                  f"real time; cluster start-up + warm-up {startup[w]:.1f} s)")
-        s_replay = times[1] / times[2]
-        print(f"speed-up 2 workers / 1: {s_replay:.2f}x ({s_replay / 2:.2f} per worker; goal >= 1.7x)")
+        def fleet(address, tag):
+            return replay_many(bags, tmp / f"replay{tag}", scheduler=address, show_progress=False).rows
+
+        rounds, startup = timed_on_clusters(fleet, args.repeat, _warm_replay, bags[0])
+        report(rounds, startup, len(bags) * args.bag_duration, "bags")
+        print(f"\nload average at the end (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
 

@@ -153,3 +153,14 @@ def test_the_parameter_file_is_checked_in_the_client_without_loading_the_estimat
             f"check_estimator_params({str(REPO / 'config' / 'demo.yaml')!r}); print('numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_relative_inputs_and_output_reach_the_workers_absolute(tmp_path, monkeypatch):
+    """A worker (on another host) has its own working directory: the tasks carry absolute
+    paths, the rows show the input as given."""
+    shutil.copytree(BAGS / "twin_steady", tmp_path / "twin_steady")
+    monkeypatch.chdir(tmp_path)
+    res = replay_many(["twin_steady"], "out", workers=1, processes=False, show_progress=False)
+    assert [(r["bag"], r["input"], r["status"]) for r in res.rows] == [("twin_steady", "twin_steady", "ok")]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["bags.parquet", "estimates.parquet", "twin_steady"]
+    assert len(read_table(tmp_path / "out" / "estimates.parquet")) == res.rows[0]["estimates"] > 50

@@ -6,6 +6,7 @@ import math
 import os
 import signal
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -189,7 +190,7 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     assert max(starts) >= 2, starts                          # ... and was rerun after the kill
 
 
-def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spec, tmp_path):
+def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spec, tmp_path, monkeypatch):
     """The client ships values and overrides (no parameter trees); the worker's assembly is
     exactly twin_sections of them, and a run whose files fail is its row's reason."""
     import pickle
@@ -213,3 +214,14 @@ def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spe
     bad.write_text(f"scenario: {gone}\ngrid:\n  controller.strategy: [fixed]\n")
     with pytest.raises((ParamError, OSError)):
         check_setup(load_spec(bad))
+    # relative paths of the spec reach the workers absolute (their working directory may differ)
+    import shutil
+    from roller_twin.nodes.scenario import config_dir
+    shutil.copy(config_dir() / "demo.yaml", tmp_path / "p.yaml")
+    shutil.copy(config_dir() / "scenarios" / "dd138_sand_bed.yaml", tmp_path / "bed.yaml")
+    (tmp_path / "rel.yaml").write_text("scenario: bed.yaml\nparams: p.yaml\ngrid:\n  simulator.scenario: [bed.yaml]\n")
+    monkeypatch.chdir(tmp_path)
+    (task,) = study_tasks(load_spec("rel.yaml"), bag_dir=Path("runs"))
+    assert task["setup"][:2] == (str(tmp_path / "p.yaml"), str(tmp_path / "bed.yaml"))
+    assert task["setup"][2]["simulator"]["scenario"] == str(tmp_path / "bed.yaml")
+    assert task["values"]["simulator.scenario"] == "bed.yaml" and task["bag"] == str(tmp_path / "runs" / "0")

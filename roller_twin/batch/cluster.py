@@ -16,7 +16,7 @@ import time
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Sequence
 
-__all__ = ["dask_client", "run_tasks", "ProgressLine", "default_workers"]
+__all__ = ["dask_client", "local_cluster", "run_tasks", "ProgressLine", "default_workers"]
 
 
 def default_workers() -> int:
@@ -27,13 +27,24 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def local_cluster(workers: int, *, processes: bool = True, silence_logs: int = logging.ERROR):
+    """The embedded cluster: ``workers`` worker processes (or threads with ``processes=False``)
+    of one thread each, processes on the loopback interface only, the scheduler's HTTP endpoint
+    on a free loopback port (what ``--workers N`` runs on; the benchmark uses the same)."""
+    from distributed import LocalCluster
+
+    where = {"host": "127.0.0.1"} if processes else {}
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes, silence_logs=silence_logs,
+                        dashboard_address="127.0.0.1:0", **where)
+
+
 @contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, *, processes: bool = True,
                 timeout: float = 30.0) -> Iterator[Any]:
     """A ``distributed.Client`` for the block: on ``scheduler`` (an address) or on a new
     LocalCluster (``workers`` processes, or threads with ``processes=False``, one thread each,
     loopback only, no dashboard). Connection problems raise OSError (one line)."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if workers is not None and workers < 1:
         raise ValueError(f"--workers {workers}: must be >= 1")
@@ -47,12 +58,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *, pro
         finally:
             client.close()
         return
-    n = workers or default_workers()
-    # processes talk TCP on the loopback interface only, threads (processes=False) in-process; the
-    # scheduler's HTTP endpoint listens on a free loopback port
-    where = {"host": "127.0.0.1"} if processes else {}
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, silence_logs=logging.ERROR,
-                           dashboard_address="127.0.0.1:0", **where)
+    cluster = local_cluster(workers or default_workers(), processes=processes)
     try:
         client = Client(cluster)
         try:

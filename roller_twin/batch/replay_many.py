@@ -153,8 +153,8 @@ def _write_part(part: str, bag: str, estimates: Sequence[StiffnessEstimate]) -> 
 
 
 def replay_one(task: dict) -> dict:
-    """One bag (a Dask task): ``replay`` into ``task['output']``, its estimates into the Parquet
-    part ``task['part']``. Returns the bags.parquet row (small: this is all that goes back to
+    """One bag (a Dask task): ``replay`` of ``task['path']`` (else ``task['input']``, which the row
+    shows) into ``task['output']``, its estimates into the Parquet part ``task['part']``. Returns the bags.parquet row (small: this is all that goes back to
     the client); never raises for a bad bag (its row says why)."""
     from ..bag.replay import replay
     from ..cli.replay import make_estimator
@@ -165,7 +165,7 @@ def replay_one(task: dict) -> dict:
            "estimates": 0, "valid": 0, "problems": "", "wall_s": math.nan}
     try:
         capture = _Capture(make_estimator(opts.params))
-        result = replay(task["input"], task["output"], estimator=capture, topic=opts.topic,
+        result = replay(task.get("path", task["input"]), task["output"], estimator=capture, topic=opts.topic,
                         output_topic=opts.output_topic, copy_input=opts.copy_input, adapter=opts.adapter,
                         merge=opts.merge, overwrite=True)   # overwrite: only a lost attempt's partial bag
     except (ValueError, OSError) as exc:   # replay refused the input: one line, as `replay` prints it
@@ -213,8 +213,11 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
     with staged_output(out, overwrite=overwrite, inputs=sources) as stage:
         parts = stage / PARTS_DIR
         parts.mkdir()
-        tasks = [{"bag": n, "input": str(p), "output": str(stage / n), "part": str(parts / f"{i}.parquet"),
-                  "options": options} for i, (n, p) in enumerate(zip(names, paths))]
+        # absolute paths in the tasks: a worker on another host has its own working directory
+        where = stage.absolute()
+        tasks = [{"bag": n, "input": str(p), "path": str(p.absolute()), "output": str(where / n),
+                  "part": str(where / PARTS_DIR / f"{i}.parquet"), "options": options}
+                 for i, (n, p) in enumerate(zip(names, paths))]
         bar = ProgressLine("replay-many", len(tasks), "bags", show=show_progress)
         bad = 0
 

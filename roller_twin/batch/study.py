@@ -239,13 +239,13 @@ def _samples(spec: StudySpec, samples, problems: list[str]) -> None:
         spec.kinds[key] = "float"
 
 
-def _overrides(spec: StudySpec, values: dict) -> dict[str, dict]:
+def _overrides(spec: StudySpec, values: dict, scenario_path=lambda s: s) -> dict[str, dict]:
     over: dict[str, dict] = {"simulator": {}, "estimator": {}, "controller": {}}
     if spec.duration is not None:
         over["simulator"]["duration"] = spec.duration
     for key, v in values.items():
         node, name = key.split(".", 1)
-        over[node][name] = v
+        over[node][name] = scenario_path(v) if key == "simulator.scenario" else v
     return over
 
 
@@ -264,13 +264,19 @@ def check_setup(spec: StudySpec) -> None:
 def study_tasks(spec: StudySpec, bag_dir: Path | None = None) -> list[dict]:
     """Every run as a small self-contained task: ``{"run", "values", "setup", "bag"}``, with
     ``setup`` = (parameter file, scenario, per-node overrides) that the worker assembles (files
-    read there, in parallel; workers see the same paths, like the output). Nothing is read here:
-    check the base set-up first with :func:`check_setup`."""
-    params = str(spec.params) if spec.params is not None else None
+    read there, in parallel, by absolute path: workers see the same file system, as for the
+    output). Nothing is read here: check the base set-up first with :func:`check_setup`."""
+    params = str(spec.params.absolute()) if spec.params is not None else None
     return [{"run": i, "values": {k: _column_value(spec.kinds[k], v) for k, v in values.items()},
-             "setup": (params, spec.scenario, _overrides(spec, values)),
-             "bag": str(bag_dir / str(i)) if bag_dir is not None else None}
+             "setup": (params, _absolute(spec.scenario), _overrides(spec, values, _absolute)),
+             "bag": str(bag_dir.absolute() / str(i)) if bag_dir is not None else None}
             for i, values in enumerate(spec.runs())]
+
+
+def _absolute(scenario: str | None) -> str | None:
+    """A scenario file as an absolute path (a worker on another host has its own working
+    directory); a scenario name as it is."""
+    return str(Path(scenario).absolute()) if scenario and Path(scenario).suffix else scenario
 
 
 def run_sections(task: dict) -> dict[str, dict]:
