@@ -156,10 +156,12 @@ def test_study_command_keeps_bags_and_never_overwrites_without_permission(tmp_pa
 
 
 def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
-    from distributed import Client, LocalCluster
+    import dask
+    from distributed import Client
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0")
+    from roller_twin.batch.cluster import local_cluster
+
+    cluster = local_cluster(2)   # the embedded cluster of --workers 2 (processes)
     try:
         with Client(cluster) as client:
             pids = set(client.run(os.getpid).values())
@@ -176,12 +178,15 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
         with Client(cluster) as client:
             client.wait_for_workers(2, timeout=60)
             new_pids = set(client.run(os.getpid).values())
+            # every worker, the restarted one too, runs without the statistical profiler
+            profiling = set(client.run(lambda: dask.config.get("distributed.worker.profile.enabled")).values())
             # the scheduler's story: some run was sent to a worker ("processing") more than once
             starts = [sum(1 for ev in client.story(f"roller-twin-run-{i}")
                           if ev[0] == "scheduler" and ev[3] == "processing") for i in range(8)]
     finally:
         cluster.close()
     assert killed and killed[0] not in new_pids            # the nanny started a new worker process
+    assert profiling == {False}
     rows = read_table(tmp_path / "out" / "runs.parquet")
     assert [r["run"] for r in rows] == list(range(8))
     assert [r["status"] for r in rows] == [r2["status"] for r2 in res.rows]

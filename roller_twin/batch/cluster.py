@@ -16,7 +16,7 @@ import time
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Sequence
 
-__all__ = ["dask_client", "local_cluster", "run_tasks", "ProgressLine", "default_workers"]
+__all__ = ["dask_client", "local_cluster", "run_tasks", "ProgressLine", "default_workers", "WORKER_CONFIG"]
 
 
 def default_workers() -> int:
@@ -27,13 +27,24 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: the worker processes' Dask settings in the embedded cluster: no statistical profiler (it
+#: samples the task's stack every 10 ms for a dashboard nobody sees here; on the loop's and the
+#: estimator's Python-heavy tasks that cost ~10 % of the worker's CPU). Restarted workers too.
+WORKER_CONFIG = {"distributed": {"worker": {"profile": {"enabled": False}}}}
+
+
 def local_cluster(workers: int, *, processes: bool = True, silence_logs: int = logging.ERROR):
     """The embedded cluster: ``workers`` worker processes (or threads with ``processes=False``)
-    of one thread each, processes on the loopback interface only, the scheduler's HTTP endpoint
-    on a free loopback port (what ``--workers N`` runs on; the benchmark uses the same)."""
+    of one thread each, processes on the loopback interface only with :data:`WORKER_CONFIG`
+    (their nannies pass it on), the scheduler's HTTP endpoint on a free loopback port (what
+    ``--workers N`` runs on; the benchmark uses the same)."""
+    import dask.config
     from distributed import LocalCluster
 
-    where = {"host": "127.0.0.1"} if processes else {}
+    # a nanny replaces whole top-level sections of this process's configuration with what it is
+    # given: hand it the whole configuration with the override merged in
+    config = dask.config.merge(dask.config.config, WORKER_CONFIG)
+    where = {"host": "127.0.0.1", "config": config} if processes else {}
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes, silence_logs=silence_logs,
                         dashboard_address="127.0.0.1:0", **where)
 

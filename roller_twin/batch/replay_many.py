@@ -153,9 +153,10 @@ def _write_part(part: str, bag: str, estimates: Sequence[StiffnessEstimate]) -> 
 
 
 def replay_one(task: dict) -> dict:
-    """One bag (a Dask task): ``replay`` of ``task['path']`` (else ``task['input']``, which the row
-    shows) into ``task['output']``, its estimates into the Parquet part ``task['part']``. Returns the bags.parquet row (small: this is all that goes back to
-    the client); never raises for a bad bag (its row says why)."""
+    """One bag (a Dask task): ``replay`` of ``task['path']`` (else ``task['input']``, which the
+    row shows) into ``task['output']``, its estimates into the Parquet part ``task['part']``.
+    Returns the bags.parquet row (small: all that goes back to the client); never raises for a
+    bad bag (its row says why)."""
     from ..bag.replay import replay
     from ..cli.replay import make_estimator
 
