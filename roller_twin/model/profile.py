@@ -49,6 +49,7 @@ import numpy as np
 from scipy.signal import fftconvolve, lfilter
 
 from ..params import ParamError, param, record_from_params, record_params
+from . import profile_kernel as PK
 
 __all__ = [
     "SoilProfile", "UniformProfile", "StepProfile", "RampProfile", "PatchProfile",
@@ -92,7 +93,8 @@ def _increasing(name: str, positions) -> np.ndarray:
 
 
 class SoilProfile:
-    """Base class: subclasses implement :meth:`_eval` on a 1-D float array of positions."""
+    """Base class: subclasses implement :meth:`_eval` on a 1-D float array of positions,
+    returning new arrays (ks, cs) that nothing else holds (callers keep them)."""
 
     #: reference (nominal) ks, cs of the profile, used by compositions and the cs-from-ks rule
     ks_ref: float
@@ -143,6 +145,10 @@ class _DampingRule:
     def __call__(self, ks: np.ndarray) -> np.ndarray:
         if self.exponent == 0.0:
             return np.full_like(ks, self.cs_ref)
+        if self.exponent == 0.5 and ks.ndim == 1:   # the radiation-damping rule, compiled
+            out = np.empty_like(ks)
+            PK.sqrt_rule(ks, self.ks_ref, self.cs_ref, out)
+            return out
         return self.cs_ref * (ks / self.ks_ref) ** self.exponent
 
 
@@ -274,12 +280,6 @@ class PatchProfile(SoilProfile):
             if np.any(self.y_ends <= self.y_starts):
                 raise ValueError("each patch needs y_end > y_start")
 
-    def _weight(self, x, a, b):
-        """Patch membership in [0, 1] on [a, b) with linear tapers of width edge."""
-        if self.edge == 0.0:
-            return ((x >= a) & (x < b)).astype(float)
-        return np.clip(np.minimum((x - a) / self.edge, (b - x) / self.edge), 0.0, 1.0)
-
     def _eval(self, x):
         return self._apply(x, self.base._eval(x), None)
 
@@ -287,21 +287,12 @@ class PatchProfile(SoilProfile):
         return self._apply(x, self.base._eval_xy(x, y), y)
 
     def _apply(self, x, base, y):
-        ks, cs = base
-        ks, cs = ks.copy(), cs.copy()
-        lo, hi = (float(x.min()), float(x.max())) if x.size else (0.0, 0.0)
-        for k, (a, b, pk, pc) in enumerate(zip(self.starts, self.ends, self.patch_ks, self.patch_cs)):
-            if hi < a or lo >= b:   # w = 0 everywhere: the blend below would return ks, cs as they are
-                continue
-            w = self._weight(x, a, b)
-            if y is not None and np.isfinite(self.y_starts[k]):
-                w = np.minimum(w, self._weight(y, self.y_starts[k], self.y_ends[k]))
-            if self.mode == "set":
-                ks = (1 - w) * ks + w * pk
-                cs = (1 - w) * cs + w * pc
-            else:
-                ks = ks * (1 - w + w * pk)
-                cs = cs * (1 - w + w * pc)
+        """The patches over the base values, in order (:func:`.profile_kernel.blend_patches`:
+        mode set ks = (1 − w) ks + w ks_p, mode scale ks = ks (1 − w + w ks_p), cs alike)."""
+        ks, cs = (np.array(a, dtype=float) for a in base)   # new arrays: the base's stay as they are
+        PK.blend_patches(x, x if y is None else y, y is not None, ks, cs, self.starts, self.ends,
+                         self.y_starts, self.y_ends, self.patch_ks, self.patch_cs, self.edge,
+                         self.mode == "scale")
         return ks, cs
 
     def __repr__(self):
@@ -410,7 +401,8 @@ class RandomFieldProfile(SoilProfile):
         return fftconvolve(e, h, mode="valid")
 
     def _eval(self, x):
-        ks = np.interp(x, self.grid, self.grid_ks)
+        ks = np.empty(x.shape)
+        PK.interp_into(x, self.grid, self.grid_ks, ks)   # np.interp, compiled
         return ks, self._rule(ks)
 
     def _eval_xy(self, x, y):
@@ -445,12 +437,9 @@ class ModulatedProfile(SoilProfile):
         return self._combine(self.base._eval_xy(x, y), [m._eval_xy(x, y) for m in self.modulators])
 
     def _combine(self, base, mods):
-        ks, cs = base
-        ks, cs = ks.copy(), cs.copy()
+        ks, cs = (np.array(a, dtype=float) for a in base)   # new arrays: the base's stay as they are
         for m, (mk, mc) in zip(self.modulators, mods):
-            ks *= mk / m.ks_ref
-            if m.cs_ref > 0:
-                cs *= mc / m.cs_ref
+            PK.modulate(ks, cs, mk, mc, m.ks_ref, m.cs_ref)
         return ks, cs
 
     def __repr__(self):

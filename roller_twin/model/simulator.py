@@ -29,12 +29,19 @@ import numpy as np
 
 from ..params import ParamError
 from ..streams import TruthBlock, VibrationBlock
-from .integrate import TWO_PI, ModelSetup, run_rk4, run_segments, wrap_angle
+from .block_inputs import block_inputs
+from .block_outputs import ANGLE, DRUM_UP, DRUM_V, DRUM_Z, FC_TRUTH, FC_VIB, FRAME_UP, FRAME_Z, SOIL_Z, block_rows
+from .integrate import ModelSetup, run_rk4, run_segments, wrap_angle
 from .machine import DD138, MachineParams
+from .profile import SoilProfile
+from .profile_kernel import soil_valid
 from .segment_starts import segment_starts
 from .soil import SoilParams
 
 __all__ = ["RollerSimulator"]
+
+#: switching events a block keeps (the simulator reports none; the integrator counts them all)
+_EVENTS_KEPT = 16
 
 
 def _number(name, value, *, positive=False, nonneg=False):
@@ -96,7 +103,9 @@ class RollerSimulator:
         self.site = site
         self.model = model
         self._dt = 1.0 / self.sample_rate
-        self._ns_per_sample = Fraction(10 ** 9) / Fraction(self.sample_rate)
+        r = Fraction(10 ** 9) / Fraction(self.sample_rate)
+        self._ns_per_sample = (r.numerator, r.denominator)   # ns per sample, an exact fraction
+        self._soil_mass = self._setup.soil.soil_mass(self._setup.machine)
         self._index = 0
         self._x = 0.0
         self._theta = 0.0
@@ -132,12 +141,17 @@ class RollerSimulator:
         self.travel_speed = _number("travel_speed", speed)
 
     def _soil_at(self, x):
+        """(ks N/m, cs N·s/m) at the positions x (m) from the profile, new arrays (a profile
+        other than a :class:`.profile.SoilProfile` is copied); raises ValueError when a ks is
+        not finite and > 0 or a cs not finite and >= 0."""
         if self.profile is None:
             s = self._setup.soil
             return np.full(x.shape, s.ks), np.full(x.shape, s.cs)
-        ks, cs = (np.array(a, float) if np.shape(a) == x.shape else
-                  np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in self.profile.ks_cs(x))
-        if not (np.isfinite(ks) & (ks > 0) & np.isfinite(cs) & (cs >= 0)).all():
+        ks, cs = self.profile.ks_cs(x)
+        if not isinstance(self.profile, SoilProfile):
+            ks, cs = (np.array(a, float) if np.shape(a) == x.shape else
+                      np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in (ks, cs))
+        if not soil_valid(ks, cs):
             raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
         return ks, cs
 
@@ -157,68 +171,64 @@ class RollerSimulator:
         n = int(n_samples)
         dt = self._dt
         i0 = self._index
-        f_s, om, dom, me_s, me, steps = self._excitation(n, dt)
-        th = np.zeros(n)   # θ at the interval starts: θ0 + cumulative steps
-        np.cumsum(steps[:-1], out=th[1:])
-        th += self._theta
-        v = self.travel_speed
+        f_s, f_mean, me_s, me = self._excitation(n, dt)
+        inp = block_inputs(f_s, f_mean, dt, self._theta, self._x, self.travel_speed)
         where = None
         if self.site is None:
-            x = self._x + v * dt * np.arange(n)
+            x = inp.x
             ks, cs = self._soil_at(x)
         else:
             where = self.site.soil_at((i0 + np.arange(n)) * dt)
             x, ks, cs = where["s"], where["ks"], where["cs"]
-        y, acc, fc, mode = self._run(dt, om, dom, th, me, ks, cs)
+        y, acc, fc, mode = self._run(dt, inp.om, inp.dom, inp.theta, me, ks, cs)
         if n:
-            self._theta = float(wrap_angle(self._theta + float(np.sum(steps))))
+            self._theta = wrap_angle(self._theta + float(np.sum(inp.step)))
         self._index += n
         if where is None:
-            self._x += v * dt * n
+            self._x += self.travel_speed * dt * n
         else:
             self.site.load(where, dt, f_s, fc, mode == 1)
             self._x = float(self.site.plan.at(self._index * dt)[2])
-        r = self._ns_per_sample   # stamp = floor(i0 * ns_per_sample + 1/2) (half up), exact in integers
-        stamp = self.start_time_ns + (2 * i0 * r.numerator + r.denominator) // (2 * r.denominator)
-        drum_up = -acc[:, 0]
-        frame_up = -acc[:, 1]
+        rows = block_rows(y, acc, fc, inp.theta)
+        return self._records(i0, rows, f_s, me_s, ks, cs, mode, x, where)
+
+    def _records(self, i0, rows, f_s, me_s, ks, cs, mode, x, where) -> tuple[VibrationBlock, TruthBlock]:
+        """The block's VibrationBlock (accelerations through the sensors) and TruthBlock from
+        its channel rows (:mod:`.block_outputs`) and inputs; stamp = start + round-half-up of
+        i0·10⁹/sample_rate ns, exact in integers."""
+        n = len(f_s)
+        num, den = self._ns_per_sample
+        stamp = self.start_time_ns + (2 * i0 * num + den) // (2 * den)
         if self.sensors is not None and n:
-            drum_meas, frame_meas = self.sensors.measure(drum_up, frame_up)
+            drum_meas, frame_meas = self.sensors.measure(rows[DRUM_UP], rows[FRAME_UP])
         else:
-            drum_meas, frame_meas = drum_up.copy(), frame_up.copy()
+            drum_meas, frame_meas = rows[DRUM_UP], rows[FRAME_UP]
         act = self.actuator
         block_me = float(np.mean(me_s)) if n else (self._me if act is None else float(act.eccentric_moment))
         vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
-                             eccentric_moment=block_me,
-                             drum_acceleration=np.asarray(drum_meas, float),
-                             frame_acceleration=np.asarray(frame_meas, float),
-                             eccentric_angle=wrap_angle(th), excitation_frequency=f_s,
-                             contact_force=fc.copy())
+                             eccentric_moment=block_me, drum_acceleration=drum_meas, frame_acceleration=frame_meas,
+                             eccentric_angle=rows[ANGLE], excitation_frequency=f_s, contact_force=rows[FC_VIB])
+        v = self.travel_speed
         truth = TruthBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                            model=self.model, ks=self._reported_ks(ks), cs=cs,
-                           soil_mass=np.full(n, self._setup.soil.soil_mass(self._setup.machine)),
-                           drum_displacement=-y[:, 0], soil_displacement=-y[:, 4],
-                           frame_displacement=-y[:, 2], drum_velocity=-y[:, 1],
-                           contact_force=fc.copy(), in_contact=mode == 1,
+                           soil_mass=np.full(n, self._soil_mass),
+                           drum_displacement=rows[DRUM_Z], soil_displacement=rows[SOIL_Z],
+                           frame_displacement=rows[FRAME_Z], drum_velocity=rows[DRUM_V],
+                           contact_force=rows[FC_TRUTH], in_contact=mode == 1,
                            drum_roll=np.zeros(0), frame_roll=np.zeros(0),
                            travel_distance=x, travel_speed=np.full(n, v) if where is None else where["speed"],
                            **({} if where is None else {"site_x": where["x"], "site_y": where["y"]}))
         return vib, truth
 
     def _excitation(self, n, dt):
-        """Per-sample inputs of the next n intervals: (f at the start Hz, Ω at the start rad/s,
-        Ω̇ rad/s², m0e0 at the start, its interval mean kg·m, θ step = mean Ω·dt rad)."""
+        """Per-sample excitation of the next n intervals: (f at the start Hz, its interval mean
+        Hz, m0e0 at the start kg·m, its interval mean kg·m); constant without an actuator."""
         act = self.actuator
         if act is None:
             f_s = np.full(n, self._freq)
             me_s = np.full(n, self._me)
-            om = TWO_PI * f_s
-            return f_s, om, np.zeros(n), me_s, me_s.copy(), om * dt
-        f_s, f_mean, me_s, me = act.ramp(n, dt)
-        om = TWO_PI * f_s
-        om_mean = TWO_PI * f_mean
-        # Ω ramps linearly over each interval from its start value with the exact mean
-        return f_s, om, 2.0 * (om_mean - om) / dt, me_s, me, om_mean * dt
+            return f_s, f_s, me_s, me_s
+        return act.ramp(n, dt)
 
     def _run(self, dt, om, dom, th, me, ks, cs):
         """Integrate len(om) sample intervals of dt from the current state with the per-sample
@@ -236,7 +246,7 @@ class RollerSimulator:
             if len(starts) < n:
                 seg, tseg = tuple(a[starts] for a in seg), np.concatenate([tloc[starts], [tloc[n]]])
             res = run_segments(self._setup, self._y, self._mode, tseg, *seg[:5], tloc[:n], rtol=self.rtol,
-                               gap_state=self._gap, omega_rate=seg[5])
+                               gap_state=self._gap, omega_rate=seg[5], event_capacity=_EVENTS_KEPT)
         self._y, self._mode = res.y_end.copy(), res.mode_end
         return res.y, res.acc, res.fc, res.mode
 
