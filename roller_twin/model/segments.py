@@ -114,7 +114,7 @@ def _vec(a, n):
 def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
                  *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
                  max_steps: int = 50_000_000, gap_state: np.ndarray | None = None,
-                 omega_rate=None) -> SegmentResult:
+                 omega_rate=None, atol: np.ndarray | None = None) -> SegmentResult:
     """Integrate with inputs piecewise constant on [tseg[i], tseg[i+1]).
 
     omega (rad/s, at each segment start), theta (eccentric angle at each segment start, rad),
@@ -123,7 +123,8 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     the eccentric force includes the tangential term −m0e0 Ω̇ cos θ (the caller's theta must
     follow θ = ∫Ω dt). tout: sorted output times inside [tseg[0], tseg[-1]].
     ``gap_state``: 1-element array carrying the re-contact arming state between calls (the
-    stepping simulator keeps one); None = armed.
+    stepping simulator keeps one); None = armed. ``atol``: the absolute tolerances (6,), None =
+    ``setup.atol(rtol)`` (a caller running many blocks computes them once).
     """
     tseg = np.ascontiguousarray(tseg, float)
     n = len(tseg) - 1
@@ -132,8 +133,8 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     la, lc = setup.soil_coefficients(kk)
     tout = np.ascontiguousarray(tout, float)
     m = len(tout)
-    y = np.array(y0, float).copy()
-    if y.shape != (6,) or not np.all(np.isfinite(y)):
+    y = np.array(y0, dtype=float)   # a copy: integrated in place
+    if y.shape != (6,) or not np.isfinite(y).all():
         raise ValueError("initial state must be 6 finite numbers [zd, vd, zf, vf, zs, vs]")
     yout = np.empty((m, 6))
     aout = np.empty((m, 3))
@@ -143,9 +144,10 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     evt = np.empty(cap)
     evk = np.empty(cap, dtype=np.int64)
     if h0 is None:
-        h0 = min(TWO_PI / max(float(np.max(om)) if n else 1.0, 1.0) / 64.0, 1e-3)
+        h0 = min(TWO_PI / max(float(om.max()) if n else 1.0, 1.0) / 64.0, 1e-3)
     mode, nev, status, h, nsteps, nrej = K.integrate(
-        y, int(mode0), tseg, om, dom, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol), float(rtol),
+        y, int(mode0), tseg, om, dom, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol) if atol is None else atol,
+        float(rtol),
         float(h0), tout, yout, aout, fout, mout, evt, evk, int(max_steps),
         np.zeros(1) if gap_state is None else gap_state)
     if status != 0:

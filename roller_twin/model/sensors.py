@@ -30,7 +30,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import param, record_from_params, record_params, validate
-from .sensor_kernel import channel_readings
+from .sensor_kernel import all_finite, channel_readings
 
 __all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX", "measure_like_a_roller"]
 
@@ -155,13 +155,16 @@ class SensorModel:
 
     @staticmethod
     def _checked(name: str, values) -> np.ndarray:
-        try:
-            arr = np.atleast_1d(np.asarray(values, dtype=float))   # read only: _channel makes new arrays
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be an array of numbers") from None
+        if isinstance(values, np.ndarray) and values.dtype == np.float64 and values.ndim == 1:
+            arr = values   # read only: _channel makes new arrays
+        else:
+            try:
+                arr = np.atleast_1d(np.asarray(values, dtype=float))
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be an array of numbers") from None
         if arr.ndim != 1:
             raise ValueError(f"{name} must be one-dimensional, got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        if not all_finite(arr):
             raise ValueError(f"{name} contains NaN or inf")
         return arr
 

@@ -89,6 +89,7 @@ class RollerSimulator:
             raise ParamError([f"start_time_ns = {start_time_ns!r}: must be an integer (ns)"])
         self.start_time_ns = int(start_time_ns)
         self.rtol = _number("rtol", rtol, positive=True)
+        self._atol = self._setup.atol(self.rtol)
         if scheme not in ("events", "rk4"):
             raise ParamError([f"scheme = {scheme!r}: must be one of events, rk4"])
         self.scheme = scheme
@@ -246,8 +247,9 @@ class RollerSimulator:
             if len(starts) < n:
                 seg, tseg = tuple(a[starts] for a in seg), np.concatenate([tloc[starts], [tloc[n]]])
             res = run_segments(self._setup, self._y, self._mode, tseg, *seg[:5], tloc[:n], rtol=self.rtol,
-                               gap_state=self._gap, omega_rate=seg[5], event_capacity=_EVENTS_KEPT)
-        self._y, self._mode = res.y_end.copy(), res.mode_end
+                               gap_state=self._gap, omega_rate=seg[5], event_capacity=_EVENTS_KEPT,
+                               atol=self._atol)
+        self._y, self._mode = res.y_end, res.mode_end   # y_end: the result's own array
         return res.y, res.acc, res.fc, res.mode
 
     def _reported_ks(self, ks):
