@@ -10,6 +10,7 @@ angle θ (rad, not wrapped) at the sample instants, row by row of one (N_ROWS, n
     DRUM_Z    = −zd        SOIL_Z   = −zs           FRAME_Z = −zf     (m, up)
     DRUM_V    = −vd                                                    (m/s, up)
     FC_VIB    = FC_TRUTH = Fc                        (N; one copy per message)
+    SOIL_MASS = ms         SPEED = v                 (kg, m/s: constant over the block)
 
 The arrays of the block's records are views of these rows (each row its own memory).
 """
@@ -22,15 +23,15 @@ import numpy as np
 from ._jit import njit
 
 __all__ = ["N_ROWS", "DRUM_UP", "FRAME_UP", "ANGLE", "DRUM_Z", "SOIL_Z", "FRAME_Z", "DRUM_V", "FC_VIB",
-           "FC_TRUTH", "block_rows", "fill_rows"]
+           "FC_TRUTH", "SOIL_MASS", "SPEED", "block_rows", "fill_rows"]
 
-DRUM_UP, FRAME_UP, ANGLE, DRUM_Z, SOIL_Z, FRAME_Z, DRUM_V, FC_VIB, FC_TRUTH = range(9)
-N_ROWS = 9
+DRUM_UP, FRAME_UP, ANGLE, DRUM_Z, SOIL_Z, FRAME_Z, DRUM_V, FC_VIB, FC_TRUTH, SOIL_MASS, SPEED = range(11)
+N_ROWS = 11
 TWO_PI = 2.0 * math.pi
 
 
 @njit
-def fill_rows(y, acc, fc, theta, out):
+def fill_rows(y, acc, fc, theta, soil_mass, speed, out):
     """Fill ``out`` (N_ROWS, n) from the module docstring's equations."""
     for k in range(theta.shape[0]):
         out[DRUM_UP, k] = -acc[k, 0]
@@ -43,10 +44,13 @@ def fill_rows(y, acc, fc, theta, out):
         out[DRUM_V, k] = -y[k, 1]
         out[FC_VIB, k] = fc[k]
         out[FC_TRUTH, k] = fc[k]
+        out[SOIL_MASS, k] = soil_mass
+        out[SPEED, k] = speed
 
 
-def block_rows(y: np.ndarray, acc: np.ndarray, fc: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def block_rows(y: np.ndarray, acc: np.ndarray, fc: np.ndarray, theta: np.ndarray, soil_mass: float,
+               speed: float) -> np.ndarray:
     """The (N_ROWS, n) channels of a block (see the module docstring)."""
     out = np.empty((N_ROWS, theta.shape[0]))
-    fill_rows(y, acc, fc, theta, out)
+    fill_rows(y, acc, fc, theta, float(soil_mass), float(speed), out)
     return out

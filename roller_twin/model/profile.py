@@ -50,6 +50,7 @@ from scipy.signal import fftconvolve, lfilter
 
 from ..params import ParamError, param, record_from_params, record_params
 from . import profile_kernel as PK
+from .checks import all_finite
 
 __all__ = [
     "SoilProfile", "UniformProfile", "StepProfile", "RampProfile", "PatchProfile",
@@ -103,9 +104,10 @@ class SoilProfile:
     def ks_cs(self, x):
         """Soil (ks in N/m, cs in N*s/m) at position(s) ``x`` in m; same shape as ``x``."""
         arr = np.asarray(x, dtype=float)
-        if not np.all(np.isfinite(arr)):
+        flat = arr.ravel()
+        if not all_finite(flat):
             raise ValueError("profile position x must be finite")
-        ks, cs = self._eval(arr.ravel())
+        ks, cs = self._eval(flat)
         if arr.ndim == 0:
             return float(ks[0]), float(cs[0])
         return ks.reshape(arr.shape), cs.reshape(arr.shape)

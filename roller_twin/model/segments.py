@@ -27,7 +27,11 @@ OMEGA_FLOOR = TWO_PI * 1.0  # rad/s: cdf = kdf·η/max(Ω, 2π·1 Hz) so a stopp
 
 
 def wrap_angle(theta):
-    """Angle(s) wrapped into [0, 2π)."""
+    """Angle(s) wrapped into [0, 2π) (a float stays a float: Python's ``%`` is ``np.mod``'s
+    floating remainder, fmod with the sign of the divisor)."""
+    if type(theta) is float:
+        out = theta % TWO_PI
+        return 0.0 if out >= TWO_PI else out
     out = np.mod(theta, TWO_PI)
     return np.where(out >= TWO_PI, 0.0, out) if np.ndim(out) else (0.0 if out >= TWO_PI else float(out))
 

@@ -11,20 +11,9 @@ IEEE ones in the same order, so the readings are bit-identical to the array expr
 """
 from __future__ import annotations
 
-import math
-
 from ._jit import njit
 
-__all__ = ["channel_readings", "all_finite"]
-
-
-@njit
-def all_finite(values):
-    """True when no value of the 1-D array is NaN or ±inf."""
-    for k in range(values.shape[0]):
-        if not math.isfinite(values[k]):
-            return False
-    return True
+__all__ = ["channel_readings"]
 
 
 @njit

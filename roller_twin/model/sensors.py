@@ -30,7 +30,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import param, record_from_params, record_params, validate
-from .sensor_kernel import all_finite, channel_readings
+from .checks import all_finite
+from .sensor_kernel import channel_readings
 
 __all__ = ["SensorModel", "Measurement", "SENSOR_PARAMS", "SENSOR_PREFIX", "measure_like_a_roller"]
 

@@ -30,7 +30,8 @@ import numpy as np
 from ..params import ParamError
 from ..streams import TruthBlock, VibrationBlock
 from .block_inputs import block_inputs
-from .block_outputs import ANGLE, DRUM_UP, DRUM_V, DRUM_Z, FC_TRUTH, FC_VIB, FRAME_UP, FRAME_Z, SOIL_Z, block_rows
+from .block_outputs import (ANGLE, DRUM_UP, DRUM_V, DRUM_Z, FC_TRUTH, FC_VIB, FRAME_UP, FRAME_Z, SOIL_MASS, SOIL_Z,
+                            SPEED, block_rows)
 from .integrate import ModelSetup, run_rk4, run_segments, wrap_angle
 from .machine import DD138, MachineParams
 from .profile import SoilProfile
@@ -42,6 +43,9 @@ __all__ = ["RollerSimulator"]
 
 #: switching events a block keeps (the simulator reports none; the integrator counts them all)
 _EVENTS_KEPT = 16
+#: the channels a simulator does not have (drum and frame roll: the rocking model's); size 0,
+#: so one array serves every record
+_NO_SAMPLES = np.zeros(0)
 
 
 def _number(name, value, *, positive=False, nonneg=False):
@@ -183,14 +187,14 @@ class RollerSimulator:
             x, ks, cs = where["s"], where["ks"], where["cs"]
         y, acc, fc, mode = self._run(dt, inp.om, inp.dom, inp.theta, me, ks, cs)
         if n:
-            self._theta = wrap_angle(self._theta + float(np.sum(inp.step)))
+            self._theta = wrap_angle(self._theta + float(inp.step.sum()))
         self._index += n
         if where is None:
             self._x += self.travel_speed * dt * n
         else:
             self.site.load(where, dt, f_s, fc, mode == 1)
             self._x = float(self.site.plan.at(self._index * dt)[2])
-        rows = block_rows(y, acc, fc, inp.theta)
+        rows = block_rows(y, acc, fc, inp.theta, self._soil_mass, self.travel_speed)
         return self._records(i0, rows, f_s, me_s, ks, cs, mode, x, where)
 
     def _records(self, i0, rows, f_s, me_s, ks, cs, mode, x, where) -> tuple[VibrationBlock, TruthBlock]:
@@ -205,19 +209,19 @@ class RollerSimulator:
         else:
             drum_meas, frame_meas = rows[DRUM_UP], rows[FRAME_UP]
         act = self.actuator
-        block_me = float(np.mean(me_s)) if n else (self._me if act is None else float(act.eccentric_moment))
+        # the mean m0e0 of the block (np.mean's sum, divided by n)
+        block_me = float(me_s.sum()) / n if n else (self._me if act is None else float(act.eccentric_moment))
         vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                              eccentric_moment=block_me, drum_acceleration=drum_meas, frame_acceleration=frame_meas,
                              eccentric_angle=rows[ANGLE], excitation_frequency=f_s, contact_force=rows[FC_VIB])
-        v = self.travel_speed
         truth = TruthBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                            model=self.model, ks=self._reported_ks(ks), cs=cs,
-                           soil_mass=np.full(n, self._soil_mass),
+                           soil_mass=rows[SOIL_MASS],
                            drum_displacement=rows[DRUM_Z], soil_displacement=rows[SOIL_Z],
                            frame_displacement=rows[FRAME_Z], drum_velocity=rows[DRUM_V],
                            contact_force=rows[FC_TRUTH], in_contact=mode == 1,
-                           drum_roll=np.zeros(0), frame_roll=np.zeros(0),
-                           travel_distance=x, travel_speed=np.full(n, v) if where is None else where["speed"],
+                           drum_roll=_NO_SAMPLES, frame_roll=_NO_SAMPLES,
+                           travel_distance=x, travel_speed=rows[SPEED] if where is None else where["speed"],
                            **({} if where is None else {"site_x": where["x"], "site_y": where["y"]}))
         return vib, truth
 
