@@ -474,6 +474,22 @@ def _write_output(yout, aout, fcout, modeout, io, mode, seg, p, t, y, dy):
 
 
 @njit
+def _emit_known(tout, yout, aout, fcout, modeout, io, t_last, mode, y, f, fc):
+    """Outputs at the times tout[io:] <= t_last from the state y with its derivative f and
+    contact force fc already evaluated; returns the next io."""
+    while io < tout.shape[0] and tout[io] <= t_last:
+        for k in range(N_STATE):
+            yout[io, k] = y[k]
+        aout[io, A_DRUM] = f[Y_VD]
+        aout[io, A_FRAME] = f[Y_VF]
+        aout[io, A_SOIL] = f[Y_VS]
+        fcout[io] = fc
+        modeout[io] = mode
+        io += 1
+    return io
+
+
+@njit
 def _emit_state(tout, yout, aout, fcout, modeout, io, t_last, mode, seg, p, t, y, dy):
     """Outputs at the times tout[io:] <= t_last from the state y at time t; returns the next io."""
     while io < tout.shape[0] and tout[io] <= t_last:
@@ -513,12 +529,30 @@ def _record_event(evt, evkind, nev, t, kind):
 
 
 @njit
-def _restart(mode, seg, p, gap_off, t, y, f0, dy):
-    """f0 = f(t, y) and the event function value g0 at a (re)start of the stepping."""
-    fc = rhs(mode, seg, p, t, y, f0)
+def _g_start(mode, gap_off, y, fc):
+    """The event function value g0 at a (re)start of the stepping (Fc = fc in contact)."""
     if mode == CONTACT:
         return fc
     return max(y[Y_ZS] - y[Y_ZD] + gap_off, 0.0)
+
+
+@njit
+def _restart(mode, seg, p, gap_off, t, y, f0, dy):
+    """f0 = f(t, y) and the event function value g0 at a (re)start of the stepping."""
+    return _g_start(mode, gap_off, y, rhs(mode, seg, p, t, y, f0))
+
+
+@njit
+def _start_segment(mode, seg, p, t, y, f0, dy, gap_off):
+    """At a segment start: the switching rules (:func:`_make_consistent`), then f0 = f(t, y)
+    in the resulting mode (computed once: it is also the first stage and gives the outputs at
+    t). Returns (mode, event kind or 0, Fc at t)."""
+    if p[P_MODEL] == MODEL_3DOF and mode == CONTACT:
+        fc = rhs(CONTACT, seg, p, t, y, f0)
+        if fc > 0.0:   # stays in contact (what _make_consistent finds): f0 is f(t, y) already
+            return CONTACT, 0, fc
+    mode, kind = _make_consistent(mode, seg, p, t, y, dy, gap_off)
+    return mode, kind, rhs(mode, seg, p, t, y, f0)
 
 
 # ------------------------------------------------------------------------ outer loop
@@ -548,12 +582,12 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
     for i in range(om.shape[0]):
         seg = segment_inputs(tseg[i], i, om, dom, th, me, ks, cs, la, lc, p)
         t, tend = tseg[i], tseg[i + 1]
-        mode, kind = _make_consistent(mode, seg, p, t, y, dy, gap_off)
+        mode, kind, fc0 = _start_segment(mode, seg, p, t, y, f0, dy, gap_off)
         if kind != 0:
             gap_off = _armed_offset(kind, gap_off, gap_eps)
             nev = _record_event(evt, evkind, nev, t, kind)
-        io = _emit_state(tout, yout, aout, fcout, modeout, io, t, mode, seg, p, t, y, dy)
-        g0 = _restart(mode, seg, p, gap_off, t, y, f0, dy)
+        io = _emit_known(tout, yout, aout, fcout, modeout, io, t, mode, y, f0, fc0)
+        g0 = _g_start(mode, gap_off, y, fc0)
         while t < tend:
             if nsteps >= max_steps:
                 return mode, nev, ST_MAX_STEPS, h, nsteps, nrej
