@@ -18,7 +18,7 @@ from . import kernel as K
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 
-__all__ = ["MODELS", "OMEGA_FLOOR", "TWO_PI", "ModelSetup", "SegmentResult", "run_segments",
+__all__ = ["MODELS", "OMEGA_FLOOR", "TWO_PI", "ModelSetup", "SegmentResult", "check_status", "run_segments",
            "run_rk4", "static_equilibrium", "wrap_angle"]
 
 MODELS = {"3dof": K.MODEL_3DOF, "2dof": K.MODEL_2DOF}
@@ -115,6 +115,13 @@ def _vec(a, n):
     return np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (n,)))
 
 
+def check_status(status: int) -> None:
+    """Raise RuntimeError naming why the integrator stopped (status of :func:`.kernel.integrate`)."""
+    if status != 0:
+        why = {1: "too many steps", 2: "step size underflow", 3: "state became non-finite"}[status]
+        raise RuntimeError(f"integration failed ({why}) — check the parameters")
+
+
 def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
                  *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
                  max_steps: int = 50_000_000, gap_state: np.ndarray | None = None,
@@ -154,9 +161,7 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
         float(rtol),
         float(h0), tout, yout, aout, fout, mout, evt, evk, int(max_steps),
         np.zeros(1) if gap_state is None else gap_state)
-    if status != 0:
-        why = {1: "too many steps", 2: "step size underflow", 3: "state became non-finite"}[status]
-        raise RuntimeError(f"integration failed ({why}) — check the parameters")
+    check_status(status)
     nev_kept = min(nev, cap)
     return SegmentResult(yout, aout, fout, mout, y, int(mode), evt[:nev_kept].copy(),
                          evk[:nev_kept].copy(), int(nsteps), int(nrej), float(h))

@@ -32,11 +32,11 @@ from ..streams import TruthBlock, VibrationBlock
 from .block_inputs import block_inputs
 from .block_outputs import (ANGLE, DRUM_UP, DRUM_V, DRUM_Z, FC_TRUTH, FC_VIB, FRAME_UP, FRAME_Z, SOIL_MASS, SOIL_Z,
                             SPEED, block_rows)
-from .integrate import ModelSetup, run_rk4, run_segments, wrap_angle
+from .block_run import run_block
+from .integrate import ModelSetup, run_rk4, wrap_angle
 from .machine import DD138, MachineParams
 from .profile import SoilProfile
 from .profile_kernel import soil_valid
-from .segment_starts import segment_starts
 from .soil import SoilParams
 
 __all__ = ["RollerSimulator"]
@@ -245,14 +245,8 @@ class RollerSimulator:
         if self.scheme == "rk4":
             res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
         else:
-            tloc = np.arange(n + 1) * dt
-            starts = segment_starts(om, dom, me, ks, cs)
-            seg, tseg = (om, th, me, ks, cs, dom), tloc   # every interval a segment: as they are
-            if len(starts) < n:
-                seg, tseg = tuple(a[starts] for a in seg), np.concatenate([tloc[starts], [tloc[n]]])
-            res = run_segments(self._setup, self._y, self._mode, tseg, *seg[:5], tloc[:n], rtol=self.rtol,
-                               gap_state=self._gap, omega_rate=seg[5], event_capacity=_EVENTS_KEPT,
-                               atol=self._atol)
+            res = run_block(self._setup, self._y, self._mode, dt, om, dom, th, me, ks, cs, rtol=self.rtol,
+                            atol=self._atol, gap_state=self._gap, event_capacity=_EVENTS_KEPT)
         self._y, self._mode = res.y_end, res.mode_end   # y_end: the result's own array
         return res.y, res.acc, res.fc, res.mode
 
