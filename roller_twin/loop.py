@@ -40,8 +40,9 @@ blocks and returns ``[(topic, record), ...]`` (streams records, or :class:`Seria
 from __future__ import annotations
 
 import math
+import operator
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -193,19 +194,24 @@ class LoopConfig:
 def _as_message(est: StiffnessEstimate) -> StiffnessEstimate:
     """The estimate as the controller gets it from a SoilStiffness message (the fields' message
     types: Python int / bool / str / float), so that it computes with the same values."""
-    return replace(est, stamp_ns=int(est.stamp_ns), **{name: t(getattr(est, name)) for name, t in _FIELD_TYPES.items()})
+    values = [t(v) for t, v in zip(_FIELD_TYPES, _message_fields(est))]
+    return StiffnessEstimate(int(est.stamp_ns), *values, frame_id=est.frame_id)
 
 
-def _field_types() -> dict:
+def _field_types() -> tuple:
     ref = StiffnessEstimate(stamp_ns=0)
-    types = {}
+    types = []
     for name in StiffnessEstimate.field_names():
         v = getattr(ref, name)
-        types[name] = bool if isinstance(v, bool) else int if isinstance(v, int) else str if isinstance(v, str) else float
-    return types
+        types.append(bool if isinstance(v, bool) else int if isinstance(v, int) else str if isinstance(v, str)
+                     else float)
+    return tuple(types)
 
 
+#: the message fields' Python types, in declaration order (between stamp_ns and frame_id)
 _FIELD_TYPES = _field_types()
+_message_fields = operator.attrgetter(*StiffnessEstimate.field_names())
+assert [f.name for f in fields(StiffnessEstimate)] == ["stamp_ns", *StiffnessEstimate.field_names(), "frame_id"]
 
 
 @dataclass

@@ -151,11 +151,11 @@ def clock_ns(start_time_ns: int, sample_index: int, sample_rate: float) -> int:
 def message_slices(vib, truth, spm: int) -> list:
     """Split a chunk's records into messages of ``spm`` samples: ``[(vibration, truth or None,
     index of the last sample in the chunk)]`` (views; stamps on the stream's sample grid)."""
-    import numpy as np
-    from fractions import Fraction
     n = len(vib)
     if n <= spm:   # one message: the chunk's records themselves
         return [(vib, truth, n - 1)]
+    import numpy as np
+    from fractions import Fraction
     step_ns = Fraction(10 ** 9) / Fraction(vib.sample_rate)
     base = vib.stamp_ns - round(vib.first_index * step_ns)  # the stream's t0 (as the simulator's)
     out = []
