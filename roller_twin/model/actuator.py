@@ -16,8 +16,10 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+import numpy as np
+
 from ..params import ParamError, param, record_from_params, record_params, validate_record
-from .ramp import approach, ramp_arrays
+from .ramp import approach, ramp_pair
 
 __all__ = ["ExcitationActuator", "ActuatorConfig", "ACTUATOR_PARAMS", "ACTUATOR_PREFIX"]
 
@@ -173,10 +175,12 @@ class ExcitationActuator:
         """``n`` consecutive :meth:`update` steps of ``dt`` s (> 0) at once, bit-identical to them
         (:func:`.ramp.ramp_steps`). Returns arrays of length n: frequency (Hz) at each step's
         start, its mean over the step, m0e0 (kg*m) at the start, its mean."""
-        f0, fm, self.frequency = ramp_arrays(self.frequency, self.target_frequency,
-                                             self.frequency_slew, dt, n)
-        m0, mm, self.eccentric_moment = ramp_arrays(self.eccentric_moment, self.target_eccentric_moment,
-                                                    self.eccentric_moment_rate, dt, n)
+        out = np.empty((4, n))
+        self.frequency, self.eccentric_moment = ramp_pair(
+            float(self.frequency), float(self.target_frequency), float(self.frequency_slew),
+            float(self.eccentric_moment), float(self.target_eccentric_moment), float(self.eccentric_moment_rate),
+            float(dt), out)
+        f0, fm, m0, mm = out
         if n:
             self.last_mean_frequency, self.last_mean_eccentric_moment = float(fm[-1]), float(mm[-1])
         return f0, fm, m0, mm

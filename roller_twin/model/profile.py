@@ -110,6 +110,8 @@ class SoilProfile:
         ks, cs = self._eval(flat)
         if arr.ndim == 0:
             return float(ks[0]), float(cs[0])
+        if arr.ndim == 1:
+            return ks, cs
         return ks.reshape(arr.shape), cs.reshape(arr.shape)
 
     def ks_cs_xy(self, x, y):
@@ -291,7 +293,7 @@ class PatchProfile(SoilProfile):
     def _apply(self, x, base, y):
         """The patches over the base values, in order (:func:`.profile_kernel.blend_patches`:
         mode set ks = (1 − w) ks + w ks_p, mode scale ks = ks (1 − w + w ks_p), cs alike)."""
-        ks, cs = (np.array(a, dtype=float) for a in base)   # new arrays: the base's stay as they are
+        ks, cs = base   # the base's own new arrays: blended in place
         PK.blend_patches(x, x if y is None else y, y is not None, ks, cs, self.starts, self.ends,
                          self.y_starts, self.y_ends, self.patch_ks, self.patch_cs, self.edge,
                          self.mode == "scale")
@@ -439,7 +441,7 @@ class ModulatedProfile(SoilProfile):
         return self._combine(self.base._eval_xy(x, y), [m._eval_xy(x, y) for m in self.modulators])
 
     def _combine(self, base, mods):
-        ks, cs = (np.array(a, dtype=float) for a in base)   # new arrays: the base's stay as they are
+        ks, cs = base   # the base's own new arrays: modulated in place
         for m, (mk, mc) in zip(self.modulators, mods):
             PK.modulate(ks, cs, mk, mc, m.ks_ref, m.cs_ref)
         return ks, cs

@@ -21,7 +21,7 @@ import numpy as np
 
 from ._jit import njit
 
-__all__ = ["approach", "ramp_steps", "ramp_arrays"]
+__all__ = ["approach", "ramp_steps", "ramp_arrays", "ramp_pair"]
 
 
 @njit
@@ -52,6 +52,16 @@ def ramp_steps(actual, target, rate, dt, start, mean):
         start[k] = actual
         actual, mean[k] = approach(actual, target, rate, dt)
     return actual
+
+
+@njit
+def ramp_pair(f, f_target, f_rate, m, m_target, m_rate, dt, out):
+    """Both channels of the actuator over n = out.shape[1] steps: :func:`ramp_steps` of the
+    frequency into out[0] (start values) and out[1] (means), then of m0e0 into out[2], out[3];
+    returns the end values (f, m)."""
+    f_end = ramp_steps(f, f_target, f_rate, dt, out[0], out[1])
+    m_end = ramp_steps(m, m_target, m_rate, dt, out[2], out[3])
+    return f_end, m_end
 
 
 def ramp_arrays(actual: float, target: float, rate: float, dt: float, n: int):

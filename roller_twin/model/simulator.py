@@ -187,7 +187,7 @@ class RollerSimulator:
             x, ks, cs = where["s"], where["ks"], where["cs"]
         y, acc, fc, mode = self._run(dt, inp.om, inp.dom, inp.theta, me, ks, cs)
         if n:
-            self._theta = wrap_angle(self._theta + float(inp.step.sum()))
+            self._theta = wrap_angle(self._theta + float(np.add.reduce(inp.step)))
         self._index += n
         if where is None:
             self._x += self.travel_speed * dt * n
@@ -210,7 +210,7 @@ class RollerSimulator:
             drum_meas, frame_meas = rows[DRUM_UP], rows[FRAME_UP]
         act = self.actuator
         # the mean m0e0 of the block (np.mean's sum, divided by n)
-        block_me = float(me_s.sum()) / n if n else (self._me if act is None else float(act.eccentric_moment))
+        block_me = float(np.add.reduce(me_s)) / n if n else (self._me if act is None else float(act.eccentric_moment))
         vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                              eccentric_moment=block_me, drum_acceleration=drum_meas, frame_acceleration=frame_meas,
                              eccentric_angle=rows[ANGLE], excitation_frequency=f_s, contact_force=rows[FC_VIB])
