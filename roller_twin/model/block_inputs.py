@@ -51,8 +51,8 @@ class BlockInputs:
     __slots__ = ("om", "dom", "step", "theta", "x")
 
     def __init__(self, n: int):
-        buf = np.empty((5, n))
-        self.om, self.dom, self.step, self.theta, self.x = buf
+        self.om, self.dom, self.step, self.theta, self.x = (np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+                                                           np.empty(n))
 
 
 def block_inputs(f_start: np.ndarray, f_mean: np.ndarray, dt: float, theta0: float, x0: float,
