@@ -212,7 +212,8 @@ class RollerSimulator:
         # the mean m0e0 of the block (np.mean's sum, divided by n)
         block_me = float(np.add.reduce(me_s)) / n if n else (self._me if act is None else float(act.eccentric_moment))
         vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
-                             eccentric_moment=block_me, drum_acceleration=drum_meas, frame_acceleration=frame_meas,
+                             eccentric_moment=block_me, drum_acceleration=np.asarray(drum_meas, float),
+                             frame_acceleration=np.asarray(frame_meas, float),
                              eccentric_angle=rows[ANGLE], excitation_frequency=f_s, contact_force=rows[FC_VIB])
         truth = TruthBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                            model=self.model, ks=self._reported_ks(ks), cs=cs,
