@@ -109,14 +109,11 @@ def frame_term(basis, fit, has_frame, measured, frame_harmonics, omega, kdf, cdf
             if abs((j + 1) * step - 1.0) < abs((jbest + 1) * step - 1.0):
                 jbest = j
         a1 = -(fr_c[jbest] - 1j * fr_s[jbest])
-    n = X.shape[0]
-    af = np.zeros(n)
-    for i in range(n):
-        fsum = 0.0
-        for j in range(n_ord):
-            fsum += X[i, n_trend + 2 * j] * fr_c[j] + X[i, n_trend + 2 * j + 1] * fr_s[j]
-        af[i] = -fsum
-    return FrameTerm(a1, m_a1, m_rms), af
+    w = np.zeros(X.shape[1])      # af = -X w: the frame harmonics on the design's columns
+    for j in range(n_ord):
+        w[n_trend + 2 * j] = -fr_c[j]
+        w[n_trend + 2 * j + 1] = -fr_s[j]
+    return FrameTerm(a1, m_a1, m_rms), X @ w
 
 
 @njit(error_model="numpy")

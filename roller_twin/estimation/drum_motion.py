@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model._jit import njit
 
-__all__ = ["DrumMotion", "drum_motion", "interval_part"]
+__all__ = ["DrumMotion", "integration_weights", "drum_motion", "interval_part"]
 
 
 class DrumMotion(NamedTuple):
@@ -35,50 +35,38 @@ class DrumMotion(NamedTuple):
 
 
 @njit(error_model="numpy")
+def integration_weights(coef, n_trend, n_ord, step, omega):
+    """The integration as a linear map of the fitted drum coefficients: W (p, 4) with
+    X @ W = [trend, harmonic part (up), z'_d, z_d] per sample for the design X (rows: trend
+    terms, then cos/sin of order j s, w_j = j s Omega)."""
+    W = np.zeros((n_trend + 2 * n_ord, 4))
+    for k in range(n_trend):
+        W[k, 0] = coef[k, 0]
+    for j in range(n_ord):
+        wj = (j + 1) * step * omega
+        c, d = coef[n_trend + 2 * j, 0], coef[n_trend + 2 * j + 1, 0]
+        rc, rs = n_trend + 2 * j, n_trend + 2 * j + 1
+        W[rc, 1], W[rs, 1] = c, d                       # a_up
+        W[rc, 2], W[rs, 2] = d / wj, -c / wj            # z' = (d cos - c sin) / w
+        W[rc, 3], W[rs, 3] = c / (wj * wj), d / (wj * wj)   # z = (c cos + d sin) / w^2
+    return W
+
+
+@njit(error_model="numpy")
 def drum_motion(basis, fit, drum, omega):
     """(:class:`DrumMotion` over the window, the harmonic part of the measured acceleration
     (up, m/s^2)) from the integration fit (see the module docstring); ``drum`` the measured
     acceleration (up, m/s^2), omega = 2 pi f_mean (rad/s)."""
-    X, coef, n_trend, n_ord, step = basis.X, fit.coef, fit.n_trend, fit.n_orders, fit.step
-    n = drum.size
-    cj = np.empty(n_ord)
-    sj = np.empty(n_ord)
-    cv = np.empty(n_ord)
-    sv = np.empty(n_ord)
-    cz = np.empty(n_ord)
-    sz = np.empty(n_ord)
-    for j in range(n_ord):
-        wj = (j + 1) * step * omega
-        cj[j] = coef[n_trend + 2 * j, 0]
-        sj[j] = coef[n_trend + 2 * j + 1, 0]
-        cv[j] = cj[j] / wj
-        sv[j] = sj[j] / wj
-        cz[j] = cj[j] / (wj * wj)
-        sz[j] = sj[j] / (wj * wj)
-    zd = np.zeros(n)
-    vd = np.zeros(n)
-    ad = np.empty(n)
-    harm = np.zeros(n)
-    for i in range(n):
-        tr = 0.0
-        for k in range(n_trend):
-            tr += X[i, k] * coef[k, 0]
-        hsum = 0.0
-        vsum = 0.0
-        dsum = 0.0
-        for j in range(n_ord):
-            cc = X[i, n_trend + 2 * j]
-            ss = X[i, n_trend + 2 * j + 1]
-            hsum += cc * cj[j] + ss * sj[j]
-            vsum += ss * cv[j] - cc * sv[j]
-            dsum += cc * cz[j] + ss * sz[j]
-        harm[i] = hsum
-        vd[i] = -vsum
-        zd[i] = dsum
-        ad[i] = -(drum[i] - tr)
+    coef, n_trend, step = fit.coef, fit.n_trend, fit.step
+    Y = basis.X @ integration_weights(coef, n_trend, fit.n_orders, step, omega)
+    zd = Y[:, 3].copy()
+    ad = np.empty(drum.size)
+    for i in range(drum.size):
+        ad[i] = -(drum[i] - Y[i, 0])
     k1 = int(round(1.0 / step)) - 1          # index of order 1
     a1 = -(coef[n_trend + 2 * k1, 0] - 1j * coef[n_trend + 2 * k1 + 1, 0])
-    return DrumMotion(zd, vd, ad, a1, 0.5 * (zd.max() - zd.min())), harm
+    return (DrumMotion(zd, Y[:, 2].copy(), ad, a1, 0.5 * (zd.max() - zd.min())),
+            Y[:, 1].copy())
 
 
 @njit(error_model="numpy")
