@@ -24,8 +24,10 @@ __all__ = ["BlockColumns", "block_problem", "block_columns"]
 class BlockColumns(NamedTuple):
     """One block's samples as estimator columns (see the module docstring)."""
 
-    columns: tuple        # (drum, frame, theta, freq, m0e0, frame_ok, sat), n samples each
+    columns: tuple        # (drum, frame, theta, freq, m0e0, frame_ok, sat): arrays of n
+                          # samples; m0e0 and frame_ok one value for every sample
     good: np.ndarray      # bool: all used channels finite
+    bad: int              # samples not good
     has_frame: bool
     saturated: int        # samples at the accelerometer range
 
@@ -77,38 +79,43 @@ def _scalar_problem(block: VibrationBlock) -> str | None:
 
 
 @njit(error_model="numpy")
-def _check_samples(drum, frame, theta, freq, has_frame, lim, m0e0):
-    """(good, saturated, saturated count, m0e0 column, frame-present column) per sample:
-    good = every used channel finite; saturated = |a| >= lim on the drum or (with a frame)
-    the frame channel (lim <= 0: off)."""
+def _check_samples(drum, frame, theta, freq, lim):
+    """(good, saturated, saturated count, bad count, has_frame) per sample: has_frame = the
+    frame channel has the drum's length and a finite sample; good = every used channel
+    finite; saturated = |a| >= lim on the drum or (with a frame) the frame channel (lim <= 0:
+    off)."""
     n = drum.size
+    has_frame = False
+    if frame.size == n:
+        for i in range(n):
+            if math.isfinite(frame[i]):
+                has_frame = True
+                break
     good = np.empty(n, dtype=np.bool_)
     sat = np.zeros(n, dtype=np.bool_)
-    m0e0_col = np.full(n, m0e0)
-    frame_ok = np.full(n, has_frame)
     count = 0
+    bad = 0
     for i in range(n):
         g = math.isfinite(drum[i]) and math.isfinite(theta[i]) and math.isfinite(freq[i])
-        good[i] = g and (math.isfinite(frame[i]) or not has_frame)
+        good[i] = g and (not has_frame or math.isfinite(frame[i]))
+        bad += 0 if good[i] else 1
         if lim > 0.0 and (abs(drum[i]) >= lim or (has_frame and abs(frame[i]) >= lim)):
             sat[i] = True
             count += 1
-    return good, sat, count, m0e0_col, frame_ok
+    return good, sat, count, bad, has_frame
 
 
 def block_columns(block: VibrationBlock, drum: np.ndarray, saturation_level: float
                   ) -> BlockColumns:
     """Columns of a usable block (``drum``: its drum channel as float64, n > 0 samples);
     |a| >= 0.999 * ``saturation_level`` (m/s^2, 0: off) on either channel is saturated."""
-    n = drum.size
     frame = block.frame_acceleration
     frame = np.zeros(0) if frame is None else np.asarray(frame, dtype=float).reshape(-1)
     theta = np.asarray(block.eccentric_angle, dtype=float).reshape(-1)
     freq = np.asarray(block.excitation_frequency, dtype=float).reshape(-1)
-    has_frame = frame.size == n and bool(np.isfinite(frame).any())
-    if not has_frame:
-        frame = np.zeros(n)
     lim = 0.999 * saturation_level if saturation_level > 0 else 0.0
-    good, sat, count, m0e0, frame_ok = _check_samples(drum, frame, theta, freq, has_frame, lim,
-                                                      float(block.eccentric_moment))
-    return BlockColumns((drum, frame, theta, freq, m0e0, frame_ok, sat), good, has_frame, count)
+    good, sat, count, bad, has_frame = _check_samples(drum, frame, theta, freq, lim)
+    if not has_frame:
+        frame = np.zeros(drum.size)
+    columns = (drum, frame, theta, freq, float(block.eccentric_moment), has_frame, sat)
+    return BlockColumns(columns, good, bad, has_frame, count)

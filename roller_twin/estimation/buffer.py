@@ -66,12 +66,13 @@ class SampleBuffer:
         self.off = 0
 
     def append(self, columns: tuple, a: int, b: int) -> None:
-        """Append rows a:b of ``columns`` (arrays in the order FLOAT_COLUMNS, BOOL_COLUMNS)."""
+        """Append rows a:b of ``columns`` (in the order FLOAT_COLUMNS, BOOL_COLUMNS; an array
+        per column, or one value for every row)."""
         m = b - a
         self._room(m)
         k = self.off + self.n
         for arr, src in zip(self.cols, columns):
-            arr[k:k + m] = src[a:b]
+            arr[k:k + m] = src[a:b] if isinstance(src, np.ndarray) else src
         self.n += m
 
     def drop_before(self, index: int) -> None:

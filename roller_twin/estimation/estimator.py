@@ -162,10 +162,10 @@ class SoilStiffnessEstimator:
         st["saturated_samples"] += cols.saturated
         if not cols.has_frame:
             st["no_frame_samples"] += n
-        good = cols.good
-        if good.all():
+        if cols.bad == 0:
             self._good_run(cols.columns, 0, n, out)
             return
+        good = cols.good
         edges = np.nonzero(np.diff(good.astype(np.int8)))[0] + 1
         for a, b in zip(np.concatenate(([0], edges)).tolist(), np.concatenate((edges, [n])).tolist()):
             if good[a]:
