@@ -200,3 +200,18 @@ def test_ramp_pair_is_update_steps():
     expect = np.array(rows)
     assert same(f0, expect[:, 0]) and same(m0, expect[:, 1]) and same(fm, expect[:, 2]) and same(mm, expect[:, 3])
     assert (a.frequency, a.eccentric_moment) == (b.frequency, b.eccentric_moment) == (30.013, 0.9803)
+
+
+@pytest.mark.parametrize("exponent", [0.0, 0.5, 0.3])
+@pytest.mark.parametrize("cs_mean", [1.0, 0.0])
+def test_random_field_modulation_is_the_product_of_the_values(exponent, cs_mean):
+    from roller_twin.model.profile import ModulatedProfile, PatchProfile, RandomFieldProfile, UniformProfile
+    base = PatchProfile(UniformProfile(6e7, 2.1e5), [3.0], [7.0], [1.1e8], edge=1.0)
+    field = RandomFieldProfile(1.0, cs_mean, 0.2, 3.0, seed=7, length=20.0, damping_exponent=exponent)
+    x = np.concatenate([RNG.uniform(-2.0, 25.0, 300), field.grid[:50]])
+    ks, cs = ModulatedProfile(base, field).ks_cs(x)
+    bk, bc = base.ks_cs(x)
+    mk = np.interp(x, field.grid, field.grid_ks)
+    mc = np.full_like(mk, cs_mean) if exponent == 0.0 else cs_mean * (mk / 1.0) ** exponent
+    assert same(ks, bk * (mk / 1.0))
+    assert same(cs, bc * (mc / cs_mean) if cs_mean > 0 else bc)

@@ -128,6 +128,12 @@ class SoilProfile:
     def _eval_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self._eval(x)
 
+    def _modulate(self, x: np.ndarray, ks: np.ndarray, cs: np.ndarray) -> None:
+        """Multiply ks, cs in place by this profile's relative variation at x (as a modulator
+        of :class:`ModulatedProfile`): ks *= ks(x) / ks_ref, cs *= cs(x) / cs_ref if cs_ref > 0."""
+        mk, mc = self._eval(x)
+        PK.modulate(ks, cs, mk, mc, self.ks_ref, self.cs_ref)
+
     def ks(self, x):
         """Soil stiffness only (N/m)."""
         return self.ks_cs(x)[0]
@@ -409,6 +415,12 @@ class RandomFieldProfile(SoilProfile):
         PK.interp_into(x, self.grid, self.grid_ks, ks)   # np.interp, compiled
         return ks, self._rule(ks)
 
+    def _modulate(self, x, ks, cs):
+        if self._rule.exponent not in (0.0, 0.5):   # numpy's power: through the field's values
+            return super()._modulate(x, ks, cs)
+        PK.modulate_by_field(x, ks, cs, self.grid, self.grid_ks, self.ks_ref, self.cs_ref,
+                             self._rule.exponent == 0.5)
+
     def _eval_xy(self, x, y):
         if self.area_ks is None:
             return self._eval(x)
@@ -435,7 +447,10 @@ class ModulatedProfile(SoilProfile):
         self.ks_ref, self.cs_ref = base.ks_ref, base.cs_ref
 
     def _eval(self, x):
-        return self._combine(self.base._eval(x), [m._eval(x) for m in self.modulators])
+        ks, cs = self.base._eval(x)   # the base's own new arrays: modulated in place
+        for m in self.modulators:
+            m._modulate(x, ks, cs)
+        return ks, cs
 
     def _eval_xy(self, x, y):
         return self._combine(self.base._eval_xy(x, y), [m._eval_xy(x, y) for m in self.modulators])

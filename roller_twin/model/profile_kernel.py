@@ -19,7 +19,8 @@ is bit-identical to them), in one pass and without temporaries:
       mode scale:  ks ← ks (1 − w + w ks_p),      cs ← cs (1 − w + w cs_p)
 
   (w = 0 leaves ks, cs as they are: the patch is skipped there).
-- :func:`modulate`: ks ← ks · (mk / mk_ref), and cs ← cs · (mc / mc_ref) if mc_ref > 0.
+- :func:`modulate`: ks ← ks · (mk / mk_ref), and cs ← cs · (mc / mc_ref) if mc_ref > 0;
+  :func:`modulate_by_field` the same with mk, mc of a random field computed on the way.
 - :func:`soil_valid`: every ks finite and > 0, every cs finite and ≥ 0.
 """
 from __future__ import annotations
@@ -28,7 +29,8 @@ import math
 
 from ._jit import njit
 
-__all__ = ["interp_into", "sqrt_rule", "patch_weight", "blend_patches", "modulate", "soil_valid"]
+__all__ = ["interp_into", "sqrt_rule", "patch_weight", "blend_patches", "modulate", "modulate_by_field",
+           "soil_valid"]
 
 
 @njit
@@ -45,27 +47,44 @@ def _node_below(xp, x):
 
 
 @njit
+def _interp_one(xp, fp, xi):
+    """f(xi) of :func:`interp_into`."""
+    last = xp.shape[0] - 1
+    if xi < xp[0]:
+        return fp[0]
+    if xi >= xp[last]:
+        return fp[last]
+    j = _node_below(xp, xi)
+    if xp[j] == xi:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    v = slope * (xi - xp[j]) + fp[j]
+    if math.isnan(v):
+        v = slope * (xi - xp[j + 1]) + fp[j + 1]
+        if math.isnan(v) and fp[j] == fp[j + 1]:
+            v = fp[j]
+    return v
+
+
+@njit
 def interp_into(x, xp, fp, out):
     """out[i] = f(x[i]) (see the module docstring); xp ascending, len(xp) = len(fp) >= 1."""
-    last = xp.shape[0] - 1
     for i in range(x.shape[0]):
-        xi = x[i]
-        if xi < xp[0]:
-            out[i] = fp[0]
-        elif xi >= xp[last]:
-            out[i] = fp[last]
-        else:
-            j = _node_below(xp, xi)
-            if xp[j] == xi:
-                out[i] = fp[j]
-                continue
-            slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
-            v = slope * (xi - xp[j]) + fp[j]
-            if math.isnan(v):
-                v = slope * (xi - xp[j + 1]) + fp[j + 1]
-                if math.isnan(v) and fp[j] == fp[j + 1]:
-                    v = fp[j]
-            out[i] = v
+        out[i] = _interp_one(xp, fp, x[i])
+
+
+@njit
+def modulate_by_field(x, ks, cs, xp, fp, ks_ref, cs_ref, sqrt_damping):
+    """:func:`modulate` by an interpolated field without the intermediate arrays: with
+    mk = f(x) (:func:`interp_into` through xp, fp) and mc = cs_ref·sqrt(mk/ks_ref)
+    (``sqrt_damping``, :func:`sqrt_rule`) or cs_ref, ks *= mk / ks_ref and cs *= mc / cs_ref
+    when cs_ref > 0 (in place)."""
+    for i in range(x.shape[0]):
+        mk = _interp_one(xp, fp, x[i])
+        ks[i] = ks[i] * (mk / ks_ref)
+        if cs_ref > 0.0:
+            mc = cs_ref * math.sqrt(mk / ks_ref) if sqrt_damping else cs_ref
+            cs[i] = cs[i] * (mc / cs_ref)
 
 
 @njit
