@@ -175,12 +175,11 @@ class ExcitationActuator:
         """``n`` consecutive :meth:`update` steps of ``dt`` s (> 0) at once, bit-identical to them
         (:func:`.ramp.ramp_steps`). Returns arrays of length n: frequency (Hz) at each step's
         start, its mean over the step, m0e0 (kg*m) at the start, its mean."""
-        out = np.empty((4, n))
+        f0, fm, m0, mm = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         self.frequency, self.eccentric_moment = ramp_pair(
             float(self.frequency), float(self.target_frequency), float(self.frequency_slew),
             float(self.eccentric_moment), float(self.target_eccentric_moment), float(self.eccentric_moment_rate),
-            float(dt), out)
-        f0, fm, m0, mm = out
+            float(dt), f0, fm, m0, mm)
         if n:
             self.last_mean_frequency, self.last_mean_eccentric_moment = float(fm[-1]), float(mm[-1])
         return f0, fm, m0, mm

@@ -170,7 +170,10 @@ class UniformProfile(SoilProfile):
         self.cs_ref = float(_nonneg("cs", cs)[0])
 
     def _eval(self, x):
-        return np.full(x.shape, self.ks_ref), np.full(x.shape, self.cs_ref)
+        ks, cs = np.empty(x.shape), np.empty(x.shape)
+        ks.fill(self.ks_ref)
+        cs.fill(self.cs_ref)
+        return ks, cs
 
     def __repr__(self):
         return f"UniformProfile(ks={self.ks_ref:g}, cs={self.cs_ref:g})"

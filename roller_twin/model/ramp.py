@@ -55,12 +55,12 @@ def ramp_steps(actual, target, rate, dt, start, mean):
 
 
 @njit
-def ramp_pair(f, f_target, f_rate, m, m_target, m_rate, dt, out):
-    """Both channels of the actuator over n = out.shape[1] steps: :func:`ramp_steps` of the
-    frequency into out[0] (start values) and out[1] (means), then of m0e0 into out[2], out[3];
-    returns the end values (f, m)."""
-    f_end = ramp_steps(f, f_target, f_rate, dt, out[0], out[1])
-    m_end = ramp_steps(m, m_target, m_rate, dt, out[2], out[3])
+def ramp_pair(f, f_target, f_rate, m, m_target, m_rate, dt, f_start, f_mean, m_start, m_mean):
+    """Both channels of the actuator over n = len(f_start) steps: :func:`ramp_steps` of the
+    frequency into f_start, f_mean, then of m0e0 into m_start, m_mean; returns the end values
+    (f, m)."""
+    f_end = ramp_steps(f, f_target, f_rate, dt, f_start, f_mean)
+    m_end = ramp_steps(m, m_target, m_rate, dt, m_start, m_mean)
     return f_end, m_end
 
 
