@@ -19,6 +19,12 @@ With a ``site`` (:class:`.site.Site`) the drum follows the site's pass plan inst
 sample k are those of the cells under the drum at t_k (the site's compaction state), the truth
 carries the path distance, the signed speed and the lift-frame position (``site_x``,
 ``site_y``), and after every block the contact force loads the cells (:mod:`.compaction`).
+
+A block of n samples (:meth:`RollerSimulator.advance`) is a few compiled passes, each over the
+whole block: the actuator's ramps (:mod:`.ramp`), the per-sample inputs Ω, Ω̇, θ, x
+(:mod:`.block_inputs`), the soil at x (the profile, :mod:`.profile_kernel`), the integration
+of the n intervals (:mod:`.block_run`), the sensors (:mod:`.sensor_kernel`) and the message
+channels (:mod:`.block_outputs`); the arrays of the records are those passes' own results.
 """
 from __future__ import annotations
 
