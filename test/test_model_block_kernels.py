@@ -7,7 +7,8 @@ integrator call they replace: bit for bit (the same IEEE operations in the same 
 - run_block == run_segments with every interval its own segment or merged segments, with and
   without loss of contact; outputs at a segment start equal f(t, y) there (the integrator's
   right-hand side evaluated on the output state);
-- ramp_pair == n actuator update() steps; wrap_angle of a float == its array form.
+- ramp_pair == n actuator update() steps; wrap_angle of a float == its array form;
+- numpy_sum == np.add.reduce (numpy's pairwise order) for lengths 0 .. 4099.
 """
 import math
 
@@ -24,6 +25,7 @@ from roller_twin.model.block_run import run_block
 from roller_twin.model.segment_starts import segment_starts
 from roller_twin.model.segments import ModelSetup, run_segments, wrap_angle
 from roller_twin.model.soil import SoilParams
+from roller_twin.model.sums import numpy_sum
 
 TWO_PI = 2.0 * math.pi
 RNG = np.random.default_rng(20261217)
@@ -37,8 +39,9 @@ def same(a, b):
 def test_block_inputs_equal_the_array_expressions(n):
     f = RNG.uniform(0.0, 45.0, n)
     f_mean = f + RNG.uniform(-0.01, 0.01, n)
+    me = RNG.uniform(0.5, 2.5, n)
     dt, th0, x0, v = 1 / 2000.0, 5.123456789, 12.3456, -0.987
-    inp = block_inputs(f, f_mean, dt, th0, x0, v)
+    inp = block_inputs(f, f_mean, me, dt, th0, x0, v)
     om = TWO_PI * f
     steps = TWO_PI * f_mean * dt
     th = np.zeros(n)
@@ -47,6 +50,16 @@ def test_block_inputs_equal_the_array_expressions(n):
     th += th0
     assert same(inp.om, om) and same(inp.dom, 2.0 * (TWO_PI * f_mean - om) / dt)
     assert same(inp.step, steps) and same(inp.theta, th) and same(inp.x, x0 + v * dt * np.arange(n))
+    assert inp.step_sum == np.sum(steps) and inp.me_sum == np.sum(me)
+    assert (inp.me_sum / n if n else 0.0) == (np.mean(me) if n else 0.0)
+
+
+def test_numpy_sum_is_np_sum():
+    for n in list(range(0, 300)) + [511, 1000, 1024, 4099]:
+        for a in (RNG.uniform(0, 1, n) * 10 ** RNG.uniform(-6, 6, n), np.full(n, 0.1), -RNG.uniform(0, 1, n)):
+            s = numpy_sum(a)
+            assert s == np.add.reduce(a) and math.copysign(1, s) == math.copysign(1, np.add.reduce(a)), n
+    assert math.copysign(1, numpy_sum(np.array([-0.0]))) == 1.0   # the reduction starts from +0.0
 
 
 def test_block_rows_are_the_rep103_channels():
@@ -143,7 +156,7 @@ def _block_case(n, varying, me):
     """Per-interval inputs of a ramping, travelling block (varying) or a constant one."""
     dt = 1 / 2000.0
     f = np.linspace(30.0, 30.4, n) if varying else np.full(n, 30.0)
-    inp = block_inputs(f, f + (0.0002 if varying else 0.0), dt, 0.3, 0.0, 1.0)
+    inp = block_inputs(f, f + (0.0002 if varying else 0.0), np.full(n, me), dt, 0.3, 0.0, 1.0)
     ks = 1.1e8 * (1 + 0.1 * np.sin(inp.x)) if varying else np.full(n, 1.1e8)
     return dt, inp, np.full(n, me), ks, np.full(n, 2.1e5)
 

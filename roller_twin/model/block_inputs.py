@@ -11,6 +11,10 @@ the start position x0 (m) at travel speed v (m/s)::
     θ_k    = θ0 + (Δθ_0 + … + Δθ_{k-1})     angle at the interval start (running sum), rad
     x_k    = x0 + (v·dt)·k                  position along the path, m
 
+and the block's totals Σ Δθ_k (the angle it advances, rad) and Σ m0e_k (of the m0e0 at the
+interval starts, kg·m; its mean is the block's eccentric moment), summed as ``np.sum`` does
+(:mod:`.sums`).
+
 Every value is computed with the same floating-point operations, in the same order, as the
 array expressions ``om = TWO_PI * f``, ``2.0 * (TWO_PI * f_mean - om) / dt``,
 ``TWO_PI * f_mean * dt``, ``th[1:] = cumsum(steps[:-1]); th += θ0`` and
@@ -22,16 +26,22 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from . import sums as _sums
+from ._jit import drop_stale_cache, njit
+from .sums import numpy_sum
 
 __all__ = ["BlockInputs", "block_inputs", "fill_inputs"]
 
 TWO_PI = 2.0 * math.pi
 
+# the compiled pass calls the numpy-order sum: recompile when it changes
+drop_stale_cache(__file__, [_sums.__file__])
+
 
 @njit
-def fill_inputs(f_start, f_mean, dt, theta0, x0, v, om, dom, step, theta, x):
-    """Fill Ω, Ω̇, Δθ, θ and x (arrays of len(f_start)) from the module docstring's equations."""
+def fill_inputs(f_start, f_mean, me_start, dt, theta0, x0, v, om, dom, step, theta, x):
+    """Fill Ω, Ω̇, Δθ, θ and x (arrays of len(f_start)) from the module docstring's equations;
+    returns (Σ Δθ, Σ m0e0) of ``step`` and ``me_start``."""
     vdt = v * dt
     run = 0.0
     for k in range(f_start.shape[0]):
@@ -42,23 +52,25 @@ def fill_inputs(f_start, f_mean, dt, theta0, x0, v, om, dom, step, theta, x):
         theta[k] = run + theta0
         run = run + step[k]
         x[k] = x0 + vdt * k
+    return numpy_sum(step), numpy_sum(me_start)
 
 
 class BlockInputs:
     """Per-sample inputs of a block (arrays of length n): ``om`` Ω (rad/s), ``dom`` Ω̇
-    (rad/s²), ``step`` Δθ (rad), ``theta`` θ (rad) at the interval starts and ``x`` (m)."""
+    (rad/s²), ``step`` Δθ (rad), ``theta`` θ (rad) at the interval starts and ``x`` (m); the
+    totals ``step_sum`` Σ Δθ (rad) and ``me_sum`` Σ m0e0 (kg·m)."""
 
-    __slots__ = ("om", "dom", "step", "theta", "x")
+    __slots__ = ("om", "dom", "step", "theta", "x", "step_sum", "me_sum")
 
     def __init__(self, n: int):
         self.om, self.dom, self.step, self.theta, self.x = (np.empty(n), np.empty(n), np.empty(n), np.empty(n),
                                                            np.empty(n))
 
 
-def block_inputs(f_start: np.ndarray, f_mean: np.ndarray, dt: float, theta0: float, x0: float,
-                 v: float) -> BlockInputs:
+def block_inputs(f_start: np.ndarray, f_mean: np.ndarray, me_start: np.ndarray, dt: float, theta0: float,
+                 x0: float, v: float) -> BlockInputs:
     """The :class:`BlockInputs` of len(f_start) intervals (see the module docstring)."""
     out = BlockInputs(f_start.shape[0])
-    fill_inputs(f_start, f_mean, float(dt), float(theta0), float(x0), float(v), out.om, out.dom, out.step,
-                out.theta, out.x)
+    out.step_sum, out.me_sum = fill_inputs(f_start, f_mean, me_start, float(dt), float(theta0), float(x0),
+                                           float(v), out.om, out.dom, out.step, out.theta, out.x)
     return out

@@ -183,7 +183,7 @@ class RollerSimulator:
         dt = self._dt
         i0 = self._index
         f_s, f_mean, me_s, me = self._excitation(n, dt)
-        inp = block_inputs(f_s, f_mean, dt, self._theta, self._x, self.travel_speed)
+        inp = block_inputs(f_s, f_mean, me_s, dt, self._theta, self._x, self.travel_speed)
         where = None
         if self.site is None:
             x = inp.x
@@ -193,7 +193,7 @@ class RollerSimulator:
             x, ks, cs = where["s"], where["ks"], where["cs"]
         y, acc, fc, mode = self._run(dt, inp.om, inp.dom, inp.theta, me, ks, cs)
         if n:
-            self._theta = wrap_angle(self._theta + float(np.add.reduce(inp.step)))
+            self._theta = wrap_angle(self._theta + inp.step_sum)
         self._index += n
         if where is None:
             self._x += self.travel_speed * dt * n
@@ -201,9 +201,9 @@ class RollerSimulator:
             self.site.load(where, dt, f_s, fc, mode == 1)
             self._x = float(self.site.plan.at(self._index * dt)[2])
         rows = block_rows(y, acc, fc, inp.theta, self._soil_mass, self.travel_speed)
-        return self._records(i0, rows, f_s, me_s, ks, cs, mode, x, where)
+        return self._records(i0, rows, f_s, inp.me_sum, ks, cs, mode, x, where)
 
-    def _records(self, i0, rows, f_s, me_s, ks, cs, mode, x, where) -> tuple[VibrationBlock, TruthBlock]:
+    def _records(self, i0, rows, f_s, me_sum, ks, cs, mode, x, where) -> tuple[VibrationBlock, TruthBlock]:
         """The block's VibrationBlock (accelerations through the sensors) and TruthBlock from
         its channel rows (:mod:`.block_outputs`) and inputs; stamp = start + round-half-up of
         i0·10⁹/sample_rate ns, exact in integers."""
@@ -215,8 +215,8 @@ class RollerSimulator:
         else:
             drum_meas, frame_meas = rows[DRUM_UP], rows[FRAME_UP]
         act = self.actuator
-        # the mean m0e0 of the block (np.mean's sum, divided by n)
-        block_me = float(np.add.reduce(me_s)) / n if n else (self._me if act is None else float(act.eccentric_moment))
+        # the mean m0e0 of the block (as np.mean: the sum divided by n)
+        block_me = me_sum / n if n else (self._me if act is None else float(act.eccentric_moment))
         vib = VibrationBlock(stamp_ns=stamp, first_index=i0, sample_rate=self.sample_rate,
                              eccentric_moment=block_me, drum_acceleration=np.asarray(drum_meas, float),
                              frame_acceleration=np.asarray(frame_meas, float),
