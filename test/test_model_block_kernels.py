@@ -228,3 +228,15 @@ def test_random_field_modulation_is_the_product_of_the_values(exponent, cs_mean)
     mc = np.full_like(mk, cs_mean) if exponent == 0.0 else cs_mean * (mk / 1.0) ** exponent
     assert same(ks, bk * (mk / 1.0))
     assert same(cs, bc * (mc / cs_mean) if cs_mean > 0 else bc)
+
+
+def test_ks_cs_path_is_ks_cs():
+    from roller_twin.model.profile import (ConcatenatedProfile, ModulatedProfile, PatchProfile, RampProfile,
+                                           RandomFieldProfile, StepProfile, UniformProfile)
+    x = RNG.uniform(-1.0, 12.0, 200)
+    field = RandomFieldProfile(1.0, 1.0, 0.3, 1.0, seed=2, length=15.0)
+    for prof in (UniformProfile(6e7, 2e5), StepProfile([3.0], [6e7, 9e7], cs_ref=2e5),
+                 ModulatedProfile(PatchProfile(RampProfile([0, 10], [5e7, 8e7], cs_ref=2e5), [2], [4], [1e8]), field),
+                 ConcatenatedProfile([5.0], [UniformProfile(6e7, 2e5), field])):
+        a, b = prof.ks_cs(x), prof.ks_cs_path(x.copy())
+        assert same(a[0], b[0]) and same(a[1], b[1])

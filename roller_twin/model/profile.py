@@ -114,6 +114,11 @@ class SoilProfile:
             return ks, cs
         return ks.reshape(arr.shape), cs.reshape(arr.shape)
 
+    def ks_cs_path(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ks_cs` for positions the caller made itself: a 1-D float64 array of finite
+        positions (m, not checked here, e.g. the simulator's x0 + v·k/fs); new arrays."""
+        return self._eval(x)
+
     def ks_cs_xy(self, x, y):
         """Soil (ks N/m, cs N*s/m) at points (x, y) in m (x along the path / lift, y across);
         arrays broadcast. A profile without y-dependence gives ``ks_cs(x)``."""

@@ -158,10 +158,11 @@ class RollerSimulator:
         if self.profile is None:
             s = self._setup.soil
             return np.full(x.shape, s.ks), np.full(x.shape, s.cs)
-        ks, cs = self.profile.ks_cs(x)
-        if not isinstance(self.profile, SoilProfile):
+        if isinstance(self.profile, SoilProfile):   # x: this block's finite positions
+            ks, cs = self.profile.ks_cs_path(x)
+        else:
             ks, cs = (np.array(a, float) if np.shape(a) == x.shape else
-                      np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in (ks, cs))
+                      np.broadcast_to(np.asarray(a, float), x.shape).copy() for a in self.profile.ks_cs(x))
         if not soil_valid(ks, cs):
             raise ValueError("soil profile returned non-finite or non-positive ks / negative cs")
         return ks, cs
