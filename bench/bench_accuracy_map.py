@@ -21,7 +21,7 @@ loss of contact - on the map cells and the step passes (truth: the mean true ks 
 interval; on the step passes without the estimates that straddle a step or start within the 4
 settling cycles after it).
 
-    python bench/bench_accuracy_map.py [--seeds 3] [--cycles 40] [--png out/accuracy_map.png]
+    python bench/bench_accuracy_map.py [--seeds 3] [--first-seed 0] [--cycles 40] [--png out/accuracy_map.png]
                                        [--set pooling.target_uncertainty=0.006 ...]
 """
 from __future__ import annotations
@@ -139,6 +139,9 @@ def measured_run(ks: float, f: float, cycles: int, seed: int):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=3, help="noise seeds per cell")
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="first noise seed (the calibration in estimation.uncertainty used seeds "
+                         "0-5; e.g. 6 for a held-out check)")
     ap.add_argument("--cycles", type=int, default=40, help="excitation cycles per run")
     ap.add_argument("--png", type=Path, default=Path("out/accuracy_map.png"), help="plot file")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -170,7 +173,7 @@ def main(argv=None) -> int:
             errs = {n: [] for n in SETTINGS}
             cerr = {n: [] for n in SETTINGS}
             npool = {n: [] for n in SETTINGS}
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 vib = measured_run(ks, f, args.cycles, 1000 + seed)
                 for name, cfg in configs.items():
                     res = [r for r in SoilStiffnessEstimator(cfg).process(vib)
@@ -223,7 +226,7 @@ def main(argv=None) -> int:
     worst_settle = 0
     for ks0, ks1, m0e0, f in STEPS:
         per_seed, losses = [], []
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             vib, truth_ks = step_run(ks0, ks1, m0e0, f, 2000 + seed)
             res = [r for r in SoilStiffnessEstimator(configs["fused + pooling"]).process(vib)
                    if r.sample_count > 0]

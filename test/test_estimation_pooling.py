@@ -50,7 +50,6 @@ def test_no_pooling_cases():
     assert pool.add(1.0, 0.0, 0.01, soil_mass=400.0)[3] == 1   # NaN emptied it
     pool.clear()
     assert pool.add(1.0, 0.0, 0.01, soil_mass=400.0)[3] == 1
-    assert StiffnessPooler(noise_factor=2.0).add(1.0, 0.0, 0.01)[2] == 0.02
 
 
 def test_mount_calibrator_weights_prior_and_data():

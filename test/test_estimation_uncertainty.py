@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from roller_twin.estimation.estimator import EstimatorConfig, SoilStiffnessEstimator
-from roller_twin.estimation.uncertainty import pooled_uncertainty
+from roller_twin.estimation.uncertainty import pooled_uncertainty, transient_uncertainty
+from roller_twin.model.profile import StepProfile
 from roller_twin.model.machine import DD138
 from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
@@ -51,11 +52,13 @@ def test_two_sigma_holds_about_95_percent_and_sigma_is_the_rms_error(cases, loss
 
 
 def test_sigma_parts():
-    """Loss of contact adds the model error (ks * e * min(1, loss / 0.2)); a configured
-    soil-mass prior uncertainty adds Omega^2 * dms; pooling averages only the noise."""
+    """Loss of contact adds the model error (ks * sqrt(e_bias^2 + e_scatter^2) * min(1, loss /
+    0.2)); a configured soil-mass prior uncertainty adds Omega^2 * dms; pooling averages only
+    the random part."""
     base = estimates(60e6, 30.0, 2.32, 7, cycles=20, **{"pooling.max_cycles": 1})
-    none = estimates(60e6, 30.0, 2.32, 7, cycles=20, **{"pooling.max_cycles": 1,
-                                                        "uncertainty.loss_of_contact_error": 0.0})
+    none = estimates(60e6, 30.0, 2.32, 7, cycles=20, **{
+        "pooling.max_cycles": 1, "uncertainty.loss_of_contact_bias": 0.0,
+        "uncertainty.loss_of_contact_scatter": 0.0})
     prior = estimates(60e6, 30.0, 2.32, 7, cycles=20, **{"pooling.max_cycles": 1,
                                                          "soil_mass.prior_uncertainty": 0.25})
     assert len(base) == len(none) == len(prior) >= 8
@@ -63,10 +66,45 @@ def test_sigma_parts():
         assert b.ks == n.ks == p.ks and b.contact_loss_fraction > 0.0
         ramp = min(b.contact_loss_fraction / 0.2, 1.0)
         assert b.ks_uncertainty**2 - n.ks_uncertainty**2 == pytest.approx(
-            (0.015 * ramp * b.ks) ** 2, rel=1e-6)
+            (0.008**2 + 0.014**2) * (ramp * b.ks) ** 2, rel=1e-6)
         dms = 0.25 * 0.2 * DD138.drum_mass
         w2 = (2 * math.pi * b.frequency) ** 2
         assert p.ks_uncertainty**2 - b.ks_uncertainty**2 == pytest.approx((w2 * dms) ** 2,
                                                                            rel=1e-6)
     assert pooled_uncertainty(5.0, 3.0, 1.0) == pytest.approx(math.sqrt(1.0 + 16.0))
     assert pooled_uncertainty(3.0, 3.0, 1.0) == 1.0
+
+
+def test_transient_term_follows_the_excess_residual():
+    """sigma_transient = c_t (md + ms) Omega^2 sqrt(rho^2 - (m rho_ref)^2), 0 at or below
+    m rho_ref and without a reference."""
+    cfg = EstimatorConfig()
+    inertia = 3166.0 * (2 * math.pi * 40.0) ** 2
+    assert transient_uncertainty(0.03, None, inertia, cfg) == 0.0
+    assert transient_uncertainty(0.03, 0.02, inertia, cfg) == 0.0          # 1.5x: steady
+    got = transient_uncertainty(0.04, 0.02, inertia, cfg)
+    assert got == pytest.approx(0.5 * inertia * math.sqrt(0.04**2 - 0.03**2), rel=1e-12)
+
+
+def test_first_cycle_after_a_step_carries_its_transient_in_sigma():
+    """Soft soil far above resonance (40 -> 20 MN/m at 40 Hz): the first valid estimate after
+    the step still holds the decaying free vibration (an error of ~10-15 %, several times the
+    noise sigma, with a harmonic-fit residual ~1.8x the steady one); the transient term widens
+    its sigma to cover it, while the steady estimates later keep the noise sigma."""
+    prof = StepProfile([1.0], [40e6, 20e6], [210e3] * 2)
+    sim = RollerSimulator(DD138, SoilParams(ks=40e6, cs=210e3), frequency=40.0,
+                          eccentric_moment=0.98, sample_rate=FS, travel_speed=1.0, profile=prof)
+    vib, _ = sim.advance(int(1.6 * FS))
+    measure_like_a_roller(vib, seed=5)
+    cfg = EstimatorConfig.from_params({"pooling.max_cycles": 1})
+    res = [r for r in SoilStiffnessEstimator(cfg).process(vib) if r.sample_count]
+    after = [r for r in res if r.first_sample_index >= FS and r.valid]
+    first, steady = after[0], after[8:]
+    assert first.first_sample_index < FS + 5 * FS / 40.0 and len(steady) >= 10
+    err = abs(first.ks / 20e6 - 1)
+    assert err > 0.05 and abs(first.ks - 20e6) <= 2 * first.ks_uncertainty, err
+    assert first.ks_uncertainty > 2.5 * np.median([r.ks_uncertainty for r in steady])
+    no_term = [r for r in SoilStiffnessEstimator(EstimatorConfig.from_params(
+        {"pooling.max_cycles": 1, "uncertainty.transient_error": 0.0})).process(vib)
+        if r.sample_count and r.first_sample_index == first.first_sample_index][0]
+    assert no_term.ks == first.ks and abs(first.ks - 20e6) > 2 * no_term.ks_uncertainty

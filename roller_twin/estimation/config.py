@@ -52,12 +52,36 @@ class EstimatorConfig:
         "* dms (0: ks is the stiffness for the configured apparent soil mass, and its "
         "uncertainty leaves the prior out; see estimation.uncertainty)", "",
         name="soil_mass.prior_uncertainty", min=0.0, max=2.0)
-    uncertainty_loss_of_contact_error: float = param(
-        0.015, "relative 1-sigma model error of the loop-regression ks with loss of contact (the "
-        "samples miss the re-contact impact, whose restoration is approximate), reached "
-        "at a contact-loss fraction of 0.2 (linear below, 0 in contact); calibrated on "
-        "simulated passes (bench/bench_accuracy_map.py)", "",
-        name="uncertainty.loss_of_contact_error", min=0.0, max=1.0)
+    uncertainty_noise_factor: float = param(
+        0.82, "actual scatter of the loop-regression ks / its least-squares standard error (the "
+        "regressors z, z' are harmonic fits of the same noisy drum signal as Fc: errors in "
+        "variables, residuals not white); calibrated on simulated steady contact "
+        "(bench/bench_accuracy_map.py, see estimation.uncertainty)", "",
+        name="uncertainty.noise_factor", min=0.1, max=10.0)
+    uncertainty_noise_bias: float = param(
+        0.15, "systematic error of ks left by the noise, as a fraction of the calibrated "
+        "per-cycle noise sigma (does not average over pooled cycles)", "",
+        name="uncertainty.noise_bias", min=0.0, max=10.0)
+    uncertainty_loss_of_contact_bias: float = param(
+        0.008, "relative 1-sigma systematic model error of the loop-regression ks with loss of "
+        "contact (the samples miss the re-contact impact, whose restoration is approximate; "
+        "does not average over pooled cycles), reached at a contact-loss fraction of 0.2 "
+        "(linear below, 0 in contact); calibrated on simulated passes "
+        "(bench/bench_accuracy_map.py)", "", name="uncertainty.loss_of_contact_bias", min=0.0,
+        max=1.0)
+    uncertainty_loss_of_contact_scatter: float = param(
+        0.014, "relative 1-sigma cycle-to-cycle model error of the loop-regression ks with loss "
+        "of contact (averages over pooled cycles), ramped in like the bias", "",
+        name="uncertainty.loss_of_contact_scatter", min=0.0, max=1.0)
+    uncertainty_transient_error: float = param(
+        0.5, "ks error per inertia force of the transient (non-periodic) drum response: "
+        "sigma_transient = c_t (md + ms) Omega^2 sqrt(max(rho^2 - (m rho_ref)^2, 0)), rho the "
+        "harmonic-fit residual / drum RMS, rho_ref its running median (0: no transient term; "
+        "see estimation.uncertainty)", "", name="uncertainty.transient_error", min=0.0, max=10.0)
+    uncertainty_transient_margin: float = param(
+        1.5, "m of sigma_transient: residual ratios up to m times the running median count as "
+        "steady (their scatter between steady intervals)", "",
+        name="uncertainty.transient_margin", min=1.0, max=10.0)
     soil_mass_identify: bool = param(
         False, "try to identify ms by the loop regression in loss-of-contact cycles (off by "
         "default: the integrated displacement's small systematic errors leak into ms, see "
@@ -137,7 +161,8 @@ class EstimatorConfig:
         max=1000000)
     pooling_target_uncertainty: float = param(
         0.006, "published ks/cs pool the per-interval regressions of the latest consistent valid "
-        "intervals until the relative 1-sigma noise of ks is below this (0: no pooling, "
+        "intervals until the relative random 1-sigma of ks (noise and cycle-to-cycle model "
+        "error) is below this (0: no pooling, "
         "one interval per estimate)", "", name="pooling.target_uncertainty", min=0.0, max=1.0)
     pooling_max_cycles: int = param(
         12, "most intervals pooled into one published ks/cs (1: no pooling)", "",
@@ -146,11 +171,6 @@ class EstimatorConfig:
         4.0, "an older interval is pooled only while its ks agrees with the newer pooled ones "
         "within this many combined sigmas (else: a change of the soil, pooling restarts "
         "from the new intervals)", "", name="pooling.consistency_sigma", min=0.5, max=100.0)
-    pooling_noise_factor: float = param(
-        1.0, "scale from the regression's standard error of ks to the actual scatter of the "
-        "per-interval ks (simulated white accelerometer noise: 0.7-0.9 in soft soil far "
-        "above resonance, where pooling acts, ~2 in stiff soil, where it does not)", "",
-        name="pooling.noise_factor", min=0.1, max=10.0)
     model_fit_every: int = param(
         0, "run the 3DOF model inverse fit (method 3, ~50-200 ms) on every N-th analysed "
         "interval (0: off)", "", name="model_fit.every", min=0, max=1000000)

@@ -110,7 +110,7 @@ class SoilStiffnessEstimator:
         self._mount = MountCalibrator(self.machine, cfg.frame_mount_prior_uncertainty,
                                       cfg.frame_mount_memory)
         self._pool = StiffnessPooler(cfg.pooling_target_uncertainty, cfg.pooling_max_cycles,
-                                     cfg.pooling_consistency_sigma, cfg.pooling_noise_factor)
+                                     cfg.pooling_consistency_sigma)
         self._stats = dict.fromkeys(_STAT_NAMES, 0)
 
     @property

@@ -16,8 +16,10 @@ the latest valid intervals, newest first, adding older intervals only
 Any invalid interval or break of the stream empties the pool (:meth:`StiffnessPooler.clear`), and
 so does a change of the soil mass behind the regressions (``soil_mass`` of :meth:`add`: ks values
 found with different ms are not comparable).
-Standard errors in are the regression's (``noise_factor`` rescales them to the observed scatter);
-the pooled standard error out is 1 / sqrt(sum of weights). Units: N/m (ks), N*s/m (cs).
+The standard errors in are each interval's random 1-sigma of ks (:func:`.uncertainty.random_uncertainty`:
+the calibrated noise and, with loss of contact, the cycle-to-cycle model error); the weights are
+their inverse squares and the pooled random 1-sigma out is 1 / sqrt(sum of weights) (intervals
+taken as independent: see :mod:`.uncertainty`). Units: N/m (ks), N*s/m (cs).
 """
 from __future__ import annotations
 
@@ -29,12 +31,10 @@ __all__ = ["StiffnessPooler"]
 class StiffnessPooler:
     """State: the latest ``max_cycles`` valid (ks, cs, std) triples of the current run."""
 
-    def __init__(self, target: float = 0.006, max_cycles: int = 12, sigma: float = 4.0,
-                 noise_factor: float = 1.0):
+    def __init__(self, target: float = 0.006, max_cycles: int = 12, sigma: float = 4.0):
         self.target = float(target)
         self.max_cycles = int(max_cycles)
         self.sigma = float(sigma)
-        self.noise_factor = float(noise_factor)
         self._hist: list[tuple[float, float, float]] = []
         self._soil_mass = math.nan
 
@@ -44,9 +44,9 @@ class StiffnessPooler:
 
     def add(self, ks: float, cs: float, ks_std: float, soil_mass: float = 0.0
             ) -> tuple[float, float, float, int]:
-        """Add the newest interval's (ks, cs, standard error of ks, soil mass used in its
-        regression); returns the published (ks, cs, standard error of ks, intervals pooled)."""
-        sd = ks_std * self.noise_factor
+        """Add the newest interval's (ks, cs, random 1-sigma of ks, soil mass used in its
+        regression); returns the published (ks, cs, random 1-sigma of ks, intervals pooled)."""
+        sd = ks_std
         h = self._hist
         if soil_mass != self._soil_mass:
             h.clear()

@@ -22,7 +22,8 @@ import math
 
 from ..streams import STATUS
 from .pooling import StiffnessPooler
-from .uncertainty import pooled_uncertainty
+from .uncertainty import (pooled_uncertainty, random_uncertainty, transient_uncertainty,
+                          with_transient)
 
 __all__ = ["failed_interval", "publish_rule", "publish"]
 
@@ -82,9 +83,22 @@ def _flag_reasons(status: int, s, fit, fields: dict, cfg) -> tuple[int, list]:
     return status, reasons
 
 
+def _sigmas(method: str, res, ks: float, ratio: float, reference: float | None, ctx,
+            fields: dict) -> tuple[float, float]:
+    """(ks_uncertainty, its random part) of the published method: the method's own, with
+    the transient term of :mod:`.uncertainty` added for the loop regression."""
+    if method != "regression":
+        return (res.ks_uncertainty if res is not None else math.nan), math.nan
+    inertia = (ctx.machine.drum_mass + fields["soil_mass"]) * ctx.omega ** 2
+    tr = transient_uncertainty(ratio, reference, inertia, ctx.cfg)
+    rnd = random_uncertainty(ks, res.ks_std, ctx.loss_fraction, ctx.cfg)
+    return with_transient(res.ks_uncertainty, tr), with_transient(rnd, tr)
+
+
 def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
                  residual_reference: float | None) -> tuple[dict, tuple[float, float]]:
-    """The interval's SoilStiffness fields (before pooling) and (residual ratio, ks noise)."""
+    """The interval's SoilStiffness fields (before pooling) and (residual ratio, random 1-sigma
+    of ks: the pooling weight, :func:`.uncertainty.random_uncertainty`)."""
     cfg, loss = ctx.cfg, ctx.loss_fraction
     if fields["soil_mass_identified"]:
         status |= STATUS["SOIL_MASS_IDENTIFIED"]
@@ -107,27 +121,26 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
     reasons += more
     if math.isfinite(ks) and ks <= 0.0:
         reasons.append(f"non-physical ks {ks:.3g} N/m")
-    fields.update(ks=ks, cs=res.cs if res is not None else math.nan,
-                  ks_uncertainty=res.ks_uncertainty if res is not None else math.nan,
+    sigma, rnd = _sigmas(method, res, ks, ratio, residual_reference, ctx, fields)
+    fields.update(ks=ks, cs=res.cs if res is not None else math.nan, ks_uncertainty=sigma,
                   quality=res.quality if res is not None else math.nan, method=method,
                   status=status, valid=not reasons, reason="; ".join(reasons))
-    noise = res.ks_std if method == "regression" else math.nan
-    return fields, (ratio, noise)
+    return fields, (ratio, rnd)
 
 
 def publish(res, pool: StiffnessPooler) -> dict:
     """The SoilStiffness fields of an analysed interval ``res`` (:class:`.records.IntervalResult`)
     after pooling (``pool`` keeps the recent valid intervals)."""
     out = dict(res.fields)
-    noise = res.diagnostics.ks_noise_std
     if not (out["valid"] and out.get("method") == "regression"):
         pool.clear()
         out["pooled_cycles"] = 1 if math.isfinite(out.get("ks", math.nan)) else 0
         return out
-    ks, cs, sd, n = pool.add(out["ks"], out["cs"], noise, out["soil_mass"])
-    if n == 1 and sd == noise:   # this interval alone, as analysed
+    rnd = res.diagnostics.ks_noise_std   # random part of ks_uncertainty
+    ks, cs, sd, n = pool.add(out["ks"], out["cs"], rnd, out["soil_mass"])
+    if n == 1:   # this interval alone, as analysed
         out["pooled_cycles"] = 1
         return out
-    out.update(ks=ks, cs=cs, ks_uncertainty=pooled_uncertainty(out["ks_uncertainty"], noise, sd),
+    out.update(ks=ks, cs=cs, ks_uncertainty=pooled_uncertainty(out["ks_uncertainty"], rnd, sd),
                pooled_cycles=n)
     return out

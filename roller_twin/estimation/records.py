@@ -63,7 +63,7 @@ class Diagnostics(NamedTuple):
     """What the stream keeps from an interval besides its published fields."""
 
     residual_ratio: float = NAN             # harmonic-fit residual RMS / drum RMS
-    ks_noise_std: float = NAN               # N/m, noise part of ks_uncertainty (pooling weight)
+    ks_noise_std: float = NAN               # N/m, random part of ks_uncertainty (pooling weight)
     mount_calibrates: bool = False          # this interval's mount measurement is usable
     mount_impedance: complex = complex(NAN, NAN)   # N/m, Kc measured here
     mount_impedance_std: float = NAN        # N/m

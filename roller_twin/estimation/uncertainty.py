@@ -1,67 +1,125 @@
 """What ``ks_uncertainty`` (a 1-sigma, N/m) includes, and how.
 
-For one interval's loop regression (method 1):
+For one interval's loop regression (method 1) the variance has a *random* part, which differs
+from cycle to cycle and averages out when intervals are pooled, and a *systematic* part, which
+does not:
 
-    sigma^2 = sigma_noise^2 + sigma_model^2 + sigma_prior^2 + (1e-8 ks)^2
+    sigma^2 = sigma_random^2 + sigma_systematic^2
+    sigma_random^2     = (k_n sigma_ls)^2 + (ks e_scatter r)^2 + sigma_transient^2
+    sigma_systematic^2 = (b k_n sigma_ls)^2 + (ks e_bias r)^2 + sigma_prior^2 + (1e-8 ks)^2,
+    r = min(1, loss / 0.2)
 
-- ``sigma_noise``: the regression's standard error of ks (covariance of the least squares,
-  scaled by the residual variance): the accelerometer noise carried through Fc, z, z', z''.
-  On the simulated accuracy map (2 % noise, offset, drift) the errors of steady-contact
-  estimates divided by it have an RMS of 1.0-1.1, so it is used as it is.
-- ``sigma_model``: the model error that noise statistics do not see. In contact the 3DOF
-  contact law is what the regression fits (no term). With loss of contact the samples miss
-  the re-contact impact and its restoration (:func:`.contact_force.correct_impact`) is
-  approximate: ks is off by ~1.5 % (rms, simulated 25-33 Hz, m0e0 2.32 kg*m, contact-loss
-  fraction 0.2-0.4), independently of the noise. sigma_model = ks * e * min(1, loss / 0.2),
-  e = ``uncertainty.loss_of_contact_error`` (calibrated on ``bench/bench_accuracy_map.py``).
+- ``sigma_ls``: the regression's standard error of ks (the least squares' covariance scaled by
+  the residual variance). It assumes exact regressors and white residuals. Neither holds: z and
+  z' are the harmonic fit of the same noisy drum acceleration whose samples make Fc, so the
+  noise at the excitation harmonics is shared by the regressors and the response (errors in
+  variables, partly cancelling in ks), and the residual is the noise minus its harmonic part
+  (not white). The actual scatter of ks is ``k_n`` = ``uncertainty.noise_factor`` times
+  sigma_ls: 0.66-0.95 over the steady-contact accuracy map (2 % noise, offset, drift; median
+  0.82 on noise seeds 0-5 of ``bench/bench_accuracy_map.py``, checked on seeds 6-11).
+  The noise also leaves a small bias that does not average over cycles (its sign changes with
+  the frequency: + at 25-30 Hz, - at 40 Hz, a noise-driven error of the harmonic integration):
+  over the map the cells' mean errors are 0.06-0.27 of the per-cycle noise sigma (rms 0.13
+  after the sampling error of the means), so the systematic part holds
+  b k_n sigma_ls, b = ``uncertainty.noise_bias``. It matters only in a pool (12 cycles: the
+  random part shrinks by sqrt(12), this part does not).
+- ``e_scatter``, ``e_bias`` (``uncertainty.loss_of_contact_scatter`` / ``_bias``): the model
+  error that noise statistics do not see. In steady contact the 3DOF contact law is what the
+  regression fits (no term). With loss of contact the samples miss the re-contact impact and its
+  restoration (:func:`.contact_force.correct_impact`) is approximate: on simulated passes
+  (25-33 Hz, m0e0 2.32 kg*m, contact-loss fraction 0.2-0.5, ``bench/bench_accuracy_map.py``)
+  ks is high by 0.6-1.0 % (the same sign everywhere: a bias, e_bias) and scatters by another
+  0.4-2.3 % from cycle to cycle beyond the noise (rms 1.4 %, largest in the second after a
+  step, where the frame still rings on its mounts: e_scatter). Both ramp in over a contact-loss
+  fraction of 0 to 0.2.
+- ``sigma_transient``: the part of the drum response that is not periodic over the window (the
+  free vibration after a change of the soil decaying, which the steady-state loop regression
+  reads as stiffness). Its size is the harmonic-fit residual (RMS / drum RMS, ``rho``) above the
+  level of the recent steady intervals (``rho_ref``, the running median of the stream): a
+  transient drum acceleration of t = sqrt(max(rho^2 - (m rho_ref)^2, 0)) times the drum RMS
+  puts an inertia force (md + ms) Omega^2 t z_rms into Fc, i.e. an error of ks of that order:
+  sigma_transient = c_t (md + ms) Omega^2 t (c_t = ``uncertainty.transient_error``, m =
+  ``uncertainty.transient_margin`` covers the scatter of rho between steady intervals). In
+  steady state it is 0; it matters in the first valid cycles after a step (in soft soil far
+  above resonance, where the spring force is ~10 % of the inertia force, a residual 1.9x the
+  steady one came with ks errors of 12-17 %), and it keeps them out of the pool's weight.
 - ``sigma_prior``: where ms is not identified from this interval's data (or was carried
   over), only ks - ms Omega^2 is observed, so a soil-mass error dms shifts ks by
   Omega^2 dms; dms = ``soil_mass.prior_uncertainty`` * ms_prior. The default 0 publishes ks
   *for the configured apparent soil mass* (the usual convention of roller-integrated
   measurement) and leaves this term out; set it to the relative uncertainty of ms at the
   site to include it (0.25 makes sigma ~8 % of ks at 30 Hz: it then dominates).
-
-- a numerical floor of 1e-8 * ks: on noise-free data sigma_noise is the round-off of the
+- a numerical floor of 1e-8 * ks: on noise-free data sigma_ls is the round-off of the
   least squares (ks reproduces to ~5e-11 there), which differs between BLAS builds; the floor
   (100x the observed round-off) keeps ks_uncertainty reproducible to 1e-9 across machines.
 
-A pooled estimate (:mod:`.pooling`, ``pooled_cycles`` > 1) averages the noise (sigma_noise of
-the pool = 1 / sqrt(sum of weights)); the model and prior terms do not average out and are
-taken from the newest interval. The bench prints the calibration per regime: the fraction of
-estimates with |ks - truth| <= 2 sigma (goal 90-98 %) and median sigma / rms error (goal
-0.7-1.5). The harmonic fallback (method 2, published only when the regression has too few
-contact samples) has no uncertainty (NaN).
+A pooled estimate (:mod:`.pooling`, ``pooled_cycles`` > 1) is the mean of the intervals
+weighted by 1 / sigma_random^2; its random part is 1 / sqrt(sum of weights) (neighbouring
+intervals share the context cycle of their harmonic fit, but the measured correlation of
+their errors is small, -0.08 +- 0.02 at lag 1 and below 0.06 at lags 2-3 over the accuracy map,
+so they are taken as independent), and the systematic part of the newest interval is added.
+The bench prints the calibration per regime: the fraction of estimates with |ks - truth| <= 2
+sigma (goal 90-98 %) and median sigma / rms error (goal 0.7-1.5). The harmonic fallback (method
+2, published only when the regression has too few contact samples) has no uncertainty (NaN).
 """
 from __future__ import annotations
 
 import math
 
-__all__ = ["regression_uncertainty", "model_error", "pooled_uncertainty", "LOSS_RAMP",
-           "NUMERICAL_FLOOR"]
+__all__ = ["loss_ramp", "random_uncertainty", "transient_uncertainty", "with_transient", "regression_uncertainty", "pooled_uncertainty",
+           "LOSS_RAMP", "NUMERICAL_FLOOR"]
 
 LOSS_RAMP = 0.2   # contact-loss fraction from which the full model error applies
 NUMERICAL_FLOOR = 1e-8   # relative: sigma is never below the least squares' resolution
 
 
-def model_error(ks: float, loss_fraction: float, cfg) -> float:
-    """sigma_model (N/m): ks * uncertainty.loss_of_contact_error * min(1, loss / 0.2)."""
-    return abs(ks) * cfg.uncertainty_loss_of_contact_error * min(loss_fraction / LOSS_RAMP, 1.0)
+def loss_ramp(loss_fraction: float) -> float:
+    """r = min(1, loss / 0.2): the share of the loss-of-contact model error that applies."""
+    return min(max(loss_fraction, 0.0) / LOSS_RAMP, 1.0)
+
+
+def random_uncertainty(ks: float, ks_std: float, loss_fraction: float, cfg) -> float:
+    """sigma_random (N/m): the calibrated noise k_n sigma_ls and the cycle-to-cycle model
+    error ks e_scatter r of a loop regression (what pooling averages)."""
+    noise = cfg.uncertainty_noise_factor * ks_std
+    model = abs(ks) * cfg.uncertainty_loss_of_contact_scatter * loss_ramp(loss_fraction)
+    return math.sqrt(noise * noise + model * model)
+
+
+def transient_uncertainty(residual: float, reference: float | None, inertia: float, cfg
+                          ) -> float:
+    """sigma_transient (N/m) = c_t * inertia * sqrt(max(rho^2 - (m rho_ref)^2, 0)) for the
+    harmonic-fit residual ratio ``residual`` (rho), the steady reference ``reference``
+    (rho_ref; None: no reference yet, 0) and ``inertia`` = (md + ms) Omega^2 (N/m)."""
+    if reference is None or not (math.isfinite(residual) and math.isfinite(reference)):
+        return 0.0
+    excess = residual * residual - (cfg.uncertainty_transient_margin * reference) ** 2
+    return cfg.uncertainty_transient_error * inertia * math.sqrt(excess) if excess > 0 else 0.0
+
+
+def with_transient(sigma: float, transient: float) -> float:
+    """A 1-sigma (total or random part) with the transient term added in quadrature."""
+    return math.sqrt(sigma * sigma + transient * transient) if transient > 0.0 else sigma
 
 
 def regression_uncertainty(loop, ctx, identified: bool) -> float:
     """ks_uncertainty (N/m) of a loop regression ``loop`` (:class:`.regression.LoopFit`)
     in the context ``ctx`` (:class:`.records.MethodContext`)."""
-    var = loop.ks_std * loop.ks_std + (NUMERICAL_FLOOR * loop.ks) ** 2
-    if ctx.loss_fraction > 0.0:
-        var += model_error(loop.ks, ctx.loss_fraction, ctx.cfg) ** 2
+    cfg = ctx.cfg
+    rnd = random_uncertainty(loop.ks, loop.ks_std, ctx.loss_fraction, cfg)
+    bias = abs(loop.ks) * cfg.uncertainty_loss_of_contact_bias * loss_ramp(ctx.loss_fraction)
+    noise_bias = cfg.uncertainty_noise_bias * cfg.uncertainty_noise_factor * loop.ks_std
+    var = (rnd * rnd + bias * bias + noise_bias * noise_bias
+           + (NUMERICAL_FLOOR * loop.ks) ** 2)
     if not identified or ctx.ms_carried:
-        dms = ctx.cfg.soil_mass_prior_uncertainty * ctx.ms_prior
+        dms = cfg.soil_mass_prior_uncertainty * ctx.ms_prior
         var += (ctx.omega ** 2 * dms) ** 2
     return math.sqrt(var)
 
 
-def pooled_uncertainty(interval_sigma: float, interval_noise: float, pooled_noise: float) -> float:
-    """ks_uncertainty of a pooled estimate: the pooled noise combined with the part of the
-    newest interval's uncertainty that does not average out (model error, soil-mass prior)."""
-    rest2 = max(interval_sigma * interval_sigma - interval_noise * interval_noise, 0.0)
-    return math.sqrt(pooled_noise * pooled_noise + rest2)
+def pooled_uncertainty(interval_sigma: float, interval_random: float, pooled_random: float
+                       ) -> float:
+    """ks_uncertainty of a pooled estimate: the pooled random part combined with the newest
+    interval's systematic part (sigma^2 - sigma_random^2: model bias, soil-mass prior)."""
+    rest2 = max(interval_sigma * interval_sigma - interval_random * interval_random, 0.0)
+    return math.sqrt(pooled_random * pooled_random + rest2)
