@@ -40,7 +40,8 @@ estimator:
     fit:
       min_quality: 0.97        # minimum R^2 of the loop regression
       max_residual: 0.12       # harmonic-fit residual / drum RMS: above = not periodic
-      transient_factor: 2.5    # residual > 2.5 x running median (16 intervals): transient
+      transient_factor: 2.5    # residual > 2.5 x running median (16 intervals): transient ...
+      max_transient_error: 0.05  # ... while its 1-sigma error of ks (sigma_transient) > 5 % of ks
       residual_floor: 0.03     # ... but never below this residual ratio
       max_disagreement: 0.1    # regression vs harmonic ks in full contact
     frame:

@@ -134,6 +134,12 @@ class EstimatorConfig:
     fit_transient_factor: float = param(
         2.5, "a harmonic-fit residual this many times the running median of the last 16 "
         "intervals marks a transient (FIT_POOR, invalid)", "", name="fit.transient_factor", min=1.0)
+    fit_max_transient_error: float = param(
+        0.05, "a residual above transient_factor x the running median marks a transient only "
+        "while the transient's 1-sigma error of ks (estimation.uncertainty, sigma_transient) "
+        "exceeds this fraction of ks (0: always; the stale median after a change into loss of "
+        "contact, whose steady residual is ~2x the contact one, would otherwise reject "
+        "good cycles)", "", name="fit.max_transient_error", min=0.0, max=10.0)
     fit_residual_floor: float = param(
         0.03, "residual ratio below which the transient test never fires (noise-free data)", "",
         name="fit.residual_floor", min=0.0)

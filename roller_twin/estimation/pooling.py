@@ -9,9 +9,14 @@ the latest valid intervals, newest first, adding older intervals only
 - while the pooled relative 1-sigma noise of ks is above ``target`` (stiff soil, where one
   cycle is precise enough, is never pooled: no lag where none is needed),
 - up to ``max_cycles`` intervals,
-- and while each older interval agrees with the newer pooled ones within ``sigma`` combined
-  standard deviations: a change of the soil (a step, an edge) ends the pool at once, and the
-  older intervals are forgotten, so a step is followed as fast as by single cycles.
+- from the intervals of the current soil: each new interval is compared with the pool of the
+  intervals before it (what the previous estimate published); where they differ by more than
+  ``sigma`` combined standard deviations the soil has changed (a step, an edge), the pool ends
+  at once and the older intervals are forgotten, so a step is followed as fast as by single
+  cycles. Comparing with the pool rather than with the single interval before keeps one noisy
+  cycle from ending a consistent pool (two single cycles differ by 4 combined sigmas far more
+  often than a cycle and a 12-cycle mean do, as the noise of soft soil is not Gaussian in its
+  tails).
 
 Any invalid interval or break of the stream empties the pool (:meth:`StiffnessPooler.clear`), and
 so does a change of the soil mass behind the regressions (``soil_mass`` of :meth:`add`: ks values
@@ -29,7 +34,7 @@ __all__ = ["StiffnessPooler"]
 
 
 class StiffnessPooler:
-    """State: the latest ``max_cycles`` valid (ks, cs, std) triples of the current run."""
+    """State: the latest ``max_cycles`` valid (ks, cs, std) triples of the current soil."""
 
     def __init__(self, target: float = 0.006, max_cycles: int = 12, sigma: float = 4.0):
         self.target = float(target)
@@ -41,6 +46,21 @@ class StiffnessPooler:
     def clear(self) -> None:
         """Forget the pooled intervals (an invalid interval or a break of the stream)."""
         self._hist.clear()
+
+    def _pool(self) -> tuple[float, float, float, int]:
+        """(sum of weights, weighted sums of ks and cs, intervals) of the history, newest first,
+        until the relative 1-sigma of the mean is below the target."""
+        sw = sk = sc = 0.0
+        n = 0
+        for kj, cj, sdj in reversed(self._hist):
+            if n and 1.0 / sw <= (self.target * sk / sw) ** 2:
+                break
+            wj = 1.0 / (sdj * sdj)
+            sw += wj
+            sk += wj * kj
+            sc += wj * cj
+            n += 1
+        return sw, sk, sc, n
 
     def add(self, ks: float, cs: float, ks_std: float, soil_mass: float = 0.0
             ) -> tuple[float, float, float, int]:
@@ -56,26 +76,14 @@ class StiffnessPooler:
             return ks, cs, sd, 1
         if self.target <= 0.0 or self.max_cycles <= 1:
             return ks, cs, sd, 1
+        if h:
+            sw, sk, _, _ = self._pool()
+            if (ks - sk / sw) ** 2 > self.sigma * self.sigma * (sd * sd + 1.0 / sw):
+                h.clear()   # the soil changed: the older intervals belong to another soil
         h.append((ks, cs, sd))
         if len(h) > self.max_cycles:
             del h[0]
-        w = 1.0 / (sd * sd)
-        sw, sk, sc, n = w, w * ks, w * cs, 1
-        target, sigma = self.target, self.sigma
-        for j in range(len(h) - 2, -1, -1):
-            k_acc = sk / sw
-            var_acc = 1.0 / sw
-            if var_acc <= (target * k_acc) ** 2:
-                break
-            kj, cj, sdj = h[j]
-            if (kj - k_acc) ** 2 > sigma * sigma * (sdj * sdj + var_acc):
-                del h[:j + 1]   # older intervals belong to another soil
-                break
-            wj = 1.0 / (sdj * sdj)
-            sw += wj
-            sk += wj * kj
-            sc += wj * cj
-            n += 1
+        sw, sk, sc, n = self._pool()
         if n == 1:
             return ks, cs, sd, 1   # exactly this interval's values
         return sk / sw, sc / sw, 1.0 / math.sqrt(sw), n

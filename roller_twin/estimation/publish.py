@@ -47,13 +47,26 @@ def _published_method(results: dict, loss: float, cfg) -> tuple:
                          f"(contact-loss fraction {loss:.2f})"]
 
 
-def _periodic_residual(fit, cfg, reference: float | None) -> tuple[float, bool]:
-    """(harmonic-fit residual RMS / drum RMS, whether it marks a non-periodic response)."""
+def _periodic_residual(fit, cfg, reference: float | None, transient_rel: float
+                       ) -> tuple[float, bool]:
+    """(harmonic-fit residual RMS / drum RMS, whether it marks a non-periodic response): above
+    ``fit.max_residual``, or ``fit.transient_factor`` times the recent median while the
+    transient's 1-sigma error of ks (``transient_rel``, relative) exceeds
+    ``fit.max_transient_error``."""
     drum_std = fit.drum_std
     ratio = fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
     transient = (reference is not None and ratio > cfg.fit_residual_floor
-                 and ratio > cfg.fit_transient_factor * reference)
+                 and ratio > cfg.fit_transient_factor * reference
+                 and not transient_rel <= cfg.fit_max_transient_error)
     return ratio, ratio > cfg.fit_max_residual or transient
+
+
+def _transient(fit, ks: float, reference: float | None, ctx, fields: dict) -> float:
+    """sigma_transient (N/m) of this interval's ks (:func:`.uncertainty.transient_uncertainty`)."""
+    drum_std = fit.drum_std
+    ratio = fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
+    inertia = (ctx.machine.drum_mass + fields["soil_mass"]) * ctx.omega ** 2
+    return transient_uncertainty(ratio, reference, inertia, ctx.cfg)
 
 
 def _flag_reasons(status: int, s, fit, fields: dict, cfg) -> tuple[int, list]:
@@ -83,16 +96,13 @@ def _flag_reasons(status: int, s, fit, fields: dict, cfg) -> tuple[int, list]:
     return status, reasons
 
 
-def _sigmas(method: str, res, ks: float, ratio: float, reference: float | None, ctx,
-            fields: dict) -> tuple[float, float]:
+def _sigmas(method: str, res, ks: float, transient: float, ctx) -> tuple[float, float]:
     """(ks_uncertainty, its random part) of the published method: the method's own, with
     the transient term of :mod:`.uncertainty` added for the loop regression."""
     if method != "regression":
         return (res.ks_uncertainty if res is not None else math.nan), math.nan
-    inertia = (ctx.machine.drum_mass + fields["soil_mass"]) * ctx.omega ** 2
-    tr = transient_uncertainty(ratio, reference, inertia, ctx.cfg)
     rnd = random_uncertainty(ks, res.ks_std, ctx.loss_fraction, ctx.cfg)
-    return with_transient(res.ks_uncertainty, tr), with_transient(rnd, tr)
+    return with_transient(res.ks_uncertainty, transient), with_transient(rnd, transient)
 
 
 def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
@@ -111,7 +121,9 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
         status |= STATUS["FIT_POOR"]
         reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
                        f"disagree in contact")
-    ratio, not_periodic = _periodic_residual(fit, cfg, residual_reference)
+    tr = _transient(fit, ks, residual_reference, ctx, fields) if method == "regression" else 0.0
+    ratio, not_periodic = _periodic_residual(
+        fit, cfg, residual_reference, tr / abs(ks) if method == "regression" and ks else math.inf)
     if not_periodic:
         status |= STATUS["FIT_POOR"]
         reasons.append(f"response not periodic over the window (harmonic-fit residual "
@@ -121,7 +133,7 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
     reasons += more
     if math.isfinite(ks) and ks <= 0.0:
         reasons.append(f"non-physical ks {ks:.3g} N/m")
-    sigma, rnd = _sigmas(method, res, ks, ratio, residual_reference, ctx, fields)
+    sigma, rnd = _sigmas(method, res, ks, tr, ctx)
     fields.update(ks=ks, cs=res.cs if res is not None else math.nan, ks_uncertainty=sigma,
                   quality=res.quality if res is not None else math.nan, method=method,
                   status=status, valid=not reasons, reason="; ".join(reasons))
