@@ -19,10 +19,12 @@ estimates stay within 5 % of the new ks (goal <= 4), and the calibration of ks_u
 error) per regime - contact (one cycle per estimate), pooled (pooled_cycles > 1, in contact),
 loss of contact - on the map cells and the step passes (truth: the mean true ks over each
 interval; on the step passes without the estimates that straddle a step or start within the 4
-settling cycles after it).
+settling cycles after it). The uncertainty parameters (``uncertainty.*``) were calibrated on
+seeds 0-5; ``--first-seed 6`` checks them on held-out noise.
 
-    python bench/bench_accuracy_map.py [--seeds 3] [--first-seed 0] [--cycles 40] [--png out/accuracy_map.png]
-                                       [--set pooling.target_uncertainty=0.006 ...]
+    python bench/bench_accuracy_map.py [--seeds 3] [--first-seed 0] [--cycles 40]
+                                       [--png out/accuracy_map.png]
+                                       [--set pooling.target_uncertainty=0.005 ...]
 """
 from __future__ import annotations
 

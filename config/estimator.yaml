@@ -20,7 +20,7 @@ estimator:
       noise_factor: 0.82       # scatter of ks / its least-squares standard error (calibrated)
       noise_bias: 0.15         # systematic error left by the noise / per-cycle noise sigma
       loss_of_contact_bias: 0.008     # relative 1-sigma systematic model error with loss of contact
-      loss_of_contact_scatter: 0.014  # relative 1-sigma cycle-to-cycle model error (pools average it)
+      loss_of_contact_scatter: 0.012  # relative 1-sigma cycle-to-cycle model error (pools average it)
       transient_error: 0.5     # sigma of ks per inertia force of the non-periodic drum response
       transient_margin: 1.5    # residual up to 1.5x its running median counts as steady
     contact:
@@ -51,9 +51,9 @@ estimator:
       mount_prior_uncertainty: 0.1  # relative 1-sigma of the configured kdf (1 + i eta)
       mount_memory: 300        # intervals the mount calibration remembers (renewed every interval)
     pooling:                   # published ks/cs: pooled over the latest consistent valid intervals
-      target_uncertainty: 0.006  # ... until the relative random 1-sigma of ks < 0.6 % (0 = off)
+      target_uncertainty: 0.005  # ... until the relative random 1-sigma of ks < 0.5 % (0 = off)
       max_cycles: 12           # ... at most this many intervals (1 = off)
-      consistency_sigma: 4.0   # an older interval that disagrees by > 4 sigma ends the pool (a step)
+      consistency_sigma: 4.0   # a new interval > 4 sigma from the pool before it ends the pool (a step)
     model_fit:
       every: 0                 # 3DOF inverse fit on every N-th interval (~50-200 ms each), 0 = off
       harmonics: 6

@@ -36,6 +36,21 @@ def test_a_step_restarts_the_pool_at_once():
     assert n == 2 and abs(ks - 1.51) < 1e-12     # the old soil is forgotten
 
 
+def test_one_noisy_cycle_does_not_end_a_consistent_pool():
+    """A new cycle is compared with the pool before it, not with the single cycle before: a
+    -3 sigma cycle followed by a +3 sigma one (4.2 combined sigmas apart, which would end the
+    pool if compared pairwise) stays in the 12-cycle pool (each ~3 sigma from it)."""
+    pool = StiffnessPooler(target=0.001, max_cycles=12, sigma=4.0)
+    for _ in range(10):
+        pool.add(1.0, 1.0, 0.02)
+    assert pool.add(0.94, 1.0, 0.02)[3] == 11
+    assert (1.06 - 0.94) > 4.0 * math.sqrt(2) * 0.02
+    ks, _, sd, n = pool.add(1.06, 1.0, 0.02)
+    assert n == 12 and abs(ks - 1.0) < 1e-12 and abs(sd - 0.02 / math.sqrt(12)) < 1e-15
+    ks, _, _, n = pool.add(1.2, 1.0, 0.02)   # +20 % = 9.6 combined sigmas: a step
+    assert (ks, n) == (1.2, 1)
+
+
 def test_no_pooling_cases():
     pool = StiffnessPooler(target=0.0)
     assert [pool.add(1.0 + i, 0.0, 0.5)[3] for i in range(3)] == [1, 1, 1]

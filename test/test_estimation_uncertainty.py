@@ -62,11 +62,13 @@ def test_sigma_parts():
     prior = estimates(60e6, 30.0, 2.32, 7, cycles=20, **{"pooling.max_cycles": 1,
                                                          "soil_mass.prior_uncertainty": 0.25})
     assert len(base) == len(none) == len(prior) >= 8
+    e = EstimatorConfig()
     for b, n, p in zip(base, none, prior):
         assert b.ks == n.ks == p.ks and b.contact_loss_fraction > 0.0
         ramp = min(b.contact_loss_fraction / 0.2, 1.0)
         assert b.ks_uncertainty**2 - n.ks_uncertainty**2 == pytest.approx(
-            (0.008**2 + 0.014**2) * (ramp * b.ks) ** 2, rel=1e-6)
+            (e.uncertainty_loss_of_contact_bias**2 + e.uncertainty_loss_of_contact_scatter**2)
+            * (ramp * b.ks) ** 2, rel=1e-6)
         dms = 0.25 * 0.2 * DD138.drum_mass
         w2 = (2 * math.pi * b.frequency) ** 2
         assert p.ks_uncertainty**2 - b.ks_uncertainty**2 == pytest.approx((w2 * dms) ** 2,

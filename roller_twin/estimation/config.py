@@ -70,7 +70,7 @@ class EstimatorConfig:
         "(bench/bench_accuracy_map.py)", "", name="uncertainty.loss_of_contact_bias", min=0.0,
         max=1.0)
     uncertainty_loss_of_contact_scatter: float = param(
-        0.014, "relative 1-sigma cycle-to-cycle model error of the loop-regression ks with loss "
+        0.012, "relative 1-sigma cycle-to-cycle model error of the loop-regression ks with loss "
         "of contact (averages over pooled cycles), ramped in like the bias", "",
         name="uncertainty.loss_of_contact_scatter", min=0.0, max=1.0)
     uncertainty_transient_error: float = param(
@@ -166,7 +166,7 @@ class EstimatorConfig:
         "impedance in force is renewed before every interval", "", name="frame.mount_memory", min=1,
         max=1000000)
     pooling_target_uncertainty: float = param(
-        0.006, "published ks/cs pool the per-interval regressions of the latest consistent valid "
+        0.005, "published ks/cs pool the per-interval regressions of the latest consistent valid "
         "intervals until the relative random 1-sigma of ks (noise and cycle-to-cycle model "
         "error) is below this (0: no pooling, "
         "one interval per estimate)", "", name="pooling.target_uncertainty", min=0.0, max=1.0)
@@ -174,9 +174,9 @@ class EstimatorConfig:
         12, "most intervals pooled into one published ks/cs (1: no pooling)", "",
         name="pooling.max_cycles", min=1, max=100)
     pooling_consistency_sigma: float = param(
-        4.0, "an older interval is pooled only while its ks agrees with the newer pooled ones "
-        "within this many combined sigmas (else: a change of the soil, pooling restarts "
-        "from the new intervals)", "", name="pooling.consistency_sigma", min=0.5, max=100.0)
+        4.0, "a new interval that differs from the pool before it by more than this many "
+        "combined sigmas marks a change of the soil: the pool restarts from the new interval", "",
+        name="pooling.consistency_sigma", min=0.5, max=100.0)
     model_fit_every: int = param(
         0, "run the 3DOF model inverse fit (method 3, ~50-200 ms) on every N-th analysed "
         "interval (0: off)", "", name="model_fit.every", min=0, max=1000000)

@@ -11,7 +11,8 @@ the latest valid intervals, newest first, adding older intervals only
 - up to ``max_cycles`` intervals,
 - from the intervals of the current soil: each new interval is compared with the pool of the
   intervals before it (what the previous estimate published); where they differ by more than
-  ``sigma`` combined standard deviations the soil has changed (a step, an edge), the pool ends
+  ``sigma`` combined standard deviations (the new interval's full 1-sigma, with its systematic
+  part, and the pool's random one) the soil has changed (a step, an edge), the pool ends
   at once and the older intervals are forgotten, so a step is followed as fast as by single
   cycles. Comparing with the pool rather than with the single interval before keeps one noisy
   cycle from ending a consistent pool (two single cycles differ by 4 combined sigmas far more
@@ -21,10 +22,11 @@ the latest valid intervals, newest first, adding older intervals only
 Any invalid interval or break of the stream empties the pool (:meth:`StiffnessPooler.clear`), and
 so does a change of the soil mass behind the regressions (``soil_mass`` of :meth:`add`: ks values
 found with different ms are not comparable).
-The standard errors in are each interval's random 1-sigma of ks (:func:`.uncertainty.random_uncertainty`:
-the calibrated noise and, with loss of contact, the cycle-to-cycle model error); the weights are
-their inverse squares and the pooled random 1-sigma out is 1 / sqrt(sum of weights) (intervals
-taken as independent: see :mod:`.uncertainty`). Units: N/m (ks), N*s/m (cs).
+The standard errors in are each interval's random 1-sigma of ks
+(:func:`.uncertainty.random_uncertainty`: the calibrated noise and, with loss of contact, the
+cycle-to-cycle model error); the weights are their inverse squares and the pooled random
+1-sigma out is 1 / sqrt(sum of weights) (intervals taken as independent: see
+:mod:`.uncertainty`). Units: N/m (ks), N*s/m (cs).
 """
 from __future__ import annotations
 
@@ -62,11 +64,14 @@ class StiffnessPooler:
             n += 1
         return sw, sk, sc, n
 
-    def add(self, ks: float, cs: float, ks_std: float, soil_mass: float = 0.0
-            ) -> tuple[float, float, float, int]:
+    def add(self, ks: float, cs: float, ks_std: float, soil_mass: float = 0.0,
+            ks_sigma: float = 0.0) -> tuple[float, float, float, int]:
         """Add the newest interval's (ks, cs, random 1-sigma of ks, soil mass used in its
-        regression); returns the published (ks, cs, random 1-sigma of ks, intervals pooled)."""
+        regression, its full 1-sigma ``ks_sigma`` for the consistency test: a systematic model
+        error that differs between cycles of different contact loss must not read as a change
+        of soil); returns the published (ks, cs, random 1-sigma of ks, intervals pooled)."""
         sd = ks_std
+        test_sd = max(sd, ks_sigma) if math.isfinite(ks_sigma) else sd
         h = self._hist
         if soil_mass != self._soil_mass:
             h.clear()
@@ -78,7 +83,7 @@ class StiffnessPooler:
             return ks, cs, sd, 1
         if h:
             sw, sk, _, _ = self._pool()
-            if (ks - sk / sw) ** 2 > self.sigma * self.sigma * (sd * sd + 1.0 / sw):
+            if (ks - sk / sw) ** 2 > self.sigma * self.sigma * (test_sd * test_sd + 1.0 / sw):
                 h.clear()   # the soil changed: the older intervals belong to another soil
         h.append((ks, cs, sd))
         if len(h) > self.max_cycles:

@@ -149,7 +149,7 @@ def publish(res, pool: StiffnessPooler) -> dict:
         out["pooled_cycles"] = 1 if math.isfinite(out.get("ks", math.nan)) else 0
         return out
     rnd = res.diagnostics.ks_noise_std   # random part of ks_uncertainty
-    ks, cs, sd, n = pool.add(out["ks"], out["cs"], rnd, out["soil_mass"])
+    ks, cs, sd, n = pool.add(out["ks"], out["cs"], rnd, out["soil_mass"], out["ks_uncertainty"])
     if n == 1:   # this interval alone, as analysed
         out["pooled_cycles"] = 1
         return out

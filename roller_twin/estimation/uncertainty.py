@@ -27,11 +27,12 @@ does not:
   error that noise statistics do not see. In steady contact the 3DOF contact law is what the
   regression fits (no term). With loss of contact the samples miss the re-contact impact and its
   restoration (:func:`.contact_force.correct_impact`) is approximate: on simulated passes
-  (25-33 Hz, m0e0 2.32 kg*m, contact-loss fraction 0.2-0.5, ``bench/bench_accuracy_map.py``)
-  ks is high by 0.6-1.0 % (the same sign everywhere: a bias, e_bias) and scatters by another
-  0.4-2.3 % from cycle to cycle beyond the noise (rms 1.4 %, largest in the second after a
-  step, where the frame still rings on its mounts: e_scatter). Both ramp in over a contact-loss
-  fraction of 0 to 0.2.
+  (25-33 Hz, m0e0 2.32 kg*m, contact-loss fraction 0.2-0.5, and the 100 MN/m, 30 Hz map cell,
+  ``bench/bench_accuracy_map.py``, seeds 0-5) ks is high by 0.6-1.0 % (the same sign
+  everywhere: a bias, e_bias = 0.8 %) and scatters by another 0.4-2.3 % from cycle to cycle
+  beyond the noise (largest in the second after a step, where the frame still rings on its
+  mounts; e_scatter = 1.2 %, which puts 97.5 % of the loss-of-contact estimates of those
+  passes within 2 sigma). Both ramp in over a contact-loss fraction of 0 to 0.2.
 - ``sigma_transient``: the part of the drum response that is not periodic over the window (the
   free vibration after a change of the soil decaying, which the steady-state loop regression
   reads as stiffness). Its size is the harmonic-fit residual (RMS / drum RMS, ``rho``) above the
@@ -66,7 +67,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["loss_ramp", "random_uncertainty", "transient_uncertainty", "with_transient", "regression_uncertainty", "pooled_uncertainty",
+__all__ = ["loss_ramp", "random_uncertainty", "transient_uncertainty", "with_transient",
+           "regression_uncertainty", "pooled_uncertainty",
            "LOSS_RAMP", "NUMERICAL_FLOOR"]
 
 LOSS_RAMP = 0.2   # contact-loss fraction from which the full model error applies
