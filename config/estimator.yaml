@@ -18,7 +18,7 @@ estimator:
       max_relative_error: 0.15 # accept identified ms when sigma(ms) < 0.15 md
     uncertainty:
       noise_factor: 0.82       # scatter of ks / its least-squares standard error (calibrated)
-      noise_bias: 0.15         # systematic error left by the noise / per-cycle noise sigma
+      noise_bias: 0.3          # slowly varying error (pools do not average it) / per-cycle noise sigma
       loss_of_contact_bias: 0.008     # relative 1-sigma systematic model error with loss of contact
       loss_of_contact_scatter: 0.012  # relative 1-sigma cycle-to-cycle model error (pools average it)
       transient_error: 0.5     # sigma of ks per inertia force of the non-periodic drum response

@@ -59,8 +59,9 @@ class EstimatorConfig:
         "(bench/bench_accuracy_map.py, see estimation.uncertainty)", "",
         name="uncertainty.noise_factor", min=0.1, max=10.0)
     uncertainty_noise_bias: float = param(
-        0.15, "systematic error of ks left by the noise, as a fraction of the calibrated "
-        "per-cycle noise sigma (does not average over pooled cycles)", "",
+        0.3, "slowly varying error of ks (over the seconds a pool spans: sensor bias drift and "
+        "the noise's low frequencies through the integration), as a fraction of the "
+        "calibrated per-cycle noise sigma; does not average over pooled cycles", "",
         name="uncertainty.noise_bias", min=0.0, max=10.0)
     uncertainty_loss_of_contact_bias: float = param(
         0.008, "relative 1-sigma systematic model error of the loop-regression ks with loss of "

@@ -17,12 +17,13 @@ does not:
   (not white). The actual scatter of ks is ``k_n`` = ``uncertainty.noise_factor`` times
   sigma_ls: 0.66-0.95 over the steady-contact accuracy map (2 % noise, offset, drift; median
   0.82 on noise seeds 0-5 of ``bench/bench_accuracy_map.py``, checked on seeds 6-11).
-  The noise also leaves a small bias that does not average over cycles (its sign changes with
-  the frequency: + at 25-30 Hz, - at 40 Hz, a noise-driven error of the harmonic integration):
-  over the map the cells' mean errors are 0.06-0.27 of the per-cycle noise sigma (rms 0.13
-  after the sampling error of the means), so the systematic part holds
-  b k_n sigma_ls, b = ``uncertainty.noise_bias``. It matters only in a pool (12 cycles: the
-  random part shrinks by sqrt(12), this part does not).
+  Part of the error also varies slowly, over the seconds a pool spans (the accelerometer's
+  bias drift and the noise's lowest frequencies carried through the integration), so it does
+  not average over pooled cycles: over the map the mean error of each 1 s run is 0.31 of the
+  per-cycle noise sigma (rms over the runs of seeds 0-5, after their sampling error; 0.25 on
+  seeds 0-2), so the systematic part holds b k_n sigma_ls, b = ``uncertainty.noise_bias``.
+  It matters only in a pool (12 cycles: the random part shrinks by sqrt(12), this one does
+  not).
 - ``e_scatter``, ``e_bias`` (``uncertainty.loss_of_contact_scatter`` / ``_bias``): the model
   error that noise statistics do not see. In steady contact the 3DOF contact law is what the
   regression fits (no term). With loss of contact the samples miss the re-contact impact and its
