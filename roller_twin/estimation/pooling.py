@@ -6,7 +6,7 @@ force is ~12 % of md Omega^2 z), so the per-cycle regression scatters by a few %
 accelerometer noise. :class:`StiffnessPooler` publishes the inverse-variance weighted mean of
 the latest valid intervals, newest first, adding older intervals only
 
-- while the pooled relative 1-sigma noise of ks is above ``target`` (stiff soil, where one
+- while the pooled relative random 1-sigma of ks is above ``target`` (stiff soil, where one
   cycle is precise enough, is never pooled: no lag where none is needed),
 - up to ``max_cycles`` intervals,
 - from the intervals of the current soil: each new interval is compared with the pool of the
@@ -38,7 +38,7 @@ __all__ = ["StiffnessPooler"]
 class StiffnessPooler:
     """State: the latest ``max_cycles`` valid (ks, cs, std) triples of the current soil."""
 
-    def __init__(self, target: float = 0.006, max_cycles: int = 12, sigma: float = 4.0):
+    def __init__(self, target: float = 0.005, max_cycles: int = 12, sigma: float = 4.0):
         self.target = float(target)
         self.max_cycles = int(max_cycles)
         self.sigma = float(sigma)

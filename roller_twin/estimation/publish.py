@@ -47,24 +47,24 @@ def _published_method(results: dict, loss: float, cfg) -> tuple:
                          f"(contact-loss fraction {loss:.2f})"]
 
 
-def _periodic_residual(fit, cfg, reference: float | None, transient_rel: float
-                       ) -> tuple[float, bool]:
-    """(harmonic-fit residual RMS / drum RMS, whether it marks a non-periodic response): above
-    ``fit.max_residual``, or ``fit.transient_factor`` times the recent median while the
-    transient's 1-sigma error of ks (``transient_rel``, relative) exceeds
-    ``fit.max_transient_error``."""
+def _residual_ratio(fit) -> float:
+    """Harmonic-fit residual RMS / drum acceleration RMS of the window (rho)."""
     drum_std = fit.drum_std
-    ratio = fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
+    return fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
+
+
+def _not_periodic(ratio: float, cfg, reference: float | None, transient_rel: float) -> bool:
+    """Whether the residual ratio marks a non-periodic response: above ``fit.max_residual``,
+    or ``fit.transient_factor`` times the recent median while the transient's 1-sigma error
+    of ks (``transient_rel``, relative) exceeds ``fit.max_transient_error``."""
     transient = (reference is not None and ratio > cfg.fit_residual_floor
                  and ratio > cfg.fit_transient_factor * reference
                  and not transient_rel <= cfg.fit_max_transient_error)
-    return ratio, ratio > cfg.fit_max_residual or transient
+    return ratio > cfg.fit_max_residual or transient
 
 
-def _transient(fit, ks: float, reference: float | None, ctx, fields: dict) -> float:
+def _transient(ratio: float, reference: float | None, ctx, fields: dict) -> float:
     """sigma_transient (N/m) of this interval's ks (:func:`.uncertainty.transient_uncertainty`)."""
-    drum_std = fit.drum_std
-    ratio = fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
     inertia = (ctx.machine.drum_mass + fields["soil_mass"]) * ctx.omega ** 2
     return transient_uncertainty(ratio, reference, inertia, ctx.cfg)
 
@@ -121,10 +121,10 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
         status |= STATUS["FIT_POOR"]
         reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
                        f"disagree in contact")
-    tr = _transient(fit, ks, residual_reference, ctx, fields) if method == "regression" else 0.0
-    ratio, not_periodic = _periodic_residual(
-        fit, cfg, residual_reference, tr / abs(ks) if method == "regression" and ks else math.inf)
-    if not_periodic:
+    ratio = _residual_ratio(fit)
+    reg = method == "regression"
+    tr = _transient(ratio, residual_reference, ctx, fields) if reg else 0.0
+    if _not_periodic(ratio, cfg, residual_reference, tr / abs(ks) if reg and ks else math.inf):
         status |= STATUS["FIT_POOR"]
         reasons.append(f"response not periodic over the window (harmonic-fit residual "
                        f"{100 * ratio:.0f} % of the drum acceleration): transient, "
