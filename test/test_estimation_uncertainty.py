@@ -45,10 +45,12 @@ def test_two_sigma_holds_about_95_percent_and_sigma_is_the_rms_error(cases, loss
     sigma = np.array([r.ks_uncertainty for r in res])
     inside = np.mean(np.abs(err) <= 2 * sigma)
     ratio = np.median(sigma / truth) / math.sqrt(np.mean((err / truth) ** 2))
-    # steady loss of contact: the model error is mostly a bias of 0.4-1 % there, less than
-    # the ~1.5 % calibrated on passes with steps (bench_accuracy_map): sigma is conservative
-    assert 0.88 <= inside <= (1.0 if loss else 0.995), inside
-    assert 0.6 <= ratio <= (2.0 if loss else 1.6), ratio
+    # in contact: the goal band (90-98 % within 2 sigma, median sigma 0.7-1.5 x rms).
+    # Steady loss of contact: the model error is mostly the bias of 0.6-1 % there, with less
+    # cycle-to-cycle scatter than on the passes with steps it is calibrated on
+    # (bench_accuracy_map): sigma is conservative
+    assert 0.90 <= inside <= (1.0 if loss else 0.98), inside
+    assert 0.7 <= ratio <= (2.0 if loss else 1.5), ratio
 
 
 def test_sigma_parts():
