@@ -17,7 +17,12 @@ estimator:
       identify: false          # try to identify ms in loss-of-contact cycles
       max_relative_error: 0.15 # accept identified ms when sigma(ms) < 0.15 md
     uncertainty:
-      loss_of_contact_error: 0.015  # relative 1-sigma model error of ks with loss of contact
+      noise_factor: 0.82       # scatter of ks / its least-squares standard error (calibrated)
+      noise_bias: 0.3          # slowly varying error (pools do not average it) / per-cycle noise sigma
+      loss_of_contact_bias: 0.008     # relative 1-sigma systematic model error with loss of contact
+      loss_of_contact_scatter: 0.012  # relative 1-sigma cycle-to-cycle model error (pools average it)
+      transient_error: 0.5     # sigma of ks per inertia force of the non-periodic drum response
+      transient_margin: 1.5    # residual up to 1.5x its running median counts as steady
     contact:
       threshold: 0.05          # contact when Fc > 0.05 * static weight (and > 3 sigma noise)
       min_fraction: 0.25       # minimum contact part of a cycle for the loop regression
@@ -35,7 +40,8 @@ estimator:
     fit:
       min_quality: 0.97        # minimum R^2 of the loop regression
       max_residual: 0.12       # harmonic-fit residual / drum RMS: above = not periodic
-      transient_factor: 2.5    # residual > 2.5 x running median (16 intervals): transient
+      transient_factor: 2.5    # residual > 2.5 x running median (16 intervals): transient ...
+      max_transient_error: 0.05  # ... while its 1-sigma error of ks (sigma_transient) > 5 % of ks
       residual_floor: 0.03     # ... but never below this residual ratio
       max_disagreement: 0.1    # regression vs harmonic ks in full contact
     frame:
@@ -45,10 +51,9 @@ estimator:
       mount_prior_uncertainty: 0.1  # relative 1-sigma of the configured kdf (1 + i eta)
       mount_memory: 300        # intervals the mount calibration remembers (renewed every interval)
     pooling:                   # published ks/cs: pooled over the latest consistent valid intervals
-      target_uncertainty: 0.006  # ... until the relative noise of ks is below 0.6 % (0 = off)
+      target_uncertainty: 0.005  # ... until the relative random 1-sigma of ks < 0.5 % (0 = off)
       max_cycles: 12           # ... at most this many intervals (1 = off)
-      consistency_sigma: 4.0   # an older interval that disagrees by > 4 sigma ends the pool (a step)
-      noise_factor: 1.0        # regression standard error -> observed scatter
+      consistency_sigma: 4.0   # a new interval > 4 sigma from the pool before it ends the pool (a step)
     model_fit:
       every: 0                 # 3DOF inverse fit on every N-th interval (~50-200 ms each), 0 = off
       harmonics: 6
