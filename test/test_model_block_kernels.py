@@ -8,7 +8,6 @@ integrator call they replace: bit for bit (the same IEEE operations in the same 
   without loss of contact; outputs at a segment start equal f(t, y) there (the integrator's
   right-hand side evaluated on the output state);
 - ramp_pair == n actuator update() steps; wrap_angle of a float == its array form;
-- numpy_sum == np.add.reduce (numpy's pairwise order) for lengths 0 .. 4099.
 """
 import math
 
@@ -25,7 +24,6 @@ from roller_twin.model.block_run import run_block
 from roller_twin.model.segment_starts import segment_starts
 from roller_twin.model.segments import ModelSetup, run_segments, wrap_angle
 from roller_twin.model.soil import SoilParams
-from roller_twin.model.sums import numpy_sum
 
 TWO_PI = 2.0 * math.pi
 RNG = np.random.default_rng(20261217)
@@ -50,16 +48,8 @@ def test_block_inputs_equal_the_array_expressions(n):
     th += th0
     assert same(inp.om, om) and same(inp.dom, 2.0 * (TWO_PI * f_mean - om) / dt)
     assert same(inp.step, steps) and same(inp.theta, th) and same(inp.x, x0 + v * dt * np.arange(n))
-    assert inp.step_sum == np.sum(steps) and inp.me_sum == np.sum(me)
-    assert (inp.me_sum / n if n else 0.0) == (np.mean(me) if n else 0.0)
-
-
-def test_numpy_sum_is_np_sum():
-    for n in list(range(0, 300)) + [511, 1000, 1024, 4099]:
-        for a in (RNG.uniform(0, 1, n) * 10 ** RNG.uniform(-6, 6, n), np.full(n, 0.1), -RNG.uniform(0, 1, n)):
-            s = numpy_sum(a)
-            assert s == np.add.reduce(a) and math.copysign(1, s) == math.copysign(1, np.add.reduce(a)), n
-    assert math.copysign(1, numpy_sum(np.array([-0.0]))) == 1.0   # the reduction starts from +0.0
+    total = np.cumsum(np.concatenate(([0.0], steps)))[-1]   # the running sum, in sample order
+    assert inp.step_sum == total and inp.me_sum == np.cumsum(np.concatenate(([0.0], me)))[-1]
 
 
 def test_block_rows_are_the_rep103_channels():

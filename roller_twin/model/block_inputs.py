@@ -11,12 +11,12 @@ the start position x0 (m) at travel speed v (m/s)::
     θ_k    = θ0 + (Δθ_0 + … + Δθ_{k-1})     angle at the interval start (running sum), rad
     x_k    = x0 + (v·dt)·k                  position along the path, m
 
-and the block's totals Σ Δθ_k (the angle it advances, rad) and Σ m0e_k (of the m0e0 at the
-interval starts, kg·m; its mean is the block's eccentric moment), summed as ``np.sum`` does
-(:mod:`.sums`).
+and the block's totals Σ Δθ_k (the angle it advances, rad: the running sum after its last
+interval) and Σ m0e_k (of the m0e0 at the interval starts, kg·m; its mean is the block's
+eccentric moment), both summed in sample order.
 
-Every value is computed with the same floating-point operations, in the same order, as the
-array expressions ``om = TWO_PI * f``, ``2.0 * (TWO_PI * f_mean - om) / dt``,
+Every per-sample value is computed with the same floating-point operations, in the same
+order, as the array expressions ``om = TWO_PI * f``, ``2.0 * (TWO_PI * f_mean - om) / dt``,
 ``TWO_PI * f_mean * dt``, ``th[1:] = cumsum(steps[:-1]); th += θ0`` and
 ``x0 + v * dt * arange(n)`` (so the results are bit-identical to them).
 """
@@ -26,16 +26,11 @@ import math
 
 import numpy as np
 
-from . import sums as _sums
-from ._jit import drop_stale_cache, njit
-from .sums import numpy_sum
+from ._jit import njit
 
 __all__ = ["BlockInputs", "block_inputs", "fill_inputs"]
 
 TWO_PI = 2.0 * math.pi
-
-# the compiled pass calls the numpy-order sum: recompile when it changes
-drop_stale_cache(__file__, [_sums.__file__])
 
 
 @njit
@@ -44,6 +39,7 @@ def fill_inputs(f_start, f_mean, me_start, dt, theta0, x0, v, om, dom, step, the
     returns (Σ Δθ, Σ m0e0) of ``step`` and ``me_start``."""
     vdt = v * dt
     run = 0.0
+    me_sum = 0.0
     for k in range(f_start.shape[0]):
         om[k] = TWO_PI * f_start[k]
         om_mean = TWO_PI * f_mean[k]
@@ -52,7 +48,8 @@ def fill_inputs(f_start, f_mean, me_start, dt, theta0, x0, v, om, dom, step, the
         theta[k] = run + theta0
         run = run + step[k]
         x[k] = x0 + vdt * k
-    return numpy_sum(step), numpy_sum(me_start)
+        me_sum += me_start[k]
+    return run, me_sum
 
 
 class BlockInputs:
