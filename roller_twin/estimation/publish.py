@@ -22,7 +22,8 @@ import math
 
 from ..streams import STATUS
 from .pooling import StiffnessPooler
-from .uncertainty import pooled_uncertainty
+from .uncertainty import (pooled_uncertainty, random_uncertainty, transient_uncertainty,
+                          with_transient)
 
 __all__ = ["failed_interval", "publish_rule", "publish"]
 
@@ -46,13 +47,26 @@ def _published_method(results: dict, loss: float, cfg) -> tuple:
                          f"(contact-loss fraction {loss:.2f})"]
 
 
-def _periodic_residual(fit, cfg, reference: float | None) -> tuple[float, bool]:
-    """(harmonic-fit residual RMS / drum RMS, whether it marks a non-periodic response)."""
+def _residual_ratio(fit) -> float:
+    """Harmonic-fit residual RMS / drum acceleration RMS of the window (rho)."""
     drum_std = fit.drum_std
-    ratio = fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
+    return fit.fit.rms[0] / drum_std if drum_std > 0 else 0.0
+
+
+def _not_periodic(ratio: float, cfg, reference: float | None, transient_rel: float) -> bool:
+    """Whether the residual ratio marks a non-periodic response: above ``fit.max_residual``,
+    or ``fit.transient_factor`` times the recent median while the transient's 1-sigma error
+    of ks (``transient_rel``, relative) exceeds ``fit.max_transient_error``."""
     transient = (reference is not None and ratio > cfg.fit_residual_floor
-                 and ratio > cfg.fit_transient_factor * reference)
-    return ratio, ratio > cfg.fit_max_residual or transient
+                 and ratio > cfg.fit_transient_factor * reference
+                 and not transient_rel <= cfg.fit_max_transient_error)
+    return ratio > cfg.fit_max_residual or transient
+
+
+def _transient(ratio: float, reference: float | None, ctx, fields: dict) -> float:
+    """sigma_transient (N/m) of this interval's ks (:func:`.uncertainty.transient_uncertainty`)."""
+    inertia = (ctx.machine.drum_mass + fields["soil_mass"]) * ctx.omega ** 2
+    return transient_uncertainty(ratio, reference, inertia, ctx.cfg)
 
 
 def _flag_reasons(status: int, s, fit, fields: dict, cfg) -> tuple[int, list]:
@@ -82,9 +96,19 @@ def _flag_reasons(status: int, s, fit, fields: dict, cfg) -> tuple[int, list]:
     return status, reasons
 
 
+def _sigmas(method: str, res, ks: float, transient: float, ctx) -> tuple[float, float]:
+    """(ks_uncertainty, its random part) of the published method: the method's own, with
+    the transient term of :mod:`.uncertainty` added for the loop regression."""
+    if method != "regression":
+        return (res.ks_uncertainty if res is not None else math.nan), math.nan
+    rnd = random_uncertainty(ks, res.ks_std, ctx.loss_fraction, ctx.cfg)
+    return with_transient(res.ks_uncertainty, transient), with_transient(rnd, transient)
+
+
 def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
                  residual_reference: float | None) -> tuple[dict, tuple[float, float]]:
-    """The interval's SoilStiffness fields (before pooling) and (residual ratio, ks noise)."""
+    """The interval's SoilStiffness fields (before pooling) and (residual ratio, random 1-sigma
+    of ks: the pooling weight, :func:`.uncertainty.random_uncertainty`)."""
     cfg, loss = ctx.cfg, ctx.loss_fraction
     if fields["soil_mass_identified"]:
         status |= STATUS["SOIL_MASS_IDENTIFIED"]
@@ -97,8 +121,10 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
         status |= STATUS["FIT_POOR"]
         reasons.append(f"regression ({ks:.4g} N/m) and harmonic ({ks_h:.4g} N/m) methods "
                        f"disagree in contact")
-    ratio, not_periodic = _periodic_residual(fit, cfg, residual_reference)
-    if not_periodic:
+    ratio = _residual_ratio(fit)
+    reg = method == "regression"
+    tr = _transient(ratio, residual_reference, ctx, fields) if reg else 0.0
+    if _not_periodic(ratio, cfg, residual_reference, tr / abs(ks) if reg and ks else math.inf):
         status |= STATUS["FIT_POOR"]
         reasons.append(f"response not periodic over the window (harmonic-fit residual "
                        f"{100 * ratio:.0f} % of the drum acceleration): transient, "
@@ -107,27 +133,26 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
     reasons += more
     if math.isfinite(ks) and ks <= 0.0:
         reasons.append(f"non-physical ks {ks:.3g} N/m")
-    fields.update(ks=ks, cs=res.cs if res is not None else math.nan,
-                  ks_uncertainty=res.ks_uncertainty if res is not None else math.nan,
+    sigma, rnd = _sigmas(method, res, ks, tr, ctx)
+    fields.update(ks=ks, cs=res.cs if res is not None else math.nan, ks_uncertainty=sigma,
                   quality=res.quality if res is not None else math.nan, method=method,
                   status=status, valid=not reasons, reason="; ".join(reasons))
-    noise = res.ks_std if method == "regression" else math.nan
-    return fields, (ratio, noise)
+    return fields, (ratio, rnd)
 
 
 def publish(res, pool: StiffnessPooler) -> dict:
     """The SoilStiffness fields of an analysed interval ``res`` (:class:`.records.IntervalResult`)
     after pooling (``pool`` keeps the recent valid intervals)."""
     out = dict(res.fields)
-    noise = res.diagnostics.ks_noise_std
     if not (out["valid"] and out.get("method") == "regression"):
         pool.clear()
         out["pooled_cycles"] = 1 if math.isfinite(out.get("ks", math.nan)) else 0
         return out
-    ks, cs, sd, n = pool.add(out["ks"], out["cs"], noise, out["soil_mass"])
-    if n == 1 and sd == noise:   # this interval alone, as analysed
+    rnd = res.diagnostics.ks_noise_std   # random part of ks_uncertainty
+    ks, cs, sd, n = pool.add(out["ks"], out["cs"], rnd, out["soil_mass"], out["ks_uncertainty"])
+    if n == 1:   # this interval alone, as analysed
         out["pooled_cycles"] = 1
         return out
-    out.update(ks=ks, cs=cs, ks_uncertainty=pooled_uncertainty(out["ks_uncertainty"], noise, sd),
+    out.update(ks=ks, cs=cs, ks_uncertainty=pooled_uncertainty(out["ks_uncertainty"], rnd, sd),
                pooled_cycles=n)
     return out

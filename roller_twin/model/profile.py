@@ -49,6 +49,8 @@ import numpy as np
 from scipy.signal import fftconvolve, lfilter
 
 from ..params import ParamError, param, record_from_params, record_params
+from . import profile_kernel as PK
+from .checks import all_finite
 
 __all__ = [
     "SoilProfile", "UniformProfile", "StepProfile", "RampProfile", "PatchProfile",
@@ -92,7 +94,8 @@ def _increasing(name: str, positions) -> np.ndarray:
 
 
 class SoilProfile:
-    """Base class: subclasses implement :meth:`_eval` on a 1-D float array of positions."""
+    """Base class: subclasses implement :meth:`_eval` on a 1-D float array of positions,
+    returning new arrays (ks, cs) that nothing else holds (callers keep them)."""
 
     #: reference (nominal) ks, cs of the profile, used by compositions and the cs-from-ks rule
     ks_ref: float
@@ -101,12 +104,20 @@ class SoilProfile:
     def ks_cs(self, x):
         """Soil (ks in N/m, cs in N*s/m) at position(s) ``x`` in m; same shape as ``x``."""
         arr = np.asarray(x, dtype=float)
-        if not np.all(np.isfinite(arr)):
+        flat = arr.ravel()
+        if not all_finite(flat):
             raise ValueError("profile position x must be finite")
-        ks, cs = self._eval(arr.ravel())
+        ks, cs = self._eval(flat)
         if arr.ndim == 0:
             return float(ks[0]), float(cs[0])
+        if arr.ndim == 1:
+            return ks, cs
         return ks.reshape(arr.shape), cs.reshape(arr.shape)
+
+    def ks_cs_path(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ks_cs` for positions the caller made itself: a 1-D float64 array of finite
+        positions (m, not checked here, e.g. the simulator's x0 + v·k/fs); new arrays."""
+        return self._eval(x)
 
     def ks_cs_xy(self, x, y):
         """Soil (ks N/m, cs N*s/m) at points (x, y) in m (x along the path / lift, y across);
@@ -121,6 +132,12 @@ class SoilProfile:
 
     def _eval_xy(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self._eval(x)
+
+    def _modulate(self, x: np.ndarray, ks: np.ndarray, cs: np.ndarray) -> None:
+        """Multiply ks, cs in place by this profile's relative variation at x (as a modulator
+        of :class:`ModulatedProfile`): ks *= ks(x) / ks_ref, cs *= cs(x) / cs_ref if cs_ref > 0."""
+        mk, mc = self._eval(x)
+        PK.modulate(ks, cs, mk, mc, self.ks_ref, self.cs_ref)
 
     def ks(self, x):
         """Soil stiffness only (N/m)."""
@@ -143,6 +160,10 @@ class _DampingRule:
     def __call__(self, ks: np.ndarray) -> np.ndarray:
         if self.exponent == 0.0:
             return np.full_like(ks, self.cs_ref)
+        if self.exponent == 0.5 and ks.ndim == 1:   # the radiation-damping rule, compiled
+            out = np.empty_like(ks)
+            PK.sqrt_rule(ks, self.ks_ref, self.cs_ref, out)
+            return out
         return self.cs_ref * (ks / self.ks_ref) ** self.exponent
 
 
@@ -154,7 +175,10 @@ class UniformProfile(SoilProfile):
         self.cs_ref = float(_nonneg("cs", cs)[0])
 
     def _eval(self, x):
-        return np.full(x.shape, self.ks_ref), np.full(x.shape, self.cs_ref)
+        ks, cs = np.empty(x.shape), np.empty(x.shape)
+        ks.fill(self.ks_ref)
+        cs.fill(self.cs_ref)
+        return ks, cs
 
     def __repr__(self):
         return f"UniformProfile(ks={self.ks_ref:g}, cs={self.cs_ref:g})"
@@ -274,12 +298,6 @@ class PatchProfile(SoilProfile):
             if np.any(self.y_ends <= self.y_starts):
                 raise ValueError("each patch needs y_end > y_start")
 
-    def _weight(self, x, a, b):
-        """Patch membership in [0, 1] on [a, b) with linear tapers of width edge."""
-        if self.edge == 0.0:
-            return ((x >= a) & (x < b)).astype(float)
-        return np.clip(np.minimum((x - a) / self.edge, (b - x) / self.edge), 0.0, 1.0)
-
     def _eval(self, x):
         return self._apply(x, self.base._eval(x), None)
 
@@ -287,21 +305,12 @@ class PatchProfile(SoilProfile):
         return self._apply(x, self.base._eval_xy(x, y), y)
 
     def _apply(self, x, base, y):
-        ks, cs = base
-        ks, cs = ks.copy(), cs.copy()
-        lo, hi = (float(x.min()), float(x.max())) if x.size else (0.0, 0.0)
-        for k, (a, b, pk, pc) in enumerate(zip(self.starts, self.ends, self.patch_ks, self.patch_cs)):
-            if hi < a or lo >= b:   # w = 0 everywhere: the blend below would return ks, cs as they are
-                continue
-            w = self._weight(x, a, b)
-            if y is not None and np.isfinite(self.y_starts[k]):
-                w = np.minimum(w, self._weight(y, self.y_starts[k], self.y_ends[k]))
-            if self.mode == "set":
-                ks = (1 - w) * ks + w * pk
-                cs = (1 - w) * cs + w * pc
-            else:
-                ks = ks * (1 - w + w * pk)
-                cs = cs * (1 - w + w * pc)
+        """The patches over the base values, in order (:func:`.profile_kernel.blend_patches`:
+        mode set ks = (1 − w) ks + w ks_p, mode scale ks = ks (1 − w + w ks_p), cs alike)."""
+        ks, cs = base   # the base's own new arrays: blended in place
+        PK.blend_patches(x, x if y is None else y, y is not None, ks, cs, self.starts, self.ends,
+                         self.y_starts, self.y_ends, self.patch_ks, self.patch_cs, self.edge,
+                         self.mode == "scale")
         return ks, cs
 
     def __repr__(self):
@@ -410,8 +419,15 @@ class RandomFieldProfile(SoilProfile):
         return fftconvolve(e, h, mode="valid")
 
     def _eval(self, x):
-        ks = np.interp(x, self.grid, self.grid_ks)
+        ks = np.empty(x.shape)
+        PK.interp_into(x, self.grid, self.grid_ks, ks)   # np.interp, compiled
         return ks, self._rule(ks)
+
+    def _modulate(self, x, ks, cs):
+        if self._rule.exponent not in (0.0, 0.5):   # numpy's power: through the field's values
+            return super()._modulate(x, ks, cs)
+        PK.modulate_by_field(x, ks, cs, self.grid, self.grid_ks, self.ks_ref, self.cs_ref,
+                             self._rule.exponent == 0.5)
 
     def _eval_xy(self, x, y):
         if self.area_ks is None:
@@ -439,18 +455,18 @@ class ModulatedProfile(SoilProfile):
         self.ks_ref, self.cs_ref = base.ks_ref, base.cs_ref
 
     def _eval(self, x):
-        return self._combine(self.base._eval(x), [m._eval(x) for m in self.modulators])
+        ks, cs = self.base._eval(x)   # the base's own new arrays: modulated in place
+        for m in self.modulators:
+            m._modulate(x, ks, cs)
+        return ks, cs
 
     def _eval_xy(self, x, y):
         return self._combine(self.base._eval_xy(x, y), [m._eval_xy(x, y) for m in self.modulators])
 
     def _combine(self, base, mods):
-        ks, cs = base
-        ks, cs = ks.copy(), cs.copy()
+        ks, cs = base   # the base's own new arrays: modulated in place
         for m, (mk, mc) in zip(self.modulators, mods):
-            ks *= mk / m.ks_ref
-            if m.cs_ref > 0:
-                cs *= mc / m.cs_ref
+            PK.modulate(ks, cs, mk, mc, m.ks_ref, m.cs_ref)
         return ks, cs
 
     def __repr__(self):

@@ -21,7 +21,7 @@ import numpy as np
 
 from ._jit import njit
 
-__all__ = ["approach", "ramp_steps", "ramp_arrays"]
+__all__ = ["approach", "ramp_steps", "ramp_arrays", "ramp_pair"]
 
 
 @njit
@@ -52,6 +52,16 @@ def ramp_steps(actual, target, rate, dt, start, mean):
         start[k] = actual
         actual, mean[k] = approach(actual, target, rate, dt)
     return actual
+
+
+@njit
+def ramp_pair(f, f_target, f_rate, m, m_target, m_rate, dt, f_start, f_mean, m_start, m_mean):
+    """Both channels of the actuator over n = len(f_start) steps: :func:`ramp_steps` of the
+    frequency into f_start, f_mean, then of m0e0 into m_start, m_mean; returns the end values
+    (f, m)."""
+    f_end = ramp_steps(f, f_target, f_rate, dt, f_start, f_mean)
+    m_end = ramp_steps(m, m_target, m_rate, dt, m_start, m_mean)
+    return f_end, m_end
 
 
 def ramp_arrays(actual: float, target: float, rate: float, dt: float, n: int):

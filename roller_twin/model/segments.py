@@ -18,7 +18,7 @@ from . import kernel as K
 from .machine import DD138, MachineParams
 from .soil import SoilParams
 
-__all__ = ["MODELS", "OMEGA_FLOOR", "TWO_PI", "ModelSetup", "SegmentResult", "run_segments",
+__all__ = ["MODELS", "OMEGA_FLOOR", "TWO_PI", "ModelSetup", "SegmentResult", "check_status", "run_segments",
            "run_rk4", "static_equilibrium", "wrap_angle"]
 
 MODELS = {"3dof": K.MODEL_3DOF, "2dof": K.MODEL_2DOF}
@@ -27,7 +27,11 @@ OMEGA_FLOOR = TWO_PI * 1.0  # rad/s: cdf = kdf·η/max(Ω, 2π·1 Hz) so a stopp
 
 
 def wrap_angle(theta):
-    """Angle(s) wrapped into [0, 2π)."""
+    """Angle(s) wrapped into [0, 2π) (a float stays a float: Python's ``%`` is ``np.mod``'s
+    floating remainder, fmod with the sign of the divisor)."""
+    if type(theta) is float:
+        out = theta % TWO_PI
+        return 0.0 if out >= TWO_PI else out
     out = np.mod(theta, TWO_PI)
     return np.where(out >= TWO_PI, 0.0, out) if np.ndim(out) else (0.0 if out >= TWO_PI else float(out))
 
@@ -111,10 +115,17 @@ def _vec(a, n):
     return np.ascontiguousarray(np.broadcast_to(np.asarray(a, float), (n,)))
 
 
+def check_status(status: int) -> None:
+    """Raise RuntimeError naming why the integrator stopped (status of :func:`.kernel.integrate`)."""
+    if status != 0:
+        why = {1: "too many steps", 2: "step size underflow", 3: "state became non-finite"}[status]
+        raise RuntimeError(f"integration failed ({why}) — check the parameters")
+
+
 def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
                  *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
                  max_steps: int = 50_000_000, gap_state: np.ndarray | None = None,
-                 omega_rate=None) -> SegmentResult:
+                 omega_rate=None, atol: np.ndarray | None = None) -> SegmentResult:
     """Integrate with inputs piecewise constant on [tseg[i], tseg[i+1]).
 
     omega (rad/s, at each segment start), theta (eccentric angle at each segment start, rad),
@@ -123,7 +134,8 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     the eccentric force includes the tangential term −m0e0 Ω̇ cos θ (the caller's theta must
     follow θ = ∫Ω dt). tout: sorted output times inside [tseg[0], tseg[-1]].
     ``gap_state``: 1-element array carrying the re-contact arming state between calls (the
-    stepping simulator keeps one); None = armed.
+    stepping simulator keeps one); None = armed. ``atol``: the absolute tolerances (6,), None =
+    ``setup.atol(rtol)`` (a caller running many blocks computes them once).
     """
     tseg = np.ascontiguousarray(tseg, float)
     n = len(tseg) - 1
@@ -132,8 +144,8 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     la, lc = setup.soil_coefficients(kk)
     tout = np.ascontiguousarray(tout, float)
     m = len(tout)
-    y = np.array(y0, float).copy()
-    if y.shape != (6,) or not np.all(np.isfinite(y)):
+    y = np.array(y0, dtype=float)   # a copy: integrated in place
+    if y.shape != (6,) or not np.isfinite(y).all():
         raise ValueError("initial state must be 6 finite numbers [zd, vd, zf, vf, zs, vs]")
     yout = np.empty((m, 6))
     aout = np.empty((m, 3))
@@ -143,14 +155,13 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     evt = np.empty(cap)
     evk = np.empty(cap, dtype=np.int64)
     if h0 is None:
-        h0 = min(TWO_PI / max(float(np.max(om)) if n else 1.0, 1.0) / 64.0, 1e-3)
+        h0 = min(TWO_PI / max(float(om.max()) if n else 1.0, 1.0) / 64.0, 1e-3)
     mode, nev, status, h, nsteps, nrej = K.integrate(
-        y, int(mode0), tseg, om, dom, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol), float(rtol),
+        y, int(mode0), tseg, om, dom, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol) if atol is None else atol,
+        float(rtol),
         float(h0), tout, yout, aout, fout, mout, evt, evk, int(max_steps),
         np.zeros(1) if gap_state is None else gap_state)
-    if status != 0:
-        why = {1: "too many steps", 2: "step size underflow", 3: "state became non-finite"}[status]
-        raise RuntimeError(f"integration failed ({why}) — check the parameters")
+    check_status(status)
     nev_kept = min(nev, cap)
     return SegmentResult(yout, aout, fout, mout, y, int(mode), evt[:nev_kept].copy(),
                          evk[:nev_kept].copy(), int(nsteps), int(nrej), float(h))
