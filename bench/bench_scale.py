@@ -40,6 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")   # no INFO lines of the clusters (dask config)
 
 
 def bench_loop(duration: float) -> dict:
