@@ -461,16 +461,22 @@ def locate_event(g, seg, p, t, hh, y0, F, g0, g1, ytmp, dy, gs):
 
 # ------------------------------------------------------------------------ output
 @njit
+def _put_row(yout, aout, fcout, modeout, io, mode, y, f, fc):
+    """Row io of the outputs: state y, the accelerations of its derivative f, Fc and the mode."""
+    for k in range(N_STATE):
+        yout[io, k] = y[k]
+    aout[io, A_DRUM] = f[Y_VD]
+    aout[io, A_FRAME] = f[Y_VF]
+    aout[io, A_SOIL] = f[Y_VS]
+    fcout[io] = fc
+    modeout[io] = mode
+
+
+@njit
 def _write_output(yout, aout, fcout, modeout, io, mode, seg, p, t, y, dy):
     """Row io of the outputs: state y at time t, its accelerations, Fc and the mode."""
     fc = rhs(mode, seg, p, t, y, dy)
-    for k in range(N_STATE):
-        yout[io, k] = y[k]
-    aout[io, A_DRUM] = dy[Y_VD]
-    aout[io, A_FRAME] = dy[Y_VF]
-    aout[io, A_SOIL] = dy[Y_VS]
-    fcout[io] = fc
-    modeout[io] = mode
+    _put_row(yout, aout, fcout, modeout, io, mode, y, dy, fc)
 
 
 @njit
@@ -478,24 +484,19 @@ def _emit_known(tout, yout, aout, fcout, modeout, io, t_last, mode, y, f, fc):
     """Outputs at the times tout[io:] <= t_last from the state y with its derivative f and
     contact force fc already evaluated; returns the next io."""
     while io < tout.shape[0] and tout[io] <= t_last:
-        for k in range(N_STATE):
-            yout[io, k] = y[k]
-        aout[io, A_DRUM] = f[Y_VD]
-        aout[io, A_FRAME] = f[Y_VF]
-        aout[io, A_SOIL] = f[Y_VS]
-        fcout[io] = fc
-        modeout[io] = mode
+        _put_row(yout, aout, fcout, modeout, io, mode, y, f, fc)
         io += 1
     return io
 
 
 @njit
 def _emit_state(tout, yout, aout, fcout, modeout, io, t_last, mode, seg, p, t, y, dy):
-    """Outputs at the times tout[io:] <= t_last from the state y at time t; returns the next io."""
-    while io < tout.shape[0] and tout[io] <= t_last:
-        _write_output(yout, aout, fcout, modeout, io, mode, seg, p, t, y, dy)
-        io += 1
-    return io
+    """Outputs at the times tout[io:] <= t_last from the state y at time t (its derivative
+    evaluated once); returns the next io."""
+    if io >= tout.shape[0] or tout[io] > t_last:
+        return io
+    fc = rhs(mode, seg, p, t, y, dy)
+    return _emit_known(tout, yout, aout, fcout, modeout, io, t_last, mode, y, dy, fc)
 
 
 @njit
