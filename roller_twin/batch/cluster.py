@@ -82,14 +82,26 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *, pro
 
 class ProgressLine:
     """``label: [#####.....] 5/16 runs, 1 failed, 12 s`` on stderr: redrawn in place on a terminal
-    (or with ``force``), else nothing until the end."""
+    (or with ``show``), else nothing until the end. :meth:`row_done` is :func:`run_tasks`'
+    progress callback: a row whose ``status`` is not "ok" counts as failed, and ``forward``
+    (the caller's own callback, optional) gets every (done, row) after the redraw."""
 
-    def __init__(self, label: str, total: int, unit: str, show: bool | None = None, stream=None):
+    def __init__(self, label: str, total: int, unit: str, show: bool | None = None, stream=None,
+                 forward: Callable[[int, Any], None] | None = None):
         self.stream = stream or sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.show = self.tty if show is None else show
         self.label, self.total, self.unit = label, total, unit
+        self.forward = forward
+        self.failed = 0
         self.t0 = time.perf_counter()
+
+    def row_done(self, done: int, row: dict) -> None:
+        """One more result row: count it, redraw, pass it on."""
+        self.failed += row["status"] != "ok"
+        self.update(done, self.failed)
+        if self.forward is not None:
+            self.forward(done, row)
 
     def update(self, done: int, failed: int) -> None:
         if not self.show:

@@ -219,15 +219,7 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
         tasks = [{"bag": n, "input": str(p), "path": str(p.absolute()), "output": str(where / n),
                   "part": str(where / PARTS_DIR / f"{i}.parquet"), "options": options}
                  for i, (n, p) in enumerate(zip(names, paths))]
-        bar = ProgressLine("replay-many", len(tasks), "bags", show=show_progress)
-        bad = 0
-
-        def on_done(done: int, row: dict) -> None:
-            nonlocal bad
-            bad += row["status"] != "ok"
-            bar.update(done, bad)
-            if progress is not None:
-                progress(done, row)
+        bar = ProgressLine("replay-many", len(tasks), "bags", show=show_progress, forward=progress)
 
         def lost(task, exc):
             return {"bag": task["bag"], "input": task["input"], "status": "failed", "messages": 0,
@@ -236,7 +228,7 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
 
         with dask_client(workers, scheduler, processes=processes) as client:
             rows = run_tasks(client, replay_one, tasks, keys=[f"roller-twin-replay-{i}" for i in range(len(tasks))],
-                             on_error=lost, progress=on_done)
+                             on_error=lost, progress=bar.row_done)
         bar.close()
         # the parts of the bags whose task returned (not of a bag lost for good: its row says so)
         merge_parquet([None if r["status"] == "failed" else t["part"] for t, r in zip(tasks, rows)], ESTIMATE_COLUMNS,

@@ -362,20 +362,12 @@ def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = N
         tasks = study_tasks(spec, stage / "runs" if keep_bags else None)
         if keep_bags:
             (stage / "runs").mkdir()
-        bar = ProgressLine("study", len(tasks), "runs", show=show_progress)
-        failed = 0
-
-        def on_done(done: int, row: dict) -> None:
-            nonlocal failed
-            failed += row["status"] != "ok"
-            bar.update(done, failed)
-            if progress is not None:
-                progress(done, row)
+        bar = ProgressLine("study", len(tasks), "runs", show=show_progress, forward=progress)
 
         with dask_client(workers, scheduler, processes=processes) as client:
             rows = run_tasks(client, run_one, tasks, keys=[f"roller-twin-run-{t['run']}" for t in tasks],
                              on_error=lambda task, exc: _failed(task, f"task lost: {type(exc).__name__}: {exc}"),
-                             progress=on_done)
+                             progress=bar.row_done)
         bar.close()
         rows.sort(key=lambda r: r["run"])
         write_table(rows, spec.columns, stage / "runs.parquet", stage / "runs.csv")
