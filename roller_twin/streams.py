@@ -158,7 +158,9 @@ class StiffnessEstimate:
     """One SoilStiffness message (see msg_defs/msg/SoilStiffness.msg for every field).
 
     ``stamp_ns`` is the end of the analysed interval. Angles in rad, forces in N,
-    stiffness N/m, damping N*s/m, modulus Pa. Non-computable numbers are NaN.
+    stiffness N/m, damping N*s/m, modulus Pa. Non-computable numbers are NaN. ``ks`` is a
+    tangent (dynamic) stiffness, ``ks_secant`` the secant P / z at the drum's lowest point
+    (:mod:`roller_twin.estimation.modulus`).
     """
 
     stamp_ns: int
@@ -194,6 +196,7 @@ class StiffnessEstimate:
     ccv: float = NAN
     e_modulus: float = NAN
     pooled_cycles: int = 0
+    ks_secant: float = NAN
     frame_id: str = "drum"
 
     @classmethod

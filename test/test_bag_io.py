@@ -285,10 +285,14 @@ def test_sqlite3_bag_and_recover_cli(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
 
 
-def test_stiffness_of_the_previous_message_version_still_decodes(tmp_path):
-    """A bag recorded before SoilStiffness.pooled_cycles existed (v1) keeps decoding, with the
-    definition the bag embeds (a type store per type hash): every other field as recorded,
-    pooled_cycles at its default 0; garbage still fails clearly."""
+@pytest.mark.parametrize("cut,missing", [
+    ("\n# pooling", ("pooled_cycles", "ks_secant")),    # v1: before pooled_cycles
+    ("\n# secant", ("ks_secant",))])                    # v2: before ks_secant
+def test_stiffness_of_a_previous_message_version_still_decodes(tmp_path, cut, missing):
+    """A bag recorded with an earlier SoilStiffness (v1: before pooled_cycles, v2: before
+    ks_secant) keeps decoding, with the definition the bag embeds (a type store per type
+    hash): every other field as recorded, the missing ones at their defaults (pooled_cycles 0,
+    ks_secant NaN); garbage still fails clearly."""
     from roller_twin.bag.convert import CdrError, deserialize, to_message
     from roller_twin.bag.typestore import STIFFNESS, definition_hash, message_definition, store_for, type_hash
     from roller_twin.bag.writer import BagWriter
@@ -296,29 +300,33 @@ def test_stiffness_of_the_previous_message_version_still_decodes(tmp_path):
     today = message_definition(STIFFNESS)
     separator = "\n" + "=" * 80 + "\n"
     own, dependencies = today.split(separator, 1)
-    v1 = own.split("\n# pooling", 1)[0] + separator + dependencies   # v1: no pooling fields
-    v1_hash = definition_hash(STIFFNESS, v1)
-    assert v1_hash.startswith("RIHS01_") and v1_hash != type_hash(STIFFNESS)
+    assert cut in own
+    old_def = own.split(cut, 1)[0] + separator + dependencies   # without the later fields
+    old_hash = definition_hash(STIFFNESS, old_def)
+    assert old_hash.startswith("RIHS01_") and old_hash != type_hash(STIFFNESS)
     assert store_for(STIFFNESS, today) is store_for(STIFFNESS, "")     # today's schema: shared store
-    old_store = store_for(STIFFNESS, v1)
+    old_store = store_for(STIFFNESS, old_def)
     est = records()[1]            # every field set
-    assert est.pooled_cycles > 0
+    assert est.pooled_cycles > 0 and np.isfinite(est.ks_secant)
     msg = to_message(est)
     cls = old_store.types[STIFFNESS]
-    assert "pooled_cycles" not in cls.__dataclass_fields__
+    assert set(StiffnessEstimate.field_names()) - set(cls.__dataclass_fields__) == set(missing)
     old = cls(**{name: getattr(msg, name) for name in cls.__dataclass_fields__})
     data = bytes(old_store.serialize_cdr(old, STIFFNESS))
-    with BagWriter(tmp_path / "v1") as w:
-        w.add_topic("/roller/soil_stiffness", STIFFNESS, definition=v1, rihs01=v1_hash)
+    with BagWriter(tmp_path / "old") as w:
+        w.add_topic("/roller/soil_stiffness", STIFFNESS, definition=old_def, rihs01=old_hash)
         w.write("/roller/soil_stiffness", est.stamp_ns, data)
-    with BagReader(tmp_path / "v1") as r:
+    with BagReader(tmp_path / "old") as r:
         info = r.topics["/roller/soil_stiffness"]
         (m,) = list(r.messages())
-    assert info.type_hash == v1_hash
+    assert info.type_hash == old_hash
     back = deserialize(m.msgtype, m.data, info.definition)
-    assert back.pooled_cycles == 0
-    assert_record_equal(dataclasses.replace(back, pooled_cycles=est.pooled_cycles), est)
+    default = StiffnessEstimate(stamp_ns=0)
+    for name in missing:     # pooled_cycles 0, ks_secant NaN
+        got, want = getattr(back, name), getattr(default, name)
+        assert got == want or (np.isnan(got) and np.isnan(want)), (name, got)
+    assert_record_equal(dataclasses.replace(back, **{n: getattr(est, n) for n in missing}), est)
     with pytest.raises(CdrError):
-        deserialize(STIFFNESS, data, today)       # v1 bytes do not decode as today's version
+        deserialize(STIFFNESS, data, today)       # old bytes do not decode as today's version
     with pytest.raises(CdrError):
         deserialize(STIFFNESS, data[:40], info.definition)

@@ -239,7 +239,8 @@ def test_replay_failing_midway_leaves_no_output(vib_bag, tmp_path):
 def test_struct_layout_constants():
     """The fixed runs of the SoilStiffness encoder are 8-aligned blocks of the message order."""
     from roller_twin.bag import convert
-    assert convert._SOIL_HEAD.size == 80 and convert._SOIL_TAIL.size == 148   # 144 + uint32
+    # 144 + uint32 pooled_cycles + 4 bytes padding + float64 ks_secant (8-aligned)
+    assert convert._SOIL_HEAD.size == 80 and convert._SOIL_TAIL.size == 160
     assert len(convert._SOIL_HEAD_FIELDS) + len(convert._SOIL_TAIL_FIELDS) + 2 == len(StiffnessEstimate.field_names())
     order = [n for n in StiffnessEstimate.field_names() if n not in ("method", "reason")]
     assert list(convert._SOIL_HEAD_FIELDS + convert._SOIL_TAIL_FIELDS) == order

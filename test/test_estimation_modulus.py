@@ -55,6 +55,25 @@ def test_exact_lundberg_samples_give_e_and_offset(E, nu, off):
     assert fit.e_modulus == pytest.approx(E, rel=1e-9)
     assert fit.offset == pytest.approx(off, rel=1e-8)
     assert fit.residual_rms < 1e-6 * F.max()
+    # secant at the deepest sample: the soil module's force over the total deflection there
+    assert fit.ks_secant == pytest.approx(F.max() / z_soil.max(), rel=1e-8)
+
+
+@pytest.mark.parametrize("E,nu", [(30e6, 0.25), (100e6, 0.0), (400e6, 0.45)])
+def test_lundberg_secant_is_the_laws_force_over_deflection(E, nu):
+    """lundberg_secant(E, z) = P_L(z) / z with P_L from the soil module's own inversion of
+    Eq. 10, = Eq. 10's ks at that force (lundberg_stiffness), below the law's tangent
+    stiffness there (hardening); NaN for a deflection or E not > 0."""
+    soil = SoilParams(law="lundberg", E=E, nu=nu)
+    z0 = soil.static_deflection(DD138)
+    for z in z0 * np.array([0.05, 0.5, 1.0, 2.0, 4.0]):
+        P = float(lundberg_force(z, E, nu))
+        sec = K.lundberg_secant(E, z, L, R, nu)
+        assert sec == pytest.approx(P / z, rel=1e-10)
+        assert sec == pytest.approx(K.lundberg_stiffness(E, P, L, R, nu), rel=1e-10)
+        assert sec < soil.tangent_stiffness(np.array([z]), DD138)[0]
+    for bad in ((E, 0.0), (E, -z0), (0.0, z0), (math.nan, z0), (E, math.nan)):
+        assert math.isnan(K.lundberg_secant(*bad, L, R, nu)), bad
 
 
 def test_noisy_non_lundberg_samples_match_scipy_least_squares():
@@ -98,11 +117,16 @@ def test_branch_at_the_unloaded_edge_uses_the_offset_root_and_matches_scipy(monk
 def test_bad_branches_are_nan_with_a_reason():
     z = np.linspace(-4e-4, 4e-4, 20)
     F = 7e4 + 5e7 * z
-    e, _, _, n, code = K.branch_modulus(F, z, np.ones(20), np.zeros(20), np.arange(20) < 5,
-                                        500.0, CS, DD138.gravity, L, R, 0.25, 6)
-    assert (code, n) == (1, 5) and math.isnan(e)   # fewer than 6 loading-branch samples
+    e, _, _, n, code, sec = K.branch_modulus(F, z, np.ones(20), np.zeros(20), np.arange(20) < 5,
+                                             500.0, CS, DD138.gravity, L, R, 0.25, 6)
+    assert (code, n) == (1, 5) and math.isnan(e) and math.isnan(sec)   # < 6 branch samples
+    e, _, _, n, code, sec = K.branch_modulus(7e4 - 5e7 * z, z, np.ones(20), np.zeros(20),
+                                             np.ones(20, bool), 0.0, 0.0, DD138.gravity, L, R,
+                                             0.25, 6)
+    assert (code, n) == (2, 20) and math.isnan(e) and math.isnan(sec)   # no positive slope
     down = fit_lundberg_branch(7e4 - 5e7 * z, z, L, R)       # force falls as the drum goes down
     assert not down.valid and math.isnan(down.e_modulus) and "slope" in down.reason
+    assert math.isnan(down.ks_secant)
     assert "non-finite" in fit_lundberg_branch(np.r_[F[:-1], np.nan], z, L, R).reason
     assert not fit_lundberg_branch(-F, z, L, R).valid        # tension only
     with pytest.raises(ValueError, match="deflection"):
@@ -137,6 +161,8 @@ def analysed(vib, monkeypatch, **params):
     monkeypatch.undo()
     # the published record carries the same modulus as the analysis it came from
     assert [r.e_modulus for r in recs] == [p[0]["e_modulus"] for p in pairs[-len(recs):]]
+    assert [r.ks_secant for r in recs] == [p[0]["ks_secant"] for p in pairs[-len(recs):]]
+    assert all(math.isnan(r.ks_secant) == math.isnan(r.e_modulus) for r in recs)
     return [(p[0], r.first_sample_index, p[1]) for p, r in zip(pairs[-len(recs):], recs)]
 
 
@@ -147,7 +173,11 @@ def test_lundberg_soil_modulus_recovered(E, nu, f, m0e0, loss, monkeypatch):
     """Simulated Lundberg soil, in contact and in partial loss of contact: e_modulus within a
     few % of the simulated E. Measured over 8 seeds x 9 cycles: contact mean error within
     0.2 %, rms <= 1.0 %, worst 2.4 %; loss of contact mean +1.0 %, rms 1.7-2.3 %, worst 6.9 %
-    (35 Hz: ~15 samples per loading branch)."""
+    (35 Hz: ~15 samples per loading branch). ks_secant against the simulator's truth: the soil
+    law's P / z at the true soil deflection of the deepest loading-branch sample (measured over
+    7 seeds x ~10 cycles per case: per-seed mean within +-0.5 % in contact, -0.9 to +1.8 % in
+    loss of contact; rms <= 0.75 % / 2.2 %, worst 1.5 % / 4.6 %), below the tangent ks
+    (hardening soil: median ks_secant / ks 0.93-0.97)."""
     soil = SoilParams(ks=58e6, cs=CS, law="lundberg", E=E, nu=nu)
     vib, truth = record(soil, f, m0e0, 12 / f, seed=int(E / 1e6 + f))
     true_loss = 1.0 - truth.in_contact.mean()
@@ -174,13 +204,45 @@ def test_lundberg_soil_modulus_recovered(E, nu, f, m0e0, loss, monkeypatch):
         # consistency check: the tangent inverse of ks at the static load (former value)
         tangent = lundberg_modulus_from_tangent(d["ks"], W, L, R, nu)
         assert abs(tangent / d["e_modulus"] - 1) < (0.12 if loss else 0.015)
+    sec = np.array([secant_error(d, i0, arrays, truth, soil) for d, i0, arrays in res])
+    mean_tol, worst_tol, rms_tol = (0.025, 0.06, 0.03) if loss else (0.01, 0.025, 0.01)
+    assert abs(sec.mean()) < mean_tol and np.abs(sec).max() < worst_tol, sec
+    assert np.sqrt(np.mean(sec**2)) < rms_tol, sec
+    assert np.median([d["ks_secant"] / d["ks"] for d, _, _ in res]) < 0.985
+
+
+def fit_offset(d, fc, z, v, a, contact):
+    """The deflection offset (m) of the interval's branch fit (the estimator's kernel, the
+    interval's soil mass and cs); its E is the published e_modulus."""
+    E, off, _, _, code, _ = K.branch_modulus(fc, z, v, a, contact, d["soil_mass"], d["cs"],
+                                             DD138.gravity, L, R, 0.25, 6)
+    assert code == 0 and E == d["e_modulus"]
+    return off
+
+
+def secant_error(d, i0, arrays, truth, soil):
+    """Relative error of ks_secant against the simulated soil law's P / z at the true soil
+    deflection (TwinTruth soil displacement, positive up from the unloaded surface) of the
+    interval's deepest loading-branch sample; on Lundberg soil also Eq. 10's ks at that P."""
+    fc, z, v, a, contact = arrays
+    b = np.flatnonzero(contact & (v > 0))
+    k = i0 + b[np.argmax(z[b])]
+    deflection = -truth.soil_displacement[k]
+    P = soil.force(np.array([deflection]), DD138)[0]
+    if soil.law == "lundberg":
+        assert K.lundberg_stiffness(soil.E, P, L, R, soil.nu) == pytest.approx(P / deflection,
+                                                                               rel=1e-9)
+    return d["ks_secant"] / (P / deflection) - 1
 
 
 def test_linear_soil_gives_best_matching_lundberg_e(monkeypatch):
     """Linear 58 MN/m spring, contact: e_modulus is the E of the Lundberg law that best
     matches the loading branch in force - equal to scipy's least-squares fit of the same
     samples - which is about the E whose Lundberg tangent stiffness at the branch's mean
-    spring force is 58 MN/m (~88 MPa)."""
+    spring force is 58 MN/m (~88 MPa). ks_secant is that law's P / z at the deepest branch
+    sample (scipy's fit through soil.py's law): the spring's secant is 58 MN/m, but the
+    Lundberg law puts the deflection zero ~6 % too deep, so ks_secant is ~5.5 % lower while
+    its force there is the true spring force (within ~0.3 %)."""
     soil = SoilParams(ks=58e6, cs=CS)
     vib, truth = record(soil, 30.0, 0.98, 0.3, seed=8)
     res = analysed(vib, monkeypatch)
@@ -193,8 +255,18 @@ def test_linear_soil_gives_best_matching_lundberg_e(monkeypatch):
         assert d["e_modulus"] == pytest.approx(E, rel=1e-6)
         analytic = lundberg_modulus_from_tangent(58e6, F.mean(), L, R, 0.25)
         assert d["e_modulus"] == pytest.approx(analytic, rel=0.03)
+        deepest = z[b].max() + off
+        assert d["ks_secant"] == pytest.approx(lundberg_force(deepest, E, 0.25) / deepest,
+                                               rel=1e-5)
     e = np.array([d["e_modulus"] for d, _, _ in res])
     assert np.all(np.abs(e / 88e6 - 1) < 0.03), e
+    sec = np.array([secant_error(d, i0, arrays, truth, soil) for d, i0, arrays in res])
+    assert np.all((sec > -0.08) & (sec < -0.03)) and -0.07 < sec.mean() < -0.04, sec
+    for d, i0, (fc, z, v, a, contact) in res:   # the force is right, the deflection zero is not
+        b = np.flatnonzero(contact & (v > 0))
+        k = b[np.argmax(z[b])]
+        assert d["ks_secant"] * (z[k] + fit_offset(d, fc, z, v, a, contact)) == pytest.approx(
+            -58e6 * truth.soil_displacement[i0 + k], rel=0.015)
 
 
 def test_spring_force_of_the_loading_branch_and_compiled_equals_python_source():

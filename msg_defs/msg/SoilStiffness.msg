@@ -58,3 +58,12 @@ float64 e_modulus               # Pa, Evib-like modulus from the loading branch 
 uint32 pooled_cycles            # intervals whose loop regressions make up ks/cs (this one and the
                                 # latest consistent valid ones before it); 1: this interval only,
                                 # 0: no ks; ks_regression/cs_regression are always this interval's
+
+# secant stiffness (see roller_twin.estimation.modulus); ks above is a tangent stiffness
+float64 ks_secant               # N/m, secant P / z at the drum's lowest point: the soil spring force
+                                # over the total soil deflection from the unloaded surface, on the
+                                # Lundberg law fitted for e_modulus (NaN where e_modulus is NaN). Plate
+                                # load tests relate load to total settlement: compare them with this.
+                                # ks is the loop regression's slope about the operating point (a
+                                # tangent, dynamic stiffness): equal for a linear soil, ks > ks_secant
+                                # on a hardening (Lundberg) soil

@@ -327,14 +327,14 @@ def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance_ns: float
 # encapsulation header): the fixed parts are 8-aligned runs, the two strings between them.
 _TIME_FRAME = struct.Struct("<iiI")              # stamp sec, nanosec, frame_id length (incl. NUL)
 _SOIL_HEAD = struct.Struct("<QdQQ5d?3xI")        # cycle_index .. eccentric_moment, valid, status
-_SOIL_TAIL = struct.Struct("<8d?7x9dI")          # quality .. soil_mass, soil_mass_identified, phase_lag .. e_modulus, pooled_cycles
+_SOIL_TAIL = struct.Struct("<8d?7x9dI4xd")       # quality .. soil_mass, soil_mass_identified, phase_lag .. e_modulus, pooled_cycles, ks_secant
 _U32 = struct.Struct("<I")
 _SOIL_HEAD_FIELDS = ("cycle_index", "duration", "first_sample_index", "sample_count", "ks", "cs",
                      "ks_uncertainty", "frequency", "eccentric_moment", "valid", "status")
 _SOIL_TAIL_FIELDS = ("quality", "ks_regression", "cs_regression", "ks_harmonic", "cs_harmonic",
                      "ks_model_fit", "cs_model_fit", "soil_mass", "soil_mass_identified", "phase_lag",
                      "drum_amplitude", "contact_loss_fraction", "contact_force_max", "contact_force_min",
-                     "cmv", "rmv", "ccv", "e_modulus", "pooled_cycles")
+                     "cmv", "rmv", "ccv", "e_modulus", "pooled_cycles", "ks_secant")
 _soil_head_values = operator.attrgetter(*_SOIL_HEAD_FIELDS)
 _soil_tail_values = operator.attrgetter(*_SOIL_TAIL_FIELDS)
 _ZEROS = bytes(8)

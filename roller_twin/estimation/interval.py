@@ -156,10 +156,11 @@ def _response(s: WindowSummary, fit: IntervalFit, icmv: Icmv, ctx: MethodContext
         out[f"ks_{name}"], out[f"cs_{name}"] = res.ks, res.cs
     if math.isfinite(reg.ks) and reg.ks > 0:
         m = ctx.machine
-        out["e_modulus"] = branch_modulus(
+        bm = branch_modulus(
             c.fc, fit.motion.z, fit.motion.v, fit.motion.a, c.contact, ms_used, reg.cs,
             m.gravity, m.drum_length, m.drum_radius, ctx.cfg.modulus_poisson_ratio,
-            MIN_BRANCH_SAMPLES)[0]
+            MIN_BRANCH_SAMPLES)
+        out["e_modulus"], out["ks_secant"] = bm[0], bm[5]
     return out
 
 

@@ -31,6 +31,32 @@ positive regression ks):
 - NaN when not computable: fewer than :data:`MIN_BRANCH_SAMPLES` branch samples, no positive
   force-deflection slope, no convergence, E outside the range of Eq. 10.
 
+Published ``ks_secant`` (N/m, same fit, NaN exactly where ``e_modulus`` is NaN): the SECANT
+stiffness at the drum's lowest point, P / z_soil there - the soil spring force over the total
+soil deflection from the unloaded surface, as a plate load test relates load to total
+settlement (:func:`lundberg_secant` of the fitted E at the deflection z_peak + offset, z_peak
+the deepest loading-branch sample, i.e. Eq. 10 itself at the peak spring force). The published
+``ks`` is the other one: the loop regression's slope of the contact force over the contact loop,
+a TANGENT (dynamic) stiffness about the operating point; for a linear spring both are its
+stiffness, for a hardening soil (Lundberg: tangent = 1 / (1 / ks_sec - kappa / (2 E)) > secant)
+ks > ks_secant (E 100 MPa, 30 Hz, 0.98 kg m: ks 65.1, ks_secant 61.9 MN/m).
+
+- Force and deflection from the fit, not from the deepest sample's raw P: the fitted law
+  averages the accelerometer noise of the whole branch (simulated Lundberg soil, 2 % noise:
+  the raw P_peak / (z_peak + offset) scatters about twice as much, rms 0.9 % against 0.45 %).
+- The deflection zero is not measured (z_d has none): the offset is the Lundberg law's, so
+  ks_secant is the secant of the Lundberg law that best matches the branch. Against the
+  simulated truth (P / z of the soil law at the true soil deflection of the deepest branch
+  sample; 7 seeds x ~10 cycles per case, 2 % accelerometer noise): Lundberg soil in contact
+  (E 100 MPa, 30 Hz; E 50 MPa, nu 0.4, 25 Hz; 0.98 kg m) per-seed mean error within
+  +-0.5 %, rms <= 0.75 %, worst 1.5 %; in loss of contact (E 100 MPa 27 Hz, E 200 MPa 35 Hz,
+  2.32 kg m) mean -0.9 to +1.8 % (+0.7 % overall: the fitted deflection ~1 % short), rms
+  <= 2.2 %, worst 4.6 %. A linear 58 MN/m spring has secant = tangent = 58 MN/m, but the
+  Lundberg law's curvature puts its zero ~6 % too deep (the force at the peak is right within
+  0.6 %): ks_secant 5.3-5.8 % low in contact (30 Hz, 0.98 kg m), 1.2-1.4 % low in loss of
+  contact (27 Hz, 2.32 kg m: a wider force range). On a soil far from Lundberg's, read
+  ks_secant as "the secant of the best-matching Lundberg law", not as a measured settlement.
+
 Consistency check kept from the former published value: :func:`lundberg_modulus_from_tangent`
 (the E whose Lundberg tangent stiffness at the static load equals the loop regression ks)
 agrees with the loading-branch fit within ~1.5 % per cycle in steady contact; in loss of contact the
@@ -65,7 +91,8 @@ from .numerics import mean
 
 __all__ = ["lundberg_stiffness", "lundberg_modulus", "lundberg_tangent_stiffness",
            "lundberg_modulus_from_tangent", "lundberg_constants", "lundberg_branch_fit",
-           "branch_modulus", "BranchFit", "fit_lundberg_branch", "MIN_BRANCH_SAMPLES"]
+           "lundberg_secant", "branch_modulus", "BranchFit", "fit_lundberg_branch",
+           "MIN_BRANCH_SAMPLES"]
 numerics.uses(__file__, numerics)
 
 MIN_BRANCH_SAMPLES = 6   # loading-branch samples needed for the two-parameter fit
@@ -445,17 +472,42 @@ def lundberg_branch_fit(F, Z, L, R, nu):
 
 
 @njit(error_model="numpy")
+def lundberg_secant(E, deflection, L, R, nu):
+    """Secant stiffness P / z (N/m) of the Lundberg law of modulus E (Pa) at the soil
+    deflection ``deflection`` (m, from the unloaded surface, > 0): Eq. 10 at the force the law
+    gives there, pi E L / (2 (1 - nu^2) w) = E / (kappa w), w = 1.8864 + ln(L / b) the root
+    of w - ln(w) / 2 = beta0 - ln(z / kappa) / 2 (:func:`_lundberg_w`, z = kappa x w with
+    x = P / E). NaN for E or deflection not > 0 or outside the range of Eq. 10."""
+    if not (E > 0.0 and deflection > 0.0 and math.isfinite(E) and math.isfinite(deflection)):
+        return math.nan
+    kappa, beta0 = lundberg_constants(L, R, nu)
+    w = _lundberg_w(beta0 - 0.5 * math.log(deflection / kappa), 0.0)
+    return E / (kappa * w)
+
+
+@njit(error_model="numpy")
+def _peak_secant(E, off, Z, L, R, nu):
+    """:func:`lundberg_secant` of the fit (E, offset) at its deepest sample max(Z) + offset."""
+    zmax = -math.inf
+    for i in range(Z.size):
+        zmax = max(zmax, Z[i])
+    return lundberg_secant(E, zmax + off, L, R, nu)
+
+
+@njit(error_model="numpy")
 def branch_modulus(fc, z, v, acc, contact, ms, cs, gravity, L, R, nu, min_samples):
     """Lundberg fit to the loading branch (contact and z' > 0) of the soil spring force
     P = Fc + ms g - ms z'' - cs z' against z (physics convention, SI). Returns
-    (E, offset, rms, n, code), code 1 = fewer than ``min_samples`` branch samples, else as
-    :func:`lundberg_branch_fit`."""
+    (E, offset, rms, n, code, secant), code 1 = fewer than ``min_samples`` branch samples, else
+    as :func:`lundberg_branch_fit`; secant (N/m) the fitted law's P / z at the deepest branch
+    sample (:func:`_peak_secant`), NaN exactly where E is."""
+    nan = math.nan
     n = 0
     for i in range(fc.size):
         if contact[i] and v[i] > 0.0:
             n += 1
     if n < min_samples:
-        return math.nan, math.nan, math.nan, n, 1
+        return nan, nan, nan, n, 1, nan
     F = np.empty(n)
     Z = np.empty(n)
     k = 0
@@ -465,7 +517,12 @@ def branch_modulus(fc, z, v, acc, contact, ms, cs, gravity, L, R, nu, min_sample
             Z[k] = z[i]
             k += 1
     E, off, rms, code = lundberg_branch_fit(F, Z, L, R, nu)
-    return E, off, rms, n, code
+    if code:
+        return E, off, rms, n, code, nan
+    secant = _peak_secant(E, off, Z, L, R, nu)
+    if not math.isfinite(secant):    # cannot happen for a converged fit; kept consistent
+        return nan, nan, nan, n, 3, nan
+    return E, off, rms, n, code, secant
 
 
 _REASONS = {1: "fewer than {min} loading-branch samples ({n})",
@@ -476,14 +533,16 @@ _REASONS = {1: "fewer than {min} loading-branch samples ({n})",
 @dataclass(frozen=True)
 class BranchFit:
     """Lundberg fit of a loading branch: ``e_modulus`` (Pa), ``offset`` (m, soil deflection at
-    z = 0, positive down), ``residual_rms`` (N), ``n`` samples used; NaN and a ``reason``
-    when not computable."""
+    z = 0, positive down), ``residual_rms`` (N), ``n`` samples used, ``ks_secant`` (N/m, the
+    fitted law's secant P / z at the deepest sample, :func:`lundberg_secant`); NaN and a
+    ``reason`` when not computable."""
 
     e_modulus: float = math.nan
     offset: float = math.nan
     residual_rms: float = math.nan
     n: int = 0
     reason: str = ""
+    ks_secant: float = math.nan
 
     @property
     def valid(self) -> bool:
@@ -499,10 +558,10 @@ def _as_1d(name: str, a, size: int | None = None) -> np.ndarray:
     return arr
 
 
-def _result(E, off, rms, n, code, min_samples=MIN_BRANCH_SAMPLES) -> BranchFit:
+def _result(E, off, rms, n, code, secant, min_samples=MIN_BRANCH_SAMPLES) -> BranchFit:
     if code:
         return BranchFit(n=int(n), reason=_REASONS[int(code)].format(min=min_samples, n=int(n)))
-    return BranchFit(float(E), float(off), float(rms), int(n))
+    return BranchFit(float(E), float(off), float(rms), int(n), ks_secant=float(secant))
 
 
 def fit_lundberg_branch(force, deflection, drum_length: float, drum_radius: float,
@@ -518,6 +577,6 @@ def fit_lundberg_branch(force, deflection, drum_length: float, drum_radius: floa
     if not (drum_length > 0 and drum_radius > 0 and 0 <= poisson_ratio < 0.5):
         raise ValueError(f"drum_length {drum_length!r} m and drum_radius {drum_radius!r} m must "
                          f"be > 0, poisson_ratio {poisson_ratio!r} in [0, 0.5)")
-    E, off, rms, code = lundberg_branch_fit(F, Z, float(drum_length), float(drum_radius),
-                                            float(poisson_ratio))
-    return _result(E, off, rms, F.size, code)
+    L, R, nu = float(drum_length), float(drum_radius), float(poisson_ratio)
+    E, off, rms, code = lundberg_branch_fit(F, Z, L, R, nu)
+    return _result(E, off, rms, F.size, code, _peak_secant(E, off, Z, L, R, nu))
