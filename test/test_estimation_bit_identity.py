@@ -89,7 +89,8 @@ def differences(a: list, b: list) -> list:
 def test_replay_reproduces_the_recorded_estimates(bag):
     with BagReader(BAGS / bag) as reader:
         msgs = list(reader.messages([ESTIMATES]))
-        recorded = [deserialize(m.msgtype, m.data) for m in msgs]
+        definition = reader.topics[ESTIMATES].definition     # the schema the bag was recorded with
+        recorded = [deserialize(m.msgtype, m.data, definition) for m in msgs]
     replayed = estimate_bag(BAGS / bag)
     assert len(recorded) > 200
     # the recording stops before the end-of-stream record of the unfinished interval

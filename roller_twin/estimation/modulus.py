@@ -47,15 +47,19 @@ ks > ks_secant (E 100 MPa, 30 Hz, 0.98 kg m: ks 65.1, ks_secant 61.9 MN/m).
 - The deflection zero is not measured (z_d has none): the offset is the Lundberg law's, so
   ks_secant is the secant of the Lundberg law that best matches the branch. Against the
   simulated truth (P / z of the soil law at the true soil deflection of the deepest branch
-  sample; 7 seeds x ~10 cycles per case, 2 % accelerometer noise): Lundberg soil in contact
+  sample; 7 seeds x ~10 cycles per case, ``measure_like_a_roller``: noise 2 % of the
+  drum acceleration RMS, offset and drift): Lundberg soil in contact
   (E 100 MPa, 30 Hz; E 50 MPa, nu 0.4, 25 Hz; 0.98 kg m) per-seed mean error within
   +-0.5 %, rms <= 0.75 %, worst 1.5 %; in loss of contact (E 100 MPa 27 Hz, E 200 MPa 35 Hz,
   2.32 kg m) mean -0.9 to +1.8 % (+0.7 % overall: the fitted deflection ~1 % short), rms
   <= 2.2 %, worst 4.6 %. A linear 58 MN/m spring has secant = tangent = 58 MN/m, but the
   Lundberg law's curvature puts its zero ~6 % too deep (the force at the peak is right within
   0.6 %): ks_secant 5.3-5.8 % low in contact (30 Hz, 0.98 kg m), 1.2-1.4 % low in loss of
-  contact (27 Hz, 2.32 kg m: a wider force range). On a soil far from Lundberg's, read
-  ks_secant as "the secant of the best-matching Lundberg law", not as a measured settlement.
+  contact (27 Hz, 2.32 kg m: a wider force range). Mildly hardening soils (3 seeds x 9
+  cycles, 30 Hz, 0.98 kg m): power law k2 1.06 -1.8 % mean (worst 2.8 %; in loss of contact at
+  27 Hz, 2.32 kg m: 0.0 %, worst 1.6 %), Lundberg + power k2 1.03 +1.6 % (worst 2.6 %). On a
+  soil far from Lundberg's, read ks_secant as "the secant of the best-matching Lundberg law",
+  not as a measured settlement.
 
 Consistency check kept from the former published value: :func:`lundberg_modulus_from_tangent`
 (the E whose Lundberg tangent stiffness at the static load equals the loop regression ks)
