@@ -288,3 +288,22 @@ def test_spring_force_of_the_loading_branch_and_compiled_equals_python_source():
     noisy = (fc + np.random.default_rng(9).normal(0, 500.0, n),) + args[1:]
     fast, slow = K.branch_modulus(*noisy), K.branch_modulus.py_func(*noisy)
     assert np.isfinite(fast[0]) and np.allclose(fast, slow, rtol=1e-12, atol=0)
+
+
+def test_secant_is_nan_exactly_where_the_modulus_is():
+    """Through the estimator on a stream with the excitation switched off and back on (no
+    analysis, a transient, steady cycles): every record without e_modulus has no ks_secant,
+    every record with one has a positive ks_secant below its tangent ks (Lundberg soil)."""
+    sim = RollerSimulator(DD138, SoilParams(ks=58e6, cs=CS, law="lundberg", E=100e6),
+                          frequency=30.0, eccentric_moment=0.98, sample_rate=FS)
+    est = SoilStiffnessEstimator(EstimatorConfig.from_params({}))
+    recs = []
+    for f, m0e0 in [(30.0, 0.98), (0.0, 0.98), (30.0, 0.0), (30.0, 0.98)]:
+        sim.set_excitation(f, m0e0)
+        recs += est.process(sim.advance(600)[0])
+    e = np.array([r.e_modulus for r in recs])
+    sec = np.array([r.ks_secant for r in recs])
+    assert np.array_equal(np.isnan(e), np.isnan(sec))
+    assert np.isnan(e).sum() >= 5 and np.isfinite(e).sum() >= 10
+    good = [r for r in recs if r.valid]
+    assert len(good) >= 10 and all(0 < r.ks_secant < r.ks for r in good)
