@@ -17,7 +17,9 @@ taken against the mean true ks over the analysed samples. Methods compared:
                     and the regression redone with the soil mass it identifies (loss of contact).
 One pass has the true ms = 0.1 md against the estimator's 0.2 md prior, to show the prior's
 bias and its removal by the identified ms. Lundberg pass: ks truth is the simulator's secant
-W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked against E(x).
+W/z0, the estimator's ks a tangent (dynamic) stiffness; its e_modulus is checked against E(x),
+its ks_secant against the soil law's P / z at the interval's deepest true soil deflection
+(local E).
 
 Speed: per-estimate analysis time of the estimator against a baseline measured in the same run
 (the A&K formula computed from an FFT of the same cycle), the real-time ratio, and the streaming
@@ -32,6 +34,7 @@ Run:  python bench/bench_estimator.py [--quick]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
@@ -84,6 +87,16 @@ def interval_mean(values, r):
     csum = np.concatenate([[0.0], np.cumsum(values)])
     a, n = r.first_sample_index, r.sample_count
     return (csum[a + n] - csum[a]) / n
+
+
+def true_secant(soil, e_true, truth, r):
+    """The simulated soil law's secant P / z (N/m) at the interval's deepest true soil deflection
+    in contact (TwinTruth soil displacement, positive up), with the local modulus there."""
+    a, n = r.first_sample_index, r.sample_count
+    d = np.where(truth.in_contact[a:a + n], -truth.soil_displacement[a:a + n], -np.inf)
+    k = int(np.argmax(d))
+    local = dataclasses.replace(soil, E=float(e_true[a + k]))
+    return float(local.force(d[k:k + 1], DD138)[0] / d[k])
 
 
 def errors(res, truth_ks):
@@ -211,6 +224,9 @@ def main(argv=None) -> int:
             e_true = soil.E * heterogeneous_profile(length).ks(truth.travel_distance) / soil.ks
             e = np.array([r.e_modulus / interval_mean(e_true, r) - 1 for r in res if r.valid])
             print(row(label, "e_modulus vs local E", e, n_valid, len(res)))
+            e = np.array([r.ks_secant / true_secant(soil, e_true, truth, r) - 1
+                          for r in res if r.valid])
+            print(row(label, "ks_secant vs true P/z at the lowest point", e, n_valid, len(res)))
         if args.model_fit_every:
             est_m = SoilStiffnessEstimator(EstimatorConfig.from_params(
                 {"model_fit.every": args.model_fit_every}))

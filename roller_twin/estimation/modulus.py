@@ -52,7 +52,10 @@ ks > ks_secant (E 100 MPa, 30 Hz, 0.98 kg m: ks 65.1, ks_secant 61.9 MN/m).
   (E 100 MPa, 30 Hz; E 50 MPa, nu 0.4, 25 Hz; 0.98 kg m) per-seed mean error within
   +-0.5 %, rms <= 0.75 %, worst 1.5 %; in loss of contact (E 100 MPa 27 Hz, E 200 MPa 35 Hz,
   2.32 kg m) mean -0.9 to +1.8 % (+0.7 % overall: the fitted deflection ~1 % short), rms
-  <= 2.2 %, worst 4.6 %. A linear 58 MN/m spring has secant = tangent = 58 MN/m, but the
+  <= 2.2 %, worst 4.6 %; on the heterogeneous Lundberg pass of ``bench/bench_estimator.py
+  --quick`` (E ~100 MPa varying along the pass, 30 Hz, 0.98 kg m) mean |error| 0.44 %, worst
+  2.2 %, bias +0.01 %, while ks (tangent) is 8.8 % above the static secant W / z0. A linear
+  58 MN/m spring has secant = tangent = 58 MN/m, but the
   Lundberg law's curvature puts its zero ~6 % too deep (the force at the peak is right within
   0.6 %): ks_secant 5.3-5.8 % low in contact (30 Hz, 0.98 kg m), 1.2-1.4 % low in loss of
   contact (27 Hz, 2.32 kg m: a wider force range). Mildly hardening soils (3 seeds x 9
