@@ -7,6 +7,8 @@ estimator:
       mode: cycle              # 'cycle' (segmented by the eccentric angle) or 'time'
       cycles: 1                # excitation cycles per estimate
       context_cycles: 1        # preceding cycles in the harmonic fit (Omega/2 observable)
+      single_cycle_agreement: 3.0  # not periodic in loss of contact: the cycle alone if it agrees
+                                   # with the cycle before alone (combined sigmas; 0: off)
       duration: 0.2            # s, window length in time mode
     harmonics: 12              # harmonics of Omega in the acceleration fit
     frame_harmonics: 4         # harmonics kept in the (mount-filtered) frame acceleration

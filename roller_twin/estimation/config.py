@@ -33,6 +33,12 @@ class EstimatorConfig:
         1, "preceding cycles added to the harmonic fit (cycle mode); >= 1 makes the Omega/2 "
         "subharmonic (RMV, CCV, jump mode) observable", "", name="window.context_cycles", min=0,
         max=20)
+    window_single_cycle_agreement: float = param(
+        3.0, "a window not periodic in loss of contact (the drum settling into a new limit "
+        "cycle, consecutive cycles differ): the interval analysed alone is published when it "
+        "and its context cycle, analysed alone, lose contact and their ks agree within this "
+        "many combined random sigmas (cycle mode, context_cycles >= 1; 0: off)", "",
+        name="window.single_cycle_agreement", min=0.0, max=100.0)
     window_duration: float = param(
         0.2, "window length (time mode)", "s", name="window.duration", min=0.005, max=10.0)
     harmonics: int = param(

@@ -13,6 +13,14 @@ append each run to the :class:`~.buffer.SampleBuffer` and walk through the run's
 index order (cycle starts, the excitation-off guard); every completed window goes through the
 interval pipeline (:func:`.interval.analyse_interval`) and the publish step (:mod:`.publish`).
 
+After a step of the soil into loss of contact the drum reaches its new limit cycle within a
+few cycles while its mean height still settles, so consecutive cycles differ and the two-cycle
+windows are not periodic (invalid) for several cycles more. Such an interval is analysed again
+alone and published when it agrees with its context cycle analysed alone
+(``window.single_cycle_agreement``, :meth:`SoilStiffnessEstimator._single_cycles`). The
+transient seen in the intervals before is carried, decaying, into the uncertainty of the next
+ones (:class:`.uncertainty.TransientMemory`).
+
 Continuity and bad data (the estimator never raises on data):
 
 - lost samples (``first_index`` jump), ``first_index`` going back, a stamp off the
@@ -54,6 +62,7 @@ from .mount import MountCalibrator
 from .pooling import StiffnessPooler
 from .publish import failed_interval, publish
 from .segmentation import wrap_starts
+from .uncertainty import TransientMemory
 
 __all__ = ["ESTIMATOR_PARAMS", "EstimatorConfig", "SoilStiffnessEstimator", "split_params", "Param"]
 
@@ -259,6 +268,8 @@ class SoilStiffnessEstimator:
         self._bounds: list[int] = []   # cycle starts of the segment still needed
         self._next_est = 0         # index into _bounds of the next interval's first cycle
         self._last_theta = math.nan
+        self._transient = TransientMemory()   # transient of the segment, decaying
+        self._not_periodic_before = False   # the last analysed window was not periodic
 
     # ------------------------------------------------------------------ segmentation
     def _good_run(self, columns: tuple, a: int, b: int, out: list) -> None:
@@ -316,15 +327,53 @@ class SoilStiffnessEstimator:
         C, N = self.config.window_context_cycles, self.config.window_cycles
         j = self._next_est = max(self._next_est, C)
         if len(B) > j + N:
-            self._analyse(B[j - C], B[j], B[j + N], out)
+            self._interval(B[j - C], B[j], B[j + N], out)
             keep = j + N - C
             self._buf.drop_before(B[keep])
             del B[:keep]
             self._next_est = j + N - keep
 
     # ------------------------------------------------------------------ analysis
-    def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
-        """Analyse window w0 .. i1 (interval i0 .. i1) and publish its estimate."""
+    def _interval(self, w0: int, i0: int, i1: int, out: list) -> None:
+        """Analyse interval i0 .. i1 with its context from w0 and publish its estimate; where
+        that window is not periodic in loss of contact, the interval alone may stand in
+        (:meth:`_single_cycles`)."""
+        res = self._run(w0, i0, i1)
+        not_periodic = _valid_fit(res) and res.diagnostics.not_periodic
+        if (self.config.window_single_cycle_agreement > 0.0 and i0 > w0 and not_periodic
+                and self._not_periodic_before
+                and not res.fields["status"] & STATUS["JUMP_MODE"]):
+            res = self._single_cycles(w0, i0, i1, res)
+        self._not_periodic_before = not_periodic
+        self._emit(res, i0, i1, out)
+
+    def _single_cycles(self, w0: int, i0: int, i1: int, res):
+        """The analysis to publish for interval i0 .. i1 whose window w0 .. i1 (``res``) is not
+        periodic: after a step into loss of contact the drum reaches its new limit cycle within
+        a few cycles while its mean height still settles on the soil, so consecutive cycles,
+        each periodic in itself, differ (the re-contact impact shifts) and no fit spans two of
+        them. The interval and its context are then analysed alone (one window each, no
+        context); the interval's analysis is published when both lose contact, both are
+        valid and their ks agree, |ks_1 - ks_0| <= a sqrt(sigma_r1^2 + sigma_r0^2) (random
+        1-sigmas; a = ``window.single_cycle_agreement``): a transient within a cycle, which a
+        one-cycle window cannot see, changes ks from one cycle to the next, a soil does not.
+        Otherwise ``res`` (invalid) stands."""
+        one = self._run(i0, i0, i1, learn=False)
+        before = self._run(w0, w0, i0, learn=False)
+        if not (_valid(one) and _valid(before)):
+            return res
+        f1, f0 = one.fields, before.fields
+        s1, s0 = one.diagnostics.ks_noise_std, before.diagnostics.ks_noise_std
+        if (f1["contact_loss_fraction"] > 0.0 and f0["contact_loss_fraction"] > 0.0
+                and abs(f1["ks"] - f0["ks"])
+                <= self.config.window_single_cycle_agreement * math.hypot(s1, s0)):
+            return one
+        return res
+
+    def _run(self, w0: int, i0: int, i1: int, learn: bool = True):
+        """:class:`.interval.IntervalResult` (a str: the failure's reason) of window w0 .. i1
+        (interval i0 .. i1); ``learn``: one of the stream's analyses (the model-fit schedule,
+        what later intervals use from it), else a second look at its samples."""
         cfg = self.config
         every = cfg.model_fit_every
         prior = IntervalPrior(
@@ -332,18 +381,35 @@ class SoilStiffnessEstimator:
             residual_reference=(statistics.median(self._residuals)
                                 if len(self._residuals) >= 2 else None),
             mount_impedance=self._mount.impedance if cfg.frame_use == "fused" else None,
-            run_model_fit=every > 0 and self._analysed % every == 0)
+            run_model_fit=learn and every > 0 and self._analysed % every == 0)
         try:
             res = analyse_interval(self._buf.window(w0, i1), i0 - w0, self._fs, cfg,
                                    self.machine, prior)
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
-            self._pool.clear()
-            values = failed_interval(STATUS["FIT_POOR"], f"analysis failed: {exc}")
-        else:
+            return f"analysis failed: {exc}"
+        if learn:
             self._learn(res)
-            values = publish(res, self._pool)
+        return res
+
+    def _emit(self, res, i0: int, i1: int, out: list) -> None:
+        """Publish the analysis ``res`` of interval i0 .. i1 (a str: the analysis failed) with
+        the transient carried from the intervals before (:class:`.uncertainty.TransientMemory`)."""
+        if isinstance(res, str):
+            self._pool.clear()
+            values = failed_interval(STATUS["FIT_POOR"], res)
+        else:
+            f = res.fields   # the decay rate from a valid interval's cs and md + ms
+            mass = self.machine.drum_mass + f.get("soil_mass", math.nan)
+            cs = f.get("cs", math.nan) if f["valid"] else math.nan
+            carried = self._transient.carried(i1, self._fs, cs, mass)
+            values = publish(res, self._pool, carried)
+            self._transient.update(carried, res.diagnostics.ks_transient_std, i1)
         out.append(self._record(i0, i1 - i0, values))
         self._unreported = i1
+
+    def _analyse(self, w0: int, i0: int, i1: int, out: list) -> None:
+        """Analyse window w0 .. i1 (interval i0 .. i1) and publish its estimate (time mode)."""
+        self._emit(self._run(w0, i0, i1), i0, i1, out)
 
     def _learn(self, res) -> None:
         """Keep what later intervals use: residual ratio, mount measurement, identified ms."""
@@ -410,6 +476,17 @@ class SoilStiffnessEstimator:
         end = at + extra
         buf.drop_before(end)
         self._new_segment(end)
+
+
+def _valid_fit(res) -> bool:
+    """Whether an analysis (an IntervalResult, or a str: it failed) reached the publish rule."""
+    return not isinstance(res, str) and res.fit is not None
+
+
+def _valid(res) -> bool:
+    """Whether an analysis is valid (and its loop regression published)."""
+    return (_valid_fit(res) and bool(res.fields["valid"])
+            and res.fields.get("method") == "regression")
 
 
 def _safe_len(x) -> int:

@@ -165,10 +165,11 @@ def _response(s: WindowSummary, fit: IntervalFit, icmv: Icmv, ctx: MethodContext
 
 def _diagnostics(fields: dict, fit: IntervalFit, ctx: MethodContext, results: dict,
                  noise: tuple) -> Diagnostics:
-    """Residual ratio and ks noise (``noise``), the mount measurement (frame.use fused with a
-    frame channel: the window fit's standard error counted over the interval only, since
-    successive windows share their context samples), an ms identified by a method."""
-    residual, ks_noise = noise
+    """Residual ratio, ks noise, its transient part and the not-periodic verdict (``noise``),
+    the mount measurement (frame.use fused with a frame channel: the window fit's standard
+    error counted over the interval only, since successive windows share their context
+    samples), an ms identified by a method."""
+    residual, ks_noise, transient, not_periodic = noise
     mk, mk_std, calibrates = complex(math.nan, math.nan), math.nan, False
     if ctx.has_frame and ctx.cfg.frame_use == "fused":
         f = fit.frame
@@ -177,7 +178,8 @@ def _diagnostics(fields: dict, fit: IntervalFit, ctx: MethodContext, results: di
         calibrates = not fields["status"] & _NO_CALIBRATION
     ident = [r.identified_soil_mass for r in results.values()
              if math.isfinite(r.identified_soil_mass)]
-    return Diagnostics(residual, ks_noise, calibrates, mk, mk_std, ident[-1] if ident else None)
+    return Diagnostics(residual, ks_noise, calibrates, mk, mk_std, ident[-1] if ident else None,
+                       transient, not_periodic)
 
 
 _WARM: list = []

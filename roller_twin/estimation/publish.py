@@ -108,7 +108,8 @@ def _sigmas(method: str, res, ks: float, transient: float, ctx) -> tuple[float, 
 def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
                  residual_reference: float | None) -> tuple[dict, tuple[float, float]]:
     """The interval's SoilStiffness fields (before pooling) and (residual ratio, random 1-sigma
-    of ks: the pooling weight, :func:`.uncertainty.random_uncertainty`)."""
+    of ks: the pooling weight, :func:`.uncertainty.random_uncertainty`, its transient part
+    sigma_transient, whether the response is not periodic over the window)."""
     cfg, loss = ctx.cfg, ctx.loss_fraction
     if fields["soil_mass_identified"]:
         status |= STATUS["SOIL_MASS_IDENTIFIED"]
@@ -124,7 +125,9 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
     ratio = _residual_ratio(fit)
     reg = method == "regression"
     tr = _transient(ratio, residual_reference, ctx, fields) if reg else 0.0
-    if _not_periodic(ratio, cfg, residual_reference, tr / abs(ks) if reg and ks else math.inf):
+    not_periodic = _not_periodic(ratio, cfg, residual_reference,
+                                 tr / abs(ks) if reg and ks else math.inf)
+    if not_periodic:
         status |= STATUS["FIT_POOR"]
         reasons.append(f"response not periodic over the window (harmonic-fit residual "
                        f"{100 * ratio:.0f} % of the drum acceleration): transient, "
@@ -137,18 +140,23 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
     fields.update(ks=ks, cs=res.cs if res is not None else math.nan, ks_uncertainty=sigma,
                   quality=res.quality if res is not None else math.nan, method=method,
                   status=status, valid=not reasons, reason="; ".join(reasons))
-    return fields, (ratio, rnd)
+    return fields, (ratio, rnd, tr, not_periodic)
 
 
-def publish(res, pool: StiffnessPooler) -> dict:
+def publish(res, pool: StiffnessPooler, carried: float = 0.0) -> dict:
     """The SoilStiffness fields of an analysed interval ``res`` (:class:`.records.IntervalResult`)
-    after pooling (``pool`` keeps the recent valid intervals)."""
+    after pooling (``pool`` keeps the recent valid intervals); ``carried``: sigma_carried
+    (N/m) of the transients before (:class:`.uncertainty.TransientMemory`): the loop
+    regression's transient term becomes max(sigma_transient, sigma_carried)."""
     out = dict(res.fields)
     if not (out["valid"] and out.get("method") == "regression"):
         pool.clear()
         out["pooled_cycles"] = 1 if math.isfinite(out.get("ks", math.nan)) else 0
         return out
-    rnd = res.diagnostics.ks_noise_std   # random part of ks_uncertainty
+    d = res.diagnostics
+    extra = math.sqrt(max(carried * carried - d.ks_transient_std ** 2, 0.0))
+    rnd = with_transient(d.ks_noise_std, extra)   # random part of ks_uncertainty
+    out["ks_uncertainty"] = with_transient(out["ks_uncertainty"], extra)
     ks, cs, sd, n = pool.add(out["ks"], out["cs"], rnd, out["soil_mass"], out["ks_uncertainty"])
     if n == 1:   # this interval alone, as analysed
         out["pooled_cycles"] = 1

@@ -68,6 +68,8 @@ class Diagnostics(NamedTuple):
     mount_impedance: complex = complex(NAN, NAN)   # N/m, Kc measured here
     mount_impedance_std: float = NAN        # N/m
     identified_soil_mass: float | None = None      # kg, ms for the following intervals
+    ks_transient_std: float = 0.0           # N/m, sigma_transient of ks (part of ks_noise_std)
+    not_periodic: bool = False              # the window's response is not periodic (FIT_POOR)
 
 
 class IntervalResult(NamedTuple):

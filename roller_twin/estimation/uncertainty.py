@@ -5,7 +5,8 @@ from cycle to cycle and averages out when intervals are pooled, and a *systemati
 does not:
 
     sigma^2 = sigma_random^2 + sigma_systematic^2
-    sigma_random^2     = (k_n sigma_ls)^2 + (ks e_scatter r)^2 + sigma_transient^2
+    sigma_random^2     = (k_n sigma_ls)^2 + (ks e_scatter r)^2
+                         + max(sigma_transient, sigma_carried)^2
     sigma_systematic^2 = (b k_n sigma_ls)^2 + (ks e_bias r)^2 + sigma_prior^2 + (1e-8 ks)^2,
     r = min(1, loss / 0.2)
 
@@ -45,6 +46,19 @@ does not:
   steady state it is 0; it matters in the first valid cycles after a step (in soft soil far
   above resonance, where the spring force is ~10 % of the inertia force, a residual 1.9x the
   steady one came with ks errors of 12-17 %), and it keeps them out of the pool's weight.
+- ``sigma_carried``: the transient of the intervals before, decayed. Once the free vibration
+  has decayed into the accelerometer noise, the residual no longer shows it (a residual
+  ratio 1.0-1.1x the steady one), but in soft soil far above resonance it still moves ks by a
+  few %: 20 -> 40 MN/m at 40 Hz, 0.98 kg*m, the 4th and 5th cycle after the step were
+  +4.8 % and -5.0 % off with a noise sigma of 1.1 %. The free vibration of drum and soil
+  decays as exp(-zeta omega_n t), zeta omega_n = cs / (2 (md + ms)) (1/s), so the largest
+  sigma_transient seen so far is carried to the interval ending Delta t later as
+  sigma_carried = sigma_transient,j exp(-cs Delta t / (2 (md + ms)))
+  (:class:`TransientMemory`; ~0.4 per cycle at 40 Hz, gone after ~4 cycles); the interval's
+  transient term is the larger of its own sigma_transient and sigma_carried (both measure
+  the same free vibration). It keeps the first cycles after a transient out of the pool's
+  weight and keeps the pool's consistency test from reading their decaying error as a
+  change of soil.
 - ``sigma_prior``: where ms is not identified from this interval's data (or was carried
   over), only ks - ms Omega^2 is observed, so a soil-mass error dms shifts ks by
   Omega^2 dms; dms = ``soil_mass.prior_uncertainty`` * ms_prior. The default 0 publishes ks
@@ -69,6 +83,7 @@ from __future__ import annotations
 import math
 
 __all__ = ["loss_ramp", "random_uncertainty", "transient_uncertainty", "with_transient",
+           "TransientMemory",
            "regression_uncertainty", "pooled_uncertainty",
            "LOSS_RAMP", "NUMERICAL_FLOOR"]
 
@@ -103,6 +118,32 @@ def transient_uncertainty(residual: float, reference: float | None, inertia: flo
 def with_transient(sigma: float, transient: float) -> float:
     """A 1-sigma (total or random part) with the transient term added in quadrature."""
     return math.sqrt(sigma * sigma + transient * transient) if transient > 0.0 else sigma
+
+
+class TransientMemory:
+    """The decaying transient of the intervals before (sigma_carried of the module docstring):
+    the largest sigma_transient (N/m) so far, decayed to the end of the latest interval."""
+
+    def __init__(self):
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget it (a break of the stream)."""
+        self.sigma, self.end, self.rate = 0.0, 0, 0.0
+
+    def carried(self, end: int, sample_rate: float, cs: float, mass: float) -> float:
+        """sigma_carried (N/m) at sample index ``end``: sigma exp(-lambda Delta t), lambda =
+        cs / (2 mass) (1/s) with the interval's cs (N*s/m) and md + ms (kg), the last valid
+        one's where this cs is not positive."""
+        if math.isfinite(cs) and cs > 0.0 and mass > 0.0:
+            self.rate = cs / (2.0 * mass)
+        if self.sigma <= 0.0:
+            return 0.0
+        return self.sigma * math.exp(-self.rate * (end - self.end) / sample_rate)
+
+    def update(self, carried: float, transient: float, end: int) -> None:
+        """Keep max(sigma_carried, this interval's sigma_transient) at its end ``end``."""
+        self.sigma, self.end = max(carried, transient if math.isfinite(transient) else 0.0), end
 
 
 def regression_uncertainty(loop, ctx, identified: bool) -> float:
