@@ -12,7 +12,9 @@ and :mod:`roller_twin.estimation.uncertainty`):
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -24,6 +26,7 @@ from roller_twin.model.profile import StepProfile
 from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.soil import SoilParams
+from roller_twin.streams import VibrationBlock
 
 FS = 2000.0
 CS = 210e3
@@ -83,6 +86,30 @@ def test_step_into_loss_of_contact_settles_within_4_cycles(seed):
     assert_honest(res, truth_ks, i_step)
     two_cycle = run(vib, **{"window.single_cycle_agreement": 0.0})
     assert settling(two_cycle, i_step, 80e6) >= 5
+
+
+def test_single_cycle_stand_in_is_identical_however_the_samples_are_split():
+    """The stand-in decisions are taken at cycle starts, never at block boundaries."""
+    x = 0.5114
+    vib, _ = step_pass([40e6, 80e6], [x], 33.0, 2.32, x + 0.25, 0)
+    two_cycle = run(vib, **{"window.single_cycle_agreement": 0.0})
+    assert [r.valid for r in run(vib)] != [r.valid for r in two_cycle]   # the stand-in acts
+
+    def split_run(size):
+        est = SoilStiffnessEstimator()
+        out = []
+        for a in range(0, len(vib), size):
+            b = min(a + size, len(vib))
+            out += est.process(VibrationBlock(
+                stamp_ns=vib.stamp_ns + round(a * 1e9 / FS), first_index=a, sample_rate=FS,
+                eccentric_moment=vib.eccentric_moment,
+                drum_acceleration=vib.drum_acceleration[a:b],
+                frame_acceleration=vib.frame_acceleration[a:b],
+                eccentric_angle=vib.eccentric_angle[a:b],
+                excitation_frequency=vib.excitation_frequency[a:b]))
+        return pickle.dumps([dataclasses.astuple(r) for r in out + est.flush()])
+
+    assert split_run(1) == split_run(len(vib)) == split_run(37)
 
 
 def test_first_cycle_on_a_new_soil_is_not_taken_alone():
