@@ -106,7 +106,7 @@ def _sigmas(method: str, res, ks: float, transient: float, ctx) -> tuple[float, 
 
 
 def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
-                 residual_reference: float | None) -> tuple[dict, tuple[float, float]]:
+                 residual_reference: float | None) -> tuple[dict, tuple]:
     """The interval's SoilStiffness fields (before pooling) and (residual ratio, random 1-sigma
     of ks: the pooling weight, :func:`.uncertainty.random_uncertainty`, its transient part
     sigma_transient, whether the response is not periodic over the window)."""
