@@ -71,7 +71,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_f60934cbf66bac40d003d8076b6eadfa3b018f23fed7fe199b4d63082bf703ad
+      type_description_hash: RIHS01_6f507df1a79bef0c4678fb92c6882b4901cde06bdddaffe300a5afca40d8af82
     message_count: 297
   compression_format: ''
   compression_mode: ''
