@@ -8,7 +8,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-import struct
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -236,15 +236,47 @@ def test_replay_failing_midway_leaves_no_output(vib_bag, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
-def test_struct_layout_constants():
-    """The fixed runs of the SoilStiffness encoder are 8-aligned blocks of the message order."""
+def test_soil_layout_follows_the_message_definition():
+    """The encoder's layout is read from SoilStiffness.msg: its fields in message order, the
+    strings between runs of primitives, the struct codes of the ROS types; a field added to
+    the definition (and to StiffnessEstimate) is encoded with no change to the encoder."""
     from roller_twin.bag import convert
-    # 144 + uint32 pooled_cycles + 4 bytes padding + float64 ks_secant (8-aligned)
-    assert convert._SOIL_HEAD.size == 80 and convert._SOIL_TAIL.size == 160
-    assert len(convert._SOIL_HEAD_FIELDS) + len(convert._SOIL_TAIL_FIELDS) + 2 == len(StiffnessEstimate.field_names())
-    order = [n for n in StiffnessEstimate.field_names() if n not in ("method", "reason")]
-    assert list(convert._SOIL_HEAD_FIELDS + convert._SOIL_TAIL_FIELDS) == order
-    assert struct.calcsize("<QdQQ5d?3xI") == 80
+    layout = convert._soil_layout()
+    names = StiffnessEstimate.field_names()
+    assert [n for n, _ in layout.codes] == names
+    assert layout.strings == ["method", "reason"]
+    assert layout.fields == [n for n in names if n not in ("method", "reason")]
+    codes = dict(layout.codes)
+    assert (codes["cycle_index"], codes["status"], codes["valid"], codes["ks"]) == ("Q", "I", "?", "d")
+    # empty frame_id/method/reason: 80 bytes up to status, the strings, then 8-aligned floats
+    st = layout.struct_for(0, (0, 0))
+    e = StiffnessEstimate(stamp_ns=T0, frame_id="", method="", reason="")
+    assert st.size == len(bytes(typestore().serialize_cdr(to_message(e), STIFFNESS)))
+
+
+def test_soil_stiffness_encoder_takes_a_new_field():
+    """A SoilStiffness version with one more float64 after a new string: the layout built from
+    its definition encodes byte for byte what rosbags serializes for it."""
+    from rosbags.typesys import get_types_from_msg
+    from roller_twin.bag import convert
+    from roller_twin.bag.typestore import message_definition
+    own = message_definition(STIFFNESS).split("\n" + "=" * 80)[0]
+    name = "roller_twin_test/msg/SoilStiffnessPlus"
+    plus = get_types_from_msg(own + "\nstring note\nfloat64 extra\n", name)
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(plus)
+    layout = convert._SoilLayout(store.fielddefs[name][1])
+    assert layout.strings == ["method", "reason", "note"] and layout.fields[-1] == "extra"
+    cls = store.types[name]
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        e = random_estimate(rng)
+        note, extra = TEXTS[rng.integers(len(TEXTS))], float(rng.normal())
+        msg = to_message(e)
+        kw = {f: getattr(msg, f) for f in ["header"] + StiffnessEstimate.field_names()}
+        want = bytes(store.serialize_cdr(cls(**kw, note=note, extra=extra), name))
+        assert layout.encode(SimpleNamespace(**vars(e), note=note, extra=extra)) == want
 
 
 def test_rosbag2_metadata_record_is_metadata_yaml(tmp_path):

@@ -323,54 +323,94 @@ def merge_vibrations(blocks: Iterable[VibrationBlock], stamp_tolerance_ns: float
 
 
 # --------------------------------------------------------------------------- SoilStiffness
-# Little-endian CDR of SoilStiffness after the header (offsets from the end of the 4-byte
-# encapsulation header): the fixed parts are 8-aligned runs, the two strings between them.
-_TIME_FRAME = struct.Struct("<iiI")              # stamp sec, nanosec, frame_id length (incl. NUL)
-_SOIL_HEAD = struct.Struct("<QdQQ5d?3xI")        # cycle_index .. eccentric_moment, valid, status
-_SOIL_TAIL = struct.Struct("<8d?7x9dI4xd")       # quality .. soil_mass, soil_mass_identified, phase_lag .. e_modulus, pooled_cycles, ks_secant
-_U32 = struct.Struct("<I")
-_SOIL_HEAD_FIELDS = ("cycle_index", "duration", "first_sample_index", "sample_count", "ks", "cs",
-                     "ks_uncertainty", "frequency", "eccentric_moment", "valid", "status")
-_SOIL_TAIL_FIELDS = ("quality", "ks_regression", "cs_regression", "ks_harmonic", "cs_harmonic",
-                     "ks_model_fit", "cs_model_fit", "soil_mass", "soil_mass_identified", "phase_lag",
-                     "drum_amplitude", "contact_loss_fraction", "contact_force_max", "contact_force_min",
-                     "cmv", "rmv", "ccv", "e_modulus", "pooled_cycles", "ks_secant")
-_soil_head_values = operator.attrgetter(*_SOIL_HEAD_FIELDS)
-_soil_tail_values = operator.attrgetter(*_SOIL_TAIL_FIELDS)
-_ZEROS = bytes(8)
+# Little-endian CDR of SoilStiffness, laid out from the message definition itself (so a field
+# added to SoilStiffness.msg and StiffnessEstimate needs nothing here): after the header (stamp
+# sec int32, nanosec uint32, frame_id string), the fields in message order; a primitive is
+# aligned to its size, a string is a uint32 length (bytes + NUL, 4-aligned), its bytes and the
+# NUL. Offsets count from the end of the 4-byte encapsulation header.
+_PRIMITIVES = {"bool": "?", "int8": "b", "uint8": "B", "int16": "h", "uint16": "H", "int32": "i",
+               "uint32": "I", "int64": "q", "uint64": "Q", "float32": "f", "float64": "d"}
 
 
-_SOIL_STRUCTS: dict[tuple[int, int, int], struct.Struct] = {}
+class _SoilLayout:
+    """The message's fields after the header as runs of primitives between its strings:
+    ``runs[k]`` (a getter of their values, as a tuple) comes before ``strings[k]``, the last run
+    after the last string; ``codes`` the struct code of every field (``s`` for a string)."""
+
+    def __init__(self, fielddefs):
+        self.codes: list[tuple[str, str]] = []
+        self.strings: list[str] = []
+        names: list[list[str]] = [[]]
+        for name, (_, (typ, _)) in fielddefs[1:]:   # after the header
+            if typ == "string":
+                self.strings.append(name)
+                names.append([])
+                self.codes.append((name, "s"))
+            else:
+                names[-1].append(name)
+                self.codes.append((name, _PRIMITIVES[typ]))
+        self.runs = [_tuple_getter(run) for run in names]
+        self.fields = [n for run in names for n in run]
+        self._structs: dict[tuple[int, ...], struct.Struct] = {}
+
+    def encode(self, e) -> bytes:
+        """CDR bytes of the message for the record ``e`` (attributes: stamp_ns, frame_id and
+        every field)."""
+        sec, nsec = divmod(int(e.stamp_ns), 1_000_000_000)
+        frame = e.frame_id.encode()
+        texts = [getattr(e, name).encode() for name in self.strings]
+        key = (len(frame), *map(len, texts))
+        st = self._structs.get(key)
+        if st is None:
+            st = self.struct_for(key[0], key[1:])
+            if len(self._structs) < 1024:
+                self._structs[key] = st
+        args = [_CDR_LE, sec, nsec, len(frame) + 1, frame]
+        for run, text in zip(self.runs, texts):
+            args += run(e)
+            args += (len(text) + 1, text)
+        args += self.runs[-1](e)
+        return st.pack(*args)
+
+    def struct_for(self, frame_len: int, string_lens: tuple[int, ...]) -> struct.Struct:
+        """The whole message (encapsulation header included) for a frame_id and strings of
+        these byte lengths (without NUL)."""
+        fmt, pos = ["<4siiI", f"{frame_len}sx"], 13 + frame_len
+        lens = iter(string_lens)
+        for _, code in self.codes:
+            size = 4 if code == "s" else struct.calcsize(code)
+            pad = -pos % size
+            fmt.append(f"{pad}x" if pad else "")
+            pos += pad
+            if code == "s":
+                n = next(lens)
+                fmt.append(f"I{n}sx")
+                pos += 5 + n
+            else:
+                fmt.append(code)
+                pos += size
+        return struct.Struct("".join(fmt))
 
 
-def _soil_struct(lf: int, lm: int, lr: int) -> struct.Struct:
-    """The whole SoilStiffness message (header included) for frame_id, method and reason of
-    lf, lm, lr bytes as one Struct: the runs and paddings of the encoder below."""
-    key = (lf, lm, lr)
-    st = _SOIL_STRUCTS.get(key)
-    if st is None:
-        pos = 13 + lf
-        p1 = -pos % 8
-        pos += p1 + _SOIL_HEAD.size + 5 + lm
-        p2 = -pos % 4
-        pos += p2 + 5 + lr
-        p3 = -pos % 8
-        st = struct.Struct("<4s" + _TIME_FRAME.format[1:] + f"{lf}s{1 + p1}x" + _SOIL_HEAD.format[1:]
-                           + f"I{lm}s{1 + p2}xI{lr}s{1 + p3}x" + _SOIL_TAIL.format[1:])
-        if len(_SOIL_STRUCTS) < 1024:
-            _SOIL_STRUCTS[key] = st
-    return st
+def _tuple_getter(names: list[str]):
+    """Getter of the attributes ``names`` of an object as a tuple (also for 0 or 1 name)."""
+    if len(names) > 1:
+        return operator.attrgetter(*names)
+    return (lambda e: (getattr(e, names[0]),)) if names else (lambda e: ())
+
+
+_SOIL_LAYOUT: list[_SoilLayout] = []
+
+
+def _soil_layout() -> _SoilLayout:
+    """The layout of SoilStiffness (built from its definition on first use)."""
+    if not _SOIL_LAYOUT:
+        _SOIL_LAYOUT.append(_SoilLayout(typestore().fielddefs[STIFFNESS][1]))
+    return _SOIL_LAYOUT[0]
 
 
 def _encode_stiffness_fast(e: StiffnessEstimate) -> bytes:
-    sec, nsec = divmod(int(e.stamp_ns), 1_000_000_000)
-    frame = e.frame_id.encode()
-    method = e.method.encode()
-    reason = e.reason.encode()
-    lf, lm, lr = len(frame), len(method), len(reason)
-    return _soil_struct(lf, lm, lr).pack(
-        _CDR_LE, sec, nsec, lf + 1, frame, *_soil_head_values(e), lm + 1, method, lr + 1, reason,
-        *_soil_tail_values(e))
+    return _soil_layout().encode(e)
 
 
 def encode_stiffness(e: StiffnessEstimate) -> bytes:

@@ -37,7 +37,9 @@ Adding a stiffness method (the existing ones are the example): write a module wi
 :func:`~.regression.regression_method` or :func:`~.harmonic.harmonic_method` do; register it
 in :data:`~.methods.METHODS` (its place in the tuple is when it runs); add ``ks_my_method``
 and ``cs_my_method`` to ``msg_defs/msg/SoilStiffness.msg`` (appended at the end) and to
-:class:`roller_twin.streams.StiffnessEstimate`. The interval pipeline then publishes its
+:class:`roller_twin.streams.StiffnessEstimate` (nothing else: the bag encoder lays the message
+out from its definition, the CSV columns follow the record, bags recorded before decode with
+their own schema). The interval pipeline then publishes its
 ks/cs in those fields; which method's ks becomes the published ``ks`` is the publish rule's
 choice (:mod:`.publish`).
 """
