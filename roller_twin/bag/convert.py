@@ -19,6 +19,7 @@ import math
 import operator
 import struct
 from dataclasses import MISSING, fields
+from functools import lru_cache
 from typing import Any, Iterable, Sequence
 
 import numpy as np
@@ -399,14 +400,10 @@ def _tuple_getter(names: list[str]):
     return (lambda e: (getattr(e, names[0]),)) if names else (lambda e: ())
 
 
-_SOIL_LAYOUT: list[_SoilLayout] = []
-
-
+@lru_cache(maxsize=1)
 def _soil_layout() -> _SoilLayout:
     """The layout of SoilStiffness (built from its definition on first use)."""
-    if not _SOIL_LAYOUT:
-        _SOIL_LAYOUT.append(_SoilLayout(typestore().fielddefs[STIFFNESS][1]))
-    return _SOIL_LAYOUT[0]
+    return _SoilLayout(typestore().fielddefs[STIFFNESS][1])
 
 
 def _encode_stiffness_fast(e: StiffnessEstimate) -> bytes:

@@ -60,7 +60,7 @@ from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
 from .interval import IntervalPrior, analyse_interval, warm_up
 from .mount import MountCalibrator
 from .pooling import StiffnessPooler
-from .publish import failed_interval, publish
+from .publish import failed_interval, publish, regression_published
 from .segmentation import wrap_starts
 from .uncertainty import TransientMemory
 
@@ -485,8 +485,7 @@ def _valid_fit(res) -> bool:
 
 def _valid(res) -> bool:
     """Whether an analysis is valid (and its loop regression published)."""
-    return (_valid_fit(res) and bool(res.fields["valid"])
-            and res.fields.get("method") == "regression")
+    return _valid_fit(res) and regression_published(res.fields)
 
 
 def _safe_len(x) -> int:

@@ -25,7 +25,7 @@ from .pooling import StiffnessPooler
 from .uncertainty import (pooled_uncertainty, random_uncertainty, transient_uncertainty,
                           with_transient)
 
-__all__ = ["failed_interval", "publish_rule", "publish"]
+__all__ = ["failed_interval", "publish_rule", "publish", "regression_published"]
 
 
 def failed_interval(status: int, reason: str) -> dict:
@@ -143,13 +143,18 @@ def publish_rule(fields: dict, results: dict, status: int, s, fit, ctx,
     return fields, (ratio, rnd, tr, not_periodic)
 
 
+def regression_published(fields: dict) -> bool:
+    """Whether an interval's fields are valid with the loop regression's ks (what pools)."""
+    return bool(fields["valid"]) and fields.get("method") == "regression"
+
+
 def publish(res, pool: StiffnessPooler, carried: float = 0.0) -> dict:
     """The SoilStiffness fields of an analysed interval ``res`` (:class:`.records.IntervalResult`)
     after pooling (``pool`` keeps the recent valid intervals); ``carried``: sigma_carried
     (N/m) of the transients before (:class:`.uncertainty.TransientMemory`): the loop
     regression's transient term becomes max(sigma_transient, sigma_carried)."""
     out = dict(res.fields)
-    if not (out["valid"] and out.get("method") == "regression"):
+    if not regression_published(out):
         pool.clear()
         out["pooled_cycles"] = 1 if math.isfinite(out.get("ks", math.nan)) else 0
         return out

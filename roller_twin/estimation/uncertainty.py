@@ -124,11 +124,7 @@ class TransientMemory:
     """The decaying transient of the intervals before (sigma_carried of the module docstring):
     the largest sigma_transient (N/m) so far, decayed to the end of the latest interval."""
 
-    def __init__(self):
-        self.clear()
-
-    def clear(self) -> None:
-        """Forget it (a break of the stream)."""
+    def __init__(self):   # a new segment of the stream starts with a new one
         self.sigma, self.end, self.rate = 0.0, 0, 0.0
 
     def carried(self, end: int, sample_rate: float, cs: float, mass: float) -> float:
