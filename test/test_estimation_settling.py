@@ -12,9 +12,7 @@ and :mod:`roller_twin.estimation.uncertainty`):
 """
 from __future__ import annotations
 
-import dataclasses
 import math
-import pickle
 
 import numpy as np
 import pytest
@@ -26,7 +24,9 @@ from roller_twin.model.profile import StepProfile
 from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.soil import SoilParams
-from roller_twin.streams import VibrationBlock
+
+from test_estimation_stream import as_bytes, split
+from test_estimation_stream import run as run_blocks
 
 FS = 2000.0
 CS = 210e3
@@ -96,18 +96,7 @@ def test_single_cycle_stand_in_is_identical_however_the_samples_are_split():
     assert [r.valid for r in run(vib)] != [r.valid for r in two_cycle]   # the stand-in acts
 
     def split_run(size):
-        est = SoilStiffnessEstimator()
-        out = []
-        for a in range(0, len(vib), size):
-            b = min(a + size, len(vib))
-            out += est.process(VibrationBlock(
-                stamp_ns=vib.stamp_ns + round(a * 1e9 / FS), first_index=a, sample_rate=FS,
-                eccentric_moment=vib.eccentric_moment,
-                drum_acceleration=vib.drum_acceleration[a:b],
-                frame_acceleration=vib.frame_acceleration[a:b],
-                eccentric_angle=vib.eccentric_angle[a:b],
-                excitation_frequency=vib.excitation_frequency[a:b]))
-        return pickle.dumps([dataclasses.astuple(r) for r in out + est.flush()])
+        return as_bytes(run_blocks(split(vib, size))[0])
 
     assert split_run(1) == split_run(len(vib)) == split_run(37)
 

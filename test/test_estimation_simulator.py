@@ -4,7 +4,6 @@ contact) through the project's accelerometer model (2 % noise of the drum accele
 from __future__ import annotations
 
 import dataclasses
-import pickle
 
 import numpy as np
 import pytest
@@ -16,6 +15,9 @@ from roller_twin.model.sensors import measure_like_a_roller
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.soil import SoilParams
 from roller_twin.streams import STATUS, VibrationBlock
+
+from test_estimation_stream import as_bytes, split
+from test_estimation_stream import run as run_blocks
 
 FS = 2000.0
 CS = 210e3
@@ -154,19 +156,7 @@ def test_block_split_identity_on_loss_of_contact_data():
     vib, _ = record(SoilParams(ks=58e6, cs=CS), 27.0, 2.32, 0.25, seed=2)
 
     def run(size):
-        est = SoilStiffnessEstimator()
-        out = []
-        for a in range(0, len(vib), size):
-            b = min(a + size, len(vib))
-            out += est.process(VibrationBlock(
-                stamp_ns=vib.stamp_ns + round(a * 1e9 / FS), first_index=a, sample_rate=FS,
-                eccentric_moment=vib.eccentric_moment,
-                drum_acceleration=vib.drum_acceleration[a:b],
-                frame_acceleration=vib.frame_acceleration[a:b],
-                eccentric_angle=vib.eccentric_angle[a:b],
-                excitation_frequency=vib.excitation_frequency[a:b]))
-        out += est.flush()
-        return pickle.dumps([dataclasses.astuple(r) for r in out])
+        return as_bytes(run_blocks(split(vib, size))[0])
 
     assert run(1) == run(1000) == run(33)
 
