@@ -22,6 +22,16 @@ which the estimator flags). Drum stamps define the blocks: a stamp that is off t
 ``1 / sample_rate`` grid by more than a quarter period starts a new block (with its own stamp),
 and a gap advances ``first_index`` by the number of missing samples, so the estimator sees
 lost samples, jitter and time going backwards exactly as they were recorded.
+
+The common span: streams never start and stop at the same instant (a 500 Hz encoder's last
+sample lies up to 1.5 ms before the 2 kHz IMU's). Drum samples before the first sample of the
+stream that starts last, and (at the end of the input) after the last sample of the stream
+that stops first, are outside the streams' common span: they are *trimmed* (not emitted,
+counted in :attr:`ImuJointAdapter.trimmed_start` / :attr:`~ImuJointAdapter.trimmed_end`),
+not made NaN. Damage is what lies inside the span: a gap in the frame or joint stream (its
+channel is NaN between two of its samples more than 2.5 of its own steps apart, never
+interpolated across), a stream that lags more than ``max_latency`` or starts that much after
+the drum stream (NaN until its data come), and the drum stream's own gaps (``first_index``).
 """
 from __future__ import annotations
 
@@ -127,14 +137,20 @@ def decode_imu_accels(datas: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _Series:
-    """Growable (time ns, values) buffer of one input stream."""
+    """Growable (time ns, values) buffer of one input stream; ``first``: its first stamp ever
+    (None before any sample)."""
 
     def __init__(self, width: int):
         self.t = np.zeros(0, dtype=np.int64)
         self.v = np.zeros((0, width))
+        self.first: int | None = None
+        self.step: float | None = None
 
     def add(self, t: np.ndarray, v: np.ndarray) -> None:
-        self.t = np.concatenate([self.t, np.asarray(t, dtype=np.int64)])
+        t = np.asarray(t, dtype=np.int64)
+        if self.first is None and t.size:
+            self.first = int(t.min())
+        self.t = np.concatenate([self.t, t])
         self.v = np.concatenate([self.v, np.asarray(v, dtype=float).reshape(len(t), -1)])
 
     def drop_before(self, t: int) -> None:
@@ -147,14 +163,30 @@ class _Series:
     def last(self) -> int | None:
         return int(self.t[-1]) if self.t.size else None
 
+    def _step(self) -> float | None:
+        """The stream's own sample step (ns): the median of its first steps, fixed once 16 are
+        known (None before)."""
+        if self.step is None and self.t.size > 16:
+            d = np.diff(self.t[:65])
+            d = d[d > 0]
+            if d.size >= 16:
+                self.step = float(np.median(d))
+        return self.step
+
     def at(self, t: np.ndarray, tol_ns: float) -> np.ndarray:
-        """Linear interpolation at times t; NaN outside [first - tol, last + tol]."""
+        """Linear interpolation at times t; NaN outside [first - tol, last + tol] and inside a
+        gap of the stream (two samples more than 2.5 of its steps and ``tol`` apart)."""
         out = np.full((len(t), self.v.shape[1]), np.nan)
         if self.t.size == 0:
             return out
         order_ok = self.t.size < 2 or bool(np.all(np.diff(self.t) > 0))
         ts, vs = (self.t, self.v) if order_ok else _monotonic(self.t, self.v)
         inside = (t >= ts[0] - tol_ns) & (t <= ts[-1] + tol_ns)
+        step = self._step()
+        if step is not None and ts.size > 1:
+            k = np.clip(np.searchsorted(ts, t), 1, ts.size - 1)
+            inside &= (ts[k] - ts[k - 1] <= max(2.5 * step, tol_ns)) | (t <= ts[k - 1] + tol_ns) \
+                | (t >= ts[k] - tol_ns)
         x = (t - ts[0]).astype(float)
         xp = (ts - ts[0]).astype(float)
         for c in range(vs.shape[1]):
@@ -236,6 +268,13 @@ class ImuJointAdapter:
         self._last_t: int | None = None     # stamp of the last emitted drum sample
         self.samples_in = 0
         self.samples_out = 0
+        self.trimmed_start = 0              # drum samples before / after the common span
+        self.trimmed_end = 0
+
+    @property
+    def sample_rate(self) -> float | None:
+        """The drum sample rate (configured, or estimated from the stamps; None: not yet)."""
+        return self._fs
 
     # ------------------------------------------------------------------ input
     def _vertical(self, acc: np.ndarray, axis: str, sign: int) -> np.ndarray:
@@ -295,23 +334,70 @@ class ImuJointAdapter:
         return True
 
     def pop_blocks(self, final: bool = False) -> list[VibrationBlock]:
-        """Blocks of every drum sample that can be synchronised now (all, with ``final``)."""
+        """Blocks of every drum sample that can be synchronised now (all, with ``final``);
+        samples outside the streams' common span are trimmed (module docstring)."""
         if not self._estimate_rate(final) or self._drum.t.size == 0:
             return []
+        k = self._ready_count(final)
+        if k == 0:
+            return []
+        ts = self._drum.t[:k]
+        drum = self._drum.v[:k, 0]
+        period = 1e9 / self._fs
+        keep = self._in_span(ts, final, 1.5 * period)
+        blocks = self._synchronised(ts[keep], drum[keep], period) if keep.any() else []
+        # drop what was taken
+        self._drum.t = self._drum.t[k:]
+        self._drum.v = self._drum.v[k:]
+        if keep.any():
+            self._last_t = int(ts[keep][-1])
+            for s in (self._frame, self._joint):
+                if s is not None:
+                    s.drop_before(self._last_t)
+        self.samples_out += int(keep.sum())
+        return blocks
+
+    def _ready_count(self, final: bool) -> int:
+        """How many of the buffered drum samples can go out now: those every other stream has
+        reached, or older than ``max_latency`` (all of them with ``final``)."""
         t = self._drum.t
-        horizon = t[-1] if final else t[-1] - int(self.config.max_latency * 1e9)
+        if final:
+            return len(t)
+        horizon = t[-1] - int(self.config.max_latency * 1e9)
         ready = t[-1]
         for s in (self._frame, self._joint):
             if s is not None:
                 ready = min(ready, s.last() if s.last() is not None else -2**62)
         limit = max(ready, horizon)
         # samples already emitted stay behind; emit t <= limit (in stream order)
-        k = len(t) if final else int(np.searchsorted(np.maximum.accumulate(t), limit, side="right"))
-        if k == 0:
-            return []
-        ts = t[:k]
-        drum = self._drum.v[:k, 0]
-        period = 1e9 / self._fs
+        return int(np.searchsorted(np.maximum.accumulate(t), limit, side="right"))
+
+    def _in_span(self, ts: np.ndarray, final: bool, tol: float) -> np.ndarray:
+        """Mask of the drum samples ``ts`` inside the streams' common span: before anything was
+        emitted, the leading ones earlier than the latest first sample of the other streams are
+        out; at the end of the input (``final``) the trailing ones later than their earliest last
+        sample. Counted in trimmed_start / trimmed_end (leading ones keep their first_index)."""
+        keep = np.ones(ts.size, dtype=bool)
+        others = [s for s in (self._frame, self._joint) if s is not None]
+        firsts = [s.first for s in others if s.first is not None]
+        if self._last_t is None and firsts:
+            inside = ts >= max(firsts) - tol
+            lead = int(np.argmax(inside)) if inside.any() else ts.size
+            keep[:lead] = False
+            self.trimmed_start += lead
+            self._next_index += lead
+        lasts = [s.last() for s in others]
+        if final and others and None not in lasts:
+            inside = ts <= min(lasts) + tol
+            tail = ts.size - 1 - int(np.flatnonzero(inside)[-1]) if inside.any() else ts.size
+            tail = min(tail, int(keep.sum()))
+            if tail:
+                keep[ts.size - tail:] = False
+                self.trimmed_end += tail
+        return keep
+
+    def _synchronised(self, ts: np.ndarray, drum: np.ndarray, period: float) -> list[VibrationBlock]:
+        """Blocks of the drum samples ``ts``: the other streams interpolated at their times."""
         tol = 1.5 * period
         frame = self._frame.at(ts, tol)[:, 0] if self._frame is not None else None
         joint = self._joint.at(ts, tol)
@@ -322,16 +408,7 @@ class ImuJointAdapter:
         theta = wrap_angle(c.angle_sign * pos + c.angle_offset)
         theta[~np.isfinite(pos)] = np.nan
         freq = np.abs(vel) / TWO_PI
-        blocks = self._blocks(ts, drum, frame, theta, freq, period)
-        # drop what was emitted
-        self._last_t = int(ts[-1])
-        self._drum.t = self._drum.t[k:]
-        self._drum.v = self._drum.v[k:]
-        for s in (self._frame, self._joint):
-            if s is not None:
-                s.drop_before(self._last_t)
-        self.samples_out += k
-        return blocks
+        return self._blocks(ts, drum, frame, theta, freq, period)
 
     def _blocks(self, ts, drum, frame, theta, freq, period) -> list[VibrationBlock]:
         blocks, self._next_index = split_blocks(ts, drum, frame, theta, freq, self._fs,

@@ -67,6 +67,7 @@ class ReplayResult:
     bag_seconds: float = 0.0
     wall_seconds: float = 0.0
     problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)     # what was left out on purpose (not damage)
     stats: dict = field(default_factory=dict)
 
     @property
@@ -79,9 +80,11 @@ class ReplayResult:
         return self.bag_seconds / self.wall_seconds if self.wall_seconds > 0 else math.inf
 
     def summary(self) -> str:
+        """One line: counts, speed, and what was trimmed (``notes``)."""
+        notes = "".join(f"; {n}" for n in self.notes)
         return (f"{self.messages} messages, {self.samples} samples ({self.bag_seconds:.1f} s of data) -> "
                 f"{self.estimates} estimates ({self.valid} valid) in {self.wall_seconds:.2f} s "
-                f"({self.realtime_factor:.0f}x real time)")
+                f"({self.realtime_factor:.0f}x real time){notes}")
 
 
 def estimate_row(e: StiffnessEstimate) -> list:
@@ -305,6 +308,14 @@ class _AdapterFeed:
     def finish(self) -> list[VibrationBlock]:
         return self.adapter.flush()
 
+    def notes(self) -> list[str]:
+        """The drum samples left out as outside the streams' common span (not damage)."""
+        a = self.adapter
+        fs = a.sample_rate or 0.0
+        parts = [f"{n} drum sample(s){f' ({1e3 * n / fs:.1f} ms)' if fs else ''} {where}"
+                 for n, where in ((a.trimmed_start, "before"), (a.trimmed_end, "after")) if n]
+        return [f"trimmed {' and '.join(parts)} the streams' common span"] if parts else []
+
     def report(self) -> None:
         if self.bad:
             self.problems.append(f"{self.bad} Imu/JointState message(s) did not decode and were skipped")
@@ -314,11 +325,14 @@ class _AdapterFeed:
 
 
 def vibration_blocks(reader: BagReader, topic: str = DEFAULT_TOPIC, adapter: AdapterConfig | None = None,
-                     merge: bool = True, problems: list[str] | None = None, all_topics: bool = False
+                     merge: bool = True, problems: list[str] | None = None, all_topics: bool = False,
+                     notes: list[str] | None = None
                      ) -> Iterator[tuple[list[RawMessage], list[VibrationBlock]]]:
     """Yield (raw batch, VibrationBlocks decoded from its input messages), chunk by chunk.
 
     The raw batch holds the input topics only, or every topic with ``all_topics`` (to copy them).
+    Damage goes to ``problems`` (default: the reader's), what was trimmed on purpose (the
+    Imu/JointState streams' ends outside their common span) to ``notes``.
     """
     problems = reader.problems if problems is None else problems
     _check_topics(reader, topic, adapter)
@@ -329,6 +343,8 @@ def vibration_blocks(reader: BagReader, topic: str = DEFAULT_TOPIC, adapter: Ada
         yield batch, (feed(mine) if mine else [])
     if adapter is not None:
         yield [], feed.finish()
+        if notes is not None:
+            notes.extend(feed.notes())
     feed.report()
 
 
@@ -617,7 +633,7 @@ def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: Repl
         result.estimates += len(estimates)
         result.valid += sum(1 for e in estimates if e.valid)
 
-    for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all):
+    for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all, notes=result.notes):
         if outputs.copier is not None:
             outputs.copier.write(raw)
         result.messages += sum(1 for m in raw if m.topic in inputs) if copy_all else len(raw)

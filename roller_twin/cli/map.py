@@ -63,7 +63,8 @@ def run(args) -> int:
     files = map_outputs(m, args.target_ks, inputs=[str(i) for i in args.inputs])
     write_outputs(args.output, files, overwrite=args.overwrite, inputs=args.inputs)
     valid = int(m.points.valid.sum())
+    notes = "".join(f"; {n}" for n in m.notes)
     print(f"mapped {m.area:.1f} m² ({m.n_cells} cells of {args.cell:g} m, up to {m.max_passes} passes) "
-          f"from {len(job.fixes)} fixes and {m.points.t.size} estimates ({valid} valid); wrote "
+          f"from {len(job.fixes)} fixes and {m.points.t.size} estimates ({valid} valid){notes}; wrote "
           f"{args.output}/ ({', '.join(files)})")
     return EXIT_DAMAGED if job.problems or m.problems else 0

@@ -34,7 +34,10 @@ Steps (one function each):
    drum width across and half a cell along the heading (so along the track an estimate counts
    in the cell it falls in), and belongs to the pass of each such cell in its traverse whose
    arc-length span is nearest (within ``pass_gap``). Estimates outside every segment's time
-   range are dropped and counted. The travel speed at an estimate is the chord of the track
+   range are dropped and counted: as damage (a problem) when farther than 1.5 fix intervals
+   (the median fix spacing) from the fixes, as a note when just beyond the start or end of a
+   stretch of fixes (the estimate and fix streams never end at the same instant: outside their
+   common span, not damage). The travel speed at an estimate is the chord of the track
    over +-0.5 s divided by the time (the arc length of noisy fixes would overstate it).
 6. Per cell and pass: ks = median of the pass's *valid* estimates (NaN when none), and medians
    of cmv, frequency, eccentric moment (all estimates of the pass with finite values) and of the
@@ -165,6 +168,7 @@ class CellMap:
     last_time_s: np.ndarray     # s since t0_ns: end of the last pass
     points: EstimatePoints
     problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)      # left out on purpose (not damage)
 
     @property
     def n_cells(self) -> int:
@@ -420,8 +424,26 @@ def count_passes(traverses: Sequence[Traverse], config: MapConfig) -> Passes:
 
 
 # --------------------------------------------------------------------------- 5. estimates
+def _near_track_ends(t: np.ndarray, track: FixTrack, traverses: Sequence[Traverse], max_gap: float
+                     ) -> np.ndarray:
+    """Mask of the times ``t`` (s, outside every traverse) within 1.5 fix intervals (the median
+    fix spacing) before the start or after the end of a segment of the track."""
+    steps = np.diff(track.t)
+    steps = steps[(steps > 0) & (steps <= max_gap)]
+    if steps.size == 0:
+        return np.zeros(t.size, dtype=bool)
+    tol = 1.5 * float(np.median(steps))
+    near = np.zeros(t.size, dtype=bool)
+    for seg in sorted({tr.segment for tr in traverses}):
+        start = min(tr.t_start for tr in traverses if tr.segment == seg)
+        end = max(tr.t_end for tr in traverses if tr.segment == seg)
+        near |= ((t >= start - tol) & (t < start)) | ((t > end) & (t <= end + tol))
+    return near
+
+
 def _place_estimates(estimates: Sequence[StiffnessEstimate], track: FixTrack,
-                     traverses: Sequence[Traverse], problems: list[str]):
+                     traverses: Sequence[Traverse], problems: list[str], notes: list[str] | None = None,
+                     max_gap: float = MapConfig.max_gap):
     if not estimates:
         return None
     stamp = np.array([e.stamp_ns for e in estimates], dtype=np.int64)
@@ -439,8 +461,13 @@ def _place_estimates(estimates: Sequence[StiffnessEstimate], track: FixTrack,
         tr_of[ok] = k[ok]
     outside = tr_of < 0
     if outside.any():
-        problems.append(f"{int(outside.sum())} of {tc.size} estimates lie outside the time range of "
-                        "the usable fixes: skipped")
+        near = _near_track_ends(tc[outside], track, traverses, max_gap)
+        if (~near).any():
+            problems.append(f"{int((~near).sum())} of {tc.size} estimates lie outside the time range of "
+                            "the usable fixes: skipped")
+        if near.any() and notes is not None:
+            notes.append(f"{int(near.sum())} estimate(s) just beyond the start or end of the fixes (outside "
+                         "the common span of fixes and estimates) left out")
     sel = np.flatnonzero(~outside)
     east, north, heading, speed, s_at = (np.zeros(sel.size) for _ in range(5))
     order = np.argsort(tr_of[sel], kind="stable")
@@ -517,7 +544,8 @@ def build_map(fixes: Sequence[GnssFix], estimates: Sequence[StiffnessEstimate],
     ks_pass = np.full((n_cells, max_p), np.nan)
     cmv = np.full(n_cells, np.nan)
     freq, me, speed = (np.full(n_cells, np.nan) for _ in range(3))
-    placed = _place_estimates(list(estimates), track, traverses, problems)
+    notes: list[str] = []
+    placed = _place_estimates(list(estimates), track, traverses, problems, notes, config.max_gap)
     pts = placed[0] if placed else _empty_points()
     if placed and pts.t.size and n_cells:
         s_at = placed[1]
@@ -565,7 +593,7 @@ def build_map(fixes: Sequence[GnssFix], estimates: Sequence[StiffnessEstimate],
         centre = (i[good] == ic[rows]) & (j[good] == jc[rows])
         pts.pass_number[rows[centre]] = pnum[centre]
     return CellMap(config, track.frame, track.t0_ns, ci, cj, n_passes, ks_pass, cmv, freq, me, speed,
-                   last_time, pts, problems)
+                   last_time, pts, problems, notes)
 
 
 def _empty_points() -> EstimatePoints:
