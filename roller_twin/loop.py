@@ -143,6 +143,7 @@ class LoopConfig:
     simulator: dict
     estimator: dict
     controller: dict | None
+    scenario: str = ""          # the simulator's scenario (its values are in ``simulator``)
 
     @classmethod
     def from_sections(cls, simulator: Mapping | None = None, estimator: Mapping | None = None,
@@ -171,7 +172,7 @@ class LoopConfig:
             ControllerConfig.from_params(controller_core(values["controller"]))   # cross-checks
         if not values["simulator"]["duration"] > 0 and not values["simulator"].get("site.enabled", False):
             raise ParamError(["simulator: duration = 0: the loop needs a duration > 0 s (or a site's pass plan)"])
-        return cls(values["simulator"], values["estimator"], values["controller"])
+        return cls(values["simulator"], values["estimator"], values["controller"], str(scen))
 
     @classmethod
     def from_files(cls, params_file: str | Path | None = None, scenario: str | None = None, *,
@@ -188,6 +189,13 @@ class LoopConfig:
     def duration(self) -> float:
         """Simulated seconds per run (the ``duration``; 0 with a site: its pass plan decides)."""
         return float(self.simulator["duration"])
+
+    def parameters_yaml(self) -> str:
+        """Every node's parameters of the run as a ROS 2 parameter file (the simulator's with its
+        ``scenario``): what a bag of the run records (:mod:`roller_twin.bag.metadata`)."""
+        from .bag.metadata import parameters_yaml
+        return parameters_yaml({"simulator": {"scenario": self.scenario, **self.simulator},
+                                "estimator": self.estimator, "controller": self.controller})
 
 
 # --------------------------------------------------------------------------- the loop
@@ -282,6 +290,10 @@ class ClosedLoop:
     def start(self) -> None:
         if not self._started:
             self._started = True
+            for sink in self.sinks:     # sinks that record the run's configuration (BagSink)
+                configure = getattr(sink, "configure", None)
+                if callable(configure):
+                    configure(self.config)
             self._tick(0)
 
     def step(self) -> bool:
@@ -424,6 +436,12 @@ class BagSink:
                                    replace_only=BAG_FILES, label=label, tmp=partial)
         self.writer = BagWriter(partial, custom_data={"recorded_by": "roller_twin loop"},
                                 file_name=f"{self.path.name}_0.mcap")
+        self.writer.metadata.made_by = "roller_twin loop"
+
+    def configure(self, config: LoopConfig) -> None:
+        """Called by the loop when it starts: the run's parameters go into the bag's
+        ``roller_twin`` metadata record (:class:`~roller_twin.bag.writer.BagWriter`)."""
+        self.writer.metadata.parameters = config.parameters_yaml()
 
     def __call__(self, topic: str, record, receive_ns: int) -> None:
         if self.topics is not None and topic not in self.topics:

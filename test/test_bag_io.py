@@ -165,7 +165,7 @@ def test_round_trip_and_independent_readers(tmp_path):
                 assert decoded.frequency == 28.5
             else:
                 np.testing.assert_array_equal(decoded.contact_force, recs[0].contact_force)
-        assert {m.name for m in reader.iter_metadata()} == {"rosbag2"}
+        assert {m.name for m in reader.iter_metadata()} == {"rosbag2", "roller_twin"}   # issue 24
     assert count == 80
 
 

@@ -247,7 +247,8 @@ class _BlockWriter:
             return
         if self.writer is None:
             self.writer = BagWriter(self.out.tmp, file_name=f"{self.out.target.name}_0.mcap",
-                                    custom_data={"imported_from": self.csv_path.name})
+                                    custom_data={"imported_from": self.csv_path.name},
+                                    metadata=_import_metadata(self.csv_path, cfg, self.fs))
         part = [None if c is None else c[:release] for c in cols]
         blocks, state["next_index"] = split_blocks(*part, self.fs, cfg.eccentric_moment, state["next_index"],
                                                    state["prev_t"], cfg.samples_per_message, cfg.frame_id)
@@ -262,6 +263,16 @@ class _BlockWriter:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
+
+
+def _import_metadata(csv_path: Path, cfg: CsvImportConfig, fs: float | None):
+    """The ``roller_twin`` record of an imported bag: the import's settings as the sensor chain
+    (section ``import_csv``; ``sample_rate`` the one used) and the CSV file as the input."""
+    from .metadata import BagMetadata, input_yaml, parameters_yaml
+    from ..params import record_values
+    values = {**record_values(cfg), "sample_rate": float(fs or cfg.sample_rate)}
+    return BagMetadata(parameters=parameters_yaml({"import_csv": values}), made_by="roller-twin import-csv",
+                       input=input_yaml(csv_path, csv_path.stat().st_size, None, None))
 
 
 def _si_samples(cols: dict, cfg: CsvImportConfig, t_start: int, state: dict, rep: ImportReport,

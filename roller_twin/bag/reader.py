@@ -30,7 +30,8 @@ __all__ = ["BagReader", "BagError", "RawMessage", "TopicInfo", "MCAP_MAGIC"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
-_OP_MESSAGE_INDEX, _OP_CHUNK_INDEX, _OP_STATISTICS, _OP_DATA_END = 7, 8, 11, 15
+_OP_MESSAGE_INDEX, _OP_CHUNK_INDEX, _OP_STATISTICS, _OP_METADATA, _OP_METADATA_INDEX, _OP_DATA_END = \
+    7, 8, 11, 12, 13, 15
 _COMPRESSIONS = ("", "zstd", "lz4")
 _READ_BLOCK = 1 << 20
 _KNOWN = set(range(1, 0x10))
@@ -117,6 +118,7 @@ class _McapFile:
     channels: dict = field(default_factory=dict)    # id -> _Channel
     summary_counts: dict | None = None              # channel id -> count (from statistics)
     time_range: tuple[int, int] | None = None       # (first, last) log time (from statistics)
+    metadata_index: list | None = None              # [(name, offset)] of metadata records (summary)
 
     def __post_init__(self):
         try:
@@ -147,6 +149,7 @@ class _McapFile:
             self.fh.seek(summary_start)
             buf = self.fh.read(self.size - 8 - 29 - summary_start)
             counts = {}
+            index = []
             pos = 0
             while pos + 9 <= len(buf):
                 op, n = struct.unpack_from("<BQ", buf, pos)
@@ -161,8 +164,12 @@ class _McapFile:
                     (m,) = struct.unpack_from("<I", body, off)
                     for cid, cnt in struct.iter_unpack("<HQ", body[off + 4:off + 4 + m]):
                         counts[cid] = cnt
+                elif op == _OP_METADATA_INDEX:
+                    (offset, _), name = struct.unpack_from("<QQ", body, 0), _str(body, 16)[0]
+                    index.append((name, offset))
                 pos += 9 + n
             self.summary_counts = counts
+            self.metadata_index = index
         except (struct.error, OSError, ValueError):
             self.summary_counts = None  # a damaged summary is ignored: the data section is read
         finally:
@@ -347,6 +354,44 @@ class _McapFile:
                 self.problems.append(f"{self.path.name}: damaged chunk at byte {at} "
                                      f"({exc}); kept its first {len(out)} messages")
         return out
+
+    def metadata_records(self) -> list[tuple[str, dict[str, str]]]:
+        """(name, map) of the file's metadata records in file order: through the summary's
+        metadata index when there is one, else by walking the top-level records (chunks are
+        skipped, not decompressed); a damaged record ends the walk."""
+        out = []
+        if self.metadata_index:
+            for _, offset in self.metadata_index:
+                rec = self._metadata_at(offset)
+                if rec is not None:
+                    out.append(rec)
+            return out
+        pos = 8
+        while pos + 9 <= self.size:
+            self.fh.seek(pos)
+            op, n = struct.unpack("<BQ", self.fh.read(9))
+            if n > self.size - pos - 9 or op in (0, _OP_DATA_END, _OP_FOOTER) or 0x10 <= op < 0x80:
+                break
+            if op == _OP_METADATA:
+                rec = self._metadata_at(pos)
+                if rec is not None:
+                    out.append(rec)
+            pos += 9 + n
+        return out
+
+    def _metadata_at(self, offset: int):
+        """(name, map) of the metadata record at ``offset``, None if it is not one."""
+        try:
+            self.fh.seek(offset)
+            op, n = struct.unpack("<BQ", self.fh.read(9))
+            if op != _OP_METADATA or n > self.size - offset - 9:
+                return None
+            body = memoryview(self.fh.read(n))
+            name, p = _str(body, 0)
+            data, _ = _map(body, p)
+            return name, data
+        except (struct.error, OSError):
+            return None
 
     def close(self) -> None:
         self.fh.close()
@@ -548,6 +593,25 @@ class BagReader:
                     yield batch
         except ReaderError as exc:
             self.problems.append(f"{self.path}: {exc}")
+
+    def metadata_record(self, name: str) -> dict[str, str] | None:
+        """The last MCAP metadata record called ``name`` in the bag's files (None: none, or not
+        MCAP storage)."""
+        if self.storage != "mcap":
+            return None
+        found = None
+        for f in self.files:
+            try:
+                mf = _McapFile(f, [])
+            except BagError:
+                continue
+            try:
+                for rec_name, data in mf.metadata_records():
+                    if rec_name == name:
+                        found = data
+            finally:
+                mf.close()
+        return found
 
     def describe(self) -> str:
         """One line per topic: name, type, count (like `ros2 bag info`)."""

@@ -65,6 +65,15 @@ def _sources(path: Path) -> tuple[Path, Path, Path | None]:
     return sources[0], path, partial
 
 
+def _recorded_metadata(reader: BagReader):
+    """The unfinished file's own ``roller_twin`` record (written early by the recorder), else a
+    new one saying only that the bag was recovered."""
+    from .metadata import BagMetadata, read_bag_metadata
+    md = read_bag_metadata(reader) or BagMetadata()
+    md.other = {**md.other, "recovered_by": "roller-twin recover"}
+    return md
+
+
 def recover_bag(path: str | Path, keep_original: bool = True) -> RecoveryReport:
     """Rebuild ``path`` into a complete rosbag2 bag: a bag directory (repaired in place), a
     recording left as ``DIR.partial`` (given as ``DIR`` or ``DIR.partial``: becomes ``DIR``),
@@ -81,7 +90,7 @@ def recover_bag(path: str | Path, keep_original: bool = True) -> RecoveryReport:
     out = prepare_output(bag, overwrite=in_place, kind="dir", replace_only=BAG_FILES)
     report = RecoveryReport(bag=bag)
     new_name = f"{bag.name}_0.mcap"
-    writer = BagWriter(out.tmp, flush_period=1e9, file_name=new_name)
+    writer = BagWriter(out.tmp, flush_period=1e9, file_name=new_name, metadata=_recorded_metadata(reader))
     try:
         for batch in reader.batches():
             for m in batch:

@@ -40,7 +40,10 @@ from .adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
 from .convert import CdrError, decode_vibration, decode_vibrations, serialize
 from .reader import BagReader, RawMessage
 from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typestore
+from .metadata import BagMetadata, estimator_values, input_yaml, parameters_yaml, read_bag_metadata
+from .timerange import TimeRange, cut_block
 from .writer import BagWriter
+from ..params import record_values
 from ..errors import EXIT_DAMAGED   # README: damaged input, everything readable processed and written
 from ..output import BAG_FILES, check_outputs, prepare_output
 
@@ -502,14 +505,15 @@ class _ReplayOutputs:
         self.pending = []
         self.writer = self.copier = self.csv_file = self.csv_out = None
 
-    def open(self, reader: BagReader, copy_input: bool, problems: list[str]) -> None:
+    def open(self, reader: BagReader, copy_input: bool, problems: list[str],
+             metadata: BagMetadata | None = None) -> None:
         """Prepare the targets (temporary names) and open the writers."""
         if self.output_path is not None:
             bag = prepare_output(self.output_path, inputs=self.protected, overwrite=self.overwrite,
                                  kind="dir", label="-o", replace_only=BAG_FILES)
             self.pending.append(bag)
             self.writer = BagWriter(bag.tmp, file_name=f"{bag.target.name}_0.mcap",
-                                    custom_data={"replayed_from": str(self.input_path.name)})
+                                    custom_data={"replayed_from": str(self.input_path.name)}, metadata=metadata)
             self.writer.add_topic(self.output_topic, STIFFNESS)
             if copy_input:
                 self.copier = _Copier(self.writer, reader, self.output_topic, problems)
@@ -548,6 +552,28 @@ class _ReplayOutputs:
             p.discard()
 
 
+def replay_metadata(reader: BagReader, estimator, adapter: AdapterConfig | None = None,
+                    window: tuple[int | None, int | None] | None = None, made_by: str = "roller-twin replay"
+                    ) -> BagMetadata:
+    """The ``roller_twin`` record of a replay's output bag: the input's recorded parameters with
+    the estimator's (and the Imu/JointState adapter's) that made the estimates,
+    ``estimator_parameters`` and ``input`` (:mod:`.metadata`)."""
+    try:
+        recorded = read_bag_metadata(reader)
+        nodes = recorded.nodes() if recorded is not None else {}
+    except ValueError:
+        nodes = {}
+    values = estimator_values(estimator)
+    nodes = {k: v for k, v in nodes.items() if k.split("/")[-1] not in ("estimator", "imu_adapter")}
+    nodes["estimator"] = values
+    if adapter is not None:
+        nodes["imu_adapter"] = record_values(adapter)
+    size = sum(f.stat().st_size for f in reader.files if f.exists())
+    return BagMetadata(parameters=parameters_yaml(nodes), made_by=made_by,
+                       estimator_parameters=parameters_yaml({"estimator": values}) if values else "",
+                       input=input_yaml(reader.path, size, reader.start_ns, reader.end_ns, window))
+
+
 class _Span:
     """First and last time covered by the blocks seen (ns), for bag seconds."""
 
@@ -576,13 +602,16 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
            output_topic: str = DEFAULT_OUTPUT_TOPIC, copy_input: bool = False, csv_path=None,
            adapter: AdapterConfig | None = None, merge: bool = True, overwrite: bool = False,
            progress: Callable[[float, float, int], None] | None = None,
-           progress_period: float = 0.5) -> ReplayResult:
+           progress_period: float = 0.5, time_range: TimeRange | None = None,
+           made_by: str = "roller-twin replay") -> ReplayResult:
     """Replay ``input_path`` through ``estimator`` (default: SoilStiffnessEstimator()).
 
     Writes ``output_path`` (rosbag2 MCAP bag: ``output_topic`` estimates, plus every input
-    topic with ``copy_input``) and ``csv_path`` (one row per estimate, CSV_COLUMNS) when
-    given. ``progress(fraction of input bytes, bag seconds done, estimates)`` is called every
-    ``progress_period`` s of wall time. Returns a :class:`ReplayResult`.
+    topic with ``copy_input``, and the ``roller_twin`` metadata record: :func:`replay_metadata`)
+    and ``csv_path`` (one row per estimate, CSV_COLUMNS) when given. ``time_range``: only the
+    samples (and copied messages) in it (:mod:`.timerange`). ``progress(fraction of input
+    bytes, bag seconds done, estimates)`` is called every ``progress_period`` s of wall time.
+    Returns a :class:`ReplayResult`.
     """
     t_wall = time.perf_counter()
     est = estimator or _default_estimator()
@@ -591,16 +620,21 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     reader = BagReader(input_path)
     result.problems = reader.problems
     _check_topics(reader, topic, adapter)
+    window = time_range.resolve(reader.start_ns) if time_range is not None and time_range.active else None
+    if window is not None:
+        result.notes.append(f"replayed {time_range.describe(reader.start_ns)}")
     check = StreamCheck(topic if adapter is None else "the adapted Imu/JointState stream")
     span = _Span()
     ok = False
     try:
-        outputs.open(reader, copy_input, result.problems)
+        outputs.open(reader, copy_input, result.problems, replay_metadata(reader, est, adapter, window, made_by))
         _replay_stream(reader, est, outputs, result, span, check, topic=topic, adapter=adapter, merge=merge,
                        copy_all=copy_input and output_path is not None, progress=progress,
-                       progress_period=progress_period)
+                       progress_period=progress_period, window=window)
         if result.messages == 0:
             raise _no_messages(reader, topic, adapter)
+        if window is not None and result.samples == 0:
+            raise ValueError(f"{reader.path}: no samples {time_range.describe(reader.start_ns)}")
         outputs.commit()
         ok = True
     finally:
@@ -618,10 +652,13 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
 
 def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: ReplayResult, span: _Span,
                    check: StreamCheck, *, topic: str, adapter: AdapterConfig | None, merge: bool,
-                   copy_all: bool, progress, progress_period: float) -> None:
-    """Every block of the input through ``est``, its estimates to ``outputs`` as they come
-    (counted in ``result``), the raw messages to the copier; progress every period."""
+                   copy_all: bool, progress, progress_period: float,
+                   window: tuple[int | None, int | None] | None = None) -> None:
+    """Every block of the input (its samples in ``window``) through ``est``, its estimates to
+    ``outputs`` as they come (counted in ``result``), the raw messages (log times in ``window``)
+    to the copier; progress every period."""
     inputs = {topic} if adapter is None else set(adapter.topics)
+    lo, hi = window if window is not None else (None, None)
     last_progress = time.perf_counter()
 
     def emit(estimates):
@@ -635,9 +672,9 @@ def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: Repl
 
     for raw, blocks in vibration_blocks(reader, topic, adapter, merge, all_topics=copy_all, notes=result.notes):
         if outputs.copier is not None:
-            outputs.copier.write(raw)
+            outputs.copier.write(raw if window is None else [m for m in raw if TimeRange.contains(m.log_time, lo, hi)])
         result.messages += sum(1 for m in raw if m.topic in inputs) if copy_all else len(raw)
-        for b in blocks:
+        for b in blocks if window is None else filter(None, (cut_block(b, lo, hi) for b in blocks)):
             result.samples += len(b)
             check(b)
             span.add(b)

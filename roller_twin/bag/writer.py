@@ -8,7 +8,11 @@ info/play`` accept it:
   ``====\\nMSG: pkg/Type`` blocks); channels with ``cdr`` encoding and metadata
   ``offered_qos_profiles`` / ``topic_type_hash``; zstd-compressed chunks of at most
   ``chunk_size`` bytes (1 MiB, rosbag2's default) with message indexes, a summary
-  (schemas, channels, statistics, chunk indexes) and a ``rosbag2`` metadata record.
+  (schemas, channels, statistics, chunk indexes) and a ``rosbag2`` metadata record; and the
+  project's own metadata record ``roller_twin`` (:mod:`.metadata`: package version, the
+  parameters in effect, for replay outputs the estimator parameters and the input), written
+  when the bag is closed and, after :meth:`BagWriter.write_metadata`, early as well (so that an
+  unfinished recording keeps it: the last record counts).
 - ``<dir>/metadata.yaml``: rosbag2 version 9 (Jazzy), storage ``mcap``, per-topic counts and
   RIHS01 type hashes. (``compression_mode`` is empty: chunk compression is internal to MCAP,
   as with rosbag2's ``zstd_fast`` storage preset.)
@@ -33,6 +37,7 @@ import yaml
 from mcap.writer import CompressionType, Writer as McapWriter
 
 from .. import __version__
+from .metadata import RECORD_NAME, BagMetadata
 from .typestore import message_definition, type_hash, typestore
 
 __all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml", "metadata_yaml",
@@ -143,11 +148,14 @@ class BagWriter:
     ``compression``: "zstd" (default), "lz4" or "none" (per chunk). ``chunk_size`` in bytes
     (uncompressed). ``flush_period`` in s: the longest time data waits in memory.
     ``file_name``: the MCAP file's name inside the directory (default ``<dir>_0.mcap``).
+    ``metadata``: the ``roller_twin`` record (:class:`~.metadata.BagMetadata`; may be filled in
+    through :attr:`metadata` until the bag is closed).
     """
 
     def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
                  flush_period: float = 1.0, overwrite: bool = False,
-                 custom_data: dict[str, str] | None = None, file_name: str | None = None):
+                 custom_data: dict[str, str] | None = None, file_name: str | None = None,
+                 metadata: BagMetadata | None = None):
         self.path = Path(path)
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         if compression not in comp:
@@ -170,6 +178,7 @@ class BagWriter:
         self.chunk_size = chunk_size
         self.flush_period = flush_period
         self.custom_data = dict(custom_data or {})
+        self.metadata = metadata if metadata is not None else BagMetadata()
         self.topics: dict[str, TopicStats] = {}
         self._schemas: dict[str, int] = {}
         self._pending = 0
@@ -271,6 +280,12 @@ class BagWriter:
         if not self._closed and self._pending and time.monotonic() - self._last_flush >= self.flush_period:
             self.flush()
 
+    def write_metadata(self) -> None:
+        """Write the ``roller_twin`` record now (a recording killed before it closes keeps it;
+        :meth:`close` writes it again, as it is then)."""
+        self._check_open()
+        self._mcap.add_metadata(RECORD_NAME, self.metadata.record())
+
     # ------------------------------------------------------------------ closing
     def metadata_text(self) -> str:
         return yaml.safe_dump({"rosbag2_bagfile_information": self._metadata_info()}, sort_keys=False)
@@ -293,6 +308,7 @@ class BagWriter:
         info = self._metadata_info()
         text = yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
         self._mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        self._mcap.add_metadata(RECORD_NAME, self.metadata.record())
         self._mcap.finish()
         self._stream.flush()
         os.fsync(self._stream.fileno())

@@ -7,7 +7,7 @@ from typing import Iterable
 
 from ..params import Param
 
-__all__ = ["add_param_option"]
+__all__ = ["add_param_option", "add_time_range_options", "time_range_of"]
 
 
 def add_param_option(group, specs: Iterable[Param], name: str, help: str | None = None, *,
@@ -33,3 +33,31 @@ def add_param_option(group, specs: Iterable[Param], name: str, help: str | None 
     if metavar is not None:
         kw["metavar"] = metavar
     group.add_argument(flag or "--" + name.replace("_", "-"), dest=name, help=help, **kw)
+
+
+def _bound(text: str) -> str:
+    """argparse type of --start / --end: checked here (usage error), parsed by TimeRange."""
+    import argparse
+
+    from ..bag.timerange import parse_bound
+    try:
+        parse_bound(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def add_time_range_options(group, what: str = "samples") -> None:
+    """``--start`` / ``--end`` (:mod:`roller_twin.bag.timerange`): seconds from the bag's start
+    or ISO 8601 UTC; the one definition for every command that takes a time range."""
+    group.add_argument("--start", type=_bound, metavar="TIME",
+                       help=f"only {what} from TIME on: seconds from the bag's start (e.g. 60) or ISO 8601 "
+                            "UTC (e.g. 2026-05-12T08:00:00Z)")
+    group.add_argument("--end", type=_bound, metavar="TIME", help=f"only {what} before TIME (as --start)")
+
+
+def time_range_of(args):
+    """The TimeRange of the parsed --start / --end (None when neither was given)."""
+    from ..bag.timerange import TimeRange
+    rng = TimeRange.parse(getattr(args, "start", None), getattr(args, "end", None))
+    return rng if rng.active else None

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .options import add_param_option
+from .options import add_param_option, add_time_range_options, time_range_of
 
 NAME = "replay"
 HELP = ("run the soil stiffness estimator over a recorded or measured bag (rosbag2 dir or .mcap), "
@@ -73,6 +73,7 @@ def add_replay_options(p, out: str = "OUT") -> None:
                    help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
     p.add_argument("--no-merge", action="store_true",
                    help="feed messages to the estimator one by one (same result, slower)")
+    add_time_range_options(p)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -80,6 +81,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", metavar="OUT", help="output rosbag2 MCAP bag directory")
     p.add_argument("--csv", metavar="FILE", help="also write the estimates as CSV")
     add_replay_options(p)
+    p.add_argument("--params-from-bag", action="store_true",
+                   help="the estimator parameters IN was made with (its roller_twin metadata record: "
+                        "estimator_parameters, else the estimator section of its parameters); not with --params")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     p.add_argument("--progress", action="store_true", help="show progress even when not on a terminal")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
@@ -130,6 +134,26 @@ def make_estimator(params_file: str | None, warn=lambda s: None):
     return SoilStiffnessEstimator.from_params(estimator_params(params_file, warn))
 
 
+def estimator_from_bag(path: str):
+    """SoilStiffnessEstimator with the parameters a bag was made with (its ``roller_twin``
+    metadata record, :meth:`~roller_twin.bag.metadata.BagMetadata.estimator`); the node's
+    own settings (topics, QoS, diagnostics) among them are left out. ValueError in words when
+    the bag carries none."""
+    from ..bag.metadata import read_bag_metadata
+    from ..estimation.config import ESTIMATOR_PARAMS
+    from ..estimation.estimator import SoilStiffnessEstimator
+
+    md = read_bag_metadata(path)
+    values = md.estimator() if md is not None else None
+    if values is None:
+        what = "no roller_twin metadata record" if md is None else "no estimator parameters in its metadata"
+        raise ValueError(f"{path}: --params-from-bag: the bag carries {what} (recorded before roller_twin "
+                         "wrote them, or by another tool); give --params FILE")
+    names = {p.name for p in ESTIMATOR_PARAMS}
+    return SoilStiffnessEstimator.from_params({k: v for k, v in values.items()
+                                               if k in names or k.startswith("machine.")})
+
+
 def run(args) -> int:
     from ..bag.replay import replay
 
@@ -138,7 +162,9 @@ def run(args) -> int:
 
     if args.copy_input and not args.output:
         raise ValueError("--copy-input needs -o OUT")
-    estimator = make_estimator(args.params, warn)
+    if args.params_from_bag and args.params:
+        raise ValueError("--params-from-bag and --params: give one of them")
+    estimator = estimator_from_bag(args.input) if args.params_from_bag else make_estimator(args.params, warn)
     show = not args.quiet and (args.progress or sys.stderr.isatty())
     shown = [False]
 
@@ -151,7 +177,7 @@ def run(args) -> int:
     result = replay(args.input, args.output, estimator=estimator, topic=args.topic,
                     output_topic=args.output_topic, copy_input=args.copy_input, csv_path=args.csv,
                     adapter=adapter_config(args), merge=not args.no_merge, overwrite=args.overwrite,
-                    progress=progress if show else None)
+                    progress=progress if show else None, time_range=time_range_of(args))
     if shown[0] and sys.stderr.isatty():
         print(file=sys.stderr)
     for problem in result.problems:

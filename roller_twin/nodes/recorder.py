@@ -10,7 +10,12 @@ any simulated time at all wait for the first one. Topic
 types come from the graph (or are known for the twin's own topics); topics that appear later
 are picked up by a periodic graph check. The subscription QoS follows the publishers (reliable
 unless a publisher is best effort; transient-local if all are), and the publishers' offered
-QoS is stored in the bag. Data is flushed to disk at least every ``flush_period`` s (a timer),
+QoS is stored in the bag. The parameters of every node in the graph (fetched once per node
+over its parameter services, asynchronously: the nodes of the twin, a separate simulator,
+estimator, controller) go into the bag's ``roller_twin`` metadata record
+(:mod:`roller_twin.bag.metadata`), written as soon as a node's arrive (an unfinished recording
+keeps them) and again when the bag is closed; a node that does not answer before the end is
+missing there. Data is flushed to disk at least every ``flush_period`` s (a timer),
 so a SIGKILL loses at most that much; ``close()`` finishes the bag. SIGTERM is turned into a
 KeyboardInterrupt (as SIGINT is) when it has its default action, so the ``finally`` of the
 process's main closes the bag on both.
@@ -42,6 +47,9 @@ from ..output import BAG_FILES, PARTIAL_SUFFIX, OutputError, prepare_output
 from ..errors import UsageError
 from ..signals import install_sigterm_handler
 from .common import TOPICS, message_class
+
+#: ROS's own parameters of every node: a node with nothing else is not recorded
+_BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
 
 __all__ = ["BagRecorder", "KNOWN_TYPES", "RecordConfig", "record", "partial_path", "clock_stamp"]
 
@@ -93,6 +101,55 @@ def clock_stamp(data: bytes) -> int | None:
     return sec * 1_000_000_000 + nsec
 
 
+class _GraphParameters:
+    """The parameters of every node in the graph (but ``skip``), each fetched once over its
+    parameter services (ListParameters, then GetParameters) with rclpy's AsyncParameterClient on
+    ``node``; ``on_node(fqn)`` is called (in the executor thread of ``node``) when a node's
+    values have arrived in :attr:`values` ({fully qualified name: {name: value}})."""
+
+    def __init__(self, node: Node, skip: set[str], on_node):
+        self.node, self.skip, self.on_node = node, set(skip), on_node
+        self.clients: dict[str, object] = {}
+        self.values: dict[str, dict] = {}
+        self.pending: set[str] = set()
+
+    def poll(self) -> None:
+        """Ask the nodes not asked yet whose parameter services are up."""
+        from rclpy.parameter_client import AsyncParameterClient
+        for name, ns in self.node.get_node_names_and_namespaces():
+            fqn = ns.rstrip("/") + "/" + name
+            if fqn in self.skip or fqn in self.values or fqn in self.pending:
+                continue
+            client = self.clients.get(fqn) or self.clients.setdefault(fqn, AsyncParameterClient(self.node, fqn))
+            if not client.services_are_ready():
+                continue
+            self.pending.add(fqn)
+            client.list_parameters().add_done_callback(lambda f, n=fqn: self._listed(n, f))
+
+    def _listed(self, fqn: str, future) -> None:
+        try:
+            names = list(future.result().result.names)
+        except Exception:  # noqa: BLE001 - the node went away: not recorded
+            self.pending.discard(fqn)
+            return
+        self.clients[fqn].get_parameters(names).add_done_callback(lambda f: self._got(fqn, names, f))
+
+    def _got(self, fqn: str, names: list[str], future) -> None:
+        from rclpy.parameter import parameter_value_to_python
+        self.pending.discard(fqn)
+        try:
+            values = {n: parameter_value_to_python(v) for n, v in zip(names, future.result().values)}
+        except Exception:  # noqa: BLE001 - the node went away: not recorded
+            return
+        if set(values) - set(_BUILTIN_PARAMS):
+            self.values[fqn] = values
+            self.on_node(fqn)
+
+    def sections(self) -> dict[str, dict]:
+        """{section name (the node's name, with its namespace unless it is the root): values}."""
+        return {fqn.lstrip("/") if fqn.count("/") == 1 else fqn: v for fqn, v in sorted(self.values.items())}
+
+
 def _policy_name(value) -> str:
     return getattr(value, "name", str(value)).lower()
 
@@ -126,6 +183,7 @@ class BagRecorder:
         self.writer = BagWriter(partial, compression=compression, flush_period=flush_period,
                                 custom_data={"recorded_by": "roller_twin recorder"},
                                 file_name=f"{target.name}_0.mcap")
+        self.writer.metadata.made_by = f"roller_twin recorder ({node.get_fully_qualified_name()})"
         self.path = target            # the finished bag (after close); recording into self.partial
         self.partial = partial
         self._sim_ns = None           # latest simulated time seen (sim-time host)
@@ -137,6 +195,7 @@ class BagRecorder:
         self.skipped: dict[str, str] = {}
         install_sigterm_handler()
         self.node = Node(f"{node.get_name()}_bag_recorder", context=node.context)
+        self.parameters = _GraphParameters(self.node, {self.node.get_fully_qualified_name()}, self._on_parameters)
         self._timer_flush = self.node.create_timer(flush_period, self._flush)
         self._timer_graph = self.node.create_timer(discovery_period, self._discover)
         self._discover()
@@ -146,9 +205,23 @@ class BagRecorder:
         self._thread.start()
 
     # ------------------------------------------------------------------ subscriptions
+    def _on_parameters(self, fqn: str) -> None:
+        """A node's parameters arrived: into the metadata record, written now (crash safety)."""
+        from ..bag.metadata import parameters_yaml
+        try:
+            text = parameters_yaml(self.parameters.sections())
+        except ValueError as exc:   # names that cannot be nested (a and a.b): not recorded
+            self.node.get_logger().warning(f"parameters of {fqn} not recorded: {exc}")
+            return
+        with self._lock:
+            if not self._closed:
+                self.writer.metadata.parameters = text
+                self.writer.write_metadata()
+
     def _discover(self) -> None:
         if self._closed:
             return
+        self.parameters.poll()
         graph = dict(self.node.get_topic_names_and_types())
         wanted = self.topics if self.topics is not None else list(graph)
         for topic in wanted:
@@ -281,6 +354,9 @@ class BagRecorder:
         Idempotent."""
         if self._closed:
             return
+        end = time.monotonic() + 0.5     # parameters on their way (another process answers)
+        while self.parameters.pending and time.monotonic() < end:
+            time.sleep(0.02)
         self._stop.set()
         self._thread.join(2.0)
         self._drain()
