@@ -6,6 +6,7 @@ simulator:
   ros__parameters:
     scenario: ""  # scenario file (ROS 2 parameter file, section 'simulator' or '/**') whose values become this node's defaults; '' for none
     clock: real_time  # 'real_time': paced by the wall clock, stamps on the system clock; 'sim_time': as fast as possible (see sim_time.*), publishes /clock (one of real_time, sim_time)
+    clock_start: ""  # sim_time: the calendar time of simulated time 0 (ISO 8601 UTC, e.g. 2026-05-12T07:30:00Z): every stamp, /clock and GNSS fix carries real dates; '' = 1970-01-01T00:00:00Z (simulated time from 0); real_time uses the system clock instead
     sample_rate: 2000.0  # sensor sample rate [Hz] (>= 100 and <= 100000)
     samples_per_message: 1  # samples per RollerVibration / TwinTruth message (1: one message per sample) (>= 1 and <= 1e+06)
     model: 3dof  # roller-soil model: '3dof' (loss of contact) or '2dof' (contact only) (one of 3dof, 2dof)

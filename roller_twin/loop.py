@@ -23,7 +23,12 @@ message-level semantics of the one-process ``twin`` in ``clock: sim_time``:
 Not reproduced: /diagnostics (wall-clock statistics of the nodes) and the simulator's
 ``sim_time.*`` pacing (it only makes the ROS twin wait for estimates, which here are always in
 time). The estimator is never flushed at the end (as a live node). ``clock`` is ignored: the
-loop always runs in simulated time, from 0.
+loop always runs in simulated time, from 0 at the calendar time ``clock_start`` (every stamp,
+/clock and fix is then a real date). The controller computes on time since then (seconds
+relative to ``clock_start``, as the ROS controller node does), so the run's estimates and
+commands do not depend on the epoch (float seconds of 1.7e9 would lose the last bits); its
+timer keeps rcl's phase from time 0 and makes no update before one period after
+``clock_start`` (the time jump to ``clock_start`` would otherwise make it fire at once).
 
 Use::
 
@@ -51,7 +56,7 @@ from .estimation.estimator import SoilStiffnessEstimator
 from .nodes.node_params import (CONTROLLER_NODE_PARAMS, ESTIMATOR_NODE_PARAMS, FIX_TOPIC, TOPICS, controller_core,
                                 estimator_core)
 from .nodes.scenario import (SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, config_dir, load_scenario,
-                             message_slices, run_duration)
+                             message_slices, run_duration, sim_start_ns)
 from .params import ParamError, read_param_file, validate
 from .streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 
@@ -199,11 +204,12 @@ class LoopConfig:
 
 
 # --------------------------------------------------------------------------- the loop
-def _as_message(est: StiffnessEstimate) -> StiffnessEstimate:
+def _as_message(est: StiffnessEstimate, origin_ns: int = 0) -> StiffnessEstimate:
     """The estimate as the controller gets it from a SoilStiffness message (the fields' message
-    types: Python int / bool / str / float), so that it computes with the same values."""
+    types: Python int / bool / str / float), so that it computes with the same values; stamped
+    relative to ``origin_ns`` (the controller's time base)."""
     values = [t(v) for t, v in zip(_FIELD_TYPES, _message_fields(est))]
-    return StiffnessEstimate(int(est.stamp_ns), *values, frame_id=est.frame_id)
+    return StiffnessEstimate(int(est.stamp_ns) - origin_ns, *values, frame_id=est.frame_id)
 
 
 def _field_types() -> tuple:
@@ -247,7 +253,8 @@ class ClosedLoop:
                  publishers: Iterable[Callable] = ()):
         v = config.simulator
         self.config = config
-        self.simulator = build_simulator(v, start_time_ns=0)
+        self.t0_ns = sim_start_ns(v)          # the calendar time of simulated time 0 (clock_start)
+        self.simulator = build_simulator(v, start_time_ns=self.t0_ns)
         self.estimator = SoilStiffnessEstimator.from_params(estimator_core(config.estimator))
         self.controller = (ExcitationController(ControllerConfig.from_params(controller_core(config.controller)))
                            if config.controller is not None else None)
@@ -294,7 +301,7 @@ class ClosedLoop:
                 configure = getattr(sink, "configure", None)
                 if callable(configure):
                     configure(self.config)
-            self._tick(0)
+            self._tick(self.t0_ns)
 
     def step(self) -> bool:
         """Advance one chunk and run what is due; False once the duration is reached."""
@@ -305,7 +312,7 @@ class ClosedLoop:
         n = min(self.chunk, self.max_samples - sim.sample_index)
         vib, truth = sim.advance(n)
         blocks = message_slices(vib, truth if self.publish_truth else None, self.spm)
-        self._tick(clock_ns(0, sim.sample_index, self.fs))
+        self._tick(clock_ns(self.t0_ns, sim.sample_index, self.fs))
         res = self.result
         site = sim.site
         for v, t, _ in blocks:
@@ -316,7 +323,7 @@ class ClosedLoop:
                 if t is not None:
                     self._emit(TOPICS["truth"], t)
             if site is not None:   # the fixes due by this block's last sample (as the node)
-                for fix in site.fixes_until((v.first_index + len(v)) / self.fs, 0):
+                for fix in site.fixes_until((v.first_index + len(v)) / self.fs, self.t0_ns):
                     if self.sinks:
                         self._emit(TOPIC_FIX, fix)
         for pub in self.publishers:
@@ -335,22 +342,25 @@ class ClosedLoop:
         return not self.done
 
     def _control(self, estimates: list) -> None:
-        now = self.now_ns * 1e-9
+        rel_ns = self.now_ns - self.t0_ns       # the controller's time base: since clock_start
+        now = rel_ns * 1e-9
         commands = []
         if self.now_ns >= self.timer_next_ns:   # rcl: next += period, skipping missed periods
-            commands.append(self.controller.update(now))
+            if rel_ns >= self.timer_period_ns:  # not at the jump to clock_start (module docstring)
+                commands.append(self.controller.update(now))
             nxt = self.timer_next_ns + self.timer_period_ns
             if nxt < self.now_ns:
                 ahead = self.now_ns - nxt
                 nxt += (1 + (ahead - 1) // self.timer_period_ns) * self.timer_period_ns
             self.timer_next_ns = nxt
         for est in estimates:
-            commands.append(self.controller.update(now, _as_message(est)))
+            commands.append(self.controller.update(now, _as_message(est, self.t0_ns)))
         res = self.result
         for cmd in commands:
             res.commands += 1
             if self.sinks:
-                self._emit(TOPICS["command"], cmd)
+                self._emit(TOPICS["command"], ExcitationCommand(cmd.stamp_ns + self.t0_ns, cmd.frequency,
+                                                                cmd.eccentric_moment))
         for cmd in commands:   # the simulator takes them after the controller has published
             try:
                 self.simulator.set_excitation(float(cmd.frequency), float(cmd.eccentric_moment))

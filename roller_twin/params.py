@@ -81,6 +81,8 @@ class Param:
     min_exclusive: bool = False
     max_exclusive: bool = False
     choices: tuple | None = None
+    #: further check of a value of the right type: None if fine, else what is wrong (words)
+    validator: Callable[[Any], str | None] | None = field(default=None, compare=False)
 
     @property
     def type(self) -> type:
@@ -139,6 +141,10 @@ class Param:
                         return value, f"{self.name}: entry {v:g} must be {self.bounds_text()}"
         if self.choices is not None and value not in self.choices:
             return value, f"{self.name} = {value!r}: must be {self.bounds_text()}"
+        if self.validator is not None:
+            problem = self.validator(value)
+            if problem:
+                return value, f"{self.name} = {value!r}: {problem}"
         return value, None
 
 

@@ -7,9 +7,12 @@
 # old haul road (60 MN/m, x 6-9 m across the whole width). Compaction (roller_twin.model.compaction):
 # every cell stiffens towards 1.8 x its initial ks, 86 % of the gain after 3 standard passes.
 # GNSS: RTK fix of the drum centre at 10 Hz, 2 cm noise. Runs for the plan's duration.
+# The job is dated: simulated time starts on 2026-06-15 at 06:30 UTC (08:30 local time), so the
+# bag, the map and its Veta export carry that date (override: -p clock_start:=... or a params file).
 # Use: roller-twin site site_lift -o OUT --target-ks 60e6
 simulator:
   ros__parameters:
+    clock_start: "2026-06-15T06:30:00Z"   # ISO 8601 UTC of simulated time 0
     travel_speed: 1.0          # m/s along the pass plan
     duration: 0.0              # s: 0 = the whole plan
     model: 3dof

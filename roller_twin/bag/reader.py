@@ -438,6 +438,7 @@ class BagReader:
         self.end_ns: int | None = None
         self.bytes_total = 0
         self.bytes_done = 0
+        self.rosbag2_info: dict = {}       # metadata.yaml's rosbag2_bagfile_information ({}: none)
         if not self.path.exists():
             partial = self.path.with_name(self.path.name + ".partial")
             if partial.is_dir():
@@ -463,6 +464,7 @@ class BagReader:
                     f"`roller-twin recover {self.path}`") if mcaps else ""
             raise BagError(f"{self.path}: no metadata.yaml, not a rosbag2 bag directory{hint}")
         info = _read_metadata(meta)
+        self.rosbag2_info = info
         what = "the file list"
         try:
             self.storage = str(info.get("storage_identifier", "mcap"))

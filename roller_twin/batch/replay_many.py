@@ -64,6 +64,7 @@ class ReplayOptions:
     copy_input: bool = False
     merge: bool = True
     adapter: object = None   # roller_twin.bag.adapters.AdapterConfig or None
+    time_range: object = None   # roller_twin.bag.timerange.TimeRange (--start/--end, per bag) or None
 
 
 def expand_inputs(patterns: Sequence[str]) -> list[Path]:
@@ -168,7 +169,8 @@ def replay_one(task: dict) -> dict:
         capture = _Capture(make_estimator(opts.params))
         result = replay(task.get("path", task["input"]), task["output"], estimator=capture, topic=opts.topic,
                         output_topic=opts.output_topic, copy_input=opts.copy_input, adapter=opts.adapter,
-                        merge=opts.merge, overwrite=True)   # overwrite: only a lost attempt's partial bag
+                        merge=opts.merge, overwrite=True,   # overwrite: only a lost attempt's partial bag
+                        time_range=opts.time_range, made_by="roller-twin replay-many")
     except (ValueError, OSError) as exc:   # replay refused the input: one line, as `replay` prints it
         row["problems"] = " ".join(str(exc).split()) or type(exc).__name__
         row["wall_s"] = time.perf_counter() - t0

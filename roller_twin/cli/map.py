@@ -43,6 +43,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--estimate-topic", default="/roller/soil_stiffness",
                    help="SoilStiffness topic (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
+    from .options import add_time_range_options
+    add_time_range_options(p, what="fixes and estimates (seconds: from the start of the earliest input)")
+
+
+def _time_window(args):
+    """(start ns, end ns) of --start/--end: seconds from the earliest input bag's start."""
+    from .options import time_range_of
+    rng = time_range_of(args)
+    if rng is None:
+        return None, None
+    from ..bag.reader import BagError, BagReader
+    starts = []
+    for path in args.inputs:
+        try:
+            starts.append(BagReader(path).start_ns)
+        except BagError:
+            pass     # reported by read_job
+    known = [s for s in starts if s is not None]
+    return rng.resolve(min(known) if known else None)
 
 
 def run(args) -> int:
@@ -50,8 +69,9 @@ def run(args) -> int:
     from ..site.inputs import read_job
     from ..site.map import MapConfig, build_map
 
+    start_ns, end_ns = _time_window(args)
     config = MapConfig(cell=args.cell, drum_width=args.drum_width, target_ks=args.target_ks,
-                       origin=args.origin)
+                       origin=args.origin, start_ns=start_ns, end_ns=end_ns)
     job = read_job(args.inputs, args.fix_topic, args.estimate_topic)
     for line in job.problems:
         print(f"roller-twin map: warning: {line}", file=sys.stderr)

@@ -31,13 +31,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from ..batch.replay_many import ReplayOptions, replay_many
+    from .options import time_range_of
     from .replay import adapter_config
 
     def warn(msg: str) -> None:
         print(f"roller-twin replay-many: warning: {msg}", file=sys.stderr)
 
     options = ReplayOptions(topic=args.topic, output_topic=args.output_topic, params=args.params,
-                            copy_input=args.copy_input, merge=not args.no_merge, adapter=adapter_config(args))
+                            copy_input=args.copy_input, merge=not args.no_merge, adapter=adapter_config(args),
+                            time_range=time_range_of(args))
     show = False if args.quiet else (True if args.progress else None)
     result = replay_many(args.inputs, args.output, options, workers=args.workers, scheduler=args.scheduler,
                          overwrite=args.overwrite, show_progress=show, warn=warn)

@@ -3,7 +3,12 @@
 A thin shell over :class:`roller_twin.control.ExcitationController`: every estimate is fed to
 it and the resulting command published at once; a timer (``command_rate``) feeds the passage of
 time (staleness, slews) and republishes. The node clock is used (``use_sim_time`` follows
-/clock); while simulated time has not started (t = 0) nothing is published. Parameters are
+/clock); while simulated time has not started (t = 0) nothing is published. The controller
+computes on seconds since a time origin (``time_origin_ns``: the simulator's ``clock_start`` in
+the one-process twin; else the first time the node reads, rounded down to a whole second), never
+on float seconds since 1970 (which lose the last bits at 1.7e9 s): its results do not depend on
+the calendar epoch. Its timer makes no update before one period after the origin (after the
+jump of simulated time to ``clock_start`` an rcl timer fires at once). Parameters are
 ``roller_twin.control.CONTROLLER_PARAMS`` (+ ``diagnostics_period``) and may be changed at run
 time (``ros2 param set``): the new set is validated as a whole and applied bumplessly.
 /diagnostics carries mode (normal/hold/fallback), reason, command and counters.
@@ -20,6 +25,7 @@ import sys
 from rclpy.node import Node
 
 from ..control import ControllerConfig, ExcitationController
+from ..streams import ExcitationCommand
 from .common import (EXECUTORS, NODE_TOPICS, declare_params, event_qos, params_callback, publisher, run_main,
                      spin_node, subscription)
 from .convert import command_to_msg, estimate_from_msg
@@ -35,8 +41,9 @@ class ControllerNode(Node):
     """Excitation controller node (see module docstring)."""
 
     def __init__(self, context=None, defaults: dict | None = None, name: str = "controller",
-                 known: tuple = (), **kwargs):
+                 known: tuple = (), time_origin_ns: int | None = None, **kwargs):
         super().__init__(name, context=context, **kwargs)
+        self.origin_ns = time_origin_ns     # None: the first time read, to a whole second
         self.values = declare_params(self, CONTROLLER_NODE_PARAMS, defaults, known=known)
         self.controller = ExcitationController(ControllerConfig.from_params(controller_core(self.values)))
         self.add_on_set_parameters_callback(params_callback(CONTROLLER_NODE_PARAMS, lambda: self.values,
@@ -59,29 +66,35 @@ class ControllerNode(Node):
             self.timer.timer_period_ns = int(1e9 / values["command_rate"])
         self.values = dict(values)
 
-    def _now(self) -> float | None:
+    def _now_ns(self) -> int | None:
+        """ns since the time origin (None: simulated time not started)."""
         ns = self.get_clock().now().nanoseconds
         if ns == 0:
             return None  # simulated time not started
-        return ns * 1e-9
+        if self.origin_ns is None:
+            self.origin_ns = ns - ns % 1_000_000_000
+        return ns - self.origin_ns
 
     def _publish(self, cmd) -> None:
+        cmd = ExcitationCommand(cmd.stamp_ns + self.origin_ns, cmd.frequency, cmd.eccentric_moment)
         self.pub.publish(command_to_msg(cmd))
         self.published += 1
 
     def _on_estimate(self, msg) -> None:
-        now = self._now()
-        if now is None:
+        rel = self._now_ns()
+        if rel is None:
             return
         est = estimate_from_msg(msg)
+        est.stamp_ns -= self.origin_ns
+        now = rel * 1e-9
         self.estimate_latency.add(now - est.stamp_ns * 1e-9)
         self._publish(self.controller.update(now, est))
 
     def _on_timer(self) -> None:
-        now = self._now()
-        if now is None:
+        rel = self._now_ns()
+        if rel is None or rel < self.timer.timer_period_ns:
             return
-        self._publish(self.controller.update(now))
+        self._publish(self.controller.update(rel * 1e-9))
 
     def _on_diagnostics(self) -> None:
         d = self.controller.diagnostics()

@@ -28,7 +28,8 @@ from ..model.soil import SOIL_PARAMS, SoilParams
 from ..params import Param, node_section, validate
 
 __all__ = ["SIMULATOR_PARAMS", "SCENARIO_PARAM", "CLOCKS", "load_scenario", "build_simulator",
-           "scenario_dir", "config_dir", "chunk_samples", "run_duration", "message_slices", "clock_ns"]
+           "scenario_dir", "config_dir", "chunk_samples", "run_duration", "message_slices", "clock_ns",
+           "sim_start_ns"]
 
 CLOCKS = ("real_time", "sim_time")
 
@@ -49,6 +50,18 @@ SENSOR_RELIABILITY = Param("sensor_reliability", "reliable", "QoS reliability of
 DIAGNOSTICS_PERIOD = Param("diagnostics_period", 1.0, "period of /diagnostics messages", "s",
                            min=0.05, max=3600.0)
 
+def _utc_problem(text: str) -> str | None:
+    """'' or an ISO 8601 UTC time (roller_twin.utc), else what is wrong."""
+    if text == "":
+        return None
+    from ..utc import parse_utc
+    try:
+        parse_utc(text)
+    except ValueError:
+        return "must be an ISO 8601 UTC date and time (e.g. 2026-05-12T07:30:00Z) or ''"
+    return None
+
+
 def _prefixed(prefix: str, specs, skip=()) -> tuple[Param, ...]:
     return tuple(replace(p, name=prefix + p.name) for p in specs if p.name not in skip)
 
@@ -56,6 +69,10 @@ def _prefixed(prefix: str, specs, skip=()) -> tuple[Param, ...]:
 _OWN = (
     Param("clock", "real_time", "'real_time': paced by the wall clock, stamps on the system clock; "
           "'sim_time': as fast as possible (see sim_time.*), publishes /clock", choices=CLOCKS),
+    Param("clock_start", "", "sim_time: the calendar time of simulated time 0 (ISO 8601 UTC, e.g. "
+          "2026-05-12T07:30:00Z): every stamp, /clock and GNSS fix carries real dates; '' = "
+          "1970-01-01T00:00:00Z (simulated time from 0); real_time uses the system clock instead",
+          validator=_utc_problem),
     Param("sample_rate", 2000.0, "sensor sample rate", "Hz", min=100.0, max=100000.0),
     Param("samples_per_message", 1, "samples per RollerVibration / TwinTruth message (1: one "
           "message per sample)", "", min=1, max=1000000),
@@ -140,6 +157,16 @@ def chunk_samples(values: Mapping[str, Any]) -> int:
     spm = int(values["samples_per_message"])
     per = max(1, round(values["chunk_duration"] * values["sample_rate"] / spm))
     return spm * per
+
+
+def sim_start_ns(values: Mapping[str, Any]) -> int:
+    """ns since the epoch of simulated time 0: the ``clock_start`` of validated simulator values
+    (0 for '')."""
+    text = values.get("clock_start", "")
+    if not text:
+        return 0
+    from ..utc import parse_utc
+    return parse_utc(text)
 
 
 def clock_ns(start_time_ns: int, sample_index: int, sample_rate: float) -> int:

@@ -8,8 +8,9 @@ Two clocks (parameter ``clock``):
   Physics is computed ``chunk_duration`` ahead, so a command takes effect at the next chunk
   (<= 10 ms by default) and then through the actuator's slew limits. /diagnostics reports the
   measured message rate and the publishing lateness (jitter) p50/p99/max.
-- ``sim_time``: as fast as possible from t = 0, publishing /clock after every chunk so that the
-  other nodes run with ``use_sim_time``. To close the loop as in real time, the simulator runs
+- ``sim_time``: as fast as possible from t = 0 at the calendar time ``clock_start`` (the UNIX
+  epoch when ''), publishing /clock after every chunk so that the other nodes run with
+  ``use_sim_time``. To close the loop as in real time, the simulator runs
   at most ``sim_time.max_lead`` beyond the end of the next expected estimate (last
   SoilStiffness stamp + its duration); with no estimate for ``sim_time.lead_timeout`` wall
   seconds it runs free until estimates resume, and it does not wait while no estimator is in
@@ -41,7 +42,7 @@ from rclpy.node import Node
 from .common import EXECUTORS, NODE_TOPICS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from .scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
-                       message_slices, run_duration)
+                       message_slices, run_duration, sim_start_ns)
 from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
@@ -67,7 +68,7 @@ class SimulatorNode(Node):
         self.values = declare_params(self, SIMULATOR_PARAMS, base, read_only=True, known=known)
         v = self.values
         self.sim_time = v["clock"] == "sim_time"
-        self.start_time_ns = 0 if self.sim_time else time.time_ns()
+        self.start_time_ns = sim_start_ns(v) if self.sim_time else time.time_ns()
         self.sim = build_simulator(v, start_time_ns=self.start_time_ns)
         self.fs = v["sample_rate"]
         self.spm = v["samples_per_message"]

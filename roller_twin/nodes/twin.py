@@ -42,8 +42,11 @@ class Twin:
         overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, True)] if self.simulator.sim_time else None
         self.estimator = EstimatorNode(context=context, defaults=estimator, known=ALL_NAMES,
                                        parameter_overrides=overrides)
+        # the controller's time base: simulated time 0 (clock_start), as in roller_twin.loop
+        origin = self.simulator.start_time_ns if self.simulator.sim_time else None
         self.controller = (ControllerNode(context=context, defaults=controller, known=ALL_NAMES,
-                                          parameter_overrides=overrides) if with_controller else None)
+                                          parameter_overrides=overrides, time_origin_ns=origin)
+                           if with_controller else None)
         self.executor = make_executor(executor, context)
         for node in self.nodes:
             self.executor.add_node(node)

@@ -184,7 +184,7 @@ def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=No
     fix_topic = "/" + FIX_TOPIC
 
     def fixes(loop, now_ns):
-        return [(fix_topic, f) for f in loop.simulator.site.fixes_until(loop.simulator.time, 0)]
+        return [(fix_topic, f) for f in loop.simulator.site.fixes_until(loop.simulator.time, loop.t0_ns)]
 
     t0 = time.perf_counter()
     with BagSink(bag, topics=tuple(RECORD_TOPICS) + (fix_topic,)) as sink:

@@ -76,6 +76,8 @@ class MapConfig:
     min_step: float = 0.15             # m, least displacement that gives a direction of travel
     heading_baseline: float = 0.5      # m, half the chord used for the heading
     pass_gap: float = 1.0              # m of arc length: farther-apart hits are different passes
+    start_ns: int | None = None        # only fixes and estimates stamped in [start_ns, end_ns)
+    end_ns: int | None = None
 
     def __post_init__(self):
         for name in ("cell", "drum_width", "max_speed", "max_gap", "min_step", "heading_baseline",
@@ -523,11 +525,21 @@ def _median_by(group: np.ndarray, values: np.ndarray, n_groups: int) -> np.ndarr
 
 
 # --------------------------------------------------------------------------- 6. the map
+def _in_time_range(records, config: MapConfig) -> list:
+    """The records (fixes, estimates) stamped in [config.start_ns, config.end_ns)."""
+    lo, hi = config.start_ns, config.end_ns
+    if lo is None and hi is None:
+        return list(records)
+    return [r for r in records if (lo is None or r.stamp_ns >= lo) and (hi is None or r.stamp_ns < hi)]
+
+
 def build_map(fixes: Sequence[GnssFix], estimates: Sequence[StiffnessEstimate],
               config: MapConfig | None = None) -> CellMap:
-    """The IC map of one job (all steps of the module docstring). Raises ValueError when no
-    fix is usable; other problems are listed in ``CellMap.problems``."""
+    """The IC map of one job (all steps of the module docstring; only what is stamped in the
+    config's time range). Raises ValueError when no fix is usable; other problems are listed
+    in ``CellMap.problems``."""
     config = config or MapConfig()
+    fixes, estimates = _in_time_range(fixes, config), _in_time_range(estimates, config)
     track = clean_fixes(fixes, config)
     problems = list(track.problems)
     traverses = build_track(track, config)
