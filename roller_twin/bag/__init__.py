@@ -10,6 +10,10 @@
 - :mod:`.adapters`  — sensor_msgs/Imu + JointState -> VibrationBlock (REP 145)
 - :mod:`.import_csv` — DAQ CSV export -> RollerVibration bag
 - :mod:`.recover`   — rebuild a bag left unfinished
+- :mod:`.metadata`  — the ``roller_twin`` MCAP metadata record: version, parameters in effect,
+  estimator parameters and input of replay outputs
+- :mod:`.timerange` — ``--start`` / ``--end``: seconds from the bag's start or ISO 8601 UTC
+- :mod:`.info`      — what a bag holds, in words (``roller-twin info``)
 
 The ROS side (live recording and playing) is in :mod:`roller_twin.nodes.recorder` and
 :mod:`roller_twin.nodes.play`.

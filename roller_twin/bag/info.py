@@ -150,7 +150,9 @@ def _metadata_lines(s: BagSummary) -> list[str]:
         return lines + [f"  parameters  unreadable ({exc})"]
     if not nodes:
         lines.append("  parameters  none recorded")
-    for name, values in nodes.items():
+    order = list(_WORDS)
+    for name, values in sorted(nodes.items(), key=lambda kv: (order.index(kv[0].split("/")[-1])
+                                                             if kv[0].split("/")[-1] in order else len(order), kv[0])):
         lines.append(f"  {name:<11} {parameters_in_words(name, values)}")
     if nodes:
         lines.append(f"  ({sum(len(v) for v in nodes.values())} parameters in {len(nodes)} section(s); all of "
@@ -175,10 +177,11 @@ def _machine(v: Mapping[str, Any]) -> str:
 def _simulator(v) -> str:
     start = v.get("clock_start") or ""
     clock = f"clock {v.get('clock', '?')}" + (f" from {start}" if start else "")
-    site = "; site: a lift of {} m x {} m at {}, {} N / {} E".format(
-        _g(v, "site.length"), _g(v, "site.width"), v.get("site.plan.pattern"), _g(v, "site.origin.latitude"),
-        _g(v, "site.origin.longitude")) if v.get("site.enabled") else ""
-    return (f"scenario {v.get('scenario') or '(none)'}, model {v.get('model', '?')}, {clock}, "
+    site = "; site: a lift of {} m x {} m at {} N / {} E, {} passes per lane ({})".format(
+        _g(v, "site.length"), _g(v, "site.width"), _g(v, "site.origin.latitude"), _g(v, "site.origin.longitude"),
+        _g(v, "site.plan.passes_per_lane"), v.get("site.plan.pattern")) if v.get("site.enabled") else ""
+    scenario = f"scenario {v['scenario']}" if v.get("scenario") else "no named scenario"
+    return (f"{scenario}, model {v.get('model', '?')}, {clock}, "
             f"{_g(v, 'sample_rate')} Hz sensors (noise {_g(v, 'sensors.noise_rms')} m/s^2, range "
             f"{_g(v, 'sensors.range')} m/s^2), {_g(v, 'travel_speed')} m/s; soil {v.get('soil.law', '?')}, "
             f"profile {v.get('soil.profile.type', '?')} (ks {_g(v, 'soil.profile.ks', scale=1e-6)} MN/m, "
