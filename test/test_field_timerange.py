@@ -8,6 +8,7 @@ import csv
 import numpy as np
 import pytest
 
+from roller_twin.bag.metadata import read_bag_metadata
 from roller_twin.bag.timerange import TimeRange, cut_block
 from roller_twin.bag.writer import BagWriter
 from roller_twin.batch.replay_many import ReplayOptions, replay_one
@@ -50,6 +51,8 @@ def test_replay_range_in_seconds_or_iso(tmp_path, capsys):
     row = replay_one({"bag": "b", "input": str(BAG), "output": str(tmp_path / "many"), "part": str(tmp_path / "p"),
                       "options": ReplayOptions(time_range=TimeRange.parse("2", "5"))})
     assert row["status"] == "ok" and row["estimates"] == len(est)
+    md = read_bag_metadata(tmp_path / "many")
+    assert md.made_by == "roller-twin replay-many" and md.estimator()["window.cycles"] == 1 and "range" in md.input
 
 
 def test_bad_ranges(tmp_path, capsys):

@@ -33,7 +33,8 @@ def test_site_scenario_publishes_fixes_and_local_position(ros_context):
         listener.destroy_node()
     assert sim.fixes == 30 and len(fixes) == 30
     stamps = [f.header.stamp.sec * 10**9 + f.header.stamp.nanosec for f in fixes]
-    assert stamps[0] == 0 and all(b - a == 10**8 for a, b in zip(stamps, stamps[1:]))
+    # site_lift's clock_start 2026-06-15T06:30:00Z is simulated time 0 (issue 24)
+    assert stamps[0] == 1_781_505_000 * 10**9 and all(b - a == 10**8 for a, b in zip(stamps, stamps[1:]))
     f = fixes[-1]
     assert f.status.status == 2 and f.position_covariance_type == 2
     assert f.position_covariance[0] == pytest.approx(0.02 ** 2)
