@@ -535,9 +535,8 @@ def _in_time_range(records, config: MapConfig) -> list:
 
 def build_map(fixes: Sequence[GnssFix], estimates: Sequence[StiffnessEstimate],
               config: MapConfig | None = None) -> CellMap:
-    """The IC map of one job (all steps of the module docstring; only what is stamped in the
-    config's time range). Raises ValueError when no fix is usable; other problems are listed
-    in ``CellMap.problems``."""
+    """The IC map of one job (all steps of the module docstring, in the config's time range).
+    Raises ValueError when no fix is usable; other problems are listed in ``CellMap.problems``."""
     config = config or MapConfig()
     fixes, estimates = _in_time_range(fixes, config), _in_time_range(estimates, config)
     track = clean_fixes(fixes, config)
@@ -556,8 +555,7 @@ def build_map(fixes: Sequence[GnssFix], estimates: Sequence[StiffnessEstimate],
     ks_pass = np.full((n_cells, max_p), np.nan)
     cmv = np.full(n_cells, np.nan)
     freq, me, speed = (np.full(n_cells, np.nan) for _ in range(3))
-    notes: list[str] = []
-    placed = _place_estimates(list(estimates), track, traverses, problems, notes, config.max_gap)
+    placed = _place_estimates(estimates, track, traverses, problems, notes := [], config.max_gap)
     pts = placed[0] if placed else _empty_points()
     if placed and pts.t.size and n_cells:
         s_at = placed[1]
