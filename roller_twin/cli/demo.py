@@ -58,6 +58,8 @@ def add_arguments(p) -> None:
                    help="ros: the twin's nodes over rclpy (default); loop: the same closed loop in-process "
                         "without ROS (roller_twin.loop), several times faster")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    from ..live.server import add_live_arguments
+    add_live_arguments(p)
 
 
 def list_scenarios() -> list[str]:
@@ -76,13 +78,14 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
              strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
              eccentric_moment: float | None = None, bag: str | Path | None = None,
              out: str | Path | None = None, quiet: bool = False, context=None,
-             overwrite: bool = False, engine: str = "ros") -> dict:
+             overwrite: bool = False, engine: str = "ros", live=None) -> dict:
     """Run, record, replay and report; returns paths and headline numbers.
 
     ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same closed
     loop in-process without ROS, :mod:`roller_twin.loop`: no rclpy import, no ROS domain used).
     ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
-    "ros" only). ``overwrite``: replace the bag and report directory of an earlier run."""
+    "ros" only). ``overwrite``: replace the bag and report directory of an earlier run. ``live``:
+    a :class:`roller_twin.live.LiveView` serving the run (paced at its ``pace``)."""
     from ..bag.replay import replay
     from ..loop import twin_sections
     from ..output import BAG_FILES, check_outputs, prepare_output
@@ -119,9 +122,10 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     if engine == "loop":
         _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
                   f"{controller.get('strategy', 'fixed')}, in-process loop; recording to {bag}", quiet)
-        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, t0, quiet)
+        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, live)
     else:
-        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context, name)
+        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context, name,
+                             live)
     run_wall = time.perf_counter() - t0
     _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
 
@@ -179,7 +183,7 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
 
 
 def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float, quiet: bool,
-             context, name: str) -> dict:
+             context, name: str, live=None) -> dict:
     """The twin's three nodes on one executor in ``context`` (None: a context of our own on
     ROS_DOMAIN_ID, shut down at the end), recorded to ``bag``. Refuses (DomainBusy) a domain
     where another process publishes the twin's topics."""
@@ -187,6 +191,7 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
 
     from ..nodes.recorder import BagRecorder
     from ..nodes.simulator import RECORD_TOPICS
+    from ..live.view import attach_twin
     from ..nodes.twin import Twin
 
     total = float(sim["duration"])
@@ -197,7 +202,8 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
     _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
               f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
     try:
-        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
+        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller,
+                    pace=None if live is None else live.pace)
         try:
             twin.refuse_if_busy(wait=1.5)   # another demo/twin on this ROS domain: refuse, one line
         except BaseException:
@@ -218,7 +224,8 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
             # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
             recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
             try:
-                twin.run()
+                with attach_twin(live, twin, RECORD_TOPICS + ("/clock",)):
+                    twin.run()
             finally:
                 recorder.wait_idle()
                 recorder.close()
@@ -234,9 +241,10 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
 
 
 def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float,
-              quiet: bool) -> dict:
+              quiet: bool, live=None) -> dict:
     """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
-    from ..loop import BagSink, LoopConfig, run_loop
+    from ..live.view import attach_loop
+    from ..loop import BagSink, ClosedLoop, LoopConfig
 
     config = LoopConfig.from_sections(sim, estimator, controller)
     total = config.duration
@@ -247,7 +255,9 @@ def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite
                   f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
 
     with BagSink(bag, overwrite=overwrite) as sink:
-        result = run_loop(config, on_message=sink, progress=report_progress, progress_period=2.0)
+        loop = ClosedLoop(config, sink)
+        with attach_loop(live, loop):
+            result = loop.run(progress=report_progress, progress_period=2.0)
     return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied,
             "engine": "loop"}
 
@@ -257,12 +267,18 @@ def run(args) -> int:
     if args.list:
         print("\n".join(list_scenarios()))
         return 0
+    from ..live import LiveView, options_from_args, twin_types
     os.environ.setdefault("MPLBACKEND", "Agg")
+    options = options_from_args(args)
+    live = LiveView(options, "demo", advertise=twin_types()) if options else None   # port in use: one line
     try:
         run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
                  frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,
-                 quiet=args.quiet, overwrite=args.overwrite, engine=args.engine)
+                 quiet=args.quiet, overwrite=args.overwrite, engine=args.engine, live=live)
     except DomainBusy as exc:   # the ROS domain is in use
         print(f"roller-twin demo: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        if live is not None:
+            live.close()
     return 0

@@ -26,6 +26,7 @@ SUBCOMMANDS = {
     "site": "site",
     "study": "study",
     "replay-many": "replay_many",
+    "bridge": "bridge",
 }
 
 

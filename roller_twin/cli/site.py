@@ -37,6 +37,17 @@ def add_arguments(p) -> None:
                         "(ros); auto: the loop where available (default)")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    from ..live.server import add_live_arguments
+    add_live_arguments(p)   # --live: also the IC map as it grows (/site/ic_map) and the drum (/roller/fix)
+
+
+def _live_view(args):
+    """The started live server of ``--live`` (None without): the twin's topics, the IC map."""
+    from ..live import LiveView, SiteMap, options_from_args, twin_types
+    options = options_from_args(args)
+    if options is None:
+        return None
+    return LiveView(options, "site", advertise=twin_types(fix=True), site_map=SiteMap(args.cell, args.target_ks))
 
 
 def run(args) -> int:
@@ -45,10 +56,15 @@ def run(args) -> int:
 
     if args.target_ks is not None and not args.target_ks > 0:
         raise ValueError(f"--target-ks must be > 0 N/m (got {args.target_ks})")
-    r = run_site_job(args.scenario, args.output, strategy=args.strategy, target_ks=args.target_ks,
-                     params_file=args.params_file, frequency=args.frequency,
-                     eccentric_moment=args.eccentric_moment, cell=args.cell, overwrite=args.overwrite,
-                     quiet=args.quiet, engine=args.engine)
+    live = _live_view(args)
+    try:
+        r = run_site_job(args.scenario, args.output, strategy=args.strategy, target_ks=args.target_ks,
+                         params_file=args.params_file, frequency=args.frequency,
+                         eccentric_moment=args.eccentric_moment, cell=args.cell, overwrite=args.overwrite,
+                         quiet=args.quiet, engine=args.engine, live=live)
+    finally:
+        if live is not None:
+            live.close()
     print(r.table())
     print(f"\n{r.verdict()}")
     print(f"closed loop: {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s; whole job {r.total_wall_s:.1f} s; "

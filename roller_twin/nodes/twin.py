@@ -4,8 +4,10 @@ The quickest way to run the closed loop. Parameters: as for the three nodes (nod
 ``simulator``, ``estimator``, ``controller``; a parameter file may hold one section per node;
 ``-p`` applies to all three, so every name must belong to at least one of them). With
 ``clock:=sim_time`` the estimator and controller get ``use_sim_time`` automatically.
-``--record DIR`` records the run. The process ends when the simulator's ``duration`` is over
-(0: runs until Ctrl-C).
+``--record DIR`` records the run; ``--live`` serves what it records on a Foxglove WebSocket
+server (:mod:`roller_twin.live`; ``--pace``: the simulator's ``sim_time.real_time_factor``,
+1 = real time by default with ``--live``). The process ends when the simulator's
+``duration`` is over (0: runs until Ctrl-C).
 
 Executor: one SingleThreadedExecutor by default (timers stay regular on simulated time);
 ``--executor events`` is available. The simulator's loop drives it: it drains every pending
@@ -33,12 +35,16 @@ ALL_NAMES = TWIN_NAMES
 class Twin:
     """The three nodes on one executor in ``context``; ``run()`` until the simulation ends.
 
-    ``simulator``, ``estimator``, ``controller``: per-node default overrides (dicts)."""
+    ``simulator``, ``estimator``, ``controller``: per-node default overrides (dicts); ``pace``:
+    the simulator's ``sim_time.real_time_factor``, over any parameter (None: as given)."""
 
     def __init__(self, context=None, simulator: dict | None = None, estimator: dict | None = None,
-                 controller: dict | None = None, executor: str = "single", with_controller: bool = True):
+                 controller: dict | None = None, executor: str = "single", with_controller: bool = True,
+                 pace: float | None = None):
         self.context = context
-        self.simulator = SimulatorNode(context=context, defaults=simulator, known=ALL_NAMES)
+        paced = None if pace is None else [Parameter("sim_time.real_time_factor", Parameter.Type.DOUBLE, float(pace))]
+        self.simulator = SimulatorNode(context=context, defaults=simulator, known=ALL_NAMES,
+                                       parameter_overrides=paced)
         overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, True)] if self.simulator.sim_time else None
         self.estimator = EstimatorNode(context=context, defaults=estimator, known=ALL_NAMES,
                                        parameter_overrides=overrides)
@@ -95,24 +101,32 @@ def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
                                 "estimator, controller (parameters via --ros-args -p / --params-file)")
     p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR")
     p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
+    from ..live.server import add_live_arguments
+    add_live_arguments(p)
     return p
 
 
 def main(argv=None) -> int:
     def body(args, context):
-        twin = Twin(context=context, executor=args.executor)
+        from ..live import LiveView, attach_twin, options_from_args, twin_types
+        options = options_from_args(args)   # None without --live
+        twin = Twin(context=context, executor=args.executor, pace=options and options.pace)
         try:
             twin.refuse_if_busy()
+            own = twin_types(fix=twin.simulator.sim.site is not None) if twin.estimator.get_namespace() == "/" else {}
+            live = LiveView(options, "twin", sim_time=twin.simulator.sim_time, advertise=own) if options else None
         except BaseException:
             twin.destroy()
             raise
         # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
         topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
         try:
-            with recording(twin.estimator, args.record, topics):
+            with recording(twin.estimator, args.record, topics), attach_twin(live, twin, topics):
                 twin.run()
         finally:
             twin.destroy()
+            if live is not None:
+                live.close()
         return 0
 
     return run_main("twin", argv, build_parser(), body)

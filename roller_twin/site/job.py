@@ -132,10 +132,12 @@ def _announce(site, total, name, strategy, engine, quiet):
               f"({site.cfg.pattern}), {total:.0f} s simulated, strategy {strategy} ({engine})", quiet)
 
 
-def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context):
-    """The closed loop through the in-process ROS twin (simulated time), recorded to ``bag``."""
+def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context, live=None):
+    """The closed loop through the in-process ROS twin (simulated time), recorded to ``bag``
+    (and served by ``live``, a :class:`roller_twin.live.LiveView`)."""
     import rclpy
 
+    from ..live.view import attach_twin
     from ..nodes.simulator import RECORD_TOPICS, recording
     from ..nodes.twin import Twin
 
@@ -144,7 +146,8 @@ def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context):
         context = rclpy.Context()
         rclpy.init(context=context, args=[])
     try:
-        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller)
+        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller,
+                    pace=None if live is None else live.pace)
         site = twin.simulator.sim.site
         total = site.duration
         _announce(site, total, name, strategy, "ROS twin", quiet)
@@ -158,7 +161,8 @@ def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context):
 
         threading.Thread(target=ticker, daemon=True).start()
         try:
-            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)):
+            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)), \
+                    attach_twin(live, twin, RECORD_TOPICS + ("/clock",)):
                 twin.run()
         finally:
             stop.set()
@@ -170,9 +174,11 @@ def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context):
     return site, total, run_wall
 
 
-def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=None):
+def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=None, live=None):
     """The closed loop in-process without ROS (:mod:`roller_twin.loop`), recorded to ``bag``
-    with the same topics as the twin records, /roller/fix published once per chunk."""
+    with the same topics as the twin records, /roller/fix published once per chunk (and served
+    by ``live``)."""
+    from ..live.view import attach_loop
     from ..loop import RECORD_TOPICS, BagSink, ClosedLoop, LoopConfig
     from ..model.site import plan_duration
     from ..nodes.simulator import FIX_TOPIC
@@ -192,8 +198,9 @@ def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=No
         site = loop.simulator.site
         total = site.duration
         _announce(site, total, name, strategy, "loop", quiet)
-        loop.run(progress=lambda done, dur: _progress(
-            f"site: {done:6.1f}/{dur:.0f} s simulated ({100 * done / dur:3.0f} %)", quiet), progress_period=5.0)
+        with attach_loop(live, loop):
+            loop.run(progress=lambda done, dur: _progress(
+                f"site: {done:6.1f}/{dur:.0f} s simulated ({100 * done / dur:3.0f} %)", quiet), progress_period=5.0)
     return site, total, time.perf_counter() - t0
 
 
@@ -206,11 +213,11 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
                  target_ks: float | None = None, params_file: str | Path | None = None,
                  frequency: float | None = None, eccentric_moment: float | None = None,
                  cell: float = MapConfig.cell, overwrite: bool = False, quiet: bool = False,
-                 engine: str = "auto", context=None) -> JobResult:
+                 engine: str = "auto", context=None, live=None) -> JobResult:
     """Run, record, map and compare (module docstring). ``engine``: "loop" (in-process, no ROS:
     :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this
     build has it). ``context``: an initialised rclpy Context for "ros" (default: a new one on
-    ROS_DOMAIN_ID)."""
+    ROS_DOMAIN_ID). ``live``: a :class:`roller_twin.live.LiveView` serving the run."""
     from ..cli.demo import _config_dir
     from ..loop import node_sections as _node_sections
     from ..nodes.scenario import load_scenario
@@ -242,7 +249,7 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
         bag = tmp / "bag"
         runner = _run_loop if engine == "loop" else _run_ros
         site, total, run_wall = runner(sim, sections["estimator"], controller, bag, name, strategy,
-                                       quiet, context)
+                                       quiet, context, live)
         site.finish()
         _progress(f"site: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); mapping", quiet)
         machine_width = site.drum_width
