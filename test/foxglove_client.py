@@ -9,8 +9,10 @@ opcode 0x01 message data (uint32 subscription id, uint64 log time ns, payload) a
 from __future__ import annotations
 
 import json
+import re
 import socket
 import struct
+import threading
 import time
 from collections import defaultdict
 
@@ -23,7 +25,7 @@ SUBPROTOCOL = "foxglove.sdk.v1"
 class FoxgloveClient:
     def __init__(self, url: str, timeout: float = 10.0, max_queue: int | None = 1024, auto_subscribe=False):
         self.ws = connect(url, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=timeout,
-                          max_queue=max_queue)
+                          max_queue=max_queue, legacy=True)
         self.server_info: dict | None = None
         self.channels: dict[int, dict] = {}          # channel id -> advertisement
         self.messages: dict[str, list] = defaultdict(list)   # topic -> [(log_time, payload)]
@@ -32,6 +34,7 @@ class FoxgloveClient:
         self.other: list = []
         self._subs: dict[int, int] = {}              # subscription id -> channel id
         self.auto_subscribe = auto_subscribe         # subscribe to every channel as it is advertised
+        self.retried: set[int] = set()
         self.closed = False
         self.pump(lambda: self.server_info is not None, timeout)
 
@@ -58,6 +61,7 @@ class FoxgloveClient:
                     self.channels.pop(cid, None)
             elif op == "status":
                 self.status.append(msg)
+                self._retry(msg.get("message", ""))
             else:
                 self.other.append(msg)
             return
@@ -72,7 +76,7 @@ class FoxgloveClient:
         else:
             self.other.append(bytes(frame[:16]))
 
-    def pump(self, until=None, timeout: float = 5.0, quiet: float | None = None) -> bool:
+    def pump(self, until=None, timeout: float = 5.0, quiet: float | None = None, poll: float = 0.1) -> bool:
         """Read frames until ``until()`` is true, ``timeout`` s passed, or (``quiet``) no frame
         came for ``quiet`` s; True if ``until`` became true (or the quiet period was reached)."""
         end = time.monotonic() + timeout
@@ -83,7 +87,7 @@ class FoxgloveClient:
             if left <= 0:
                 return False
             try:
-                frame = self.ws.recv(timeout=min(left, quiet) if quiet else left)
+                frame = self.ws.recv(timeout=min(left, quiet or poll))
             except TimeoutError:
                 if quiet:
                     return True
@@ -93,13 +97,40 @@ class FoxgloveClient:
                 return until is not None and until()
             self._handle(frame)
 
+    def start(self) -> "FoxgloveClient":
+        """Read frames in a background thread until :meth:`stop`."""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self.pump, kwargs={"until": self._stop.is_set, "timeout": 600,
+                                                                    "quiet": None, "poll": 0.05}, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, quiet: float = 0.5, timeout: float = 10.0) -> None:
+        """Stop the background reader, then read on until no frame came for ``quiet`` s."""
+        self._stop.set()
+        self._thread.join(5.0)
+        self.pump(quiet=quiet, timeout=timeout)
+
+    def _retry(self, text: str) -> None:
+        """foxglove-sdk 0.30 answers a subscription that follows an advertisement within about a
+        millisecond with "Unknown channel ID" (it registers the channel for the client after
+        sending the advertisement): subscribe to it once more, a little later."""
+        m = re.fullmatch(r"Unknown channel ID: (\d+)", text)
+        cid = int(m.group(1)) if m else None
+        if cid in self.channels and cid not in self.retried:
+            self.retried.add(cid)
+            for sid in [s for s, c in self._subs.items() if c == cid]:
+                del self._subs[sid]
+            time.sleep(0.01)
+            self.subscribe({self.channels[cid]["topic"]})
+
     def subscribe(self, topics) -> list[str]:
         """Subscribe to the advertised ``topics`` (all with None); returns the topics."""
         subs, names = [], []
         taken = set(self._subs.values())
         for cid, ch in self.channels.items():
             if cid not in taken and (topics is None or ch["topic"] in topics):
-                sid = len(self._subs) + 1
+                sid = self._next_sid = getattr(self, "_next_sid", 0) + 1
                 self._subs[sid] = cid
                 subs.append({"id": sid, "channelId": cid})
                 names.append(ch["topic"])

@@ -71,7 +71,8 @@ def styled(text: str, target_ks: float | None) -> str:
 class _State:
     last_sim_ns: int = 0
     last_wall: float = 0.0
-    new: bool = False
+    new: bool = False                   # estimates since the last map
+    seen: tuple = (-1, -1)              # (fixes, estimates) in the last map logged
 
 
 class MapFeed:
@@ -129,6 +130,7 @@ class MapFeed:
         st.last_sim_ns, st.last_wall, st.new = int(now_ns), time.monotonic(), False
         if not self.fixes or not (force or self.channel.has_sinks()):
             return False
+        st.seen = (len(self.fixes), len(self.estimates))
         try:
             m = build_map(self.fixes, self.estimates, self.config)
         except ValueError:   # no usable fix yet
@@ -139,5 +141,6 @@ class MapFeed:
         return True
 
     def close(self, now_ns: int) -> None:
-        """The map of the whole run (the job's cells.geojson)."""
-        self.publish(now_ns)
+        """The map of the whole run (the job's cells.geojson), unless the last one was."""
+        if self._state.seen != (len(self.fixes), len(self.estimates)):
+            self.publish(now_ns)
