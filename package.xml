@@ -24,7 +24,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- mcap, zstandard, lz4, dask[distributed] and pyarrow have no rosdep keys (rosdistro
+  <!-- mcap, zstandard, lz4, foxglove-sdk, dask[distributed] and pyarrow have no rosdep keys (rosdistro
        rosdep/python.yaml): pip install -r requirements/pip-only.txt
        (pinned; it also pins numba and rosbags to the tested versions) -->
 

@@ -94,3 +94,13 @@ def test_site_live_serves_the_growing_ic_map_and_the_drum(tmp_path):
     assert fix["schemaName"] == "sensor_msgs/msg/NavSatFix" and fix["schema"] == schemas["/roller/fix"][2]
     assert client.messages["/roller/fix"] == bag["/roller/fix"]
     assert len(bag["/roller/fix"]) == math.floor(r.simulated_s * 10 + 0.5)
+
+
+def test_the_layout_map_panel_shows_the_ic_map_with_the_drum():
+    from conftest import REPO
+    from roller_twin.live.icmap import TOPIC
+
+    doc = json.loads((REPO / "foxglove" / "roller_twin.json").read_text())
+    (cfg,) = [c for k, c in doc["configById"].items() if k.startswith("Map!")]
+    assert TOPIC in cfg["topicColors"] and TOPIC not in cfg["disabledTopics"]
+    assert cfg["followTopic"] == "/roller/fix"
