@@ -60,7 +60,11 @@ def client_main(url: str, seconds: float) -> None:
         c.pump(timeout=0.2)
     wall = time.monotonic() - t0
     out = {k: {"n": len(v), "bytes": sum(len(p) for _, p in v)} for k, v in c.messages.items()}
-    print(json.dumps({"wall": wall, "topics": out}), flush=True)
+    from roller_twin.bag.convert import decode_vibration
+    blocks = [decode_vibration(p) for _, p in c.messages.get("/roller/vibration", [])]
+    missing = sum(b.first_index - (a.first_index + len(a)) for a, b in zip(blocks, blocks[1:]))
+    print(json.dumps({"wall": wall, "topics": out, "first_sample": blocks[0].first_index if blocks else None,
+                      "samples_missing_between": int(missing)}), flush=True)
 
 
 def start_client(url: str, seconds: float) -> subprocess.Popen:
@@ -157,7 +161,8 @@ def part_c(duration: float, domain: int) -> None:
         print(f"   {spm:2d} sample(s)/message ({2000 // spm} msg/s per stream): bridge CPU "
               f"{100 * (b1 - b0) / (t1 - t0):5.1f} % of a core, simulator {100 * (s1 - s0) / (t1 - t0):5.1f} % "
               f"(ratio {(b1 - b0) / max(s1 - s0, 1e-9):.2f}); client got {n} /roller/vibration messages "
-              f"({n * spm} samples) of {int((duration + 5) * 2000 / spm)} published")
+              f"({n * spm} samples) of {int((duration + 5) * 2000 / spm)} published: from sample "
+              f"{got['first_sample']} on (before: not yet subscribed), {got['samples_missing_between']} missing after")
 
 
 def main() -> None:
