@@ -76,7 +76,7 @@ class LiveBridge:
         self.observers = list(observers)
         self.depth = int(depth)
         self.warn = warn
-        self.subs: dict[str, tuple] = {}          # topic -> (subscription, channel)
+        self.subs: dict[str, tuple] = {}          # topic -> (subscription, channel, is a Clock)
         self.skipped: dict[str, str] = {}
         self.forwarded = 0
         self.last_ns = 0                          # latest receive time (ns)
@@ -121,7 +121,7 @@ class LiveBridge:
         channel = self.server.channel(topic, msgtype, definition)
         sub = self.node.create_subscription(cls, topic, lambda data, t=topic: self._forward(t, data),
                                             self._qos(topic), raw=True)
-        self.subs[topic] = (sub, channel)
+        self.subs[topic] = (sub, channel, msgtype == CLOCK_TYPE)
 
     # ------------------------------------------------------------------ data
     def _stamp(self) -> int:
@@ -132,12 +132,12 @@ class LiveBridge:
 
     def _forward(self, topic: str, data: bytes) -> None:
         stamp = self._stamp()
-        if topic.endswith("/clock") or topic == "/clock":
+        _, channel, is_clock = self.subs[topic]
+        if is_clock:
             t = clock_ns(data)
             if t is not None:
                 self.server.broadcast_time(t)
                 stamp = stamp or t
-        channel = self.subs[topic][1]
         channel.log(data, log_time=stamp)
         self.forwarded += 1
         for obs in self.observers:
@@ -145,7 +145,7 @@ class LiveBridge:
 
     def _drain(self) -> int:
         n = 0
-        for topic, (sub, _) in list(self.subs.items()):
+        for topic, (sub, _, _) in list(self.subs.items()):
             while True:
                 try:
                     with sub.handle:

@@ -7,9 +7,9 @@ the cells of ``cells.geojson``, built by the same code (:func:`roller_twin.site.
 width, target, origin = the lift's start corner) — on :data:`TOPIC`:
 
 - at least once per pass: whenever half the duration of the shortest pass of the plan has been
-  simulated since the last map (so a map falls inside every pass), and at least every
+  simulated since the last map (so a map falls inside every pass), and besides every
   ``wall_period`` wall seconds while new estimates come (at real time the map fills in every
-  second);
+  second), or every 5 times the last map's build time if that is longer;
 - once more when the run ends (:meth:`close`): that map is the job's ``cells.geojson``;
 - only while a client has subscribed to it (no map is built for nobody).
 
@@ -17,8 +17,10 @@ Each feature keeps the properties of ``cells.geojson`` (``passes``, ``ks``, ``ks
 and gains a ``style`` for the Map panel (Leaflet path options): fill green where the cell's ks
 is at or above the target, orange below it, grey without a valid ks.
 
-Cost: a map is rebuilt from all fixes and estimates so far (linear in the job so far; the
-site_lift job's last map took about 0.1 s here), on the thread that feeds the map.
+Cost: a map is rebuilt from all fixes and estimates so far, on the thread that feeds the map
+(the loop's): linear in the job so far. The site_lift job (409 s, 855 cells) at ``--pace 0``
+with a client: 31 maps, the last built in 0.6 s, 4.3 s in all of the 27 s run; at real time the
+wall-clock maps take at most about a sixth of the loop's thread.
 """
 from __future__ import annotations
 
@@ -73,6 +75,7 @@ class _State:
     last_wall: float = 0.0
     new: bool = False                   # estimates since the last map
     seen: tuple = (-1, -1)              # (fixes, estimates) in the last map logged
+    build_s: float = 0.0                # wall s the last map took to build
 
 
 class MapFeed:
@@ -121,7 +124,8 @@ class MapFeed:
         st = self._state
         if not st.new:
             return
-        if now_ns - st.last_sim_ns >= self.sim_period_ns or time.monotonic() - st.last_wall >= self.wall_period:
+        wall = max(self.wall_period, 5.0 * st.build_s)
+        if now_ns - st.last_sim_ns >= self.sim_period_ns or time.monotonic() - st.last_wall >= wall:
             self.publish(now_ns)
 
     def publish(self, now_ns: int, force: bool = False) -> bool:
@@ -131,12 +135,15 @@ class MapFeed:
         if not self.fixes or not (force or self.channel.has_sinks()):
             return False
         st.seen = (len(self.fixes), len(self.estimates))
+        t0 = time.perf_counter()
         try:
             m = build_map(self.fixes, self.estimates, self.config)
         except ValueError:   # no usable fix yet
             return False
         self.last_text = cells_geojson(m)
-        log_geojson(self.channel, styled(self.last_text, self.config.target_ks), now_ns)
+        text = styled(self.last_text, self.config.target_ks)
+        st.build_s = time.perf_counter() - t0
+        log_geojson(self.channel, text, now_ns)
         self.published += 1
         return True
 

@@ -77,11 +77,9 @@ class LiveView:
         feed = self._feed(loop.simulator.site)
         if feed is not None:
             loop.sinks.append(feed)
-        try:
-            yield self.server
-        finally:
-            if feed is not None:
-                feed.close(loop.now_ns)
+        yield self.server
+        if feed is not None:       # the run ended (not interrupted): the map of all of it
+            feed.close(loop.now_ns)
 
     @contextmanager
     def twin(self, twin, topics):
@@ -91,19 +89,20 @@ class LiveView:
         from .bridge import LiveBridge
         from .icmap import FIX_TOPIC
 
-        feed = self._feed(twin.simulator.sim.site)
-        known = dict(KNOWN_TYPES, **{FIX_TOPIC: "sensor_msgs/msg/NavSatFix"})
+        site = twin.simulator.sim.site
+        feed = self._feed(site)
+        known = dict(KNOWN_TYPES, **({FIX_TOPIC: "sensor_msgs/msg/NavSatFix"} if site is not None else {}))
         bridge = LiveBridge(self.server, twin.context, topics, definition=message_definition,
                             clock=twin.estimator.get_clock(), known_types=known,
                             namespace=twin.estimator.get_namespace(),
                             observers=[feed.on_cdr] if feed is not None else ()).start()
         try:
             yield self.server
+            bridge.wait_idle()     # what the nodes published last is still on its way
         finally:
-            bridge.wait_idle()
             bridge.close()
-            if feed is not None:
-                feed.close(bridge.last_ns)
+        if feed is not None:
+            feed.close(bridge.last_ns)
 
     def close(self) -> None:
         if self.map_channel is not None:
