@@ -104,9 +104,9 @@ def test_demo_loop_live_serves_exactly_the_bag(tmp_path):
         assert client.messages[topic] == bag[topic], topic
     assert len(bag["/roller/vibration"]) == 80         # 2 s at 2 kHz, 50 samples per message
     check_values(adv, client.messages, bag)
-    # the server time follows /clock
+    # the server time follows /clock: 2 s of it (from clock_start, or 1 ns: ROS's "time started")
     clock = [t for t, _ in bag["/clock"]]
-    assert client.times == clock and client.times[-1] == 2_000_000_000
+    assert client.times == clock and abs(client.times[-1] - client.times[0] - 2_000_000_000) <= 1
 
 
 def test_demo_ros_live_serves_the_bag(tmp_path, ros_context):

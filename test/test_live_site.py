@@ -74,9 +74,13 @@ def test_site_live_serves_the_growing_ic_map_and_the_drum(tmp_path):
     maps = [(t, json.loads(geojson_of(p))) for t, p in client.messages["/site/ic_map"]]
     for _, doc in maps:
         check_rfc7946(doc)
-    # at least one map in every pass, and the pass counts grow to the plan's
+    # at least one map in every pass (log times: simulated time, from the first /clock), and the
+    # pass counts grow to the plan's
+    bag, schemas = read_bag(tmp_path / "job" / "bag")
+    first = bag["/clock"][0][0]
+    origin = first if first > 1 else 0            # clock_start, or 0 (the first tick is 1 ns)
     for k in range(PASSES):
-        assert any(k * pass_s < t * 1e-9 <= (k + 1) * pass_s + 1e-9 for t, _ in maps), k
+        assert any(k * pass_s < (t - origin) * 1e-9 <= (k + 1) * pass_s + 1e-9 for t, _ in maps), k
     tops = [max(f["properties"]["passes"] for f in doc["features"]) for _, doc in maps]
     assert tops == sorted(tops) and tops[0] >= 1 and tops[-1] == PASSES
     # the last map is the job's cells.geojson (+ a style per cell for the Map panel)
@@ -89,7 +93,6 @@ def test_site_live_serves_the_growing_ic_map_and_the_drum(tmp_path):
     assert last == ref
     assert {f["properties"]["passes"] for f in ref["features"]} <= set(range(1, PASSES + 1))
     # the drum: /roller/fix as recorded, a sensor_msgs/NavSatFix the Map panel shows
-    bag, schemas = read_bag(tmp_path / "job" / "bag")
     fix = client.by_topic("/roller/fix")
     assert fix["schemaName"] == "sensor_msgs/msg/NavSatFix" and fix["schema"] == schemas["/roller/fix"][2]
     assert client.messages["/roller/fix"] == bag["/roller/fix"]
