@@ -27,6 +27,7 @@ SUBCOMMANDS = {
     "study": "study",
     "replay-many": "replay_many",
     "info": "info",
+    "bridge": "bridge",
 }
 
 
