@@ -69,7 +69,7 @@ def test_fleet_tables_match_replay_bag_by_bag(fleet, tmp_path):
 def test_command_reports_bad_bags_in_one_line_each_and_exits_3(fleet, tmp_path, capsys, monkeypatch):
     import roller_twin.batch.cluster as cluster
     threads = cluster.dask_client
-    monkeypatch.setattr(cluster, "dask_client", lambda w, s, processes=True: threads(w, s, processes=False))
+    monkeypatch.setattr(cluster, "dask_client", lambda *a, **k: threads(*a, **{**k, "processes": False}))
     src, inputs = fleet
     out = tmp_path / "out"
     assert main(["replay-many", *inputs, "-o", str(out), "--workers", "2", "-q"]) == 3
@@ -127,7 +127,7 @@ def test_bag_names_never_take_a_table_or_scratch_name():
     from roller_twin.batch.replay_many import PARTS_DIR, bag_names
     paths = [Path("a/estimates.parquet"), Path("b/run.mcap"), Path("c/run"), Path(f"d/{PARTS_DIR}"),
              Path("e/bags.parquet")]
-    assert bag_names(paths) == ["estimates.parquet-2", "run", "run-2", f"{PARTS_DIR}-2", "bags.parquet-2"]
+    assert bag_names(paths) == ["a_estimates.parquet", "b_run", "c_run", f"d_{PARTS_DIR}", "e_bags.parquet"]
 
 
 def test_the_parameter_file_is_checked_in_the_client_without_loading_the_estimator(tmp_path):

@@ -128,7 +128,7 @@ def test_bad_specs_fail_before_anything_runs(tmp_path, capsys):
 def test_study_command_keeps_bags_and_never_overwrites_without_permission(tmp_path, capsys, monkeypatch):
     import roller_twin.batch.cluster as cluster
     threads = cluster.dask_client
-    monkeypatch.setattr(cluster, "dask_client", lambda w, s, processes=True: threads(w, s, processes=False))
+    monkeypatch.setattr(cluster, "dask_client", lambda *a, **k: threads(*a, **{**k, "processes": False}))
     spec = tmp_path / "s.yaml"
     spec.write_text("duration: 1.0\ngrid:\n  controller.strategy: [fixed, resonance_tracking]\n")
     out = tmp_path / "out"
@@ -173,8 +173,8 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
 
-        res = run_study(spec, tmp_path / "out", scheduler=cluster.scheduler_address, progress=kill_one,
-                        show_progress=False)
+        res = run_study(spec, tmp_path / "out", scheduler=cluster.scheduler_address, security=cluster.security,
+                        progress=kill_one, show_progress=False)
         with Client(cluster) as client:
             client.wait_for_workers(2, timeout=60)
             new_pids = set(client.run(os.getpid).values())

@@ -41,8 +41,8 @@ from typing import Any, Callable
 
 from ..params import ParamError, validate, yaml_load
 
-__all__ = ["StudySpec", "load_spec", "check_setup", "study_tasks", "run_sections", "run_one", "run_study",
-           "METRIC_COLUMNS", "StudyResult"]
+__all__ = ["StudySpec", "load_spec", "check_setup", "check_size", "spec_inputs", "study_tasks", "run_sections",
+           "run_one", "run_study", "METRIC_COLUMNS", "StudyResult", "SpecError", "STUDY_FILES", "MAX_RUNS"]
 
 SPEC_KEYS = ("scenario", "params", "duration", "grid", "samples")
 SAMPLE_KEYS = ("n", "seed", "uniform")
@@ -55,6 +55,37 @@ METRIC_COLUMNS = [("status", "str"), ("reason", "str"), ("ks_mape_pct", "float")
                   ("lost_samples", "int"), ("sim_s", "float"), ("wall_s", "float")]
 
 _KIND = {float: "float", int: "int", bool: "bool", str: "str"}
+
+#: what a study writes at the top of OUT (besides ``runs/`` with ``--keep-bags``)
+STUDY_FILES = ("runs.parquet", "runs.csv", "summary.md", "summary.png")
+
+#: the default limit on the runs of one study (``--max-runs``), and what a run costs, to say what
+#: a study over it would take: the client's memory per run (its task, its row, and Dask's futures
+#: and the embedded scheduler's task state: ~14 KB measured with 20000 runs), CPU seconds per
+#: simulated second (the loop runs ~100x real time per core, README "Batch"), and bag bytes per
+#: simulated second with ``--keep-bags`` (measured on the sand-bed pass)
+MAX_RUNS = 10_000
+_RUN_BYTES = 15_000
+_REALTIME_PER_CORE = 100.0
+_BAG_BYTES_PER_S = 145_000   # 2.9 MB for a 20 s run
+
+
+class SpecError(ParamError):
+    """A bad study spec: every problem, on one line."""
+
+    def __init__(self, problems, source: str = ""):
+        super().__init__(problems, source)
+        self.args = (f"invalid study spec{f' {source}' if source else ''}: " + "; ".join(self.problems),)
+
+
+def _yaml_problem(exc: Exception) -> str:
+    """A YAML parser error on one line: where, and what."""
+    mark, problem = getattr(exc, "problem_mark", None), getattr(exc, "problem", None)
+    if mark is None or not problem:
+        return "not valid YAML: " + " ".join(str(exc).split())
+    context = getattr(exc, "context", None)
+    return (f"not valid YAML at line {mark.line + 1}, column {mark.column + 1}: {problem}"
+            + (f" ({context})" if context else ""))
 
 
 @dataclass
@@ -78,6 +109,16 @@ class StudySpec:
     @property
     def columns(self) -> list[tuple[str, str]]:
         return [("run", "int")] + [(k, self.kinds[k]) for k in self.varied] + METRIC_COLUMNS
+
+    @property
+    def points(self) -> int:
+        """Grid points (the product of the grid's list lengths), counted without making them."""
+        return math.prod(len(v) for v in self.grid.values())
+
+    @property
+    def count(self) -> int:
+        """Runs: grid points x samples."""
+        return self.points * self.n
 
     def runs(self) -> list[dict[str, Any]]:
         """The values of every run, in run order."""
@@ -137,11 +178,11 @@ def load_spec(path: str | Path) -> StudySpec:
     try:
         tree = yaml_load(path.read_text())
     except OSError as exc:
-        raise ParamError([f"cannot read the study spec: {exc.strerror}"], str(path)) from None
+        raise SpecError([f"cannot read the study spec: {exc.strerror}"], str(path)) from None
     except Exception as exc:   # yaml errors
-        raise ParamError([f"not valid YAML: {exc}"], str(path)) from None
+        raise SpecError([_yaml_problem(exc)], str(path)) from None
     if not isinstance(tree, dict):
-        raise ParamError(["the spec must be a mapping (scenario, params, duration, grid, samples)"], str(path))
+        raise SpecError(["the spec must be a mapping (scenario, params, duration, grid, samples)"], str(path))
     problems: list[str] = [f"unknown key {k!r} (keys: {', '.join(SPEC_KEYS)})" for k in tree if k not in SPEC_KEYS]
     spec = StudySpec(path=path)
     if tree.get("scenario") is not None:
@@ -182,7 +223,7 @@ def load_spec(path: str | Path) -> StudySpec:
     if samples is not None:
         _samples(spec, samples, problems)
     if problems:
-        raise ParamError(problems, str(path))
+        raise SpecError(problems, str(path))
     return spec
 
 
@@ -253,12 +294,62 @@ def _column_value(kind: str, v):
     return json.dumps(v) if isinstance(v, (list, tuple)) else v
 
 
-def check_setup(spec: StudySpec) -> None:
+def check_setup(spec: StudySpec):
     """The base set-up of every run (the parameter file, the scenario, the duration) as the
-    runs will assemble it: its problems raise ParamError (or OSError) before anything runs."""
+    runs will assemble it: its problems raise SpecError (or OSError) before anything runs.
+    Returns its LoopConfig."""
     from ..loop import LoopConfig, twin_sections
 
-    LoopConfig.from_sections(**twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {})))
+    try:
+        return LoopConfig.from_sections(**twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {})))
+    except ParamError as exc:
+        raise SpecError(exc.problems, str(spec.path)) from None
+
+
+def _bytes(n: float) -> str:
+    """``15 TB``: a byte count with three digits and its unit."""
+    for unit in ("B", "KB", "MB", "GB", "TB"):
+        if n < 1000:
+            break
+        n /= 1000
+    return f"{n:,.3g} {unit}"
+
+
+def check_size(spec: StudySpec, duration: float, max_runs: int = MAX_RUNS, keep_bags: bool = False) -> None:
+    """Refuse (ValueError, one line) a study of more than ``max_runs`` runs before anything is
+    made for its runs, saying how many and what they would take (memory in this process, CPU
+    time at the loop's speed, and the bags' disk space with ``keep_bags``); ``duration``: s per
+    run (the base set-up's; the largest of a ``simulator.duration`` grid)."""
+    runs = spec.count
+    if runs <= max_runs:
+        return
+    duration = max([duration] + [float(d) for d in spec.grid.get("simulator.duration", [])])
+    sim_s = runs * duration
+    disk = f", {_bytes(sim_s * _BAG_BYTES_PER_S)} of bags" if keep_bags else ""
+    hours = sim_s / _REALTIME_PER_CORE / 3600
+    cpu = f"{hours:,.0f}" if hours >= 10 else f"{hours:.2g}"
+    points = f"{spec.points:,} grid point{'s' if spec.points > 1 else ''}"
+    raise ValueError(f"{spec.path}: {runs:,} runs ({points} x {spec.n:,} samples) are more than --max-runs "
+                     f"{max_runs:,}: they would take about {_bytes(runs * _RUN_BYTES)} of memory here, {cpu} CPU-hours "
+                     f"({duration:g} s each at ~{_REALTIME_PER_CORE:g}x real time per core){disk}; "
+                     f"give --max-runs {runs} to run them")
+
+
+def spec_inputs(spec: StudySpec) -> list[Path]:
+    """Every file the spec names, which an output may not be, contain or lie in: the spec, its
+    parameter file (default ``config/demo.yaml``) and every scenario file (``scenario:``, the
+    grid's ``simulator.scenario`` values, the parameter file's ``simulator.scenario``; the
+    scenario is the only file-valued parameter). Scenario *names* are files of the package."""
+    from ..nodes.scenario import config_dir
+    from ..params import node_section
+
+    params = spec.params or config_dir() / "demo.yaml"
+    named = [spec.scenario, *spec.grid.get("simulator.scenario", [])]
+    try:
+        named.append(node_section(params, "simulator").get("scenario"))
+    except (ParamError, OSError):   # check_setup names the problem
+        pass
+    return [spec.path, Path(params)] + [Path(str(s)) for s in named if s and Path(str(s)).suffix]
 
 
 def study_tasks(spec: StudySpec, bag_dir: Path | None = None) -> list[dict]:
@@ -294,11 +385,25 @@ def _failed(task: dict, reason: str, wall: float = math.nan) -> dict:
     return row
 
 
-def run_one(task: dict) -> dict:
+def _metrics_row(task: dict, m, result, t0: float) -> dict:
+    ks = m.methods[0]
+    return {"run": task["run"], **task["values"], "status": "ok", "reason": ks.reason and f"no ks metrics: {ks.reason}",
+            "ks_mape_pct": ks.mape_pct, "ks_worst_pct": ks.worst_pct, "ks_bias_pct": ks.bias_pct,
+            "valid_fraction": m.valid_estimates / m.estimates if m.estimates else math.nan,
+            "contact_loss_cycles_pct": 100.0 * m.contact_loss_share_cycles,
+            "frequency_min_hz": m.frequency_range_hz[0], "frequency_max_hz": m.frequency_range_hz[1],
+            "eccentric_moment_min": m.eccentric_moment_range[0], "eccentric_moment_max": m.eccentric_moment_range[1],
+            "lost_samples": m.lost_samples, "sim_s": result.sim_s, "wall_s": time.perf_counter() - t0}
+
+
+def run_one(task: dict):
     """One run (a Dask task): the closed loop, then its metrics against the truth. Never raises
-    for a bad run: the row says ``failed`` and why."""
+    for a bad run: the row says ``failed`` and why (a run without valid estimates is ``ok``
+    with NaN ks metrics and the reason). A bag that cannot be written (``--keep-bags``, disk
+    full) is returned as an OutputError: the command stops (nothing written)."""
     from ..loop import BagSink, Collector, LoopConfig, run_loop
     from ..report.metrics import run_metrics, truth_series
+    from .output import write_failure
 
     t0 = time.perf_counter()
     try:   # a run's own files (e.g. a scenario file of the grid): its problem is its row's reason
@@ -321,15 +426,11 @@ def run_one(task: dict) -> dict:
     except Exception as exc:   # noqa: BLE001 - numerical failure, bad combination: the row says why
         if sink is not None:
             sink.discard()
+        unwritable = write_failure(exc, task["shown"], task["stage"], task["out"]) if task.get("bag") else None
+        if unwritable is not None:
+            return unwritable
         return _failed(task, f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:500], time.perf_counter() - t0)
-    ks = m.methods[0]
-    return {"run": task["run"], **task["values"], "status": "ok", "reason": "",
-            "ks_mape_pct": ks.mape_pct, "ks_worst_pct": ks.worst_pct, "ks_bias_pct": ks.bias_pct,
-            "valid_fraction": m.valid_estimates / m.estimates if m.estimates else math.nan,
-            "contact_loss_cycles_pct": 100.0 * m.contact_loss_share_cycles,
-            "frequency_min_hz": m.frequency_range_hz[0], "frequency_max_hz": m.frequency_range_hz[1],
-            "eccentric_moment_min": m.eccentric_moment_range[0], "eccentric_moment_max": m.eccentric_moment_range[1],
-            "lost_samples": m.lost_samples, "sim_s": result.sim_s, "wall_s": time.perf_counter() - t0}
+    return _metrics_row(task, m, result, t0)
 
 
 @dataclass
@@ -342,29 +443,42 @@ class StudyResult:
     def failed(self) -> int:
         return sum(1 for r in self.rows if r["status"] != "ok")
 
+    @property
+    def without_metrics(self) -> list[int]:
+        """The runs that ran but have no ks metrics (their reason says why)."""
+        return [r["run"] for r in self.rows if r["status"] == "ok" and r["reason"]]
+
 
 def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
               processes: bool = True, keep_bags: bool = False, overwrite: bool = False,
-              show_progress: bool | None = None, progress: Callable[[int, dict], None] | None = None) -> StudyResult:
-    """Check the spec, run every run on Dask, write OUT (runs.parquet, runs.csv, summary.md,
-    summary.png, runs/<run>/ with ``keep_bags``). ``progress(done, row)`` after each run."""
-    from .cluster import ProgressLine, dask_client, run_tasks
+              show_progress: bool | None = None, progress: Callable[[int, dict], None] | None = None,
+              security=None, connect_timeout: float = 5.0, max_runs: int = MAX_RUNS,
+              warn: Callable[[str], None] = lambda s: None) -> StudyResult:
+    """Check the spec, its size and the output, run every run on Dask, write OUT (runs.parquet,
+    runs.csv, summary.md, summary.png, runs/<run>/ with ``keep_bags``). ``progress(done, row)``
+    after each run; the Dask options as :func:`roller_twin.batch.cluster.dask_client`."""
+    from .cluster import ProgressLine, check_scheduler, dask_client, run_tasks
     from .output import check_output, staged_output
     from .summary import write_summary
     from .tables import write_table
 
+    check_scheduler(scheduler, security)
     spec = load_spec(spec_path)
-    inputs = [spec.path] + ([spec.params] if spec.params else [])
-    check_output(out, overwrite=overwrite, inputs=inputs)
-    check_setup(spec)   # every problem of the set-up before anything runs
+    inputs = spec_inputs(spec)
+    top = {"names": STUDY_FILES, "dirs": ("runs",), "command": "study"}
+    check_output(out, overwrite=overwrite, inputs=inputs, **top)
+    config = check_setup(spec)   # every problem of the set-up before anything runs
+    check_size(spec, config.simulator["duration"], max_runs, keep_bags)
     t0 = time.perf_counter()
     with staged_output(out, overwrite=overwrite, inputs=inputs) as stage:
         tasks = study_tasks(spec, stage / "runs" if keep_bags else None)
         if keep_bags:
             (stage / "runs").mkdir()
+            for t in tasks:   # where its bag goes, to name it if it cannot be written
+                t.update(shown=str(Path(out) / "runs" / str(t["run"])), stage=str(stage.absolute()), out=str(out))
         bar = ProgressLine("study", len(tasks), "runs", show=show_progress, forward=progress)
-
-        with dask_client(workers, scheduler, processes=processes) as client:
+        with dask_client(workers, scheduler, processes=processes, timeout=connect_timeout, security=security,
+                         warn=warn) as client:
             rows = run_tasks(client, run_one, tasks, keys=[f"roller-twin-run-{t['run']}" for t in tasks],
                              on_error=lambda task, exc: _failed(task, f"task lost: {type(exc).__name__}: {exc}"),
                              progress=bar.row_done)

@@ -14,7 +14,8 @@ _BINS = 4
 
 
 def _fmt(x: float, spec: str = ".2f") -> str:
-    return "–" if x is None or not math.isfinite(x) else format(x, spec)
+    from ..report.metrics import pct
+    return pct(x, spec)
 
 
 def _ok(rows):
@@ -84,7 +85,7 @@ def _plot(path: Path, spec, rows) -> None:
                     y = np.array([r[col] for r in sel], dtype=float)
                     ax.plot(np.full(len(y), x) + np.linspace(-0.15, 0.15, len(y)) if len(y) > 1 else [x] * len(y),
                             y, "o", color="tab:blue", alpha=0.6, ms=4)
-                    if len(y):
+                    if np.isfinite(y).any():
                         ax.plot([x - 0.3, x + 0.3], [np.nanmean(y)] * 2, "-", color="tab:red", lw=2)
                 ax.set_xticks(range(len(labels)), labels, rotation=20 if len(labels) > 3 else 0, fontsize=8)
             else:
@@ -119,6 +120,10 @@ def write_summary(out_dir: Path, spec, rows: list[dict]) -> tuple[Path, Path]:
     if bad:
         lines += ["## Failed runs", "", "| run | reason |", "|---:|---|"]
         lines += [f"| {r['run']} | {r['reason'].replace('|', '/')} |" for r in bad] + [""]
+    bare = [r for r in ok if r["reason"]]
+    if bare:
+        lines += ["## Runs without ks metrics", "", "| run | reason |", "|---:|---|"]
+        lines += [f"| {r['run']} | {r['reason'].replace('|', '/')} |" for r in bare] + [""]
     lines += ["Files: `runs.parquet` / `runs.csv` (one row per run), `summary.png`.", ""]
     md = out_dir / "summary.md"
     md.write_text("\n".join(lines))

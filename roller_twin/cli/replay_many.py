@@ -2,9 +2,10 @@
 
 Each bag is one Dask task running `replay`'s code. OUT/<bag name>/ holds what `replay -o`
 writes for it, OUT/estimates.parquet every estimate (a `bag` column, the SoilStiffness fields),
-OUT/bags.parquet one row per bag. Exit status: 0 every bag ok; 1 bad option values (nothing ran);
-3 some bag damaged or unreadable (reported on one line each and in its row; the others were
-processed), as `replay`.
+OUT/bags.parquet one row per bag. Exit status: 0 every bag ok; 1 bad option values, no bag
+could be replayed, the output could not be written or the Dask scheduler was lost (nothing
+written); 3 some bag damaged or unreadable (reported on one line each and in its row; the others
+were processed), as `replay`; 130 interrupted (nothing written).
 """
 from __future__ import annotations
 
@@ -32,15 +33,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from ..batch.replay_many import ReplayOptions, replay_many
     from .replay import adapter_config
+    from .study import dask_options
 
-    def warn(msg: str) -> None:
-        print(f"roller-twin replay-many: warning: {msg}", file=sys.stderr)
-
+    dask = dask_options(args, NAME)
     options = ReplayOptions(topic=args.topic, output_topic=args.output_topic, params=args.params,
                             copy_input=args.copy_input, merge=not args.no_merge, adapter=adapter_config(args))
     show = False if args.quiet else (True if args.progress else None)
-    result = replay_many(args.inputs, args.output, options, workers=args.workers, scheduler=args.scheduler,
-                         overwrite=args.overwrite, show_progress=show, warn=warn)
+    result = replay_many(args.inputs, args.output, options, overwrite=args.overwrite, show_progress=show, **dask)
     for row in result.bad:
         print(f"roller-twin replay-many: {row['bag']} ({row['input']}): {row['status']}: {row['problems']}",
               file=sys.stderr)

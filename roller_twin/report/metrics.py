@@ -16,7 +16,7 @@ import numpy as np
 from ..streams import STATUS, ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 
 __all__ = ["TruthSeries", "MethodError", "RunMetrics", "truth_series", "method_errors", "run_metrics",
-           "METHODS"]
+           "METHODS", "pct"]
 
 # published ks first, then every method's own result
 METHODS = ("ks", "ks_regression", "ks_harmonic", "ks_model_fit")
@@ -86,21 +86,42 @@ class MethodError:
     worst_pct: float         # largest |relative error|, %
     bias_pct: float          # mean relative error, %
     p95_pct: float           # 95th percentile of |relative error|, %
+    reason: str = ""         # why there are no statistics (count 0, NaN): one line
+
+
+def _no_stats_reason(estimates, ok: np.ndarray, est: np.ndarray, true: np.ndarray) -> str:
+    """Why a method has no estimate to compare with the truth."""
+    if not len(estimates):
+        return "no estimates"
+    if not ok.any():
+        return f"no valid estimate ({len(estimates)} estimates, none valid)"
+    if not (ok & np.isfinite(est)).any():
+        return f"no finite value among the {int(ok.sum())} valid estimates"
+    return "no truth ks > 0 over the samples the valid estimates analysed"
 
 
 def method_errors(estimates: Sequence[StiffnessEstimate], truth: TruthSeries,
                   methods: Sequence[str] = METHODS, valid_only: bool = True) -> list[MethodError]:
-    """Per-method ks error statistics against the truth averaged over each analysed interval."""
-    true = np.array([truth.mean_ks(e.first_sample_index, e.sample_count) for e in estimates])
+    """Per-method ks error statistics against the truth averaged over each analysed interval.
+    A method without a comparable estimate, or whose relative errors overflow (a truth ks so
+    small, e.g. 1e-300 N/m, that no relative error means anything), has NaN statistics and
+    the reason."""
+    true = np.array([truth.mean_ks(e.first_sample_index, e.sample_count) for e in estimates], dtype=float)
     ok = np.array([bool(e.valid) or not valid_only for e in estimates], dtype=bool)
     result = []
     for m in methods:
         est = np.array([getattr(e, m) for e in estimates], dtype=float)
         sel = ok & np.isfinite(est) & np.isfinite(true) & (true > 0)
         if not sel.any():
-            result.append(MethodError(m, 0, math.nan, math.nan, math.nan, math.nan))
+            result.append(MethodError(m, 0, math.nan, math.nan, math.nan, math.nan,
+                                      _no_stats_reason(estimates, ok, est, true)))
             continue
-        rel = (est[sel] - true[sel]) / true[sel] * 100.0
+        with np.errstate(over="ignore", invalid="ignore"):
+            rel = (est[sel] - true[sel]) / true[sel] * 100.0
+        if not np.isfinite(rel).all():
+            result.append(MethodError(m, int(sel.sum()), math.nan, math.nan, math.nan, math.nan,
+                                      f"relative errors overflow: the truth ks is as low as {true[sel].min():.3g} N/m"))
+            continue
         a = np.abs(rel)
         result.append(MethodError(m, int(sel.sum()), float(a.mean()), float(a.max()), float(rel.mean()),
                                   float(np.percentile(a, 95))))
@@ -132,11 +153,8 @@ class RunMetrics:
         """Markdown tables: per-method ks accuracy, then the operating summary."""
         lines = ["| method | estimates | MAPE % | worst % | bias % | p95 % |", "|---|---:|---:|---:|---:|---:|"]
         for m in self.methods:
-            if m.count == 0:
-                lines.append(f"| {m.method} | 0 | – | – | – | – |")
-                continue
-            lines.append(f"| {m.method} | {m.count} | {m.mape_pct:.2f} | {m.worst_pct:.2f} | "
-                         f"{m.bias_pct:+.2f} | {m.p95_pct:.2f} |")
+            lines.append(f"| {m.method} | {m.count} | {pct(m.mape_pct)} | {pct(m.worst_pct)} | "
+                         f"{pct(m.bias_pct, '+.2f')} | {pct(m.p95_pct)} |")
         fr, cf, em = self.frequency_range_hz, self.commanded_frequency_range_hz, self.eccentric_moment_range
         lines += ["", "| quantity | value |", "|---|---|",
                   f"| distance travelled | {self.distance_m:.1f} m |",
@@ -153,6 +171,14 @@ class RunMetrics:
         if self.index_restarts:
             lines.append(f"| sample index restarts (stream restarted or two sources) | {self.index_restarts} |")
         return "\n".join(lines)
+
+
+def pct(x: float, spec: str = ".2f") -> str:
+    """A percentage for a table: ``spec`` up to 1e6, three digits beyond (no 300-digit
+    numbers), ``–`` when it is not a number."""
+    if x is None or not math.isfinite(x):
+        return "–"
+    return format(x, spec) if abs(x) < 1e6 else format(x, "+.3g" if spec.startswith("+") else ".3g")
 
 
 def _range(values) -> tuple[float, float]:
