@@ -164,3 +164,81 @@ def test_relative_inputs_and_output_reach_the_workers_absolute(tmp_path, monkeyp
     assert [(r["bag"], r["input"], r["status"]) for r in res.rows] == [("twin_steady", "twin_steady", "ok")]
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["bags.parquet", "estimates.parquet", "twin_steady"]
     assert len(read_table(tmp_path / "out" / "estimates.parquet")) == res.rows[0]["estimates"] > 50
+
+
+@pytest.fixture
+def threads_only(monkeypatch):
+    """The commands' embedded cluster with threads (no worker processes to start)."""
+    import roller_twin.batch.cluster as cluster
+    threads = cluster.dask_client
+    monkeypatch.setattr(cluster, "dask_client", lambda *a, **k: threads(*a, **{**k, "processes": False}))
+
+
+def test_colliding_names_each_get_their_own_row_directory_and_estimates(tmp_path, monkeypatch):
+    """d1/x d2/x-2 d3/x (three different bags): three rows, three directories, every estimate
+    labelled with the name of the bag it came from; the names do not depend on the order."""
+    monkeypatch.chdir(tmp_path)
+    for d, name, bag in (("d1", "x", "twin_steady"), ("d2", "x-2", "twin_per_sample"), ("d3", "x", "twin_pass")):
+        shutil.copytree(BAGS / bag, tmp_path / d / name)
+    inputs = ["d1/x", "d2/x-2", "d3/x"]
+    res = replay_many(inputs, "out", workers=2, processes=False, show_progress=False)
+    rows = read_table(tmp_path / "out" / "bags.parquet")
+    assert [(r["bag"], r["input"], r["status"]) for r in rows] == [("d1_x", "d1/x", "ok"), ("x-2", "d2/x-2", "ok"),
+                                                                   ("d3_x", "d3/x", "ok")]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["bags.parquet", "d1_x", "d3_x",
+                                                                      "estimates.parquet", "x-2"]
+    est = read_table(tmp_path / "out" / "estimates.parquet")
+    for row, bag in zip(rows, ("twin_steady", "twin_per_sample", "twin_pass")):
+        mine = [r["stamp_ns"] for r in est if r["bag"] == row["bag"]]
+        # the table's rows of that name are the estimates of that input, as OUT/<name>/ holds them
+        assert mine == [e.stamp_ns for e in read_estimates(tmp_path / "out" / row["bag"])]
+        assert len(mine) == row["estimates"] == replay(BAGS / bag, tmp_path / f"ref_{bag}").estimates
+    assert len(est) == sum(r["estimates"] for r in rows) and [r["bag"] for r in res.rows] == ["d1_x", "x-2", "d3_x"]
+    # stable: the same names in another order (and with a trailing slash)
+    from roller_twin.batch.replay_many import bag_names, expand_inputs
+    assert bag_names(expand_inputs(["d3/x/", "d2/x-2", "d1/x"])) == ["d3_x", "x-2", "d1_x"]
+
+
+def test_a_bag_given_twice_or_with_its_mcap_file_is_replayed_once_with_one_line(tmp_path, capsys, threads_only):
+    bag = tmp_path / "in" / "twin_steady"
+    shutil.copytree(BAGS / "twin_steady", bag)
+    ref = replay(bag, tmp_path / "ref")
+    cases = {"file": [str(bag / "twin_steady_0.mcap"), str(bag)], "twice": [str(bag), str(bag) + "/"]}
+    for case, inputs in cases.items():
+        out = tmp_path / case
+        assert main(["replay-many", *inputs, "-o", str(out), "--workers", "1", "-q"]) == 0
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "replayed once" in err[0], err
+        assert ("is a file of the bag" if case == "file" else "is given twice") in err[0]
+        rows = read_table(out / "bags.parquet")
+        assert [(r["bag"], r["input"]) for r in rows] == [("twin_steady", str(bag))]
+        assert len(read_table(out / "estimates.parquet")) == rows[0]["estimates"] == ref.estimates
+        assert sorted(p.name for p in out.iterdir()) == ["bags.parquet", "estimates.parquet", "twin_steady"]
+
+
+def test_an_output_that_cannot_be_written_fails_the_command_and_leaves_nothing(tmp_path, capsys, threads_only,
+                                                                              monkeypatch):
+    """Disk full while a bag's output is written (simulated in the bag writer: in-process, the
+    workers are threads): exit 1, one line naming the output, nothing committed; and a run
+    whose only bag cannot be read is exit 1 (not 3), nothing written."""
+    import errno
+
+    from roller_twin.bag import writer
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    shutil.copytree(BAGS / "twin_steady", tmp_path / "twin_steady")
+    shutil.copytree(BAGS / "twin_per_sample", tmp_path / "twin_per_sample")
+    out = tmp_path / "out"
+    with monkeypatch.context() as m:
+        m.setattr(writer.BagWriter, "write_many", full)
+        assert main(["replay-many", str(tmp_path / "twin_*"), "-o", str(out), "--workers", "2", "-q"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("roller-twin replay-many: error: cannot write "), err
+    assert str(out / "twin_") in err[0] and "No space left on device" in err[0]
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["twin_per_sample", "twin_steady"]
+    assert main(["replay-many", str(tmp_path / "missing"), "-o", str(out), "--workers", "1", "-q"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing" in err[0] and "no such file" in err[0], err
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["twin_per_sample", "twin_steady"]

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
+import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
@@ -230,3 +233,241 @@ def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spe
     assert task["setup"][:2] == (str(tmp_path / "p.yaml"), str(tmp_path / "bed.yaml"))
     assert task["setup"][2]["simulator"]["scenario"] == str(tmp_path / "bed.yaml")
     assert task["values"]["simulator.scenario"] == "bed.yaml" and task["bag"] == str(tmp_path / "runs" / "0")
+
+
+@pytest.fixture
+def threads_only(monkeypatch):
+    """The commands' embedded cluster with threads (no worker processes to start)."""
+    import roller_twin.batch.cluster as cluster
+    threads = cluster.dask_client
+    monkeypatch.setattr(cluster, "dask_client", lambda *a, **k: threads(*a, **{**k, "processes": False}))
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    return err[0]
+
+
+def test_overwrite_never_deletes_a_file_the_spec_names_or_a_users_file(tmp_path, capsys):
+    """-o DIR --overwrite with the spec's scenario (scenario:, the grid's simulator.scenario,
+    the parameter file's) or its parameter file in DIR: refused, nothing deleted; DIR with a
+    file study does not write: refused."""
+    from roller_twin.nodes.scenario import config_dir, scenario_dir
+    out = tmp_path / "out"
+    out.mkdir()
+    shutil.copy(scenario_dir() / "dd138_sand_bed.yaml", out / "bed.yaml")
+    (out / "p.yaml").write_text(f"simulator:\n  ros__parameters:\n    scenario: {out / 'bed.yaml'}\n")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    specs = {"scenario": f"scenario: {out / 'bed.yaml'}\n", "grid": "",
+             "params": f"params: {out / 'p.yaml'}\n"}
+    for case, head in specs.items():
+        spec = tmp_path / f"{case}.yaml"
+        grid = f"  simulator.scenario: [{out / 'bed.yaml'}]\n" if case == "grid" else "  controller.strategy: [fixed]\n"
+        spec.write_text(f"{head}duration: 0.5\ngrid:\n{grid}")
+        assert main(["study", str(spec), "-o", str(out), "--overwrite", "-q"]) == 1, case
+        line = _one_error_line(capsys)
+        assert f"contains the input {out}" in line, line
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    # the scenario the parameter file names is an input too (the "params" case: p.yaml names bed.yaml)
+    from roller_twin.batch.study import spec_inputs
+    assert out / "bed.yaml" in spec_inputs(load_spec(tmp_path / "params.yaml"))
+    # a previous output with a user's file beside it
+    spec = tmp_path / "plain.yaml"
+    spec.write_text(f"params: {config_dir() / 'demo.yaml'}\ngrid:\n  controller.strategy: [fixed]\n")
+    prev = tmp_path / "prev"
+    prev.mkdir()
+    (prev / "runs.csv").write_text("run\n0\n")
+    (prev / "notes.md").write_text("my notes\n")
+    assert main(["study", str(spec), "-o", str(prev), "--overwrite", "-q"]) == 1
+    assert "holds files study does not write (notes.md)" in _one_error_line(capsys)
+    assert sorted(p.name for p in prev.iterdir()) == ["notes.md", "runs.csv"]
+
+
+def test_a_study_too_large_is_refused_before_anything_is_made(tmp_path, capsys):
+    import resource
+
+    from roller_twin.batch.study import check_size
+    spec = tmp_path / "huge.yaml"
+    spec.write_text("duration: 20.0\ngrid:\n  controller.strategy: [fixed, resonance_tracking]\n"
+                    "samples:\n  n: 1000000000\n  uniform:\n    simulator.soil.profile.random.cov: [0.1, 0.3]\n")
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    assert main(["study", str(spec), "-o", str(tmp_path / "out"), "--keep-bags", "-q"]) == 1
+    line = _one_error_line(capsys)
+    for part in ("2,000,000,000 runs (2 grid points x 1,000,000,000 samples)", "--max-runs 10,000",
+                 "TB of memory", "CPU-hours (20 s each", "of bags",
+                 "give --max-runs 2000000000"):
+        assert part in line, (part, line)
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 < 200_000   # KB: nothing allocated per run
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.yaml"]   # no output, no temporary
+    small = load_spec(spec)
+    small.n = 2
+    check_size(small, 20.0, max_runs=4)   # 4 runs: within the limit
+    with pytest.raises(ValueError, match="4 runs .* more than --max-runs 3"):
+        check_size(small, 20.0, max_runs=3)
+
+
+def test_spec_errors_are_one_line_each(tmp_path, capsys):
+    cases = {"unknown": "grid:\n  controller.no_such: [1]\n  controller.strategy: [fixed]\n  pump.speed: [2]\n",
+             "type": "grid:\n  controller.strategy: [3]\n  simulator.machine.drum_mass: [abc]\n",
+             "yaml": "grid:\n  controller.strategy: [fixed\n  x: 1\n"}
+    expected = {"unknown": ("unknown parameter 'controller.no_such'", "no node 'pump'"),
+                "type": ("controller.strategy = 3: must be a string", "drum_mass = 'abc': must be a number"),
+                "yaml": ("not valid YAML at line 3, column 4", "expected ',' or ']'")}
+    for case, text in cases.items():
+        spec = tmp_path / f"{case}.yaml"
+        spec.write_text(text)
+        assert main(["study", str(spec), "-o", str(tmp_path / "out"), "-q"]) == 1
+        line = _one_error_line(capsys)
+        assert line.startswith(f"roller-twin study: error: invalid study spec {spec}: ")
+        assert all(e in line for e in expected[case]), line
+
+
+def test_workers_beyond_the_cores_are_capped_with_one_line():
+    from roller_twin.batch.cluster import dask_client, default_workers
+    warned = []
+    with dask_client(default_workers() + 3, processes=False, warn=warned.append) as client:
+        assert len(client.scheduler_info()["workers"]) == default_workers()
+    assert len(warned) == 1 and "only add overhead" in warned[0] and f"--workers {default_workers() + 3}" in warned[0]
+
+
+def test_scheduler_addresses_and_tls_credentials(tmp_path, capsys):
+    """'' refused; tls:// without credentials refused; nothing listening: one line after
+    --connect-timeout; a TLS cluster with --tls-ca-file/--tls-cert/--tls-key: the study runs."""
+    import socket
+    import time
+
+    from distributed import LocalCluster, Security
+
+    spec = tmp_path / "s.yaml"
+    spec.write_text("duration: 0.3\ngrid:\n  controller.strategy: [fixed]\n")
+    base = ["study", str(spec), "-o", str(tmp_path / "out"), "-q"]
+    assert main(base + ["--scheduler", ""]) == 1
+    assert "--scheduler '': give the address of a Dask scheduler" in _one_error_line(capsys)
+    assert main(base + ["--scheduler", "tls://127.0.0.1:9"]) == 1
+    assert "TLS needs credentials: give --tls-ca-file" in _one_error_line(capsys)
+    with socket.socket() as s:   # a free port: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.perf_counter()
+    assert main(base + ["--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1"]) == 1
+    assert f"cannot connect to the Dask scheduler at tcp://127.0.0.1:{port}" in _one_error_line(capsys)
+    assert time.perf_counter() - t0 < 10
+    sec = Security.temporary()
+    pem = {"ca": sec.tls_ca_file, "cert": sec.tls_client_cert, "key": sec.tls_client_key}
+    for name, text in pem.items():
+        (tmp_path / f"{name}.pem").write_text(text)
+    tls = ["--tls-ca-file", str(tmp_path / "ca.pem"), "--tls-cert", str(tmp_path / "cert.pem"),
+           "--tls-key", str(tmp_path / "key.pem")]
+    assert main(base + ["--scheduler", "tcp://127.0.0.1:9"] + tls) == 1
+    assert "the --tls-* options need a tls:// address" in _one_error_line(capsys)
+    assert main(base + ["--scheduler", "tls://127.0.0.1:9", "--tls-ca-file", str(tmp_path / "no.pem")]) == 1
+    assert "--tls-ca-file" in _one_error_line(capsys)
+    with LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None,
+                      security=sec) as cluster:
+        assert cluster.scheduler_address.startswith("tls://")
+        assert main(base + ["--scheduler", cluster.scheduler_address] + tls) == 0
+    assert [r["status"] for r in read_table(tmp_path / "out" / "runs.parquet")] == ["ok"]
+
+
+def test_the_embedded_cluster_accepts_only_its_own_client():
+    """TLS with temporary credentials: a client with other credentials is refused; no dashboard;
+    the workers ignore SIGINT."""
+    import urllib.error
+    import urllib.request
+
+    from distributed import Client, Security
+
+    from roller_twin.batch.cluster import local_cluster
+
+    cluster = local_cluster(1)
+    try:
+        assert cluster.scheduler_address.startswith("tls://127.0.0.1:")
+        with Client(cluster) as client:
+            port = client.scheduler_info()["services"]["dashboard"]   # Dask's HTTP server: no route answers
+            direct = urllib.request.build_opener(urllib.request.ProxyHandler({}))   # no proxy for loopback
+            for page in ("status", "info/main/workers.html", "json/identity.json", "health", "metrics"):
+                with pytest.raises(urllib.error.HTTPError, match="404"):
+                    direct.open(f"http://127.0.0.1:{port}/{page}", timeout=5)
+            assert list(client.run(signal.getsignal, signal.SIGINT).values()) == [signal.SIG_IGN]
+        with pytest.raises((OSError, TimeoutError)):
+            Client(cluster.scheduler_address, security=Security.temporary(), timeout=3)
+    finally:
+        cluster.close()
+
+
+def test_a_run_without_valid_estimates_has_nan_metrics_a_reason_and_no_warnings(tmp_path, capsys, threads_only):
+    import warnings
+
+    spec = tmp_path / "short.yaml"
+    spec.write_text("duration: 0.03\ngrid:\n  controller.strategy: [fixed]\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["study", str(spec), "-o", str(tmp_path / "out"), "--workers", "1", "-q"]) == 0
+    (row,) = read_table(tmp_path / "out" / "runs.parquet")
+    assert row["status"] == "ok" and row["reason"] == "no ks metrics: no estimates"
+    assert math.isnan(row["ks_mape_pct"]) and math.isnan(row["ks_worst_pct"]) and math.isnan(row["valid_fraction"])
+    assert "## Runs without ks metrics" in (tmp_path / "out" / "summary.md").read_text()
+    assert "1 run without ks metrics (run 0): see the reason column" in _one_error_line(capsys)
+
+
+def _python(*args, **kwargs) -> subprocess.Popen:
+    """A Python subprocess in its own process group (as a terminal's foreground job)."""
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", **kwargs.pop("env", {})}
+    return subprocess.Popen([sys.executable, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, start_new_session=True, **kwargs)
+
+
+def test_ctrl_c_to_the_process_group_exits_130_with_one_line_and_leaves_nothing(tmp_path):
+    """SIGINT to the whole process group (workers too) once the first run is done and two long
+    runs are running: exit 130, one line after the progress lines, no output, no temporary,
+    no Dask scratch space (and its lock files) in the temporary directory."""
+    spec = tmp_path / "s.yaml"
+    spec.write_text("grid:\n  simulator.duration: [0.1, 400.0, 400.0]\n")
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = _python("-m", "roller_twin.cli.main", "study", str(spec), "-o", str(tmp_path / "out"), "--workers", "2",
+                   "--progress", env={"TMPDIR": str(tmp)})
+    try:
+        progress = proc.stderr.readline()
+        assert "1/3 runs" in progress, progress
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    lines = [line for line in err.splitlines() if not line.startswith("study: [")]
+    assert proc.returncode == 130 and lines == ["roller-twin: interrupted"], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml", "tmp"]
+    assert not list(tmp.glob("dask-scratch-space")) and not list(tmp.glob("roller-twin-dask-*")), list(tmp.iterdir())
+
+
+def test_a_lost_scheduler_fails_the_study_in_one_line_and_writes_nothing(tmp_path, capfd):
+    """The external scheduler (with its worker: one process) is killed after the first run: an
+    error of the command (ClusterError, one line), not failed rows; nothing written."""
+    from roller_twin.batch.cluster import ClusterError
+
+    code = ("from distributed import LocalCluster; import time; "
+            "c = LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None, "
+            "protocol='tcp://', host='127.0.0.1'); print(c.scheduler_address, flush=True); time.sleep(300)")
+    cluster = _python("-c", code)
+    spec = tmp_path / "s.yaml"
+    spec.write_text("duration: 0.3\ngrid:\n  controller.strategy: [fixed, resonance_tracking]\n"
+                    "  simulator.soil.profile.random.seed: [1, 2, 3, 4]\n")
+    try:
+        address = cluster.stdout.readline().strip()
+        assert address.startswith("tcp://127.0.0.1:"), cluster.stderr.read()
+
+        def kill(done, row):
+            if done == 1:
+                os.killpg(cluster.pid, signal.SIGKILL)
+
+        with pytest.raises(ClusterError) as lost:
+            run_study(spec, tmp_path / "out", scheduler=address, progress=kill, show_progress=False)
+    finally:
+        if cluster.poll() is None:
+            os.killpg(cluster.pid, signal.SIGKILL)
+        cluster.communicate()
+    assert "lost the Dask scheduler after 1 of 8 tasks" in str(lost.value) and "\n" not in str(lost.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
+    assert "Traceback" not in capfd.readouterr().err

@@ -9,8 +9,8 @@ it dies (the scheduler then reruns its lost tasks elsewhere). It trusts only thi
   this process's memory and handed only to its own workers), and every side asks for a
   certificate, so another process on the machine that connects to the loopback port is
   refused during the TLS handshake and cannot run code on the workers;
-- no dashboard, and no HTTP routes (Dask still opens the scheduler's and workers' HTTP ports on
-  the loopback interface; they answer 404 to everything, so they show nothing about the study);
+- no dashboard, and no HTTP routes: Dask always opens an HTTP port on the scheduler and on each
+  worker (here on free loopback ports); they answer 404 to everything, showing nothing;
 - the workers' scratch space in a temporary directory of its own, removed when the cluster
   closes (no ``dask-scratch-space`` lock files left behind);
 - the workers ignore SIGINT (a terminal's Ctrl-C reaches the whole process group): the
@@ -122,8 +122,10 @@ def local_cluster(workers: int, *, processes: bool = True, silence_logs: int = l
         where = {"host": "127.0.0.1", "security": Security.temporary(), "preload": [__name__],
                  "config": dask.config.merge(dask.config.config, WORKER_CONFIG)}
     with dask.config.set({**_SCHEDULER_CONFIG, "temporary-directory": directory}):
+        # no dashboard; Dask's HTTP server (always started) on a free loopback port, with no routes
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes, silence_logs=silence_logs,
-                               dashboard_address=None, local_directory=directory, **where)
+                               dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                               local_directory=directory, **where)
     if own:
         weakref.finalize(cluster, shutil.rmtree, directory, True)
     return cluster
