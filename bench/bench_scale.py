@@ -93,15 +93,15 @@ def _warm_replay(bag: str):
     return os.getpid()
 
 
-def _workers_cpu_s(address: str) -> float:
+def _workers_cpu_s(cluster) -> float:
     """CPU seconds the cluster's worker processes have used so far (queried outside the timing)."""
     from distributed import Client
-    with Client(address) as client:
+    with Client(cluster) as client:
         return sum(client.run(time.process_time).values())
 
 
 def timed_on_clusters(call, repeat: int, warm=_warm_loop, *warm_args) -> tuple[dict, dict]:
-    """Wall times of ``call(address, tag) -> rows`` on a 1-worker and on a 2-worker LocalCluster
+    """Wall times of ``call(cluster, tag) -> rows`` on a 1-worker and on a 2-worker LocalCluster
     (the commands' own embedded cluster, :func:`roller_twin.batch.cluster.local_cluster`).
 
     Both clusters are started and warmed up first (every worker ran ``warm``, then one untimed
@@ -123,17 +123,16 @@ def timed_on_clusters(call, repeat: int, warm=_warm_loop, *warm_args) -> tuple[d
             clusters[w] = local_cluster(w, silence_logs=logging.WARNING)
             with Client(clusters[w]) as client:
                 client.run(warm, *warm_args)
-            call(clusters[w].scheduler_address, f"{w}_warm")
+            call(clusters[w], f"{w}_warm")
             startup[w] = time.perf_counter() - t0
         rounds: dict[int, list] = {1: [], 2: []}
         for i in range(repeat):
             for w in ((1, 2) if i % 2 == 0 else (2, 1)):
-                address = clusters[w].scheduler_address
-                c0 = _workers_cpu_s(address)
+                c0 = _workers_cpu_s(clusters[w])
                 t1, p1 = time.perf_counter(), time.process_time()
-                rows = call(address, f"{w}_{i}")
+                rows = call(clusters[w], f"{w}_{i}")
                 wall, own = time.perf_counter() - t1, time.process_time() - p1
-                rounds[w].append((wall, rows, (_workers_cpu_s(address) - c0) / (wall * w), own))
+                rounds[w].append((wall, rows, (_workers_cpu_s(clusters[w]) - c0) / (wall * w), own))
     finally:
         for c in clusters.values():
             c.close()
@@ -206,8 +205,9 @@ def main() -> int:
                         f"  simulator.soil.profile.random.seed: {list(range(1, n_seeds + 1))}\n")
         runs = 2 * n_seeds
         print(f"\n== study: {runs} runs x {args.run_duration:g} s (sand bed, 2 strategies x {n_seeds} seeds)")
-        def study(address, tag):
-            return run_study(spec, tmp / f"study{tag}", scheduler=address, show_progress=False).rows
+        def study(cluster, tag):   # the embedded cluster's TLS credentials: cluster.security
+            return run_study(spec, tmp / f"study{tag}", scheduler=cluster.scheduler_address, security=cluster.security,
+                             show_progress=False).rows
 
         rounds, startup = timed_on_clusters(study, args.repeat)
         report(rounds, startup, runs * args.run_duration, "runs")
@@ -218,8 +218,9 @@ def main() -> int:
         bags = sorted(str(p) for p in (tmp / "fleet" / "runs").iterdir())
         print(f"\n== replay-many: {len(bags)} bags x {args.bag_duration:g} s (recorded by the same study)")
 
-        def fleet(address, tag):
-            return replay_many(bags, tmp / f"replay{tag}", scheduler=address, show_progress=False).rows
+        def fleet(cluster, tag):
+            return replay_many(bags, tmp / f"replay{tag}", scheduler=cluster.scheduler_address,
+                               security=cluster.security, show_progress=False).rows
 
         rounds, startup = timed_on_clusters(fleet, args.repeat, _warm_replay, bags[0])
         report(rounds, startup, len(bags) * args.bag_duration, "bags")

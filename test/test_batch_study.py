@@ -445,8 +445,6 @@ def test_ctrl_c_to_the_process_group_exits_130_with_one_line_and_leaves_nothing(
 def test_a_lost_scheduler_fails_the_study_in_one_line_and_writes_nothing(tmp_path, capfd):
     """The external scheduler (with its worker: one process) is killed after the first run: an
     error of the command (ClusterError, one line), not failed rows; nothing written."""
-    from roller_twin.batch.cluster import ClusterError
-
     code = ("from distributed import LocalCluster; import time; "
             "c = LocalCluster(n_workers=1, processes=False, threads_per_worker=1, dashboard_address=None, "
             "protocol='tcp://', host='127.0.0.1'); print(c.scheduler_address, flush=True); time.sleep(300)")
@@ -462,12 +460,14 @@ def test_a_lost_scheduler_fails_the_study_in_one_line_and_writes_nothing(tmp_pat
             if done == 1:
                 os.killpg(cluster.pid, signal.SIGKILL)
 
-        with pytest.raises(ClusterError) as lost:
+        with pytest.raises(OSError, match="lost the Dask scheduler") as lost:   # ClusterError
             run_study(spec, tmp_path / "out", scheduler=address, progress=kill, show_progress=False)
     finally:
         if cluster.poll() is None:
             os.killpg(cluster.pid, signal.SIGKILL)
         cluster.communicate()
-    assert "lost the Dask scheduler after 1 of 8 tasks" in str(lost.value) and "\n" not in str(lost.value)
+    from roller_twin.batch.cluster import ClusterError
+    assert isinstance(lost.value, ClusterError) and "\n" not in str(lost.value)
+    assert "lost the Dask scheduler after 1 of 8 tasks" in str(lost.value)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
     assert "Traceback" not in capfd.readouterr().err
