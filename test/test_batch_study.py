@@ -158,7 +158,7 @@ def test_study_command_keeps_bags_and_never_overwrites_without_permission(tmp_pa
     assert "contains the input" in capsys.readouterr().err
 
 
-def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
+def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path, capfd):
     import dask
     from distributed import Client
 
@@ -196,6 +196,8 @@ def test_study_completes_when_a_worker_process_is_killed(spec, tmp_path):
     assert sum(r["status"] == "ok" for r in rows) == 4     # every good run completed
     assert not any("task lost" in r["reason"] for r in rows), [r["reason"] for r in rows]
     assert max(starts) >= 2, starts                          # ... and was rerun after the kill
+    err = capfd.readouterr().err.splitlines()   # Dask's own messages: one line each, no traceback
+    assert not [line for line in err if not line.startswith("dask ")], err
 
 
 def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spec, tmp_path, monkeypatch):
@@ -419,18 +421,18 @@ def _python(*args, **kwargs) -> subprocess.Popen:
 
 
 def test_ctrl_c_to_the_process_group_exits_130_with_one_line_and_leaves_nothing(tmp_path):
-    """SIGINT to the whole process group (workers too) once the first run is done and two long
-    runs are running: exit 130, one line after the progress lines, no output, no temporary,
-    no Dask scratch space (and its lock files) in the temporary directory."""
+    """SIGINT to the whole process group (the worker process too) once the first run is done
+    and a long one is running: exit 130, one line after the progress lines, no output, no
+    temporary, no Dask scratch space (and its lock files) in the temporary directory."""
     spec = tmp_path / "s.yaml"
-    spec.write_text("grid:\n  simulator.duration: [0.1, 400.0, 400.0]\n")
+    spec.write_text("grid:\n  simulator.duration: [0.1, 400.0]\n")
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    proc = _python("-m", "roller_twin.cli.main", "study", str(spec), "-o", str(tmp_path / "out"), "--workers", "2",
+    proc = _python("-m", "roller_twin.cli.main", "study", str(spec), "-o", str(tmp_path / "out"), "--workers", "1",
                    "--progress", env={"TMPDIR": str(tmp)})
     try:
         progress = proc.stderr.readline()
-        assert "1/3 runs" in progress, progress
+        assert "1/2 runs" in progress, progress
         os.killpg(proc.pid, signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:

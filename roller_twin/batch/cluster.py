@@ -221,10 +221,25 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *, pro
         try:
             with Client(cluster) as client:
                 yield client
+        except KeyboardInterrupt:
+            _stop_workers_now(cluster)
+            raise
         finally:
             cluster.close()
     finally:
         shutil.rmtree(directory, ignore_errors=True)
+
+
+def _stop_workers_now(cluster) -> None:
+    """On Ctrl-C: end the worker processes within about half a second each (Dask's graceful
+    close gives a worker busy with a task 4 s before it kills it)."""
+    for nanny in list(cluster.workers.values()):
+        kill = getattr(nanny, "kill", None)   # a Nanny (worker processes); threads have none
+        if kill is not None:
+            try:
+                cluster.sync(kill, timeout=0.5, reason="interrupted")
+            except Exception:   # noqa: BLE001 - closing anyway: cluster.close() follows
+                pass
 
 
 class ProgressLine:
