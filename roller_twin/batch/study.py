@@ -308,7 +308,7 @@ def check_setup(spec: StudySpec):
 
 def _bytes(n: float) -> str:
     """``15 TB``: a byte count with three digits and its unit."""
-    for unit in ("B", "KB", "MB", "GB", "TB"):
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB", "EB"):
         if n < 1000:
             break
         n /= 1000
@@ -324,14 +324,17 @@ def check_size(spec: StudySpec, duration: float, max_runs: int = MAX_RUNS, keep_
     if runs <= max_runs:
         return
     duration = max([duration] + [float(d) for d in spec.grid.get("simulator.duration", [])])
-    sim_s = runs * duration
-    disk = f", {_bytes(sim_s * _BAG_BYTES_PER_S)} of bags" if keep_bags else ""
-    hours = sim_s / _REALTIME_PER_CORE / 3600
-    cpu = f"{hours:,.0f}" if hours >= 10 else f"{hours:.2g}"
+    cost = ""
+    if duration > 0:   # (a site's pass plan has no duration given beforehand)
+        sim_s = runs * duration
+        hours = sim_s / _REALTIME_PER_CORE / 3600
+        cost = f", {hours:,.0f} CPU-hours" if hours >= 10 else f", {hours:.2g} CPU-hours"
+        cost += f" ({duration:g} s each at ~{_REALTIME_PER_CORE:g}x real time per core)"
+        if keep_bags:
+            cost += f", {_bytes(sim_s * _BAG_BYTES_PER_S)} of bags"
     points = f"{spec.points:,} grid point{'s' if spec.points > 1 else ''}"
     raise ValueError(f"{spec.path}: {runs:,} runs ({points} x {spec.n:,} samples) are more than --max-runs "
-                     f"{max_runs:,}: they would take about {_bytes(runs * _RUN_BYTES)} of memory here, {cpu} CPU-hours "
-                     f"({duration:g} s each at ~{_REALTIME_PER_CORE:g}x real time per core){disk}; "
+                     f"{max_runs:,}: they would take about {_bytes(runs * _RUN_BYTES)} of memory here{cost}; "
                      f"give --max-runs {runs} to run them")
 
 
@@ -465,8 +468,7 @@ def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = N
     check_scheduler(scheduler, security)
     spec = load_spec(spec_path)
     inputs = spec_inputs(spec)
-    top = {"names": STUDY_FILES, "dirs": ("runs",), "command": "study"}
-    check_output(out, overwrite=overwrite, inputs=inputs, **top)
+    check_output(out, overwrite=overwrite, inputs=inputs, names=STUDY_FILES, dirs=("runs",), command="study")
     config = check_setup(spec)   # every problem of the set-up before anything runs
     check_size(spec, config.simulator["duration"], max_runs, keep_bags)
     t0 = time.perf_counter()
