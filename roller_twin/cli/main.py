@@ -23,6 +23,7 @@ SUBCOMMANDS = {
     "recover": "recover",
     "demo": "demo",
     "map": "map",
+    "correlate": "correlate",
     "site": "site",
     "study": "study",
     "replay-many": "replay_many",
@@ -55,7 +56,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    from .options import negative_values
+    argv = negative_values(sys.argv[1:] if argv is None else argv)   # --target-ks -5e6
     command = next((a for a in argv if not a.startswith("-")), None)
     parser = build_parser(command if command in SUBCOMMANDS else None)
     args = parser.parse_args(argv)

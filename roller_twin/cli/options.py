@@ -1,13 +1,97 @@
 """Command-line options made from parameter specs (:class:`~roller_twin.params.Param`): the
 option's type, default and choices come from the parameter's one declaration, so a command
-line never repeats them."""
+line never repeats them; negative numbers as option values (:func:`negative_values`); and the
+value types of numeric options shared by several commands (:func:`number_list`,
+:func:`target_ks`)."""
 from __future__ import annotations
 
-from typing import Iterable
+import argparse
+import json
+import math
+import re
+from pathlib import Path
+from typing import Iterable, NamedTuple, Sequence
 
 from ..params import Param
 
-__all__ = ["add_param_option"]
+__all__ = ["add_param_option", "negative_values", "number_list", "TargetKs", "target_ks"]
+
+_NUM = r"-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|-?inf|-?nan"
+
+
+def _negative(token: str) -> bool:
+    """A negative number (-5, -5e6, -.5, -inf) or a comma list of numbers starting with one."""
+    if not token.startswith("-"):
+        return False
+    return all(re.fullmatch(_NUM, part, re.I) for part in token.split(","))
+
+
+def negative_values(argv: Sequence[str]) -> list[str]:
+    """``--opt -5e6`` -> ``--opt=-5e6`` (and ``--origin -33.9,151.2``): argparse takes a token
+    starting with '-' for an option unless it is a plain ``-5`` or ``-5.0`` (no exponent, no
+    list), so the value of a numeric long option written after a space would be refused. Only
+    a long option without '=' directly followed by a negative number (or a comma list of
+    numbers starting with one) is joined; nothing after ``--`` is touched."""
+    out: list[str] = []
+    for token in argv:
+        prev = out[-1] if out else ""
+        if ("--" not in out and prev.startswith("--") and len(prev) > 2 and "=" not in prev
+                and _negative(token)):
+            out[-1] = f"{prev}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+def number_list(count: int | tuple[int, int], *, name: str, integer: bool = False):
+    """An argparse type: ``count`` comma-separated numbers (or between count[0] and count[1]),
+    finite; a tuple (a missing optional item: None)."""
+    lo, hi = (count, count) if isinstance(count, int) else count
+
+    def parse(text: str):
+        parts = [p.strip() for p in text.split(",")]
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            values = None
+        if (values is None or not lo <= len(values) <= hi or not all(math.isfinite(v) for v in values)
+                or (integer and any(v != int(v) for v in values))):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {name}")
+        values = [int(v) for v in values] if integer else values
+        return tuple(values) + (None,) * (hi - len(values))
+    return parse
+
+
+class TargetKs(NamedTuple):
+    """A target ks (N/m) and where it came from (None: the command line)."""
+
+    value: float
+    source: Path | None = None
+
+
+def target_ks(text: str) -> TargetKs:
+    """An argparse type: a target ks in N/m, or a ``correlation.json`` of `roller-twin correlate`
+    (its ``target_ks``; a directory: its correlation.json)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is not None:
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{text}: the target ks must be a number > 0 N/m")
+        return TargetKs(value)
+    path = Path(text)
+    path = path / "correlation.json" if path.is_dir() else path
+    try:
+        doc = json.loads(path.read_text())
+        value = doc["target_ks"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise argparse.ArgumentTypeError(
+            f"{text}: neither a number (N/m) nor a readable correlation.json with target_ks "
+            f"({exc.__class__.__name__}: {exc})") from None
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{path}: target_ks is {value!r} (run correlate with --target)")
+    return TargetKs(float(value), path)
 
 
 def add_param_option(group, specs: Iterable[Param], name: str, help: str | None = None, *,

@@ -19,19 +19,18 @@ HELP = ("the compaction job of a site scenario: all lanes and passes closed loop
 
 def add_arguments(p) -> None:
     from ..site.map import MapConfig   # its defaults are the options' defaults
+    from .map import add_map_options
 
     p.add_argument("scenario", metavar="SCENARIO", help="site scenario: name in config/scenarios "
                    "(e.g. site_lift) or a file")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="output directory")
     p.add_argument("--strategy", default=None, choices=("fixed", "resonance_tracking", "decoupling_guard"),
                    help="controller strategy (default: from the parameter file, config/demo.yaml)")
-    p.add_argument("--target-ks", type=float, default=None, metavar="KS",
-                   help="target ks in N/m (default: the scenario's site.target_ks)")
     p.add_argument("--frequency", type=float, default=None, help="Hz, initial = nominal frequency")
     p.add_argument("--eccentric-moment", type=float, default=None,
                    help="kg*m, eccentric moment (default: the scenario's; DD138 0.98 low, 2.32 high)")
     p.add_argument("--params-file", default=None, help="twin parameter file (default: config/demo.yaml)")
-    p.add_argument("--cell", type=float, default=MapConfig.cell, help="map cell size in m (default %(default)s)")
+    add_map_options(p, MapConfig.cell, " (default: the scenario's site.target_ks)")
     p.add_argument("--engine", choices=("auto", "loop", "ros"), default="auto",
                    help="closed loop in-process without ROS (loop) or through the in-process ROS twin "
                         "(ros); auto: the loop where available (default)")
@@ -43,13 +42,17 @@ def run(args) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     from ..site.job import run_site_job
 
-    if args.target_ks is not None and not args.target_ks > 0:
-        raise ValueError(f"--target-ks must be > 0 N/m (got {args.target_ks})")
-    r = run_site_job(args.scenario, args.output, strategy=args.strategy, target_ks=args.target_ks,
+    from .map import note_target
+
+    sources = note_target(args, NAME)
+    r = run_site_job(args.scenario, args.output, strategy=args.strategy,
+                     target_ks=args.target_ks.value if args.target_ks is not None else None,
                      params_file=args.params_file, frequency=args.frequency,
                      eccentric_moment=args.eccentric_moment, cell=args.cell, overwrite=args.overwrite,
-                     quiet=args.quiet, engine=args.engine)
+                     quiet=args.quiet, engine=args.engine, max_cells=args.max_cells,
+                     inputs=sources)
     print(r.table())
+    print(f"\n{r.areas()}")
     print(f"\n{r.verdict()}")
     print(f"closed loop: {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s; whole job {r.total_wall_s:.1f} s; "
           f"wrote {args.output}/ (bag/, job.md, cells.geojson, cells.csv, points_veta.csv, passes.png, ks.png, "

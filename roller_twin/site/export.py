@@ -3,9 +3,10 @@ PNG maps are in :mod:`.plots`). Every function returns the file's text; :func:`w
 (through :mod:`roller_twin.output`) is the one place that puts files on disk.
 
 - ``cells.geojson`` — RFC 7946 FeatureCollection, one Polygon per cell (WGS84 lon/lat, closed
-  counter-clockwise ring SW-SE-NE-NW-SW), properties ``easting_m, northing_m, passes, ks, cmv,
-  frequency_hz, eccentric_moment, speed_m_s, last_time_s, ks_pass_1 ..`` (null where unknown;
-  JSON has no NaN).
+  counter-clockwise ring SW-SE-NE-NW-SW; a MultiPolygon cut at the antimeridian: :mod:`.geojson`),
+  properties ``easting_m, northing_m, passes, ks, cmv, frequency_hz, eccentric_moment,
+  speed_m_s, last_time_s, ks_pass_1 ..`` (null where unknown; JSON has no NaN), then with
+  target bands ``target_band`` / ``passes_band`` (:mod:`.bands`).
 - ``cells.csv`` — one row per cell: ``easting_m, northing_m`` (cell centre in the local ENU
   frame of the map), ``lat_deg, lon_deg`` (centre) and the same columns; empty field = unknown.
 - ``points_veta.csv`` — the estimate stream in the tagged-data style Veta reads (FHWA; agreed
@@ -17,7 +18,10 @@ PNG maps are in :mod:`.plots`). Every function returns the file's text; :func:`w
   under the drum centre), ``gps-quality`` (NMEA GGA quality: 4 RTK fixed, 2 differential,
   1 autonomous, 0 none).
 - ``coverage.md`` — area mapped, share of it with >= 1, 2, ... passes, and with a target ks
-  the share at or above the target after each pass.
+  the share at or above the target after each pass; with target bands the shares under / on /
+  over (:mod:`.bands`). Every share says which area it is over: here the *mapped area*, every
+  cell with at least one pass (a site job's run-outs and lane changes included; its job.md
+  gives the shares of the lift).
 
 ``last_time_s``: end of the cell's last pass, seconds on the input's clock (UNIX time for a
 recorded roller, simulated time for the twin's bags).
@@ -36,7 +40,9 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..output import BAG_FILES, atomic_output
+from . import bands
 from .geo import utm_epsg, utm_from_geodetic
+from .geojson import cell_rings, feature_collection
 from .map import CellMap, gps_quality
 
 __all__ = ["CELL_COLUMNS", "VETA_COLUMNS", "cell_columns", "cells_geojson", "cells_csv",
@@ -49,16 +55,23 @@ VETA_COLUMNS = ("timestamp", "easting", "northing", "icmv", "icmv-vibration-ampl
 
 
 def cell_columns(m: CellMap) -> dict[str, np.ndarray]:
-    """Column name -> per-cell values (the contract's columns, then ks_pass_1 .. ks_pass_K)."""
+    """Column name -> per-cell values (the contract's columns, ks_pass_1 .. ks_pass_K, then the
+    bands the map's config asks for: ``target_band``, ``passes_band``, "" where none)."""
     cols = {"passes": m.passes, "ks": m.ks, "cmv": m.cmv, "frequency_hz": m.frequency_hz,
             "eccentric_moment": m.eccentric_moment, "speed_m_s": m.speed_m_s,
             "last_time_s": m.last_time_s + m.t0_ns * 1e-9}
     for k in range(m.max_passes):
         cols[f"ks_pass_{k + 1}"] = m.ks_pass[:, k]
+    if m.config.target_band is not None:
+        cols["target_band"] = bands.ks_band(m)
+    if m.config.target_passes is not None:
+        cols["passes_band"] = bands.passes_band(m)
     return cols
 
 
 def _value(v):
+    if isinstance(v, str):
+        return v or None
     if isinstance(v, (np.integer, int)):
         return int(v)
     v = float(v)
@@ -66,27 +79,19 @@ def _value(v):
 
 
 def cells_geojson(m: CellMap) -> str:
-    c = m.config.cell
-    x0, y0 = m.i * c, m.j * c
-    ex = np.stack([x0, x0 + c, x0 + c, x0, x0], axis=1)
-    ny = np.stack([y0, y0, y0 + c, y0 + c, y0], axis=1)
-    lat, lon, _ = m.frame.to_geodetic(ex, ny, 0.0)
     cols = cell_columns(m)
-    feats = []
+    east, north = m.east, m.north
+    props = []
     for k in range(m.n_cells):
-        ring = [[round(float(lo), 9), round(float(la), 9)] for lo, la in zip(lon[k], lat[k])]
-        props = {"easting_m": float(m.east[k]), "northing_m": float(m.north[k])}
-        props.update({name: _value(v[k]) for name, v in cols.items()})
-        feats.append({"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [ring]},
-                      "properties": props})
-    doc = {"type": "FeatureCollection", "features": feats}
-    if m.n_cells:
-        doc["bbox"] = [round(float(lon.min()), 9), round(float(lat.min()), 9),
-                       round(float(lon.max()), 9), round(float(lat.max()), 9)]
-    return json.dumps(doc, allow_nan=False, separators=(",", ":")) + "\n"
+        p = {"easting_m": float(east[k]), "northing_m": float(north[k])}
+        p.update({name: _value(v[k]) for name, v in cols.items()})
+        props.append(p)
+    return feature_collection(cell_rings(m.frame, m.i, m.j, m.config.cell), props, m.frame.lon0)
 
 
 def _fmt(v, digits=6) -> str:
+    if isinstance(v, str):
+        return v
     if isinstance(v, (np.integer, int)):
         return str(int(v))
     v = float(v)
@@ -94,13 +99,14 @@ def _fmt(v, digits=6) -> str:
 
 
 def cells_csv(m: CellMap) -> str:
-    lat, lon, _ = m.frame.to_geodetic(m.east, m.north, 0.0)
+    east, north = m.east, m.north
+    lat, lon, _ = m.frame.to_geodetic(east, north, 0.0)
     cols = cell_columns(m)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["easting_m", "northing_m", "lat_deg", "lon_deg", *cols])
     for k in range(m.n_cells):
-        w.writerow([f"{m.east[k]:.3f}", f"{m.north[k]:.3f}", f"{lat[k]:.9f}", f"{lon[k]:.9f}",
+        w.writerow([f"{east[k]:.3f}", f"{north[k]:.3f}", f"{lat[k]:.9f}", f"{lon[k]:.9f}",
                     *(_fmt(v[k], 15 if name == "last_time_s" else 8) for name, v in cols.items())])
     return buf.getvalue()
 
@@ -157,20 +163,14 @@ def points_veta_csv(m: CellMap, lot_name: str = "roller_twin", machine_name: str
 
 
 def shares_at_target(m: CellMap, target: float, cells: np.ndarray | None = None) -> list[float]:
-    """Share of the cells (all, or the boolean mask ``cells``) whose ks at their pass min(k, passes)
-    is >= target, for k = 1 .. max passes: "after pass k", a cell that had fewer passes keeps
-    the value of its last one, and a pass without a valid estimate carries the previous value."""
+    """Share of the cells (all, or the boolean mask ``cells``) whose value after pass k
+    (:func:`.bands.ks_after_pass`) is >= target, for k = 1 .. max passes; a cell without a
+    value yet counts as below."""
     sel = np.ones(m.n_cells, dtype=bool) if cells is None else np.asarray(cells, bool)
     if not sel.any() or m.max_passes == 0:
         return []
-    filled = m.ks_pass[sel].copy()
-    n = m.passes[sel]
-    for k in range(1, filled.shape[1]):
-        gap = np.isnan(filled[:, k])
-        filled[gap, k] = filled[gap, k - 1]
-    rows = np.arange(n.size)
-    return [float(np.mean(np.nan_to_num(filled[rows, np.minimum(k, n) - 1], nan=-np.inf) >= target))
-            for k in range(1, m.max_passes + 1)]
+    after = np.nan_to_num(bands.ks_after_pass(m, sel), nan=-np.inf)
+    return [float(np.mean(after[:, k] >= target)) for k in range(m.max_passes)]
 
 
 def coverage_table(m: CellMap, target_ks: float | None = None) -> dict:
@@ -186,33 +186,67 @@ def coverage_table(m: CellMap, target_ks: float | None = None) -> dict:
     return out
 
 
+def _pct(v: float) -> str:
+    return f"{100 * v:.1f} %" if math.isfinite(v) else "–"
+
+
+def _band_lines(m: CellMap, area: str) -> list[str]:
+    """The target-band tables of coverage.md (:mod:`.bands`)."""
+    c = m.config
+    lines = []
+    if c.target_band is not None:
+        lo, hi = c.target_band
+        lines += ["", f"Target band {lo:g}–{hi:g} % of {c.target_ks / 1e6:.4g} MN/m "
+                  f"({c.target_ks * lo / 1e8:.4g}–{c.target_ks * hi / 1e8:.4g} MN/m), after pass k: "
+                  f"shares of the part of the {area} whose cells have a valid ks by then (cells with both a "
+                  "value and a target; a cell keeps its latest valid ks), and that area:", "",
+                  "| pass | under | on | over | area counted |", "|---:|---:|---:|---:|---:|"]
+        for k, b in enumerate(bands.ks_band_shares(m), start=1):
+            lines.append(f"| {k} | {_pct(b.under)} | {_pct(b.on)} | {_pct(b.over)} | "
+                         f"{b.area_m2:.1f} m² ({b.cells} cells) |")
+    if c.target_passes is not None:
+        lo, hi = c.target_passes
+        b = bands.passes_band_shares(m)
+        lines += ["", f"Target passes {lo}{f'–{hi}' if hi is not None else ' or more'}: shares of the "
+                  f"{area} ({b.area_m2:.1f} m², {b.cells} cells):", "",
+                  "| under | on | over |", "|---:|---:|---:|",
+                  f"| {_pct(b.under)} | {_pct(b.on)} | {_pct(b.over)} |"]
+    if lines:
+        lines += ["", f"Total {area}: {m.area:.1f} m² ({m.n_cells} cells)."]
+    return lines
+
+
 def coverage_md(m: CellMap, target_ks: float | None = None, title: str = "IC coverage",
                 inputs: Sequence[str] = ()) -> str:
     cov = coverage_table(m, target_ks)
+    area = "mapped area"
     lines = [f"# {title}", ""]
     if inputs:
         lines += ["Input: " + ", ".join(f"`{i}`" for i in inputs), ""]
     lines += [f"Grid: {m.config.cell:g} m cells in a local east/north frame at lat "
               f"{m.frame.lat0:.7f}, lon {m.frame.lon0:.7f}; drum footprint {m.config.drum_width:g} m.",
               f"Area mapped: **{cov['area_m2']:.1f} m²** ({cov['cells']} cells with at least one pass); "
-              f"{m.points.t.size} estimates placed, {int(np.count_nonzero(m.points.valid))} valid.", ""]
-    lines += ["| passes ≥ | share of area |", "|---:|---:|"]
+              f"{m.points.t.size} estimates placed, {int(np.count_nonzero(m.points.valid))} valid.",
+              f"Every share below is of the {area}: all {cov['cells']} cells with at least one pass "
+              f"({cov['area_m2']:.1f} m²), run-outs and turns included.", ""]
+    lines += [f"| passes ≥ | share of the {area} |", "|---:|---:|"]
     for k, share in cov["passes"].items():
         lines.append(f"| {k} | {100 * share:.1f} % |")
     if target_ks is not None:
-        lines += ["", f"Target ks = {target_ks / 1e6:.4g} MN/m: share of the area at or above it "
+        lines += ["", f"Target ks = {target_ks / 1e6:.4g} MN/m: share of the {area} at or above it "
                   "after pass k (ks of the cell's k-th pass, median of its valid estimates; a cell with "
-                  "fewer passes keeps its last):", "",
-                  "| pass | share ≥ target |", "|---:|---:|"]
+                  "fewer passes keeps its last; a cell without a valid ks counts as below):", "",
+                  f"| pass | share of the {area} ≥ target |", "|---:|---:|"]
         for k, share in cov["at_target"].items():
             lines.append(f"| {k} | {100 * share:.1f} % |")
+    lines += _band_lines(m, area)
     if m.problems:
         lines += ["", "Input problems (skipped):", ""] + [f"- {p}" for p in m.problems]
     return "\n".join(lines) + "\n"
 
 
 #: what the map and site commands write into OUT (an existing OUT holding anything else is kept)
-OUTPUT_SUFFIXES = (".geojson", ".csv", ".png", ".md") + BAG_FILES
+OUTPUT_SUFFIXES = (".geojson", ".csv", ".png", ".md", ".json") + BAG_FILES
 
 
 @contextmanager

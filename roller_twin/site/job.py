@@ -27,7 +27,7 @@ import numpy as np
 
 from .export import map_outputs, shares_at_target, staged_output, write_files
 from .inputs import read_job
-from .map import CellMap, MapConfig, build_map
+from .map import CellMap, MapConfig, build_map, grid_size
 
 __all__ = ["JobResult", "run_site_job", "lift_shares", "passes_to_target"]
 
@@ -50,18 +50,30 @@ class JobResult:
     passes_estimated: int | None    # first pass with share >= coverage (None: not reached)
     passes_truth: int | None
     passes_model: int | None
-    cells: int
+    cells: int                      # map cells on the lift (centre on it)
     estimates: int
     valid: int
     problems: list[str] = field(default_factory=list)
+    cell_m: float = MapConfig.cell
+    mapped: list[float] = field(default_factory=list)   # the estimated shares of every mapped cell
+    mapped_cells: int = 0
 
     def table(self) -> str:
-        lines = [f"| pass | lift ≥ {self.target_ks / 1e6:.4g} MN/m: estimated | truth met by the drum | "
-                 "model state after the pass |", "|---:|---:|---:|---:|"]
+        lines = [f"| pass | share of the lift ≥ {self.target_ks / 1e6:.4g} MN/m: estimated | truth met by "
+                 "the drum | model state after the pass |", "|---:|---:|---:|---:|"]
         for k in range(max(len(self.estimated), len(self.truth), len(self.model))):
             cols = [f"{100 * v[k]:.1f} %" if k < len(v) else "" for v in (self.estimated, self.truth, self.model)]
             lines.append(f"| {k + 1} | " + " | ".join(cols) + " |")
         return "\n".join(lines)
+
+    def areas(self) -> str:
+        """Which area the shares are over (here and in coverage.md)."""
+        last = f"{100 * self.mapped[-1]:.1f} %" if self.mapped else "-"
+        return (f"Shares of the lift: its {self.cells} map cells whose centre lies on the lift "
+                f"({self.cells * self.cell_m ** 2:.1f} m²). coverage.md gives the shares of the whole "
+                f"mapped area instead ({self.mapped_cells} cells, {self.mapped_cells * self.cell_m ** 2:.1f} m², "
+                f"run-outs and lane changes included): {last} at or above the target after pass "
+                f"{len(self.mapped)}.")
 
     def verdict(self) -> str:
         def n(v):
@@ -202,15 +214,37 @@ def _progress(text: str, quiet: bool) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
+def map_config_of(sim: dict, cell: float, target: float | None, max_cells: float) -> MapConfig:
+    """The job's map options, checked before the closed loop runs (ValueError, one line): the
+    cell against the drum width, the target, and the size of the map of the pass plan
+    (:func:`.map.grid_size`, estimates at one per vibration cycle at most)."""
+    from ..model.machine import MachineParams
+    from ..model.site import SITE_PREFIX, Lift, SiteConfig, build_plan
+
+    site = SiteConfig.from_params({k: v for k, v in sim.items() if k.startswith(SITE_PREFIX)})
+    machine = MachineParams.from_params({k: v for k, v in sim.items() if k.startswith("machine.")},
+                                        prefix="machine.")
+    target = float(target) if target is not None else site.target_ks
+    cfg = MapConfig(cell=cell, drum_width=machine.drum_length, target_ks=target,
+                    origin=(site.latitude, site.longitude), max_cells=max_cells)
+    plan = build_plan(site, machine.drum_length, abs(float(sim.get("travel_speed", 0.0))))
+    east, north = Lift(site).to_enu(plan.x, plan.y)
+    cycles = plan.duration * float(sim.get("actuator.frequency", 30.0) or 30.0)
+    grid_size(east, north, int(min(cycles, 1e12)), cfg).check(cfg)
+    return cfg
+
+
 def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
                  target_ks: float | None = None, params_file: str | Path | None = None,
                  frequency: float | None = None, eccentric_moment: float | None = None,
                  cell: float = MapConfig.cell, overwrite: bool = False, quiet: bool = False,
-                 engine: str = "auto", context=None) -> JobResult:
+                 engine: str = "auto", context=None, max_cells: float = MapConfig.max_cells,
+                 inputs: tuple = ()) -> JobResult:
     """Run, record, map and compare (module docstring). ``engine``: "loop" (in-process, no ROS:
     :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this
     build has it). ``context``: an initialised rclpy Context for "ros" (default: a new one on
-    ROS_DOMAIN_ID)."""
+    ROS_DOMAIN_ID). ``inputs``: more files the output must not overwrite (besides the scenario
+    and parameter files)."""
     from ..cli.demo import _config_dir
     from ..loop import node_sections as _node_sections
     from ..nodes.scenario import load_scenario
@@ -238,18 +272,17 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
         raise ValueError(f"engine {engine!r}: must be auto, loop or ros")
     if engine == "loop" and not _loop_available():
         raise ValueError("engine loop: roller_twin.loop is not available in this build (use --engine ros)")
-    with staged_output(out, overwrite=overwrite) as tmp:
+    cfg = map_config_of(sim, cell, target_ks, max_cells)
+    sources = [*inputs, *(p for p in (scenario, params_file) if p and Path(p).exists())]
+    with staged_output(out, overwrite=overwrite, inputs=sources) as tmp:
         bag = tmp / "bag"
         runner = _run_loop if engine == "loop" else _run_ros
         site, total, run_wall = runner(sim, sections["estimator"], controller, bag, name, strategy,
                                        quiet, context)
         site.finish()
         _progress(f"site: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); mapping", quiet)
-        machine_width = site.drum_width
-        target = float(target_ks) if target_ks is not None else site.cfg.target_ks
+        target = cfg.target_ks
         job = read_job([bag])
-        cfg = MapConfig(cell=cell, drum_width=machine_width, target_ks=target,
-                        origin=(site.cfg.latitude, site.cfg.longitude))
         est_map = build_map(job.fixes, job.estimates, cfg)
         truth_map = build_map(job.fixes, _truth_estimates(bag, job.estimates), cfg)
         x, y = site.lift.from_enu(est_map.east, est_map.north)
@@ -263,7 +296,8 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
             estimated=lift_shares(est_map, on, target), truth=lift_shares(truth_map, on_t, target),
             model=_model_shares(site, target), passes_estimated=None, passes_truth=None,
             passes_model=None, cells=int(on.sum()), estimates=int(est_map.points.t.size),
-            valid=int(est_map.points.valid.sum()), problems=job.problems + est_map.problems)
+            valid=int(est_map.points.valid.sum()), problems=job.problems + est_map.problems,
+            cell_m=cfg.cell, mapped=shares_at_target(est_map, target), mapped_cells=est_map.n_cells)
         result.passes_estimated = passes_to_target(result.estimated)
         result.passes_truth = passes_to_target(result.truth)
         result.passes_model = passes_to_target(result.model)
@@ -288,7 +322,7 @@ def _job_md(r: JobResult, site) -> str:
         f"time): {r.simulated_s:.0f} s simulated in {r.run_wall_s:.1f} s wall "
         f"({r.simulated_s / max(r.run_wall_s, 1e-9):.1f}x real time); whole job {r.total_wall_s:.1f} s.",
         f"Map: {r.cells} cells of the lift, {r.estimates} estimates ({r.valid} valid).", "",
-        r.table(), "", r.verdict(), "",
+        r.table(), "", r.areas(), "", r.verdict(), "",
         "Estimated: the map's ks (median of the pass's valid estimates per cell); truth: the same map of "
         "the ks the drum met (/twin/truth over each estimate's samples, i.e. averaged over the drum "
         "width like the estimate); model: share of the model's own cells "

@@ -54,15 +54,19 @@ from ..model.machine import DD138
 from ..streams import FIX_STATUS, GnssFix, StiffnessEstimate
 from .geo import LocalFrame
 
-__all__ = ["MapConfig", "FixTrack", "Traverse", "CellMap", "EstimatePoints", "clean_fixes",
+__all__ = ["MapConfig", "GridSize", "grid_size", "human_bytes", "FixTrack", "Traverse", "CellMap", "EstimatePoints", "clean_fixes",
            "build_track", "coverage_hits", "count_passes", "build_map", "gps_quality"]
 
 _REVERSAL_COS = math.cos(math.radians(120.0))
+#: m, farthest fix from the origin: the tangent plane's scale error (d / R)^2 / 2 stays < 1.3e-4
+MAX_REACH = 100e3
 
 
 @dataclass(frozen=True)
 class MapConfig:
-    """Map options (see the module docstring)."""
+    """Map options (see the module docstring). ``target_band``: (lo, hi) in per cent of
+    ``target_ks`` (a cell is under / on / over the band); ``target_passes``: (min, max or None)
+    passes (under / on / over); ``max_cells``: the largest map (:func:`grid_size`)."""
 
     cell: float = 0.5                  # m, grid cell size
     drum_width: float = DD138.drum_length  # m, footprint across the heading (DD138 drum)
@@ -73,17 +77,39 @@ class MapConfig:
     min_step: float = 0.15             # m, least displacement that gives a direction of travel
     heading_baseline: float = 0.5      # m, half the chord used for the heading
     pass_gap: float = 1.0              # m of arc length: farther-apart hits are different passes
+    target_band: tuple[float, float] | None = None     # % of target_ks
+    target_passes: tuple[int, int | None] | None = None
+    max_cells: float = 5e6             # grid cells or cell passes (whichever is larger)
 
     def __post_init__(self):
         for name in ("cell", "drum_width", "max_speed", "max_gap", "min_step", "heading_baseline",
-                     "pass_gap"):
+                     "pass_gap", "max_cells"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} = {v!r}: must be a number > 0")
+        if self.cell > self.drum_width:
+            raise ValueError(f"cell {self.cell:g} m is wider than the drum ({self.drum_width:g} m): a cell "
+                             "counts a pass when the drum covers its centre, so wider cells miss lanes; "
+                             f"use a cell <= {self.drum_width:g} m (IC practice: 0.25-1 m)")
         if self.target_ks is not None and not (math.isfinite(self.target_ks) and self.target_ks > 0):
             raise ValueError(f"target_ks = {self.target_ks!r}: must be > 0 N/m")
         if self.origin is not None:
             LocalFrame(float(self.origin[0]), float(self.origin[1]))  # validates
+        _check_bands(self)
+
+
+def _check_bands(c: MapConfig) -> None:
+    if c.target_band is not None:
+        lo, hi = c.target_band
+        if c.target_ks is None:
+            raise ValueError("a target band (per cent of the target ks) needs a target ks")
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+            raise ValueError(f"target band {lo:g},{hi:g}: must be LO,HI per cent with 0 <= LO < HI")
+    if c.target_passes is not None:
+        lo, hi = c.target_passes
+        if not (int(lo) == lo >= 1 and (hi is None or int(hi) == hi >= lo)):
+            raise ValueError(f"target passes {lo},{hi if hi is not None else ''}: must be MIN[,MAX] "
+                             "whole passes with 1 <= MIN <= MAX")
 
 
 @dataclass
@@ -233,7 +259,12 @@ def clean_fixes(fixes: Sequence[GnssFix], config: MapConfig) -> FixTrack:
         frame = LocalFrame(float(config.origin[0]), float(config.origin[1]))
     else:
         frame = LocalFrame(float(lat[idx[0]]), float(lon[idx[0]]))
-    e, n, _ = frame.to_enu(lat[idx], lon[idx], 0.0)
+    e, n, u = frame.to_enu(lat[idx], lon[idx], 0.0)
+    far = float(np.max(np.sqrt(e * e + n * n + u * u)))   # chord: the plane folds beyond a quarter Earth
+    if far > MAX_REACH:
+        raise ValueError(f"the fixes lie up to {far / 1e3:.0f} km from the origin {frame.lat0:g},{frame.lon0:g}: "
+                         f"the map's local east/north plane holds within {MAX_REACH / 1e3:.0f} km of it "
+                         "(give an origin on the site)")
     t0 = int(stamp[idx[0]])
     t = (stamp[idx] - t0) * 1e-9
     # jumps: apparent speed from the last kept fix above max_speed (a gap > max_gap restarts)
@@ -252,6 +283,62 @@ def clean_fixes(fixes: Sequence[GnssFix], config: MapConfig) -> FixTrack:
         problems.append(f"{int((~ok).sum())} fixes jump (faster than {config.max_speed:g} m/s from "
                         "the previous fix): skipped")
     return FixTrack(t[ok], e[ok], n[ok], status[idx][ok], frame, t0, problems)
+
+
+@dataclass(frozen=True)
+class GridSize:
+    """How big a map of a track would be, known before anything is allocated."""
+
+    cells: float            # cells of the grid the track spans (bounding box +- half the drum)
+    cell_passes: float      # drum width x path length / cell^2: each pass of each cell, about
+    east_m: float           # extent of that grid
+    north_m: float
+    bytes: float            # memory the map would take, about
+
+    def check(self, config: MapConfig) -> None:
+        """ValueError (one line) when the map exceeds ``config.max_cells``."""
+        if max(self.cells, self.cell_passes) <= config.max_cells:
+            return
+        raise ValueError(
+            f"cell {config.cell:g} m: the map would span {self.cells:.3g} cells ({self.east_m:.1f} m x "
+            f"{self.north_m:.1f} m) and hold about {self.cell_passes:.3g} cell passes, about "
+            f"{human_bytes(self.bytes)} of memory; the limit is {config.max_cells:.3g} cells "
+            "(raise it with --max-cells, or use a larger cell)")
+
+
+def human_bytes(n: float) -> str:
+    """1.23 MB style (powers of 1000)."""
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000.0:
+            return f"{n:.3g} {unit}"
+        n /= 1000.0
+    return f"{n:.3g} PB"
+
+
+def grid_size(east: np.ndarray, north: np.ndarray, n_estimates: int, config: MapConfig) -> GridSize:
+    """The size of the map of a track (positions in m, in order; floats: no overflow whatever
+    the cell).
+
+    Memory, measured on the site_lift job (4094 fixes, 9811 estimates; peak RSS less the
+    command's 100 MB at 0.5 m): about 100 bytes per cell pass (the coverage hits, two per pass,
+    with their sort), 60 per grid cell (the rasters of the PNGs) and 120 per (estimate, cell)
+    pair, drum width / cell of them per estimate."""
+    c = config.cell
+    pad = config.drum_width / 2.0 + c
+    east, north = np.asarray(east, float), np.asarray(north, float)
+    if east.size:
+        w = float(np.ptp(east)) + 2 * pad
+        h = float(np.ptp(north)) + 2 * pad
+        length = float(np.sum(np.hypot(np.diff(east), np.diff(north))))
+    else:
+        w = h = 2 * pad
+        length = 0.0
+    with np.errstate(over="ignore"):
+        cells = float(np.ceil(np.float64(w) / c) * np.ceil(np.float64(h) / c))
+        passes = float(np.float64(config.drum_width) * length / np.float64(c) ** 2)
+        pairs = float(n_estimates * (np.float64(config.drum_width) / c + 2.0))
+        nbytes = 100.0 * passes + 60.0 * cells + 120.0 * pairs
+    return GridSize(cells, passes, w, h, nbytes)
 
 
 # --------------------------------------------------------------------------- 2. traverses
@@ -324,27 +411,56 @@ def build_track(track: FixTrack, config: MapConfig) -> list[Traverse]:
 
 
 # --------------------------------------------------------------------------- 3.-4. passes
+_CHUNK = 1 << 19   # candidate (sample, cell) pairs per block of the footprint search
+
+
 def _footprint_cells(east, north, heading, half_across, half_along, cell):
     """(sample index, i, j) of the cells whose centres lie in the rectangles centred at
-    (east, north) with the given half extents across/along ``heading`` (vectorised)."""
-    reach = math.hypot(half_across, np.max(half_along) if np.ndim(half_along) else half_along)
-    k = int(math.ceil(reach / cell)) + 1
-    off = np.arange(-k, k + 1)
-    oi, oj = np.meshgrid(off, off, indexing="ij")
-    oi, oj = oi.ravel(), oj.ravel()
+    (east, north) with the given half extents across/along ``heading`` (vectorised).
+
+    Candidates: the cells holding a lattice of points spaced <= cell / 2 over each rectangle.
+    Every cell whose centre c lies in the rectangle holds one of them (the lattice point nearest
+    to c is within cell / (2 sqrt 2) of it, inside the cell), so the result is exactly the set
+    of the centre rule, found with O(footprint area / cell^2) work per sample instead of the
+    square of the drum width; samples go in blocks of at most ``_CHUNK`` candidates, so the
+    temporaries stay small whatever the cell."""
+    east, north, heading = (np.asarray(a, float) for a in (east, north, heading))
+    half_along = np.broadcast_to(np.asarray(half_along, float), east.shape)
+    if east.size == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, z
+    h = cell / 2.0
+    across = np.linspace(-half_across, half_across, int(math.ceil(2 * half_across / h)) + 1)
+    along = np.linspace(-1.0, 1.0, int(math.ceil(2 * float(half_along.max()) / h)) + 1)
+    ua, ul = (a.ravel() for a in np.meshgrid(across, along, indexing="ij"))
+    reach = int(math.ceil(math.hypot(half_across, float(half_along.max())) / cell)) + 1
+    span = 2 * reach + 1
+    step = max(1, _CHUNK // ua.size)
+    out = [_footprint_block(east[k:k + step], north[k:k + step], heading[k:k + step],
+                            half_along[k:k + step], ua, ul, half_across, cell, reach, span, k)
+           for k in range(0, east.size, step)]
+    return tuple(np.concatenate(parts) for parts in zip(*out))
+
+
+def _footprint_block(east, north, heading, half_along, ua, ul, half_across, cell, reach, span, first):
+    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
+    la = ul[None, :] * half_along[:, None]
+    px = east[:, None] + la * c - ua[None, :] * s
+    py = north[:, None] + la * s + ua[None, :] * c
     ci = np.floor(east / cell).astype(np.int64)
     cj = np.floor(north / cell).astype(np.int64)
-    ii = ci[:, None] + oi[None, :]
-    jj = cj[:, None] + oj[None, :]
-    dx = (ii + 0.5) * cell - east[:, None]
-    dy = (jj + 0.5) * cell - north[:, None]
-    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
-    along = dx * c + dy * s
-    across = -dx * s + dy * c
-    ha = np.broadcast_to(np.asarray(half_along, float), east.shape)[:, None]
-    inside = (np.abs(across) <= half_across + 1e-9) & (np.abs(along) <= ha * (1 + 1e-9))
-    rows, cols = np.nonzero(inside)
-    return rows, ii[rows, cols], jj[rows, cols]
+    di = np.floor(px / cell).astype(np.int64) - ci[:, None] + reach
+    dj = np.floor(py / cell).astype(np.int64) - cj[:, None] + reach
+    code = np.unique((np.arange(east.size, dtype=np.int64)[:, None] * span + di) * span + dj)
+    rows, rest = np.divmod(code, span * span)
+    ii = ci[rows] + rest // span - reach
+    jj = cj[rows] + rest % span - reach
+    dx = (ii + 0.5) * cell - east[rows]
+    dy = (jj + 0.5) * cell - north[rows]
+    cr, sr = c[rows, 0], s[rows, 0]
+    inside = ((np.abs(-dx * sr + dy * cr) <= half_across + 1e-9)
+              & (np.abs(dx * cr + dy * sr) <= half_along[rows] * (1 + 1e-9)))
+    return rows[inside] + first, ii[inside], jj[inside]
 
 
 @dataclass
@@ -502,6 +618,7 @@ def build_map(fixes: Sequence[GnssFix], estimates: Sequence[StiffnessEstimate],
     fix is usable; other problems are listed in ``CellMap.problems``."""
     config = config or MapConfig()
     track = clean_fixes(fixes, config)
+    grid_size(track.east, track.north, len(estimates), config).check(config)
     problems = list(track.problems)
     traverses = build_track(track, config)
     passes = count_passes(traverses, config)

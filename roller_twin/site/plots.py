@@ -1,7 +1,11 @@
 """IC map pictures: ``passes.png`` (pass count per cell) and ``ks.png`` (ks of the last pass,
 MN/m), in the map's local east/north frame, with a colour bar, a scale bar and a north arrow
 (matplotlib, Agg backend). Each function returns PNG bytes (written by
-:func:`.export.write_outputs`)."""
+:func:`.export.write_outputs`).
+
+Both maps leave cells without a pass white (the legend says "not passed"); ``ks.png`` shows a
+cell that was passed but has no valid ks (every estimate of its last pass invalid, e.g. in
+loss of contact) in grey (:data:`NO_KS_COLOUR`, "passed, no valid ks" in the legend)."""
 from __future__ import annotations
 
 import io
@@ -11,7 +15,9 @@ import numpy as np
 
 from .map import CellMap
 
-__all__ = ["passes_png", "ks_png", "raster"]
+__all__ = ["passes_png", "ks_png", "raster", "NO_KS_COLOUR", "correlation_png"]
+
+NO_KS_COLOUR = "#bbbbbb"
 
 
 def raster(m: CellMap, values: np.ndarray):
@@ -36,12 +42,17 @@ def _nice(length: float) -> float:
     return 10 * p
 
 
-def _decorate(ax, extent, title: str, m: CellMap, outline=None) -> None:
+def _decorate(ax, extent, title: str, m: CellMap, outline=None, no_ks: bool = False) -> None:
+    from matplotlib.patches import Patch
     if outline is not None:
         pts = np.asarray(outline, float)
         ax.plot(np.append(pts[:, 0], pts[0, 0]), np.append(pts[:, 1], pts[0, 1]), color="red",
                 lw=1.2, ls="--", label="lift")
-        ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
+    handles = [Patch(facecolor="white", edgecolor="0.5", label="not passed")]
+    if no_ks:
+        handles.append(Patch(facecolor=NO_KS_COLOUR, edgecolor="0.5", label="passed, no valid ks"))
+    lines, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=lines + handles, loc="lower right", ncol=3, fontsize=8, framealpha=0.8)
     w, e, s, n = extent
     span = e - w
     bar = _nice(span / 5)
@@ -111,13 +122,53 @@ def ks_png(m: CellMap, title: str = "Soil stiffness ks, last pass", target_ks: f
     vmin, vmax = (np.percentile(finite, [1, 99]) if finite.size else (0.0, 1.0))
     if vmax <= vmin:
         vmin, vmax = vmin * 0.9, vmax * 1.1 + 1e-9
-    cmap = plt.get_cmap("viridis").with_extremes(bad="#dddddd")
-    im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=extent, cmap=cmap,
+    from matplotlib.colors import ListedColormap
+    passed, _ = raster(m, np.ones(m.n_cells))
+    no_ks = np.isfinite(passed) & ~np.isfinite(grid)
+    ax.imshow(np.ma.masked_where(~no_ks, no_ks.astype(float)), origin="lower", extent=extent,
+              cmap=ListedColormap([NO_KS_COLOUR]), interpolation="nearest")
+    im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", extent=extent, cmap="viridis",
                    vmin=vmin, vmax=vmax, interpolation="nearest")
     cb = fig.colorbar(im, cax=_cax(ax), extend="both")
     cb.set_label("ks (MN/m)")
     if target_ks is not None and vmin <= target_ks / 1e6 <= vmax:
         cb.ax.axhline(target_ks / 1e6, color="red", lw=2)
         cb.set_label(f"ks (MN/m); red: target {target_ks / 1e6:.4g}")
-    _decorate(ax, extent, title, m, outline)
+    _decorate(ax, extent, title, m, outline, no_ks=True)
+    return _png(plt, fig)
+
+
+def correlation_png(reg, x, y, value_label: str) -> bytes:
+    """Scatter of the matched spots (spot value, cell ks), the fitted line, its 95 % prediction
+    band and the target (:mod:`.correlate`); outliers circled red."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    lo, hi = reg.x_range
+    if math.isfinite(reg.target):
+        lo, hi = min(lo, reg.target), max(hi, reg.target)
+    pad = 0.05 * (hi - lo)
+    xs = np.linspace(lo - pad, hi + pad, 200)
+    line, band_lo, band_hi = reg.prediction_interval(xs)
+    fig, ax = plt.subplots(figsize=(7.5, 5.0), dpi=100)
+    ax.fill_between(xs, band_lo / 1e6, band_hi / 1e6, color="tab:blue", alpha=0.15,
+                    label="95 % prediction interval")
+    ax.plot(xs, line / 1e6, color="tab:blue",
+            label=f"ks = {reg.intercept / 1e6:.4g} + {reg.slope / 1e6:.4g} x  (R² {reg.r2:.3f}, n {reg.n})")
+    ax.plot(x, y / 1e6, "o", color="black", ms=5, label="spots (matched cell ks)")
+    if reg.outliers.any():
+        ax.plot(x[reg.outliers], y[reg.outliers] / 1e6, "o", mfc="none", mec="red", ms=12, mew=1.5,
+                label="outlier (|studentised residual| > 3)")
+    if math.isfinite(reg.target):
+        ax.axvline(reg.target, color="red", ls="--", lw=1)
+        ax.errorbar([reg.target], [reg.target_ks / 1e6],
+                    yerr=[[(reg.target_ks - reg.target_ks_low) / 1e6], [(reg.target_ks_high - reg.target_ks) / 1e6]],
+                    fmt="s", color="red", capsize=5,
+                    label=f"target: {reg.target:g} -> ks {reg.target_ks / 1e6:.4g} MN/m")
+    ax.set_xlabel(value_label)
+    ax.set_ylabel("cell ks (MN/m)")
+    ax.set_title("IC map vs spot tests: linear regression (AASHTO PP 81)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
     return _png(plt, fig)
