@@ -96,8 +96,8 @@ def expected_passes(track: Track, cell: float, width: float, x_range, y_range) -
     return out
 
 
-def fixes_of(t, x, y, status=FIX_STATUS["GBAS_FIX"]):
-    frame = LocalFrame(*ORIGIN)
+def fixes_of(t, x, y, status=FIX_STATUS["GBAS_FIX"], origin=ORIGIN):
+    frame = LocalFrame(*origin)
     lat, lon, _ = frame.to_geodetic(x, y, 0.0)
     return [GnssFix(T0_NS + int(round(tt * 1e9)), float(la), float(lo), 0.0, status, 11,
                     np.diag([4e-4, 4e-4, 1.6e-3]).ravel(), 2)
@@ -114,3 +114,14 @@ def estimates_along(t, ks_of_t, rate: float = 30.0, **fields):
                                      ks=float(ks_of_t(centre)), valid=True, frequency=30.0,
                                      eccentric_moment=0.98, cmv=12.0, drum_amplitude=1e-3, **fields))
     return out
+
+
+def write_bag(path, fixes, estimates, fix_topic="/roller/fix"):
+    """A bag directory with the fixes and estimates (the project's bag writer)."""
+    from roller_twin.bag.writer import BagWriter
+    with BagWriter(path) as w:
+        for f in fixes:
+            w.write_record(fix_topic, f)
+        for e in estimates:
+            w.write_record("/roller/soil_stiffness", e)
+    return str(path)

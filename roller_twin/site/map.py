@@ -333,7 +333,7 @@ def grid_size(east: np.ndarray, north: np.ndarray, n_estimates: int, config: Map
     else:
         w = h = 2 * pad
         length = 0.0
-    with np.errstate(over="ignore"):
+    with np.errstate(all="ignore"):
         cells = float(np.ceil(np.float64(w) / c) * np.ceil(np.float64(h) / c))
         passes = float(np.float64(config.drum_width) * length / np.float64(c) ** 2)
         pairs = float(n_estimates * (np.float64(config.drum_width) / c + 2.0))
