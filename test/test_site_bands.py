@@ -154,7 +154,7 @@ def test_unmapped_cells_are_white_and_cells_without_ks_grey(tmp_path):
         e.valid = False
     holes = build_map(fixes_of(t, x, y), est, cfg)
     ks_full, ks_holes, passes = ks_png(full), ks_png(holes), passes_png(full)
-    # the unmapped area is ~ 1/3 of the map's box (~ 25 000 pixels): white in both maps alike
+    # the unmapped cells (38 400 pixels of #dddddd in ks.png before): white in both maps alike
     white = [_pixels(png, "#ffffff") for png in (ks_full, ks_holes, passes)]
     assert max(white) - min(white) < 500 and _pixels(ks_full, "#dddddd") < 200   # anti-aliasing only
     legend = _pixels(ks_full, NO_KS_COLOUR)                 # the legend's patch only

@@ -23,14 +23,16 @@ from ..errors import EXIT_DAMAGED
 
 def add_map_options(p, cell_default: float, target_default: str = "") -> None:
     """--cell, --target-ks, --max-cells (shared with `roller-twin site`)."""
+    from ..site.map import MapConfig
+
     p.add_argument("--cell", type=float, default=cell_default,
                    help="grid cell size in m, at most the drum width (default %(default)s)")
     p.add_argument("--target-ks", type=target_ks, default=None, metavar="KS|correlation.json",
                    help="target soil stiffness in N/m, or the correlation.json of `roller-twin "
                         "correlate` (its target_ks): coverage per pass at or above it" + target_default)
-    p.add_argument("--max-cells", type=float, default=5e6, metavar="N",
-                   help="refuse a map of more than N grid cells or cell passes (default %(default)g, "
-                        "a few hundred MB)")
+    p.add_argument("--max-cells", type=float, default=MapConfig.max_cells, metavar="N",
+                   help="refuse a map of more than N grid cells or cell passes (default %(default)g: "
+                        "about 1.5 GB of memory)")
 
 
 def add_arguments(p) -> None:

@@ -42,7 +42,7 @@ import numpy as np
 from ..output import BAG_FILES, atomic_output
 from . import bands
 from .geo import utm_epsg, utm_from_geodetic
-from .geojson import cell_rings, feature_collection
+from .geojson import feature_collection
 from .map import CellMap, gps_quality
 
 __all__ = ["CELL_COLUMNS", "VETA_COLUMNS", "cell_columns", "cells_geojson", "cells_csv",
@@ -81,12 +81,13 @@ def _value(v):
 def cells_geojson(m: CellMap) -> str:
     cols = cell_columns(m)
     east, north = m.east, m.north
-    props = []
-    for k in range(m.n_cells):
-        p = {"easting_m": float(east[k]), "northing_m": float(north[k])}
-        p.update({name: _value(v[k]) for name, v in cols.items()})
-        props.append(p)
-    return feature_collection(cell_rings(m.frame, m.i, m.j, m.config.cell), props, m.frame.lon0)
+
+    def props():
+        for k in range(m.n_cells):
+            p = {"easting_m": float(east[k]), "northing_m": float(north[k])}
+            p.update({name: _value(v[k]) for name, v in cols.items()})
+            yield p
+    return feature_collection(m.frame, m.i, m.j, m.config.cell, props())
 
 
 def _fmt(v, digits=6) -> str:

@@ -57,12 +57,17 @@ def split_antimeridian(lon: np.ndarray, lat: np.ndarray) -> list[list]:
             if len(r) >= 4]
 
 
-def cell_rings(frame, i: np.ndarray, j: np.ndarray, cell: float) -> list[list[list]]:
-    """For each cell (i, j) of ``cell`` m in ``frame``: its list of closed rings."""
+def _corners(frame, i, j, cell):
     x0, y0 = np.asarray(i) * cell, np.asarray(j) * cell
     ex = np.stack([x0, x0 + cell, x0 + cell, x0], axis=1)
     ny = np.stack([y0, y0, y0 + cell, y0 + cell], axis=1)
     lat, lon, _ = frame.to_geodetic(ex, ny, 0.0)
+    return lon, lat
+
+
+def cell_rings(frame, i: np.ndarray, j: np.ndarray, cell: float) -> list[list[list]]:
+    """For each cell (i, j) of ``cell`` m in ``frame``: its list of closed rings."""
+    lon, lat = _corners(frame, i, j, cell)
     return [split_antimeridian(lon[k], lat[k]) for k in range(lon.shape[0])]
 
 
@@ -76,15 +81,17 @@ def lon_bbox(lon: np.ndarray, lat: np.ndarray, lon0: float) -> list[float]:
     return [round(west, 9), round(float(np.min(lat)), 9), round(east, 9), round(float(np.max(lat)), 9)]
 
 
-def feature_collection(rings: list, properties: list[dict], lon0: float) -> str:
-    """The FeatureCollection text of cells (their rings and properties)."""
+def feature_collection(frame, i: np.ndarray, j: np.ndarray, cell: float, properties) -> str:
+    """The FeatureCollection text of the cells (i, j) with ``properties`` (an iterable of one
+    dict per cell), written one feature at a time: a big map's features as Python objects
+    would take ten times its text."""
+    dumps = json.JSONEncoder(allow_nan=False, separators=(",", ":")).encode
+    lon, lat = _corners(frame, i, j, cell)
     feats = []
-    for parts, props in zip(rings, properties):
+    for k, props in enumerate(properties):
+        parts = split_antimeridian(lon[k], lat[k])
         geom = ({"type": "Polygon", "coordinates": parts} if len(parts) == 1 else
                 {"type": "MultiPolygon", "coordinates": [[p] for p in parts]})
-        feats.append({"type": "Feature", "geometry": geom, "properties": props})
-    doc = {"type": "FeatureCollection", "features": feats}
-    if rings:
-        pts = np.array([pt for parts in rings for ring in parts for pt in ring], float)
-        doc["bbox"] = lon_bbox(pts[:, 0], pts[:, 1], lon0)
-    return json.dumps(doc, allow_nan=False, separators=(",", ":")) + "\n"
+        feats.append(dumps({"type": "Feature", "geometry": geom, "properties": props}))
+    bbox = f',"bbox":{dumps(lon_bbox(lon, lat, frame.lon0))}' if lon.size else ""
+    return '{"type":"FeatureCollection","features":[' + ",".join(feats) + "]" + bbox + "}\n"

@@ -79,7 +79,7 @@ class MapConfig:
     pass_gap: float = 1.0              # m of arc length: farther-apart hits are different passes
     target_band: tuple[float, float] | None = None     # % of target_ks
     target_passes: tuple[int, int | None] | None = None
-    max_cells: float = 5e6             # grid cells or cell passes (whichever is larger)
+    max_cells: float = 1e6             # grid cells or cell passes (whichever is larger): ~1.5 GB
 
     def __post_init__(self):
         for name in ("cell", "drum_width", "max_speed", "max_gap", "min_step", "heading_baseline",
@@ -319,10 +319,12 @@ def grid_size(east: np.ndarray, north: np.ndarray, n_estimates: int, config: Map
     """The size of the map of a track (positions in m, in order; floats: no overflow whatever
     the cell).
 
-    Memory, measured on the site_lift job (4094 fixes, 9811 estimates; peak RSS less the
-    command's 100 MB at 0.5 m): about 100 bytes per cell pass (the coverage hits, two per pass,
-    with their sort), 60 per grid cell (the rasters of the PNGs) and 120 per (estimate, cell)
-    pair, drum width / cell of them per estimate."""
+    Memory, measured on the site_lift job (4094 fixes, 9811 estimates; peak RSS at 0.1, 0.05 and
+    0.02 m cells less the 120 MB of the command at 0.5 m: 42, 218 and 1044 MB): about 1.5 kB
+    per mapped cell (the texts of cells.geojson and cells.csv; mapped cells: at most the grid's
+    and the cell passes), 60 bytes per grid cell (the rasters of the PNGs), 100 per cell pass
+    (the coverage hits, two per pass, and their sort) and 120 per (estimate, cell) pair, drum
+    width / cell of them per estimate."""
     c = config.cell
     pad = config.drum_width / 2.0 + c
     east, north = np.asarray(east, float), np.asarray(north, float)
@@ -337,7 +339,7 @@ def grid_size(east: np.ndarray, north: np.ndarray, n_estimates: int, config: Map
         cells = float(np.ceil(np.float64(w) / c) * np.ceil(np.float64(h) / c))
         passes = float(np.float64(config.drum_width) * length / np.float64(c) ** 2)
         pairs = float(n_estimates * (np.float64(config.drum_width) / c + 2.0))
-        nbytes = 100.0 * passes + 60.0 * cells + 120.0 * pairs
+        nbytes = 1500.0 * min(cells, passes) + 60.0 * cells + 100.0 * passes + 120.0 * pairs
     return GridSize(cells, passes, w, h, nbytes)
 
 
