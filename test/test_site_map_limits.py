@@ -189,3 +189,18 @@ def test_bad_site_options_are_refused_before_the_closed_loop(monkeypatch, tmp_pa
     assert main(["site", "site_lift", "-o", str(tmp_path / "j"), "--quiet", *argv]) == 1
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and not (tmp_path / "j").exists()
+
+
+def test_a_file_of_a_split_bag_and_the_bag_are_not_both_read(bag, tmp_path, capsys):
+    """A bag of two files (here the same messages twice) and one of its files: the second input
+    shares a file with the first but is not the same bag: skipped with one line, exit 3."""
+    import shutil
+    split = tmp_path / "split"
+    shutil.copytree(bag, split)
+    (split / "job_0.mcap").rename(split / "split_0.mcap")
+    shutil.copy(split / "split_0.mcap", split / "split_1.mcap")
+    meta = (split / "metadata.yaml").read_text().replace("job_0.mcap", "split_0.mcap")
+    (split / "metadata.yaml").write_text(meta.replace("  - split_0.mcap\n", "  - split_0.mcap\n  - split_1.mcap\n", 1))
+    assert main(["map", str(split / "split_1.mcap"), str(split), "-o", str(tmp_path / "m")]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "shares files with" in err[0] and "not the same bag: skipped" in err[0]

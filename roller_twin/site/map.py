@@ -40,6 +40,19 @@ Steps (one function each):
    of cmv, frequency, eccentric moment (all estimates of the pass with finite values) and of the
    travel speed (from the track at the estimates' times).
 
+**The coverage rule** (the one statement of it; the README repeats it): a cell is passed when
+the drum's footprint covers its *centre*, as IC servers record cell passes (the TRex swather,
+Trimble/VSS, takes the cells whose centres lie in the swath between two epochs). A cell no
+wider than the drum (``cell <= drum_width``, enforced) makes every lane leave at least one row of
+passed cells; a wider one could let a lane pass between centres, so it is refused. The twin's
+truth grid (:meth:`roller_twin.model.site.Site.cells_under`) follows another rule on purpose:
+it is the soil under the drum, so every cell the contact line crosses bears the drum (weighted
+by the length of line in it) and is compacted. The two meet only in the job's shares of the lift.
+
+**Size** (:func:`grid_size`): before the track is resampled, the cells of the grid it spans and
+its cell passes (drum width x path length / cell^2) are compared with ``max_cells``; the error
+names both and the memory the map would take.
+
 Units: m, s, N/m, Hz, kg*m, m/s; times in integer ns internally, seconds in the results.
 """
 from __future__ import annotations
