@@ -31,6 +31,7 @@ Use::
     rec = Collector()
     result = run_loop(cfg, on_message=rec)        # rec.estimates, rec.truth, rec.commands ...
     run_loop(cfg, on_message=BagSink("/tmp/run")) # a rosbag2 MCAP bag as the twin records it
+                                                  # (run_loop closes it: /tmp/run when it returns)
 
 ``on_message(topic, record, receive_ns)`` sees every message in publication order (records of
 :mod:`roller_twin.streams`, :class:`ClockTick` for /clock); ``publishers`` add per-scenario
@@ -370,9 +371,24 @@ class ClosedLoop:
 def run_loop(config: LoopConfig, on_message: Callable | Sequence[Callable] | None = None, *,
              publishers: Iterable[Callable] = (), progress: Callable[[float, float], None] | None = None,
              progress_period: float = 0.5, stop: Callable[[], bool] | None = None) -> LoopResult:
-    """Run one closed-loop pass (see the module docstring); returns its :class:`LoopResult`."""
-    return ClosedLoop(config, on_message, publishers).run(progress=progress, progress_period=progress_period,
-                                                          stop=stop)
+    """Run one closed-loop pass (see the module docstring); returns its :class:`LoopResult`.
+
+    Every :class:`BagSink` among ``on_message`` is finished here: closed (its bag renamed from
+    ``DIR.partial`` to ``DIR``) when the run ends, also after ``stop()``; discarded when the run
+    raises (Ctrl-C included). Closing twice is harmless, so ``with BagSink(...) as bag:`` around
+    the call works as well. (:class:`ClosedLoop`, stepped chunk by chunk, leaves its sinks open.)"""
+    sinks = [on_message] if callable(on_message) else list(on_message or ())
+    bags = [s for s in sinks if isinstance(s, BagSink)]
+    try:
+        result = ClosedLoop(config, sinks, publishers).run(progress=progress, progress_period=progress_period,
+                                                           stop=stop)
+    except BaseException:
+        for bag in bags:
+            bag.discard()
+        raise
+    for bag in bags:
+        bag.close()
+    return result
 
 
 # --------------------------------------------------------------------------- sinks
@@ -404,8 +420,8 @@ class BagSink:
     stamped with the simulated time at which it was published (the receive time of a recorder
     on simulated time). ``topics``: what to record (default: everything, extra publishers'
     topics included). Written through :mod:`roller_twin.output` into ``DIR.partial``, renamed to
-    ``DIR`` by :meth:`close` (``with``: an exception discards it); an existing bag is replaced
-    only with ``overwrite``."""
+    ``DIR`` by :meth:`close` (``with``: an exception discards it; :func:`run_loop` closes the
+    sinks it was given); an existing bag is replaced only with ``overwrite``."""
 
     def __init__(self, path: str | Path, topics: Iterable[str] | None = None, overwrite: bool = False,
                  inputs: Iterable = (), label: str = ""):
@@ -424,10 +440,14 @@ class BagSink:
                                    replace_only=BAG_FILES, label=label, tmp=partial)
         self.writer = BagWriter(partial, custom_data={"recorded_by": "roller_twin loop"},
                                 file_name=f"{self.path.name}_0.mcap")
+        self._finished = False
 
     def __call__(self, topic: str, record, receive_ns: int) -> None:
         if self.topics is not None and topic not in self.topics:
             return
+        if self._finished:
+            from .output import OutputError
+            raise OutputError(f"{self.path}: this BagSink is closed already (one BagSink per run)")
         from .bag.convert import serialize
         from .bag.typestore import CLOCK, typestore
         if isinstance(record, ClockTick):
@@ -445,13 +465,23 @@ class BagSink:
         self.writer.write(topic, receive_ns, data)
 
     def close(self) -> Path:
-        """Finish the bag and move it into place; returns its path."""
-        self.writer.close()
-        return self._out.commit()
+        """Finish the bag and move it into place; returns its path (again if already closed)."""
+        if not self._finished:
+            self._finished = True
+            try:
+                self.writer.close()
+            except BaseException:
+                self._out.discard()
+                raise
+            self._out.commit()   # a failed rename removes DIR.partial itself
+        return self.path
 
     def discard(self) -> None:
-        self.writer.close()
-        self._out.discard()
+        """Drop the unfinished bag (``DIR.partial``); nothing after :meth:`close`."""
+        if not self._finished:
+            self._finished = True
+            self.writer.close()
+            self._out.discard()
 
     def __enter__(self) -> "BagSink":
         return self

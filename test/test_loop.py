@@ -178,6 +178,33 @@ def test_extra_publishers_run_every_chunk_and_are_recorded(tmp_path):
         assert "/roller/target" in reader.topics and "/clock" in reader.topics
 
 
+def test_run_loop_finishes_the_bag_sinks_it_was_given(tmp_path):
+    """Issue 22: a BagSink handed to run_loop without ``with`` (the README's first snippet) must
+    not stay DIR.partial; inside ``with`` the second close is harmless; a failed run leaves
+    nothing; a rerun with overwrite replaces the bag."""
+    cfg = LoopConfig.from_sections(**_sections(0.5, "fixed"))
+    rec = Collector()
+    res = run_loop(cfg, on_message=[rec, BagSink(tmp_path / "bag")])
+    assert (tmp_path / "bag" / "bag_0.mcap").is_file() and not (tmp_path / "bag.partial").exists()
+    assert len(read_run(tmp_path / "bag").vibration) == res.messages == 20
+    with BagSink(tmp_path / "bag", overwrite=True) as sink:       # rerun: replaced, closed once
+        run_loop(cfg, on_message=sink)
+        assert sink.close() == tmp_path / "bag"
+    assert len(read_run(tmp_path / "bag").estimates) == len(rec.estimates) > 0
+    with pytest.raises(OSError, match="closed already"):          # one sink per run
+        run_loop(cfg, on_message=sink)
+
+    def boom(loop, now_ns):
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError, match="boom"):
+        run_loop(cfg, on_message=BagSink(tmp_path / "failed"), publishers=[boom])
+    assert not (tmp_path / "failed").exists() and not (tmp_path / "failed.partial").exists()
+    stopped = BagSink(tmp_path / "stopped")
+    res = run_loop(cfg, on_message=stopped, stop=lambda: True)     # stopped early: what ran is kept
+    assert res.messages == 1 and len(read_run(tmp_path / "stopped").vibration) == 1
+
+
 def test_loop_config_validates_like_the_parameter_files():
     with pytest.raises(ParamError) as info:
         LoopConfig.from_sections({"scenario": "dd138_sand_bed", "machine.drum_mass": -5.0},
