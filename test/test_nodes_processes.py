@@ -110,3 +110,38 @@ def test_separate_processes_graph_and_estimator_kill_hold_then_ramp_to_safe_defa
         assert "Traceback" not in err
     probe.destroy_node()
     rclpy.shutdown(context=ctx)
+
+
+def test_executables_exit_0_on_sigterm(procs):
+    """README 'Exit status': an executable stopped by SIGTERM exits 0 (issue 22: estimator,
+    controller and simulator without --record died by the signal, status 143). SIGTERM is sent
+    once each node is in the graph (rclpy initialised, the node spinning)."""
+    domain = isolated_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), PYTHONUNBUFFERED="1")
+    procs.update({
+        "simulator": spawn_node("simulator", {"clock": "real_time", "samples_per_message": 20}, env),
+        "estimator": spawn_node("estimator", {}, env),
+        "controller": spawn_node("controller", {}, env),
+    })
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    probe = TopicProbe(context=ctx, topics=("estimate",))
+    ex = make_executor("single", ctx)
+    ex.add_node(probe)
+    spinner = SpinThread(ex)
+    try:
+        want = set(procs)
+        assert probe.wait_for(lambda: want <= {n for n, _ in probe.get_node_names_and_namespaces()}, 30.0), \
+            {k: p.poll() for k, p in procs.items()}
+        assert probe.wait_for(lambda: len(probe.records["estimate"]) > 5, 20.0)   # all three working
+        for p in procs.values():
+            p.send_signal(signal.SIGTERM)
+        for name, p in procs.items():
+            out, err = p.communicate(timeout=10.0)
+            assert p.returncode == 0, (name, p.returncode, err[-2000:])
+            assert "Traceback" not in err, (name, err[-2000:])
+    finally:
+        spinner.stop()
+        probe.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -391,6 +391,11 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     args = parser.parse_args(rest)
+    # SIGTERM like Ctrl-C (KeyboardInterrupt: exit 0, what is written gets closed). Installed
+    # before rclpy.init, whose own SIGTERM handler shuts the context down and then calls the
+    # previous handler: the default one would end the process by the signal (status 143).
+    from ..signals import install_sigterm_handler
+    install_sigterm_handler()
     context = rclpy.Context()
     try:
         rclpy.init(args=full, context=context)
