@@ -18,7 +18,7 @@ Two clocks (parameter ``clock``):
 
 No sample is ever skipped: first_index runs 0, n, 2n, ... (n = ``samples_per_message``) and a
 late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.nodes.scenario`.
-``--record DIR`` records the run (BagRecorder, MCAP).
+``--record DIR`` records the run (BagRecorder, MCAP; ``--overwrite`` replaces an earlier bag there).
 
 Executor: a SingleThreadedExecutor that can *drain* (run every queued callback, see
 :class:`~roller_twin.nodes.common.DrainableExecutor`): the node mostly publishes and handles a
@@ -38,6 +38,7 @@ from contextlib import contextmanager
 
 from rclpy.node import Node
 
+from ..errors import UsageError
 from .common import EXECUTORS, NODE_TOPICS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from .scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
@@ -304,8 +305,9 @@ class SimulatorNode(Node):
                 next_diag = now + v["diagnostics_period"]
 
 
-def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
-    """A BagRecorder (roller_twin.nodes.recorder) on ``node`` writing ``out_dir``.
+def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS, overwrite: bool = False):
+    """A BagRecorder (roller_twin.nodes.recorder) on ``node`` writing ``out_dir`` (an existing
+    bag there is replaced, when the recording closes, only with ``overwrite``).
 
     The recorder stamps with ``node``'s clock: a simulator in sim_time mode is switched to
     ``use_sim_time`` (its clock then follows its own /clock), so bag times are simulated time."""
@@ -319,14 +321,14 @@ def attach_recorder(node, out_dir: str, topics=RECORD_TOPICS):
     topics = list(topics)
     if getattr(node, "sim_time", False) and TOPICS["clock"] not in topics:
         topics.append(TOPICS["clock"])
-    return BagRecorder(node, out_dir, topics)
+    return BagRecorder(node, out_dir, topics, overwrite=overwrite)
 
 
 @contextmanager
-def recording(node, out_dir, topics=RECORD_TOPICS):
+def recording(node, out_dir, topics=RECORD_TOPICS, overwrite: bool = False):
     """:func:`attach_recorder` for a ``with`` block (yields None when ``out_dir`` is empty). At
     the end it waits until the last messages still in flight have arrived, then closes the bag."""
-    recorder = attach_recorder(node, str(out_dir), topics) if out_dir else None
+    recorder = attach_recorder(node, str(out_dir), topics, overwrite) if out_dir else None
     try:
         yield recorder
     finally:
@@ -338,18 +340,38 @@ def recording(node, out_dir, topics=RECORD_TOPICS):
 def build_parser(prog: str = "simulator") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description="roller_twin simulator node (parameters via "
                                 "--ros-args -p NAME:=VALUE / --params-file FILE; -p scenario:=FILE)")
-    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR")
+    add_record_arguments(p)
     p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
     return p
 
 
+def add_record_arguments(p) -> None:
+    """``--record DIR`` and ``--overwrite`` (simulator, twin)."""
+    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR (recorded "
+                   "into DIR.partial, renamed to DIR when it closes)")
+    p.add_argument("--overwrite", action="store_true", help="with --record: replace DIR if it holds a bag "
+                   "(of an earlier run; nothing but a bag's files); the old bag stays until the new one is closed")
+
+
+def record_target(args) -> str | None:
+    """The --record directory, checked before anything starts (refused if it exists, without
+    ``--overwrite``, or holds other files; ``--overwrite`` without ``--record``: a usage error)."""
+    from ..output import BAG_FILES, check_outputs
+    if args.overwrite and not args.record:
+        raise UsageError("--overwrite needs --record DIR")
+    if args.record:
+        check_outputs([(args.record, "dir", "--record", BAG_FILES)], overwrite=args.overwrite)
+    return args.record
+
+
 def main(argv=None) -> int:
     def body(args, context):
+        target = record_target(args)
         node = SimulatorNode(context=context)
         executor = make_executor(args.executor, context)
         executor.add_node(node)
         try:
-            with recording(node, args.record):
+            with recording(node, target, overwrite=args.overwrite):
                 node.run(executor)
         finally:
             node.destroy_node()

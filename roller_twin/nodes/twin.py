@@ -4,7 +4,7 @@ The quickest way to run the closed loop. Parameters: as for the three nodes (nod
 ``simulator``, ``estimator``, ``controller``; a parameter file may hold one section per node;
 ``-p`` applies to all three, so every name must belong to at least one of them). With
 ``clock:=sim_time`` the estimator and controller get ``use_sim_time`` automatically.
-``--record DIR`` records the run. The process ends when the simulator's ``duration`` is over
+``--record DIR`` records the run (``--overwrite``: replace an earlier bag there). The process ends when the simulator's ``duration`` is over
 (0: runs until Ctrl-C).
 
 Executor: one SingleThreadedExecutor by default (timers stay regular on simulated time);
@@ -23,7 +23,7 @@ from .common import EXECUTORS, TWIN_TOPICS, make_executor, refuse_if_busy, run_m
 from .controller import ControllerNode
 from .estimator import EstimatorNode
 from .node_params import TWIN_NAMES
-from .simulator import RECORD_TOPICS, SimulatorNode, recording
+from .simulator import RECORD_TOPICS, SimulatorNode, add_record_arguments, record_target, recording
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
@@ -93,13 +93,14 @@ class Twin:
 def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description="roller_twin closed loop in one process: simulator, "
                                 "estimator, controller (parameters via --ros-args -p / --params-file)")
-    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR")
+    add_record_arguments(p)
     p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
     return p
 
 
 def main(argv=None) -> int:
     def body(args, context):
+        target = record_target(args)
         twin = Twin(context=context, executor=args.executor)
         try:
             twin.refuse_if_busy()
@@ -109,7 +110,7 @@ def main(argv=None) -> int:
         # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
         topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
         try:
-            with recording(twin.estimator, args.record, topics):
+            with recording(twin.estimator, target, topics, overwrite=args.overwrite):
                 twin.run()
         finally:
             twin.destroy()
