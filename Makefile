@@ -21,7 +21,7 @@ help:
 	@echo "make setup  - only the setup: venv, pinned wheels, interface build, package"
 	@echo "make bench  - benchmarks (bench/*.py), ratios against baselines measured in the same run"
 
-setup: python-check $(VENV)/.pkg-stamp
+setup: python-check $(VENV)/.kernels-stamp
 
 venv: python-check $(VENV)/.deps-stamp
 
@@ -44,6 +44,8 @@ $(VENV)/.deps-stamp: requirements/base.txt requirements/runtime.txt requirements
                      requirements/test.txt requirements/constraints.txt
 	@test -x $(VPY) || $(PYTHON) -m venv $(VENV) || { rm -rf $(VENV); echo "cannot create a virtual" \
 	  "environment with $(PYTHON): install its venv module (Debian/Ubuntu: apt install python3-venv)"; exit 1; }
+	@echo "setup: installing the pinned packages (ROS 2 Jazzy wheels, numpy, scipy, numba, dask, ...) into" \
+	  "$(VENV) (about a minute the first time)"
 	$(VPY) -m pip install --quiet --disable-pip-version-check \
 	    -r requirements/base.txt -c requirements/constraints.txt
 	@touch $@
@@ -52,6 +54,8 @@ $(VENV)/.deps-stamp: requirements/base.txt requirements/runtime.txt requirements
 # venv prefix (so `import roller_twin_msgs.msg` works with no sourcing)
 $(VENV)/.msgs-stamp: $(VENV)/.deps-stamp msg_defs/CMakeLists.txt msg_defs/package.xml $(MSGS)
 	@rm -rf $(BUILD)/roller_twin_msgs && mkdir -p $(BUILD)
+	@echo "setup: building the interface package roller_twin_msgs with CMake (about a minute; logs in" \
+	  "$(BUILD)/msgs-*.log)"
 	AMENT_PREFIX_PATH=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH \
 	  cmake -S msg_defs -B $(BUILD)/roller_twin_msgs -DCMAKE_BUILD_TYPE=Release \
 	    -DCMAKE_PREFIX_PATH=$(abspath $(VENV)) -DCMAKE_INSTALL_PREFIX=$(abspath $(VENV)) \
@@ -73,6 +77,13 @@ $(VENV)/.pkg-stamp: $(VENV)/.msgs-stamp setup.py setup.cfg package.xml
 	cp resource/roller_twin $(VENV)/share/ament_index/resource_index/packages/roller_twin
 	cp package.xml $(VENV)/share/roller_twin/package.xml
 	for exe in $(VENV)/lib/roller_twin/*; do ln -sf ../lib/roller_twin/$$(basename $$exe) $(VENV)/bin/; done
+	@touch $@
+
+# compile the numba kernels of the closed loop ahead (cached beside their sources): the first demo,
+# twin or replay then starts at once; redone after a kernel source changed (prints nothing when cached)
+KERNEL_SRC := $(wildcard roller_twin/model/*.py roller_twin/estimation/*.py roller_twin/control/*.py)
+$(VENV)/.kernels-stamp: $(VENV)/.pkg-stamp $(KERNEL_SRC)
+	$(VPY) -m roller_twin.kernels setup
 	@touch $@
 
 test: setup

@@ -258,6 +258,9 @@ def run(args) -> int:
         print("\n".join(list_scenarios()))
         return 0
     os.environ.setdefault("MPLBACKEND", "Agg")
+    if not args.quiet:
+        from ..kernels import announce_compilation
+        announce_compilation("demo")   # the first run after installing compiles for about a minute
     try:
         run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
                  frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,

@@ -394,8 +394,10 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
     # SIGTERM like Ctrl-C (KeyboardInterrupt: exit 0, what is written gets closed). Installed
     # before rclpy.init, whose own SIGTERM handler shuts the context down and then calls the
     # previous handler: the default one would end the process by the signal (status 143).
+    from ..kernels import announce_compilation
     from ..signals import install_sigterm_handler
     install_sigterm_handler()
+    announce_compilation(prog)   # the first start after installing compiles for about a minute
     context = rclpy.Context()
     try:
         rclpy.init(args=full, context=context)
@@ -438,8 +440,10 @@ def spin_node(node, executor_kind: str, context) -> int:
 def run_in_own_context(body, args) -> int:
     """``body(args, context)`` in a fresh rclpy Context (for the roller-twin subcommands that
     talk ROS); Ctrl-C and SIGTERM return 0."""
+    from ..kernels import announce_compilation
     from ..signals import install_sigterm_handler
     install_sigterm_handler()
+    announce_compilation(prog)   # the first start after installing compiles for about a minute
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
