@@ -36,12 +36,22 @@ def test_demo_short_pass(tmp_path, ros_context):
     # and the published ks is accurate against the truth
     assert res["metrics"].methods[0].count >= 20
     assert res["ks_mape_pct"] < 6.0
+    # one real-time factor, the simulator's (simulated s / wall s of its loop), start-up apart
+    assert 0 < res["loop_wall_s"] < res["run_wall_s"]
+    assert res["realtime_factor"] == pytest.approx(3.0 / res["loop_wall_s"])
+    assert f"3 s simulated in {res['loop_wall_s']:.1f} s ({res['realtime_factor']:.1f}x real time)" in text
 
 
 def test_demo_lists_scenarios_and_rejects_unknown_ones(capsys):
-    assert "dd138_sand_bed" in list_scenarios()
+    assert "dd138_sand_bed" in list_scenarios() and "site_lift" in list_scenarios()
     assert main(["demo", "--list"]) == 0
-    assert "dd138_sand_bed" in capsys.readouterr().out
+    listed = capsys.readouterr()
+    # the names demo runs as a pass; the site scenarios named apart, with the command that runs them
+    assert listed.out.split() == [n for n in list_scenarios() if n != "site_lift"]
+    assert "site_lift" in listed.err and "roller-twin site" in listed.err
+    assert main(["demo", "--scenario", "site_lift", "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "roller-twin site site_lift -o DIR" in err[0]
     assert main(["demo", "--scenario", "no_such_bed", "--quiet"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_bed" in err[0]

@@ -61,7 +61,19 @@ def add_arguments(p) -> None:
 
 
 def list_scenarios() -> list[str]:
+    """Every shipped scenario (config/scenarios), site scenarios included."""
     return sorted(p.stem for p in (_config_dir() / "scenarios").glob("*.yaml"))
+
+
+def is_site(scenario: str) -> bool:
+    """A site scenario (``site.enabled``: a lift, lanes, a pass plan), for ``roller-twin site``."""
+    from ..nodes.scenario import load_scenario
+    return bool(load_scenario(scenario).get("site.enabled", False))
+
+
+def demo_scenarios() -> list[str]:
+    """The scenarios ``demo`` runs as one pass (every shipped one but the site scenarios)."""
+    return [name for name in list_scenarios() if not is_site(name)]
 
 
 def _progress(text: str, quiet: bool) -> None:
@@ -107,6 +119,9 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     name = Path(scenario).stem
     sim["clock"] = "sim_time"
     if not sim.get("duration"):
+        if sim.get("site.enabled"):
+            raise ValueError(f"scenario {scenario} is a site (a lift, its lanes and a pass plan): run the job with "
+                             f"`roller-twin site {scenario} -o DIR`, or give --duration for its first seconds here")
         raise ValueError(f"scenario {scenario}: no duration; give --duration")
     root = Path.cwd()
     bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
@@ -119,11 +134,11 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     if engine == "loop":
         _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
                   f"{controller.get('strategy', 'fixed')}, in-process loop; recording to {bag}", quiet)
-        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, t0, quiet)
+        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, quiet)
     else:
-        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, t0, quiet, context, name)
+        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, quiet, context, name)
     run_wall = time.perf_counter() - t0
-    _progress(f"demo: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); replaying the bag", quiet)
+    _progress(f"demo: run done: {run_figures(total, sim_stats['loop_wall_s'], run_wall)}; replaying the bag", quiet)
 
     def replay_progress(frac, seconds, n):
         _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
@@ -149,6 +164,15 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     return summary
 
 
+def run_figures(simulated: float, loop_wall: float, run_wall: float) -> str:
+    """'100 s simulated in 17.8 s (5.6x real time); start-up 2.7 s' — the real-time factor as
+    the simulator node reports it (simulated seconds / wall seconds of its loop), the start-up
+    (nodes, ROS graph, recorder, loading or compiling the kernels; the bag closed) apart."""
+    rtf = simulated / loop_wall if loop_wall > 0 else float("inf")
+    return (f"{simulated:g} s simulated in {loop_wall:.1f} s ({rtf:.1f}x real time); start-up and close "
+            f"{max(run_wall - loop_wall, 0.0):.1f} s")
+
+
 def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, replay_progress, quiet, t1,
                        scenario, name, controller, total, sim, run_wall, sim_stats) -> dict:
     """Replay the bag into ``tmp`` (the report directory's temporary) and write the report."""
@@ -161,7 +185,7 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
              f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
              f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
              f"{sim.get('samples_per_message', 1)} samples per message.", "",
-             f"- closed-loop run ({sim_stats['engine']} engine): {run_wall:.1f} s wall ({total / run_wall:.1f}x real time), "
+             f"- closed-loop run ({sim_stats['engine']} engine): {run_figures(total, sim_stats['loop_wall_s'], run_wall)}; "
              f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
              f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
              f"{result.estimates} estimates ({result.valid} valid)"]
@@ -174,11 +198,12 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
         "csv": out / "estimates.csv", "metrics_csv": out / "metrics.csv", "metrics": metrics,
         "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
         "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
+        "loop_wall_s": sim_stats["loop_wall_s"], "realtime_factor": total / sim_stats["loop_wall_s"],
     }
     return summary
 
 
-def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float, quiet: bool,
+def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, quiet: bool,
              context, name: str) -> dict:
     """The twin's three nodes on one executor in ``context`` (None: a context of our own on
     ROS_DOMAIN_ID, shut down at the end), recorded to ``bag``. Refuses (DomainBusy) a domain
@@ -205,10 +230,10 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
             raise
         stop = threading.Event()
 
-        def report_progress():
+        def report_progress():   # real time as the simulator counts it: from the start of its loop
             while not stop.wait(2.0):
-                done = twin.simulator.sim.time
-                wall = time.perf_counter() - t0
+                done, start = twin.simulator.sim.time, twin.simulator.wall_start
+                wall = time.monotonic() - start if start else 0.0
                 _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
                           f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
 
@@ -224,8 +249,10 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
                 recorder.close()
         finally:
             stop.set()
-            sim_stats = {"messages": twin.simulator.messages, "samples": twin.simulator.samples,
-                         "commands": twin.simulator.commands, "engine": "ros"}
+            node = twin.simulator
+            sim_stats = {"messages": node.messages, "samples": node.samples, "commands": node.commands,
+                         "engine": "ros", "loop_wall_s": max((node.wall_end or time.monotonic())
+                                                             - (node.wall_start or time.monotonic()), 1e-9)}
             twin.destroy()
     finally:
         if own_context and context.ok():
@@ -233,13 +260,14 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
     return sim_stats
 
 
-def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, t0: float,
-              quiet: bool) -> dict:
+def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, quiet: bool) -> dict:
     """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
     from ..loop import BagSink, LoopConfig, run_loop
 
     config = LoopConfig.from_sections(sim, estimator, controller)
     total = config.duration
+
+    t0 = time.perf_counter()
 
     def report_progress(done: float, _total: float) -> None:
         wall = time.perf_counter() - t0
@@ -247,15 +275,19 @@ def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite
                   f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
 
     with BagSink(bag, overwrite=overwrite) as sink:
+        t0 = time.perf_counter()
         result = run_loop(config, on_message=sink, progress=report_progress, progress_period=2.0)
     return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied,
-            "engine": "loop"}
+            "engine": "loop", "loop_wall_s": max(result.wall_s, 1e-9)}
 
 
 def run(args) -> int:
     from ..nodes.common import DomainBusy
     if args.list:
-        print("\n".join(list_scenarios()))
+        print("\n".join(demo_scenarios()))
+        sites = [name for name in list_scenarios() if name not in demo_scenarios()]
+        if sites:
+            print(f"(site scenarios, for `roller-twin site NAME -o DIR`: {', '.join(sites)})", file=sys.stderr)
         return 0
     os.environ.setdefault("MPLBACKEND", "Agg")
     if not args.quiet:
