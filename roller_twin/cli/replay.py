@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from .options import add_param_option
 
@@ -130,6 +131,42 @@ def make_estimator(params_file: str | None, warn=lambda s: None):
     return SoilStiffnessEstimator.from_params(estimator_params(params_file, warn))
 
 
+class _TimedEstimator:
+    """The estimator with the wall time spent in it counted (:attr:`seconds`), for the summary
+    line: on a short bag the replay's fixed costs (opening the bag, the outputs) dominate its
+    wall-clock figure, the estimator's own rate is the one that scales with the bag."""
+
+    def __init__(self, estimator):
+        self.estimator = estimator
+        self.seconds = 0.0
+
+    def process(self, block):
+        t0 = time.perf_counter()
+        try:
+            return self.estimator.process(block)
+        finally:
+            self.seconds += time.perf_counter() - t0
+
+    def flush(self):
+        t0 = time.perf_counter()
+        try:
+            return self.estimator.flush()
+        finally:
+            self.seconds += time.perf_counter() - t0
+
+    @property
+    def stats(self) -> dict:
+        return self.estimator.stats
+
+
+def summary_line(result, estimator_seconds: float) -> str:
+    """The replay's summary (messages, samples, estimates, wall time and real-time factor), and
+    the estimator's own share and rate beside it."""
+    rate = result.bag_seconds / estimator_seconds if estimator_seconds > 0 else float("inf")
+    return (f"{result.summary()}; the estimator itself {estimator_seconds:.2f} s ({rate:.0f}x real time), "
+            "the rest reading the bag and writing the outputs")
+
+
 def run(args) -> int:
     from ..bag.replay import replay
 
@@ -138,7 +175,7 @@ def run(args) -> int:
 
     if args.copy_input and not args.output:
         raise ValueError("--copy-input needs -o OUT")
-    estimator = make_estimator(args.params, warn)
+    estimator = _TimedEstimator(make_estimator(args.params, warn))
     show = not args.quiet and (args.progress or sys.stderr.isatty())
     shown = [False]
 
@@ -157,7 +194,7 @@ def run(args) -> int:
     for problem in result.problems:
         warn(problem)
     if not args.quiet:
-        print(result.summary())
+        print(summary_line(result, estimator.seconds))
         if result.output:
             print(f"wrote {result.output}")
         if result.csv:
