@@ -132,3 +132,25 @@ def test_fig9_nonlinear_soil_makes_the_bottom_peak_larger(paper_dir):
         assert np.max(col(f"top_mm_{law}")) == pytest.approx(np.max(col("top_mm_constant")), rel=0.01)
     gain = np.max(col("bottom_mm_curved_drum_hardening")) / np.max(col("bottom_mm_constant"))
     assert 1.10 < gain < 1.20
+
+
+def test_fig5_loss_of_contact_dots_are_in_a_legend(tmp_path, monkeypatch):
+    """Issue 22: the legend sat on the low-m0e0 panel, which has no loss of contact, so the red
+    dots of the high-m0e0 panel were unexplained. Every labelled series is in its panel's legend."""
+    from matplotlib.figure import Figure
+
+    seen = []
+    save = Figure.savefig
+
+    def record(fig, *args, **kwargs):
+        for ax in fig.axes:
+            labels = [ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+            legend = ax.get_legend()
+            seen.append((labels, [t.get_text() for t in legend.get_texts()] if legend else []))
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", record)
+    assert main(["paper", "--out", str(tmp_path / "p"), "--quick", "--figures", "5"]) == 0
+    assert any("loss of contact" in labels for labels, _ in seen)
+    for labels, legend in seen:
+        assert legend == labels, (labels, legend)

@@ -82,3 +82,34 @@ def test_plot_run_writes_png(tmp_path):
                    [ExcitationCommand(stamp_ns=0, frequency=30.0, eccentric_moment=1.0)], title="t")
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
+
+
+def test_run_figure_has_every_series_in_a_legend_and_the_set_point(tmp_path):
+    """Issue 22: the RMV dots had no legend entry and, on a second axis over the CMV/CCV panel,
+    covered them; the phase panel lacked the controller's set point."""
+    import matplotlib.pyplot as plt
+    from roller_twin.report.plots import run_figure
+    truth = truth_series(truth_blocks())
+    ests = [StiffnessEstimate(stamp_ns=0, first_sample_index=s, sample_count=100, valid=True, ks=60e6,
+                              frequency=30.0, phase_lag=1.7, contact_loss_fraction=0.0, cmv=10.0, rmv=0.01,
+                              ccv=5.0) for s in range(0, 1000, 100)]
+    fig = run_figure(ests, truth, [ExcitationCommand(stamp_ns=0, frequency=30.0, eccentric_moment=1.0)],
+                     phase_setpoint_deg=100.0)
+    try:
+        panels = fig.axes[:6]
+        legends = [[t.get_text() for t in ax.get_legend().get_texts()] for ax in panels]
+        assert legends[2] == ["phase lag (estimated per cycle)", "set point 100° (resonance tracking)"]
+        assert legends[4] == ["CMV", "CCV"] and legends[5] == ["RMV"]
+        assert "m0e0 commanded (right)" in legends[1]
+        set_point = [ln for ln in panels[2].get_lines() if ln.get_label().startswith("set point")][0]
+        assert set(set_point.get_ydata()) == {100.0}
+        # no axis shares the CMV/CCV panel's place (the twin axis is the excitation panel's only)
+        boxes = [ax.get_position().bounds for ax in fig.axes]
+        assert boxes.count(panels[4].get_position().bounds) == 1
+    finally:
+        plt.close(fig)
+    fig = run_figure(ests, truth, phase_setpoint_deg=None)           # fixed strategy: no set point
+    try:
+        assert [t.get_text() for t in fig.axes[2].get_legend().get_texts()] == ["phase lag (estimated per cycle)"]
+    finally:
+        plt.close(fig)

@@ -89,6 +89,15 @@ def _plot(path: Path, spec, rows) -> None:
                 ax.set_xticks(range(len(labels)), labels, rotation=20 if len(labels) > 3 else 0, fontsize=8)
             else:
                 ax.plot([r[key] for r in ok], [r[col] for r in ok], "o", color="tab:blue", alpha=0.6, ms=4)
+            # percentages >= 0: the axis from 0 (not zoomed onto the spread), at least 0 - 1 %
+            # (a column of zeros otherwise sits mid-axis on -0.04 ... 0.04 %), said in words
+            values = np.array([r[col] for r in ok], dtype=float)
+            values = values[np.isfinite(values)]
+            top = float(values.max()) if values.size else 0.0
+            upper = min(max(1.15 * top, 1.0), 100.0 if col == "contact_loss_cycles_pct" else np.inf)
+            ax.set_ylim(-0.03 * upper, upper)   # a little below 0: points at 0 are whole
+            if values.size and top == 0.0:
+                ax.text(0.5, 0.5, "0 in every run", transform=ax.transAxes, ha="center", fontsize=9, color="0.4")
             ax.set_xlabel(key, fontsize=8)
             ax.set_ylabel(label, fontsize=8)
             ax.grid(alpha=0.3)

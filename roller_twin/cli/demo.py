@@ -164,6 +164,15 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     return summary
 
 
+def phase_setpoint(controller: dict) -> float | None:
+    """The phase-lag set point (deg) of a resonance-tracking controller (None for the others)."""
+    if controller.get("strategy", "fixed") != "resonance_tracking":
+        return None
+    from ..nodes.node_params import CONTROLLER_NODE_PARAMS
+    name = "resonance_tracking.phase_setpoint"
+    return float(controller.get(name, next(p.default for p in CONTROLLER_NODE_PARAMS if p.name == name)))
+
+
 def run_figures(simulated: float, loop_wall: float, run_wall: float) -> str:
     """'100 s simulated in 17.8 s (5.6x real time); start-up 2.7 s' — the real-time factor as
     the simulator node reports it (simulated seconds / wall seconds of its loop), the start-up
@@ -190,7 +199,7 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
              f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
              f"{result.estimates} estimates ({result.valid} valid)"]
     _, metrics, facts = write_report(tmp, bag, tmp / "replay", title=f"roller_twin demo: {name}",
-                                     extra_lines=extra, shown_dir=out)
+                                     extra_lines=extra, shown_dir=out, phase_setpoint_deg=phase_setpoint(controller))
     report = out / "report.md"
     published = next(m for m in metrics.methods if m.method == "ks")
     summary = {

@@ -231,7 +231,8 @@ def fig5(out: Path, quick: bool, progress) -> str:
         band = f"{freqs[lost].min():g}–{freqs[lost].max():g}" if np.any(lost) else "none"
         lines.append(f"| {me:g} | {fr:.1f} | {pk:.2f} | {ph[0]:.0f} / {ph_res:.0f} / {ph[-1]:.0f} "
                      f"| {band} |")
-    axes[0, 0].legend(fontsize=7)
+    for ax in axes[0]:   # each top panel its own legend: only the high m0e0 loses contact
+        ax.legend(fontsize=7)
     fig.suptitle("Fig. 5: drum response vs frequency", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "fig5.png", dpi=110)

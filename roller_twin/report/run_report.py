@@ -97,11 +97,12 @@ def _write_metrics_csv(path: Path, metrics: RunMetrics) -> None:
 
 
 def write_report(out_dir: str | Path, run_bag: str | Path, replay_bag: str | Path, *, title: str = "",
-                 extra_lines: Sequence[str] = (), shown_dir: str | Path | None = None
-                 ) -> tuple[Path, RunMetrics, dict]:
+                 extra_lines: Sequence[str] = (), shown_dir: str | Path | None = None,
+                 phase_setpoint_deg: float | None = None) -> tuple[Path, RunMetrics, dict]:
     """Write ``report.md``, ``metrics.csv`` and ``run.png`` into ``out_dir`` (a directory the
     caller writes through :mod:`roller_twin.output`, e.g. the demo's temporary report directory;
-    ``shown_dir``: the name the report gives it, default ``out_dir``).
+    ``shown_dir``: the name the report gives it, default ``out_dir``; ``phase_setpoint_deg``:
+    the controller's phase-lag set point, drawn on the plot's phase panel — resonance tracking).
 
     Returns (report path, metrics, facts) where facts holds the live-vs-replay comparison."""
     out = Path(out_dir)
@@ -112,7 +113,8 @@ def write_report(out_dir: str | Path, run_bag: str | Path, replay_bag: str | Pat
     truth = truth_series(run.truth)
     metrics = run_metrics(replayed, truth, run.vibration, run.commands)
     same, compared, diffs = compare_estimates(run.estimates, replayed)
-    png = plot_run(out / "run.png", replayed, truth, run.commands, title=title)
+    png = plot_run(out / "run.png", replayed, truth, run.commands, title=title,
+                   phase_setpoint_deg=phase_setpoint_deg)
     _write_metrics_csv(out / "metrics.csv", metrics)
     ks_true = truth.ks[np.isfinite(truth.ks)]
     lines = [f"# {title or 'roller_twin run'}", ""]
