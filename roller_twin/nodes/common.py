@@ -440,10 +440,8 @@ def spin_node(node, executor_kind: str, context) -> int:
 def run_in_own_context(body, args) -> int:
     """``body(args, context)`` in a fresh rclpy Context (for the roller-twin subcommands that
     talk ROS); Ctrl-C and SIGTERM return 0."""
-    from ..kernels import announce_compilation
     from ..signals import install_sigterm_handler
     install_sigterm_handler()
-    announce_compilation(prog)   # the first start after installing compiles for about a minute
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
