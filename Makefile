@@ -45,7 +45,7 @@ $(VENV)/.deps-stamp: requirements/base.txt requirements/runtime.txt requirements
 	@test -x $(VPY) || $(PYTHON) -m venv $(VENV) || { rm -rf $(VENV); echo "cannot create a virtual" \
 	  "environment with $(PYTHON): install its venv module (Debian/Ubuntu: apt install python3-venv)"; exit 1; }
 	@echo "setup: installing the pinned packages (ROS 2 Jazzy wheels, numpy, scipy, numba, dask, ...) into" \
-	  "$(VENV) (about a minute the first time)"
+	  "$(VENV) (1-2 minutes the first time)"
 	$(VPY) -m pip install --quiet --disable-pip-version-check \
 	    -r requirements/base.txt -c requirements/constraints.txt
 	@touch $@

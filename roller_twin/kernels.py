@@ -3,8 +3,8 @@
 The simulator's and the estimator's kernels are numba functions cached on disk beside their
 sources (``__pycache__/*.nbi``, ``*.nbc``; see :mod:`roller_twin.model._jit`). A process that
 finds them cached loads them in about a second; the first run after installing (or after
-editing a kernel's source) compiles them instead, for about a minute, with nothing else to
-show. :func:`announce_compilation` prints one line when that happens: it listens to numba's
+editing a kernel's source) compiles them instead — 70 s of CPU, 1-2 minutes on a shared 2-core
+machine — with nothing else to show. :func:`announce_compilation` prints one line when that happens: it listens to numba's
 documented event API (``numba.core.event``), whose ``"numba:compile"`` event is broadcast
 only when a function is really compiled — a kernel loaded from the cache raises none.
 
@@ -20,7 +20,7 @@ import time
 
 __all__ = ["NOTICE", "announce_compilation", "compiled_in_process", "warm_up", "main"]
 
-NOTICE = "compiling numerical kernels (first run only, about a minute)"
+NOTICE = "compiling numerical kernels (first run only, 1-2 minutes)"
 
 _state = {"listener": None, "prog": "", "compiled": 0, "stream": None}
 

@@ -301,7 +301,7 @@ def run(args) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     if not args.quiet:
         from ..kernels import announce_compilation
-        announce_compilation("demo")   # the first run after installing compiles for about a minute
+        announce_compilation("demo")   # the first run after installing compiles (1-2 min)
     try:
         run_demo(args.scenario, params_file=args.params_file, strategy=args.strategy, duration=args.duration,
                  frequency=args.frequency, eccentric_moment=args.eccentric_moment, bag=args.bag, out=args.out,

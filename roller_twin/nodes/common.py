@@ -397,7 +397,7 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
     from ..kernels import announce_compilation
     from ..signals import install_sigterm_handler
     install_sigterm_handler()
-    announce_compilation(prog)   # the first start after installing compiles for about a minute
+    announce_compilation(prog)   # the first start after installing compiles (1-2 min)
     context = rclpy.Context()
     try:
         rclpy.init(args=full, context=context)
