@@ -89,7 +89,8 @@ def test_installed_package_finds_its_config_and_scenarios(workspace):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.split()
     shipped = sorted(p.stem for p in (REPO / "config" / "scenarios").glob("*.yaml"))
-    assert lines[:len(shipped)] == shipped
+    passes = [name for name in shipped if name != "site_lift"]   # --list names the site scenario apart
+    assert lines[:len(passes)] == passes and "site_lift" in proc.stderr
     assert lines[-2] == str(workspace / "roller_twin" / "share" / "roller_twin" / "config" / "scenarios")
     assert float(lines[-1]) == 100.0
 
