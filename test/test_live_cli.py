@@ -17,6 +17,13 @@ from foxglove_client import FoxgloveClient, listening_addresses
 from roller_twin.cli.main import main
 
 
+def _default_sigint():
+    """In the child: SIGINT with its default action, also when the suite itself was started in
+    the background of a non-interactive shell (which starts it, and so its children, with SIGINT
+    ignored: Python then installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.fixture
 def busy_port():
     with socket.socket() as s:
@@ -62,7 +69,8 @@ def test_ctrl_c_of_a_live_demo_exits_130_and_closes_the_server(tmp_path):
     bag = tmp_path / "bag"
     p = subprocess.Popen([sys.executable, "-m", "roller_twin.cli.main", "demo", "--engine", "loop", "--live",
                           "--port", "0", "--pace", "1", "--duration", "60", "--bag", str(bag), "--out",
-                          str(tmp_path / "out")], env=ros_env(0), cwd=REPO, stderr=subprocess.PIPE, text=True)
+                          str(tmp_path / "out")], env=ros_env(0), cwd=REPO, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_default_sigint)
     try:
         m = re.search(r"live view on ws://127\.0\.0\.1:(\d+) \(pace 1x real time", p.stderr.readline())
         assert m
