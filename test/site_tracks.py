@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from roller_twin.site.geo import LocalFrame
+from roller_twin.geo import LocalFrame
 from roller_twin.streams import FIX_STATUS, GnssFix, StiffnessEstimate
 
 ORIGIN = (47.3769, 8.5417)     # deg

@@ -15,7 +15,7 @@ from roller_twin.model.profile import (PatchProfile, RandomFieldProfile, Uniform
                                        profile_from_params)
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.site import Site, SiteConfig, build_plan
-from roller_twin.site.geo import LocalFrame
+from roller_twin.geo import LocalFrame
 
 P = CompactionParams()
 W_STATIC = DD138.static_weight

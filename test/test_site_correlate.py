@@ -148,7 +148,7 @@ def test_correlate_recovers_the_line_and_the_target(map_dir, capsys):
 
 
 def test_spots_in_lat_lon_give_the_same_fit(map_dir, tmp_path):
-    from roller_twin.site.geo import LocalFrame
+    from roller_twin.geo import LocalFrame
     rows = synthetic_spots(map_dir, n=8, seed=9)
     lat, lon, _ = LocalFrame(*ORIGIN).to_geodetic(np.array([r[1] for r in rows]), np.array([r[2] for r in rows]))
     a = write_spots(tmp_path / "en.csv", rows)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from roller_twin.cli.main import main
-from roller_twin.site.geo import LocalFrame
+from roller_twin.geo import LocalFrame
 from roller_twin.site.geojson import split_antimeridian
 from site_tracks import Track, estimates_along, fixes_of, write_bag
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from roller_twin.site.geo import LocalFrame, utm_from_geodetic
+from roller_twin.geo import LocalFrame, utm_from_geodetic
 from roller_twin.site.map import MapConfig, build_map
 from roller_twin.streams import FIX_STATUS
 from site_tracks import ORIGIN, T0_NS, Track, estimates_along, expected_passes, fixes_of

@@ -7,7 +7,7 @@ pytest.importorskip("roller_twin_msgs.msg")
 
 from roller_twin.nodes.common import make_executor  # noqa: E402
 from roller_twin.nodes.simulator import SimulatorNode  # noqa: E402
-from roller_twin.site.geo import LocalFrame  # noqa: E402
+from roller_twin.geo import LocalFrame  # noqa: E402
 
 
 def test_site_scenario_publishes_fixes_and_local_position(ros_context):

@@ -39,7 +39,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import Param, ParamError, param, record_from_params, record_params, validate
-from ..site.geo import LocalFrame
+from ..geo import LocalFrame
 from ..streams import FIX_STATUS, GnssFix
 from .compaction import CompactionParams, CompactionState
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .correlate import MapCells, Regression, SpotMatch
-from .geo import LocalFrame
+from ..geo import LocalFrame
 
 __all__ = ["MapDir", "Spots", "read_map_dir", "read_spots", "correlation_json", "correlation_md",
            "points_csv", "JSON_KEYS"]

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..output import BAG_FILES, atomic_output
 from . import bands
-from .geo import utm_epsg, utm_from_geodetic
+from ..geo import utm_epsg, utm_from_geodetic
 from .geojson import feature_collection
 from .map import CellMap, gps_quality
 

@@ -4,7 +4,7 @@ estimate stream (pure core: no ROS, no files).
 Input: GNSS fixes of the drum centre (:class:`~roller_twin.streams.GnssFix`) and soil
 stiffness estimates (:class:`~roller_twin.streams.StiffnessEstimate`); output: a
 :class:`CellMap` on a grid of ``cell`` m squares aligned with east/north of a local ENU frame
-(:mod:`.geo`; origin given or the first usable fix; cell (i, j) spans
+(:mod:`roller_twin.geo`; origin given or the first usable fix; cell (i, j) spans
 east [i c, (i+1) c), north [j c, (j+1) c)).
 
 Steps (one function each):
@@ -68,7 +68,7 @@ import numpy as np
 
 from ..model.machine import DD138
 from ..streams import FIX_STATUS, GnssFix, StiffnessEstimate
-from .geo import LocalFrame
+from ..geo import LocalFrame
 
 __all__ = ["MapConfig", "GridSize", "grid_size", "human_bytes", "FixTrack", "Traverse", "CellMap", "EstimatePoints", "clean_fixes",
            "build_track", "coverage_hits", "count_passes", "build_map", "gps_quality"]
