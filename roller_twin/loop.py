@@ -54,21 +54,17 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from .control import ControllerConfig, ExcitationController
 from .estimation.estimator import SoilStiffnessEstimator
-from .nodes.node_params import (CONTROLLER_NODE_PARAMS, ESTIMATOR_NODE_PARAMS, FIX_TOPIC, TOPICS, controller_core,
-                                estimator_core)
+from .nodes.node_params import CONTROLLER_NODE_PARAMS, ESTIMATOR_NODE_PARAMS, controller_core, estimator_core
 from .nodes.scenario import (SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, config_dir, load_scenario,
                              message_slices, run_duration, sim_start_ns)
 from .params import ParamError, read_param_file, validate
 from .streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
+from .topics import TOPICS
 
 __all__ = ["LoopConfig", "ClosedLoop", "LoopResult", "run_loop", "Collector", "BagSink", "ClockTick",
-           "Serialized", "node_sections", "twin_sections", "NODES", "RECORD_TOPICS"]
+           "Serialized", "node_sections", "twin_sections", "NODES"]
 
 NODES = ("simulator", "estimator", "controller")
-#: the GNSS fixes of a site scenario (the simulator node's topic in the default namespace)
-TOPIC_FIX = "/" + FIX_TOPIC
-#: what the twin records (``roller-twin demo``): every topic but /diagnostics, plus /clock
-RECORD_TOPICS = (TOPICS["vibration"], TOPICS["truth"], TOPICS["command"], TOPICS["estimate"], TOPICS["clock"])
 
 
 @dataclass(frozen=True)
@@ -326,7 +322,7 @@ class ClosedLoop:
             if site is not None:   # the fixes due by this block's last sample (as the node)
                 for fix in site.fixes_until((v.first_index + len(v)) / self.fs, self.t0_ns):
                     if self.sinks:
-                        self._emit(TOPIC_FIX, fix)
+                        self._emit(TOPICS["fix"], fix)
         for pub in self.publishers:
             for topic, record in pub(self, self.now_ns) or ():
                 self._emit(topic, record)

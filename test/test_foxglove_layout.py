@@ -54,5 +54,5 @@ def test_map_panel_follows_the_fix_beside_the_ks_plot():
 
     split = parent_of(doc["layout"], maps[0])
     assert {split["first"], split["second"]} == {maps[0], "Plot!ks"} and split["direction"] == "row"
-    from roller_twin.nodes.simulator import FIX_TOPIC, RECORD_TOPICS
-    assert FIX_TOPIC in RECORD_TOPICS and FIX_TOPIC.lstrip("/") == "roller/fix"   # recorded
+    from roller_twin.topics import NODE_TOPICS, record_topics
+    assert NODE_TOPICS["fix"] in record_topics() and NODE_TOPICS["fix"] == "roller/fix"   # recorded

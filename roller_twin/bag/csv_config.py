@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 
 from ..params import param, record_from_params, record_params, validate_record
+from ..topics import TOPICS
 
 __all__ = ["CSV_IMPORT_PARAMS", "CsvImportConfig", "G0", "TIME_UNITS", "ACC_UNITS", "ANGLE_UNITS", "FREQ_UNITS"]
 
@@ -57,7 +58,7 @@ class CsvImportConfig:
     sample_rate: float = param(0.0, "sample rate (0 = from the time column)", "Hz", min=0.0, max=1e6)
     samples_per_message: int = param(200, "samples per RollerVibration message", "", min=1,
                                      max=100000)
-    topic: str = param("/roller/vibration", "topic of the messages")
+    topic: str = param(TOPICS["vibration"], "topic of the messages")
     frame_id: str = param("drum", "header.frame_id of the messages")
     delimiter: str = param("", "column delimiter ('' = detect from the header row)")
     decimal: str = param("", "decimal mark ('' = detect: ',' when the delimiter is ';' and the "

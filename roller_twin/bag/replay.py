@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from ..streams import StiffnessEstimate, VibrationBlock, status_text
+from ..topics import TOPICS
 from .adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
 from .convert import CdrError, decode_vibration, decode_vibrations, serialize
 from .reader import BagReader, RawMessage
@@ -51,8 +52,7 @@ __all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_CO
            "estimate_row", "EstimateCsv", "StreamCheck", "protected_inputs", "EXIT_DAMAGED",
            "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
 
-DEFAULT_TOPIC = "/roller/vibration"
-DEFAULT_OUTPUT_TOPIC = "/roller/soil_stiffness"
+DEFAULT_TOPIC, DEFAULT_OUTPUT_TOPIC = TOPICS["vibration"], TOPICS["estimate"]
 CSV_COLUMNS = ["stamp_ns", "time_s"] + StiffnessEstimate.field_names() + ["status_text", "frame_id"]
 
 

@@ -27,23 +27,20 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from ..topics import MSGTYPES, PACKAGE
+
 __all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
            "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "FIX", "typestore", "message_definition",
            "type_hash", "register_from_definition", "own_types", "msg_dir", "store_for",
            "definition_hash"]
 
-PACKAGE = "roller_twin_msgs"
 SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
 
-VIBRATION = f"{PACKAGE}/msg/RollerVibration"
-STIFFNESS = f"{PACKAGE}/msg/SoilStiffness"
-EXCITATION = f"{PACKAGE}/msg/ExcitationCommand"
-TRUTH = f"{PACKAGE}/msg/TwinTruth"
+# the twin's message types (:mod:`roller_twin.topics`, the one table) and the measured input's
+VIBRATION, STIFFNESS, EXCITATION, TRUTH, CLOCK, DIAGNOSTICS, FIX = (
+    MSGTYPES[k] for k in ("vibration", "estimate", "command", "truth", "clock", "diagnostics", "fix"))
 IMU = "sensor_msgs/msg/Imu"
 JOINT_STATE = "sensor_msgs/msg/JointState"
-CLOCK = "rosgraph_msgs/msg/Clock"
-DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
-FIX = "sensor_msgs/msg/NavSatFix"
 
 _SEPARATOR = "=" * 80
 

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..streams import StiffnessEstimate
+from ..topics import TOPICS
 
 __all__ = ["expand_inputs", "bag_names", "replay_one", "replay_many", "estimate_columns", "BAG_COLUMNS",
            "ESTIMATE_COLUMNS", "PARTS_DIR", "ReplayManyResult", "ReplayOptions"]
@@ -63,8 +64,8 @@ ESTIMATE_COLUMNS = _estimate_columns()
 class ReplayOptions:
     """``roller-twin replay``'s options for every bag (the estimator from ``params``)."""
 
-    topic: str = "/roller/vibration"
-    output_topic: str = "/roller/soil_stiffness"
+    topic: str = TOPICS["vibration"]
+    output_topic: str = TOPICS["estimate"]
     params: str | None = None
     copy_input: bool = False
     merge: bool = True

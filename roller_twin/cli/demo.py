@@ -223,7 +223,7 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
     import rclpy
 
     from ..nodes.recorder import BagRecorder
-    from ..nodes.simulator import RECORD_TOPICS
+    from ..topics import record_topics
     from ..live.view import attach_twin
     from ..nodes.twin import Twin
 
@@ -255,9 +255,9 @@ def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite:
         ticker.start()
         try:
             # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
-            recorder = BagRecorder(twin.estimator, str(bag), RECORD_TOPICS + ("/clock",), overwrite=overwrite)
+            recorder = BagRecorder(twin.estimator, str(bag), record_topics(), overwrite=overwrite)
             try:
-                with attach_twin(live, twin, RECORD_TOPICS + ("/clock",)):
+                with attach_twin(live, twin, record_topics()):
                     twin.run()
             finally:
                 recorder.wait_idle()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 
+from ..topics import TOPICS
 from .options import number_list, target_ks
 
 NAME = "map"
@@ -52,8 +53,8 @@ def add_arguments(p) -> None:
                    help="per cell under / on / over MIN..MAX passes: column passes_band, shares in coverage.md")
     p.add_argument("--origin", type=number_list(2, name="LAT,LON in degrees"), default=None,
                    metavar="LAT,LON", help="origin of the local east/north grid (default: the first usable fix)")
-    p.add_argument("--fix-topic", default="/roller/fix", help="NavSatFix topic (default %(default)s)")
-    p.add_argument("--estimate-topic", default="/roller/soil_stiffness",
+    p.add_argument("--fix-topic", default=TOPICS["fix"], help="NavSatFix topic (default %(default)s)")
+    p.add_argument("--estimate-topic", default=TOPICS["estimate"],
                    help="SoilStiffness topic (default %(default)s)")
     p.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     from .options import add_time_range_options

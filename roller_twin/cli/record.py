@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..topics import RECORD_DEFAULT
+
 NAME = "record"
 HELP = ("record the twin's topics (or any) into a rosbag2 MCAP bag; closed cleanly on Ctrl-C/SIGTERM, "
         "an unfinished bag (DIR.partial) is rebuilt with `roller-twin recover DIR`")
 
-DEFAULT_TOPICS = ("/roller/vibration", "/twin/truth", "/roller/excitation_command",
-                  "/roller/soil_stiffness", "/diagnostics", "/clock")
+DEFAULT_TOPICS = RECORD_DEFAULT
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

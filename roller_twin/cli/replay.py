@@ -13,6 +13,7 @@ import argparse
 import sys
 import time
 
+from ..topics import TOPICS
 from .options import add_param_option, add_time_range_options, time_range_of
 
 NAME = "replay"
@@ -66,9 +67,9 @@ def add_replay_options(p, out: str = "OUT") -> None:
     """The options of one replay, shared by `replay` and `replay-many` (on a parser or an
     argument group; ``out`` names the output bag in the help)."""
     p.add_argument("--copy-input", action="store_true", help=f"copy the input topics into {out}")
-    p.add_argument("--topic", default="/roller/vibration",
+    p.add_argument("--topic", default=TOPICS["vibration"],
                    help="RollerVibration input topic (default %(default)s)")
-    p.add_argument("--output-topic", default="/roller/soil_stiffness",
+    p.add_argument("--output-topic", default=TOPICS["estimate"],
                    help=f"estimate topic in {out} (default %(default)s)")
     p.add_argument("--params", metavar="FILE",
                    help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")

@@ -33,13 +33,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..nodes.common import message_class
+from ..topics import MSGTYPES
 from .definitions import ros2msg_definition
 from .server import LiveServer
 
 __all__ = ["LiveBridge", "DEPTH", "clock_ns"]
 
 DEPTH = 500            # messages queued per subscription before the oldest is dropped
-CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+CLOCK_TYPE = MSGTYPES["clock"]
 
 
 def clock_ns(data: bytes) -> int | None:

@@ -19,17 +19,11 @@ __all__ = ["ros2_channel", "geojson_channel", "log_geojson", "msgtype_of", "cloc
 def twin_types(*, truth: bool = True, command: bool = True, fix: bool = False) -> dict[str, str]:
     """Topic -> message type of what the twin publishes and records (default namespace): the
     vibration, truth, estimate and command streams, /clock, and a site's /roller/fix."""
-    from ..bag.typestore import CLOCK, EXCITATION, FIX, STIFFNESS, TRUTH, VIBRATION
-    from ..nodes.node_params import FIX_TOPIC, TOPICS
+    from ..topics import MSGTYPES, TOPICS
 
-    out = {TOPICS["vibration"]: VIBRATION, TOPICS["truth"]: TRUTH, TOPICS["estimate"]: STIFFNESS,
-           TOPICS["command"]: EXCITATION, TOPICS["clock"]: CLOCK, "/" + FIX_TOPIC: FIX}
-    drop = [k for k, keep in (("truth", truth), ("command", command)) if not keep]
-    for k in drop:
-        out.pop(TOPICS[k])
-    if not fix:
-        out.pop("/" + FIX_TOPIC)
-    return out
+    keys = ("vibration", "truth", "estimate", "command", "clock", "fix")
+    keep = {"truth": truth, "command": command, "fix": fix}
+    return {TOPICS[k]: MSGTYPES[k] for k in keys if keep.get(k, True)}
 
 
 def ros2_channel(context, topic: str, msgtype: str, definition: str):

@@ -33,14 +33,12 @@ from ..bag.typestore import STIFFNESS
 from ..loop import ClockTick
 from ..site.export import cells_geojson
 from ..site.map import MapConfig, build_map
+from ..topics import TOPICS
 from .channels import log_geojson
 
-__all__ = ["MapFeed", "TOPIC", "FIX_TOPIC", "ESTIMATE_TOPIC", "site_map_config", "styled"]
+__all__ = ["MapFeed", "TOPIC", "site_map_config", "styled"]
 
 TOPIC = "/site/ic_map"
-FIX_TOPIC = "/roller/fix"
-ESTIMATE_TOPIC = "/roller/soil_stiffness"
-CLOCK_TOPIC = "/clock"
 
 _GREEN, _ORANGE, _GREY = "#2ca02c", "#ff7f0e", "#9e9e9e"
 
@@ -101,9 +99,9 @@ class MapFeed:
         return cls(channel, site_map_config(site, cell, target_ks), shortest_pass_s(site) / 2.0, **kw)
 
     def __call__(self, topic: str, record, receive_ns: int) -> None:
-        if topic == FIX_TOPIC:
+        if topic == TOPICS["fix"]:
             self.fixes.append(record)
-        elif topic == ESTIMATE_TOPIC:
+        elif topic == TOPICS["estimate"]:
             self.estimates.append(record)
             self._state.new = True
         elif isinstance(record, ClockTick):
@@ -111,12 +109,12 @@ class MapFeed:
 
     def on_cdr(self, topic: str, data: bytes, stamp_ns: int) -> None:
         """The same from serialized messages (a bridge's raw subscriptions)."""
-        if topic == FIX_TOPIC:
+        if topic == TOPICS["fix"]:
             self.fixes.append(decode_fix(data))
-        elif topic == ESTIMATE_TOPIC:
+        elif topic == TOPICS["estimate"]:
             self.estimates.append(deserialize(STIFFNESS, data))
             self._state.new = True
-        elif topic == CLOCK_TOPIC:
+        elif topic == TOPICS["clock"]:
             self.tick(stamp_ns)
 
     def tick(self, now_ns: int) -> None:

@@ -86,12 +86,12 @@ class LiveView:
         """Serve ``topics`` of the ROS ``twin`` while the block runs it."""
         from ..bag.typestore import message_definition
         from ..nodes.recorder import KNOWN_TYPES
+        from ..topics import MSGTYPES, TOPICS
         from .bridge import LiveBridge
-        from .icmap import FIX_TOPIC
 
         site = twin.simulator.sim.site
         feed = self._feed(site)
-        known = dict(KNOWN_TYPES, **({FIX_TOPIC: "sensor_msgs/msg/NavSatFix"} if site is not None else {}))
+        known = dict(KNOWN_TYPES, **({TOPICS["fix"]: MSGTYPES["fix"]} if site is not None else {}))
         bridge = LiveBridge(self.server, twin.context, topics, definition=message_definition,
                             clock=twin.estimator.get_clock(), known_types=known,
                             namespace=twin.estimator.get_namespace(),

@@ -24,17 +24,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..errors import UsageError
 from ..params import Param, ParamError, validate
-from .node_params import TOPICS  # the node topics (CONTRACT), defined without rclpy
+from ..topics import NODE_TOPICS, TOPICS  # the node topics (CONTRACT), defined without rclpy
 
-__all__ = ["message_class", "TOPICS", "NODE_TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
+__all__ = ["message_class", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
-
-# the names the nodes publish and subscribe under: relative, so that a node namespace
-# (``--ros-args -r __ns:=/roller2``, a launch file's ``namespace``) moves a whole twin; in the
-# default namespace they resolve to TOPICS exactly. /diagnostics and /clock stay global (one
-# diagnostics aggregator and one clock per graph, as ROS tools expect).
-NODE_TOPICS = {key: name if key in ("diagnostics", "clock") else name.lstrip("/")
-               for key, name in TOPICS.items()}
 
 EXECUTORS = ("single", "events")
 

@@ -26,7 +26,8 @@ from rclpy.node import Node
 
 from ..control import ControllerConfig, ExcitationController
 from ..streams import ExcitationCommand
-from .common import (EXECUTORS, NODE_TOPICS, declare_params, event_qos, params_callback, publisher, run_main,
+from ..topics import NODE_TOPICS
+from .common import (EXECUTORS, declare_params, event_qos, params_callback, publisher, run_main,
                      spin_node, subscription)
 from .convert import command_to_msg, estimate_from_msg
 from .node_params import CONTROLLER_NODE_PARAMS, controller_core

@@ -20,7 +20,8 @@ import time
 from rclpy.node import Node
 
 from ..estimation.estimator import SoilStiffnessEstimator
-from .common import (EXECUTORS, NODE_TOPICS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
+from ..topics import NODE_TOPICS
+from .common import (EXECUTORS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
                      subscription)
 from .convert import estimate_to_msg, vibration_from_msg
 from .node_params import ESTIMATOR_NODE_PARAMS, estimator_core

@@ -1,12 +1,11 @@
 """Parameter sets of the estimator and controller nodes, and how a node's values split into
 its core's settings and the node's own (no rclpy import: shared by the nodes, the twin and the
-in-process loop, :mod:`roller_twin.loop`).
+in-process loop, :mod:`roller_twin.loop`; the topics: :mod:`roller_twin.topics`).
 
 - :data:`ESTIMATOR_NODE_PARAMS`: the estimator's ``ESTIMATOR_PARAMS``, the machine constants as
   ``machine.*`` and the node's ``diagnostics_period`` / ``input_depth``;
 - :data:`CONTROLLER_NODE_PARAMS`: ``CONTROLLER_PARAMS`` and ``diagnostics_period``;
 - :data:`TWIN_NAMES`: every parameter name of the three nodes of the one-process ``twin``;
-- :data:`TOPICS`: the topic names (contract).
 """
 from __future__ import annotations
 
@@ -19,22 +18,8 @@ from ..model.machine import MACHINE_PARAMS
 from ..params import Param
 from .scenario import DIAGNOSTICS_PERIOD, SCENARIO_PARAM, SENSOR_RELIABILITY, SIMULATOR_PARAMS
 
-__all__ = ["TOPICS", "FIX_TOPIC", "ESTIMATOR_NODE_PARAMS", "CONTROLLER_NODE_PARAMS", "ESTIMATOR_NODE_ONLY", "CONTROLLER_NODE_ONLY",
+__all__ = ["ESTIMATOR_NODE_PARAMS", "CONTROLLER_NODE_PARAMS", "ESTIMATOR_NODE_ONLY", "CONTROLLER_NODE_ONLY",
            "TWIN_NAMES", "NODE_PARAMS", "estimator_core", "controller_core"]
-
-# node topics (CONTRACT)
-TOPICS = {
-    "vibration": "/roller/vibration",
-    "truth": "/twin/truth",
-    "command": "/roller/excitation_command",
-    "estimate": "/roller/soil_stiffness",
-    "diagnostics": "/diagnostics",
-    "clock": "/clock",
-}
-
-#: the simulator's GNSS fixes in site scenarios (relative, as the nodes name their topics:
-#: /roller/fix in the default namespace)
-FIX_TOPIC = "roller/fix"
 
 _ESTIMATOR_ONLY = (
     DIAGNOSTICS_PERIOD,

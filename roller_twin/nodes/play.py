@@ -30,7 +30,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..bag.reader import BagReader
 from ..errors import UsageError
 from ..signals import install_sigterm_handler
-from .common import NODE_TOPICS, TOPICS, message_class
+from ..topics import NODE_TOPICS, TOPICS
+from .common import message_class
 
 __all__ = ["BagPlayer", "PlayConfig", "play", "MAX_JUMP_S"]
 

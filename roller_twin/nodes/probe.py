@@ -2,7 +2,7 @@
 roller_twin.streams records with their receipt times, and can publish commands or blocks.
 
 ``TopicProbe(context, topics=("vibration", "estimate", "command"))`` keeps, per topic key of
-:data:`~roller_twin.nodes.common.TOPICS`, a list of ``(receipt_wall_s, receipt_ros_ns, record)``
+:data:`~roller_twin.topics.TOPICS`, a list of ``(receipt_wall_s, receipt_ros_ns, record)``
 (``time.monotonic()``; the node clock). ``isolated_domain()`` picks a ROS domain id for a test.
 """
 from __future__ import annotations
@@ -14,7 +14,8 @@ import time
 
 from rclpy.node import Node
 
-from .common import NODE_TOPICS, event_qos, sensor_qos, publisher, subscription
+from ..topics import NODE_TOPICS
+from .common import event_qos, sensor_qos, publisher, subscription
 from .convert import (command_from_msg, command_to_msg, estimate_from_msg, truth_from_msg,
                       vibration_from_msg, vibration_to_msg)
 

@@ -46,22 +46,17 @@ from ..bag.writer import BagWriter, Qos
 from ..output import BAG_FILES, PARTIAL_SUFFIX, OutputError, prepare_output
 from ..errors import UsageError
 from ..signals import install_sigterm_handler
-from .common import TOPICS, message_class
+from ..topics import RECORD_DEFAULT, TOPICS, TYPES
+from .common import message_class
 
 #: ROS's own parameters of every node: a node with nothing else is not recorded
 _BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
 
 __all__ = ["BagRecorder", "KNOWN_TYPES", "RecordConfig", "record", "partial_path", "clock_stamp"]
 
-KNOWN_TYPES = {
-    TOPICS["vibration"]: "roller_twin_msgs/msg/RollerVibration",
-    TOPICS["truth"]: "roller_twin_msgs/msg/TwinTruth",
-    TOPICS["command"]: "roller_twin_msgs/msg/ExcitationCommand",
-    TOPICS["estimate"]: "roller_twin_msgs/msg/SoilStiffness",
-    TOPICS["diagnostics"]: "diagnostic_msgs/msg/DiagnosticArray",
-    TOPICS["clock"]: "rosgraph_msgs/msg/Clock",
-}
-DEFAULT_TOPICS = tuple(KNOWN_TYPES)
+#: the message types of the topics recorded by default (subscribed before a publisher shows them)
+KNOWN_TYPES = {name: TYPES[name] for name in RECORD_DEFAULT}
+DEFAULT_TOPICS = RECORD_DEFAULT
 
 
 @dataclass(frozen=True)

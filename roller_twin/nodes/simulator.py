@@ -40,7 +40,8 @@ from contextlib import contextmanager
 from rclpy.node import Node
 
 from ..errors import UsageError
-from .common import EXECUTORS, NODE_TOPICS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
+from ..topics import NODE_TOPICS, TOPICS, record_topics
+from .common import EXECUTORS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from .scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
                        message_slices, run_duration, sim_start_ns)
@@ -48,11 +49,8 @@ from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
 
-from .node_params import FIX_TOPIC  # noqa: E402  (relative, as NODE_TOPICS: /roller/fix; site scenarios)
-
 # what --record keeps: the twin's topics as its nodes name them (resolved in the node's namespace)
-RECORD_TOPICS = (NODE_TOPICS["vibration"], NODE_TOPICS["truth"], NODE_TOPICS["command"],
-                 NODE_TOPICS["estimate"], NODE_TOPICS["diagnostics"], FIX_TOPIC)
+RECORD_TOPICS = record_topics(sim_time=False)
 
 
 class SimulatorNode(Node):
@@ -93,7 +91,7 @@ class SimulatorNode(Node):
         self.fix_pub = None
         if self.sim.site is not None:
             from sensor_msgs.msg import NavSatFix
-            self.fix_pub = publisher(self, NavSatFix, FIX_TOPIC, event_qos(100))
+            self.fix_pub = publisher(self, NavSatFix, NODE_TOPICS["fix"], event_qos(100))
         self.fixes = 0
         self.diag_timer = None  # diagnostics are sent from run() on the wall clock
         # state and statistics

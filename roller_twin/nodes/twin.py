@@ -25,7 +25,8 @@ from .common import EXECUTORS, TWIN_TOPICS, make_executor, refuse_if_busy, run_m
 from .controller import ControllerNode
 from .estimator import EstimatorNode
 from .node_params import TWIN_NAMES
-from .simulator import RECORD_TOPICS, SimulatorNode, add_record_arguments, record_target, recording
+from ..topics import record_topics
+from .simulator import SimulatorNode, add_record_arguments, record_target, recording
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
@@ -123,7 +124,7 @@ def main(argv=None) -> int:
             twin.destroy()
             raise
         # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
-        topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
+        topics = record_topics(twin.simulator.sim_time)
         try:
             with recording(twin.estimator, target, topics, overwrite=args.overwrite), \
                     attach_twin(live, twin, topics):

@@ -16,16 +16,13 @@ import numpy as np
 
 from ..bag.reader import BagReader
 from ..bag.records import read_topics
+from ..topics import TOPICS
 from ..streams import ExcitationCommand, StiffnessEstimate, TruthBlock, VibrationBlock
 from .metrics import RunMetrics, run_metrics, truth_series
 from .plots import plot_run
 
 __all__ = ["RunRecord", "read_run", "read_estimates", "compare_estimates", "write_report"]
 
-TOPIC_VIBRATION = "/roller/vibration"
-TOPIC_TRUTH = "/twin/truth"
-TOPIC_COMMAND = "/roller/excitation_command"
-TOPIC_ESTIMATE = "/roller/soil_stiffness"
 
 
 @dataclass
@@ -42,8 +39,8 @@ class RunRecord:
 def read_run(path: str | Path) -> RunRecord:
     """Decode the twin topics of a bag (what is unreadable is listed in ``problems``)."""
     rec = RunRecord()
-    sinks = {TOPIC_VIBRATION: rec.vibration, TOPIC_TRUTH: rec.truth, TOPIC_COMMAND: rec.commands,
-             TOPIC_ESTIMATE: rec.estimates}
+    sinks = {TOPICS["vibration"]: rec.vibration, TOPICS["truth"]: rec.truth, TOPICS["command"]: rec.commands,
+             TOPICS["estimate"]: rec.estimates}
     with BagReader(path) as reader:
         got = read_topics(reader, [t for t in sinks if t in reader.topics])
         rec.problems = list(reader.problems)

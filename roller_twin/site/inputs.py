@@ -23,11 +23,9 @@ from ..bag.reader import BagError, BagReader
 from ..bag.records import read_topics
 from ..bag.typestore import FIX, STIFFNESS
 from ..streams import GnssFix, StiffnessEstimate
+from ..topics import TOPICS
 
-__all__ = ["JobInput", "read_job", "DEFAULT_FIX_TOPIC", "DEFAULT_ESTIMATE_TOPIC"]
-
-DEFAULT_FIX_TOPIC = "/roller/fix"
-DEFAULT_ESTIMATE_TOPIC = "/roller/soil_stiffness"
+__all__ = ["JobInput", "read_job"]
 
 
 @dataclass
@@ -64,8 +62,8 @@ def _seen_before(path, ids: frozenset, seen: dict, job: JobInput) -> bool:
     return False
 
 
-def read_job(paths: Sequence[str | Path], fix_topic: str = DEFAULT_FIX_TOPIC,
-             estimate_topic: str = DEFAULT_ESTIMATE_TOPIC) -> JobInput:
+def read_job(paths: Sequence[str | Path], fix_topic: str = TOPICS["fix"],
+             estimate_topic: str = TOPICS["estimate"]) -> JobInput:
     job = JobInput()
     seen: dict[str, frozenset] = {}
     for path in paths:

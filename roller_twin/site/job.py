@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..topics import TOPICS
 from .export import map_outputs, shares_at_target, staged_output, write_files
 from .inputs import read_job
 from .map import CellMap, MapConfig, build_map, grid_size
@@ -99,10 +100,10 @@ def _truth_estimates(bag: Path, estimates):
     from ..bag.records import read_topics
 
     with BagReader(bag) as r:
-        got = read_topics(r, ["/twin/truth"])
+        got = read_topics(r, [TOPICS["truth"]])
     if got.bad:
         raise ValueError(f"{bag}: {got.bad} /twin/truth message(s) could not be decoded")
-    truth = got.records["/twin/truth"]
+    truth = got.records[TOPICS["truth"]]
     firsts, arrays = [t.first_index for t in truth], [t.ks for t in truth]
     if not firsts:
         raise ValueError(f"{bag}: no /twin/truth to compare with")
@@ -150,7 +151,8 @@ def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context, li
     import rclpy
 
     from ..live.view import attach_twin
-    from ..nodes.simulator import RECORD_TOPICS, recording
+    from ..nodes.simulator import recording
+    from ..topics import record_topics
     from ..nodes.twin import Twin
 
     own = context is None
@@ -173,8 +175,7 @@ def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context, li
 
         threading.Thread(target=ticker, daemon=True).start()
         try:
-            with recording(twin.estimator, bag, RECORD_TOPICS + ("/clock",)), \
-                    attach_twin(live, twin, RECORD_TOPICS + ("/clock",)):
+            with recording(twin.estimator, bag, record_topics()), attach_twin(live, twin, record_topics()):
                 twin.run()
         finally:
             stop.set()
@@ -191,21 +192,21 @@ def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=No
     with the same topics as the twin records, /roller/fix published once per chunk (and served
     by ``live``)."""
     from ..live.view import attach_loop
-    from ..loop import RECORD_TOPICS, BagSink, ClosedLoop, LoopConfig
+    from ..loop import BagSink, ClosedLoop, LoopConfig
     from ..model.site import plan_duration
-    from ..nodes.simulator import FIX_TOPIC
+    from ..topics import record_topics
 
     sim = dict(sim)
     if not sim.get("duration"):
         sim["duration"] = plan_duration(sim)
     cfg = LoopConfig.from_sections(sim, estimator, controller)
-    fix_topic = "/" + FIX_TOPIC
+    fix_topic = TOPICS["fix"]
 
     def fixes(loop, now_ns):
         return [(fix_topic, f) for f in loop.simulator.site.fixes_until(loop.simulator.time, loop.t0_ns)]
 
     t0 = time.perf_counter()
-    with BagSink(bag, topics=tuple(RECORD_TOPICS) + (fix_topic,)) as sink:
+    with BagSink(bag, topics=record_topics(node_names=False)) as sink:
         loop = ClosedLoop(cfg, sink, publishers=[fixes])
         site = loop.simulator.site
         total = site.duration
