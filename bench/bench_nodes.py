@@ -223,7 +223,7 @@ def realtime(duration: float, domain: int, estimator_executor: str) -> dict:
 # ---------------------------------------------------------------------------------------------
 def pure_baseline(sim_duration: float) -> dict:
     from roller_twin.estimation.estimator import SoilStiffnessEstimator
-    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
+    from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
     from roller_twin.params import validate
 
     v = validate(SIMULATOR_PARAMS, load_scenario("dd138_sand_bed"))

@@ -69,8 +69,10 @@ def warm_up(duration: float = 1.0) -> int:
     demo's pass (config/demo.yaml) and of the twin's (config/twin.yaml: the high eccentric
     moment, loss of contact), then a replay of the loop's messages. Returns the number of
     compilations it caused."""
-    from .loop import Collector, LoopConfig, run_loop
-    from .nodes.scenario import config_dir
+    from .closed_loop.config import LoopConfig
+    from .closed_loop.loop import run_loop
+    from .closed_loop.scenario import config_dir
+    from .closed_loop.sinks import Collector
 
     from .estimation.estimator import SoilStiffnessEstimator
 

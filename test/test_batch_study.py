@@ -42,7 +42,7 @@ CONTRACT = ["run", "controller.strategy", "controller.envelope.frequency_min",
 
 @pytest.fixture
 def spec(tmp_path):
-    from roller_twin.nodes.scenario import config_dir
+    from roller_twin.closed_loop.scenario import config_dir
     path = tmp_path / "study.yaml"
     path.write_text(SPEC.format(params=config_dir() / "demo.yaml"))
     return path
@@ -226,7 +226,7 @@ def test_tasks_are_small_and_each_run_assembles_its_parameters_where_it_runs(spe
         check_setup(load_spec(bad))
     # relative paths of the spec reach the workers absolute (their working directory may differ)
     import shutil
-    from roller_twin.nodes.scenario import config_dir
+    from roller_twin.closed_loop.scenario import config_dir
     shutil.copy(config_dir() / "demo.yaml", tmp_path / "p.yaml")
     shutil.copy(config_dir() / "scenarios" / "dd138_sand_bed.yaml", tmp_path / "bed.yaml")
     (tmp_path / "rel.yaml").write_text("scenario: bed.yaml\nparams: p.yaml\ngrid:\n  simulator.scenario: [bed.yaml]\n")
@@ -255,7 +255,7 @@ def test_overwrite_never_deletes_a_file_the_spec_names_or_a_users_file(tmp_path,
     """-o DIR --overwrite with the spec's scenario (scenario:, the grid's simulator.scenario,
     the parameter file's) or its parameter file in DIR: refused, nothing deleted; DIR with a
     file study does not write: refused."""
-    from roller_twin.nodes.scenario import config_dir, scenario_dir
+    from roller_twin.closed_loop.scenario import config_dir, scenario_dir
     out = tmp_path / "out"
     out.mkdir()
     shutil.copy(scenario_dir() / "dd138_sand_bed.yaml", out / "bed.yaml")

@@ -61,7 +61,7 @@ def test_demo_lists_scenarios_and_rejects_unknown_ones(capsys):
 def test_every_shipped_scenario_builds_a_running_simulator(name):
     import numpy as np
 
-    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario, run_duration
+    from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario, run_duration
     from roller_twin.params import validate
 
     values = validate(SIMULATOR_PARAMS, load_scenario(name))

@@ -83,7 +83,7 @@ def test_installed_package_finds_its_config_and_scenarios(workspace):
     """From the workspace install (not the source tree), the scenarios come from
     share/roller_twin/config via the ament index."""
     exe = workspace / "roller_twin" / "lib" / "roller_twin" / "roller-twin"
-    proc = in_workspace(workspace, f"'{exe}' demo --list && python -c \"from roller_twin.nodes.scenario import "
+    proc = in_workspace(workspace, f"'{exe}' demo --list && python -c \"from roller_twin.closed_loop.scenario import "
                                    "scenario_dir, load_scenario; print(scenario_dir()); "
                                    "print(load_scenario('dd138_sand_bed')['duration'])\"")
     assert proc.returncode == 0, proc.stderr
@@ -132,7 +132,7 @@ def test_pip_install_non_editable_into_a_prefix(tmp_path):
     def run(*args):
         return subprocess.run(list(args), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180)
 
-    check = run(sys.executable, "-c", "import roller_twin; from roller_twin.nodes.scenario import load_scenario, "
+    check = run(sys.executable, "-c", "import roller_twin; from roller_twin.closed_loop.scenario import load_scenario, "
                 "scenario_dir; print(roller_twin.__file__); print(scenario_dir()); "
                 "print(load_scenario('dd138_sand_bed')['duration'])")
     assert check.returncode == 0, check.stderr

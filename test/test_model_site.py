@@ -232,7 +232,7 @@ def test_config_records_default_to_their_param_specs():
 
 def test_plan_duration_of_scenario_values():
     from roller_twin.model.site import plan_duration
-    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
+    from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
     from roller_twin.params import validate
     values = load_scenario("site_lift")
     sim = build_simulator(validate(SIMULATOR_PARAMS, values))

@@ -92,7 +92,7 @@ def test_twin_config_sections_validate_against_each_node():
 
     from roller_twin.nodes.controller import CONTROLLER_NODE_PARAMS
     from roller_twin.nodes.estimator import ESTIMATOR_NODE_PARAMS
-    from roller_twin.nodes.scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
+    from roller_twin.closed_loop.scenario import SCENARIO_PARAM, SIMULATOR_PARAMS
     from roller_twin.params import load_param_file
 
     cfg = Path(__file__).resolve().parents[1] / "config" / "twin.yaml"

@@ -16,7 +16,7 @@ from roller_twin.nodes.convert import (estimate_from_msg, estimate_to_msg, truth
                                        truth_to_msg, vibration_from_msg, vibration_to_msg)
 from roller_twin.nodes.estimator import EstimatorNode, main  # noqa: E402
 from roller_twin.nodes.probe import SpinThread, TopicProbe, isolated_domain  # noqa: E402
-from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator  # noqa: E402
+from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS, build_simulator  # noqa: E402
 from roller_twin.params import validate  # noqa: E402
 from roller_twin.streams import StiffnessEstimate, VibrationBlock  # noqa: E402
 

@@ -14,7 +14,7 @@ pytest.importorskip("roller_twin_msgs.msg")
 
 from roller_twin.nodes.common import make_executor  # noqa: E402
 from roller_twin.nodes.probe import SpinThread, TopicProbe, isolated_domain  # noqa: E402
-from roller_twin.nodes.scenario import SIMULATOR_PARAMS, load_scenario, scenario_dir  # noqa: E402
+from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS, load_scenario, scenario_dir  # noqa: E402
 from roller_twin.nodes.simulator import SimulatorNode, main  # noqa: E402
 from roller_twin.params import load_param_file, validate  # noqa: E402
 from roller_twin.streams import ExcitationCommand  # noqa: E402
@@ -163,7 +163,7 @@ def test_bad_parameters_exit_nonzero_with_a_clear_message(capfd, monkeypatch):
 def test_config_file_lists_every_default_and_scenarios_validate():
     import pathlib
     cfg = pathlib.Path(__file__).resolve().parents[1] / "config" / "simulator.yaml"
-    from roller_twin.nodes.scenario import SCENARIO_PARAM
+    from roller_twin.closed_loop.scenario import SCENARIO_PARAM
     specs = SIMULATOR_PARAMS + (SCENARIO_PARAM,)
     assert load_param_file(cfg, "simulator", specs, required=True) == validate(specs, {})
     files = sorted(scenario_dir().glob("*.yaml"))

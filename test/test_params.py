@@ -182,7 +182,7 @@ def test_simulator_file_lists_every_declared_parameter_at_its_default():
     from roller_twin.model.actuator import ACTUATOR_PARAMS
     from roller_twin.model.profile import PROFILE_PARAMS
     from roller_twin.model.site import SITE_PARAMS
-    from roller_twin.nodes.scenario import SIMULATOR_PARAMS
+    from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS
     from roller_twin.params import node_section
     path = Path(__file__).resolve().parents[1] / "config" / "simulator.yaml"
     values = node_section(path, "simulator", required=True)

@@ -145,7 +145,7 @@ def _resolve(raw: str, spec_dir: Path) -> Path:
 
 def _param(key: Any, problems: list[str]):
     """(node, parameter spec) of a dotted ``<node>.<parameter>`` key, or None (problem noted)."""
-    from ..nodes.node_params import NODE_PARAMS
+    from ..closed_loop.node_params import NODE_PARAMS
     if not isinstance(key, str) or "." not in key:
         problems.append(f"{key!r}: keys are <node>.<parameter> (nodes: {', '.join(NODE_PARAMS)})")
         return None
@@ -229,7 +229,7 @@ def load_spec(path: str | Path) -> StudySpec:
 
 def _scenario(name: str, spec_dir: Path, problems: list[str]) -> str | None:
     """A scenario of the grid: a name or file that loads (else its problems are noted)."""
-    from ..nodes.scenario import load_scenario
+    from ..closed_loop.scenario import load_scenario
     value = str(_resolve(name, spec_dir)) if Path(name).suffix else name
     try:
         load_scenario(value)
@@ -298,7 +298,7 @@ def check_setup(spec: StudySpec):
     """The base set-up of every run (the parameter file, the scenario, the duration) as the
     runs will assemble it: its problems raise SpecError (or OSError) before anything runs.
     Returns its LoopConfig."""
-    from ..loop import LoopConfig, twin_sections
+    from ..closed_loop.config import LoopConfig, twin_sections
 
     try:
         return LoopConfig.from_sections(**twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {})))
@@ -343,7 +343,7 @@ def spec_inputs(spec: StudySpec) -> list[Path]:
     parameter file (default ``config/demo.yaml``) and every scenario file (``scenario:``, the
     grid's ``simulator.scenario`` values, the parameter file's ``simulator.scenario``; the
     scenario is the only file-valued parameter). Scenario *names* are files of the package."""
-    from ..nodes.scenario import config_dir
+    from ..closed_loop.scenario import config_dir
     from ..params import node_section
 
     params = spec.params or config_dir() / "demo.yaml"
@@ -376,7 +376,7 @@ def _absolute(scenario: str | None) -> str | None:
 def run_sections(task: dict) -> dict[str, dict]:
     """The raw per-node values of a task's run (:func:`roller_twin.loop.twin_sections` of its
     set-up), as ``roller-twin demo`` assembles its pass."""
-    from ..loop import twin_sections
+    from ..closed_loop.config import twin_sections
 
     params, scenario, overrides = task["setup"]
     return twin_sections(params, scenario, overrides=overrides)
@@ -404,7 +404,9 @@ def run_one(task: dict):
     for a bad run: the row says ``failed`` and why (a run without valid estimates is ``ok``
     with NaN ks metrics and the reason). A bag that cannot be written (``--keep-bags``, disk
     full) is returned as an OutputError: the command stops (nothing written)."""
-    from ..loop import BagSink, Collector, LoopConfig, run_loop
+    from ..closed_loop.config import LoopConfig
+    from ..closed_loop.loop import run_loop
+    from ..closed_loop.sinks import BagSink, Collector
     from ..report.metrics import run_metrics, truth_series
     from .output import write_failure
 

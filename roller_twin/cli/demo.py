@@ -29,7 +29,7 @@ HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record
 ENGINES = ("ros", "loop")
 
 def _config_dir() -> Path:
-    from ..nodes.scenario import config_dir   # no rclpy import there
+    from ..closed_loop.scenario import config_dir   # no rclpy import there
     return config_dir()
 
 
@@ -69,7 +69,7 @@ def list_scenarios() -> list[str]:
 
 def is_site(scenario: str) -> bool:
     """A site scenario (``site.enabled``: a lift, lanes, a pass plan), for ``roller-twin site``."""
-    from ..nodes.scenario import load_scenario
+    from ..closed_loop.scenario import load_scenario
     return bool(load_scenario(scenario).get("site.enabled", False))
 
 
@@ -99,7 +99,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     "ros" only). ``overwrite``: replace the bag and report directory of an earlier run. ``live``:
     a :class:`roller_twin.live.LiveView` serving the run (paced at its ``pace``)."""
     from ..bag.replay import replay
-    from ..loop import twin_sections
+    from ..closed_loop.config import twin_sections
     from ..output import BAG_FILES, check_outputs, prepare_output
     from ..report.run_report import write_report
 
@@ -171,7 +171,7 @@ def phase_setpoint(controller: dict) -> float | None:
     """The phase-lag set point (deg) of a resonance-tracking controller (None for the others)."""
     if controller.get("strategy", "fixed") != "resonance_tracking":
         return None
-    from ..nodes.node_params import CONTROLLER_NODE_PARAMS
+    from ..closed_loop.node_params import CONTROLLER_NODE_PARAMS
     name = "resonance_tracking.phase_setpoint"
     return float(controller.get(name, next(p.default for p in CONTROLLER_NODE_PARAMS if p.name == name)))
 
@@ -279,7 +279,9 @@ def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite
               live=None) -> dict:
     """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
     from ..live.view import attach_loop
-    from ..loop import BagSink, ClosedLoop, LoopConfig
+    from ..closed_loop.config import LoopConfig
+    from ..closed_loop.loop import ClosedLoop
+    from ..closed_loop.sinks import BagSink
 
     config = LoopConfig.from_sections(sim, estimator, controller)
     total = config.duration

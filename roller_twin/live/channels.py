@@ -8,7 +8,7 @@ name is the message type (``roller_twin_msgs/msg/RollerVibration``), the schema 
 message unchanged. So Foxglove decodes the live stream as it decodes the bag, and the shipped
 layout's panels work on both.
 
-:func:`msgtype_of` names the message type of a :mod:`roller_twin.loop` record without
+:func:`msgtype_of` names the message type of a :mod:`roller_twin.closed_loop` record without
 encoding it (a sink encodes only what a client has subscribed to).
 """
 from __future__ import annotations
@@ -52,7 +52,7 @@ def msgtype_of(record) -> str:
     """The ROS 2 message type a loop record is published as (TypeError for anything else)."""
     from ..bag.convert import RECORD_TYPES
     from ..bag.typestore import CLOCK, FIX
-    from ..loop import ClockTick, Serialized
+    from ..closed_loop.sinks import ClockTick, Serialized
     from ..streams import GnssFix
 
     if isinstance(record, ClockTick):

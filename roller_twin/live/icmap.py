@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 from ..bag.convert import decode_fix, deserialize
 from ..bag.typestore import STIFFNESS
-from ..loop import ClockTick
+from ..closed_loop.sinks import ClockTick
 from ..site.export import cells_geojson
 from ..site.map import MapConfig, build_map
 from ..topics import TOPICS

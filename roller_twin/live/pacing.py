@@ -1,7 +1,7 @@
 """Pacing the simulated clock against the wall clock (no rclpy).
 
 The in-process loop computes far faster than real time. :class:`Pacer` is a
-:mod:`roller_twin.loop` ``on_message`` sink that holds each chunk until its time has come:
+:mod:`roller_twin.closed_loop` ``on_message`` sink that holds each chunk until its time has come:
 at every /clock tick (the end of the chunk about to be published) it sleeps until
 
     wall(t_sim) = wall_0 + (t_sim - t_sim_0) / pace
@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from ..loop import ClockTick
+from ..closed_loop.sinks import ClockTick
 
 __all__ = ["Pacer"]
 

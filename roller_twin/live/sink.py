@@ -1,11 +1,11 @@
-"""The in-process loop served live: :class:`LiveSink`, a :mod:`roller_twin.loop` ``on_message``
+"""The in-process loop served live: :class:`LiveSink`, a :mod:`roller_twin.closed_loop` ``on_message``
 sink that logs every message to the Foxglove channel of its topic (no rclpy).
 
 Same topics, types, definitions and bytes as the bag: the channel of a topic is made at its
 first message with the message type and the full definition a rosbag2 MCAP of the run embeds
-(:func:`roller_twin.bag.typestore.message_definition`, what :class:`~roller_twin.loop.BagSink`
+(:func:`roller_twin.bag.typestore.message_definition`, what :class:`~roller_twin.closed_loop.sinks.BagSink`
 writes), and each message is encoded as the BagSink encodes it (streams records through
-:func:`roller_twin.bag.convert.serialize`, /clock through rosbags, :class:`~roller_twin.loop.Serialized`
+:func:`roller_twin.bag.convert.serialize`, /clock through rosbags, :class:`~roller_twin.closed_loop.sinks.Serialized`
 unchanged), logged with the simulated time it was published at (the bag's log time). A
 message is encoded only when a client has subscribed to its topic, so serving costs next to
 nothing while nobody watches. /clock also goes to the clients as the server time
@@ -17,7 +17,7 @@ from typing import Callable, Iterable
 
 from ..bag.convert import serialize
 from ..bag.typestore import message_definition
-from ..loop import ClockTick, Serialized
+from ..closed_loop.sinks import ClockTick, Serialized
 from .channels import clock_cdr, msgtype_of
 from .server import LiveServer
 

@@ -3,7 +3,7 @@
 :class:`LiveView` starts the server at once (a port in use fails before any work is done) and
 prints where it listens; then it is attached to the run:
 
-- :meth:`LiveView.loop` — the in-process loop (:class:`roller_twin.loop.ClosedLoop`): a
+- :meth:`LiveView.loop` — the in-process loop (:class:`roller_twin.closed_loop.loop.ClosedLoop`): a
   :class:`~.pacing.Pacer` first (``pace`` > 0), a :class:`~.sink.LiveSink` serving every
   message the loop publishes, and for a site scenario a :class:`~.icmap.MapFeed`;
 - :meth:`LiveView.twin` — the ROS twin (:class:`roller_twin.nodes.twin.Twin`): a

@@ -30,7 +30,7 @@ from ..topics import NODE_TOPICS
 from .common import (EXECUTORS, declare_params, event_qos, params_callback, publisher, run_main,
                      spin_node, subscription)
 from .convert import command_to_msg, estimate_from_msg
-from .node_params import CONTROLLER_NODE_PARAMS, controller_core
+from ..closed_loop.node_params import CONTROLLER_NODE_PARAMS, controller_core
 from .stats import ERROR, OK, WARN, Window, diagnostic_array
 
 __all__ = ["ControllerNode", "CONTROLLER_NODE_PARAMS", "main"]

@@ -24,7 +24,7 @@ from ..topics import NODE_TOPICS
 from .common import (EXECUTORS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
                      subscription)
 from .convert import estimate_to_msg, vibration_from_msg
-from .node_params import ESTIMATOR_NODE_PARAMS, estimator_core
+from ..closed_loop.node_params import ESTIMATOR_NODE_PARAMS, estimator_core
 from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
 
 __all__ = ["EstimatorNode", "ESTIMATOR_NODE_PARAMS", "main"]

@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ..bag.reader import BagReader
 from ..errors import UsageError
 from ..signals import install_sigterm_handler
-from ..topics import NODE_TOPICS, TOPICS
+from ..topics import NODE_TOPICS
 from .common import message_class
 
 __all__ = ["BagPlayer", "PlayConfig", "play", "MAX_JUMP_S"]

@@ -18,7 +18,7 @@ Two clocks (parameter ``clock``):
   caps the speed.
 
 No sample is ever skipped: first_index runs 0, n, 2n, ... (n = ``samples_per_message``) and a
-late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.nodes.scenario`.
+late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.closed_loop.scenario`.
 ``--record DIR`` records the run (BagRecorder, MCAP; ``--overwrite`` replaces an earlier bag there).
 
 Executor: a SingleThreadedExecutor that can *drain* (run every queued callback, see
@@ -43,7 +43,7 @@ from ..errors import UsageError
 from ..topics import NODE_TOPICS, TOPICS, record_topics
 from .common import EXECUTORS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
 from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
-from .scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
+from ..closed_loop.scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
                        message_slices, run_duration, sim_start_ns)
 from .stats import OK, WARN, Window, diagnostic_array
 

@@ -24,7 +24,7 @@ from rclpy.parameter import Parameter
 from .common import EXECUTORS, TWIN_TOPICS, make_executor, refuse_if_busy, run_main
 from .controller import ControllerNode
 from .estimator import EstimatorNode
-from .node_params import TWIN_NAMES
+from ..closed_loop.node_params import TWIN_NAMES
 from ..topics import record_topics
 from .simulator import SimulatorNode, add_record_arguments, record_target, recording
 

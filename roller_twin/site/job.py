@@ -137,7 +137,7 @@ def _model_shares(site, target: float) -> list[float]:
 
 def _loop_available() -> bool:
     import importlib.util
-    return importlib.util.find_spec("roller_twin.loop") is not None
+    return importlib.util.find_spec("roller_twin.closed_loop.loop") is not None
 
 
 def _announce(site, total, name, strategy, engine, quiet):
@@ -192,7 +192,9 @@ def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=No
     with the same topics as the twin records, /roller/fix published once per chunk (and served
     by ``live``)."""
     from ..live.view import attach_loop
-    from ..loop import BagSink, ClosedLoop, LoopConfig
+    from ..closed_loop.config import LoopConfig
+    from ..closed_loop.loop import ClosedLoop
+    from ..closed_loop.sinks import BagSink
     from ..model.site import plan_duration
     from ..topics import record_topics
 
@@ -254,8 +256,8 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
     ROS_DOMAIN_ID). ``inputs``: more files the output must not overwrite (besides the scenario
     and parameter files). ``live``: a :class:`roller_twin.live.LiveView` serving the run."""
     from ..cli.demo import _config_dir
-    from ..loop import node_sections as _node_sections
-    from ..nodes.scenario import load_scenario
+    from ..closed_loop.config import node_sections as _node_sections
+    from ..closed_loop.scenario import load_scenario
 
     t_start = time.perf_counter()
     sections = _node_sections(Path(params_file) if params_file else _config_dir() / "demo.yaml")

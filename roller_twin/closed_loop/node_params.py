@@ -1,6 +1,6 @@
 """Parameter sets of the estimator and controller nodes, and how a node's values split into
 its core's settings and the node's own (no rclpy import: shared by the nodes, the twin and the
-in-process loop, :mod:`roller_twin.loop`; the topics: :mod:`roller_twin.topics`).
+in-process loop, :mod:`.loop`; the topics: :mod:`roller_twin.topics`).
 
 - :data:`ESTIMATOR_NODE_PARAMS`: the estimator's ``ESTIMATOR_PARAMS``, the machine constants as
   ``machine.*`` and the node's ``diagnostics_period`` / ``input_depth``;
