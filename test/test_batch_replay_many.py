@@ -134,7 +134,7 @@ def test_the_parameter_file_is_checked_in_the_client_without_loading_the_estimat
     import subprocess
     import sys
 
-    from roller_twin.cli.replay import check_estimator_params, make_estimator
+    from roller_twin.estimation.param_file import check_estimator_params, make_estimator
     bad = tmp_path / "bad.yaml"
     bad.write_text("estimator:\n  ros__parameters:\n    window.cycles: 0\n    use_sim_time: true\n")
     warned = []
@@ -149,7 +149,7 @@ def test_the_parameter_file_is_checked_in_the_client_without_loading_the_estimat
     with pytest.raises(ValueError, match="no 'estimator' section"):
         check_estimator_params(str(nodes))
     # cheap: the compiled kernels (numba) are not even imported
-    code = ("import sys; from roller_twin.cli.replay import check_estimator_params; "
+    code = ("import sys; from roller_twin.estimation.param_file import check_estimator_params; "
             f"check_estimator_params({str(REPO / 'config' / 'demo.yaml')!r}); print('numba' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert out.stdout.strip() == "False"

@@ -204,7 +204,7 @@ def replay_one(task: dict) -> dict:
     bad bag (its row says why). An output that cannot be written (disk full, ...) is not the
     bag's problem: it is returned as an OutputError naming the path, and the command stops."""
     from ..bag.replay import replay
-    from ..cli.replay import make_estimator
+    from ..estimation.param_file import make_estimator
     from .output import write_failure
 
     opts: ReplayOptions = task["options"]
@@ -277,7 +277,7 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
     one line for each input dropped as a duplicate, and the Dask options are those of
     :func:`roller_twin.batch.cluster.dask_client`. Every bag failed: ValueError, nothing written."""
     from ..bag.replay import protected_inputs
-    from ..cli.replay import check_estimator_params
+    from ..estimation.param_file import check_estimator_params
     from .cluster import ProgressLine, check_scheduler, dask_client, run_tasks
     from .output import check_output, staged_output
     from .tables import merge_parquet, write_table

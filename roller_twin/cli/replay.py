@@ -92,50 +92,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_adapter_arguments(p)
 
 
-def estimator_params(params_file: str | None, warn=lambda s: None) -> dict:
-    """The flat estimator values (estimator and ``machine.*`` keys) of a parameter file's
-    'estimator' section (``{}`` without a file). Keys that are not estimator or machine.*
-    parameters (node settings) are left out, with a warning naming them."""
-    from ..estimation.config import ESTIMATOR_PARAMS
-    from ..params import read_param_file
-
-    if not params_file:
-        return {}
-    nodes = read_param_file(params_file)
-    values: dict = {}
-    found = False
-    for key, params in nodes.items():
-        if key in ("/**", "**") or key.split("/")[-1] == "estimator":
-            values.update(params)
-            found = True
-    if not found:
-        raise ValueError(f"{params_file}: no 'estimator' section (sections: {', '.join(nodes) or 'none'})")
-    names = {p.name for p in ESTIMATOR_PARAMS}
-    mine = {k: v for k, v in values.items() if k in names or k.startswith("machine.")}
-    other = sorted(set(values) - set(mine))
-    if other:
-        warn(f"ignoring parameters that are not estimator settings: {', '.join(other)}")
-    return mine
-
-
-def check_estimator_params(params_file: str | None, warn=lambda s: None) -> None:
-    """Validate a parameter file's estimator values as :func:`make_estimator` does (same
-    errors), without building the estimator (no compiled kernels loaded: cheap in a client
-    that only hands the file to workers)."""
-    from ..estimation.config import split_params
-    split_params(estimator_params(params_file, warn))
-
-
-def make_estimator(params_file: str | None, warn=lambda s: None):
-    """SoilStiffnessEstimator from the 'estimator' section of a parameter file (or defaults),
-    see :func:`estimator_params`."""
-    from ..estimation.estimator import SoilStiffnessEstimator
-
-    if not params_file:
-        return SoilStiffnessEstimator()
-    return SoilStiffnessEstimator.from_params(estimator_params(params_file, warn))
-
-
 def estimator_from_bag(path: str):
     """SoilStiffnessEstimator with the parameters a bag was made with (its ``roller_twin``
     metadata record, :meth:`~roller_twin.bag.metadata.BagMetadata.estimator`); the node's
@@ -194,6 +150,7 @@ def summary_line(result, estimator_seconds: float) -> str:
 
 def run(args) -> int:
     from ..bag.replay import replay
+    from ..estimation.param_file import make_estimator
 
     def warn(msg: str) -> None:
         print(f"roller-twin replay: warning: {msg}", file=sys.stderr)
