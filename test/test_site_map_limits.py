@@ -180,12 +180,11 @@ def test_bad_map_options_are_one_line(bag, tmp_path, capsys, argv, message):
     (["--cell", "10"], "wider than the drum"),
     (["--cell", "1e-4"], "the map would span 2.29e+10 cells")])
 def test_bad_site_options_are_refused_before_the_closed_loop(monkeypatch, tmp_path, capsys, argv, message):
-    from roller_twin.site import job
+    from roller_twin.closed_loop import run
 
     def never(*a, **k):
         raise AssertionError("the closed loop ran")
-    monkeypatch.setattr(job, "_run_loop", never)
-    monkeypatch.setattr(job, "_run_ros", never)
+    monkeypatch.setattr(run, "run_closed_loop", never)
     assert main(["site", "site_lift", "-o", str(tmp_path / "j"), "--quiet", *argv]) == 1
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and not (tmp_path / "j").exists()

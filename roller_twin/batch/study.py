@@ -1,5 +1,5 @@
 """``roller-twin study SPEC.yaml -o OUT``: closed-loop runs over a parameter grid (and Monte
-Carlo samples), each run one Dask task running :mod:`roller_twin.loop` (no rclpy import).
+Carlo samples), each run one Dask task running the in-process loop (:func:`roller_twin.closed_loop.run.run_closed_loop`, no rclpy import).
 
 SPEC (contract)::
 
@@ -18,7 +18,7 @@ SPEC (contract)::
 Runs are numbered grid point by grid point (the grid's keys vary in the order given, the last
 fastest), ``samples.n`` runs per point; the uniform draws come from one generator seeded with
 ``samples.seed`` in run order, so a spec always gives the same runs. Each run is assembled as
-``roller-twin demo`` assembles its pass (:func:`roller_twin.loop.twin_sections`: scenario, the
+``roller-twin demo`` assembles its pass (:func:`roller_twin.closed_loop.config.twin_sections`: scenario, the
 parameter file, then the run's values; the controller's nominal excitation is where the
 simulator starts). The spec is checked before anything runs: unknown keys, bad values (the
 parameter files' messages), an empty grid. A run that fails (a combination the parameter
@@ -374,7 +374,7 @@ def _absolute(scenario: str | None) -> str | None:
 
 
 def run_sections(task: dict) -> dict[str, dict]:
-    """The raw per-node values of a task's run (:func:`roller_twin.loop.twin_sections` of its
+    """The raw per-node values of a task's run (:func:`roller_twin.closed_loop.config.twin_sections` of its
     set-up), as ``roller-twin demo`` assembles its pass."""
     from ..closed_loop.config import twin_sections
 
@@ -405,8 +405,8 @@ def run_one(task: dict):
     with NaN ks metrics and the reason). A bag that cannot be written (``--keep-bags``, disk
     full) is returned as an OutputError: the command stops (nothing written)."""
     from ..closed_loop.config import LoopConfig
-    from ..closed_loop.loop import run_loop
-    from ..closed_loop.sinks import BagSink, Collector
+    from ..closed_loop.run import run_closed_loop
+    from ..closed_loop.sinks import Collector
     from ..report.metrics import run_metrics, truth_series
     from .output import write_failure
 
@@ -415,22 +415,13 @@ def run_one(task: dict):
         sections = run_sections(task)
     except (ParamError, OSError, ValueError) as exc:
         return _failed(task, " ".join(str(exc).split()), time.perf_counter() - t0)
-    sink = None
     try:
         config = LoopConfig.from_sections(**sections)
         rec = Collector()
-        sinks = [rec]
-        if task.get("bag"):
-            sink = BagSink(task["bag"], overwrite=True)   # a rerun (worker lost) starts it afresh
-            sinks.append(sink)
-        result = run_loop(config, on_message=sinks)
-        if sink is not None:
-            sink, done = None, sink
-            done.close()
+        # the bag (--keep-bags) is discarded if the run fails; a rerun (worker lost) starts it afresh
+        result = run_closed_loop(config, engine="loop", record=task.get("bag"), overwrite=True, on_message=[rec])
         m = run_metrics(rec.estimates, truth_series(rec.truth), rec.vibration, rec.commands)
     except Exception as exc:   # noqa: BLE001 - numerical failure, bad combination: the row says why
-        if sink is not None:
-            sink.discard()
         unwritable = write_failure(exc, task["shown"], task["stage"], task["out"]) if task.get("bag") else None
         if unwritable is not None:
             return unwritable

@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import os
 import sys
-import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
+
+from ..closed_loop.run import ENGINES
 
 NAME = "demo"
 HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record, replay, report"
-ENGINES = ("ros", "loop")
 
 def _config_dir() -> Path:
     from ..closed_loop.scenario import config_dir   # no rclpy import there
@@ -98,10 +99,9 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
     "ros" only). ``overwrite``: replace the bag and report directory of an earlier run. ``live``:
     a :class:`roller_twin.live.LiveView` serving the run (paced at its ``pace``)."""
-    from ..bag.replay import replay
-    from ..closed_loop.config import twin_sections
+    from ..closed_loop.config import LoopConfig, twin_sections
+    from ..closed_loop.run import run_closed_loop
     from ..output import BAG_FILES, check_outputs, prepare_output
-    from ..report.run_report import write_report
 
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
@@ -132,27 +132,26 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
     inputs = [params_file] + ([Path(scenario)] if Path(scenario).suffix in (".yaml", ".yml") else [])
     check_outputs([(bag, "dir", "--bag", BAG_FILES), (out, "dir", "--out", REPORT_FILES)], inputs, overwrite)
 
+    config = LoopConfig.from_sections(sim, sections["estimator"], controller)   # every bad value, before the run
+    total = config.duration
     t0 = time.perf_counter()
-    total = float(sim["duration"])
-    if engine == "loop":
-        _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
-                  f"{controller.get('strategy', 'fixed')}, in-process loop; recording to {bag}", quiet)
-        sim_stats = _run_loop(sim, sections["estimator"], controller, bag, overwrite, quiet, live)
-    else:
-        sim_stats = _run_ros(sim, sections["estimator"], controller, bag, overwrite, quiet, context, name, live)
+    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy {config.controller['strategy']}"
+              f"{', in-process loop' if engine == 'loop' else ''}; recording to {bag}", quiet)
+
+    def run_progress(done: float, total: float, wall: float) -> None:
+        _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
+                  f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
+
+    run = run_closed_loop(config, engine=engine, record=bag, overwrite=overwrite, progress=run_progress,
+                          progress_period=2.0, live=live, context=context)
     run_wall = time.perf_counter() - t0
-    _progress(f"demo: run done: {run_figures(total, sim_stats['loop_wall_s'], run_wall)}; replaying the bag", quiet)
-
-    def replay_progress(frac, seconds, n):
-        _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
-
-    t1 = time.perf_counter()
+    _progress(f"demo: run done: {run_figures(total, run.loop_wall_s, run_wall)}; replaying the bag", quiet)
+    the_pass = _Pass(scenario, name, config, run_wall, run)
     pending = prepare_output(out, inputs=inputs + [bag], overwrite=overwrite, kind="dir", label="--out",
                              replace_only=REPORT_FILES)
     try:
         Path(pending.tmp).mkdir()
-        summary = _replay_and_report(pending.tmp, out, bag, replay, write_report, replay_progress, quiet,
-                                     t1, scenario, name, controller, total, sim, run_wall, sim_stats)
+        summary = _replay_and_report(pending.tmp, out, bag, the_pass, quiet)
         pending.commit()
     except BaseException:
         pending.discard()
@@ -168,12 +167,11 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
 
 
 def phase_setpoint(controller: dict) -> float | None:
-    """The phase-lag set point (deg) of a resonance-tracking controller (None for the others)."""
-    if controller.get("strategy", "fixed") != "resonance_tracking":
+    """The phase-lag set point (deg) of a resonance-tracking controller's validated values
+    (None for the other strategies)."""
+    if controller["strategy"] != "resonance_tracking":
         return None
-    from ..closed_loop.node_params import CONTROLLER_NODE_PARAMS
-    name = "resonance_tracking.phase_setpoint"
-    return float(controller.get(name, next(p.default for p in CONTROLLER_NODE_PARAMS if p.name == name)))
+    return float(controller["resonance_tracking.phase_setpoint"])
 
 
 def run_figures(simulated: float, loop_wall: float, run_wall: float) -> str:
@@ -185,23 +183,41 @@ def run_figures(simulated: float, loop_wall: float, run_wall: float) -> str:
             f"{max(run_wall - loop_wall, 0.0):.1f} s")
 
 
-def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, replay_progress, quiet, t1,
-                       scenario, name, controller, total, sim, run_wall, sim_stats) -> dict:
+@dataclass
+class _Pass:
+    """What the report says of the closed-loop run."""
+
+    scenario: str
+    name: str
+    config: object       # its roller_twin.closed_loop.config.LoopConfig
+    run_wall: float
+    run: object          # its roller_twin.closed_loop.run.RunResult
+
+
+def _replay_and_report(tmp: Path, out: Path, bag: Path, the_pass: _Pass, quiet: bool) -> dict:
     """Replay the bag into ``tmp`` (the report directory's temporary) and write the report."""
+    from ..bag.replay import replay
+    from ..report.run_report import write_report
+
+    def replay_progress(frac, seconds, n):
+        _progress(f"demo: replay {100 * frac:3.0f} % ({seconds:.1f} s of data, {n} estimates)", quiet)
+
+    t1 = time.perf_counter()
+    p, run = the_pass, the_pass.run
+    sim, controller, total = p.config.simulator, p.config.controller, p.config.duration
     replay_bag = out / "replay"
     result = replay(bag, tmp / "replay", csv_path=tmp / "estimates.csv", progress=replay_progress)
     replay_wall = time.perf_counter() - t1
     _progress(f"demo: replay {result.summary()}; writing the report", quiet)
 
-    extra = [f"Scenario `{scenario}`; strategy `{controller.get('strategy', 'fixed')}`; excitation from "
-             f"{controller.get('nominal.frequency', 30.0):g} Hz, {controller.get('nominal.eccentric_moment', 0.98):g} kg·m; "
-             f"{total:g} s simulated at {sim.get('sample_rate', 2000.0):g} Hz, "
-             f"{sim.get('samples_per_message', 1)} samples per message.", "",
-             f"- closed-loop run ({sim_stats['engine']} engine): {run_figures(total, sim_stats['loop_wall_s'], run_wall)}; "
-             f"{sim_stats['messages']} vibration messages, {sim_stats['commands']} commands applied",
+    extra = [f"Scenario `{p.scenario}`; strategy `{controller['strategy']}`; excitation from "
+             f"{controller['nominal.frequency']:g} Hz, {controller['nominal.eccentric_moment']:g} kg·m; "
+             f"{total:g} s simulated at {sim['sample_rate']:g} Hz, {sim['samples_per_message']} samples per message.", "",
+             f"- closed-loop run ({run.engine} engine): {run_figures(total, run.loop_wall_s, p.run_wall)}; "
+             f"{run.messages} vibration messages, {run.commands} commands applied",
              f"- offline replay: {replay_wall:.2f} s wall ({result.realtime_factor:.0f}x real time), "
              f"{result.estimates} estimates ({result.valid} valid)"]
-    _, metrics, facts = write_report(tmp, bag, tmp / "replay", title=f"roller_twin demo: {name}",
+    _, metrics, facts = write_report(tmp, bag, tmp / "replay", title=f"roller_twin demo: {p.name}",
                                      extra_lines=extra, shown_dir=out, phase_setpoint_deg=phase_setpoint(controller))
     report = out / "report.md"
     published = next(m for m in metrics.methods if m.method == "ks")
@@ -209,97 +225,10 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, re
         "bag": bag, "replay_bag": replay_bag, "report": report, "png": out / "run.png",
         "csv": out / "estimates.csv", "metrics_csv": out / "metrics.csv", "metrics": metrics,
         "live_identical": facts["live_identical"], "live_compared": facts["live_compared"],
-        "ks_mape_pct": published.mape_pct, "run_wall_s": run_wall, "replay_wall_s": replay_wall,
-        "loop_wall_s": sim_stats["loop_wall_s"], "realtime_factor": total / sim_stats["loop_wall_s"],
+        "ks_mape_pct": published.mape_pct, "run_wall_s": p.run_wall, "replay_wall_s": replay_wall,
+        "loop_wall_s": run.loop_wall_s, "realtime_factor": total / run.loop_wall_s,
     }
     return summary
-
-
-def _run_ros(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, quiet: bool,
-             context, name: str, live=None) -> dict:
-    """The twin's three nodes on one executor in ``context`` (None: a context of our own on
-    ROS_DOMAIN_ID, shut down at the end), recorded to ``bag``. Refuses (DomainBusy) a domain
-    where another process publishes the twin's topics."""
-    import rclpy
-
-    from ..nodes.recorder import BagRecorder
-    from ..topics import record_topics
-    from ..live.view import attach_twin
-    from ..nodes.twin import Twin
-
-    total = float(sim["duration"])
-    own_context = context is None
-    if own_context:
-        context = rclpy.Context()
-        rclpy.init(context=context, args=[])
-    _progress(f"demo: scenario {name}, {total:g} s simulated, strategy "
-              f"{controller.get('strategy', 'fixed')}; recording to {bag}", quiet)
-    try:
-        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller,
-                    pace=None if live is None else live.pace)
-        try:
-            twin.refuse_if_busy(wait=1.5)   # another demo/twin on this ROS domain: refuse, one line
-        except BaseException:
-            twin.destroy()
-            raise
-        stop = threading.Event()
-
-        def report_progress():   # real time as the simulator counts it: from the start of its loop
-            while not stop.wait(2.0):
-                done, start = twin.simulator.sim.time, twin.simulator.wall_start
-                wall = time.monotonic() - start if start else 0.0
-                _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
-                          f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
-
-        ticker = threading.Thread(target=report_progress, daemon=True)
-        ticker.start()
-        try:
-            # the estimator's clock is simulated time: every stamp in the bag is (see recorder)
-            recorder = BagRecorder(twin.estimator, str(bag), record_topics(), overwrite=overwrite)
-            try:
-                with attach_twin(live, twin, record_topics()):
-                    twin.run()
-            finally:
-                recorder.wait_idle()
-                recorder.close()
-        finally:
-            stop.set()
-            node = twin.simulator
-            sim_stats = {"messages": node.messages, "samples": node.samples, "commands": node.commands,
-                         "engine": "ros", "loop_wall_s": max((node.wall_end or time.monotonic())
-                                                             - (node.wall_start or time.monotonic()), 1e-9)}
-            twin.destroy()
-    finally:
-        if own_context and context.ok():
-            rclpy.shutdown(context=context)
-    return sim_stats
-
-
-def _run_loop(sim: dict, estimator: dict, controller: dict, bag: Path, overwrite: bool, quiet: bool,
-              live=None) -> dict:
-    """The same closed loop in-process without ROS (roller_twin.loop), recorded to ``bag``."""
-    from ..live.view import attach_loop
-    from ..closed_loop.config import LoopConfig
-    from ..closed_loop.loop import ClosedLoop
-    from ..closed_loop.sinks import BagSink
-
-    config = LoopConfig.from_sections(sim, estimator, controller)
-    total = config.duration
-
-    t0 = time.perf_counter()
-
-    def report_progress(done: float, _total: float) -> None:
-        wall = time.perf_counter() - t0
-        _progress(f"demo: run {done:6.1f}/{total:g} s simulated ({100 * done / total:3.0f} %, "
-                  f"{done / wall if wall > 0 else 0:.1f}x real time)", quiet)
-
-    with BagSink(bag, overwrite=overwrite) as sink:
-        loop = ClosedLoop(config, sink)
-        with attach_loop(live, loop):
-            t0 = time.perf_counter()
-            result = loop.run(progress=report_progress, progress_period=2.0)
-    return {"messages": result.messages, "samples": result.samples, "commands": result.commands_applied,
-            "engine": "loop", "loop_wall_s": max(result.wall_s, 1e-9)}
 
 
 def run(args) -> int:

@@ -44,7 +44,7 @@ from ..streams import FIX_STATUS, GnssFix
 from .compaction import CompactionParams, CompactionState
 
 __all__ = ["SITE_PARAMS", "SITE_PREFIX", "SiteConfig", "Lift", "PassPlan", "Site", "GnssReceiver",
-           "build_plan", "site_from_params", "plan_duration"]
+           "build_plan", "site_from_params", "plan_of", "plan_duration"]
 
 SITE_PREFIX = "site."
 PATTERNS = ("forward_reverse", "turn_around")
@@ -355,14 +355,19 @@ class Site:
         return self.lift.contains(self.cell_x, self.cell_y)
 
 
-def plan_duration(values: Mapping[str, Any]) -> float:
-    """Duration (s) of the pass plan of validated simulator values with a site (drum width
-    ``machine.drum_length``, speed ``travel_speed``)."""
+def plan_of(values: Mapping[str, Any]):
+    """(SiteConfig, MachineParams, PassPlan) of simulator values with a site (drum width
+    ``machine.drum_length``, speed ``travel_speed``), as the simulator builds them."""
     from .machine import MachineParams
     cfg = SiteConfig.from_params({k: v for k, v in values.items() if k.startswith(SITE_PREFIX)})
     machine = MachineParams.from_params({k: v for k, v in values.items() if k.startswith("machine.")},
                                         prefix="machine.")
-    return build_plan(cfg, machine.drum_length, abs(float(values.get("travel_speed", 0.0)))).duration
+    return cfg, machine, build_plan(cfg, machine.drum_length, abs(float(values.get("travel_speed", 0.0))))
+
+
+def plan_duration(values: Mapping[str, Any]) -> float:
+    """Duration (s) of the pass plan of simulator values with a site (:func:`plan_of`)."""
+    return plan_of(values)[2].duration
 
 
 def site_from_params(values: Mapping[str, Any], profile, drum_width: float, speed: float,

@@ -1,9 +1,9 @@
 """The whole compaction job of a site scenario: every lane and pass closed loop, recorded, mapped,
 and the passes needed until a target stiffness on 90 % of the lift — estimated and true.
 
-1. The closed loop (simulator with the site, estimator, controller: :class:`~..nodes.twin.Twin`
-   in simulated time) drives the scenario's pass plan and records every topic, /roller/fix
-   included, to ``OUT/bag``.
+1. The closed loop (simulator with the site, estimator, controller in simulated time:
+   :func:`roller_twin.closed_loop.run.run_closed_loop`, the in-process loop or the ROS twin)
+   drives the scenario's pass plan and records every topic, /roller/fix included, to ``OUT/bag``.
 2. The bag is mapped (:mod:`.map`, origin = the lift's start corner): ``OUT/`` gets the files of
    ``roller-twin map``.
 3. *Truth next to it*: the same map with each estimate's ks replaced by the ks the drum really
@@ -16,9 +16,7 @@ and the passes needed until a target stiffness on 90 % of the lift — estimated
 """
 from __future__ import annotations
 
-import math
 import sys
-import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -135,88 +133,14 @@ def _model_shares(site, target: float) -> list[float]:
     return out
 
 
-def _loop_available() -> bool:
-    import importlib.util
-    return importlib.util.find_spec("roller_twin.closed_loop.loop") is not None
+def _announce(sim: dict, name: str, strategy: str, engine: str, quiet: bool) -> None:
+    """The job's first line: lanes, passes, simulated time."""
+    from ..model.site import plan_of
 
-
-def _announce(site, total, name, strategy, engine, quiet):
-    _progress(f"site: {name}, {len(site.plan.lanes)} lanes x {site.cfg.passes_per_lane} passes "
-              f"({site.cfg.pattern}), {total:.0f} s simulated, strategy {strategy} ({engine})", quiet)
-
-
-def _run_ros(sim, estimator, controller, bag, name, strategy, quiet, context, live=None):
-    """The closed loop through the in-process ROS twin (simulated time), recorded to ``bag``
-    (and served by ``live``, a :class:`roller_twin.live.LiveView`)."""
-    import rclpy
-
-    from ..live.view import attach_twin
-    from ..nodes.simulator import recording
-    from ..topics import record_topics
-    from ..nodes.twin import Twin
-
-    own = context is None
-    if own:
-        context = rclpy.Context()
-        rclpy.init(context=context, args=[])
-    try:
-        twin = Twin(context=context, simulator=sim, estimator=estimator, controller=controller,
-                    pace=None if live is None else live.pace)
-        site = twin.simulator.sim.site
-        total = site.duration
-        _announce(site, total, name, strategy, "ROS twin", quiet)
-        stop = threading.Event()
-        t0 = time.perf_counter()
-
-        def ticker():
-            while not stop.wait(5.0):
-                done = twin.simulator.sim.time
-                _progress(f"site: {done:6.1f}/{total:.0f} s simulated ({100 * done / total:3.0f} %)", quiet)
-
-        threading.Thread(target=ticker, daemon=True).start()
-        try:
-            with recording(twin.estimator, bag, record_topics()), attach_twin(live, twin, record_topics()):
-                twin.run()
-        finally:
-            stop.set()
-            run_wall = time.perf_counter() - t0
-            twin.destroy()
-    finally:
-        if own and context.ok():
-            rclpy.shutdown(context=context)
-    return site, total, run_wall
-
-
-def _run_loop(sim, estimator, controller, bag, name, strategy, quiet, context=None, live=None):
-    """The closed loop in-process without ROS (:mod:`roller_twin.loop`), recorded to ``bag``
-    with the same topics as the twin records, /roller/fix published once per chunk (and served
-    by ``live``)."""
-    from ..live.view import attach_loop
-    from ..closed_loop.config import LoopConfig
-    from ..closed_loop.loop import ClosedLoop
-    from ..closed_loop.sinks import BagSink
-    from ..model.site import plan_duration
-    from ..topics import record_topics
-
-    sim = dict(sim)
-    if not sim.get("duration"):
-        sim["duration"] = plan_duration(sim)
-    cfg = LoopConfig.from_sections(sim, estimator, controller)
-    fix_topic = TOPICS["fix"]
-
-    def fixes(loop, now_ns):
-        return [(fix_topic, f) for f in loop.simulator.site.fixes_until(loop.simulator.time, loop.t0_ns)]
-
-    t0 = time.perf_counter()
-    with BagSink(bag, topics=record_topics(node_names=False)) as sink:
-        loop = ClosedLoop(cfg, sink, publishers=[fixes])
-        site = loop.simulator.site
-        total = site.duration
-        _announce(site, total, name, strategy, "loop", quiet)
-        with attach_loop(live, loop):
-            loop.run(progress=lambda done, dur: _progress(
-                f"site: {done:6.1f}/{dur:.0f} s simulated ({100 * done / dur:3.0f} %)", quiet), progress_period=5.0)
-    return site, total, time.perf_counter() - t0
+    cfg, _, plan = plan_of(sim)
+    _progress(f"site: {name}, {len(plan.lanes)} lanes x {cfg.passes_per_lane} passes ({cfg.pattern}), "
+              f"{plan.duration:.0f} s simulated, strategy {strategy} ({'loop' if engine == 'loop' else 'ROS twin'})",
+              quiet)
 
 
 def _progress(text: str, quiet: bool) -> None:
@@ -228,20 +152,43 @@ def map_config_of(sim: dict, cell: float, target: float | None, max_cells: float
     """The job's map options, checked before the closed loop runs (ValueError, one line): the
     cell against the drum width, the target, and the size of the map of the pass plan
     (:func:`.map.grid_size`, estimates at one per vibration cycle at most)."""
-    from ..model.machine import MachineParams
-    from ..model.site import SITE_PREFIX, Lift, SiteConfig, build_plan
+    from ..model.site import Lift, plan_of
 
-    site = SiteConfig.from_params({k: v for k, v in sim.items() if k.startswith(SITE_PREFIX)})
-    machine = MachineParams.from_params({k: v for k, v in sim.items() if k.startswith("machine.")},
-                                        prefix="machine.")
+    site, machine, plan = plan_of(sim)
     target = float(target) if target is not None else site.target_ks
     cfg = MapConfig(cell=cell, drum_width=machine.drum_length, target_ks=target,
                     origin=(site.latitude, site.longitude), max_cells=max_cells)
-    plan = build_plan(site, machine.drum_length, abs(float(sim.get("travel_speed", 0.0))))
     east, north = Lift(site).to_enu(plan.x, plan.y)
     cycles = plan.duration * float(sim.get("actuator.frequency", 30.0) or 30.0)
     grid_size(east, north, int(min(cycles, 1e12)), cfg).check(cfg)
     return cfg
+
+
+def job_sections(scenario: str, params_file: str | Path | None = None, strategy: str | None = None,
+                 frequency: float | None = None, eccentric_moment: float | None = None) -> dict[str, dict]:
+    """The raw per-node values of a site job: the scenario (which must have a site), the
+    parameter file's sections (default ``config/demo.yaml``; not its scenario or duration), the
+    options; the controller's nominal excitation is where the simulator starts; the duration is
+    the pass plan's; simulated time."""
+    from ..closed_loop.config import node_sections
+    from ..closed_loop.scenario import config_dir, load_scenario
+    from ..model.site import plan_duration
+
+    sections = node_sections(Path(params_file) if params_file else config_dir() / "demo.yaml")
+    sim = dict(load_scenario(scenario))
+    if not sim.get("site.enabled", False):
+        raise ValueError(f"scenario {scenario}: has no site (site.enabled: true)")
+    sim.update({k: v for k, v in sections["simulator"].items() if k not in ("scenario", "duration")})
+    sim["clock"] = "sim_time"
+    controller = dict(sections["controller"])
+    if strategy:
+        controller["strategy"] = strategy
+    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
+        value = option if option is not None else sim.get(f"actuator.{key}", controller.get(f"nominal.{key}"))
+        if value is not None:
+            controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
+    sim["duration"] = sim.get("duration") or plan_duration(sim)
+    return {"simulator": sim, "estimator": sections["estimator"], "controller": controller}
 
 
 def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
@@ -251,74 +198,63 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
                  engine: str = "auto", context=None, max_cells: float = MapConfig.max_cells,
                  inputs: tuple = (), live=None) -> JobResult:
     """Run, record, map and compare (module docstring). ``engine``: "loop" (in-process, no ROS:
-    :mod:`roller_twin.loop`), "ros" (the in-process ROS twin) or "auto" (the loop where this
-    build has it). ``context``: an initialised rclpy Context for "ros" (default: a new one on
-    ROS_DOMAIN_ID). ``inputs``: more files the output must not overwrite (besides the scenario
-    and parameter files). ``live``: a :class:`roller_twin.live.LiveView` serving the run."""
-    from ..cli.demo import _config_dir
-    from ..closed_loop.config import node_sections as _node_sections
-    from ..closed_loop.scenario import load_scenario
+    :mod:`roller_twin.closed_loop`), "ros" (the in-process ROS twin) or "auto" (the loop).
+    ``context``: an initialised rclpy Context for "ros" (default: a new one on ROS_DOMAIN_ID).
+    ``inputs``: more files the output must not overwrite (besides the scenario and parameter
+    files). ``live``: a :class:`roller_twin.live.LiveView` serving the run."""
+    from ..closed_loop.config import LoopConfig
+    from ..closed_loop.run import ENGINES, run_closed_loop
 
     t_start = time.perf_counter()
-    sections = _node_sections(Path(params_file) if params_file else _config_dir() / "demo.yaml")
-    sim_file = {k: v for k, v in sections["simulator"].items() if k not in ("scenario", "duration")}
-    sim = dict(load_scenario(scenario))
-    if not sim.get("site.enabled", False):
-        raise ValueError(f"scenario {scenario}: has no site (site.enabled: true)")
-    sim.update(sim_file)
-    sim["clock"] = "sim_time"
-    controller = dict(sections["controller"])
-    if strategy:
-        controller["strategy"] = strategy
-    for key, option in (("frequency", frequency), ("eccentric_moment", eccentric_moment)):
-        value = option if option is not None else sim.get(f"actuator.{key}", controller.get(f"nominal.{key}"))
-        if value is not None:
-            controller[f"nominal.{key}"] = sim[f"actuator.{key}"] = float(value)
-    strategy = controller.get("strategy", "fixed")
-    name = Path(scenario).stem
-    if engine == "auto":
-        engine = "loop" if _loop_available() else "ros"
-    if engine not in ("loop", "ros"):
-        raise ValueError(f"engine {engine!r}: must be auto, loop or ros")
-    if engine == "loop" and not _loop_available():
-        raise ValueError("engine loop: roller_twin.loop is not available in this build (use --engine ros)")
-    cfg = map_config_of(sim, cell, target_ks, max_cells)
+    engine = "loop" if engine == "auto" else engine
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: must be auto, {' or '.join(ENGINES)}")
+    sections = job_sections(scenario, params_file, strategy, frequency, eccentric_moment)
+    cfg = map_config_of(sections["simulator"], cell, target_ks, max_cells)
+    config = LoopConfig.from_sections(**sections)
+    name, strategy = Path(scenario).stem, config.controller["strategy"]
     sources = [*inputs, *(p for p in (scenario, params_file) if p and Path(p).exists())]
     with staged_output(out, overwrite=overwrite, inputs=sources) as tmp:
         bag = tmp / "bag"
-        runner = _run_loop if engine == "loop" else _run_ros
-        site, total, run_wall = runner(sim, sections["estimator"], controller, bag, name, strategy,
-                                       quiet, context, live)
-        site.finish()
-        _progress(f"site: run done in {run_wall:.1f} s ({total / run_wall:.1f}x real time); mapping", quiet)
-        target = cfg.target_ks
-        job = read_job([bag])
-        est_map = build_map(job.fixes, job.estimates, cfg)
-        truth_map = build_map(job.fixes, _truth_estimates(bag, job.estimates), cfg)
-        x, y = site.lift.from_enu(est_map.east, est_map.north)
-        on = site.lift.contains(x, y)
-        xt, yt = site.lift.from_enu(truth_map.east, truth_map.north)
-        on_t = site.lift.contains(xt, yt)
-        result = JobResult(
-            out=Path(out), scenario=name, strategy=strategy, engine=engine, target_ks=target,
-            simulated_s=total,
-            run_wall_s=run_wall, total_wall_s=0.0,
-            estimated=lift_shares(est_map, on, target), truth=lift_shares(truth_map, on_t, target),
-            model=_model_shares(site, target), passes_estimated=None, passes_truth=None,
-            passes_model=None, cells=int(on.sum()), estimates=int(est_map.points.t.size),
-            valid=int(est_map.points.valid.sum()), problems=job.problems + est_map.problems,
-            cell_m=cfg.cell, mapped=shares_at_target(est_map, target), mapped_cells=est_map.n_cells)
-        result.passes_estimated = passes_to_target(result.estimated)
-        result.passes_truth = passes_to_target(result.truth)
-        result.passes_model = passes_to_target(result.model)
-        c = site.cfg
+        _announce(sections["simulator"], name, strategy, engine, quiet)
+        run = run_closed_loop(config, engine=engine, record=bag, live=live, context=context, progress_period=5.0,
+                              progress=lambda done, total, wall: _progress(
+                                  f"site: {done:6.1f}/{total:.0f} s simulated ({100 * done / total:3.0f} %)", quiet))
+        run.site.finish()
+        _progress(f"site: run done in {run.run_wall_s:.1f} s ({run.sim_s / run.run_wall_s:.1f}x real time); "
+                  "mapping", quiet)
+        result, est_map = _compare(bag, run, cfg, out, name, strategy, engine)
+        c, site = run.site.cfg, run.site
         corners = np.array(site.lift.to_enu([0, c.length, c.length, 0], [0, 0, c.width, c.width])).T
-        files = map_outputs(est_map, target, inputs=[f"{name} (closed loop, strategy {strategy})"],
+        files = map_outputs(est_map, cfg.target_ks, inputs=[f"{name} (closed loop, strategy {strategy})"],
                             title=f"IC coverage: {name}, strategy {strategy}", outline=corners)
         result.total_wall_s = time.perf_counter() - t_start
         files["job.md"] = _job_md(result, site)
         write_files(tmp, files)
     return result
+
+
+def _compare(bag: Path, run, cfg: MapConfig, out, name: str, strategy: str, engine: str):
+    """(JobResult, the estimates' map) of a job's bag: the estimated map, the truth map, the
+    model's own cells, and the passes to target of each."""
+    site, target = run.site, cfg.target_ks
+    job = read_job([bag])
+    est_map = build_map(job.fixes, job.estimates, cfg)
+    truth_map = build_map(job.fixes, _truth_estimates(bag, job.estimates), cfg)
+    on = site.lift.contains(*site.lift.from_enu(est_map.east, est_map.north))
+    on_t = site.lift.contains(*site.lift.from_enu(truth_map.east, truth_map.north))
+    result = JobResult(
+        out=Path(out), scenario=name, strategy=strategy, engine=engine, target_ks=target,
+        simulated_s=run.sim_s, run_wall_s=run.run_wall_s, total_wall_s=0.0,
+        estimated=lift_shares(est_map, on, target), truth=lift_shares(truth_map, on_t, target),
+        model=_model_shares(site, target), passes_estimated=None, passes_truth=None,
+        passes_model=None, cells=int(on.sum()), estimates=int(est_map.points.t.size),
+        valid=int(est_map.points.valid.sum()), problems=job.problems + est_map.problems,
+        cell_m=cfg.cell, mapped=shares_at_target(est_map, target), mapped_cells=est_map.n_cells)
+    result.passes_estimated = passes_to_target(result.estimated)
+    result.passes_truth = passes_to_target(result.truth)
+    result.passes_model = passes_to_target(result.model)
+    return result, est_map
 
 
 def _job_md(r: JobResult, site) -> str:
