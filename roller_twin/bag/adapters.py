@@ -42,6 +42,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..model.machine import ECCENTRIC_MOMENT_LOW
 from ..params import param, record_from_params, record_params, validate_record
 from ..streams import VibrationBlock
 
@@ -75,7 +76,7 @@ class AdapterConfig:
                             choices=_SIGNS)
     angle_offset: float = param(0.0, "theta = angle_sign * position + angle_offset (eccentric "
                                 "lowest at pi/2)", "rad", min=-2 * math.pi, max=2 * math.pi)
-    eccentric_moment: float = param(0.98, "eccentric moment m0e0 in force (not carried by the "
+    eccentric_moment: float = param(ECCENTRIC_MOMENT_LOW, "eccentric moment m0e0 in force (not carried by the "
                                     "messages)", "kg*m", min=0.0, min_exclusive=True, max=20.0)
     sample_rate: float = param(0.0, "drum sample rate; 0 = estimate from the drum stamps", "Hz",
                                min=0.0, max=1e6)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..model.machine import ECCENTRIC_MOMENT_LOW
 from ..params import param, record_from_params, record_params, validate_record
 from ..topics import TOPICS
 
@@ -53,7 +54,7 @@ class CsvImportConfig:
                                max=2 * math.pi)
     frequency_col: str = param("", "excitation frequency column ('' = from the angle)")
     frequency_unit: str = param("Hz", "unit of the frequency column", choices=tuple(FREQ_UNITS))
-    eccentric_moment: float = param(0.98, "eccentric moment m0e0 in force", "kg*m", min=0.0,
+    eccentric_moment: float = param(ECCENTRIC_MOMENT_LOW, "eccentric moment m0e0 in force", "kg*m", min=0.0,
                                     min_exclusive=True, max=20.0)
     sample_rate: float = param(0.0, "sample rate (0 = from the time column)", "Hz", min=0.0, max=1e6)
     samples_per_message: int = param(200, "samples per RollerVibration message", "", min=1,

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..closed_loop.run import ENGINES
+from ..model.machine import ECCENTRIC_MOMENT_HIGH, ECCENTRIC_MOMENT_LOW
 
 NAME = "demo"
 HELP = "closed-loop pass over a heterogeneous bed in simulated time: run, record, replay, report"
@@ -47,7 +48,7 @@ def add_arguments(p) -> None:
                    help="Hz, initial excitation frequency = the controller's nominal (default: parameter file)")
     p.add_argument("--eccentric-moment", type=float, default=None,
                    help="kg*m, eccentric moment m0e0 = the controller's nominal (default: parameter file, "
-                        "0.98; DD138 high setting 2.32)")
+                        f"{ECCENTRIC_MOMENT_LOW:g}; DD138 high setting {ECCENTRIC_MOMENT_HIGH:g})")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds (default: the scenario's, 100 s for the sand bed)")
     p.add_argument("--bag", default=None, help="where to record the run (default: bags/demo_<scenario>)")

@@ -19,11 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.machine import ECCENTRIC_MOMENT_HIGH, ECCENTRIC_MOMENT_LOW
+
 NAME = "paper"
 HELP = "regenerate the paper's Figs. 3, 4, 5, 7, 9 and 12 (PNG + CSV + summary.md)"
 FIGURES = ("3", "4", "5", "7", "9", "12")
 
-LOW, HIGH = 0.98, 2.32  # DD138 eccentric moments, kg*m
+LOW, HIGH = ECCENTRIC_MOMENT_LOW, ECCENTRIC_MOMENT_HIGH  # DD138 eccentric moments, kg*m
 
 
 def add_arguments(parser) -> None:

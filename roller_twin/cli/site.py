@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 
 from ..errors import EXIT_DAMAGED
+from ..model.machine import ECCENTRIC_MOMENT_HIGH, ECCENTRIC_MOMENT_LOW
 
 NAME = "site"
 HELP = ("the compaction job of a site scenario: all lanes and passes closed loop, recorded, mapped; "
@@ -28,7 +29,8 @@ def add_arguments(p) -> None:
                    help="controller strategy (default: from the parameter file, config/demo.yaml)")
     p.add_argument("--frequency", type=float, default=None, help="Hz, initial = nominal frequency")
     p.add_argument("--eccentric-moment", type=float, default=None,
-                   help="kg*m, eccentric moment (default: the scenario's; DD138 0.98 low, 2.32 high)")
+                   help="kg*m, eccentric moment (default: the scenario's; DD138 "
+                   f"{ECCENTRIC_MOMENT_LOW:g} low, {ECCENTRIC_MOMENT_HIGH:g} high)")
     p.add_argument("--params-file", default=None, help="twin parameter file (default: config/demo.yaml)")
     add_map_options(p, MapConfig.cell, " (default: the scenario's site.target_ks)")
     p.add_argument("--engine", choices=("auto", "loop", "ros"), default="auto",

@@ -15,11 +15,17 @@ HELP = "Fig. 12 study: transient drum response to +-steps in soil stiffness at 8
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--frequency", type=float, default=30.0, help="excitation frequency, Hz (default %(default)g)")
-    parser.add_argument("--eccentric-moment", type=float, default=0.98, help="m0e0, kg*m (default %(default)g)")
-    parser.add_argument("--ks", type=float, default=30e6, help="soil stiffness before the step, N/m (default %(default)g)")
-    parser.add_argument("--cs", type=float, default=210e3, help="soil damping, N*s/m (default %(default)g)")
-    parser.add_argument("--ms-ratio", type=float, default=0.2, help="apparent soil mass / drum mass (default %(default)g)")
+    from ..model.machine import ECCENTRIC_MOMENT_LOW
+    from ..model.soil import MS_RATIO
+    from ..model.transient import STUDY_CS, STUDY_FREQUENCY, STUDY_KS
+
+    parser.add_argument("--frequency", type=float, default=STUDY_FREQUENCY,
+                        help="excitation frequency, Hz (default %(default)g)")
+    parser.add_argument("--eccentric-moment", type=float, default=ECCENTRIC_MOMENT_LOW,
+                        help="m0e0, kg*m (default %(default)g)")
+    parser.add_argument("--ks", type=float, default=STUDY_KS, help="soil stiffness before the step, N/m (default %(default)g)")
+    parser.add_argument("--cs", type=float, default=STUDY_CS, help="soil damping, N*s/m (default %(default)g)")
+    parser.add_argument("--ms-ratio", type=float, default=MS_RATIO, help="apparent soil mass / drum mass (default %(default)g)")
     parser.add_argument("--steps", default="-50,-25,25,50",
                         help="comma-separated stiffness steps in %% (default -50,-25,25,50)")
     parser.add_argument("--phases", type=int, default=8, help="phases per cycle (default 8)")

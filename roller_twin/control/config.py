@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from ..model.machine import ECCENTRIC_MOMENT_LOW
 from ..params import ParamError, param, record_from_params, record_params
 
 __all__ = ["CONTROLLER_PARAMS", "STRATEGIES", "ControllerConfig"]
@@ -34,7 +35,7 @@ class ControllerConfig:
         30.0, "nominal (fixed-strategy, start) excitation frequency", "Hz",
         name="nominal.frequency", min=0.0, max=100.0)
     nominal_eccentric_moment: float = param(
-        0.98, "nominal (fixed-strategy, start) eccentric moment m0e0", "kg*m",
+        ECCENTRIC_MOMENT_LOW, "nominal (fixed-strategy, start) eccentric moment m0e0", "kg*m",
         name="nominal.eccentric_moment", min=0.0, max=20.0)
     # envelope: every command stays inside it, whatever the input
     frequency_min: float = param(20.0, "lowest frequency ever commanded", "Hz",
@@ -98,7 +99,7 @@ class ControllerConfig:
                                name="safety.recover_count", min=1, max=1000)
     safe_frequency: float = param(30.0, "safe default frequency", "Hz", name="safety.frequency",
                                   min=0.0, max=100.0)
-    safe_eccentric_moment: float = param(0.98, "safe default eccentric moment", "kg*m",
+    safe_eccentric_moment: float = param(ECCENTRIC_MOMENT_LOW, "safe default eccentric moment", "kg*m",
                                          name="safety.eccentric_moment", min=0.0, max=20.0)
 
     @classmethod

@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import ParamError, param, record_from_params, record_params, validate_record
+from .machine import ECCENTRIC_MOMENT_LOW
 from .ramp import approach, ramp_pair
 
 __all__ = ["ExcitationActuator", "ActuatorConfig", "ACTUATOR_PARAMS", "ACTUATOR_PREFIX"]
@@ -48,7 +49,7 @@ class ActuatorConfig:
                                          "kg*m/s", min=0.0)
     frequency: float = param(30.0, "initial (and initial target) frequency", "Hz", min=0.0,
                              max=200.0)
-    eccentric_moment: float = param(0.98, "initial (and initial target) m0e0 (DD138 low setting)",
+    eccentric_moment: float = param(ECCENTRIC_MOMENT_LOW, "initial (and initial target) m0e0 (DD138 low setting)",
                                     "kg*m", min=0.0, max=100.0)
 
     def __post_init__(self):

@@ -13,6 +13,9 @@ from ..params import param, record_from_params, record_params, validate_record
 
 G = 9.81  # m/s^2, as in the paper
 
+#: the DD138's two eccentric moment settings m0e0 (kg*m, paper): the default everywhere is the low one
+ECCENTRIC_MOMENT_LOW, ECCENTRIC_MOMENT_HIGH = 0.98, 2.32
+
 _POS = dict(min=0.0, min_exclusive=True)
 
 

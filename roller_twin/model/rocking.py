@@ -66,7 +66,8 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 
 from ..params import param, record_from_params, record_params, validate_record
-from .machine import DD138, MachineParams
+from .machine import DD138, ECCENTRIC_MOMENT_LOW, MachineParams
+from .soil import MS_RATIO
 
 __all__ = ["RockingModel", "RockingResponse", "RockingSimulation", "ROCKING_PARAMS",
            "natural_frequencies", "frequency_response", "rocking_resonance", "simulate"]
@@ -82,7 +83,7 @@ class RockingModel:
     ks: float = param(58.0e6, "soil stiffness (paper Fig. 7: 58 MN/m)", "N/m", min=0.0,
                       min_exclusive=True)
     cs: float = param(180.0e3, "soil damping (paper Fig. 7: 180 kN*s/m)", "N*s/m", min=0.0)
-    ms_ratio: float = param(0.2, "apparent soil mass / drum mass", "", min=0.0, max=5.0)
+    ms_ratio: float = param(MS_RATIO, "apparent soil mass / drum mass", "", min=0.0, max=5.0)
     contact_length: float = param(0.0, "length of drum-soil contact Lc (0: the drum length)", "m",
                                   min=0.0, max=5.0)
     soil_distribution: str = param(
@@ -259,7 +260,7 @@ def frequency_response(model: RockingModel, frequencies, eccentric_moment: float
 
 
 def rocking_resonance(model: RockingModel, f_min: float = 15.0, f_max: float = 50.0,
-                      step: float = 0.02, eccentric_moment: float = 0.98) -> dict[str, float]:
+                      step: float = 0.02, eccentric_moment: float = ECCENTRIC_MOMENT_LOW) -> dict[str, float]:
     """Where the rocking shows, in Hz:
 
     - ``natural``: undamped natural frequency of the rocking (drum-roll dominated) mode,

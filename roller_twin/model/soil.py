@@ -57,6 +57,9 @@ CURVED_DRUM_LAWS = ("lundberg", "lundberg+power")   # laws that use E, nu, L, R
 HARDENING_LAWS = ("power", "lundberg+power")        # laws that use k2
 _LUNDBERG_CONST = 1.8864
 
+#: the default apparent soil mass / drum mass (paper), of every model
+MS_RATIO = 0.2
+
 @dataclass(frozen=True)
 class SoilParams:
     """Soil under the drum (SI units). Validated on construction (clear error naming the bound)."""
@@ -64,7 +67,7 @@ class SoilParams:
     ks: float = param(58e6, "soil stiffness (linear/power law; Lundberg: reference for profile "
                       "scaling)", "N/m", min=0.0, min_exclusive=True)
     cs: float = param(210e3, "soil viscous damping", "N*s/m", min=0.0)
-    ms_ratio: float = param(0.2, "apparent soil mass as a fraction of the drum mass "
+    ms_ratio: float = param(MS_RATIO, "apparent soil mass as a fraction of the drum mass "
                             "(ms = ms_ratio*md)", "", min=0.0, max=5.0)
     law: str = param("linear", "soil spring law", "", choices=tuple(SOIL_LAWS))
     k2: float = param(1.0, "power-law exponent (law=power, lundberg+power): secant stiffness "

@@ -28,9 +28,13 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .segments import TWO_PI, ModelSetup, run_segments
-from .machine import DD138, MachineParams
-from .soil import SoilParams
+from .machine import DD138, ECCENTRIC_MOMENT_LOW, MachineParams
+from .soil import MS_RATIO, SoilParams
 from .steady_state import linear_contact_response
+
+#: the Fig. 12 study's operating point (paper): excitation frequency (Hz), soil stiffness before
+#: the step (N/m) and soil damping (N*s/m)
+STUDY_FREQUENCY, STUDY_KS, STUDY_CS = 30.0, 30e6, 210e3
 
 __all__ = ["StepResponse", "TransientCase", "TransientStudy", "step_response", "transient_study",
            "PAPER_FIG12"]
@@ -123,8 +127,8 @@ def _steady_state(setup: ModelSetup, frequency: float, m0e0: float, ks: float, c
 
 
 def step_response(machine: MachineParams = DD138, soil: SoilParams | None = None, *,
-                  frequency: float = 30.0, eccentric_moment: float = 0.98,
-                  ks: float = 30e6, cs: float = 210e3, step: float = 0.5,
+                  frequency: float = STUDY_FREQUENCY, eccentric_moment: float = ECCENTRIC_MOMENT_LOW,
+                  ks: float = STUDY_KS, cs: float = STUDY_CS, step: float = 0.5,
                   theta_step: float = 0.0, cycles_before: float = 1.0, cycles_after: float = 30.0,
                   samples_per_cycle: int = 200, tolerance: float = 0.02,
                   rtol: float = 1e-10) -> StepResponse:
@@ -231,9 +235,9 @@ class TransientStudy:
                 for c in self.cases]
 
 
-def transient_study(machine: MachineParams = DD138, *, frequency: float = 30.0,
-                    eccentric_moment: float = 0.98, ks: float = 30e6, cs: float = 210e3,
-                    ms_ratio: float = 0.2, steps: Sequence[float] = (-0.5, -0.25, 0.25, 0.5),
+def transient_study(machine: MachineParams = DD138, *, frequency: float = STUDY_FREQUENCY,
+                    eccentric_moment: float = ECCENTRIC_MOMENT_LOW, ks: float = STUDY_KS, cs: float = STUDY_CS,
+                    ms_ratio: float = MS_RATIO, steps: Sequence[float] = (-0.5, -0.25, 0.25, 0.5),
                     n_phases: int = 8, cycles_after: float = 30.0, samples_per_cycle: int = 200,
                     tolerance: float = 0.02,
                     progress: Callable[[int, int], None] | None = None) -> TransientStudy:
