@@ -35,7 +35,7 @@ def test_lundberg_inverts_eq10(E, nu, L, R):
     machine = MachineParams(drum_length=L, drum_radius=R)
     soil = SoilParams(law="lundberg", E=E, nu=nu)
     F = np.geomspace(1.0, 1e6, 25)
-    ks = lundberg_stiffness(F, E, nu, L, R)          # paper Eq. 10, explicit in F
+    ks = np.array([lundberg_stiffness(E, f, L, R, nu) for f in F])   # paper Eq. 10, explicit in F
     z = F / ks                                       # deflection under F
     np.testing.assert_allclose(soil.force(z, machine), F, rtol=1e-12)
     # tangent stiffness by central differences
@@ -52,7 +52,7 @@ def test_lundberg_paper_case_magnitude():
     soil = SoilParams(law="lundberg", E=100e6, nu=0.25)
     z0 = soil.static_deflection(DD138)
     assert 20e6 < W / z0 < 150e6
-    assert float(lundberg_stiffness(W, 100e6, 0.25, 2.13, 0.76)) == pytest.approx(W / z0, rel=1e-12)
+    assert lundberg_stiffness(100e6, W, 2.13, 0.76, 0.25) == pytest.approx(W / z0, rel=1e-12)
 
 
 def test_power_law_k2_one_reproduces_linear_dynamics():
@@ -142,7 +142,7 @@ def test_lundberg_power_against_eq10_with_deflection_dependent_modulus(k2):
     drum = SoilParams(law="lundberg", E=100e6, nu=0.25)
     z0 = soil.static_deflection(machine)
     # static point of the curved drum alone, from the explicit Eq. 10: z0 = W / ks(W)
-    assert z0 == pytest.approx(W / float(lundberg_stiffness(W, 100e6, 0.25, 2.13, 0.76)), rel=1e-12)
+    assert z0 == pytest.approx(W / lundberg_stiffness(100e6, W, 2.13, 0.76, 0.25), rel=1e-12)
     assert soil.force(z0, machine) == pytest.approx(W, rel=1e-13)      # static point kept
     # independent: Eq. 10 solved for F (Brent) with E(z) = E (z/z0)^(k2-1)
     P_ref = reference_soil_force(soil, machine)

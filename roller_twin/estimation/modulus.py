@@ -92,7 +92,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model import soil
 from ..model._jit import njit
+from ..model.soil import lundberg_stiffness   # paper Eq. 10 (the soil law's module owns it)
 from . import numerics
 from .numerics import mean
 
@@ -100,16 +102,9 @@ __all__ = ["lundberg_stiffness", "lundberg_modulus", "lundberg_tangent_stiffness
            "lundberg_modulus_from_tangent", "lundberg_constants", "lundberg_branch_fit",
            "lundberg_secant", "branch_modulus", "BranchFit", "fit_lundberg_branch",
            "MIN_BRANCH_SAMPLES"]
-numerics.uses(__file__, numerics)
+numerics.uses(__file__, numerics, soil)
 
 MIN_BRANCH_SAMPLES = 6   # loading-branch samples needed for the two-parameter fit
-
-
-@njit(error_model="numpy")
-def lundberg_stiffness(E, F, L, R, nu=0.25):
-    """Drum-soil stiffness (N/m) for modulus E (Pa) under force F (N, > 0); NaN if undefined."""
-    b = math.sqrt(16.0 * R * (1.0 - nu**2) * F / (math.pi * E * L))
-    return math.pi * E * L / (2.0 * (1.0 - nu**2) * (1.8864 + math.log(L / b)))
 
 
 @njit(error_model="numpy")

@@ -167,11 +167,14 @@ def lundberg_coefficients(E, nu: float, L: float, R: float):
     return a, c0
 
 
-def lundberg_stiffness(F, E: float, nu: float, L: float, R: float):
-    """Paper Eq. 10 (explicit in the force F > 0, N): secant stiffness ks in N/m."""
-    F = np.asarray(F, float)
-    b = np.sqrt(16.0 * R * (1.0 - nu * nu) * F / (math.pi * E * L))
-    return math.pi * E * L / (2.0 * (1.0 - nu * nu) * (_LUNDBERG_CONST + np.log(L / b)))
+@njit(error_model="numpy")
+def lundberg_stiffness(E, F, L, R, nu=0.25):
+    """Paper Eq. 10, explicit in the force: the secant drum-soil stiffness ks (N/m) of modulus E
+    (Pa) under the force F (N, > 0) for a drum of length L and radius R (m), Poisson's ratio nu;
+    NaN where undefined. Scalars, compiled (the estimator's kernels call it; its inverse in E is
+    :func:`roller_twin.estimation.modulus.lundberg_modulus`)."""
+    b = math.sqrt(16.0 * R * (1.0 - nu**2) * F / (math.pi * E * L))
+    return math.pi * E * L / (2.0 * (1.0 - nu**2) * (_LUNDBERG_CONST + math.log(L / b)))
 
 
 @njit
