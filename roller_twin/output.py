@@ -42,6 +42,12 @@ writing does not fit a ``with`` block). A *live recording* cannot wait until the
 exist on disk: :class:`roller_twin.nodes.recorder.BagRecorder` records into ``DIR.partial``
 (flushed every second, so a SIGKILL loses < 1 s) and renames it to ``DIR`` when it closes;
 ``roller-twin recover DIR`` turns a ``DIR.partial`` left by a crash into ``DIR``.
+
+A command that fills a directory (``map``, ``site``, ``correlate``, ``study``, ``replay-many``)
+writes into :func:`staged_output`; :func:`check_output_dir` refuses, before any work, an
+existing one holding at its top anything but what the command writes; :func:`write_failure`
+tells a task's failure to write its part of the output (which fails the command) from a
+problem of its input (which fails only its row).
 """
 from __future__ import annotations
 
@@ -55,12 +61,18 @@ from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
 __all__ = ["OutputError", "PendingOutput", "prepare_output", "atomic_output", "check_outputs",
-           "check_not_input", "write_text", "BAG_FILES", "PARTIAL_SUFFIX"]
+           "check_not_input", "write_text", "staged_output", "check_output_dir", "write_failure", "BAG_FILES",
+           "BATCH_FILES", "PARTIAL_SUFFIX", "TASK_WRITE_ERRNOS"]
 
 #: suffixes of the files of a rosbag2 bag directory (what ``replace_only`` allows for bags)
 BAG_FILES = (".mcap", ".yaml", ".db3", ".unfinished", ".tmp")
 #: a live recording's directory until it is closed (see the module docstring)
 PARTIAL_SUFFIX = ".partial"
+#: what a study / replay-many output directory holds (tables, summary, bags)
+BATCH_FILES: tuple[str, ...] = (".parquet", ".csv", ".md", ".png") + BAG_FILES
+#: errors that only writing gives: a task that gets one cannot write its part of the output (not
+#: a problem of its input; EIO is left out: reading a damaged input gives it too)
+TASK_WRITE_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS)
 _TMP_TAG = ".tmp-"
 _WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG, errno.EIO}
 
@@ -362,3 +374,56 @@ def write_text(target, text: str, **kwargs) -> Path:
     with atomic_output(target, **kwargs) as tmp:
         Path(tmp).write_text(text)
     return Path(target)
+
+
+@contextmanager
+def staged_output(out, *, replace_only: Sequence[str], overwrite: bool = False, inputs: Iterable = (),
+                  label: str = "-o") -> Iterator[Path]:
+    """A new empty directory to fill (:func:`atomic_output` of a directory): it becomes ``out``
+    when the block ends cleanly, and is removed on any error; an existing ``out`` is replaced
+    only with ``overwrite`` and only if it holds nothing but ``replace_only`` files."""
+    with atomic_output(Path(out), inputs=list(inputs), overwrite=overwrite, kind="dir", label=label,
+                       replace_only=tuple(replace_only)) as tmp:
+        Path(tmp).mkdir()
+        yield Path(tmp)
+
+
+def _foreign_top(out: Path, names: Sequence[str], dirs: Sequence[str] | None) -> list[str]:
+    """Entries at the top of ``out`` the command does not write (files not in ``names``,
+    directories not in ``dirs``; ``dirs`` None: any directory)."""
+    bad = []
+    for p in sorted(out.iterdir()):
+        if p.is_dir() and not p.is_symlink():
+            if dirs is not None and p.name not in dirs:
+                bad.append(p.name + "/")
+        elif p.name not in names:
+            bad.append(p.name)
+    return bad
+
+
+def check_output_dir(out: str | Path, *, overwrite: bool = False, inputs: Iterable = (),
+                 replace_only: Sequence[str] = (), names: Sequence[str] | None = None,
+                 dirs: Sequence[str] | None = None, command: str = "this command") -> None:
+    """Refuse (OutputError, one line) an output that may not be written, before any work: an
+    input in it (or it in an input), an existing one without ``overwrite``, and with ``names``
+    an existing one holding at its top anything but the files ``names`` and the directories
+    ``dirs`` (None: any) that ``command`` writes."""
+    out = Path(out)
+    check_outputs([(out, "dir", "-o", tuple(replace_only))], list(inputs), overwrite)
+    if names is not None and out.is_dir() and not out.is_symlink():
+        bad = _foreign_top(out, names, dirs)
+        if bad:
+            raise OutputError(f"-o {out} holds files {command} does not write ({', '.join(bad[:3])}"
+                              f"{', ...' if len(bad) > 3 else ''}); not replacing it")
+
+
+def write_failure(exc: BaseException, where: str, stage: str, out: str) -> OutputError | None:
+    """The command's OutputError when ``exc``, raised in a task writing ``where`` (a path in the
+    final output ``out``) into the staged ``stage``, says that the output cannot be written: an
+    OutputError (its message naming the final path, not the staged one) or an OSError of
+    :data:`TASK_WRITE_ERRNOS`. None for anything else (a problem of the task's input)."""
+    if isinstance(exc, OutputError):
+        return OutputError(str(exc).replace(stage, out))
+    if isinstance(exc, OSError) and exc.errno in TASK_WRITE_ERRNOS:
+        return OutputError(f"cannot write {where}: {exc.strerror or exc}")
+    return None

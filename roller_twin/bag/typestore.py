@@ -29,7 +29,7 @@ from rosbags.typesys.store import Typestore
 
 from ..topics import MSGTYPES, PACKAGE
 
-__all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
+__all__ = ["PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
            "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "FIX", "typestore", "message_definition",
            "type_hash", "register_from_definition", "own_types", "msg_dir", "store_for",
            "definition_hash"]

@@ -205,7 +205,7 @@ def replay_one(task: dict) -> dict:
     bag's problem: it is returned as an OutputError naming the path, and the command stops."""
     from ..bag.replay import replay
     from ..estimation.param_file import make_estimator
-    from .output import write_failure
+    from ..output import write_failure
 
     opts: ReplayOptions = task["options"]
     t0 = time.perf_counter()
@@ -279,7 +279,7 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
     from ..bag.replay import protected_inputs
     from ..estimation.param_file import check_estimator_params
     from .cluster import ProgressLine, check_scheduler, dask_client, run_tasks
-    from .output import check_output, staged_output
+    from ..output import BATCH_FILES, check_output_dir, staged_output
     from .tables import merge_parquet, write_table
 
     check_scheduler(scheduler, security)
@@ -290,10 +290,10 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
     names = bag_names(paths)
     sources = [q for p in paths if p.exists() for q in protected_inputs(p)] + list(paths) \
         + ([options.params] if options.params else [])
-    check_output(out, overwrite=overwrite, inputs=sources, names=_RESERVED[:2], command="replay-many")
+    check_output_dir(out, overwrite=overwrite, replace_only=BATCH_FILES, inputs=sources, names=_RESERVED[:2], command="replay-many")
     check_estimator_params(options.params, warn)   # a bad parameter file fails here, before anything runs
     t0 = time.perf_counter()
-    with staged_output(out, overwrite=overwrite, inputs=sources) as stage:
+    with staged_output(out, replace_only=BATCH_FILES, overwrite=overwrite, inputs=sources) as stage:
         (stage / PARTS_DIR).mkdir()
         tasks = _tasks(names, paths, stage, out, options)
         bar = ProgressLine("replay-many", len(tasks), "bags", show=show_progress, forward=progress)

@@ -408,7 +408,7 @@ def run_one(task: dict):
     from ..closed_loop.run import run_closed_loop
     from ..closed_loop.sinks import Collector
     from ..report.metrics import run_metrics, truth_series
-    from .output import write_failure
+    from ..output import write_failure
 
     t0 = time.perf_counter()
     try:   # a run's own files (e.g. a scenario file of the grid): its problem is its row's reason
@@ -454,18 +454,18 @@ def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = N
     runs.csv, summary.md, summary.png, runs/<run>/ with ``keep_bags``). ``progress(done, row)``
     after each run; the Dask options as :func:`roller_twin.batch.cluster.dask_client`."""
     from .cluster import ProgressLine, check_scheduler, dask_client, run_tasks
-    from .output import check_output, staged_output
+    from ..output import BATCH_FILES, check_output_dir, staged_output
     from .summary import write_summary
     from .tables import write_table
 
     check_scheduler(scheduler, security)
     spec = load_spec(spec_path)
     inputs = spec_inputs(spec)
-    check_output(out, overwrite=overwrite, inputs=inputs, names=STUDY_FILES, dirs=("runs",), command="study")
+    check_output_dir(out, overwrite=overwrite, replace_only=BATCH_FILES, inputs=inputs, names=STUDY_FILES, dirs=("runs",), command="study")
     config = check_setup(spec)   # every problem of the set-up before anything runs
     check_size(spec, config.simulator["duration"], max_runs, keep_bags)
     t0 = time.perf_counter()
-    with staged_output(out, overwrite=overwrite, inputs=inputs) as stage:
+    with staged_output(out, replace_only=BATCH_FILES, overwrite=overwrite, inputs=inputs) as stage:
         tasks = study_tasks(spec, stage / "runs" if keep_bags else None)
         if keep_bags:
             (stage / "runs").mkdir()

@@ -50,7 +50,7 @@ def run(args) -> int:
     from ..site.correlate import match_spots, regress
     from ..site.correlate_io import (correlation_json, correlation_md, points_csv, read_map_dir,
                                      read_spots)
-    from ..site.export import staged_output, write_files
+    from ..site.export import write_outputs
     from ..site.plots import correlation_png
 
     if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
@@ -75,8 +75,7 @@ def run(args) -> int:
              "correlation.json": correlation_json(reg, spots, m, args.radius, matched),
              "points.csv": points_csv(reg, spots, m, matched),
              "correlation.png": correlation_png(reg, x, y, f"spot value: {spots.value_col}{unit}")}
-    with staged_output(args.output, overwrite=args.overwrite, inputs=[args.map_dir, args.spots]) as tmp:
-        write_files(tmp, files)
+    write_outputs(args.output, files, overwrite=args.overwrite, inputs=[args.map_dir, args.spots])
     target = (f"; target {reg.target:g}{unit} -> ks {reg.target_ks / 1e6:.4g} MN/m (95 % prediction "
               f"interval {reg.target_ks_low / 1e6:.4g}..{reg.target_ks_high / 1e6:.4g})"
               if math.isfinite(reg.target) else "")

@@ -30,23 +30,21 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..output import BAG_FILES, atomic_output
+from ..output import BAG_FILES, staged_output
 from . import bands
 from ..geo import utm_epsg, utm_from_geodetic
 from .geojson import feature_collection
 from .map import CellMap, gps_quality
 
 __all__ = ["CELL_COLUMNS", "VETA_COLUMNS", "cell_columns", "cells_geojson", "cells_csv",
-           "points_veta_csv", "shares_at_target", "coverage_table", "coverage_md", "write_outputs", "map_outputs", "staged_output", "write_files",
+           "points_veta_csv", "shares_at_target", "coverage_table", "coverage_md", "write_outputs", "map_outputs", "write_files",
            "OUTPUT_FILES"]
 
 CELL_COLUMNS = ("passes", "ks", "cmv", "frequency_hz", "eccentric_moment", "speed_m_s", "last_time_s")
@@ -250,18 +248,6 @@ def coverage_md(m: CellMap, target_ks: float | None = None, title: str = "IC cov
 OUTPUT_SUFFIXES = (".geojson", ".csv", ".png", ".md", ".json") + BAG_FILES
 
 
-@contextmanager
-def staged_output(out: str | Path, *, overwrite: bool = False, inputs: Sequence[str | Path] = ()):
-    """Yields a fresh temporary directory beside ``out`` to fill; renamed into place when the
-    block ends cleanly, removed on any error (:func:`roller_twin.output.atomic_output`: inputs
-    protected, an existing ``out`` replaced only with ``overwrite`` and only if it holds nothing
-    but what these commands write)."""
-    with atomic_output(out, inputs=inputs, overwrite=overwrite, kind="dir", label="-o",
-                       replace_only=OUTPUT_SUFFIXES) as tmp:
-        Path(tmp).mkdir()
-        yield Path(tmp)
-
-
 def write_files(directory: Path, files: Mapping[str, bytes | str]) -> None:
     """``files`` (name -> content) into ``directory`` (a staged output)."""
     for name, data in files.items():
@@ -270,8 +256,8 @@ def write_files(directory: Path, files: Mapping[str, bytes | str]) -> None:
 
 def write_outputs(out: str | Path, files: Mapping[str, bytes | str], *, overwrite: bool = False,
                   inputs: Sequence[str | Path] = ()) -> Path:
-    """Write ``files`` into the directory ``out`` all at once (:func:`staged_output`)."""
-    with staged_output(out, overwrite=overwrite, inputs=inputs) as tmp:
+    """Write ``files`` into the directory ``out`` all at once (:func:`roller_twin.output.staged_output`)."""
+    with staged_output(out, replace_only=OUTPUT_SUFFIXES, overwrite=overwrite, inputs=inputs) as tmp:
         write_files(tmp, files)
     return Path(out)
 

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..topics import TOPICS
-from .export import map_outputs, shares_at_target, staged_output, write_files
+from ..output import staged_output
+from .export import OUTPUT_SUFFIXES, map_outputs, shares_at_target, write_files
 from .inputs import read_job
 from .map import CellMap, MapConfig, build_map, grid_size
 
@@ -214,7 +215,7 @@ def run_site_job(scenario: str, out: str | Path, *, strategy: str | None = None,
     config = LoopConfig.from_sections(**sections)
     name, strategy = Path(scenario).stem, config.controller["strategy"]
     sources = [*inputs, *(p for p in (scenario, params_file) if p and Path(p).exists())]
-    with staged_output(out, overwrite=overwrite, inputs=sources) as tmp:
+    with staged_output(out, replace_only=OUTPUT_SUFFIXES, overwrite=overwrite, inputs=sources) as tmp:
         bag = tmp / "bag"
         _announce(sections["simulator"], name, strategy, engine, quiet)
         run = run_closed_loop(config, engine=engine, record=bag, live=live, context=context, progress_period=5.0,
