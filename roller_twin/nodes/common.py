@@ -26,7 +26,7 @@ from ..errors import UsageError
 from ..params import Param, ParamError, validate
 from ..topics import NODE_TOPICS, TOPICS  # the node topics (CONTRACT), defined without rclpy
 
-__all__ = ["message_class", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
+__all__ = ["message_class", "node_parser", "record_target", "spin_main", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
 
 EXECUTORS = ("single", "events")
@@ -417,6 +417,32 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
     return code
 
 
+def node_parser(prog: str, description: str, executor: str = "single", *,
+                record: bool = False) -> argparse.ArgumentParser:
+    """The command line of a node executable (the ROS arguments, ``--ros-args ...``, are
+    rclpy's): ``--executor`` (default ``executor``) and with ``record`` ``--record DIR`` and
+    ``--overwrite`` (the simulator, the twin: :func:`record_target`)."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    if record:
+        p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR (recorded "
+                       "into DIR.partial, renamed to DIR when it closes)")
+        p.add_argument("--overwrite", action="store_true", help="with --record: replace DIR if it holds a bag "
+                       "(of an earlier run; nothing but a bag's files); the old bag stays until the new one is closed")
+    p.add_argument("--executor", choices=EXECUTORS, default=executor, help=f"rclpy executor (default: {executor})")
+    return p
+
+
+def record_target(args) -> str | None:
+    """The --record directory, checked before anything starts (refused if it exists, without
+    ``--overwrite``, or holds other files; ``--overwrite`` without ``--record``: a usage error)."""
+    from ..output import BAG_FILES, check_outputs
+    if args.overwrite and not args.record:
+        raise UsageError("--overwrite needs --record DIR")
+    if args.record:
+        check_outputs([(args.record, "dir", "--record", BAG_FILES)], overwrite=args.overwrite)
+    return args.record
+
+
 def spin_node(node, executor_kind: str, context) -> int:
     """Spin ``node`` on a new executor of ``executor_kind`` until the context shuts down
     (Ctrl-C / SIGTERM); the node is destroyed afterwards. The body of a one-node ``main``."""
@@ -428,6 +454,13 @@ def spin_node(node, executor_kind: str, context) -> int:
     finally:
         node.destroy_node()
     return 0
+
+
+def spin_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentParser, node_class) -> int:
+    """The ``main`` of a one-node executable: :func:`run_main` of ``node_class(context=...)``
+    spun on ``--executor`` until shutdown (:func:`spin_node`)."""
+    return run_main(prog, argv, parser, lambda args, context: spin_node(node_class(context=context), args.executor,
+                                                                         context))
 
 
 def run_in_own_context(body, args) -> int:

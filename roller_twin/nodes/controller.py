@@ -27,8 +27,7 @@ from rclpy.node import Node
 from ..control import ControllerConfig, ExcitationController
 from ..streams import ExcitationCommand
 from ..topics import NODE_TOPICS
-from .common import (EXECUTORS, declare_params, event_qos, params_callback, publisher, run_main,
-                     spin_node, subscription)
+from .common import declare_params, event_qos, node_parser, params_callback, publisher, spin_main, subscription
 from .convert import command_to_msg, estimate_from_msg
 from ..closed_loop.node_params import CONTROLLER_NODE_PARAMS, controller_core
 from .stats import ERROR, OK, WARN, Window, diagnostic_array
@@ -109,17 +108,12 @@ class ControllerNode(Node):
 
 
 def build_parser(prog: str = "controller") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="roller_twin excitation controller node "
-                                "(parameters via --ros-args -p NAME:=VALUE / --params-file FILE)")
-    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
-    return p
+    return node_parser(prog, "roller_twin excitation controller node (parameters via --ros-args -p NAME:=VALUE / "
+                       "--params-file FILE)", executor="single")
 
 
 def main(argv=None) -> int:
-    def body(args, context):
-        return spin_node(ControllerNode(context=context), args.executor, context)
-
-    return run_main("controller", argv, build_parser(), body)
+    return spin_main("controller", argv, build_parser(), ControllerNode)
 
 
 if __name__ == "__main__":

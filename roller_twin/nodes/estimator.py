@@ -21,8 +21,7 @@ from rclpy.node import Node
 
 from ..estimation.estimator import SoilStiffnessEstimator
 from ..topics import NODE_TOPICS
-from .common import (EXECUTORS, declare_params, event_qos, publisher, run_main, sensor_qos, spin_node,
-                     subscription)
+from .common import declare_params, event_qos, node_parser, publisher, sensor_qos, spin_main, subscription
 from .convert import estimate_to_msg, vibration_from_msg
 from ..closed_loop.node_params import ESTIMATOR_NODE_PARAMS, estimator_core
 from .stats import ERROR, OK, WARN, IndexTracker, Window, diagnostic_array
@@ -103,17 +102,12 @@ class EstimatorNode(Node):
 
 
 def build_parser(prog: str = "estimator") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="roller_twin soil stiffness estimator node "
-                                "(parameters via --ros-args -p NAME:=VALUE / --params-file FILE)")
-    p.add_argument("--executor", choices=EXECUTORS, default="events", help="rclpy executor (default: events)")
-    return p
+    return node_parser(prog, "roller_twin soil stiffness estimator node (parameters via --ros-args -p NAME:=VALUE / "
+                       "--params-file FILE)", executor="events")
 
 
 def main(argv=None) -> int:
-    def body(args, context):
-        return spin_node(EstimatorNode(context=context), args.executor, context)
-
-    return run_main("estimator", argv, build_parser(), body)
+    return spin_main("estimator", argv, build_parser(), EstimatorNode)
 
 
 if __name__ == "__main__":

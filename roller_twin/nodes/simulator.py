@@ -39,9 +39,9 @@ from contextlib import contextmanager
 
 from rclpy.node import Node
 
-from ..errors import UsageError
 from ..topics import NODE_TOPICS, TOPICS, record_topics
-from .common import EXECUTORS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
+from .common import (declare_params, event_qos, make_executor, node_parser, publisher, record_target, run_main,
+                     sensor_qos, subscription)
 from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
 from ..closed_loop.scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
                        message_slices, run_duration, sim_start_ns)
@@ -337,30 +337,8 @@ def recording(node, out_dir, topics=RECORD_TOPICS, overwrite: bool = False):
 
 
 def build_parser(prog: str = "simulator") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="roller_twin simulator node (parameters via "
-                                "--ros-args -p NAME:=VALUE / --params-file FILE; -p scenario:=FILE)")
-    add_record_arguments(p)
-    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
-    return p
-
-
-def add_record_arguments(p) -> None:
-    """``--record DIR`` and ``--overwrite`` (simulator, twin)."""
-    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR (recorded "
-                   "into DIR.partial, renamed to DIR when it closes)")
-    p.add_argument("--overwrite", action="store_true", help="with --record: replace DIR if it holds a bag "
-                   "(of an earlier run; nothing but a bag's files); the old bag stays until the new one is closed")
-
-
-def record_target(args) -> str | None:
-    """The --record directory, checked before anything starts (refused if it exists, without
-    ``--overwrite``, or holds other files; ``--overwrite`` without ``--record``: a usage error)."""
-    from ..output import BAG_FILES, check_outputs
-    if args.overwrite and not args.record:
-        raise UsageError("--overwrite needs --record DIR")
-    if args.record:
-        check_outputs([(args.record, "dir", "--record", BAG_FILES)], overwrite=args.overwrite)
-    return args.record
+    return node_parser(prog, "roller_twin simulator node (parameters via --ros-args -p NAME:=VALUE / "
+                       "--params-file FILE; -p scenario:=FILE)", record=True)
 
 
 def main(argv=None) -> int:

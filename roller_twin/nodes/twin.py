@@ -21,12 +21,12 @@ import time
 
 from rclpy.parameter import Parameter
 
-from .common import EXECUTORS, TWIN_TOPICS, make_executor, refuse_if_busy, run_main
+from .common import TWIN_TOPICS, make_executor, node_parser, record_target, refuse_if_busy, run_main
 from .controller import ControllerNode
 from .estimator import EstimatorNode
 from ..closed_loop.node_params import TWIN_NAMES
 from ..topics import record_topics
-from .simulator import SimulatorNode, add_record_arguments, record_target, recording
+from .simulator import SimulatorNode, recording
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
@@ -101,11 +101,9 @@ class Twin:
 
 
 def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="roller_twin closed loop in one process: simulator, "
-                                "estimator, controller (parameters via --ros-args -p / --params-file)")
-    add_record_arguments(p)
-    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
     from ..live.server import add_live_arguments
+    p = node_parser(prog, "roller_twin closed loop in one process: simulator, estimator, controller "
+                    "(parameters via --ros-args -p / --params-file)", record=True)
     add_live_arguments(p)
     return p
 
