@@ -21,9 +21,13 @@ Pass plans (``pattern``):
 
 The drum travels the plan's polyline at ``travel_speed`` (positive; reverse passes report a
 negative speed). At every sample the drum meets the soil of the site-grid cells (``cell`` m,
-covering everything driven) under its contact line — the cells whose centres lie within W/2
-across and cell/2 along the direction of travel; its ks and cs are their means (springs in
-parallel along the drum). The cells' state advances as :mod:`.compaction` describes.
+covering everything driven) under its contact line: every cell the line crosses (points spaced
+at most cell/2 along the line, W wide across the direction of travel, each in the cell it falls
+in: :meth:`Site.cells_under`); its ks and cs are their means weighted by the length of line in
+each cell (springs in parallel along the drum), and every such cell is loaded. This is not the
+IC map's coverage rule (a cell's centre under the footprint), on purpose: the map's module
+docstring, :mod:`roller_twin.site.map`, says why. The cells' state advances as
+:mod:`.compaction` describes.
 
 GNSS (``gnss.*``): a fix of the drum centre every 1 / ``rate`` s with white position noise
 (``noise`` m per horizontal axis, ``vertical_noise`` m), status GBAS_FIX (RTK fixed) by default,
