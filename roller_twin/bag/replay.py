@@ -1,16 +1,17 @@
 """Offline replay: stream a bag's vibration through the soil stiffness estimator (no rclpy).
 
-The input (rosbag2 directory or bare .mcap, see :mod:`roller_twin.bag.reader`) is read one
-chunk at a time; RollerVibration messages are decoded with numpy and runs of consecutive
-messages merged into large blocks (the estimator is block-split independent, and only blocks
-it would judge identically are merged, see :func:`roller_twin.bag.convert.merge_vibrations`),
-so a bag with one message per sample replays as fast as one with blocks. sensor_msgs/Imu +
-JointState input goes through :class:`roller_twin.bag.adapters.ImuJointAdapter`. Estimates
-are written as they come (output bag, CSV): memory stays flat however long the bag. The
-output side is cheap per estimate (direct CDR encoding, :meth:`BagWriter.write_many`,
-:class:`EstimateCsv`, the one CSV writer of estimates), with the same bytes as the
-straightforward path (rosbags serializer, csv.writer of :func:`estimate_row`); most of what
-remains is float repr for the CSV.
+The replay driver; each of its concerns is a module of its own:
+
+- the input, chunk by chunk (rosbag2 directory or bare .mcap, :mod:`.reader`): RollerVibration
+  decoded and merged into large blocks, or Imu/JointState adapted (:mod:`.vibration_input`,
+  :mod:`.imu_feed`), so a bag with one message per sample replays as fast as one with blocks;
+- the damage of the stream itself (NaN/inf samples, first_index jumps or steps back, time
+  going backwards, bad sample_rate: :class:`~.stream_check.StreamCheck`);
+- the outputs, written as the estimates come (memory stays flat however long the bag): the
+  output bag (direct CDR encoding, :meth:`~.writer.BagWriter.write_many`), the input's topics
+  copied into it with ``copy_input`` (:class:`~.copier.Copier`), the CSV
+  (:class:`~.estimate_csv.EstimateCsv`, the one CSV writer of estimates), all with the same
+  bytes as the straightforward path (rosbags serializer, ``csv.writer``).
 
 Outputs go through :mod:`roller_twin.output`: checked before the input is read (never the
 input, inside it or containing it; never replacing without ``overwrite``), written under
@@ -18,42 +19,42 @@ temporary names and renamed into place only when the replay finished; an excepti
 leaves the targets as they were.
 
 Bad input: undecodable messages are skipped (the estimator then sees the lost samples and
-flags GAP); damage found by the reader, and damage of the stream itself (NaN/inf samples,
-first_index jumps or steps back, time going backwards, bad sample_rate: :class:`StreamCheck`),
-is collected in :attr:`ReplayResult.problems`, one line per kind with counts; what
-cannot be replayed at all (no such topic, wrong message type, not a bag) raises
-``ValueError``/``OSError`` with a one-line message.
+flags GAP); damage found by the reader and damage of the stream are collected in
+:attr:`ReplayResult.problems`, one line per kind with counts; what cannot be replayed at all
+(no such topic, wrong message type, not a bag) raises ``ValueError``/``OSError`` with a
+one-line message.
 """
 from __future__ import annotations
 
-import csv
 import math
-import operator
-import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable
 
-from ..streams import StiffnessEstimate, VibrationBlock, status_text
-from ..topics import TOPICS
-from .adapters import AdapterConfig, ImuJointAdapter, decode_imu_accels
-from .convert import CdrError, decode_vibration, decode_vibrations, serialize
-from .reader import BagReader, RawMessage
-from .typestore import IMU, JOINT_STATE, STIFFNESS, VIBRATION, type_hash, typestore
-from .metadata import BagMetadata, estimator_values, input_yaml, parameters_yaml, read_bag_metadata
-from .timerange import TimeRange, cut_block
-from .writer import BagWriter
-from ..params import record_values
 from ..errors import EXIT_DAMAGED   # README: damaged input, everything readable processed and written
 from ..output import BAG_FILES, check_outputs, prepare_output
+from ..params import record_values
+from ..streams import StiffnessEstimate
+from ..topics import TOPICS
+from .adapters import AdapterConfig
+from .convert import serialize
+from .copier import Copier
+from .estimate_csv import CSV_COLUMNS, EstimateCsv, estimate_row
+from .metadata import BagMetadata, estimator_values, input_yaml, parameters_yaml, read_bag_metadata
+from .reader import BagReader
+from .stream_check import Span, StreamCheck
+from .timerange import TimeRange, cut_block
+from .typestore import STIFFNESS
+from .vibration_input import check_topics, vibration_blocks
+from .writer import BagWriter
 
-__all__ = ["replay", "ReplayResult", "vibration_blocks", "estimate_bag", "CSV_COLUMNS",
-           "estimate_row", "EstimateCsv", "StreamCheck", "protected_inputs", "EXIT_DAMAGED",
-           "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC"]
+__all__ = ["replay", "ReplayResult", "estimate_bag", "replay_metadata", "protected_inputs", "EXIT_DAMAGED",
+           "DEFAULT_TOPIC", "DEFAULT_OUTPUT_TOPIC",
+           # the replay's parts, where they were (their modules: the module docstring)
+           "vibration_blocks", "StreamCheck", "CSV_COLUMNS", "estimate_row", "EstimateCsv"]
 
 DEFAULT_TOPIC, DEFAULT_OUTPUT_TOPIC = TOPICS["vibration"], TOPICS["estimate"]
-CSV_COLUMNS = ["stamp_ns", "time_s"] + StiffnessEstimate.field_names() + ["status_text", "frame_id"]
 
 
 @dataclass
@@ -90,304 +91,6 @@ class ReplayResult:
                 f"({self.realtime_factor:.0f}x real time){notes}")
 
 
-def estimate_row(e: StiffnessEstimate) -> list:
-    """One CSV row (CSV_COLUMNS) of an estimate."""
-    sec, nsec = divmod(int(e.stamp_ns), 1_000_000_000)
-    row = [e.stamp_ns, f"{sec}.{nsec:09d}"]
-    for name in StiffnessEstimate.field_names():
-        v = getattr(e, name)
-        row.append(int(v) if isinstance(v, bool) else v)
-    return row + [status_text(e.status), e.frame_id]
-
-
-_row_values = operator.attrgetter("stamp_ns", *StiffnessEstimate.field_names(), "status", "frame_id")
-_STATUS_TEXTS: dict = {}
-_SPECIAL = re.compile(r'[,"\r\n]')
-
-
-class EstimateCsv:
-    """The one CSV writer of estimates (CSV_COLUMNS rows): the text ``csv.writer(file)``
-    (excel dialect, QUOTE_MINIMAL, \\r\\n) writes for :func:`estimate_row` of each estimate
-    (tested), ~4x cheaper. An estimate of plain values (``int`` stamp, ``float``/``int``/
-    ``bool`` fields, ``str`` texts needing no quotes) is one ``%`` format (floats as ``repr``:
-    they read back exactly); any other goes through ``csv.writer`` itself."""
-
-    _SPEC = {float: "%r", int: "%d", bool: "%d", str: "%s"}
-    _METHOD_AT = 1 + StiffnessEstimate.field_names().index("method")
-    _REASON_AT = 1 + StiffnessEstimate.field_names().index("reason")
-
-    def __init__(self, file):
-        self.file = file
-        self.writer = csv.writer(file)
-        self._formats: dict[tuple, str | None] = {}
-        self.writer.writerow(CSV_COLUMNS)
-
-    def _format(self, kinds: tuple) -> str | None:
-        text_at = (self._METHOD_AT, self._REASON_AT, len(kinds) - 1)
-        if (kinds[0] is not int or any(k not in self._SPEC for k in kinds)
-                or any(kinds[i] is not str for i in text_at) or kinds[-2] is not int):
-            return None
-        middle = ",".join(self._SPEC[k] for k in kinds[1:-2])
-        return f"%d,%d.%09d,{middle},%s,%s\r\n"
-
-    def write(self, estimates) -> None:
-        lines = []
-        formats = self._formats
-        special = _SPECIAL.search
-        texts = _STATUS_TEXTS
-        mi, ri = self._METHOD_AT, self._REASON_AT
-        for e in estimates:
-            v = _row_values(e)
-            kinds = tuple(map(type, v))
-            fmt = formats.get(kinds, False)
-            if fmt is False:
-                fmt = self._format(kinds)
-                if len(formats) < 256:
-                    formats[kinds] = fmt
-            if fmt is None or special(v[mi]) or special(v[-1]) or (v[ri] and special(v[ri])):
-                if lines:
-                    self.file.write("".join(lines))
-                    lines = []
-                self.writer.writerow(estimate_row(e))
-                continue
-            status = v[-2]
-            text = texts.get(status)
-            if text is None:
-                text = status_text(status)
-                if len(texts) < 4096:
-                    texts[status] = text
-            lines.append(fmt % ((v[0],) + divmod(v[0], 1_000_000_000) + v[1:-2] + (text, v[-1])))
-        if lines:
-            self.file.write("".join(lines))
-
-
-# --------------------------------------------------------------------------- input streams
-def _check_topics(reader: BagReader, topic: str, adapter: AdapterConfig | None) -> None:
-    """Fail early (one line) when the bag's topic list shows the input is not there."""
-    if not reader.topics:
-        return  # unfinished bare MCAP: topics appear while reading
-    listing = ", ".join(f"{t.name} [{t.msgtype}]" for t in reader.topics.values())
-    if adapter is None:
-        info = reader.topics.get(topic)
-        if info is None:
-            raise ValueError(f"{reader.path}: no topic {topic} (topics: {listing}); choose one with --topic")
-        if info.msgtype != VIBRATION:
-            hint = (" — for Imu/JointState input use --imu-drum/--imu-frame/--joint"
-                    if info.msgtype in (IMU, JOINT_STATE) else "")
-            raise ValueError(f"{reader.path}: {topic} has message type {info.msgtype}; replay reads "
-                             f"{VIBRATION}{hint}")
-        _check_hash(reader, info)
-        return
-    wanted = {adapter.drum_topic: IMU, adapter.frame_topic: IMU, adapter.joint_topic: JOINT_STATE}
-    for t, msgtype in wanted.items():
-        if not t:
-            continue
-        info = reader.topics.get(t)
-        if info is None:
-            raise ValueError(f"{reader.path}: no topic {t} (topics: {listing})")
-        if info.msgtype != msgtype:
-            raise ValueError(f"{reader.path}: {t} has message type {info.msgtype}, expected {msgtype}")
-        _check_hash(reader, info)
-
-
-def _check_hash(reader: BagReader, info) -> None:
-    """A recorded type hash (Iron and later) that differs from ours: another definition."""
-    mine = type_hash(info.msgtype)
-    if info.type_hash and info.type_hash.startswith("RIHS01_") and info.type_hash != mine:
-        raise ValueError(f"{reader.path}: {info.name} [{info.msgtype}] was recorded with a different "
-                         f"message definition (type hash {info.type_hash[:19]}..., this version "
-                         f"{mine[:19]}...)")
-
-
-class _Decoder:
-    """RollerVibration batches -> blocks, skipping (and counting) undecodable messages."""
-
-    def __init__(self, topic: str, merge: bool, problems: list[str]):
-        self.topic, self.merge, self.problems = topic, merge, problems
-        self.bad = 0
-        self.first_bad: str | None = None
-        self.wrong_type: str | None = None
-
-    def __call__(self, batch: list[RawMessage]) -> list[VibrationBlock]:
-        types = {m.msgtype for m in batch}
-        if types != {VIBRATION}:
-            other = next(t for t in (m.msgtype for m in batch) if t != VIBRATION)
-            self.wrong_type = other
-            raise ValueError(f"{self.topic} has message type {other}; replay reads {VIBRATION}")
-        datas = [m.data for m in batch]
-        try:
-            return decode_vibrations(datas, merge=self.merge)
-        except (CdrError, ValueError):
-            pass
-        good = []
-        for m in batch:
-            try:
-                good.append(decode_vibration(m.data))
-            except CdrError as exc:
-                self.bad += 1
-                if self.first_bad is None:
-                    self.first_bad = f"at t={m.log_time * 1e-9:.6f} s: {exc}"
-        if not self.merge:
-            return good
-        from .convert import merge_vibrations
-        return merge_vibrations(good)
-
-    def report(self) -> None:
-        if self.bad:
-            self.problems.append(f"{self.bad} message(s) on {self.topic} did not decode and were skipped "
-                                 f"(first {self.first_bad})")
-
-
-class _AdapterFeed:
-    """Imu/JointState batches -> blocks through ImuJointAdapter."""
-
-    def __init__(self, config: AdapterConfig, problems: list[str]):
-        self.config = config
-        self.adapter = ImuJointAdapter(config)
-        self.problems = problems
-        self.bad = 0
-        self.missing_joint = False
-
-    def __call__(self, batch: list[RawMessage]) -> list[VibrationBlock]:
-        c = self.config
-        by_topic: dict[str, list[RawMessage]] = {}
-        for m in batch:
-            by_topic.setdefault(m.topic, []).append(m)
-        for topic, msgs in by_topic.items():
-            if topic in (c.drum_topic, c.frame_topic):
-                try:
-                    stamps, acc = decode_imu_accels([m.data for m in msgs])
-                except ValueError:
-                    stamps, acc = self._imu_slow(msgs)
-                (self.adapter.add_drum if topic == c.drum_topic else self.adapter.add_frame)(stamps, acc)
-            elif topic == c.joint_topic:
-                self._joints(msgs)
-        return self.adapter.pop_blocks()
-
-    def _imu_slow(self, msgs):
-        import numpy as np
-        ts = typestore()
-        stamps, acc = [], []
-        for m in msgs:
-            try:
-                msg = ts.deserialize_cdr(m.data, IMU)
-            except Exception:  # rosbags raises assorted errors on bad bytes
-                self.bad += 1
-                continue
-            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-            a = msg.linear_acceleration
-            acc.append((a.x, a.y, a.z))
-        return np.asarray(stamps, dtype=np.int64), np.asarray(acc, dtype=float).reshape(-1, 3)
-
-    def _joints(self, msgs):
-        import numpy as np
-        ts = typestore()
-        stamps, pos, vel = [], [], []
-        for m in msgs:
-            try:
-                msg = ts.deserialize_cdr(m.data, JOINT_STATE)
-            except Exception:  # rosbags raises assorted errors on bad bytes
-                self.bad += 1
-                continue
-            names = list(msg.name)
-            if self.config.joint_name:
-                if self.config.joint_name not in names:
-                    self.missing_joint = True
-                    continue
-                k = names.index(self.config.joint_name)
-            else:
-                k = 0
-            if len(msg.position) <= k:
-                self.bad += 1
-                continue
-            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-            pos.append(msg.position[k])
-            vel.append(msg.velocity[k] if len(msg.velocity) > k else math.nan)
-        if stamps:
-            v = np.asarray(vel)
-            self.adapter.add_joint(np.asarray(stamps, dtype=np.int64), np.asarray(pos),
-                                   None if np.all(np.isnan(v)) else v)
-
-    def finish(self) -> list[VibrationBlock]:
-        return self.adapter.flush()
-
-    def notes(self) -> list[str]:
-        """The drum samples left out as outside the streams' common span (not damage)."""
-        a = self.adapter
-        fs = a.sample_rate or 0.0
-        parts = [f"{n} drum sample(s){f' ({1e3 * n / fs:.1f} ms)' if fs else ''} {where}"
-                 for n, where in ((a.trimmed_start, "before"), (a.trimmed_end, "after")) if n]
-        return [f"trimmed {' and '.join(parts)} the streams' common span"] if parts else []
-
-    def report(self) -> None:
-        if self.bad:
-            self.problems.append(f"{self.bad} Imu/JointState message(s) did not decode and were skipped")
-        if self.missing_joint:
-            self.problems.append(f"joint {self.config.joint_name!r} missing from some JointState messages "
-                                 "(those were skipped)")
-
-
-def vibration_blocks(reader: BagReader, topic: str = DEFAULT_TOPIC, adapter: AdapterConfig | None = None,
-                     merge: bool = True, problems: list[str] | None = None, all_topics: bool = False,
-                     notes: list[str] | None = None
-                     ) -> Iterator[tuple[list[RawMessage], list[VibrationBlock]]]:
-    """Yield (raw batch, VibrationBlocks decoded from its input messages), chunk by chunk.
-
-    The raw batch holds the input topics only, or every topic with ``all_topics`` (to copy them).
-    Damage goes to ``problems`` (default: the reader's), what was trimmed on purpose (the
-    Imu/JointState streams' ends outside their common span) to ``notes``.
-    """
-    problems = reader.problems if problems is None else problems
-    _check_topics(reader, topic, adapter)
-    feed = _Decoder(topic, merge, problems) if adapter is None else _AdapterFeed(adapter, problems)
-    inputs = [topic] if adapter is None else adapter.topics
-    for batch in reader.batches(None if all_topics else inputs):
-        mine = [m for m in batch if m.topic in inputs] if all_topics else batch
-        yield batch, (feed(mine) if mine else [])
-    if adapter is not None:
-        yield [], feed.finish()
-        if notes is not None:
-            notes.extend(feed.notes())
-    feed.report()
-
-
-class _Copier:
-    """--copy-input: every input topic into the output bag, with its definition and QoS
-    (except ``skip``: the replayed estimates replace recorded ones)."""
-
-    def __init__(self, writer: BagWriter, reader: BagReader, skip: str, problems: list[str]):
-        self.writer, self.reader, self.problems = writer, reader, problems
-        self.skipped = {skip}
-        for info in reader.topics.values():
-            self.add(info)
-
-    def add(self, info) -> bool:
-        w = self.writer
-        if info.name in w.topics:
-            return True
-        if info.name in self.skipped:
-            return False
-        known = info.msgtype in typestore().types
-        if not known and not info.definition:
-            self.skipped.add(info.name)
-            self.problems.append(f"--copy-input: {info.name} [{info.msgtype}] not copied (no message "
-                                 "definition in the input bag)")
-            return False
-        w.add_topic(info.name, info.msgtype, qos=info.qos or None,
-                    definition=None if known else info.definition, rihs01=info.type_hash or None)
-        return True
-
-    def write(self, batch: list[RawMessage]) -> None:
-        from .reader import TopicInfo
-        for m in batch:
-            if m.topic not in self.writer.topics:
-                info = self.reader.topics.get(m.topic) or TopicInfo(m.topic, m.msgtype)
-                if not self.add(info):
-                    continue
-            self.writer.write(m.topic, m.log_time, m.data)
-
-
-# --------------------------------------------------------------------------- replay
 def _default_estimator():
     from ..estimation.estimator import SoilStiffnessEstimator
     return SoilStiffnessEstimator()
@@ -404,80 +107,6 @@ def estimate_bag(path, estimator=None, topic: str = DEFAULT_TOPIC, adapter: Adap
                 out.extend(est.process(b))
     out.extend(est.flush())
     return out
-
-
-class StreamCheck:
-    """Damage of the vibration stream itself (the reader reports damage of the file): one
-    count per kind, reported as one line each by :meth:`report` (README: exit status 3).
-
-    Per block (after merging, which only joins blocks that continue each other cleanly):
-    non-finite samples; a ``sample_rate`` that is not a positive finite number; a
-    ``first_index`` jump (samples lost) or step back (stream restarted / overlapping);
-    ``header.stamp`` going backwards (before the previous block's last sample)."""
-
-    def __init__(self, topic: str):
-        self.topic = topic
-        self.nonfinite_samples = self.nonfinite_blocks = 0
-        self.bad_rate = 0
-        self.jumps = self.lost = 0
-        self.restarts = 0
-        self.backwards = 0
-        self.first: dict[str, float] = {}
-        self._next_index: int | None = None
-        self._last_end: float | None = None
-
-    def _at(self, kind: str, b: VibrationBlock) -> None:
-        self.first.setdefault(kind, b.stamp_ns * 1e-9)
-
-    def __call__(self, b: VibrationBlock) -> None:
-        import numpy as np
-        n = len(b)
-        bad = np.zeros(n, dtype=bool)
-        for name in ("drum_acceleration", "frame_acceleration", "eccentric_angle", "excitation_frequency",
-                     "contact_force"):
-            x = getattr(b, name)
-            if len(x) == n and n:
-                bad |= ~np.isfinite(x)
-        if bad.any():
-            self.nonfinite_samples += int(bad.sum())
-            self.nonfinite_blocks += 1
-            self._at("nan", b)
-        rate_ok = isinstance(b.sample_rate, (int, float)) and math.isfinite(b.sample_rate) and b.sample_rate > 0
-        if not rate_ok:
-            self.bad_rate += 1
-            self._at("rate", b)
-        if self._next_index is not None:
-            if b.first_index > self._next_index:
-                self.jumps += 1
-                self.lost += b.first_index - self._next_index
-                self._at("jump", b)
-            elif b.first_index < self._next_index:
-                self.restarts += 1
-                self._at("restart", b)
-        if self._last_end is not None and b.stamp_ns < self._last_end:
-            self.backwards += 1
-            self._at("back", b)
-        self._next_index = b.first_index + n
-        # the previous block's last sample, less half a sample period (stamps are rounded)
-        self._last_end = (b.stamp_ns + (n - 0.5) * 1e9 / b.sample_rate if rate_ok and n else b.stamp_ns)
-
-    #: (count attribute, its warning line): formatted with the counts and the first times
-    _LINES = (
-        ("nonfinite_samples", "{nonfinite_samples} NaN/inf sample(s) in {nonfinite_blocks} message(s) on "
-                              "{topic} (first at t={nan:.6f} s); their intervals are flagged invalid"),
-        ("bad_rate", "{bad_rate} message(s) on {topic} with a sample_rate that is not a positive "
-                     "finite number (first at t={rate:.6f} s)"),
-        ("jumps", "first_index jumps forward {jumps} time(s) on {topic}: {lost} sample(s) "
-                  "missing (first at t={jump:.6f} s)"),
-        ("restarts", "first_index steps back {restarts} time(s) on {topic} (stream restarted or "
-                     "samples repeated; first at t={restart:.6f} s)"),
-        ("backwards", "time goes backwards {backwards} time(s) on {topic} (first at t={back:.6f} s)"),
-    )
-
-    def report(self) -> list[str]:
-        """One line per kind of damage seen."""
-        values = {**vars(self), **self.first}
-        return [line.format(**values) for count, line in self._LINES if getattr(self, count)]
 
 
 def protected_inputs(path) -> list[Path]:
@@ -516,7 +145,7 @@ class _ReplayOutputs:
                                     custom_data={"replayed_from": str(self.input_path.name)}, metadata=metadata)
             self.writer.add_topic(self.output_topic, STIFFNESS)
             if copy_input:
-                self.copier = _Copier(self.writer, reader, self.output_topic, problems)
+                self.copier = Copier(self.writer, reader, self.output_topic, problems)
         if self.csv_path is not None:
             csv_out = prepare_output(self.csv_path, inputs=self.protected, overwrite=self.overwrite,
                                      label="--csv")
@@ -574,24 +203,6 @@ def replay_metadata(reader: BagReader, estimator, adapter: AdapterConfig | None 
                        input=input_yaml(reader.path, size, reader.start_ns, reader.end_ns, window))
 
 
-class _Span:
-    """First and last time covered by the blocks seen (ns), for bag seconds."""
-
-    def __init__(self):
-        self.first = self.last = None
-
-    def add(self, b: VibrationBlock) -> None:
-        n = len(b)
-        if n and b.sample_rate > 0 and math.isfinite(b.sample_rate):
-            end = b.stamp_ns + n * 1e9 / b.sample_rate
-            self.first = b.stamp_ns if self.first is None else min(self.first, b.stamp_ns)
-            self.last = end if self.last is None else max(self.last, end)
-
-    @property
-    def seconds(self) -> float:
-        return (self.last - self.first) * 1e-9 if self.first is not None else 0.0
-
-
 def _no_messages(reader: BagReader, topic: str, adapter: AdapterConfig | None) -> ValueError:
     where = f" (problems: {reader.problems[0]})" if reader.problems else ""
     return ValueError(f"{reader.path}: no messages on "
@@ -619,12 +230,12 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     outputs = _ReplayOutputs(input_path, output_path, csv_path, output_topic, overwrite)
     reader = BagReader(input_path)
     result.problems = reader.problems
-    _check_topics(reader, topic, adapter)
+    check_topics(reader, topic, adapter)
     window = time_range.resolve(reader.start_ns) if time_range is not None and time_range.active else None
     if window is not None:
         result.notes.append(f"replayed {time_range.describe(reader.start_ns)}")
     check = StreamCheck(topic if adapter is None else "the adapted Imu/JointState stream")
-    span = _Span()
+    span = Span()
     ok = False
     try:
         outputs.open(reader, copy_input, result.problems, replay_metadata(reader, est, adapter, window, made_by))
@@ -650,7 +261,7 @@ def replay(input_path, output_path=None, *, estimator=None, topic: str = DEFAULT
     return result
 
 
-def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: ReplayResult, span: _Span,
+def _replay_stream(reader: BagReader, est, outputs: _ReplayOutputs, result: ReplayResult, span: Span,
                    check: StreamCheck, *, topic: str, adapter: AdapterConfig | None, merge: bool,
                    copy_all: bool, progress, progress_period: float,
                    window: tuple[int | None, int | None] | None = None) -> None:
