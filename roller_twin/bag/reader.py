@@ -615,14 +615,6 @@ class BagReader:
                 mf.close()
         return found
 
-    def describe(self) -> str:
-        """One line per topic: name, type, count (like `ros2 bag info`)."""
-        lines = []
-        for t in self.topics.values():
-            cnt = "?" if t.count is None else str(t.count)
-            lines.append(f"{t.name}  [{t.msgtype}]  {cnt} messages")
-        return "\n".join(lines) or "(no topics)"
-
     def close(self) -> None:
         pass
 

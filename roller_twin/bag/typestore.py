@@ -31,7 +31,7 @@ from ..topics import MSGTYPES, PACKAGE
 
 __all__ = ["PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
            "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "FIX", "typestore", "message_definition",
-           "type_hash", "register_from_definition", "own_types", "msg_dir", "store_for",
+           "type_hash", "own_types", "msg_dir", "store_for",
            "definition_hash"]
 
 SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
@@ -182,22 +182,3 @@ def message_definition(typename: str) -> str:
 def type_hash(typename: str) -> str:
     """RIHS01 type hash (as ``ros2 bag`` stores it in ``type_description_hash``)."""
     return typestore().hash_rihs01(typename)
-
-
-def register_from_definition(typename: str, definition: str, encoding: str = "ros2msg") -> bool:
-    """Register a type found in a bag's schema (ros2msg text) if the store lacks it.
-
-    Returns True if the type is (now) known. Definitions that do not parse are ignored
-    (the type stays unknown and the caller reports it).
-    """
-    store = typestore()
-    if typename in store.types:
-        return True
-    if encoding != "ros2msg" or not definition:
-        return False
-    try:
-        types = _parse_definition(typename, definition)
-        store.register({k: v for k, v in types.items() if k not in store.types})
-    except Exception:  # noqa: BLE001 - rosbags raises several parser error types
-        return False
-    return typename in store.types

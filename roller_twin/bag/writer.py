@@ -40,7 +40,7 @@ from .. import __version__
 from .metadata import RECORD_NAME, BagMetadata
 from .typestore import message_definition, type_hash, typestore
 
-__all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml", "metadata_yaml",
+__all__ = ["BagWriter", "Qos", "RELIABLE", "SENSOR_DATA", "LATCHED", "qos_yaml",
            "TopicStats", "WriterError", "qos_profiles", "metadata_info"]
 
 ROSBAG2_VERSION = 9
@@ -107,16 +107,10 @@ class TopicStats:
     count: int = 0
 
 
-def metadata_yaml(files: list[dict], topics: list[TopicStats], start_ns: int, end_ns: int,
-                  custom_data: dict[str, str] | None = None) -> str:
-    """rosbag2 v9 ``metadata.yaml`` text for one or more storage files."""
-    info = metadata_info(files, topics, start_ns, end_ns, custom_data)
-    return yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False)
-
-
 def metadata_info(files: list[dict], topics: list[TopicStats], start_ns: int, end_ns: int,
                   custom_data: dict[str, str] | None = None) -> dict:
-    """The ``rosbag2_bagfile_information`` mapping of :func:`metadata_yaml`."""
+    """The ``rosbag2_bagfile_information`` mapping of a rosbag2 v9 ``metadata.yaml`` for one or
+    more storage files."""
     count = sum(t.count for t in topics)
     duration = max(0, end_ns - start_ns) if count else 0
     start = start_ns if count else 0
@@ -287,9 +281,6 @@ class BagWriter:
         self._mcap.add_metadata(RECORD_NAME, self.metadata.record())
 
     # ------------------------------------------------------------------ closing
-    def metadata_text(self) -> str:
-        return yaml.safe_dump({"rosbag2_bagfile_information": self._metadata_info()}, sort_keys=False)
-
     def _metadata_info(self) -> dict:
         files = [{"path": self.file_name,
                   "starting_time": {"nanoseconds_since_epoch": self.start_ns if self.message_count else 0},
@@ -341,5 +332,3 @@ def _remove_bag(path: Path) -> None:
     for p in path.iterdir():
         p.unlink()
     path.rmdir()
-
-

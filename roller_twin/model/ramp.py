@@ -17,11 +17,9 @@ operations in the same order (so the results are bit-identical).
 """
 from __future__ import annotations
 
-import numpy as np
-
 from ._jit import njit
 
-__all__ = ["approach", "ramp_steps", "ramp_arrays", "ramp_pair"]
+__all__ = ["approach", "ramp_steps", "ramp_pair"]
 
 
 @njit
@@ -62,11 +60,3 @@ def ramp_pair(f, f_target, f_rate, m, m_target, m_rate, dt, f_start, f_mean, m_s
     f_end = ramp_steps(f, f_target, f_rate, dt, f_start, f_mean)
     m_end = ramp_steps(m, m_target, m_rate, dt, m_start, m_mean)
     return f_end, m_end
-
-
-def ramp_arrays(actual: float, target: float, rate: float, dt: float, n: int):
-    """(start values, means, end value) of ``n`` steps (see :func:`ramp_steps`)."""
-    start = np.empty(n)
-    mean = np.empty(n)
-    end = ramp_steps(float(actual), float(target), float(rate), float(dt), start, mean)
-    return start, mean, float(end)

@@ -188,13 +188,6 @@ class RockingModel:
         """Weight of drum + soil and frame as a generalised load (N, N*m; down positive)."""
         return self.machine.gravity * self.mass_matrix() @ np.array([1.0, 0.0, 1.0, 0.0])
 
-    def acceleration(self, q, qd, fe: float, omega: float) -> np.ndarray:
-        """q'' (m/s^2, rad/s^2) for state (q, qd), eccentric force fe (N, down) and mount
-        damping at omega (rad/s): M q'' = g M e + fe b - C q' - K q (for any stepping scheme)."""
-        rhs = self.gravity_load() + fe * self.force_vector() - self.damping_matrix(omega) @ qd \
-            - self.stiffness_matrix() @ q
-        return np.linalg.solve(self.mass_matrix(), rhs)
-
     def static_displacement(self) -> np.ndarray:
         """Static equilibrium q under gravity (m, rad; down positive)."""
         return np.linalg.solve(self.stiffness_matrix(), self.gravity_load())

@@ -8,7 +8,6 @@ Time: ``stamp_ns`` (int ns) <-> ``builtin_interfaces/Time``.
 from __future__ import annotations
 
 import array
-import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -129,15 +128,6 @@ def command_to_msg(cmd: ExcitationCommand, msg: ExcitationCommandMsg | None = No
 def command_from_msg(msg: ExcitationCommandMsg) -> ExcitationCommand:
     return ExcitationCommand(stamp_ns=stamp_ns(msg.header.stamp), frequency=float(msg.frequency),
                              eccentric_moment=float(msg.eccentric_moment))
-
-
-def finite_or_nan(x) -> float:
-    """float(x) when finite, else NaN."""
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return math.nan
-    return v if math.isfinite(v) else math.nan
 
 
 def fix_to_msg(fix):

@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 
-__all__ = ["cell_rings", "split_antimeridian", "feature_collection", "lon_bbox"]
+__all__ = ["split_antimeridian", "feature_collection", "lon_bbox"]
 
 
 def _wrap(lon):
@@ -63,12 +63,6 @@ def _corners(frame, i, j, cell):
     ny = np.stack([y0, y0, y0 + cell, y0 + cell], axis=1)
     lat, lon, _ = frame.to_geodetic(ex, ny, 0.0)
     return lon, lat
-
-
-def cell_rings(frame, i: np.ndarray, j: np.ndarray, cell: float) -> list[list[list]]:
-    """For each cell (i, j) of ``cell`` m in ``frame``: its list of closed rings."""
-    lon, lat = _corners(frame, i, j, cell)
-    return [split_antimeridian(lon[k], lat[k]) for k in range(lon.shape[0])]
 
 
 def lon_bbox(lon: np.ndarray, lat: np.ndarray, lon0: float) -> list[float]:
