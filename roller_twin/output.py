@@ -1,6 +1,6 @@
 """Every file or directory a roller_twin command writes goes through this module.
 
-Three rules, enforced in one place (issue 13):
+Three rules, enforced in one place (README "Outputs: nothing lost, nothing destroyed"):
 
 (a) **Inputs are never outputs.** An output that *is*, *contains* or *lies inside* one of the
     command's inputs is refused before anything is read or written. Paths are compared as

@@ -24,7 +24,7 @@ USERS = [ROOT / "test", ROOT / "bench", ROOT / "bags", ROOT / "launch", ROOT / "
 #: used by convention, not by name in this repository
 WHITELIST = {
     "dask_setup": "Dask's preload hook: its workers call it in roller_twin.batch.cluster (preload=[__name__])",
-    # dead, but in a module being changed for the sensor chain (issue 25: remove it there)
+    # dead, but in a module being changed for the sensor chain: to be removed there
     "set_travel_speed": "model/simulator.py RollerSimulator.set_travel_speed: dead, left to the sensor-chain change",
 }
 

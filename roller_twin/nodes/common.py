@@ -290,7 +290,7 @@ def foreign_publishers(node, topics: Iterable[str], own: Iterable[tuple[str, str
 
 def refuse_if_busy(node, topics: Iterable[str], own: Iterable[tuple[str, str]] = (), wait: float = 1.0) -> None:
     """Raise :class:`DomainBusy` (one line naming ROS_DOMAIN_ID) when another process already
-    publishes one of ``topics``: two twins on one domain read each other's messages (issue 13)."""
+    publishes one of ``topics``: two twins on one domain read each other's messages."""
     import os
     busy = foreign_publishers(node, topics, own, wait)
     if busy:

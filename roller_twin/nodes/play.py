@@ -8,7 +8,7 @@ the bag time) at ``clock_hz`` for nodes on ``use_sim_time``. Every message is pu
 log-time order within a chunk; nothing is skipped without a word: a message stamped earlier
 than one already played (out of order across chunks) is published at once, one stamped more
 than ``MAX_JUMP_S`` beyond the time played so far (a wall-clock stamp in a simulated-time bag,
-as recorded before issue 13) is published at once without waiting, and both are counted in
+as older recorders of simulated-time runs stamped some messages) is published at once without waiting, and both are counted in
 :attr:`BagPlayer.problems` (exit status 3). Topics can be selected and remapped (a measured
 bag's ``/drum/vibration`` published as ``/roller/vibration``). Publishers are reliable,
 keep-last 2000 (transient-local for topics recorded from latched publishers), matching the
