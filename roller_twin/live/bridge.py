@@ -32,7 +32,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..nodes.common import message_class
+from ..nodes.common import drain_subscriptions, message_class
 from ..topics import MSGTYPES
 from .definitions import ros2msg_definition
 from .server import LiveServer
@@ -145,19 +145,7 @@ class LiveBridge:
             obs(topic, data, stamp)
 
     def _drain(self) -> int:
-        n = 0
-        for topic, (sub, _, _) in list(self.subs.items()):
-            while True:
-                try:
-                    with sub.handle:
-                        got = sub.handle.take_message(sub.msg_type, True)
-                except Exception:  # noqa: BLE001 - destroyed / context shut down
-                    break
-                if got is None:
-                    break
-                self._forward(topic, got[0])
-                n += 1
-        return n
+        return drain_subscriptions([(topic, sub) for topic, (sub, _, _) in self.subs.items()], self._forward)
 
     # ------------------------------------------------------------------ running
     def spin_once(self, timeout: float = 0.05) -> None:

@@ -215,6 +215,25 @@ class DrainableExecutor(SingleThreadedExecutor):
         return n
 
 
+def drain_subscriptions(subs, on_message: Callable[[str, Any], None]) -> int:
+    """Take every message queued in the raw subscriptions ``subs`` (``(topic, subscription)``
+    pairs), without a wait set per message, handing each to ``on_message(topic, data)``;
+    returns how many (the recorder's and the live bridge's wake-ups)."""
+    n = 0
+    for topic, sub in subs:
+        while True:
+            try:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+            except Exception:  # noqa: BLE001 - destroyed / context shut down
+                break
+            if got is None:
+                break
+            on_message(topic, got[0])
+            n += 1
+    return n
+
+
 def make_executor(kind: str, context=None):
     """'single' -> DrainableExecutor (a SingleThreadedExecutor), 'events' ->
     rclpy.experimental.EventsExecutor."""

@@ -47,7 +47,7 @@ from ..output import BAG_FILES, PARTIAL_SUFFIX, OutputError, prepare_output
 from ..errors import UsageError
 from ..signals import install_sigterm_handler
 from ..topics import RECORD_DEFAULT, TOPICS, TYPES
-from .common import message_class
+from .common import drain_subscriptions, message_class
 
 #: ROS's own parameters of every node: a node with nothing else is not recorded
 _BUILTIN_PARAMS = ("use_sim_time", "start_type_description_service")
@@ -294,19 +294,7 @@ class BagRecorder:
 
     def _drain(self) -> int:
         """Take every message queued in the subscriptions (no wait set per message)."""
-        n = 0
-        for topic, sub in list(self._subs.items()):
-            while True:
-                try:
-                    with sub.handle:
-                        info = sub.handle.take_message(sub.msg_type, True)
-                except Exception:  # noqa: BLE001 - destroyed / context shut down
-                    break
-                if info is None:
-                    break
-                self._on_message(topic, info[0])
-                n += 1
-        return n
+        return drain_subscriptions(list(self._subs.items()), self._on_message)
 
     def _run(self) -> None:
         while not self._stop.is_set():
