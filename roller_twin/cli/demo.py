@@ -88,28 +88,15 @@ def _progress(text: str, quiet: bool) -> None:
 REPORT_FILES = (".md", ".png", ".csv", ".mcap", ".yaml")   # what a report directory holds
 
 
-def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
-             strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
-             eccentric_moment: float | None = None, bag: str | Path | None = None,
-             out: str | Path | None = None, quiet: bool = False, context=None,
-             overwrite: bool = False, engine: str = "ros", live=None) -> dict:
-    """Run, record, replay and report; returns paths and headline numbers.
+def demo_sections(scenario: str | None = None, params_file: str | Path | None = None, strategy: str | None = None,
+                  duration: float | None = None, frequency: float | None = None,
+                  eccentric_moment: float | None = None) -> dict[str, dict]:
+    """The raw per-node values of a demo pass: the scenario first, then the parameter file
+    (default config/demo.yaml), then the options; the controller's nominal excitation is where
+    the simulator starts (no start-up ramp); simulated time. ``"scenario"``: the scenario's
+    name or file (out of the simulator's values)."""
+    from ..closed_loop.config import twin_sections
 
-    ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same closed
-    loop in-process without ROS, :mod:`roller_twin.loop`: no rclpy import, no ROS domain used).
-    ``context``: an initialised rclpy Context to run in (default: a new one, on ROS_DOMAIN_ID;
-    "ros" only). ``overwrite``: replace the bag and report directory of an earlier run. ``live``:
-    a :class:`roller_twin.live.LiveView` serving the run (paced at its ``pace``)."""
-    from ..closed_loop.config import LoopConfig, twin_sections
-    from ..closed_loop.run import run_closed_loop
-    from ..output import BAG_FILES, check_outputs, prepare_output
-
-    if engine not in ENGINES:
-        raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
-
-    # scenario first, then the parameter file (default config/demo.yaml), then the options; the
-    # controller's nominal excitation is where the simulator starts (no start-up ramp)
-    params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
     if duration is not None and not duration > 0:
         raise ValueError(f"--duration must be > 0 s (got {duration})")
     options = {"simulator": {} if duration is None else {"duration": float(duration)},
@@ -118,22 +105,45 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
         if option is not None:
             options["controller"][f"nominal.{key}"] = float(option)
     sections = twin_sections(params_file, scenario, overrides=options)
-    sim, controller = sections["simulator"], sections["controller"]
+    sim = sections["simulator"]
     scenario = sim.pop("scenario")
-    name = Path(scenario).stem
     sim["clock"] = "sim_time"
     if not sim.get("duration"):
         if sim.get("site.enabled"):
             raise ValueError(f"scenario {scenario} is a site (a lift, its lanes and a pass plan): run the job with "
                              f"`roller-twin site {scenario} -o DIR`, or give --duration for its first seconds here")
         raise ValueError(f"scenario {scenario}: no duration; give --duration")
-    root = Path.cwd()
-    bag = Path(bag) if bag else root / "bags" / f"demo_{name}"
-    out = Path(out) if out else root / "demo_out" / name
+    return {**sections, "scenario": scenario}
+
+
+def run_demo(scenario: str | None = None, *, params_file: str | Path | None = None,
+             strategy: str | None = None, duration: float | None = None, frequency: float | None = None,
+             eccentric_moment: float | None = None, bag: str | Path | None = None,
+             out: str | Path | None = None, quiet: bool = False, context=None,
+             overwrite: bool = False, engine: str = "ros", live=None) -> dict:
+    """Run, record, replay and report; returns paths and headline numbers.
+
+    ``engine``: "ros" (the twin's three nodes on one rclpy executor) or "loop" (the same closed
+    loop in-process without ROS, :mod:`roller_twin.closed_loop`: no rclpy import, no ROS domain
+    used). ``context``: an initialised rclpy Context to run in (default: a new one, on
+    ROS_DOMAIN_ID; "ros" only). ``overwrite``: replace the bag and report directory of an
+    earlier run. ``live``: a :class:`roller_twin.live.LiveView` serving the run (paced at its ``pace``)."""
+    from ..closed_loop.config import LoopConfig
+    from ..closed_loop.run import run_closed_loop
+    from ..output import BAG_FILES, check_outputs, staged_output
+
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
+    params_file = Path(params_file) if params_file else _config_dir() / "demo.yaml"
+    sections = demo_sections(scenario, params_file, strategy, duration, frequency, eccentric_moment)
+    scenario = sections.pop("scenario")
+    name = Path(scenario).stem
+    bag = Path(bag) if bag else Path.cwd() / "bags" / f"demo_{name}"
+    out = Path(out) if out else Path.cwd() / "demo_out" / name
     inputs = [params_file] + ([Path(scenario)] if Path(scenario).suffix in (".yaml", ".yml") else [])
     check_outputs([(bag, "dir", "--bag", BAG_FILES), (out, "dir", "--out", REPORT_FILES)], inputs, overwrite)
 
-    config = LoopConfig.from_sections(sim, sections["estimator"], controller)   # every bad value, before the run
+    config = LoopConfig.from_sections(**sections)   # every bad value, before the run
     total = config.duration
     t0 = time.perf_counter()
     _progress(f"demo: scenario {name}, {total:g} s simulated, strategy {config.controller['strategy']}"
@@ -147,20 +157,12 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
                           progress_period=2.0, live=live, context=context)
     run_wall = time.perf_counter() - t0
     _progress(f"demo: run done: {run_figures(total, run.loop_wall_s, run_wall)}; replaying the bag", quiet)
-    the_pass = _Pass(scenario, name, config, run_wall, run)
-    pending = prepare_output(out, inputs=inputs + [bag], overwrite=overwrite, kind="dir", label="--out",
-                             replace_only=REPORT_FILES)
-    try:
-        Path(pending.tmp).mkdir()
-        summary = _replay_and_report(pending.tmp, out, bag, the_pass, quiet)
-        pending.commit()
-    except BaseException:
-        pending.discard()
-        raise
+    with staged_output(out, replace_only=REPORT_FILES, overwrite=overwrite, inputs=inputs + [bag],
+                       label="--out") as tmp:
+        summary = _replay_and_report(tmp, out, bag, _Pass(scenario, name, config, run_wall, run), quiet)
     if not quiet:
-        facts = summary
         print(summary["metrics"].table())
-        print(f"\nlive vs replay: {facts['live_identical']} of {facts['live_compared']} estimates identical")
+        print(f"\nlive vs replay: {summary['live_identical']} of {summary['live_compared']} estimates identical")
         print(f"\nreport:     {summary['report']}\nplots:      {out / 'run.png'}\nestimates:  {out / 'estimates.csv'}\n"
               f"run bag:    {bag}\nreplay bag: {summary['replay_bag']}\n"
               f"(open the bags in Foxglove with foxglove/roller_twin.json)")
