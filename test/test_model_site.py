@@ -15,7 +15,7 @@ from roller_twin.model.profile import (PatchProfile, RandomFieldProfile, Uniform
                                        profile_from_params)
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.site import Site, SiteConfig, build_plan
-from roller_twin.site.geo import LocalFrame
+from roller_twin.geo import LocalFrame
 
 P = CompactionParams()
 W_STATIC = DD138.static_weight
@@ -232,7 +232,7 @@ def test_config_records_default_to_their_param_specs():
 
 def test_plan_duration_of_scenario_values():
     from roller_twin.model.site import plan_duration
-    from roller_twin.nodes.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
+    from roller_twin.closed_loop.scenario import SIMULATOR_PARAMS, build_simulator, load_scenario
     from roller_twin.params import validate
     values = load_scenario("site_lift")
     sim = build_simulator(validate(SIMULATOR_PARAMS, values))

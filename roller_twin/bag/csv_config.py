@@ -8,7 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..model.machine import ECCENTRIC_MOMENT_LOW
 from ..params import param, record_from_params, record_params, validate_record
+from ..topics import TOPICS
 
 __all__ = ["CSV_IMPORT_PARAMS", "CsvImportConfig", "G0", "TIME_UNITS", "ACC_UNITS", "ANGLE_UNITS", "FREQ_UNITS"]
 
@@ -52,12 +54,12 @@ class CsvImportConfig:
                                max=2 * math.pi)
     frequency_col: str = param("", "excitation frequency column ('' = from the angle)")
     frequency_unit: str = param("Hz", "unit of the frequency column", choices=tuple(FREQ_UNITS))
-    eccentric_moment: float = param(0.98, "eccentric moment m0e0 in force", "kg*m", min=0.0,
+    eccentric_moment: float = param(ECCENTRIC_MOMENT_LOW, "eccentric moment m0e0 in force", "kg*m", min=0.0,
                                     min_exclusive=True, max=20.0)
     sample_rate: float = param(0.0, "sample rate (0 = from the time column)", "Hz", min=0.0, max=1e6)
     samples_per_message: int = param(200, "samples per RollerVibration message", "", min=1,
                                      max=100000)
-    topic: str = param("/roller/vibration", "topic of the messages")
+    topic: str = param(TOPICS["vibration"], "topic of the messages")
     frame_id: str = param("drum", "header.frame_id of the messages")
     delimiter: str = param("", "column delimiter ('' = detect from the header row)")
     decimal: str = param("", "decimal mark ('' = detect: ',' when the delimiter is ';' and the "

@@ -27,23 +27,20 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-__all__ = ["MSG_DIR", "PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
+from ..topics import MSGTYPES, PACKAGE
+
+__all__ = ["PACKAGE", "VIBRATION", "STIFFNESS", "EXCITATION", "TRUTH", "IMU",
            "JOINT_STATE", "CLOCK", "DIAGNOSTICS", "FIX", "typestore", "message_definition",
-           "type_hash", "register_from_definition", "own_types", "msg_dir", "store_for",
+           "type_hash", "own_types", "msg_dir", "store_for",
            "definition_hash"]
 
-PACKAGE = "roller_twin_msgs"
 SOURCE_MSG_DIR = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
 
-VIBRATION = f"{PACKAGE}/msg/RollerVibration"
-STIFFNESS = f"{PACKAGE}/msg/SoilStiffness"
-EXCITATION = f"{PACKAGE}/msg/ExcitationCommand"
-TRUTH = f"{PACKAGE}/msg/TwinTruth"
+# the twin's message types (:mod:`roller_twin.topics`, the one table) and the measured input's
+VIBRATION, STIFFNESS, EXCITATION, TRUTH, CLOCK, DIAGNOSTICS, FIX = (
+    MSGTYPES[k] for k in ("vibration", "estimate", "command", "truth", "clock", "diagnostics", "fix"))
 IMU = "sensor_msgs/msg/Imu"
 JOINT_STATE = "sensor_msgs/msg/JointState"
-CLOCK = "rosgraph_msgs/msg/Clock"
-DIAGNOSTICS = "diagnostic_msgs/msg/DiagnosticArray"
-FIX = "sensor_msgs/msg/NavSatFix"
 
 _SEPARATOR = "=" * 80
 
@@ -185,22 +182,3 @@ def message_definition(typename: str) -> str:
 def type_hash(typename: str) -> str:
     """RIHS01 type hash (as ``ros2 bag`` stores it in ``type_description_hash``)."""
     return typestore().hash_rihs01(typename)
-
-
-def register_from_definition(typename: str, definition: str, encoding: str = "ros2msg") -> bool:
-    """Register a type found in a bag's schema (ros2msg text) if the store lacks it.
-
-    Returns True if the type is (now) known. Definitions that do not parse are ignored
-    (the type stays unknown and the caller reports it).
-    """
-    store = typestore()
-    if typename in store.types:
-        return True
-    if encoding != "ros2msg" or not definition:
-        return False
-    try:
-        types = _parse_definition(typename, definition)
-        store.register({k: v for k, v in types.items() if k not in store.types})
-    except Exception:  # noqa: BLE001 - rosbags raises several parser error types
-        return False
-    return typename in store.types

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..streams import StiffnessEstimate
+from ..topics import TOPICS
 
 __all__ = ["expand_inputs", "bag_names", "replay_one", "replay_many", "estimate_columns", "BAG_COLUMNS",
            "ESTIMATE_COLUMNS", "PARTS_DIR", "ReplayManyResult", "ReplayOptions"]
@@ -63,8 +64,8 @@ ESTIMATE_COLUMNS = _estimate_columns()
 class ReplayOptions:
     """``roller-twin replay``'s options for every bag (the estimator from ``params``)."""
 
-    topic: str = "/roller/vibration"
-    output_topic: str = "/roller/soil_stiffness"
+    topic: str = TOPICS["vibration"]
+    output_topic: str = TOPICS["estimate"]
     params: str | None = None
     copy_input: bool = False
     merge: bool = True
@@ -203,8 +204,8 @@ def replay_one(task: dict) -> dict:
     bad bag (its row says why). An output that cannot be written (disk full, ...) is not the
     bag's problem: it is returned as an OutputError naming the path, and the command stops."""
     from ..bag.replay import replay
-    from ..cli.replay import make_estimator
-    from .output import write_failure
+    from ..estimation.param_file import make_estimator
+    from ..output import write_failure
 
     opts: ReplayOptions = task["options"]
     t0 = time.perf_counter()
@@ -276,9 +277,9 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
     one line for each input dropped as a duplicate, and the Dask options are those of
     :func:`roller_twin.batch.cluster.dask_client`. Every bag failed: ValueError, nothing written."""
     from ..bag.replay import protected_inputs
-    from ..cli.replay import check_estimator_params
+    from ..estimation.param_file import check_estimator_params
     from .cluster import ProgressLine, check_scheduler, dask_client, run_tasks
-    from .output import check_output, staged_output
+    from ..output import BATCH_FILES, check_output_dir, staged_output
     from .tables import merge_parquet, write_table
 
     check_scheduler(scheduler, security)
@@ -289,10 +290,10 @@ def replay_many(inputs: Sequence[str], out: str | Path, options: ReplayOptions =
     names = bag_names(paths)
     sources = [q for p in paths if p.exists() for q in protected_inputs(p)] + list(paths) \
         + ([options.params] if options.params else [])
-    check_output(out, overwrite=overwrite, inputs=sources, names=_RESERVED[:2], command="replay-many")
+    check_output_dir(out, overwrite=overwrite, replace_only=BATCH_FILES, inputs=sources, names=_RESERVED[:2], command="replay-many")
     check_estimator_params(options.params, warn)   # a bad parameter file fails here, before anything runs
     t0 = time.perf_counter()
-    with staged_output(out, overwrite=overwrite, inputs=sources) as stage:
+    with staged_output(out, replace_only=BATCH_FILES, overwrite=overwrite, inputs=sources) as stage:
         (stage / PARTS_DIR).mkdir()
         tasks = _tasks(names, paths, stage, out, options)
         bar = ProgressLine("replay-many", len(tasks), "bags", show=show_progress, forward=progress)

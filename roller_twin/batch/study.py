@@ -1,5 +1,5 @@
 """``roller-twin study SPEC.yaml -o OUT``: closed-loop runs over a parameter grid (and Monte
-Carlo samples), each run one Dask task running :mod:`roller_twin.loop` (no rclpy import).
+Carlo samples), each run one Dask task running the in-process loop (:func:`roller_twin.closed_loop.run.run_closed_loop`, no rclpy import).
 
 SPEC (contract)::
 
@@ -18,7 +18,7 @@ SPEC (contract)::
 Runs are numbered grid point by grid point (the grid's keys vary in the order given, the last
 fastest), ``samples.n`` runs per point; the uniform draws come from one generator seeded with
 ``samples.seed`` in run order, so a spec always gives the same runs. Each run is assembled as
-``roller-twin demo`` assembles its pass (:func:`roller_twin.loop.twin_sections`: scenario, the
+``roller-twin demo`` assembles its pass (:func:`roller_twin.closed_loop.config.twin_sections`: scenario, the
 parameter file, then the run's values; the controller's nominal excitation is where the
 simulator starts). The spec is checked before anything runs: unknown keys, bad values (the
 parameter files' messages), an empty grid. A run that fails (a combination the parameter
@@ -145,7 +145,7 @@ def _resolve(raw: str, spec_dir: Path) -> Path:
 
 def _param(key: Any, problems: list[str]):
     """(node, parameter spec) of a dotted ``<node>.<parameter>`` key, or None (problem noted)."""
-    from ..nodes.node_params import NODE_PARAMS
+    from ..closed_loop.node_params import NODE_PARAMS
     if not isinstance(key, str) or "." not in key:
         problems.append(f"{key!r}: keys are <node>.<parameter> (nodes: {', '.join(NODE_PARAMS)})")
         return None
@@ -229,7 +229,7 @@ def load_spec(path: str | Path) -> StudySpec:
 
 def _scenario(name: str, spec_dir: Path, problems: list[str]) -> str | None:
     """A scenario of the grid: a name or file that loads (else its problems are noted)."""
-    from ..nodes.scenario import load_scenario
+    from ..closed_loop.scenario import load_scenario
     value = str(_resolve(name, spec_dir)) if Path(name).suffix else name
     try:
         load_scenario(value)
@@ -298,7 +298,7 @@ def check_setup(spec: StudySpec):
     """The base set-up of every run (the parameter file, the scenario, the duration) as the
     runs will assemble it: its problems raise SpecError (or OSError) before anything runs.
     Returns its LoopConfig."""
-    from ..loop import LoopConfig, twin_sections
+    from ..closed_loop.config import LoopConfig, twin_sections
 
     try:
         return LoopConfig.from_sections(**twin_sections(spec.params, spec.scenario, overrides=_overrides(spec, {})))
@@ -343,7 +343,7 @@ def spec_inputs(spec: StudySpec) -> list[Path]:
     parameter file (default ``config/demo.yaml``) and every scenario file (``scenario:``, the
     grid's ``simulator.scenario`` values, the parameter file's ``simulator.scenario``; the
     scenario is the only file-valued parameter). Scenario *names* are files of the package."""
-    from ..nodes.scenario import config_dir
+    from ..closed_loop.scenario import config_dir
     from ..params import node_section
 
     params = spec.params or config_dir() / "demo.yaml"
@@ -374,9 +374,9 @@ def _absolute(scenario: str | None) -> str | None:
 
 
 def run_sections(task: dict) -> dict[str, dict]:
-    """The raw per-node values of a task's run (:func:`roller_twin.loop.twin_sections` of its
+    """The raw per-node values of a task's run (:func:`roller_twin.closed_loop.config.twin_sections` of its
     set-up), as ``roller-twin demo`` assembles its pass."""
-    from ..loop import twin_sections
+    from ..closed_loop.config import twin_sections
 
     params, scenario, overrides = task["setup"]
     return twin_sections(params, scenario, overrides=overrides)
@@ -404,31 +404,24 @@ def run_one(task: dict):
     for a bad run: the row says ``failed`` and why (a run without valid estimates is ``ok``
     with NaN ks metrics and the reason). A bag that cannot be written (``--keep-bags``, disk
     full) is returned as an OutputError: the command stops (nothing written)."""
-    from ..loop import BagSink, Collector, LoopConfig, run_loop
+    from ..closed_loop.config import LoopConfig
+    from ..closed_loop.run import run_closed_loop
+    from ..closed_loop.sinks import Collector
     from ..report.metrics import run_metrics, truth_series
-    from .output import write_failure
+    from ..output import write_failure
 
     t0 = time.perf_counter()
     try:   # a run's own files (e.g. a scenario file of the grid): its problem is its row's reason
         sections = run_sections(task)
     except (ParamError, OSError, ValueError) as exc:
         return _failed(task, " ".join(str(exc).split()), time.perf_counter() - t0)
-    sink = None
     try:
         config = LoopConfig.from_sections(**sections)
         rec = Collector()
-        sinks = [rec]
-        if task.get("bag"):
-            sink = BagSink(task["bag"], overwrite=True)   # a rerun (worker lost) starts it afresh
-            sinks.append(sink)
-        result = run_loop(config, on_message=sinks)
-        if sink is not None:
-            sink, done = None, sink
-            done.close()
+        # the bag (--keep-bags) is discarded if the run fails; a rerun (worker lost) starts it afresh
+        result = run_closed_loop(config, engine="loop", record=task.get("bag"), overwrite=True, on_message=[rec])
         m = run_metrics(rec.estimates, truth_series(rec.truth), rec.vibration, rec.commands)
     except Exception as exc:   # noqa: BLE001 - numerical failure, bad combination: the row says why
-        if sink is not None:
-            sink.discard()
         unwritable = write_failure(exc, task["shown"], task["stage"], task["out"]) if task.get("bag") else None
         if unwritable is not None:
             return unwritable
@@ -461,18 +454,18 @@ def run_study(spec_path: str | Path, out: str | Path, *, workers: int | None = N
     runs.csv, summary.md, summary.png, runs/<run>/ with ``keep_bags``). ``progress(done, row)``
     after each run; the Dask options as :func:`roller_twin.batch.cluster.dask_client`."""
     from .cluster import ProgressLine, check_scheduler, dask_client, run_tasks
-    from .output import check_output, staged_output
+    from ..output import BATCH_FILES, check_output_dir, staged_output
     from .summary import write_summary
     from .tables import write_table
 
     check_scheduler(scheduler, security)
     spec = load_spec(spec_path)
     inputs = spec_inputs(spec)
-    check_output(out, overwrite=overwrite, inputs=inputs, names=STUDY_FILES, dirs=("runs",), command="study")
+    check_output_dir(out, overwrite=overwrite, replace_only=BATCH_FILES, inputs=inputs, names=STUDY_FILES, dirs=("runs",), command="study")
     config = check_setup(spec)   # every problem of the set-up before anything runs
     check_size(spec, config.simulator["duration"], max_runs, keep_bags)
     t0 = time.perf_counter()
-    with staged_output(out, overwrite=overwrite, inputs=inputs) as stage:
+    with staged_output(out, replace_only=BATCH_FILES, overwrite=overwrite, inputs=inputs) as stage:
         tasks = study_tasks(spec, stage / "runs" if keep_bags else None)
         if keep_bags:
             (stage / "runs").mkdir()

@@ -13,6 +13,7 @@ import argparse
 import sys
 import time
 
+from ..topics import TOPICS
 from .options import add_param_option, add_time_range_options, time_range_of
 
 NAME = "replay"
@@ -66,9 +67,9 @@ def add_replay_options(p, out: str = "OUT") -> None:
     """The options of one replay, shared by `replay` and `replay-many` (on a parser or an
     argument group; ``out`` names the output bag in the help)."""
     p.add_argument("--copy-input", action="store_true", help=f"copy the input topics into {out}")
-    p.add_argument("--topic", default="/roller/vibration",
+    p.add_argument("--topic", default=TOPICS["vibration"],
                    help="RollerVibration input topic (default %(default)s)")
-    p.add_argument("--output-topic", default="/roller/soil_stiffness",
+    p.add_argument("--output-topic", default=TOPICS["estimate"],
                    help=f"estimate topic in {out} (default %(default)s)")
     p.add_argument("--params", metavar="FILE",
                    help="ROS 2 parameter file with an 'estimator' section (e.g. config/estimator.yaml)")
@@ -89,50 +90,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--progress", action="store_true", help="show progress even when not on a terminal")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress, no summary")
     add_adapter_arguments(p)
-
-
-def estimator_params(params_file: str | None, warn=lambda s: None) -> dict:
-    """The flat estimator values (estimator and ``machine.*`` keys) of a parameter file's
-    'estimator' section (``{}`` without a file). Keys that are not estimator or machine.*
-    parameters (node settings) are left out, with a warning naming them."""
-    from ..estimation.config import ESTIMATOR_PARAMS
-    from ..params import read_param_file
-
-    if not params_file:
-        return {}
-    nodes = read_param_file(params_file)
-    values: dict = {}
-    found = False
-    for key, params in nodes.items():
-        if key in ("/**", "**") or key.split("/")[-1] == "estimator":
-            values.update(params)
-            found = True
-    if not found:
-        raise ValueError(f"{params_file}: no 'estimator' section (sections: {', '.join(nodes) or 'none'})")
-    names = {p.name for p in ESTIMATOR_PARAMS}
-    mine = {k: v for k, v in values.items() if k in names or k.startswith("machine.")}
-    other = sorted(set(values) - set(mine))
-    if other:
-        warn(f"ignoring parameters that are not estimator settings: {', '.join(other)}")
-    return mine
-
-
-def check_estimator_params(params_file: str | None, warn=lambda s: None) -> None:
-    """Validate a parameter file's estimator values as :func:`make_estimator` does (same
-    errors), without building the estimator (no compiled kernels loaded: cheap in a client
-    that only hands the file to workers)."""
-    from ..estimation.config import split_params
-    split_params(estimator_params(params_file, warn))
-
-
-def make_estimator(params_file: str | None, warn=lambda s: None):
-    """SoilStiffnessEstimator from the 'estimator' section of a parameter file (or defaults),
-    see :func:`estimator_params`."""
-    from ..estimation.estimator import SoilStiffnessEstimator
-
-    if not params_file:
-        return SoilStiffnessEstimator()
-    return SoilStiffnessEstimator.from_params(estimator_params(params_file, warn))
 
 
 def estimator_from_bag(path: str):
@@ -193,6 +150,7 @@ def summary_line(result, estimator_seconds: float) -> str:
 
 def run(args) -> int:
     from ..bag.replay import replay
+    from ..estimation.param_file import make_estimator
 
     def warn(msg: str) -> None:
         print(f"roller-twin replay: warning: {msg}", file=sys.stderr)

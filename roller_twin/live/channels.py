@@ -8,7 +8,7 @@ name is the message type (``roller_twin_msgs/msg/RollerVibration``), the schema 
 message unchanged. So Foxglove decodes the live stream as it decodes the bag, and the shipped
 layout's panels work on both.
 
-:func:`msgtype_of` names the message type of a :mod:`roller_twin.loop` record without
+:func:`msgtype_of` names the message type of a :mod:`roller_twin.closed_loop` record without
 encoding it (a sink encodes only what a client has subscribed to).
 """
 from __future__ import annotations
@@ -19,17 +19,11 @@ __all__ = ["ros2_channel", "geojson_channel", "log_geojson", "msgtype_of", "cloc
 def twin_types(*, truth: bool = True, command: bool = True, fix: bool = False) -> dict[str, str]:
     """Topic -> message type of what the twin publishes and records (default namespace): the
     vibration, truth, estimate and command streams, /clock, and a site's /roller/fix."""
-    from ..bag.typestore import CLOCK, EXCITATION, FIX, STIFFNESS, TRUTH, VIBRATION
-    from ..nodes.node_params import FIX_TOPIC, TOPICS
+    from ..topics import MSGTYPES, TOPICS
 
-    out = {TOPICS["vibration"]: VIBRATION, TOPICS["truth"]: TRUTH, TOPICS["estimate"]: STIFFNESS,
-           TOPICS["command"]: EXCITATION, TOPICS["clock"]: CLOCK, "/" + FIX_TOPIC: FIX}
-    drop = [k for k, keep in (("truth", truth), ("command", command)) if not keep]
-    for k in drop:
-        out.pop(TOPICS[k])
-    if not fix:
-        out.pop("/" + FIX_TOPIC)
-    return out
+    keys = ("vibration", "truth", "estimate", "command", "clock", "fix")
+    keep = {"truth": truth, "command": command, "fix": fix}
+    return {TOPICS[k]: MSGTYPES[k] for k in keys if keep.get(k, True)}
 
 
 def ros2_channel(context, topic: str, msgtype: str, definition: str):
@@ -58,7 +52,7 @@ def msgtype_of(record) -> str:
     """The ROS 2 message type a loop record is published as (TypeError for anything else)."""
     from ..bag.convert import RECORD_TYPES
     from ..bag.typestore import CLOCK, FIX
-    from ..loop import ClockTick, Serialized
+    from ..closed_loop.sinks import ClockTick, Serialized
     from ..streams import GnssFix
 
     if isinstance(record, ClockTick):

@@ -21,9 +21,13 @@ Pass plans (``pattern``):
 
 The drum travels the plan's polyline at ``travel_speed`` (positive; reverse passes report a
 negative speed). At every sample the drum meets the soil of the site-grid cells (``cell`` m,
-covering everything driven) under its contact line — the cells whose centres lie within W/2
-across and cell/2 along the direction of travel; its ks and cs are their means (springs in
-parallel along the drum). The cells' state advances as :mod:`.compaction` describes.
+covering everything driven) under its contact line: every cell the line crosses (points spaced
+at most cell/2 along the line, W wide across the direction of travel, each in the cell it falls
+in: :meth:`Site.cells_under`); its ks and cs are their means weighted by the length of line in
+each cell (springs in parallel along the drum), and every such cell is loaded. This is not the
+IC map's coverage rule (a cell's centre under the footprint), on purpose: the map's module
+docstring, :mod:`roller_twin.site.map`, says why. The cells' state advances as
+:mod:`.compaction` describes.
 
 GNSS (``gnss.*``): a fix of the drum centre every 1 / ``rate`` s with white position noise
 (``noise`` m per horizontal axis, ``vertical_noise`` m), status GBAS_FIX (RTK fixed) by default,
@@ -39,12 +43,12 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import Param, ParamError, param, record_from_params, record_params, validate
-from ..site.geo import LocalFrame
+from ..geo import LocalFrame
 from ..streams import FIX_STATUS, GnssFix
 from .compaction import CompactionParams, CompactionState
 
 __all__ = ["SITE_PARAMS", "SITE_PREFIX", "SiteConfig", "Lift", "PassPlan", "Site", "GnssReceiver",
-           "build_plan", "site_from_params", "plan_duration"]
+           "build_plan", "site_from_params", "plan_of", "plan_duration"]
 
 SITE_PREFIX = "site."
 PATTERNS = ("forward_reverse", "turn_around")
@@ -355,14 +359,19 @@ class Site:
         return self.lift.contains(self.cell_x, self.cell_y)
 
 
-def plan_duration(values: Mapping[str, Any]) -> float:
-    """Duration (s) of the pass plan of validated simulator values with a site (drum width
-    ``machine.drum_length``, speed ``travel_speed``)."""
+def plan_of(values: Mapping[str, Any]):
+    """(SiteConfig, MachineParams, PassPlan) of simulator values with a site (drum width
+    ``machine.drum_length``, speed ``travel_speed``), as the simulator builds them."""
     from .machine import MachineParams
     cfg = SiteConfig.from_params({k: v for k, v in values.items() if k.startswith(SITE_PREFIX)})
     machine = MachineParams.from_params({k: v for k, v in values.items() if k.startswith("machine.")},
                                         prefix="machine.")
-    return build_plan(cfg, machine.drum_length, abs(float(values.get("travel_speed", 0.0)))).duration
+    return cfg, machine, build_plan(cfg, machine.drum_length, abs(float(values.get("travel_speed", 0.0))))
+
+
+def plan_duration(values: Mapping[str, Any]) -> float:
+    """Duration (s) of the pass plan of simulator values with a site (:func:`plan_of`)."""
+    return plan_of(values)[2].duration
 
 
 def site_from_params(values: Mapping[str, Any], profile, drum_width: float, speed: float,

@@ -57,6 +57,9 @@ CURVED_DRUM_LAWS = ("lundberg", "lundberg+power")   # laws that use E, nu, L, R
 HARDENING_LAWS = ("power", "lundberg+power")        # laws that use k2
 _LUNDBERG_CONST = 1.8864
 
+#: the default apparent soil mass / drum mass (paper), of every model
+MS_RATIO = 0.2
+
 @dataclass(frozen=True)
 class SoilParams:
     """Soil under the drum (SI units). Validated on construction (clear error naming the bound)."""
@@ -64,7 +67,7 @@ class SoilParams:
     ks: float = param(58e6, "soil stiffness (linear/power law; Lundberg: reference for profile "
                       "scaling)", "N/m", min=0.0, min_exclusive=True)
     cs: float = param(210e3, "soil viscous damping", "N*s/m", min=0.0)
-    ms_ratio: float = param(0.2, "apparent soil mass as a fraction of the drum mass "
+    ms_ratio: float = param(MS_RATIO, "apparent soil mass as a fraction of the drum mass "
                             "(ms = ms_ratio*md)", "", min=0.0, max=5.0)
     law: str = param("linear", "soil spring law", "", choices=tuple(SOIL_LAWS))
     k2: float = param(1.0, "power-law exponent (law=power, lundberg+power): secant stiffness "
@@ -164,11 +167,14 @@ def lundberg_coefficients(E, nu: float, L: float, R: float):
     return a, c0
 
 
-def lundberg_stiffness(F, E: float, nu: float, L: float, R: float):
-    """Paper Eq. 10 (explicit in the force F > 0, N): secant stiffness ks in N/m."""
-    F = np.asarray(F, float)
-    b = np.sqrt(16.0 * R * (1.0 - nu * nu) * F / (math.pi * E * L))
-    return math.pi * E * L / (2.0 * (1.0 - nu * nu) * (_LUNDBERG_CONST + np.log(L / b)))
+@njit(error_model="numpy")
+def lundberg_stiffness(E, F, L, R, nu=0.25):
+    """Paper Eq. 10, explicit in the force: the secant drum-soil stiffness ks (N/m) of modulus E
+    (Pa) under the force F (N, > 0) for a drum of length L and radius R (m), Poisson's ratio nu;
+    NaN where undefined. Scalars, compiled (the estimator's kernels call it; its inverse in E is
+    :func:`roller_twin.estimation.modulus.lundberg_modulus`)."""
+    b = math.sqrt(16.0 * R * (1.0 - nu**2) * F / (math.pi * E * L))
+    return math.pi * E * L / (2.0 * (1.0 - nu**2) * (_LUNDBERG_CONST + math.log(L / b)))
 
 
 @njit

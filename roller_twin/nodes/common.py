@@ -24,17 +24,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..errors import UsageError
 from ..params import Param, ParamError, validate
-from .node_params import TOPICS  # the node topics (CONTRACT), defined without rclpy
+from ..topics import NODE_TOPICS, TOPICS  # the node topics (CONTRACT), defined without rclpy
 
-__all__ = ["message_class", "TOPICS", "NODE_TOPICS", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
+__all__ = ["message_class", "node_parser", "record_target", "spin_main", "sensor_qos", "event_qos", "publisher", "subscription", "declare_params", "params_callback", "make_executor",
            "run_main", "split_args", "EXECUTORS", "DrainableExecutor"]
-
-# the names the nodes publish and subscribe under: relative, so that a node namespace
-# (``--ros-args -r __ns:=/roller2``, a launch file's ``namespace``) moves a whole twin; in the
-# default namespace they resolve to TOPICS exactly. /diagnostics and /clock stay global (one
-# diagnostics aggregator and one clock per graph, as ROS tools expect).
-NODE_TOPICS = {key: name if key in ("diagnostics", "clock") else name.lstrip("/")
-               for key, name in TOPICS.items()}
 
 EXECUTORS = ("single", "events")
 
@@ -222,6 +215,25 @@ class DrainableExecutor(SingleThreadedExecutor):
         return n
 
 
+def drain_subscriptions(subs, on_message: Callable[[str, Any], None]) -> int:
+    """Take every message queued in the raw subscriptions ``subs`` (``(topic, subscription)``
+    pairs), without a wait set per message, handing each to ``on_message(topic, data)``;
+    returns how many (the recorder's and the live bridge's wake-ups)."""
+    n = 0
+    for topic, sub in subs:
+        while True:
+            try:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+            except Exception:  # noqa: BLE001 - destroyed / context shut down
+                break
+            if got is None:
+                break
+            on_message(topic, got[0])
+            n += 1
+    return n
+
+
 def make_executor(kind: str, context=None):
     """'single' -> DrainableExecutor (a SingleThreadedExecutor), 'events' ->
     rclpy.experimental.EventsExecutor."""
@@ -297,7 +309,7 @@ def foreign_publishers(node, topics: Iterable[str], own: Iterable[tuple[str, str
 
 def refuse_if_busy(node, topics: Iterable[str], own: Iterable[tuple[str, str]] = (), wait: float = 1.0) -> None:
     """Raise :class:`DomainBusy` (one line naming ROS_DOMAIN_ID) when another process already
-    publishes one of ``topics``: two twins on one domain read each other's messages (issue 13)."""
+    publishes one of ``topics``: two twins on one domain read each other's messages."""
     import os
     busy = foreign_publishers(node, topics, own, wait)
     if busy:
@@ -424,6 +436,32 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
     return code
 
 
+def node_parser(prog: str, description: str, executor: str = "single", *,
+                record: bool = False) -> argparse.ArgumentParser:
+    """The command line of a node executable (the ROS arguments, ``--ros-args ...``, are
+    rclpy's): ``--executor`` (default ``executor``) and with ``record`` ``--record DIR`` and
+    ``--overwrite`` (the simulator, the twin: :func:`record_target`)."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    if record:
+        p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR (recorded "
+                       "into DIR.partial, renamed to DIR when it closes)")
+        p.add_argument("--overwrite", action="store_true", help="with --record: replace DIR if it holds a bag "
+                       "(of an earlier run; nothing but a bag's files); the old bag stays until the new one is closed")
+    p.add_argument("--executor", choices=EXECUTORS, default=executor, help=f"rclpy executor (default: {executor})")
+    return p
+
+
+def record_target(args) -> str | None:
+    """The --record directory, checked before anything starts (refused if it exists, without
+    ``--overwrite``, or holds other files; ``--overwrite`` without ``--record``: a usage error)."""
+    from ..output import BAG_FILES, check_outputs
+    if args.overwrite and not args.record:
+        raise UsageError("--overwrite needs --record DIR")
+    if args.record:
+        check_outputs([(args.record, "dir", "--record", BAG_FILES)], overwrite=args.overwrite)
+    return args.record
+
+
 def spin_node(node, executor_kind: str, context) -> int:
     """Spin ``node`` on a new executor of ``executor_kind`` until the context shuts down
     (Ctrl-C / SIGTERM); the node is destroyed afterwards. The body of a one-node ``main``."""
@@ -435,6 +473,13 @@ def spin_node(node, executor_kind: str, context) -> int:
     finally:
         node.destroy_node()
     return 0
+
+
+def spin_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentParser, node_class) -> int:
+    """The ``main`` of a one-node executable: :func:`run_main` of ``node_class(context=...)``
+    spun on ``--executor`` until shutdown (:func:`spin_node`)."""
+    return run_main(prog, argv, parser, lambda args, context: spin_node(node_class(context=context), args.executor,
+                                                                         context))
 
 
 def run_in_own_context(body, args) -> int:

@@ -18,7 +18,7 @@ Two clocks (parameter ``clock``):
   caps the speed.
 
 No sample is ever skipped: first_index runs 0, n, 2n, ... (n = ``samples_per_message``) and a
-late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.nodes.scenario`.
+late loop publishes the backlog at once. Scenario: see :mod:`roller_twin.closed_loop.scenario`.
 ``--record DIR`` records the run (BagRecorder, MCAP; ``--overwrite`` replaces an earlier bag there).
 
 Executor: a SingleThreadedExecutor that can *drain* (run every queued callback, see
@@ -39,20 +39,18 @@ from contextlib import contextmanager
 
 from rclpy.node import Node
 
-from ..errors import UsageError
-from .common import EXECUTORS, NODE_TOPICS, TOPICS, declare_params, event_qos, make_executor, run_main, sensor_qos, publisher, subscription
+from ..topics import NODE_TOPICS, TOPICS, record_topics
+from .common import (declare_params, event_qos, make_executor, node_parser, publisher, record_target, run_main,
+                     sensor_qos, subscription)
 from .convert import command_from_msg, fix_to_msg, stamp_ns, time_msg, truth_to_msg, vibration_to_msg
-from .scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
+from ..closed_loop.scenario import (SCENARIO_PARAM, SIMULATOR_PARAMS, build_simulator, chunk_samples, clock_ns, load_scenario,
                        message_slices, run_duration, sim_start_ns)
 from .stats import OK, WARN, Window, diagnostic_array
 
 __all__ = ["SimulatorNode", "main", "RECORD_TOPICS"]
 
-from .node_params import FIX_TOPIC  # noqa: E402  (relative, as NODE_TOPICS: /roller/fix; site scenarios)
-
 # what --record keeps: the twin's topics as its nodes name them (resolved in the node's namespace)
-RECORD_TOPICS = (NODE_TOPICS["vibration"], NODE_TOPICS["truth"], NODE_TOPICS["command"],
-                 NODE_TOPICS["estimate"], NODE_TOPICS["diagnostics"], FIX_TOPIC)
+RECORD_TOPICS = record_topics(sim_time=False)
 
 
 class SimulatorNode(Node):
@@ -93,7 +91,7 @@ class SimulatorNode(Node):
         self.fix_pub = None
         if self.sim.site is not None:
             from sensor_msgs.msg import NavSatFix
-            self.fix_pub = publisher(self, NavSatFix, FIX_TOPIC, event_qos(100))
+            self.fix_pub = publisher(self, NavSatFix, NODE_TOPICS["fix"], event_qos(100))
         self.fixes = 0
         self.diag_timer = None  # diagnostics are sent from run() on the wall clock
         # state and statistics
@@ -339,30 +337,8 @@ def recording(node, out_dir, topics=RECORD_TOPICS, overwrite: bool = False):
 
 
 def build_parser(prog: str = "simulator") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="roller_twin simulator node (parameters via "
-                                "--ros-args -p NAME:=VALUE / --params-file FILE; -p scenario:=FILE)")
-    add_record_arguments(p)
-    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
-    return p
-
-
-def add_record_arguments(p) -> None:
-    """``--record DIR`` and ``--overwrite`` (simulator, twin)."""
-    p.add_argument("--record", metavar="DIR", help="record the run into a rosbag2 MCAP bag in DIR (recorded "
-                   "into DIR.partial, renamed to DIR when it closes)")
-    p.add_argument("--overwrite", action="store_true", help="with --record: replace DIR if it holds a bag "
-                   "(of an earlier run; nothing but a bag's files); the old bag stays until the new one is closed")
-
-
-def record_target(args) -> str | None:
-    """The --record directory, checked before anything starts (refused if it exists, without
-    ``--overwrite``, or holds other files; ``--overwrite`` without ``--record``: a usage error)."""
-    from ..output import BAG_FILES, check_outputs
-    if args.overwrite and not args.record:
-        raise UsageError("--overwrite needs --record DIR")
-    if args.record:
-        check_outputs([(args.record, "dir", "--record", BAG_FILES)], overwrite=args.overwrite)
-    return args.record
+    return node_parser(prog, "roller_twin simulator node (parameters via --ros-args -p NAME:=VALUE / "
+                       "--params-file FILE; -p scenario:=FILE)", record=True)
 
 
 def main(argv=None) -> int:

@@ -21,11 +21,12 @@ import time
 
 from rclpy.parameter import Parameter
 
-from .common import EXECUTORS, TWIN_TOPICS, make_executor, refuse_if_busy, run_main
+from .common import TWIN_TOPICS, make_executor, node_parser, record_target, refuse_if_busy, run_main
 from .controller import ControllerNode
 from .estimator import EstimatorNode
-from .node_params import TWIN_NAMES
-from .simulator import RECORD_TOPICS, SimulatorNode, add_record_arguments, record_target, recording
+from ..closed_loop.node_params import TWIN_NAMES
+from ..topics import record_topics
+from .simulator import SimulatorNode, recording
 
 __all__ = ["Twin", "main", "ALL_NAMES"]
 
@@ -100,11 +101,9 @@ class Twin:
 
 
 def build_parser(prog: str = "twin") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="roller_twin closed loop in one process: simulator, "
-                                "estimator, controller (parameters via --ros-args -p / --params-file)")
-    add_record_arguments(p)
-    p.add_argument("--executor", choices=EXECUTORS, default="single", help="rclpy executor (default: single)")
     from ..live.server import add_live_arguments
+    p = node_parser(prog, "roller_twin closed loop in one process: simulator, estimator, controller "
+                    "(parameters via --ros-args -p / --params-file)", record=True)
     add_live_arguments(p)
     return p
 
@@ -123,7 +122,7 @@ def main(argv=None) -> int:
             twin.destroy()
             raise
         # the estimator's clock is simulated time in sim_time mode (use_sim_time), wall otherwise
-        topics = RECORD_TOPICS + (("/clock",) if twin.simulator.sim_time else ())
+        topics = record_topics(twin.simulator.sim_time)
         try:
             with recording(twin.estimator, target, topics, overwrite=args.overwrite), \
                     attach_twin(live, twin, topics):
