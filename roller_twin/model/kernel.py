@@ -530,6 +530,16 @@ def _record_event(evt, evkind, nev, t, kind):
 
 
 @njit
+def _event_sides(evs, nev, col, mode, seg, p, t, y, dy):
+    """Row nev of ``evs``, columns col .. col + 2: the drum velocity and the drum and frame
+    accelerations of state y at time t in ``mode`` (dy: scratch)."""
+    rhs(mode, seg, p, t, y, dy)
+    evs[nev, col] = y[Y_VD]
+    evs[nev, col + 1] = dy[Y_VD]
+    evs[nev, col + 2] = dy[Y_VF]
+
+
+@njit
 def _g_start(mode, gap_off, y, fc):
     """The event function value g0 at a (re)start of the stepping (Fc = fc in contact)."""
     if mode == CONTACT:
@@ -559,12 +569,15 @@ def _start_segment(mode, seg, p, t, y, f0, dy, gap_off):
 # ------------------------------------------------------------------------ outer loop
 @njit
 def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
-              tout, yout, aout, fcout, modeout, evt, evkind, max_steps, gapbuf):
+              tout, yout, aout, fcout, modeout, evt, evkind, evs, max_steps, gapbuf):
     """Integrate across all segments; y is updated in place to the final state.
 
     Outputs (state, accelerations [z̈d, z̈f, z̈s], Fc, mode) at the sorted times ``tout``
     (within [tseg[0], tseg[-1]]); events (time, kind EV_*) into ``evt``/``evkind`` up to their
-    capacity. Returns (mode, n_events, status ST_*, h, n_steps, n_rejected). gapbuf[0]
+    capacity, and into the rows of ``evs`` (up to its length; 0 rows: not kept) the drum
+    velocity and the drum and frame accelerations just before and just after the switch,
+    [vd, z̈d, z̈f] before, then after (:func:`_event_sides`; the velocity jump of a merge is
+    an acceleration impulse the sensor chain filters). Returns (mode, n_events, status ST_*, h, n_steps, n_rejected). gapbuf[0]
     (in/out): the re-contact arming offset (0 armed, else gap_eps = 100·rtol·z0; see above).
     """
     K = np.empty((16, N_STATE))
@@ -583,9 +596,16 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
     for i in range(om.shape[0]):
         seg = segment_inputs(tseg[i], i, om, dom, th, me, ks, cs, la, lc, p)
         t, tend = tseg[i], tseg[i + 1]
+        mode_before = mode
+        keep = nev < evs.shape[0]
+        if keep:
+            _copy(y, ytmp)
         mode, kind, fc0 = _start_segment(mode, seg, p, t, y, f0, dy, gap_off)
         if kind != 0:
             gap_off = _armed_offset(kind, gap_off, gap_eps)
+            if keep:
+                _event_sides(evs, nev, 0, mode_before, seg, p, t, ytmp, dy)
+                _event_sides(evs, nev, 3, mode, seg, p, t, y, dy)
             nev = _record_event(evt, evkind, nev, t, kind)
         io = _emit_known(tout, yout, aout, fcout, modeout, io, t, mode, y, f0, fc0)
         g0 = _g_start(mode, gap_off, y, fc0)
@@ -612,8 +632,13 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                     dense_state(x, y, F, ynew)
                 _copy(ynew, y)
                 t = tend if (x >= 1.0 and clipped) else t + x * hh
+                keep = nev < evs.shape[0]
+                if keep:
+                    _event_sides(evs, nev, 0, mode, seg, p, t, y, dy)
                 mode, kind = _switch(mode, seg, p, t, y, dy)
                 gap_off = _armed_offset(kind, gap_off, gap_eps)
+                if keep:
+                    _event_sides(evs, nev, 3, mode, seg, p, t, y, dy)
                 nev = _record_event(evt, evkind, nev, t, kind)
                 g0 = _restart(mode, seg, p, gap_off, t, y, f0, dy)
                 if x < 1.0 and not clipped:

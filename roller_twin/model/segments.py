@@ -24,6 +24,7 @@ __all__ = ["MODELS", "OMEGA_FLOOR", "TWO_PI", "ModelSetup", "SegmentResult", "ch
 MODELS = {"3dof": K.MODEL_3DOF, "2dof": K.MODEL_2DOF}
 TWO_PI = 2.0 * math.pi
 OMEGA_FLOOR = TWO_PI * 1.0  # rad/s: cdf = kdf·η/max(Ω, 2π·1 Hz) so a stopped eccentric stays finite
+_NO_EVENT_SIDES = np.empty((0, 6))   # the integrator keeps no event sides (kernel.integrate's evs)
 
 
 def wrap_angle(theta):
@@ -107,6 +108,7 @@ class SegmentResult:
     n_steps: int
     n_rejected: int
     h_last: float
+    event_sides: np.ndarray | None = None   # (events, 6): [vd, z̈d, z̈f] before, then after each event
 
 
 def _vec(a, n):
@@ -125,7 +127,7 @@ def check_status(status: int) -> None:
 def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks, cs, tout,
                  *, rtol: float = 1e-10, h0: float | None = None, event_capacity: int = 100000,
                  max_steps: int = 50_000_000, gap_state: np.ndarray | None = None,
-                 omega_rate=None, atol: np.ndarray | None = None) -> SegmentResult:
+                 omega_rate=None, atol: np.ndarray | None = None, event_sides: bool = False) -> SegmentResult:
     """Integrate with inputs piecewise constant on [tseg[i], tseg[i+1]).
 
     omega (rad/s, at each segment start), theta (eccentric angle at each segment start, rad),
@@ -135,7 +137,8 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     follow θ = ∫Ω dt). tout: sorted output times inside [tseg[0], tseg[-1]].
     ``gap_state``: 1-element array carrying the re-contact arming state between calls (the
     stepping simulator keeps one); None = armed. ``atol``: the absolute tolerances (6,), None =
-    ``setup.atol(rtol)`` (a caller running many blocks computes them once).
+    ``setup.atol(rtol)`` (a caller running many blocks computes them once). ``event_sides``:
+    keep each event's two sides (:func:`.kernel.integrate`'s ``evs``) in the result.
     """
     tseg = np.ascontiguousarray(tseg, float)
     n = len(tseg) - 1
@@ -154,17 +157,19 @@ def run_segments(setup: ModelSetup, y0, mode0: int, tseg, omega, theta, m0e0, ks
     cap = int(event_capacity)
     evt = np.empty(cap)
     evk = np.empty(cap, dtype=np.int64)
+    evs = np.empty((cap, 6)) if event_sides else _NO_EVENT_SIDES
     if h0 is None:
         h0 = min(TWO_PI / max(float(om.max()) if n else 1.0, 1.0) / 64.0, 1e-3)
     mode, nev, status, h, nsteps, nrej = K.integrate(
         y, int(mode0), tseg, om, dom, th, me, kk, cc, la, lc, setup.p, setup.atol(rtol) if atol is None else atol,
         float(rtol),
-        float(h0), tout, yout, aout, fout, mout, evt, evk, int(max_steps),
+        float(h0), tout, yout, aout, fout, mout, evt, evk, evs, int(max_steps),
         np.zeros(1) if gap_state is None else gap_state)
     check_status(status)
     nev_kept = min(nev, cap)
     return SegmentResult(yout, aout, fout, mout, y, int(mode), evt[:nev_kept].copy(),
-                         evk[:nev_kept].copy(), int(nsteps), int(nrej), float(h))
+                         evk[:nev_kept].copy(), int(nsteps), int(nrej), float(h),
+                         evs[:nev_kept].copy() if event_sides else None)
 
 
 def run_rk4(setup: ModelSetup, y0, mode0: int, dt: float, omega, theta, m0e0, ks, cs,

@@ -39,10 +39,13 @@ from .block_inputs import block_inputs
 from .block_outputs import (ANGLE, DRUM_UP, DRUM_V, DRUM_Z, FC_TRUTH, FC_VIB, FRAME_UP, FRAME_Z, SOIL_MASS, SOIL_Z,
                             SPEED, block_rows)
 from .block_run import run_block
+from .daq import SimulatedDaq
 from .integrate import ModelSetup, run_rk4, wrap_angle
 from .machine import DD138, MachineParams
 from .profile import SoilProfile
 from .profile_kernel import soil_valid
+from .segments import TWO_PI
+from .sensor_chain import SensorChain
 from .soil import SoilParams
 
 __all__ = ["RollerSimulator"]
@@ -83,13 +86,16 @@ class RollerSimulator:
     equilibrium at rest. rtol: integrator tolerance. scheme: "events" (default, event-located
     DOP853) or "rk4" (the paper's reference scheme: one fixed RK4 step per sample — 0.5 ms at
     2 kHz — with switching tested at the samples only; biases loss-of-contact peaks by 1–2 %).
+    ``chain`` (:class:`.sensor_chain.SensorChain`, None: ideal): the DAQ's analog filters and
+    delays applied to the continuous response before the ``sensors`` (:mod:`.daq`); the ideal
+    chain leaves every sample as it was, bit for bit.
     """
 
     def __init__(self, machine: MachineParams = DD138, soil: SoilParams | None = None, *,
                  model: str = "3dof", sample_rate: float = 2000.0, frequency: float = 30.0,
                  eccentric_moment: float = 0.98, travel_speed: float = 0.0, profile=None,
                  sensors=None, actuator=None, start_time_ns: int = 0, settle: bool = True,
-                 rtol: float = 1e-10, scheme: str = "events", site=None):
+                 rtol: float = 1e-10, scheme: str = "events", site=None, chain: SensorChain | None = None):
         self._setup = ModelSetup(machine, SoilParams() if soil is None else soil, model)
         self.sample_rate = _number("sample_rate", sample_rate, positive=True)
         f = _number("frequency", frequency, positive=True)
@@ -110,6 +116,13 @@ class RollerSimulator:
         if actuator is not None and not all(callable(getattr(actuator, m, None))
                                             for m in ("set_target", "update", "ramp")):
             raise ParamError(["actuator must provide set_target(f, m0e0), update(dt) and ramp(n, dt)"])
+        if chain is not None and not isinstance(chain, SensorChain):
+            raise ParamError([f"chain must be a SensorChain, got {type(chain).__name__}"])
+        self.chain = SensorChain() if chain is None else chain
+        self._daq = None if self.chain.ideal else SimulatedDaq(self.chain, 1.0 / self.sample_rate)
+        if self._daq is not None and self._daq.grid and scheme != "events":
+            raise ParamError([f"scheme = {scheme!r}: the sensor chain's filters and accelerometer delays "
+                              "need the continuous response (scheme events)"])
         self.profile, self.sensors, self.actuator = profile, sensors, actuator
         self.site = site
         self.model = model
@@ -133,8 +146,11 @@ class RollerSimulator:
             ks0, cs0 = start["ks"], start["cs"]
         self._y = self._setup.static_state(float(ks0[0]))
         self._mode = 1
+        orbit = None
         if settle and self._freq > 0 and self._me > 0:
-            self._settle(float(ks0[0]), float(cs0[0]))
+            orbit = self._settle(float(ks0[0]), float(cs0[0]))
+        if self._daq is not None:
+            self._start_daq(orbit, float(ks0[0]), float(cs0[0]))
 
     # ------------------------------------------------------------------ inputs
     def set_excitation(self, frequency: float, eccentric_moment: float) -> None:
@@ -170,9 +186,19 @@ class RollerSimulator:
     def _settle(self, ks, cs):
         from .steady_state import steady_state_at  # local import: steady_state imports integrate
 
-        y, mode, _ = steady_state_at(self._setup, self._freq, self._me, ks, cs, 0.0, rtol=self.rtol,
-                                     gap_state=self._gap)
+        y, mode, orbit = steady_state_at(self._setup, self._freq, self._me, ks, cs, 0.0, rtol=self.rtol,
+                                         gap_state=self._gap)
         self._y, self._mode, self._theta = y.copy(), int(mode), 0.0
+        return orbit
+
+    def _start_daq(self, orbit, ks, cs):
+        """The sensor chain's past (t < 0): the settled orbit, else rest (:mod:`.daq`)."""
+        omega = TWO_PI * self._freq
+        if orbit is None or not self._daq.grid:   # (the angle turns at the start speed either way)
+            self._daq.at_rest(self._theta, omega)
+            return
+        self._daq.preroll(self._setup, self._y, self._mode, orbit.periods / self._freq, omega, self._me, ks,
+                          cs, rtol=self.rtol, atol=self._atol, gap_state=self._gap)
 
     # ------------------------------------------------------------------ stepping
     def advance(self, n_samples: int) -> tuple[VibrationBlock, TruthBlock]:
@@ -192,7 +218,7 @@ class RollerSimulator:
         else:
             where = self.site.soil_at((i0 + np.arange(n)) * dt)
             x, ks, cs = where["s"], where["ks"], where["cs"]
-        y, acc, fc, mode = self._run(dt, inp.om, inp.dom, inp.theta, me, ks, cs)
+        y, acc, fc, mode, drum_up, frame_up = self._run(dt, inp.om, inp.dom, inp.theta, me, ks, cs)
         if n:
             self._theta = wrap_angle(self._theta + inp.step_sum)
         self._index += n
@@ -202,7 +228,18 @@ class RollerSimulator:
             self.site.load(where, dt, f_s, fc, mode == 1)
             self._x = float(self.site.plan.at(self._index * dt)[2])
         rows = block_rows(y, acc, fc, inp.theta, self._soil_mass, self.travel_speed)
+        if self._daq is not None and n:
+            self._measured_rows(rows, drum_up, frame_up, inp)
         return self._records(i0, rows, f_s, inp.me_sum, ks, cs, mode, x, where)
+
+    def _measured_rows(self, rows, drum_up, frame_up, inp) -> None:
+        """The accelerations and the angle as the sensor chain reports them, into the rows of
+        the measured channels (the truth rows stay exact)."""
+        if drum_up is not None:
+            rows[DRUM_UP], rows[FRAME_UP] = drum_up, frame_up
+        angle = self._daq.angle(inp.theta, inp.om, inp.dom)
+        if angle is not None:
+            rows[ANGLE] = angle
 
     def _records(self, i0, rows, f_s, me_sum, ks, cs, mode, x, where) -> tuple[VibrationBlock, TruthBlock]:
         """The block's VibrationBlock (accelerations through the sensors) and TruthBlock from
@@ -246,17 +283,22 @@ class RollerSimulator:
     def _run(self, dt, om, dom, th, me, ks, cs):
         """Integrate len(om) sample intervals of dt from the current state with the per-sample
         inputs (Ω, Ω̇, θ at the interval start, m0e0, ks, cs); consecutive equal samples form
-        one segment. Returns the (states, accelerations, Fc, mode) at the sample starts."""
+        one segment. Returns the (states, accelerations, Fc, mode) at the sample starts and the
+        drum and frame accelerations as the sensor chain measures them (None: the true ones)."""
         n = len(om)
         if n == 0:
-            return np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int)
-        if self.scheme == "rk4":
+            return np.zeros((0, 6)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, int), None, None
+        drum_up = frame_up = None
+        if self._daq is not None and self._daq.grid:
+            res, drum_up, frame_up = self._daq.run(self._setup, self._y, self._mode, om, dom, th, me, ks, cs,
+                                                   rtol=self.rtol, atol=self._atol, gap_state=self._gap)
+        elif self.scheme == "rk4":
             res = run_rk4(self._setup, self._y, self._mode, dt, om, th, me, ks, cs, omega_rate=dom)
         else:
             res = run_block(self._setup, self._y, self._mode, dt, om, dom, th, me, ks, cs, rtol=self.rtol,
                             atol=self._atol, gap_state=self._gap, event_capacity=_EVENTS_KEPT)
         self._y, self._mode = res.y_end, res.mode_end   # y_end: the result's own array
-        return res.y, res.acc, res.fc, res.mode
+        return res.y, res.acc, res.fc, res.mode, drum_up, frame_up
 
     def _reported_ks(self, ks):
         """Stiffness in force: ks for linear/power (power: the secant at the static point);
