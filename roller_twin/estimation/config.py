@@ -2,17 +2,20 @@
 
 Every tunable is declared once, as a :func:`roller_twin.params.param` field of
 :class:`EstimatorConfig` (attribute = the dotted name with '_'; dotted names become nested keys
-in ``config/estimator.yaml``); :data:`ESTIMATOR_PARAMS` is derived from the fields. Machine
-constants are not here: they are ``machine.*`` keys handled by
+in ``config/estimator.yaml``); :data:`ESTIMATOR_PARAMS` is derived from the fields, followed by
+the sensor chain's ``sensor_chain.*`` (declared once in :mod:`roller_twin.model.sensor_chain`,
+shared with the simulator: what the user declares about the DAQ; the record's
+``sensor_chain`` field). Machine constants are not here: they are ``machine.*`` keys handled by
 :class:`roller_twin.model.machine.MachineParams`; :func:`split_params` separates both from one
 flat parameter dict (the node's parameter set).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from ..model.machine import MachineParams
+from ..model.sensor_chain import SENSOR_CHAIN_PARAMS, SENSOR_CHAIN_PREFIX, SensorChain
 from ..params import Param, param, record_from_params, record_params, record_values, validate_record
 
 __all__ = ["ESTIMATOR_PARAMS", "EstimatorConfig", "split_params", "MACHINE_PREFIX"]
@@ -202,22 +205,40 @@ class EstimatorConfig:
     modulus_poisson_ratio: float = param(
         0.25, "Poisson ratio nu of the soil for the Lundberg modulus", "",
         name="modulus.poisson_ratio", min=0.0, max=0.49)
+    compensation_min_gain: float = param(
+        0.2, "declared sensor chain: a harmonic the declared filter attenuates below this gain "
+        "|H| is not divided back (that would amplify its noise by 1/|H|): the harmonic fit "
+        "stops before it, and an interval that needs it (the fundamental; in loss of contact "
+        "every harmonic up to 'harmonics', for the re-contact impact) is invalid with the "
+        "reason (see estimation.compensation)", "", name="compensation.min_gain", min=0.01,
+        max=1.0)
+    compensation_impact_guard: float = param(
+        0.002, "declared drum filter, loss of contact: this long after the re-contact impact "
+        "the rebuilt samples stay out of the loop regression (see estimation.impact)", "s",
+        name="compensation.impact_guard", min=0.0, max=0.05)
+    sensor_chain: SensorChain = field(default_factory=SensorChain)   # sensor_chain.* (declared there)
 
     def __post_init__(self):
         validate_record(self, "EstimatorConfig")
+        if not isinstance(self.sensor_chain, SensorChain):
+            raise TypeError(f"sensor_chain must be a SensorChain, got {type(self.sensor_chain).__name__}")
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any] | None = None, source: str = "estimator parameters"
                     ) -> "EstimatorConfig":
-        """Build from a flat dict of dotted names (unknown keys rejected, defaults filled in)."""
-        return record_from_params(cls, values, source=source)
+        """Build from a flat dict of dotted names (unknown keys rejected, defaults filled in);
+        the ``sensor_chain.*`` keys build the chain (:class:`~roller_twin.model.sensor_chain.SensorChain`)."""
+        values = dict(values or {})
+        chain = {k: values.pop(k) for k in list(values) if k.startswith(SENSOR_CHAIN_PREFIX)}
+        return record_from_params(cls, values, source=source,
+                                  sensor_chain=SensorChain.from_params(chain, source=source))
 
     def to_params(self) -> dict[str, Any]:
         """Flat dict of dotted parameter names."""
-        return record_values(self)
+        return {**record_values(self), **self.sensor_chain.to_params()}
 
 
-ESTIMATOR_PARAMS: tuple[Param, ...] = record_params(EstimatorConfig)
+ESTIMATOR_PARAMS: tuple[Param, ...] = record_params(EstimatorConfig) + SENSOR_CHAIN_PARAMS
 
 
 def split_params(values: Mapping[str, Any]) -> tuple[EstimatorConfig, MachineParams]:

@@ -195,10 +195,11 @@ def impact_shape(theta, theta_impact, omega):
 def correct_impact(motion, force, th, omega, md, weight, context):
     """Restore a re-contact impulse the samples miss: with the flight plateau F_off of
     :func:`detect_impact`, dv = -F_off T / md; z += dv h, z' += dv h', z'' -= dv / T,
-    Fc -= F_off, A_d1 += dv (2 / T) e^{-i theta_impact}. Returns (motion, force, impact)."""
+    Fc -= F_off, A_d1 += dv (2 / T) e^{-i theta_impact}. Returns (motion, force, the first
+    sample after the impact, -1: none)."""
     i_imp, f_off, _ = detect_impact(force.fc, force.sigma, weight, 3, max(context - 1, 3))
     if i_imp < 0:
-        return motion, force, False
+        return motion, force, -1
     T = TWO_PI / omega
     dv = -f_off * T / md
     th_imp = 0.5 * (th[i_imp - 1] + th[i_imp])
@@ -211,14 +212,17 @@ def correct_impact(motion, force, th, omega, md, weight, context):
         fc[i] -= f_off
         fcs[i] -= f_off
     a1 = motion.a1 + dv * (2.0 / T) * np.exp(-1j * th_imp)
-    return DrumMotion(zd, vd, ad, a1, motion.amplitude), force, True
+    return DrumMotion(zd, vd, ad, a1, motion.amplitude), force, i_imp
 
 
 @njit(error_model="numpy")
-def contact_state(force, impact, context, contact_threshold, weight, m_mean, omega):
-    """:class:`ContactState` of the interval [context:]. Loss of contact: Fc <= 3 sigma after
-    a restored impact, else the smooth Fc <= 0 (window: either); airborne: std(Fc) < 5 % of
-    m0e0 Omega^2."""
+def contact_state(force, impact_at, context, contact_threshold, weight, m_mean, omega, guard):
+    """:class:`ContactState` of the interval [context:] (``impact_at``: the first sample after
+    a restored impact, -1: none). Loss of contact: Fc <= 3 sigma after a restored impact, else
+    the smooth Fc <= 0 (window: either); airborne: std(Fc) < 5 % of m0e0 Omega^2. The
+    ``guard`` samples from a restored impact on are left out of the contact mask (the loop
+    regression's samples; 0 with ideal sensors, see :mod:`.impact`)."""
+    impact = impact_at >= 0
     sigma = force.sigma
     wl = False
     for i in range(force.fc.size):
@@ -228,6 +232,9 @@ def contact_state(force, impact, context, contact_threshold, weight, m_mean, ome
     fc = force.fc[context:].copy()
     fcs = force.smooth[context:]
     contact = fc > max(contact_threshold * weight, 3.0 * sigma)
+    if impact and guard > 0:
+        for i in range(max(impact_at - context, 0), min(impact_at - context + guard, fc.size)):
+            contact[i] = False
     cnt = 0
     for i in range(fc.size):
         if (fc[i] <= 3.0 * sigma) if impact else (fcs[i] <= 0.0):

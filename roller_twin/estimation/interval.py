@@ -28,9 +28,12 @@ import math
 from ..model.machine import MachineParams
 from ..streams import STATUS
 from .buffer import Window
+from .compensation import ChainModel, chain_model, compensate
 from .config import EstimatorConfig
 from .harmonic import phase_lag
+from .harmonic_fit import Spectrum
 from .icmv import Icmv, icmv_values
+from .impact import filtered_contact_force, fit_impact, impact_reason, onset, rebuilt_drum
 from .interval_fit import FitSettings, IntervalFit, fit_interval
 from .methods import run_methods
 from .modulus import MIN_BRANCH_SAMPLES, branch_modulus
@@ -71,8 +74,17 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
         return ended
     omega, half = TWO_PI * s.f_mean, s.turns >= 1.9
     order = min(cfg.trend_order, 1) if s.turns < 1.9 else cfg.trend_order
-    fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
-                       _settings(cfg, machine, prior.mount_impedance, omega, order))
+    settings = _settings(cfg, machine, prior.mount_impedance, omega, order)
+    model = chain_model(cfg.sensor_chain)
+    if model is None:
+        fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
+                           settings)
+    else:
+        fit, k_max, why = compensated_fit(window, s.theta, has_frame, context, omega, s.m_mean,
+                                          k_max, half, settings, model, cfg, sample_rate)
+        if why:
+            return _ended(status | STATUS["FIT_POOR"], why, frequency=s.f_mean,
+                          eccentric_moment=s.m_mean)
     icmv = icmv_values(fit.spectrum)
     status, loss = _motion_flags(fit, icmv, half, status, cfg)
     carried = prior.soil_mass is not None and math.isfinite(prior.soil_mass)
@@ -84,6 +96,49 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     fields = _response(s, fit, icmv, ctx, results)
     fields, noise = publish_rule(fields, results, status, s, fit, ctx, prior.residual_reference)
     return IntervalResult(fields, _diagnostics(fields, fit, ctx, results, noise), fit)
+
+
+def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega: float,
+                    m_mean: float, k_max: int, half: bool, settings: FitSettings,
+                    model: ChainModel, cfg: EstimatorConfig, sample_rate: float):
+    """(IntervalFit, drum harmonics used, reason: '' or why the interval is invalid) of a
+    window through the declared sensor chain: the compensation (:mod:`.compensation`), and
+    in loss of contact behind a drum filter the re-contact impact (:mod:`.impact`)."""
+    comp = compensate(window, theta, has_frame, omega, k_max, half, model,
+                      cfg.compensation_min_gain, cfg.frame_harmonics)
+    if comp.reason:
+        return None, k_max, comp.reason
+    if has_frame:
+        settings = settings._replace(frame_harmonics=float(min(settings.frame_harmonics,
+                                                                comp.frame_orders)))
+    fit = fit_interval(comp.window, comp.theta, has_frame, context, omega, m_mean, comp.k_max,
+                       half, settings)
+    c = fit.contact
+    if not (model.drum.filtered and c.window_loss) or c.airborne or fit.fit.subharmonic:
+        return _resolved_spectrum(fit, comp.k_max), comp.k_max, ""
+    if comp.k_max < k_max:
+        return None, k_max, impact_reason(model, omega, k_max, cfg.compensation_min_gain)
+    t = (comp.theta - comp.theta[0]) / omega
+    force = filtered_contact_force(window.drum, comp.theta, window.freq, window.m0e0, fit.frame.a1,
+                                   model, omega, settings.md, settings.mf, settings.weight)
+    t_e = onset(force, t, context, model)
+    if not math.isfinite(t_e):
+        return None, k_max, "sensor chain: no re-contact impact found in the filtered drum signal"
+    drum = rebuilt_drum(window.drum, comp.theta, omega, k_max,
+                        fit_impact(window.drum, comp.theta, omega, t_e, model), model)
+    guard = int(math.ceil(cfg.compensation_impact_guard * sample_rate - 1e-9))
+    fit = fit_interval(comp.window._replace(drum=drum), comp.theta, has_frame, context, omega,
+                       m_mean, k_max, half, settings._replace(impact_guard=guard))
+    return fit, k_max, ""
+
+
+def _resolved_spectrum(fit: IntervalFit, k_max: int) -> IntervalFit:
+    """The fit with the ICMV orders above the compensated harmonics k_max NaN."""
+    if k_max >= 3:
+        return fit
+    orders = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+    spec = Spectrum(*[a if o <= k_max else math.nan for o, a in zip(orders, fit.spectrum)])
+    return fit._replace(spectrum=spec)
 
 
 def _ended(status: int, reason: str, **values) -> IntervalResult:

@@ -24,7 +24,8 @@ class FitSettings(NamedTuple):
     """Constants of one interval fit (from the configuration, the machine and the mount model
     in force): trend order, RMV above which Omega/2 is integrated, frame harmonics kept, the
     measured frame in Fc, drum/frame mass (kg), static weight (N), mount kdf (N/m) and
-    cdf = kdf eta / Omega (N*s/m), contact threshold (fraction of the weight)."""
+    cdf = kdf eta / Omega (N*s/m), contact threshold (fraction of the weight), samples after
+    a restored impact kept out of the contact mask (0 but after :mod:`.impact`)."""
 
     trend_order: int
     subharmonic_rmv: float
@@ -36,6 +37,7 @@ class FitSettings(NamedTuple):
     kdf: float
     cdf: float
     contact_threshold: float
+    impact_guard: int = 0
 
 
 class IntervalFit(NamedTuple):
@@ -66,7 +68,7 @@ def _fit_interval(drum, frame, freq, m0e0, th, has_frame, context, omega, m_mean
                                         harmonic_up, frame_a, s.md, s.mf, s.weight)
     motion, force, impact = correct_impact(motion, force, th, omega, s.md, s.weight, context)
     contact = contact_state(force, impact, context, s.contact_threshold, s.weight, m_mean,
-                            omega)
+                            omega, s.impact_guard)
     return (spec[:], fit[:], interval_part(motion, context)[:], frame[:], contact[:],
             std(drum))
 

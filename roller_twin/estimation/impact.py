@@ -1,0 +1,244 @@
+"""Step 1c, the re-contact impact through a declared drum filter (loss of contact only).
+
+At re-contact the drum velocity jumps by dv (the momentum merge): an acceleration impulse
+dv delta(t - t_e), which ideal samples miss and :func:`.contact_force.correct_impact` restores
+from the flight plateau. A filter spreads it into dv h(t - t_e) over the samples, and smears
+the acceleration's jump J and slope jump J1 there; dividing harmonics by R_k
+(:mod:`.compensation`) cannot undo that (the impulse has every harmonic). So, on the time line
+of the re-timed angle theta_e (filter lag tau_g, :mod:`.compensation`), s = time since the
+impact in [0, T) (T = 2 pi / Omega, one impact per cycle), the drum window is modelled as
+
+    y = trend(3) + sum_{k <= 6} harmonics + dv P_d(s) + J P_s(s) + J1 P_k(s) + noise,
+
+P = the filter's periodic steady-state response (at s + tau_g) to the periodic impulse
+delta_T, the sawtooth 1 - s/T (unit jump at the impact) and the kink s/2 - s^2/(2T) (unit slope
+jump), each sum_j w_j Re xi_j(s) with xi(s) = e^{p s} xi(0+) + r sum_m c_m I_m(s),
+I_m(s) = int_0^s e^{p (s - x)} x^m / m! dx, xi(0+) = r (sum_m c_m I_m(T) + impulse) /
+(1 - e^{p T}). The impact instant comes from the filtered contact force
+F_L = md y + L[Fe] + W - mf L[z''_f] (N; L[.] = through the drum's R_1; Fc = 0 in flight, so
+F_L is flat up to t_e and rises with the filter's causal responses there): a local least-squares
+fit of [1, h, g0, g1, g2](t - t_e + tau_g) (impulse, step, ramp, parabola responses) over
++-(2 tau_g + 2 ms) of its first clear rise places t_e (0.05 ms grid); the least-squares fit of
+the model above over the window then refines it (+-0.5 ms, 0.025 ms grid) and gives dv, J, J1.
+The ideal samples are then rebuilt: the harmonics of y - (dv P_d + J P_s + J1 P_k) up to
+k_max divided by R_k, plus J (1 - s/T) + J1 (s/2 - s^2/(2T)), plus the residual - no impulse,
+the samples an ideal accelerometer gives, which the pipeline's own impact restoration takes
+from there. The first ``compensation.impact_guard`` seconds after the impact stay out of the
+loop regression (what remains of errors in dv, J, J1 lies there).
+
+The impact's harmonics reach k_max: an interval whose drum harmonics up to k_max are not all
+above ``compensation.min_gain`` is invalid in loss of contact (the reason names the harmonic
+and its gain), as is one whose impact is not found.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..model._jit import njit
+from . import numerics
+from .compensation import ChainModel
+from .numerics import TWO_PI, base_angles, basis_from, cholesky, cholesky_solve, lstsq
+
+__all__ = ["ImpactFit", "periodic_responses", "causal_responses", "filtered_contact_force", "onset",
+           "fit_impact", "rebuilt_drum", "impact_reason"]
+numerics.uses(__file__, numerics)
+
+_JOINT_HARMONICS = 6
+_ONSET_STEP, _REFINE_SPAN, _REFINE_STEP = 5e-5, 5e-4, 2.5e-5   # s
+
+
+class ImpactFit(NamedTuple):
+    """The impact on theta_e (rad), its velocity jump dv (m/s, up), acceleration jump J
+    (m/s^2) and slope jump J1 (m/s^3)."""
+
+    phase: float
+    dv: float
+    jump: float
+    kink: float
+
+
+@njit(error_model="numpy")
+def _integral(z, m):
+    """(e^z - sum_{j <= m} z^j / j!) / z^(m+1) = sum_j z^j / (j + m + 1)!  (series for |z| < 1)."""
+    if abs(z) < 1.0:
+        term = 1.0 + 0j
+        for j in range(1, m + 2):
+            term /= j
+        acc = term
+        for j in range(1, 24):
+            term = term * z / (j + m + 1)
+            acc += term
+        return acc
+    head = 1.0 + 0j
+    term = 1.0 + 0j
+    for j in range(1, m + 1):
+        term = term * z / j
+        head += term
+    return (np.exp(z) - head) / z ** (m + 1)
+
+
+@njit(error_model="numpy")
+def _im(p, s, m):
+    """I_m(s) of the module docstring (s >= 0, s)."""
+    return s ** (m + 1) * _integral(p * s, m)
+
+
+@njit(error_model="numpy")
+def periodic_responses(p, r, w, s, T):
+    """(n, 3): the steady-state responses P_d, P_s, P_k at s in [0, T) (module docstring)."""
+    coef = ((0.0, 0.0, 0.0), (1.0, -1.0 / T, 0.0), (0.0, 0.5, -1.0 / T))
+    out = np.zeros((s.size, 3))
+    for j in range(p.size):
+        e_t = np.exp(p[j] * T)
+        for c in range(3):
+            tot = 1.0 + 0j if c == 0 else 0j
+            for m in range(3):
+                if coef[c][m] != 0.0:
+                    tot += coef[c][m] * _im(p[j], T, m)
+            x0 = r[j] * tot / (1.0 - e_t)
+            for i in range(s.size):
+                xi = np.exp(p[j] * s[i]) * x0
+                for m in range(3):
+                    if coef[c][m] != 0.0:
+                        xi += r[j] * coef[c][m] * _im(p[j], s[i], m)
+                out[i, c] += w[j] * xi.real
+    return out
+
+
+@njit(error_model="numpy")
+def causal_responses(p, r, w, t):
+    """(n, 4): responses from rest to an impulse, step, ramp and t^2/2 starting at t = 0
+    (0 for t < 0)."""
+    out = np.zeros((t.size, 4))
+    for i in range(t.size):
+        if t[i] < 0.0:
+            continue
+        for j in range(p.size):
+            out[i, 0] += w[j] * (r[j] * np.exp(p[j] * t[i])).real
+            for m in range(3):
+                out[i, m + 1] += w[j] * (r[j] * _im(p[j], t[i], m)).real
+    return out
+
+
+def filtered_contact_force(drum, theta, freq, m0e0, frame_a1, model: ChainModel, omega: float,
+                           md: float, mf: float, weight: float) -> np.ndarray:
+    """F_L (N) per sample: md y + L[Fe] + W - mf L[z''_f], the frame's first harmonic (down,
+    complex, m/s^2) through R_1 (:mod:`.compensation`)."""
+    r1 = complex(model.drum.response(np.array([omega]))[0] * np.exp(1j * omega * model.lag))
+    e = np.exp(1j * theta)
+    fe = (r1 * -1j * e).real * m0e0 * (TWO_PI * freq) ** 2
+    return md * drum + fe + weight - mf * (r1 * frame_a1 * e).real
+
+
+def _first_rise(force: np.ndarray, context: int) -> int:
+    """The first sample of the interval where F_L passes half its range after being below 15 %
+    of it (-1: none)."""
+    seg = force[context:]
+    lo, hi = np.percentile(seg, 10.0), seg.max()
+    armed = False
+    for i in range(seg.size):
+        if seg[i] < lo + 0.15 * (hi - lo):
+            armed = True
+        elif armed and seg[i] > lo + 0.5 * (hi - lo):
+            return context + i
+    return -1
+
+
+@njit(error_model="numpy")
+def _local_rss(force, t, te, lag, p, r, w):
+    """Residual sum of squares of F_L on [1, causal responses at t - te + lag]."""
+    C = causal_responses(p, r, w, t - te + lag)
+    A = np.ones((t.size, 5))
+    A[:, 1:] = C
+    S = force.reshape(-1, 1).copy()
+    coef = lstsq(A, S)
+    res = S - A @ coef
+    return (res * res).sum()
+
+
+def onset(force: np.ndarray, t: np.ndarray, context: int, model: ChainModel) -> float:
+    """t_e (s, on ``t``: sample times of theta_e) from the first rise of F_L; NaN: none."""
+    i0 = _first_rise(force, context)
+    if i0 < 0:
+        return math.nan
+    lag = model.lag
+    span = 2.0 * lag + 2e-3
+    sel = (t >= t[i0] - span) & (t <= t[i0] + span)
+    if sel.sum() < 8:
+        return math.nan
+    p, r, w = model.drum.modes()
+    cands = t[i0] + np.arange(-(2.0 * lag + 1e-3), 1e-3, _ONSET_STEP)
+    vals = [_local_rss(force[sel], t[sel], c, lag, p, r, w) for c in cands]
+    return float(cands[int(np.argmin(vals))])
+
+
+@njit(error_model="numpy")
+def _joint_rss(y, X, L, th, phase, omega, lag, p, r, w):
+    """(residual sum of squares, (dv, J, J1)) of y on [X, P_d, P_s, P_k] at the impact phase
+    (rad), X projected out (L: Cholesky factor of X^T X)."""
+    T = TWO_PI / omega
+    s = np.empty(th.size)
+    for i in range(th.size):
+        s[i] = (((th[i] - phase) % TWO_PI) / omega + lag) % T
+    C = periodic_responses(p, r, w, s, T)
+    B = np.empty((th.size, 4))
+    B[:, 0] = y
+    B[:, 1:] = C
+    Br = B - X @ cholesky_solve(L, X.T @ B)
+    yr = Br[:, 0:1].copy()
+    Cr = Br[:, 1:].copy()
+    b = lstsq(Cr, yr)
+    res = yr - Cr @ b
+    return (res * res).sum(), b[:, 0]
+
+
+def fit_impact(y: np.ndarray, theta: np.ndarray, omega: float, t_e: float, model: ChainModel) -> ImpactFit:
+    """:class:`ImpactFit` of the drum window y (m/s^2, up) on theta_e, refined around the
+    onset t_e (s after the window's first sample)."""
+    cb, sb = base_angles(theta, 1.0)
+    X = basis_from(cb, sb, _JOINT_HARMONICS, 3)
+    L, ok = cholesky(X.T @ X)
+    if not ok:
+        return ImpactFit(math.nan, math.nan, math.nan, math.nan)
+    p, r, w = model.drum.modes()
+    center = theta[0] + omega * t_e
+    cands = center + omega * np.arange(-_REFINE_SPAN, _REFINE_SPAN + 1e-12, _REFINE_STEP)
+    vals = [_joint_rss(y, X, L, theta, c, omega, model.lag, p, r, w)[0] for c in cands]
+    best = float(cands[int(np.argmin(vals))])
+    b = _joint_rss(y, X, L, theta, best, omega, model.lag, p, r, w)[1]
+    return ImpactFit(best, float(b[0]), float(b[1]), float(b[2]))
+
+
+def rebuilt_drum(y: np.ndarray, theta: np.ndarray, omega: float, k_max: int, imp: ImpactFit,
+                 model: ChainModel) -> np.ndarray:
+    """The drum samples an ideal accelerometer gives (module docstring)."""
+    T = TWO_PI / omega
+    p, r, w = model.drum.modes()
+    s = ((theta - imp.phase) % TWO_PI) / omega
+    P = periodic_responses(p, r, w, (s + model.lag) % T, T)
+    b = np.array([imp.dv, imp.jump, imp.kink])
+    y2 = y - P @ b
+    cb, sb = base_angles(theta, 1.0)
+    X = basis_from(cb, sb, k_max, 3)
+    coef = lstsq(X, y2.reshape(-1, 1))[:, 0]
+    wk = omega * np.arange(1, k_max + 1)
+    inv = 1.0 / (model.drum.response(wk) * np.exp(1j * wk * model.lag))
+    x = (coef[3::2] - 1j * coef[4::2]) * inv
+    new = coef.copy()
+    new[3::2], new[4::2] = x.real, -x.imag
+    return y2 + X @ (new - coef) + imp.jump * (1.0 - s / T) + imp.kink * (0.5 * s - s * s / (2.0 * T))
+
+
+def impact_reason(model: ChainModel, omega: float, k_max: int, min_gain: float) -> str:
+    """Why a loss-of-contact interval cannot be compensated: the first drum harmonic <= k_max
+    below the gain threshold."""
+    k = np.arange(1, k_max + 1)
+    gain = np.abs(model.drum.response(omega * k))
+    j = int(np.flatnonzero(gain < min_gain)[0])
+    return (f"sensor chain: loss of contact needs drum harmonics up to {k_max} "
+            f"({k_max * omega / TWO_PI:.0f} Hz) for the re-contact impact; the declared drum filter "
+            f"attenuates harmonic {k[j]} ({k[j] * omega / TWO_PI:.0f} Hz) to |H| = {gain[j]:.2g} "
+            f"< compensation.min_gain {min_gain:g}")
