@@ -64,6 +64,25 @@ estimator:
       carry_soil_mass: true    # identified ms replaces the prior afterwards
     modulus:
       poisson_ratio: 0.25
+    compensation:              # a declared sensor_chain (below), compensated (estimation/compensation.py)
+      min_gain: 0.2            # harmonics the declared filter attenuates below |H| = 0.2 are not divided
+                               # back (noise x 5 at most): the fit stops before them; an interval that
+                               # needs one (the fundamental; loss of contact: all 'harmonics') is invalid
+      impact_guard: 0.002      # s, loss of contact behind a drum filter: samples after the re-contact
+                               # impact left out of the loop regression (estimation/impact.py)
+    sensor_chain:              # the DAQ as the user declares it (the simulator's sensor_chain.* makes one)
+      drum:
+        filter: none           # none | butterworth | bessel: analog low-pass before the ADC
+        order: 2               # 1-8
+        cutoff: 250.0          # Hz, -3 dB
+        delay: 0.0             # s, pure delay after the filter (latency, time-stamp skew)
+      frame:
+        filter: none           # none | butterworth | bessel: analog low-pass before the ADC
+        order: 2               # 1-8
+        cutoff: 250.0          # Hz, -3 dB
+        delay: 0.0             # s, pure delay after the filter (latency, time-stamp skew)
+      angle:
+        delay: 0.0             # s, delay of the eccentric angle / pulse channel
     machine:
       drum_mass: 2638.0
       frame_mass: 4565.0

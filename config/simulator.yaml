@@ -73,6 +73,19 @@ simulator:
       range: 490.3325  # full scale: readings clip at +-range (0: unlimited) [m/s^2] (>= 0)
       quantisation: 0.0  # resolution (LSB); readings round to multiples (0: ideal) [m/s^2] (>= 0)
       seed: 0  # seed of the noise generator (>= 0)
+    sensor_chain:  # the DAQ between the true motion and the samples (roller_twin/model/sensor_chain.py)
+      drum:
+        filter: none  # drum accelerometer: analog low-pass before the ADC (none, or the prototype of scipy.signal.butter / bessel(norm='mag'), analog) (one of none, butterworth, bessel)
+        order: 2  # drum accelerometer: order of the low-pass (>= 1 and <= 8)
+        cutoff: 250.0  # drum accelerometer: -3 dB frequency of the low-pass [Hz] (> 0 and <= 1e+06)
+        delay: 0.0  # drum channel: pure delay after the filter (latency, time-stamp skew) [s] (>= 0 and <= 0.1)
+      frame:
+        filter: none  # frame accelerometer: analog low-pass before the ADC (none, or the prototype of scipy.signal.butter / bessel(norm='mag'), analog) (one of none, butterworth, bessel)
+        order: 2  # frame accelerometer: order of the low-pass (>= 1 and <= 8)
+        cutoff: 250.0  # frame accelerometer: -3 dB frequency of the low-pass [Hz] (> 0 and <= 1e+06)
+        delay: 0.0  # frame channel: pure delay after the filter (latency, time-stamp skew) [s] (>= 0 and <= 0.1)
+      angle:
+        delay: 0.0  # angle channel: pure delay of the eccentric angle / pulse (latency, time-stamp skew) [s] (>= 0 and <= 0.1)
     actuator:
       frequency_min: 0.0  # lowest excitation frequency the drive allows (0: vibration off) [Hz] (>= 0 and <= 200)
       frequency_max: 45.0  # highest excitation frequency the drive allows [Hz] (>= 0 and <= 200)

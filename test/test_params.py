@@ -98,6 +98,7 @@ def test_records_declare_each_parameter_once():
     from roller_twin.estimation.config import ESTIMATOR_PARAMS, EstimatorConfig
     from roller_twin.model.machine import MACHINE_PARAMS, MachineParams
     from roller_twin.model.rocking import ROCKING_PARAMS, RockingModel
+    from roller_twin.model.sensor_chain import SENSOR_CHAIN_PARAMS, SensorChain
     from roller_twin.model.sensors import SENSOR_PARAMS, SensorModel
     from roller_twin.model.soil import SOIL_PARAMS, SoilParams
     from roller_twin.bag.import_csv import CSV_IMPORT_PARAMS, CsvImportConfig
@@ -116,13 +117,17 @@ def test_records_declare_each_parameter_once():
                                    (AdapterConfig, ADAPTER_PARAMS, ()),
                                    (SensorModel, SENSOR_PARAMS, ()),
                                    (ControllerConfig, CONTROLLER_PARAMS, ()),
-                                   (EstimatorConfig, ESTIMATOR_PARAMS, ()),
+                                   (EstimatorConfig, ESTIMATOR_PARAMS[:-len(SENSOR_CHAIN_PARAMS)],
+                                    ("sensor_chain",)),
+                                   (SensorChain, SENSOR_CHAIN_PARAMS, ()),
                                    (MachineParams, MACHINE_PARAMS, ()),
                                    (RockingModel, ROCKING_PARAMS, ("machine",)),
                                    (SoilParams, SOIL_PARAMS, ())):
         assert [f.name for f in fields(cls) if "param" not in f.metadata] == list(not_params)
-        assert specs == record_params(cls)
+        assert specs == record_params(cls, "sensor_chain." if cls is SensorChain else "")
         assert len(specs) == len(fields(cls)) - len(not_params)
+    # the estimator's set is its own fields', then the sensor chain's (declared once, shared)
+    assert ESTIMATOR_PARAMS == record_params(EstimatorConfig) + SENSOR_CHAIN_PARAMS
 
 
 @dataclass(frozen=True)

@@ -540,6 +540,37 @@ def _event_sides(evs, nev, col, mode, seg, p, t, y, dy):
 
 
 @njit
+def _switch_recorded(mode, seg, p, t, y, dy, gap_off, gap_eps, evt, evkind, evs, nev):
+    """The switch at a located event (:func:`_switch`), recorded with its two sides; returns
+    (new mode, re-contact arming offset, event count)."""
+    keep = nev < evs.shape[0]
+    if keep:
+        _event_sides(evs, nev, 0, mode, seg, p, t, y, dy)
+    mode, kind = _switch(mode, seg, p, t, y, dy)
+    if keep:
+        _event_sides(evs, nev, 3, mode, seg, p, t, y, dy)
+    return mode, _armed_offset(kind, gap_off, gap_eps), _record_event(evt, evkind, nev, t, kind)
+
+
+@njit
+def _start_recorded(mode, seg, p, t, y, f0, dy, ytmp, gap_off, gap_eps, evt, evkind, evs, nev):
+    """:func:`_start_segment` with a switch it applies recorded (its two sides, ytmp: scratch);
+    returns (mode, event kind or 0, Fc at t, re-contact arming offset, event count)."""
+    mode_before = mode
+    keep = nev < evs.shape[0]
+    if keep:
+        _copy(y, ytmp)
+    mode, kind, fc0 = _start_segment(mode, seg, p, t, y, f0, dy, gap_off)
+    if kind != 0:
+        gap_off = _armed_offset(kind, gap_off, gap_eps)
+        if keep:
+            _event_sides(evs, nev, 0, mode_before, seg, p, t, ytmp, dy)
+            _event_sides(evs, nev, 3, mode, seg, p, t, y, dy)
+        nev = _record_event(evt, evkind, nev, t, kind)
+    return mode, kind, fc0, gap_off, nev
+
+
+@njit
 def _g_start(mode, gap_off, y, fc):
     """The event function value g0 at a (re)start of the stepping (Fc = fc in contact)."""
     if mode == CONTACT:
@@ -596,17 +627,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
     for i in range(om.shape[0]):
         seg = segment_inputs(tseg[i], i, om, dom, th, me, ks, cs, la, lc, p)
         t, tend = tseg[i], tseg[i + 1]
-        mode_before = mode
-        keep = nev < evs.shape[0]
-        if keep:
-            _copy(y, ytmp)
-        mode, kind, fc0 = _start_segment(mode, seg, p, t, y, f0, dy, gap_off)
-        if kind != 0:
-            gap_off = _armed_offset(kind, gap_off, gap_eps)
-            if keep:
-                _event_sides(evs, nev, 0, mode_before, seg, p, t, ytmp, dy)
-                _event_sides(evs, nev, 3, mode, seg, p, t, y, dy)
-            nev = _record_event(evt, evkind, nev, t, kind)
+        mode, kind, fc0, gap_off, nev = _start_recorded(mode, seg, p, t, y, f0, dy, ytmp, gap_off, gap_eps,
+                                                        evt, evkind, evs, nev)
         io = _emit_known(tout, yout, aout, fcout, modeout, io, t, mode, y, f0, fc0)
         g0 = _g_start(mode, gap_off, y, fc0)
         while t < tend:
@@ -632,14 +654,8 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
                     dense_state(x, y, F, ynew)
                 _copy(ynew, y)
                 t = tend if (x >= 1.0 and clipped) else t + x * hh
-                keep = nev < evs.shape[0]
-                if keep:
-                    _event_sides(evs, nev, 0, mode, seg, p, t, y, dy)
-                mode, kind = _switch(mode, seg, p, t, y, dy)
-                gap_off = _armed_offset(kind, gap_off, gap_eps)
-                if keep:
-                    _event_sides(evs, nev, 3, mode, seg, p, t, y, dy)
-                nev = _record_event(evt, evkind, nev, t, kind)
+                mode, gap_off, nev = _switch_recorded(mode, seg, p, t, y, dy, gap_off, gap_eps, evt, evkind,
+                                                      evs, nev)
                 g0 = _restart(mode, seg, p, gap_off, t, y, f0, dy)
                 if x < 1.0 and not clipped:
                     h = max(hh * x, hh * 0.25)

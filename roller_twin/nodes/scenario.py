@@ -21,6 +21,7 @@ from typing import Any, Mapping
 from ..model.actuator import ACTUATOR_PARAMS, ACTUATOR_PREFIX, ExcitationActuator
 from ..model.machine import MACHINE_PARAMS, MachineParams
 from ..model.profile import PROFILE_PARAMS, PROFILE_PREFIX, profile_from_params
+from ..model.sensor_chain import SENSOR_CHAIN_PARAMS, SensorChain
 from ..model.sensors import SENSOR_PARAMS, SENSOR_PREFIX, SensorModel
 from ..model.simulator import RollerSimulator
 from ..model.site import SITE_PARAMS, SITE_PREFIX, site_from_params
@@ -92,6 +93,7 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
     + _prefixed("soil.", SOIL_PARAMS, skip=("ks", "cs"))
     + _prefixed(PROFILE_PREFIX, PROFILE_PARAMS)
     + _prefixed(SENSOR_PREFIX, SENSOR_PARAMS, skip=("sample_rate",))
+    + SENSOR_CHAIN_PARAMS
     + _prefixed(ACTUATOR_PREFIX, ACTUATOR_PARAMS)
     + _prefixed(SITE_PREFIX, SITE_PARAMS)
 )
@@ -192,7 +194,7 @@ def build_simulator(values: Mapping[str, Any], start_time_ns: int = 0) -> Roller
                            frequency=actuator.frequency, eccentric_moment=actuator.eccentric_moment,
                            travel_speed=v["travel_speed"], profile=profile, sensors=sensors,
                            actuator=actuator, start_time_ns=int(start_time_ns), settle=v["settle"],
-                           rtol=v["rtol"], site=site)
+                           rtol=v["rtol"], site=site, chain=SensorChain.from_params(v))
 
 
 def run_duration(values: Mapping[str, Any], sim: RollerSimulator) -> float:
