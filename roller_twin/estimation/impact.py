@@ -18,7 +18,7 @@ I_m(s) = int_0^s e^{p (s - x)} x^m / m! dx, xi(0+) = r (sum_m c_m I_m(T) + impul
 F_L = md y + L[Fe] + W - mf L[z''_f] (N; L[.] = through the drum's R_1; Fc = 0 in flight, so
 F_L is flat up to t_e and rises with the filter's causal responses there): a local least-squares
 fit of [1, h, g0, g1, g2](t - t_e + tau_g) (impulse, step, ramp, parabola responses) over
-+-(2 tau_g + 2 ms) of its first clear rise places t_e (0.05 ms grid); the least-squares fit of
++-(2 tau_g + 2 ms) of its first clear rise places t_e (0.1 ms grid); the least-squares fit of
 the model above over the window then refines it (+-0.5 ms, 0.025 ms grid) and gives dv, J, J1.
 The ideal samples are then rebuilt: the harmonics of y - (dv P_d + J P_s + J1 P_k) up to
 k_max divided by R_k, plus J (1 - s/T) + J1 (s/2 - s^2/(2T)), plus the residual - no impulse,
@@ -47,7 +47,7 @@ __all__ = ["ImpactFit", "periodic_responses", "causal_responses", "filtered_cont
 numerics.uses(__file__, numerics)
 
 _JOINT_HARMONICS = 6
-_ONSET_STEP, _REFINE_SPAN, _REFINE_STEP = 5e-5, 5e-4, 2.5e-5   # s
+_ONSET_STEP, _REFINE_SPAN, _REFINE_STEP = 1e-4, 5e-4, 2.5e-5   # s
 
 
 class ImpactFit(NamedTuple):
@@ -61,50 +61,42 @@ class ImpactFit(NamedTuple):
 
 
 @njit(error_model="numpy")
-def _integral(z, m):
-    """(e^z - sum_{j <= m} z^j / j!) / z^(m+1) = sum_j z^j / (j + m + 1)!  (series for |z| < 1)."""
-    if abs(z) < 1.0:
-        term = 1.0 + 0j
-        for j in range(1, m + 2):
-            term /= j
-        acc = term
-        for j in range(1, 24):
-            term = term * z / (j + m + 1)
-            acc += term
-        return acc
-    head = 1.0 + 0j
-    term = 1.0 + 0j
-    for j in range(1, m + 1):
-        term = term * z / j
-        head += term
-    return (np.exp(z) - head) / z ** (m + 1)
-
-
-@njit(error_model="numpy")
-def _im(p, s, m):
-    """I_m(s) of the module docstring (s >= 0, s)."""
-    return s ** (m + 1) * _integral(p * s, m)
+def _ims(p, s):
+    """(e^{p s}, I_0(s), I_1(s), I_2(s)) of the module docstring (s >= 0): by
+    I_m = (I_{m-1} - s^m / m!) / p, or the series s^(m+1) sum_j (p s)^j / (j + m + 1)! for
+    |p s| < 1/2 (where the recurrence would cancel)."""
+    z = p * s
+    e = np.exp(z)
+    if abs(z) >= 0.5:
+        i0 = (e - 1.0) / p
+        i1 = (i0 - s) / p
+        return e, i0, i1, (i1 - 0.5 * s * s) / p
+    t0, t1, t2 = 1.0 + 0j, 0.5 + 0j, 1.0 / 6.0 + 0j   # terms j = 0 of sum z^j / (j + m + 1)!
+    a0, a1, a2 = t0, t1, t2
+    for j in range(1, 14):
+        t0 = t0 * z / (j + 1)
+        t1 = t1 * z / (j + 2)
+        t2 = t2 * z / (j + 3)
+        a0 += t0
+        a1 += t1
+        a2 += t2
+    return e, s * a0, s * s * a1, s * s * s * a2
 
 
 @njit(error_model="numpy")
 def periodic_responses(p, r, w, s, T):
-    """(n, 3): the steady-state responses P_d, P_s, P_k at s in [0, T) (module docstring)."""
-    coef = ((0.0, 0.0, 0.0), (1.0, -1.0 / T, 0.0), (0.0, 0.5, -1.0 / T))
+    """(n, 3): the steady-state responses P_d, P_s, P_k at s in [0, T) (module docstring:
+    impulse 1; sawtooth c = (1, -1/T); kink c = (0, 1/2, -1/T))."""
     out = np.zeros((s.size, 3))
     for j in range(p.size):
-        e_t = np.exp(p[j] * T)
-        for c in range(3):
-            tot = 1.0 + 0j if c == 0 else 0j
-            for m in range(3):
-                if coef[c][m] != 0.0:
-                    tot += coef[c][m] * _im(p[j], T, m)
-            x0 = r[j] * tot / (1.0 - e_t)
-            for i in range(s.size):
-                xi = np.exp(p[j] * s[i]) * x0
-                for m in range(3):
-                    if coef[c][m] != 0.0:
-                        xi += r[j] * coef[c][m] * _im(p[j], s[i], m)
-                out[i, c] += w[j] * xi.real
+        eT, i0T, i1T, i2T = _ims(p[j], T)
+        den = r[j] / (1.0 - eT)
+        x0d, x0s, x0k = den, den * (i0T - i1T / T), den * (0.5 * i1T - i2T / T)
+        for i in range(s.size):
+            e, i0, i1, i2 = _ims(p[j], s[i])
+            out[i, 0] += w[j] * (e * x0d).real
+            out[i, 1] += w[j] * (e * x0s + r[j] * (i0 - i1 / T)).real
+            out[i, 2] += w[j] * (e * x0k + r[j] * (0.5 * i1 - i2 / T)).real
     return out
 
 
@@ -117,9 +109,11 @@ def causal_responses(p, r, w, t):
         if t[i] < 0.0:
             continue
         for j in range(p.size):
-            out[i, 0] += w[j] * (r[j] * np.exp(p[j] * t[i])).real
-            for m in range(3):
-                out[i, m + 1] += w[j] * (r[j] * _im(p[j], t[i], m)).real
+            e, i0, i1, i2 = _ims(p[j], t[i])
+            out[i, 0] += w[j] * (r[j] * e).real
+            out[i, 1] += w[j] * (r[j] * i0).real
+            out[i, 2] += w[j] * (r[j] * i1).real
+            out[i, 3] += w[j] * (r[j] * i2).real
     return out
 
 
@@ -133,17 +127,16 @@ def filtered_contact_force(drum, theta, freq, m0e0, frame_a1, model: ChainModel,
     return md * drum + fe + weight - mf * (r1 * frame_a1 * e).real
 
 
-def _first_rise(force: np.ndarray, context: int) -> int:
-    """The first sample of the interval where F_L passes half its range after being below 15 %
-    of it (-1: none)."""
-    seg = force[context:]
-    lo, hi = np.percentile(seg, 10.0), seg.max()
+@njit(error_model="numpy")
+def _first_rise(force, context, lo, hi):
+    """The first sample of the interval where F_L passes half its range [lo, hi] after being
+    below 15 % of it (-1: none)."""
     armed = False
-    for i in range(seg.size):
-        if seg[i] < lo + 0.15 * (hi - lo):
+    for i in range(context, force.size):
+        if force[i] < lo + 0.15 * (hi - lo):
             armed = True
-        elif armed and seg[i] > lo + 0.5 * (hi - lo):
-            return context + i
+        elif armed and force[i] > lo + 0.5 * (hi - lo):
+            return i
     return -1
 
 
@@ -161,7 +154,8 @@ def _local_rss(force, t, te, lag, p, r, w):
 
 def onset(force: np.ndarray, t: np.ndarray, context: int, model: ChainModel) -> float:
     """t_e (s, on ``t``: sample times of theta_e) from the first rise of F_L; NaN: none."""
-    i0 = _first_rise(force, context)
+    seg = force[context:]
+    i0 = _first_rise(force, context, np.percentile(seg, 10.0), seg.max())
     if i0 < 0:
         return math.nan
     lag = model.lag
@@ -171,8 +165,18 @@ def onset(force: np.ndarray, t: np.ndarray, context: int, model: ChainModel) -> 
         return math.nan
     p, r, w = model.drum.modes()
     cands = t[i0] + np.arange(-(2.0 * lag + 1e-3), 1e-3, _ONSET_STEP)
-    vals = [_local_rss(force[sel], t[sel], c, lag, p, r, w) for c in cands]
-    return float(cands[int(np.argmin(vals))])
+    return float(_best_onset(force[sel], t[sel], cands, lag, p, r, w))
+
+
+@njit(error_model="numpy")
+def _best_onset(force, t, cands, lag, p, r, w):
+    """The candidate t_e with the least local residual (:func:`_local_rss`)."""
+    best, at = math.inf, cands[0]
+    for c in cands:
+        v = _local_rss(force, t, c, lag, p, r, w)
+        if v < best:
+            best, at = v, c
+    return at
 
 
 @njit(error_model="numpy")
@@ -195,6 +199,17 @@ def _joint_rss(y, X, L, th, phase, omega, lag, p, r, w):
     return (res * res).sum(), b[:, 0]
 
 
+@njit(error_model="numpy")
+def _best_phase(y, X, L, th, cands, omega, lag, p, r, w):
+    """The candidate impact phase with the least joint residual (:func:`_joint_rss`)."""
+    best, at = math.inf, cands[0]
+    for c in cands:
+        v = _joint_rss(y, X, L, th, c, omega, lag, p, r, w)[0]
+        if v < best:
+            best, at = v, c
+    return at
+
+
 def fit_impact(y: np.ndarray, theta: np.ndarray, omega: float, t_e: float, model: ChainModel) -> ImpactFit:
     """:class:`ImpactFit` of the drum window y (m/s^2, up) on theta_e, refined around the
     onset t_e (s after the window's first sample)."""
@@ -206,8 +221,7 @@ def fit_impact(y: np.ndarray, theta: np.ndarray, omega: float, t_e: float, model
     p, r, w = model.drum.modes()
     center = theta[0] + omega * t_e
     cands = center + omega * np.arange(-_REFINE_SPAN, _REFINE_SPAN + 1e-12, _REFINE_STEP)
-    vals = [_joint_rss(y, X, L, theta, c, omega, model.lag, p, r, w)[0] for c in cands]
-    best = float(cands[int(np.argmin(vals))])
+    best = _best_phase(y, X, L, theta, cands, omega, model.lag, p, r, w)
     b = _joint_rss(y, X, L, theta, best, omega, model.lag, p, r, w)[1]
     return ImpactFit(best, float(b[0]), float(b[1]), float(b[2]))
 

@@ -103,7 +103,9 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
                     model: ChainModel, cfg: EstimatorConfig, sample_rate: float):
     """(IntervalFit, drum harmonics used, reason: '' or why the interval is invalid) of a
     window through the declared sensor chain: the compensation (:mod:`.compensation`), and
-    in loss of contact behind a drum filter the re-contact impact (:mod:`.impact`)."""
+    in loss of contact behind a drum filter the re-contact impact (:mod:`.impact`): the
+    analysis then runs on the rebuilt samples, its spectrum (CMV/RMV/CCV) is the compensated
+    one with the impact's impulse in it (the true motion's; ideal samples miss the impulse)."""
     comp = compensate(window, theta, has_frame, omega, k_max, half, model,
                       cfg.compensation_min_gain, cfg.frame_harmonics)
     if comp.reason:
@@ -127,9 +129,9 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
     drum = rebuilt_drum(window.drum, comp.theta, omega, k_max,
                         fit_impact(window.drum, comp.theta, omega, t_e, model), model)
     guard = int(math.ceil(cfg.compensation_impact_guard * sample_rate - 1e-9))
-    fit = fit_interval(comp.window._replace(drum=drum), comp.theta, has_frame, context, omega,
-                       m_mean, k_max, half, settings._replace(impact_guard=guard))
-    return fit, k_max, ""
+    rebuilt = fit_interval(comp.window._replace(drum=drum), comp.theta, has_frame, context, omega,
+                           m_mean, k_max, half, settings._replace(impact_guard=guard))
+    return rebuilt._replace(spectrum=fit.spectrum), k_max, ""   # the ICMVs: impulse included
 
 
 def _resolved_spectrum(fit: IntervalFit, k_max: int) -> IntervalFit:
