@@ -70,6 +70,7 @@ estimator:
                                # needs one (the fundamental; loss of contact: all 'harmonics') is invalid
       impact_guard: 0.002      # s, loss of contact behind a drum filter: samples after the re-contact
                                # impact left out of the loop regression (estimation/impact.py)
+      impact_memory: 8         # intervals over which the re-contact impulse is pooled (1: none)
     sensor_chain:              # the DAQ as the user declares it (the simulator's sensor_chain.* makes one)
       drum:
         filter: none           # none | butterworth | bessel: analog low-pass before the ADC

@@ -1,12 +1,14 @@
 """The estimator with a declared sensor chain (roller_twin.estimation.compensation, .impact) on
 data the simulator made through that chain (roller_twin.model.daq): with the chain declared,
 ks comes back to the ideal sensors' accuracy (same physics, same noise), in contact and in loss
-of contact; the phase lag, contact-loss fraction and cs with it; CMV is the true motion's
-(its harmonics computed here from the whole-run integrator, re-contact impulse included);
+of contact; the contact-loss fraction and cs with it; the phase lag and CMV are the true
+motion's (its harmonics computed here from the whole-run integrator, re-contact impulse
+included);
 harmonics the chain attenuates too much are reasons, not bias; and the estimates do not
 depend on how the samples are split into blocks."""
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
@@ -56,19 +58,22 @@ def summary(res):
                 phase=mean("phase_lag"), loss=mean("contact_loss_fraction"), cs=mean("cs"), cmv=mean("cmv"))
 
 
-def true_cmv(case):
-    """CMV = 300 A(2)/A(1) of the true drum acceleration on the settled orbit: its smooth part
-    (whole-run integrator, 100 kHz) plus the re-contact impulse dv delta (harmonics 2 dv / T)."""
+def true_motion(case):
+    """(phase lag rad, CMV) of the true drum acceleration on the settled orbit: its smooth
+    part (whole-run integrator, 100 kHz) plus the re-contact impulse dv delta (harmonics
+    2 dv / T); phase lag of the drum's lowest point behind the eccentric's (the estimator's
+    phase_lag), CMV = 300 A(2) / A(1)."""
     f, me = CASES[case]
     n = 4000
     tr = simulate(soil=SoilParams(ks=KS, cs=210e3), t_end=1.0 / f, frequency=f, eccentric_moment=me,
                   initial="steady", theta0=0.0, t_eval=np.arange(n) / (n * f))
-    A = 2.0 * np.fft.rfft(-tr.ad)[:3] / n
+    A = 2.0 * np.fft.rfft(-tr.ad)[:3] / n          # a_up = Re(sum A_k e^{i k theta})
     for t_e in tr.events_t[tr.events_kind == 2]:
         i = np.searchsorted(tr.t, t_e)
         dv_up = -(tr.vd[i] - tr.vd[i - 1])
         A += dv_up * 2.0 * f * np.exp(-1j * np.arange(3) * 2.0 * math.pi * f * t_e)
-    return 300.0 * abs(A[2]) / abs(A[1])
+    lag = cmath.phase(-1j) - cmath.phase(A[1])        # Fe1 = -i m0e0 W^2, z_d1 = A_1 / W^2
+    return (lag + 0.5 * math.pi) % (2.0 * math.pi) - 0.5 * math.pi, 300.0 * abs(A[2]) / abs(A[1])
 
 
 DAQS = {"butterworth 2 @ 250 Hz, 0.5 ms late (issue 23)": chain("butterworth", 2, 250.0, 5e-4),
@@ -90,15 +95,16 @@ def test_the_declared_chain_gives_back_the_ideal_accuracy(ideal, case, name):
     ref, undeclared, declared = ideal[case], summary(estimates(vib, SensorChain())), summary(estimates(vib, daq))
     assert declared["valid"] >= ref["valid"] - 1
     assert declared["mape"] <= ref["mape"] + 0.5, (declared, ref)
-    assert abs(declared["phase"] - ref["phase"]) < 0.01            # rad: the controller's set point
+    lag, cmv = true_motion(case)
+    assert abs(declared["phase"] - lag) < 0.005            # rad (0.3 deg): the controller's set point
     assert abs(declared["loss"] - ref["loss"]) < 0.03
     assert abs(declared["cs"] / ref["cs"] - 1.0) < 0.03
     # undeclared, the same data are off (ks or phase) or invalid
     assert (undeclared["valid"] < ref["valid"] // 2 or undeclared["mape"] > ref["mape"] + 1.0
             or abs(undeclared["phase"] - ref["phase"]) > 0.05), undeclared
     if case == "loss":   # CMV of the true motion, the re-contact impulse included
-        assert abs(declared["cmv"] / true_cmv(case) - 1.0) < 0.08
-    else:
+        assert abs(declared["cmv"] / cmv - 1.0) < 0.08
+    else:                # a linear soil in contact has no 2nd harmonic: CMV is the noise's, as ideal
         assert abs(declared["cmv"] - ref["cmv"]) < 0.1
 
 

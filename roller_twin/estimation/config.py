@@ -216,6 +216,11 @@ class EstimatorConfig:
         0.002, "declared drum filter, loss of contact: this long after the re-contact impact "
         "the rebuilt samples stay out of the loop regression (see estimation.impact)", "s",
         name="compensation.impact_guard", min=0.0, max=0.05)
+    compensation_impact_memory: int = param(
+        8, "declared drum filter, loss of contact: the re-contact impulse (velocity, "
+        "acceleration and slope jumps) is pooled over about this many intervals (restarted by "
+        "a change; 1: each interval alone; see estimation.impact)", "",
+        name="compensation.impact_memory", min=1, max=1000)
     sensor_chain: SensorChain = field(default_factory=SensorChain)   # sensor_chain.* (declared there)
 
     def __post_init__(self):

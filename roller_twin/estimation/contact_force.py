@@ -192,17 +192,22 @@ def impact_shape(theta, theta_impact, omega):
 
 
 @njit(error_model="numpy")
-def correct_impact(motion, force, th, omega, md, weight, context):
+def correct_impact(motion, force, th, omega, md, weight, context, known_at, known_dv, known_theta):
     """Restore a re-contact impulse the samples miss: with the flight plateau F_off of
     :func:`detect_impact`, dv = -F_off T / md; z += dv h, z' += dv h', z'' -= dv / T,
-    Fc -= F_off, A_d1 += dv (2 / T) e^{-i theta_impact}. Returns (motion, force, the first
-    sample after the impact, -1: none)."""
-    i_imp, f_off, _ = detect_impact(force.fc, force.sigma, weight, 3, max(context - 1, 3))
-    if i_imp < 0:
-        return motion, force, -1
+    Fc -= F_off, A_d1 += dv (2 / T) e^{-i theta_impact}. An impulse known to be missing
+    (``known_at`` >= 0: the first sample after it, its dv (m/s, down) and angle: what
+    :mod:`.impact` took out of the samples) is restored instead, F_off = -md dv / T. Returns
+    (motion, force, the first sample after the impact, -1: none)."""
     T = TWO_PI / omega
+    if known_at >= 0:
+        i_imp, f_off, th_imp = known_at, -md * known_dv / T, known_theta
+    else:
+        i_imp, f_off, _ = detect_impact(force.fc, force.sigma, weight, 3, max(context - 1, 3))
+        if i_imp < 0:
+            return motion, force, -1
+        th_imp = 0.5 * (th[i_imp - 1] + th[i_imp])
     dv = -f_off * T / md
-    th_imp = 0.5 * (th[i_imp - 1] + th[i_imp])
     hz, hv = impact_shape(th, th_imp, omega)
     zd, vd, ad, fc, fcs = motion.z, motion.v, motion.a, force.fc, force.smooth
     for i in range(zd.size):

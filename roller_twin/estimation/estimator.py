@@ -57,6 +57,7 @@ from ..streams import STATUS, StiffnessEstimate, VibrationBlock
 from .blocks import block_columns, block_problem
 from .buffer import SampleBuffer
 from .config import ESTIMATOR_PARAMS, EstimatorConfig, split_params
+from .impact import ImpactMemory
 from .interval import IntervalPrior, analyse_interval, warm_up
 from .mount import MountCalibrator
 from .pooling import StiffnessPooler
@@ -269,6 +270,7 @@ class SoilStiffnessEstimator:
         self._next_est = 0         # index into _bounds of the next interval's first cycle
         self._last_theta = math.nan
         self._transient = TransientMemory()   # transient of the segment, decaying
+        self._impact = ImpactMemory(self.config.compensation_impact_memory)  # declared filter (.impact)
         self._not_periodic_before = False   # the last analysed window was not periodic
 
     # ------------------------------------------------------------------ segmentation
@@ -381,7 +383,8 @@ class SoilStiffnessEstimator:
             residual_reference=(statistics.median(self._residuals)
                                 if len(self._residuals) >= 2 else None),
             mount_impedance=self._mount.impedance if cfg.frame_use == "fused" else None,
-            run_model_fit=learn and every > 0 and self._analysed % every == 0)
+            run_model_fit=learn and every > 0 and self._analysed % every == 0,
+            impact=self._impact)
         try:
             res = analyse_interval(self._buf.window(w0, i1), i0 - w0, self._fs, cfg,
                                    self.machine, prior)
@@ -412,7 +415,8 @@ class SoilStiffnessEstimator:
         self._emit(self._run(w0, i0, i1), i0, i1, out)
 
     def _learn(self, res) -> None:
-        """Keep what later intervals use: residual ratio, mount measurement, identified ms."""
+        """Keep what later intervals use: residual ratio, mount measurement, identified ms,
+        the re-contact impulse behind a declared drum filter."""
         self._analysed += 1
         d = res.diagnostics
         if math.isfinite(d.residual_ratio):
@@ -421,6 +425,8 @@ class SoilStiffnessEstimator:
             self._mount.update(d.mount_impedance, d.mount_impedance_std)
         if d.identified_soil_mass is not None and self.config.model_fit_carry_soil_mass:
             self._soil_mass = float(d.identified_soil_mass)
+        if d.impact is not None:
+            self._impact.update(d.impact)
 
     # ------------------------------------------------------------------ records
     def _time_ns(self, index: int) -> int:

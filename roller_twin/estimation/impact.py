@@ -18,12 +18,18 @@ I_m(s) = int_0^s e^{p (s - x)} x^m / m! dx, xi(0+) = r (sum_m c_m I_m(T) + impul
 F_L = md y + L[Fe] + W - mf L[z''_f] (N; L[.] = through the drum's R_1; Fc = 0 in flight, so
 F_L is flat up to t_e and rises with the filter's causal responses there): a local least-squares
 fit of [1, h, g0, g1, g2](t - t_e + tau_g) (impulse, step, ramp, parabola responses) over
-+-(2 tau_g + 2 ms) of its first clear rise places t_e (0.1 ms grid); the least-squares fit of
++-(2 tau_g + 2 ms) of its first clear rise (past 20 % of its range, after a stretch below
+10 %) places t_e (0.1 ms grid, from 2 tau_g + 1.5 ms before that rise to 0.5 ms after); the least-squares fit of
 the model above over the window then refines it (+-0.5 ms, 0.025 ms grid) and gives dv, J, J1.
+(dv, J, J1) of one interval are noisy (the impulse shows in the filter's high frequencies
+only): the interval uses them pooled with those of the intervals before it
+(:class:`ImpactMemory`, ``compensation.impact_memory`` intervals, restarted by a change).
 The ideal samples are then rebuilt: the harmonics of y - (dv P_d + J P_s + J1 P_k) up to
-k_max divided by R_k, plus J (1 - s/T) + J1 (s/2 - s^2/(2T)), plus the residual - no impulse,
-the samples an ideal accelerometer gives, which the pipeline's own impact restoration takes
-from there. The first ``compensation.impact_guard`` seconds after the impact stay out of the
+the 6th (the smooth rest of the motion: higher ones are noise there, which dividing by R_k
+would amplify) divided by R_k, plus J (1 - s/T) + J1 (s/2 - s^2/(2T)), plus the residual - no
+impulse, the samples an ideal accelerometer gives; the pipeline restores the impulse taken out
+(dv at the fitted instant, :func:`.contact_force.correct_impact`) instead of estimating it
+from the flight plateau. The first ``compensation.impact_guard`` seconds after the impact stay out of the
 loop regression (what remains of errors in dv, J, J1 lies there).
 
 The impact's harmonics reach k_max: an interval whose drum harmonics up to k_max are not all
@@ -40,24 +46,91 @@ import numpy as np
 from ..model._jit import njit
 from . import numerics
 from .compensation import ChainModel
-from .numerics import TWO_PI, base_angles, basis_from, cholesky, cholesky_solve, lstsq
+from .numerics import TWO_PI, base_angles, basis_from, cholesky, cholesky_solve, lstsq, regress
 
-__all__ = ["ImpactFit", "periodic_responses", "causal_responses", "filtered_contact_force", "onset",
-           "fit_impact", "rebuilt_drum", "impact_reason"]
+__all__ = ["ImpactFit", "ImpactMemory", "periodic_responses", "causal_responses", "filtered_contact_force", "onset",
+           "fit_impact", "rebuilt_drum", "impact_reason", "impact_sample"]
 numerics.uses(__file__, numerics)
 
 _JOINT_HARMONICS = 6
-_ONSET_STEP, _REFINE_SPAN, _REFINE_STEP = 1e-4, 5e-4, 2.5e-5   # s
+CONSISTENT = 5.0   # combined sigmas within which an interval's impulse agrees with the pool
+_REBUILD_ALL = False
+_ONSET_STEP, _REFINE_SPAN, _REFINE_STEP = 1e-4, 2e-3, 2.5e-5   # s
+_BEFORE, _AFTER = 2e-3, 2e-3   # s: the onset fit's samples around the first rise (before: + 2 tau_g)
 
 
 class ImpactFit(NamedTuple):
     """The impact on theta_e (rad), its velocity jump dv (m/s, up), acceleration jump J
-    (m/s^2) and slope jump J1 (m/s^3)."""
+    (m/s^2) and slope jump J1 (m/s^3), and their standard errors (same units)."""
 
     phase: float
     dv: float
     jump: float
     kink: float
+    dv_std: float = math.nan
+    jump_std: float = math.nan
+    kink_std: float = math.nan
+
+    def values(self) -> np.ndarray:
+        return np.array([self.dv, self.jump, self.kink])
+
+    def stds(self) -> np.ndarray:
+        return np.array([self.dv_std, self.jump_std, self.kink_std])
+
+
+class ImpactMemory:
+    """(dv, J, J1) of the recent intervals of a stream segment, pooled: inverse-variance
+    weights w = 1/sigma^2 forgetting by (1 - 1/memory) per interval. An interval whose own fit
+    lies within ``CONSISTENT`` combined sigmas of the pool in all three is analysed with the
+    inverse-variance mean of both (:meth:`assess`); one outside is not used for the pool, and
+    two consecutive ones that agree with each other restart it (a change: the soil, the
+    excitation). The noise of one interval's (dv, J, J1) - the impulse is seen through the
+    filter's high frequencies only - would otherwise go into its ks."""
+
+    def __init__(self, memory: int):
+        self.keep = 1.0 - 1.0 / max(int(memory), 1)
+        self.w = np.zeros(3)
+        self.wb = np.zeros(3)
+        self.pending: ImpactFit | None = None
+
+    def _pool(self):
+        return self.wb / self.w, 1.0 / np.sqrt(self.w)
+
+    def _agree(self, b, sd, pb, psd) -> bool:
+        return bool(np.all(np.abs(b - pb) <= CONSISTENT * np.sqrt(sd * sd + psd * psd)))
+
+    def assess(self, fit: ImpactFit) -> tuple[ImpactFit, bool]:
+        """(the impact to analyse the interval with, whether its own fit agrees with the
+        pool): the inverse-variance mean of fit and pool when it does, the fit itself when
+        the pool is empty (True) or the fit disagrees (False)."""
+        b, sd = fit.values(), fit.stds()
+        if not (self.w > 0).all() or not (np.isfinite(b).all() and np.isfinite(sd).all()):
+            return fit, True
+        pb, psd = self._pool()
+        if not self._agree(b, sd, pb, psd):
+            return fit, False
+        w = 1.0 / (sd * sd)
+        m = (w * b + self.w * pb) / (w + self.w)
+        return fit._replace(dv=float(m[0]), jump=float(m[1]), kink=float(m[2])), True
+
+    def update(self, fit: ImpactFit) -> None:
+        """Add an interval's own fit (see the class docstring)."""
+        b, sd = fit.values(), fit.stds()
+        if not (np.isfinite(b).all() and np.isfinite(sd).all() and (sd > 0).all()):
+            return
+        if (self.w > 0).all() and not self._agree(b, sd, *self._pool()):
+            pend, self.pending = self.pending, fit
+            if pend is None or not self._agree(b, sd, pend.values(), pend.stds()):
+                return
+            self.w[:], self.wb[:] = 0.0, 0.0   # a change: restart from the two
+            self._add(pend.values(), pend.stds())
+        self.pending = None
+        self._add(b, sd)
+
+    def _add(self, b, sd) -> None:
+        w = 1.0 / (sd * sd)
+        self.w = self.keep * self.w + w
+        self.wb = self.keep * self.wb + w * b
 
 
 @njit(error_model="numpy")
@@ -129,13 +202,13 @@ def filtered_contact_force(drum, theta, freq, m0e0, frame_a1, model: ChainModel,
 
 @njit(error_model="numpy")
 def _first_rise(force, context, lo, hi):
-    """The first sample of the interval where F_L passes half its range [lo, hi] after being
-    below 15 % of it (-1: none)."""
+    """The first sample of the interval where F_L passes 20 % of its range [lo, hi] after being
+    below 10 % of it (-1: none)."""
     armed = False
     for i in range(context, force.size):
-        if force[i] < lo + 0.15 * (hi - lo):
+        if force[i] < lo + 0.1 * (hi - lo):
             armed = True
-        elif armed and force[i] > lo + 0.5 * (hi - lo):
+        elif armed and force[i] > lo + 0.2 * (hi - lo):
             return i
     return -1
 
@@ -159,12 +232,11 @@ def onset(force: np.ndarray, t: np.ndarray, context: int, model: ChainModel) -> 
     if i0 < 0:
         return math.nan
     lag = model.lag
-    span = 2.0 * lag + 2e-3
-    sel = (t >= t[i0] - span) & (t <= t[i0] + span)
+    sel = (t >= t[i0] - 2.0 * lag - _BEFORE) & (t <= t[i0] + _AFTER)
     if sel.sum() < 8:
         return math.nan
     p, r, w = model.drum.modes()
-    cands = t[i0] + np.arange(-(2.0 * lag + 1e-3), 1e-3, _ONSET_STEP)
+    cands = t[i0] + np.arange(-(2.0 * lag + 1.5e-3), 5e-4, _ONSET_STEP)
     return float(_best_onset(force[sel], t[sel], cands, lag, p, r, w))
 
 
@@ -222,8 +294,26 @@ def fit_impact(y: np.ndarray, theta: np.ndarray, omega: float, t_e: float, model
     center = theta[0] + omega * t_e
     cands = center + omega * np.arange(-_REFINE_SPAN, _REFINE_SPAN + 1e-12, _REFINE_STEP)
     best = _best_phase(y, X, L, theta, cands, omega, model.lag, p, r, w)
-    b = _joint_rss(y, X, L, theta, best, omega, model.lag, p, r, w)[1]
-    return ImpactFit(best, float(b[0]), float(b[1]), float(b[2]))
+    b, sd = _with_errors(y, X, L, theta, best, omega, model.lag, p, r, w)
+    return ImpactFit(best, float(b[0]), float(b[1]), float(b[2]), float(sd[0]), float(sd[1]), float(sd[2]))
+
+
+@njit(error_model="numpy")
+def _with_errors(y, X, L, th, phase, omega, lag, p, r, w):
+    """((dv, J, J1), their standard errors) at the impact phase: the regression of the
+    residualised y on the residualised responses (X projected out; the degrees of freedom of
+    X not counted)."""
+    T = TWO_PI / omega
+    s = np.empty(th.size)
+    for i in range(th.size):
+        s[i] = (((th[i] - phase) % TWO_PI) / omega + lag) % T
+    C = periodic_responses(p, r, w, s, T)
+    B = np.empty((th.size, 4))
+    B[:, 0] = y
+    B[:, 1:] = C
+    Br = B - X @ cholesky_solve(L, X.T @ B)
+    coef, sd, _ = regress(Br[:, 1:].copy(), Br[:, 0].copy())
+    return coef, sd
 
 
 def rebuilt_drum(y: np.ndarray, theta: np.ndarray, omega: float, k_max: int, imp: ImpactFit,
@@ -236,9 +326,10 @@ def rebuilt_drum(y: np.ndarray, theta: np.ndarray, omega: float, k_max: int, imp
     b = np.array([imp.dv, imp.jump, imp.kink])
     y2 = y - P @ b
     cb, sb = base_angles(theta, 1.0)
-    X = basis_from(cb, sb, k_max, 3)
+    K = k_max if _REBUILD_ALL else _JOINT_HARMONICS
+    X = basis_from(cb, sb, K, 3)
     coef = lstsq(X, y2.reshape(-1, 1))[:, 0]
-    wk = omega * np.arange(1, k_max + 1)
+    wk = omega * np.arange(1, K + 1)
     inv = 1.0 / (model.drum.response(wk) * np.exp(1j * wk * model.lag))
     x = (coef[3::2] - 1j * coef[4::2]) * inv
     new = coef.copy()
@@ -256,3 +347,11 @@ def impact_reason(model: ChainModel, omega: float, k_max: int, min_gain: float) 
             f"({k_max * omega / TWO_PI:.0f} Hz) for the re-contact impact; the declared drum filter "
             f"attenuates harmonic {k[j]} ({k[j] * omega / TWO_PI:.0f} Hz) to |H| = {gain[j]:.2g} "
             f"< compensation.min_gain {min_gain:g}")
+
+
+def impact_sample(theta: np.ndarray, phase: float, context: int) -> int:
+    """The first sample of the interval [context:] after an impact at ``phase`` (rad on the
+    unwrapped theta_e, any cycle): where the pipeline restores the impulse (-1: none)."""
+    at = phase + TWO_PI * math.ceil((theta[context] - phase) / TWO_PI)
+    i = int(np.searchsorted(theta, at, side="right"))
+    return i if i < theta.size else -1

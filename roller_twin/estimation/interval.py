@@ -33,7 +33,8 @@ from .config import EstimatorConfig
 from .harmonic import phase_lag
 from .harmonic_fit import Spectrum
 from .icmv import Icmv, icmv_values
-from .impact import filtered_contact_force, fit_impact, impact_reason, onset, rebuilt_drum
+from .impact import (ImpactMemory, filtered_contact_force, fit_impact, impact_reason, impact_sample, onset,
+                     rebuilt_drum)
 from .interval_fit import FitSettings, IntervalFit, fit_interval
 from .methods import run_methods
 from .modulus import MIN_BRANCH_SAMPLES, branch_modulus
@@ -79,12 +80,15 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     if model is None:
         fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
                            settings)
+        impact = None
     else:
-        fit, k_max, why = compensated_fit(window, s.theta, has_frame, context, omega, s.m_mean,
-                                          k_max, half, settings, model, cfg, sample_rate)
-        if why:
-            return _ended(status | STATUS["FIT_POOR"], why, frequency=s.f_mean,
-                          eccentric_moment=s.m_mean)
+        fit, k_max, why, impact = compensated_fit(window, s.theta, has_frame, context, omega,
+                                                  s.m_mean, k_max, half, settings, model, cfg,
+                                                  sample_rate, prior.impact)
+        if why:   # (the impulse fitted here still goes to the stream's memory)
+            ended = _ended(status | STATUS["FIT_POOR"], why, frequency=s.f_mean,
+                           eccentric_moment=s.m_mean)
+            return ended._replace(diagnostics=Diagnostics(impact=impact))
     icmv = icmv_values(fit.spectrum)
     status, loss = _motion_flags(fit, icmv, half, status, cfg)
     carried = prior.soil_mass is not None and math.isfinite(prior.soil_mass)
@@ -95,21 +99,23 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     results, ctx = run_methods(fit, ctx)
     fields = _response(s, fit, icmv, ctx, results)
     fields, noise = publish_rule(fields, results, status, s, fit, ctx, prior.residual_reference)
-    return IntervalResult(fields, _diagnostics(fields, fit, ctx, results, noise), fit)
+    diag = _diagnostics(fields, fit, ctx, results, noise)
+    return IntervalResult(fields, diag if impact is None else diag._replace(impact=impact), fit)
 
 
 def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega: float,
                     m_mean: float, k_max: int, half: bool, settings: FitSettings,
-                    model: ChainModel, cfg: EstimatorConfig, sample_rate: float):
-    """(IntervalFit, drum harmonics used, reason: '' or why the interval is invalid) of a
-    window through the declared sensor chain: the compensation (:mod:`.compensation`), and
+                    model: ChainModel, cfg: EstimatorConfig, sample_rate: float,
+                    memory: ImpactMemory | None):
+    """(IntervalFit, drum harmonics used, reason: '' or why the interval is invalid, the
+    re-contact impulse fitted here or None) of a window through the declared sensor chain: the compensation (:mod:`.compensation`), and
     in loss of contact behind a drum filter the re-contact impact (:mod:`.impact`): the
     analysis then runs on the rebuilt samples, its spectrum (CMV/RMV/CCV) is the compensated
     one with the impact's impulse in it (the true motion's; ideal samples miss the impulse)."""
     comp = compensate(window, theta, has_frame, omega, k_max, half, model,
                       cfg.compensation_min_gain, cfg.frame_harmonics)
     if comp.reason:
-        return None, k_max, comp.reason
+        return None, k_max, comp.reason, None
     if has_frame:
         settings = settings._replace(frame_harmonics=float(min(settings.frame_harmonics,
                                                                 comp.frame_orders)))
@@ -117,21 +123,27 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
                        half, settings)
     c = fit.contact
     if not (model.drum.filtered and c.window_loss) or c.airborne or fit.fit.subharmonic:
-        return _resolved_spectrum(fit, comp.k_max), comp.k_max, ""
+        return _resolved_spectrum(fit, comp.k_max), comp.k_max, "", None
     if comp.k_max < k_max:
-        return None, k_max, impact_reason(model, omega, k_max, cfg.compensation_min_gain)
+        return None, k_max, impact_reason(model, omega, k_max, cfg.compensation_min_gain), None
     t = (comp.theta - comp.theta[0]) / omega
     force = filtered_contact_force(window.drum, comp.theta, window.freq, window.m0e0, fit.frame.a1,
                                    model, omega, settings.md, settings.mf, settings.weight)
     t_e = onset(force, t, context, model)
     if not math.isfinite(t_e):
-        return None, k_max, "sensor chain: no re-contact impact found in the filtered drum signal"
-    drum = rebuilt_drum(window.drum, comp.theta, omega, k_max,
-                        fit_impact(window.drum, comp.theta, omega, t_e, model), model)
+        return None, k_max, "sensor chain: no re-contact impact found in the filtered drum signal", None
+    own = fit_impact(window.drum, comp.theta, omega, t_e, model)
+    imp, agrees = (own, True) if memory is None else memory.assess(own)
+    if not agrees:
+        return None, k_max, ("sensor chain: the re-contact impulse differs from the intervals "
+                             "before (not resolved through the filter, or changing)"), own
+    drum = rebuilt_drum(window.drum, comp.theta, omega, k_max, imp, model)
     guard = int(math.ceil(cfg.compensation_impact_guard * sample_rate - 1e-9))
+    settings = settings._replace(impact_at=impact_sample(comp.theta, imp.phase, context),
+                                 impact_dv=-imp.dv, impact_theta=imp.phase, impact_guard=guard)
     rebuilt = fit_interval(comp.window._replace(drum=drum), comp.theta, has_frame, context, omega,
-                           m_mean, k_max, half, settings._replace(impact_guard=guard))
-    return rebuilt._replace(spectrum=fit.spectrum), k_max, ""   # the ICMVs: impulse included
+                           m_mean, k_max, half, settings)
+    return rebuilt._replace(spectrum=fit.spectrum), k_max, "", own   # the ICMVs: impulse included
 
 
 def _resolved_spectrum(fit: IntervalFit, k_max: int) -> IntervalFit:

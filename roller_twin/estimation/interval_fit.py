@@ -24,8 +24,9 @@ class FitSettings(NamedTuple):
     """Constants of one interval fit (from the configuration, the machine and the mount model
     in force): trend order, RMV above which Omega/2 is integrated, frame harmonics kept, the
     measured frame in Fc, drum/frame mass (kg), static weight (N), mount kdf (N/m) and
-    cdf = kdf eta / Omega (N*s/m), contact threshold (fraction of the weight), samples after
-    a restored impact kept out of the contact mask (0 but after :mod:`.impact`)."""
+    cdf = kdf eta / Omega (N*s/m), contact threshold (fraction of the weight); after
+    :mod:`.impact` (else -1, NaN, NaN, 0): the impulse the samples miss - first sample after
+    it, dv (m/s, down), angle (rad) - and the samples after it kept out of the contact mask."""
 
     trend_order: int
     subharmonic_rmv: float
@@ -37,6 +38,9 @@ class FitSettings(NamedTuple):
     kdf: float
     cdf: float
     contact_threshold: float
+    impact_at: int = -1
+    impact_dv: float = float("nan")
+    impact_theta: float = float("nan")
     impact_guard: int = 0
 
 
@@ -66,7 +70,8 @@ def _fit_interval(drum, frame, freq, m0e0, th, has_frame, context, omega, m_mean
                                 s.frame_harmonics, omega, s.kdf, s.cdf, s.mf)
     force = contact_force.contact_force(basis, fit, freq, m0e0, motion,
                                         harmonic_up, frame_a, s.md, s.mf, s.weight)
-    motion, force, impact = correct_impact(motion, force, th, omega, s.md, s.weight, context)
+    motion, force, impact = correct_impact(motion, force, th, omega, s.md, s.weight, context,
+                                           s.impact_at, s.impact_dv, s.impact_theta)
     contact = contact_state(force, impact, context, s.contact_threshold, s.weight, m_mean,
                             omega, s.impact_guard)
     return (spec[:], fit[:], interval_part(motion, context)[:], frame[:], contact[:],

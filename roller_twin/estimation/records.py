@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, NamedTuple
 if TYPE_CHECKING:   # annotations only
     from ..model.machine import MachineParams
     from .config import EstimatorConfig
+    from .impact import ImpactFit, ImpactMemory
     from .interval_fit import IntervalFit
 
 __all__ = ["IntervalPrior", "MethodContext", "MethodResult", "Diagnostics", "IntervalResult"]
@@ -20,6 +21,7 @@ class IntervalPrior(NamedTuple):
     residual_reference: float | None = None  # running median of harmonic-fit residual ratios
     mount_impedance: complex | None = None   # N/m, Kc in force (None: configured constants)
     run_model_fit: bool = False              # run the 3DOF model fit on this interval
+    impact: "ImpactMemory | None" = None     # re-contact impulses of the intervals before (.impact)
 
 
 class MethodContext(NamedTuple):
@@ -70,6 +72,7 @@ class Diagnostics(NamedTuple):
     identified_soil_mass: float | None = None      # kg, ms for the following intervals
     ks_transient_std: float = 0.0           # N/m, sigma_transient of ks (part of ks_noise_std)
     not_periodic: bool = False              # the window's response is not periodic (FIT_POOR)
+    impact: "ImpactFit | None" = None       # the re-contact impulse fitted here (.impact)
 
 
 class IntervalResult(NamedTuple):
