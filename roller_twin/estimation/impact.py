@@ -49,7 +49,7 @@ from .compensation import ChainModel
 from .numerics import TWO_PI, base_angles, basis_from, cholesky, cholesky_solve, lstsq, regress
 
 __all__ = ["ImpactFit", "ImpactMemory", "periodic_responses", "causal_responses", "filtered_contact_force", "onset",
-           "fit_impact", "rebuilt_drum", "impact_reason", "impact_sample"]
+           "fit_impact", "rebuilt_drum", "impact_reason", "impact_sample", "warm_up"]
 numerics.uses(__file__, numerics)
 
 _JOINT_HARMONICS = 6
@@ -355,3 +355,19 @@ def impact_sample(theta: np.ndarray, phase: float, context: int) -> int:
     at = phase + TWO_PI * math.ceil((theta[context] - phase) / TWO_PI)
     i = int(np.searchsorted(theta, at, side="right"))
     return i if i < theta.size else -1
+
+
+def warm_up(model: ChainModel) -> None:
+    """Load the compiled kernels of this step (a live estimator's first loss of contact does
+    not pay it)."""
+    p, r, w = model.drum.modes()
+    theta = np.linspace(0.0, 4.0 * math.pi, 64)
+    y = np.sin(3.0 * theta)
+    periodic_responses(p, r, w, np.linspace(0.0, 0.03, 8), 0.04)
+    _best_onset(y[:16], np.linspace(0.0, 0.005, 16), np.array([1e-3]), model.lag, p, r, w)
+    cb, sb = base_angles(theta, 1.0)
+    X = basis_from(cb, sb, _JOINT_HARMONICS, 3)
+    L, _ = cholesky(X.T @ X)
+    _best_phase(y, X, L, theta, np.array([1.0]), 150.0, model.lag, p, r, w)
+    _with_errors(y, X, L, theta, 1.0, 150.0, model.lag, p, r, w)
+    _first_rise(y, 4, -1.0, 1.0)

@@ -34,7 +34,7 @@ from .harmonic import phase_lag
 from .harmonic_fit import Spectrum
 from .icmv import Icmv, icmv_values
 from .impact import (ImpactMemory, filtered_contact_force, fit_impact, impact_reason, impact_sample, onset,
-                     rebuilt_drum)
+                     rebuilt_drum, warm_up as warm_impact)
 from .interval_fit import FitSettings, IntervalFit, fit_interval
 from .methods import run_methods
 from .modulus import MIN_BRANCH_SAMPLES, branch_modulus
@@ -259,8 +259,13 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     """Load the compiled kernels (numba on-disk cache; compiles on the very first run) by
     analysing a synthetic two-revolution window, once per process; returns the seconds spent
     (0 when already done). The estimator calls it at construction, so the first analysed
-    interval of a live stream does not pay the load."""
-    if _WARM:
+    interval of a live stream does not pay the load (with a declared drum filter also the
+    kernels of :mod:`.impact`, once per process)."""
+    model = chain_model((cfg or EstimatorConfig()).sensor_chain)
+    if model is not None and model.drum.filtered and "impact" not in _WARM:
+        warm_impact(model)
+        _WARM.append("impact")
+    if True in _WARM:
         return 0.0
     import time
 
@@ -275,7 +280,8 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     drum = -0.002 * (2.0 * math.pi * f) ** 2 * np.sin(th - 1.0)
     win = Window(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
                  np.ones(n, dtype=bool), np.zeros(n, dtype=bool))
-    analyse_interval(win, n // 2, fs, cfg or EstimatorConfig(), machine or DD138, IntervalPrior())
+    cfg = cfg or EstimatorConfig()
+    analyse_interval(win, n // 2, fs, cfg, machine or DD138, IntervalPrior())
     wrap_starts(th, math.nan)   # the front end's segmentation kernel
     _WARM.append(True)
     return time.perf_counter() - t0
