@@ -134,3 +134,32 @@ def test_declared_estimates_do_not_depend_on_the_block_split():
     for size in (1, 37):
         many, _ = run_blocks(split(vib, size), **params)
         assert as_bytes(many) == as_bytes(one)
+
+
+def _loop_mape(sim_chain: dict, est_chain: dict) -> tuple[float, int]:
+    """The closed loop (roller_twin.loop: simulator, estimator, controller as the twin wires
+    them) over 4 s of the sand bed, both nodes' ``sensor_chain.*`` given as a parameter file
+    gives them: MAPE (%) of the valid published ks against the true ks over each interval."""
+    from roller_twin.loop import Collector, LoopConfig, run_loop
+    cfg = LoopConfig.from_files(None, "dd138_sand_bed", duration=4.0,
+                                overrides={"simulator": sim_chain, "estimator": est_chain})
+    rec = Collector()
+    run_loop(cfg, on_message=[rec])
+    ks = np.concatenate([t.ks for t in rec.truth])
+    start = rec.truth[0].first_index
+    err = [r.ks / ks[r.first_sample_index - start:r.first_sample_index - start + r.sample_count].mean() - 1.0
+           for r in rec.estimates if r.valid and r.first_sample_index >= start + 400]
+    return 100.0 * float(np.mean(np.abs(err))), len(err)
+
+
+def test_both_nodes_read_the_chain_from_their_parameters():
+    """The simulator's sensor_chain.* makes the DAQ, the estimator's declares it: the twin's
+    closed loop through Butterworth 2 @ 250 Hz and 0.5 ms is as accurate declared as with
+    ideal sensors, and not undeclared."""
+    daq = {f"sensor_chain.{ch}.{k}": v for ch in ("drum", "frame")
+           for k, v in (("filter", "butterworth"), ("order", 2), ("cutoff", 250.0), ("delay", 5e-4))}
+    ideal, n_ideal = _loop_mape({}, {})
+    declared, n = _loop_mape(daq, daq)
+    undeclared, _ = _loop_mape(daq, {})
+    assert n >= n_ideal - 2 and declared <= ideal + 0.5, (declared, ideal)
+    assert undeclared > ideal + 3.0
