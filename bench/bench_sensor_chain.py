@@ -7,7 +7,10 @@ a delay after it, the angle channel on time), then the project's accelerometer m
 of the drum acceleration RMS, 0.5 m/s^2 offset, bias drift), in two cases of issue 23:
 
 - contact: 26 Hz, 0.98 kg*m (the drum never leaves the soil);
-- loss of contact: 25 Hz, 2.32 kg*m (about 30 % of each cycle in flight).
+- loss of contact: 25 Hz, 2.32 kg*m (about 30 % of each cycle in flight);
+
+and, beyond them, a stiff soil with half of each cycle in flight (100 MN/m, 30 Hz, 2.32 kg*m;
+the issue's DAQs and the 4th-order filters at 250 Hz only).
 
 Each DAQ's data go through the estimator twice: with the defaults (the chain undeclared: what
 the project did before) and with the chain declared in the estimator's ``sensor_chain.*``.
@@ -36,8 +39,11 @@ from roller_twin.model.soil import SoilParams  # noqa: E402
 
 FS = 2000.0
 KS, CS = 58e6, 210e3
-CASES = {"contact (26 Hz, 0.98 kg*m)": (26.0, 0.98), "loss of contact (25 Hz, 2.32 kg*m)": (25.0, 2.32)}
+CASES = {"contact (26 Hz, 0.98 kg*m)": (26.0, 0.98, KS),
+         "loss of contact (25 Hz, 2.32 kg*m)": (25.0, 2.32, KS),
+         "stiff, half of each cycle in flight (100 MN/m, 30 Hz, 2.32 kg*m)": (30.0, 2.32, 100e6)}
 NAMES = {"butterworth": "Butterworth", "bessel": "Bessel"}
+FIRST = tuple(CASES)[:2]   # issue 23's two cases: the whole grid of filters
 
 
 def chain(kind="none", order=2, cutoff=250.0, delay=0.0) -> SensorChain:
@@ -61,17 +67,17 @@ def daqs(quick: bool) -> dict[str, SensorChain]:
 
 
 def record(case: str, daq: SensorChain, duration: float, seed: int):
-    f, me = CASES[case]
-    sim = RollerSimulator(soil=SoilParams(ks=KS, cs=CS), frequency=f, eccentric_moment=me, chain=daq)
+    f, me, ks = CASES[case]
+    sim = RollerSimulator(soil=SoilParams(ks=ks, cs=CS), frequency=f, eccentric_moment=me, chain=daq)
     vib, _ = sim.advance(int(round(duration * FS)))
     return measure_like_a_roller(vib, seed=seed)
 
 
-def score(vib, declared: SensorChain) -> tuple[float, float, int, int]:
-    """(MAPE %, bias %, valid, all) of the published ks."""
+def score(vib, declared: SensorChain, ks: float) -> tuple[float, float, int, int]:
+    """(MAPE %, bias %, valid, all) of the published ks against the true ``ks``."""
     est = SoilStiffnessEstimator(EstimatorConfig.from_params(declared.to_params()))
     res = [r for r in est.process(vib) + est.flush() if r.sample_count > 0]
-    err = np.array([r.ks / KS - 1.0 for r in res if r.valid])
+    err = np.array([r.ks / ks - 1.0 for r in res if r.valid])
     if not err.size:
         return float("nan"), float("nan"), 0, len(res)
     return 100 * float(np.abs(err).mean()), 100 * float(err.mean()), int(err.size), len(res)
@@ -94,14 +100,19 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     print(f"ks MAPE / bias (%) of the published ks and valid / all estimates, {a.seeds} seeds x "
-          f"{a.duration:g} s, DD138, ks {KS / 1e6:g} MN/m, 2 % noise")
+          f"{a.duration:g} s, DD138, 2 % noise")
     for case in CASES:
         print(f"\n{case}\n\n| DAQ (drum and frame) | undeclared MAPE | bias | valid | declared MAPE | bias | valid |")
         print("|---|---:|---:|---:|---:|---:|---:|")
-        for name, daq in daqs(a.quick).items():
+        ks = CASES[case][2]
+        grid = daqs(a.quick or case not in FIRST)
+        if case not in FIRST:   # beyond the issue's cases: its DAQs and the 4th orders at 250 Hz
+            grid.update({k: v for k, v in daqs(False).items() if k.startswith("Butterworth 4 @ 250")
+                         or k.startswith("Bessel 4 @ 250")})
+        for name, daq in grid.items():
             vibs = [record(case, daq, a.duration, seed) for seed in range(a.seeds)]
-            before = [score(v, SensorChain()) for v in vibs]
-            after = [score(v, daq) for v in vibs]
+            before = [score(v, SensorChain(), ks) for v in vibs]
+            after = [score(v, daq, ks) for v in vibs]
             print(f"| {name} | {cell(before)} | {cell(after)} |", flush=True)
     print(f"\n{time.perf_counter() - t0:.0f} s")
     return 0

@@ -18,6 +18,7 @@ refuses with one line naming ROS_DOMAIN_ID.
 """
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import threading
@@ -103,6 +104,7 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
             options["controller"][f"nominal.{key}"] = float(option)
     sections = twin_sections(params_file, scenario, overrides=options)
     sim, controller = sections["simulator"], sections["controller"]
+    offline = _offline_estimator(sections["estimator"])   # the replay's: the live estimator's parameters
     scenario = sim.pop("scenario")
     name = Path(scenario).stem
     sim["clock"] = "sim_time"
@@ -133,7 +135,8 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
                              replace_only=REPORT_FILES)
     try:
         Path(pending.tmp).mkdir()
-        summary = _replay_and_report(pending.tmp, out, bag, replay, write_report, replay_progress, quiet,
+        summary = _replay_and_report(pending.tmp, out, bag, functools.partial(replay, estimator=offline),
+                                     write_report, replay_progress, quiet,
                                      t1, scenario, name, controller, total, sim, run_wall, sim_stats)
         pending.commit()
     except BaseException:
@@ -147,6 +150,16 @@ def run_demo(scenario: str | None = None, *, params_file: str | Path | None = No
               f"run bag:    {bag}\nreplay bag: {summary['replay_bag']}\n"
               f"(open the bags in Foxglove with foxglove/roller_twin.json)")
     return summary
+
+
+def _offline_estimator(values: dict):
+    """A fresh estimator with the parameters of the twin's estimator node (validated as the
+    node validates them), for the offline replay."""
+    from ..estimation.estimator import SoilStiffnessEstimator
+    from ..nodes.node_params import ESTIMATOR_NODE_PARAMS, estimator_core
+    from ..params import validate
+    return SoilStiffnessEstimator.from_params(estimator_core(validate(ESTIMATOR_NODE_PARAMS, dict(values),
+                                                                      source="node estimator")))
 
 
 def _replay_and_report(tmp: Path, out: Path, bag: Path, replay, write_report, replay_progress, quiet, t1,

@@ -20,7 +20,8 @@ F_L is flat up to t_e and rises with the filter's causal responses there): a loc
 fit of [1, h, g0, g1, g2](t - t_e + tau_g) (impulse, step, ramp, parabola responses) over
 +-(2 tau_g + 2 ms) of its first clear rise (past 20 % of its range, after a stretch below
 10 %) places t_e (0.1 ms grid, from 2 tau_g + 1.5 ms before that rise to 0.5 ms after); the least-squares fit of
-the model above over the window then refines it (+-0.5 ms, 0.025 ms grid) and gives dv, J, J1.
+the model above over the window then refines it (+-2 ms on a 0.1 ms grid, then +-0.1 ms on
+0.025 ms) and gives dv, J, J1.
 (dv, J, J1) of one interval are noisy (the impulse shows in the filter's high frequencies
 only): the interval uses them pooled with those of the intervals before it
 (:class:`ImpactMemory`, ``compensation.impact_memory`` intervals, restarted by a change).
@@ -55,7 +56,7 @@ numerics.uses(__file__, numerics)
 _JOINT_HARMONICS = 6
 CONSISTENT = 5.0   # combined sigmas within which an interval's impulse agrees with the pool
 _REBUILD_ALL = False
-_ONSET_STEP, _REFINE_SPAN, _REFINE_STEP = 1e-4, 2e-3, 2.5e-5   # s
+_ONSET_STEP, _REFINE_SPAN, _REFINE_COARSE, _REFINE_STEP = 1e-4, 2e-3, 1e-4, 2.5e-5   # s
 _BEFORE, _AFTER = 2e-3, 2e-3   # s: the onset fit's samples around the first rise (before: + 2 tau_g)
 
 
@@ -80,12 +81,16 @@ class ImpactFit(NamedTuple):
 
 class ImpactMemory:
     """(dv, J, J1) of the recent intervals of a stream segment, pooled: inverse-variance
-    weights w = 1/sigma^2 forgetting by (1 - 1/memory) per interval. An interval whose own fit
-    lies within ``CONSISTENT`` combined sigmas of the pool in all three is analysed with the
-    inverse-variance mean of both (:meth:`assess`); one outside is not used for the pool, and
-    two consecutive ones that agree with each other restart it (a change: the soil, the
-    excitation). The noise of one interval's (dv, J, J1) - the impulse is seen through the
-    filter's high frequencies only - would otherwise go into its ks."""
+    weights w = 1/sigma^2 forgetting by (1 - 1/memory) per interval. What an interval is
+    analysed with (:meth:`assess`), its own fit b against the pool p (sigmas combined):
+
+    - dv within ``CONSISTENT`` sigmas: dv the inverse-variance mean of both; J and J1 the
+      same where they agree too, else the pool's (J and J1 are seen through the filter's
+      high frequencies only, their noise exceeds their least-squares sigmas; taken alone it
+      would go into the interval's ks);
+    - dv outside: a change (the soil, the excitation, contact coming and going) - the fit
+      itself; two consecutive such intervals that agree with each other restart the pool
+      (:meth:`update`)."""
 
     def __init__(self, memory: int):
         self.keep = 1.0 - 1.0 / max(int(memory), 1)
@@ -96,39 +101,46 @@ class ImpactMemory:
     def _pool(self):
         return self.wb / self.w, 1.0 / np.sqrt(self.w)
 
-    def _agree(self, b, sd, pb, psd) -> bool:
-        return bool(np.all(np.abs(b - pb) <= CONSISTENT * np.sqrt(sd * sd + psd * psd)))
+    @staticmethod
+    def _agree(b, sd, pb, psd) -> np.ndarray:
+        return np.abs(b - pb) <= CONSISTENT * np.sqrt(sd * sd + psd * psd)
 
-    def assess(self, fit: ImpactFit) -> tuple[ImpactFit, bool]:
-        """(the impact to analyse the interval with, whether its own fit agrees with the
-        pool): the inverse-variance mean of fit and pool when it does, the fit itself when
-        the pool is empty (True) or the fit disagrees (False)."""
+    def assess(self, fit: ImpactFit) -> ImpactFit:
+        """The impact to analyse an interval with (see the class docstring)."""
         b, sd = fit.values(), fit.stds()
         if not (self.w > 0).all() or not (np.isfinite(b).all() and np.isfinite(sd).all()):
-            return fit, True
+            return fit
         pb, psd = self._pool()
-        if not self._agree(b, sd, pb, psd):
-            return fit, False
+        agree = self._agree(b, sd, pb, psd)
+        if not agree[0]:
+            return fit
         w = 1.0 / (sd * sd)
-        m = (w * b + self.w * pb) / (w + self.w)
-        return fit._replace(dv=float(m[0]), jump=float(m[1]), kink=float(m[2])), True
+        m = np.where(agree, (w * b + self.w * pb) / (w + self.w), pb)
+        return fit._replace(dv=float(m[0]), jump=float(m[1]), kink=float(m[2]))
 
     def update(self, fit: ImpactFit) -> None:
-        """Add an interval's own fit (see the class docstring)."""
+        """Add an interval's own fit (J, J1 beyond the pool's sigmas: not added)."""
         b, sd = fit.values(), fit.stds()
         if not (np.isfinite(b).all() and np.isfinite(sd).all() and (sd > 0).all()):
             return
-        if (self.w > 0).all() and not self._agree(b, sd, *self._pool()):
-            pend, self.pending = self.pending, fit
-            if pend is None or not self._agree(b, sd, pend.values(), pend.stds()):
+        if (self.w > 0).all():
+            agree = self._agree(b, sd, *self._pool())
+            if not agree[0]:
+                pend, self.pending = self.pending, fit
+                if pend is None or not self._agree(b, sd, pend.values(), pend.stds())[0]:
+                    return
+                self.w[:], self.wb[:] = 0.0, 0.0   # a change: restart from the two
+                self._add(pend.values(), pend.stds(), np.ones(3, bool))
+                self._add(b, sd, np.ones(3, bool))
+                self.pending = None
                 return
-            self.w[:], self.wb[:] = 0.0, 0.0   # a change: restart from the two
-            self._add(pend.values(), pend.stds())
-        self.pending = None
-        self._add(b, sd)
+            self.pending = None
+            self._add(b, sd, agree)
+            return
+        self._add(b, sd, np.ones(3, bool))
 
-    def _add(self, b, sd) -> None:
-        w = 1.0 / (sd * sd)
+    def _add(self, b, sd, use) -> None:
+        w = np.where(use, 1.0 / (sd * sd), 0.0)
         self.w = self.keep * self.w + w
         self.wb = self.keep * self.wb + w * b
 
@@ -291,9 +303,10 @@ def fit_impact(y: np.ndarray, theta: np.ndarray, omega: float, t_e: float, model
     if not ok:
         return ImpactFit(math.nan, math.nan, math.nan, math.nan)
     p, r, w = model.drum.modes()
-    center = theta[0] + omega * t_e
-    cands = center + omega * np.arange(-_REFINE_SPAN, _REFINE_SPAN + 1e-12, _REFINE_STEP)
-    best = _best_phase(y, X, L, theta, cands, omega, model.lag, p, r, w)
+    best = theta[0] + omega * t_e
+    for span, step in ((_REFINE_SPAN, _REFINE_COARSE), (_REFINE_COARSE, _REFINE_STEP)):
+        cands = best + omega * np.arange(-span, span + 1e-12, step)
+        best = _best_phase(y, X, L, theta, cands, omega, model.lag, p, r, w)
     b, sd = _with_errors(y, X, L, theta, best, omega, model.lag, p, r, w)
     return ImpactFit(best, float(b[0]), float(b[1]), float(b[2]), float(sd[0]), float(sd[1]), float(sd[2]))
 

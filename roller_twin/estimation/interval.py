@@ -133,10 +133,7 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
     if not math.isfinite(t_e):
         return None, k_max, "sensor chain: no re-contact impact found in the filtered drum signal", None
     own = fit_impact(window.drum, comp.theta, omega, t_e, model)
-    imp, agrees = (own, True) if memory is None else memory.assess(own)
-    if not agrees:
-        return None, k_max, ("sensor chain: the re-contact impulse differs from the intervals "
-                             "before (not resolved through the filter, or changing)"), own
+    imp = own if memory is None else memory.assess(own)
     drum = rebuilt_drum(window.drum, comp.theta, omega, k_max, imp, model)
     guard = int(math.ceil(cfg.compensation_impact_guard * sample_rate - 1e-9))
     settings = settings._replace(impact_at=impact_sample(comp.theta, imp.phase, context),
