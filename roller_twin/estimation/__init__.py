@@ -12,6 +12,10 @@ results; the model notes are ``../shared/reference/model_notes.md``):
 ======================  ==================================================================
 ``blocks``, ``buffer``  input checks, the sample store of the current stream segment
 ``segmentation``        1. cycles of the eccentric, the window's excitation summary
+``compensation``        1b. a declared sensor chain (``sensor_chain.*``) compensated: re-timing,
+                        harmonics divided by the filter's response, thresholds
+``impact``              1c. loss of contact behind a declared drum filter: the re-contact
+                        impact through the filter, taken out of the samples
 ``harmonic_fit``        2. harmonic fit of the drum/frame accelerations (drift-free)
 ``drum_motion``         3. drum displacement and velocity (term-by-term integration)
 ``contact_force``       4. Fc = Fe + W - md z''_d - mf z''_f, mount model, impacts, contact

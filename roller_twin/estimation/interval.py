@@ -6,6 +6,10 @@ The pipeline (each step a module, its equations in its docstring; model notes:
 1. :mod:`.segmentation` - the window's excitation summary; excitation off, too slow or a
    window of too few revolutions ends the analysis (LOW_AMPLITUDE), a spread frequency or
    eccentric moment flags NOT_STEADY;
+1b-c. with a declared sensor chain (``sensor_chain.*``): :mod:`.compensation` - the channels
+   as the true motion gives them (re-timed angle, harmonics divided by the filter's response),
+   and in loss of contact behind a drum filter :mod:`.impact` - the re-contact impact taken out
+   through the filter (:func:`compensated_fit`);
 2. :mod:`.harmonic_fit` - harmonic fit of the drum (and frame) acceleration;
 3. :mod:`.drum_motion` - drum displacement and velocity;
 4. :mod:`.contact_force` - frame term (measured or mount model), contact force, re-contact
