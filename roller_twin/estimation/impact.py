@@ -55,7 +55,6 @@ numerics.uses(__file__, numerics)
 
 _JOINT_HARMONICS = 6
 CONSISTENT = 5.0   # combined sigmas within which an interval's impulse agrees with the pool
-_REBUILD_ALL = False
 _ONSET_STEP, _REFINE_SPAN, _REFINE_COARSE, _REFINE_STEP = 1e-4, 2e-3, 1e-4, 2.5e-5   # s
 _BEFORE, _AFTER = 2e-3, 2e-3   # s: the onset fit's samples around the first rise (before: + 2 tau_g)
 
@@ -329,7 +328,7 @@ def _with_errors(y, X, L, th, phase, omega, lag, p, r, w):
     return coef, sd
 
 
-def rebuilt_drum(y: np.ndarray, theta: np.ndarray, omega: float, k_max: int, imp: ImpactFit,
+def rebuilt_drum(y: np.ndarray, theta: np.ndarray, omega: float, imp: ImpactFit,
                  model: ChainModel) -> np.ndarray:
     """The drum samples an ideal accelerometer gives (module docstring)."""
     T = TWO_PI / omega
@@ -339,10 +338,9 @@ def rebuilt_drum(y: np.ndarray, theta: np.ndarray, omega: float, k_max: int, imp
     b = np.array([imp.dv, imp.jump, imp.kink])
     y2 = y - P @ b
     cb, sb = base_angles(theta, 1.0)
-    K = k_max if _REBUILD_ALL else _JOINT_HARMONICS
-    X = basis_from(cb, sb, K, 3)
+    X = basis_from(cb, sb, _JOINT_HARMONICS, 3)
     coef = lstsq(X, y2.reshape(-1, 1))[:, 0]
-    wk = omega * np.arange(1, K + 1)
+    wk = omega * np.arange(1, _JOINT_HARMONICS + 1)
     inv = 1.0 / (model.drum.response(wk) * np.exp(1j * wk * model.lag))
     x = (coef[3::2] - 1j * coef[4::2]) * inv
     new = coef.copy()

@@ -138,7 +138,7 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
         return None, k_max, "sensor chain: no re-contact impact found in the filtered drum signal", None
     own = fit_impact(window.drum, comp.theta, omega, t_e, model)
     imp = own if memory is None else memory.assess(own)
-    drum = rebuilt_drum(window.drum, comp.theta, omega, k_max, imp, model)
+    drum = rebuilt_drum(window.drum, comp.theta, omega, imp, model)
     guard = int(math.ceil(cfg.compensation_impact_guard * sample_rate - 1e-9))
     settings = settings._replace(impact_at=impact_sample(comp.theta, imp.phase, context),
                                  impact_dv=-imp.dv, impact_theta=imp.phase, impact_guard=guard)
