@@ -12,8 +12,8 @@ import pytest
 from scipy import signal
 
 from roller_twin.model.integrate import simulate
-from roller_twin.model.sensor_chain import (ChannelChain, DelayLine, SensorChain, delay_split,
-                                            filter_modes, propagate)
+from roller_twin.model.sensor_chain import ChannelChain, DelayLine, SensorChain, delay_split, filter_modes
+from roller_twin.model.sensor_kernel import piece_table, propagate
 from roller_twin.model.simulator import RollerSimulator
 from roller_twin.model.soil import SoilParams
 from roller_twin.params import ParamError
@@ -58,8 +58,7 @@ def test_propagation_is_lsim_exactly_and_an_impulse_is_the_impulse_response():
     t = np.linspace(0.0, 0.2, 3201)
     u = 30.0 * np.sin(2 * math.pi * 26.0 * t + 0.3) + 4.0 * np.sin(2 * math.pi * 130.0 * t)
     taus = np.array([1.0 / 16000.0])
-    from roller_twin.model.sensor_chain import _table
-    table = _table(p, r, taus)
+    table = piece_table(p, r, taus)
     none = np.zeros(0)
     out = np.empty(t.size - 1)
     propagate(np.zeros(p.size, complex), p, r, w, t, u, np.zeros(t.size - 1, np.int64), table,

@@ -16,22 +16,23 @@ jump), each sum_j w_j Re xi_j(s) with xi(s) = e^{p s} xi(0+) + r sum_m c_m I_m(s
 I_m(s) = int_0^s e^{p (s - x)} x^m / m! dx, xi(0+) = r (sum_m c_m I_m(T) + impulse) /
 (1 - e^{p T}). The impact instant comes from the filtered contact force
 F_L = md y + L[Fe] + W - mf L[z''_f] (N; L[.] = through the drum's R_1; Fc = 0 in flight, so
-F_L is flat up to t_e and rises with the filter's causal responses there): a local least-squares
-fit of [1, h, g0, g1, g2](t - t_e + tau_g) (impulse, step, ramp, parabola responses) over
-+-(2 tau_g + 2 ms) of its first clear rise (past 20 % of its range, after a stretch below
-10 %) places t_e (0.1 ms grid, from 2 tau_g + 1.5 ms before that rise to 0.5 ms after); the least-squares fit of
-the model above over the window then refines it (+-2 ms on a 0.1 ms grid, then +-0.1 ms on
-0.025 ms) and gives dv, J, J1.
-(dv, J, J1) of one interval are noisy (the impulse shows in the filter's high frequencies
-only): the interval uses them pooled with those of the intervals before it
-(:class:`ImpactMemory`, ``compensation.impact_memory`` intervals, restarted by a change).
-The ideal samples are then rebuilt: the harmonics of y - (dv P_d + J P_s + J1 P_k) up to
-the 6th (the smooth rest of the motion: higher ones are noise there, which dividing by R_k
-would amplify) divided by R_k, plus J (1 - s/T) + J1 (s/2 - s^2/(2T)), plus the residual - no
-impulse, the samples an ideal accelerometer gives; the pipeline restores the impulse taken out
-(dv at the fitted instant, :func:`.contact_force.correct_impact`) instead of estimating it
-from the flight plateau. The first ``compensation.impact_guard`` seconds after the impact stay out of the
-loop regression (what remains of errors in dv, J, J1 lies there).
+F_L is flat up to t_e and rises with the filter's causal responses there): its first clear
+rise (past 20 % of its range after a stretch below 10 %), a local least-squares fit of
+[1, h, g0, g1, g2](t - t_e + tau_g) (the impulse, step, ramp and parabola responses) on the
+samples from 2 tau_g + 2 ms before that rise to 2 ms after it places t_e (0.1 ms grid, from
+2 tau_g + 1.5 ms before the rise to 0.5 ms after); the least-squares fit of the model above
+over the window refines it (+-2 ms on a 0.1 ms grid, then +-0.1 ms on 0.025 ms) and gives
+dv, J, J1 with their standard errors. One interval's (dv, J, J1) are noisy (the impulse shows
+in the filter's high frequencies only): the interval uses them pooled with those of the
+intervals before it (:class:`ImpactMemory`, ``compensation.impact_memory`` intervals,
+restarted by a change). The ideal samples are then rebuilt: the harmonics of
+y - (dv P_d + J P_s + J1 P_k) up to the 6th (the smooth rest of the motion; higher ones are
+noise there, which dividing by R_k would amplify) divided by R_k, plus J (1 - s/T) +
+J1 (s/2 - s^2/(2T)), plus the residual - no impulse, the samples an ideal accelerometer
+gives; the pipeline then restores the impulse taken out (dv at the fitted instant,
+:func:`.contact_force.correct_impact`) instead of estimating it from the flight plateau. The
+first ``compensation.impact_guard`` seconds after the impact stay out of the loop regression
+(what remains of errors in dv, J, J1 lies there).
 
 The impact's harmonics reach k_max: an interval whose drum harmonics up to k_max are not all
 above ``compensation.min_gain`` is invalid in loss of contact (the reason names the harmonic
@@ -49,8 +50,8 @@ from . import numerics
 from .compensation import ChainModel
 from .numerics import TWO_PI, base_angles, basis_from, cholesky, cholesky_solve, lstsq, regress
 
-__all__ = ["ImpactFit", "ImpactMemory", "periodic_responses", "causal_responses", "filtered_contact_force", "onset",
-           "fit_impact", "rebuilt_drum", "impact_reason", "impact_sample", "warm_up"]
+__all__ = ["ImpactFit", "ImpactMemory", "periodic_responses", "causal_responses", "filtered_contact_force",
+           "onset", "fit_impact", "rebuilt_drum", "impact_reason", "impact_sample", "warm_up"]
 numerics.uses(__file__, numerics)
 
 _JOINT_HARMONICS = 6

@@ -112,10 +112,11 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
                     model: ChainModel, cfg: EstimatorConfig, sample_rate: float,
                     memory: ImpactMemory | None):
     """(IntervalFit, drum harmonics used, reason: '' or why the interval is invalid, the
-    re-contact impulse fitted here or None) of a window through the declared sensor chain: the compensation (:mod:`.compensation`), and
-    in loss of contact behind a drum filter the re-contact impact (:mod:`.impact`): the
-    analysis then runs on the rebuilt samples, its spectrum (CMV/RMV/CCV) is the compensated
-    one with the impact's impulse in it (the true motion's; ideal samples miss the impulse)."""
+    re-contact impulse fitted here or None) of a window through the declared sensor chain:
+    the compensation (:mod:`.compensation`), and in loss of contact behind a drum filter the
+    re-contact impact (:mod:`.impact`): the analysis then runs on the rebuilt samples, its
+    spectrum (CMV/RMV/CCV) is the compensated one with the impact's impulse in it (the true
+    motion's; ideal samples miss the impulse)."""
     comp = compensate(window, theta, has_frame, omega, k_max, half, model,
                       cfg.compensation_min_gain, cfg.frame_harmonics)
     if comp.reason:

@@ -31,12 +31,37 @@ import numpy as np
 
 from .block_run import run_block_grid
 from .segments import ModelSetup, wrap_angle
-from .sensor_chain import ChannelStream, DelayLine, SensorChain, delay_split
+from .sensor_chain import ChannelChain, DelayLine, SensorChain, delay_split
+from .sensor_kernel import piece_table, propagate
 
-__all__ = ["MAX_SUBSTEP", "SimulatedDaq"]
+__all__ = ["MAX_SUBSTEP", "ChannelStream", "SimulatedDaq"]
 
 MAX_SUBSTEP = 62.5e-6   # s: sub-steps of the filter's input grid (16 kHz)
 _SETTLE = 35.0          # filter time constants of the pre-roll
+
+
+class ChannelStream:
+    """One filtered channel's modal state (complex, see the module docstring), carried from
+    block to block; starts at rest (:meth:`reset`)."""
+
+    def __init__(self, channel: ChannelChain):
+        self.channel = channel
+        self.p, self.r, self.w = channel.modes()
+        self.reset()
+
+    def reset(self) -> None:
+        self.xi = np.zeros(self.p.shape[0], complex)
+
+    def table(self, taus: np.ndarray) -> np.ndarray:
+        """Coefficients of the nominal piece lengths ``taus`` (s) for :meth:`run`."""
+        return piece_table(self.p, self.r, np.ascontiguousarray(taus, float))
+
+    def run(self, tg, ug, pieces, table, ev_t, ev_du, ev_u0, ev_u1) -> np.ndarray:
+        """The filter's output at the grid times tg[:-1] (:func:`propagate`); the state moves
+        to tg[-1]."""
+        out = np.empty(tg.shape[0] - 1)
+        propagate(self.xi, self.p, self.r, self.w, tg, ug, pieces, table, ev_t, ev_du, ev_u0, ev_u1, out)
+        return out
 
 
 class _Channel:

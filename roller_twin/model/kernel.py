@@ -608,8 +608,9 @@ def integrate(y, mode, tseg, om, dom, th, me, ks, cs, la, lc, p, atol, rtol, h0,
     capacity, and into the rows of ``evs`` (up to its length; 0 rows: not kept) the drum
     velocity and the drum and frame accelerations just before and just after the switch,
     [vd, z̈d, z̈f] before, then after (:func:`_event_sides`; the velocity jump of a merge is
-    an acceleration impulse the sensor chain filters). Returns (mode, n_events, status ST_*, h, n_steps, n_rejected). gapbuf[0]
-    (in/out): the re-contact arming offset (0 armed, else gap_eps = 100·rtol·z0; see above).
+    an acceleration impulse the sensor chain filters). Returns (mode, n_events, status ST_*,
+    h, n_steps, n_rejected). gapbuf[0] (in/out): the re-contact arming offset (0 armed, else
+    gap_eps = 100·rtol·z0; see above).
     """
     K = np.empty((16, N_STATE))
     F = np.empty((7, N_STATE))

@@ -27,10 +27,10 @@ linearly from u0 to u1 (first-order hold)::
 
 and a velocity jump dv of the momentum merge at re-contact (an acceleration impulse
 dv delta(t - t_e)) adds r dv to xi: the filter's response dv h(t - t_e), which the samples of a
-real DAQ show. :func:`propagate` runs a grid of such pieces with events (jumps of u, impulses)
-inside them; :class:`ChannelStream` keeps a channel's state from block to block and
-:class:`DelayLine` the delay (a sample at t_k reports the channel at t_k - d: whole samples
-from a first-in-first-out line, the fraction as an output instant d_f inside an interval,
+real DAQ show. :func:`.sensor_kernel.propagate` (compiled) runs a grid of such pieces with
+events (jumps of u, impulses) inside them; :class:`.daq.ChannelStream` keeps a channel's state
+from block to block and :class:`DelayLine` the delay (a sample at t_k reports the channel at
+t_k - d: whole samples from a first-in-first-out line, the fraction as an output instant d_f inside an interval,
 :func:`delay_split`), so that the samples do not depend on how a stream is split into blocks.
 """
 from __future__ import annotations
@@ -43,10 +43,9 @@ from typing import Any, Mapping, NamedTuple
 import numpy as np
 
 from ..params import param, record_from_params, record_params, record_values
-from ._jit import njit
 
 __all__ = ["FILTERS", "SENSOR_CHAIN_PREFIX", "SENSOR_CHAIN_PARAMS", "SensorChain", "ChannelChain",
-           "filter_modes", "harmonic_gains", "delay_split", "propagate", "ChannelStream", "DelayLine"]
+           "filter_modes", "harmonic_gains", "delay_split", "DelayLine"]
 
 FILTERS = ("none", "butterworth", "bessel")
 SENSOR_CHAIN_PREFIX = "sensor_chain."
@@ -194,109 +193,6 @@ def delay_split(delay: float, dt: float) -> tuple[int, float]:
         return int(round(q)), 0.0
     m = int(math.ceil(q))
     return m, (m - q) * dt
-
-
-# ------------------------------------------------------------------------ propagation
-_INV_FACT = np.array([1.0 / math.factorial(k) for k in range(20)])
-_SERIES_TERMS = 16
-
-
-@njit
-def _phis(z):
-    """(e^z, phi1(z), phi2(z)) of the module docstring (series for |z| < 1/2)."""
-    if abs(z) < 0.5:
-        p1 = _INV_FACT[_SERIES_TERMS + 1] + 0j
-        p2 = _INV_FACT[_SERIES_TERMS + 2] + 0j
-        for k in range(_SERIES_TERMS - 1, -1, -1):
-            p1 = p1 * z + _INV_FACT[k + 1]
-            p2 = p2 * z + _INV_FACT[k + 2]
-        return 1.0 + z * p1, p1, p2
-    e = np.exp(z)
-    return e, (e - 1.0) / z, (e - 1.0 - z) / (z * z)
-
-
-@njit
-def _hold(xi, p, r, tau, u0, u1):
-    """Propagate every mode over a piece of tau (s) with u linear from u0 to u1."""
-    for i in range(xi.shape[0]):
-        e, p1, p2 = _phis(p[i] * tau)
-        xi[i] = e * xi[i] + r[i] * tau * (u0 * p1 + (u1 - u0) * p2)
-
-
-@njit
-def _output(xi, w):
-    y = 0.0
-    for i in range(xi.shape[0]):
-        y += w[i] * xi[i].real
-    return y
-
-
-@njit
-def _table(p, r, taus):
-    """Per piece length taus[j] and mode i: (e^z, r tau phi1, r tau phi2)."""
-    out = np.empty((taus.shape[0], p.shape[0], 3), dtype=np.complex128)
-    for j in range(taus.shape[0]):
-        for i in range(p.shape[0]):
-            e, p1, p2 = _phis(p[i] * taus[j])
-            out[j, i, 0] = e
-            out[j, i, 1] = r[i] * taus[j] * p1
-            out[j, i, 2] = r[i] * taus[j] * p2
-    return out
-
-
-@njit
-def propagate(xi, p, r, w, tg, ug, pieces, table, ev_t, ev_du, ev_u0, ev_u1, out):
-    """Run the filter state ``xi`` (in place) over the grid ``tg`` (G + 1 times, s) on which the
-    input is u = ``ug`` (its value at each grid time, the last one the left limit), linear in
-    between, writing the output at every grid time tg[0 .. G-1] into ``out`` (before the
-    events at that time). Piece g has the nominal length whose coefficients are
-    ``table[pieces[g]]`` (:func:`_table`; used when no event falls inside it). Events, sorted,
-    at ev_t in [tg[0], tg[G]]: u jumps from ev_u0 to ev_u1 and an impulse ev_du (the velocity
-    jump) enters at ev_t."""
-    G = tg.shape[0] - 1
-    ne = ev_t.shape[0]
-    ie = 0
-    for g in range(G):
-        out[g] = _output(xi, w)
-        t1 = tg[g + 1]
-        if ie < ne and (ev_t[ie] < t1 or (g == G - 1 and ev_t[ie] <= t1)):
-            t0, u0 = tg[g], ug[g]
-            while ie < ne and (ev_t[ie] < t1 or (g == G - 1 and ev_t[ie] <= t1)):
-                _hold(xi, p, r, ev_t[ie] - t0, u0, ev_u0[ie])
-                for i in range(xi.shape[0]):
-                    xi[i] += r[i] * ev_du[ie]
-                t0, u0 = ev_t[ie], ev_u1[ie]
-                ie += 1
-            _hold(xi, p, r, t1 - t0, u0, ug[g + 1])
-            continue
-        c = table[pieces[g]]
-        du = ug[g + 1] - ug[g]
-        for i in range(xi.shape[0]):
-            xi[i] = c[i, 0] * xi[i] + c[i, 1] * ug[g] + c[i, 2] * du
-
-
-class ChannelStream:
-    """One filtered channel's modal state (complex, see the module docstring), carried from
-    block to block; starts at rest (:meth:`reset`)."""
-
-    def __init__(self, channel: ChannelChain):
-        self.channel = channel
-        self.p, self.r, self.w = channel.modes()
-        self.reset()
-
-    def reset(self) -> None:
-        self.xi = np.zeros(self.p.shape[0], complex)
-
-    def table(self, taus: np.ndarray) -> np.ndarray:
-        """Coefficients of the nominal piece lengths ``taus`` (s) for :meth:`run`."""
-        return _table(self.p, self.r, np.ascontiguousarray(taus, float))
-
-    def run(self, tg, ug, pieces, table, ev_t, ev_du, ev_u0, ev_u1) -> np.ndarray:
-        """The filter's output at the grid times tg[:-1] (:func:`propagate`); the state moves
-        to tg[-1]."""
-        out = np.empty(tg.shape[0] - 1)
-        propagate(self.xi, self.p, self.r, self.w, tg, ug, pieces, table, ev_t, ev_du, ev_u0, ev_u1, out)
-        return out
 
 
 class DelayLine:
