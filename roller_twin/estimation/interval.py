@@ -80,19 +80,17 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     omega, half = TWO_PI * s.f_mean, s.turns >= 1.9
     order = min(cfg.trend_order, 1) if s.turns < 1.9 else cfg.trend_order
     settings = _settings(cfg, machine, prior.mount_impedance, omega, order)
-    model = chain_model(cfg.sensor_chain)
+    model, why, impact = chain_model(cfg.sensor_chain), "", None
     if model is None:
         fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
                            settings)
-        impact = None
     else:
         fit, k_max, why, impact = compensated_fit(window, s.theta, has_frame, context, omega,
                                                   s.m_mean, k_max, half, settings, model, cfg,
                                                   sample_rate, prior.impact)
-        if why:   # (the impulse fitted here still goes to the stream's memory)
-            ended = _ended(status | STATUS["FIT_POOR"], why, frequency=s.f_mean,
-                           eccentric_moment=s.m_mean)
-            return ended._replace(diagnostics=Diagnostics(impact=impact))
+        if fit is None:
+            return _ended(status | STATUS["FIT_POOR"], why, frequency=s.f_mean,
+                          eccentric_moment=s.m_mean)
     icmv = icmv_values(fit.spectrum)
     status, loss = _motion_flags(fit, icmv, half, status, cfg)
     carried = prior.soil_mass is not None and math.isfinite(prior.soil_mass)
@@ -103,6 +101,9 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     results, ctx = run_methods(fit, ctx)
     fields = _response(s, fit, icmv, ctx, results)
     fields, noise = publish_rule(fields, results, status, s, fit, ctx, prior.residual_reference)
+    if why:   # the chain could not be compensated here: the motion's fields stay, ks is invalid
+        fields.update(valid=False, status=fields["status"] | STATUS["FIT_POOR"],
+                      reason="; ".join(r for r in (fields["reason"], why) if r))
     diag = _diagnostics(fields, fit, ctx, results, noise)
     return IntervalResult(fields, diag if impact is None else diag._replace(impact=impact), fit)
 
@@ -111,8 +112,9 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
                     m_mean: float, k_max: int, half: bool, settings: FitSettings,
                     model: ChainModel, cfg: EstimatorConfig, sample_rate: float,
                     memory: ImpactMemory | None):
-    """(IntervalFit, drum harmonics used, reason: '' or why the interval is invalid, the
-    re-contact impulse fitted here or None) of a window through the declared sensor chain:
+    """(IntervalFit - None when nothing can be analysed -, drum harmonics used, reason: '' or
+    why ks is invalid, the re-contact impulse fitted here or None) of a window through the
+    declared sensor chain:
     the compensation (:mod:`.compensation`), and in loss of contact behind a drum filter the
     re-contact impact (:mod:`.impact`): the analysis then runs on the rebuilt samples, its
     spectrum (CMV/RMV/CCV) is the compensated one with the impact's impulse in it (the true
@@ -129,14 +131,17 @@ def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega:
     c = fit.contact
     if not (model.drum.filtered and c.window_loss) or c.airborne or fit.fit.subharmonic:
         return _resolved_spectrum(fit, comp.k_max), comp.k_max, "", None
+    first = _resolved_spectrum(fit, comp.k_max)   # without the impact: the flags, the motion
     if comp.k_max < k_max:
-        return None, k_max, impact_reason(model, omega, k_max, cfg.compensation_min_gain), None
+        why = impact_reason(model, omega, k_max, cfg.compensation_min_gain)
+        return first, comp.k_max, why, None
     t = (comp.theta - comp.theta[0]) / omega
     force = filtered_contact_force(window.drum, comp.theta, window.freq, window.m0e0, fit.frame.a1,
                                    model, omega, settings.md, settings.mf, settings.weight)
     t_e = onset(force, t, context, model)
     if not math.isfinite(t_e):
-        return None, k_max, "sensor chain: no re-contact impact found in the filtered drum signal", None
+        why = "sensor chain: no re-contact impact found in the filtered drum signal"
+        return first, comp.k_max, why, None
     own = fit_impact(window.drum, comp.theta, omega, t_e, model)
     imp = own if memory is None else memory.assess(own)
     drum = rebuilt_drum(window.drum, comp.theta, omega, imp, model)
