@@ -200,6 +200,8 @@ class _Pass:
 def _replay_and_report(tmp: Path, out: Path, bag: Path, the_pass: _Pass, quiet: bool) -> dict:
     """Replay the bag into ``tmp`` (the report directory's temporary) and write the report."""
     from ..bag.replay import replay
+    from ..closed_loop.node_params import estimator_core
+    from ..estimation.estimator import SoilStiffnessEstimator
     from ..report.run_report import write_report
 
     def replay_progress(frac, seconds, n):
@@ -209,7 +211,9 @@ def _replay_and_report(tmp: Path, out: Path, bag: Path, the_pass: _Pass, quiet: 
     p, run = the_pass, the_pass.run
     sim, controller, total = p.config.simulator, p.config.controller, p.config.duration
     replay_bag = out / "replay"
-    result = replay(bag, tmp / "replay", csv_path=tmp / "estimates.csv", progress=replay_progress)
+    offline = SoilStiffnessEstimator.from_params(estimator_core(p.config.estimator))   # the live estimator's parameters
+    result = replay(bag, tmp / "replay", csv_path=tmp / "estimates.csv", progress=replay_progress,
+                    estimator=offline)
     replay_wall = time.perf_counter() - t1
     _progress(f"demo: replay {result.summary()}; writing the report", quiet)
 

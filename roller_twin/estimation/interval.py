@@ -6,6 +6,10 @@ The pipeline (each step a module, its equations in its docstring; model notes:
 1. :mod:`.segmentation` - the window's excitation summary; excitation off, too slow or a
    window of too few revolutions ends the analysis (LOW_AMPLITUDE), a spread frequency or
    eccentric moment flags NOT_STEADY;
+1b-c. with a declared sensor chain (``sensor_chain.*``): :mod:`.compensation` - the channels
+   as the true motion gives them (re-timed angle, harmonics divided by the filter's response),
+   and in loss of contact behind a drum filter :mod:`.impact` - the re-contact impact taken out
+   through the filter (:func:`compensated_fit`);
 2. :mod:`.harmonic_fit` - harmonic fit of the drum (and frame) acceleration;
 3. :mod:`.drum_motion` - drum displacement and velocity;
 4. :mod:`.contact_force` - frame term (measured or mount model), contact force, re-contact
@@ -28,9 +32,13 @@ import math
 from ..model.machine import MachineParams
 from ..streams import STATUS
 from .buffer import Window
+from .compensation import ChainModel, chain_model, compensate
 from .config import EstimatorConfig
 from .harmonic import phase_lag
+from .harmonic_fit import Spectrum
 from .icmv import Icmv, icmv_values
+from .impact import (ImpactMemory, filtered_contact_force, fit_impact, impact_reason, impact_sample, onset,
+                     rebuilt_drum, warm_up as warm_impact)
 from .interval_fit import FitSettings, IntervalFit, fit_interval
 from .methods import run_methods
 from .modulus import MIN_BRANCH_SAMPLES, branch_modulus
@@ -71,8 +79,18 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
         return ended
     omega, half = TWO_PI * s.f_mean, s.turns >= 1.9
     order = min(cfg.trend_order, 1) if s.turns < 1.9 else cfg.trend_order
-    fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
-                       _settings(cfg, machine, prior.mount_impedance, omega, order))
+    settings = _settings(cfg, machine, prior.mount_impedance, omega, order)
+    model, why, impact = chain_model(cfg.sensor_chain), "", None
+    if model is None:
+        fit = fit_interval(window, s.theta, has_frame, context, omega, s.m_mean, k_max, half,
+                           settings)
+    else:
+        fit, k_max, why, impact = compensated_fit(window, s.theta, has_frame, context, omega,
+                                                  s.m_mean, k_max, half, settings, model, cfg,
+                                                  sample_rate, prior.impact)
+        if fit is None:
+            return _ended(status | STATUS["FIT_POOR"], why, frequency=s.f_mean,
+                          eccentric_moment=s.m_mean)
     icmv = icmv_values(fit.spectrum)
     status, loss = _motion_flags(fit, icmv, half, status, cfg)
     carried = prior.soil_mass is not None and math.isfinite(prior.soil_mass)
@@ -83,7 +101,65 @@ def analyse_interval(window: Window, context: int, sample_rate: float, cfg: Esti
     results, ctx = run_methods(fit, ctx)
     fields = _response(s, fit, icmv, ctx, results)
     fields, noise = publish_rule(fields, results, status, s, fit, ctx, prior.residual_reference)
-    return IntervalResult(fields, _diagnostics(fields, fit, ctx, results, noise), fit)
+    if why:   # the chain could not be compensated here: the motion's fields stay, ks is invalid
+        fields.update(valid=False, status=fields["status"] | STATUS["FIT_POOR"],
+                      reason="; ".join(r for r in (fields["reason"], why) if r))
+    diag = _diagnostics(fields, fit, ctx, results, noise)
+    return IntervalResult(fields, diag if impact is None else diag._replace(impact=impact), fit)
+
+
+def compensated_fit(window: Window, theta, has_frame: bool, context: int, omega: float,
+                    m_mean: float, k_max: int, half: bool, settings: FitSettings,
+                    model: ChainModel, cfg: EstimatorConfig, sample_rate: float,
+                    memory: ImpactMemory | None):
+    """(IntervalFit - None when nothing can be analysed -, drum harmonics used, reason: '' or
+    why ks is invalid, the re-contact impulse fitted here or None) of a window through the
+    declared sensor chain:
+    the compensation (:mod:`.compensation`), and in loss of contact behind a drum filter the
+    re-contact impact (:mod:`.impact`): the analysis then runs on the rebuilt samples, its
+    spectrum (CMV/RMV/CCV) is the compensated one with the impact's impulse in it (the true
+    motion's; ideal samples miss the impulse)."""
+    comp = compensate(window, theta, has_frame, omega, k_max, half, model,
+                      cfg.compensation_min_gain, cfg.frame_harmonics)
+    if comp.reason:
+        return None, k_max, comp.reason, None
+    if has_frame:
+        settings = settings._replace(frame_harmonics=float(min(settings.frame_harmonics,
+                                                                comp.frame_orders)))
+    fit = fit_interval(comp.window, comp.theta, has_frame, context, omega, m_mean, comp.k_max,
+                       half, settings)
+    c = fit.contact
+    if not (model.drum.filtered and c.window_loss) or c.airborne or fit.fit.subharmonic:
+        return _resolved_spectrum(fit, comp.k_max), comp.k_max, "", None
+    first = _resolved_spectrum(fit, comp.k_max)   # without the impact: the flags, the motion
+    if comp.k_max < k_max:
+        why = impact_reason(model, omega, k_max, cfg.compensation_min_gain)
+        return first, comp.k_max, why, None
+    t = (comp.theta - comp.theta[0]) / omega
+    force = filtered_contact_force(window.drum, comp.theta, window.freq, window.m0e0, fit.frame.a1,
+                                   model, omega, settings.md, settings.mf, settings.weight)
+    t_e = onset(force, t, context, model)
+    if not math.isfinite(t_e):
+        why = "sensor chain: no re-contact impact found in the filtered drum signal"
+        return first, comp.k_max, why, None
+    own = fit_impact(window.drum, comp.theta, omega, t_e, model)
+    imp = own if memory is None else memory.assess(own)
+    drum = rebuilt_drum(window.drum, comp.theta, omega, imp, model)
+    guard = int(math.ceil(cfg.compensation_impact_guard * sample_rate - 1e-9))
+    settings = settings._replace(impact_at=impact_sample(comp.theta, imp.phase, context),
+                                 impact_dv=-imp.dv, impact_theta=imp.phase, impact_guard=guard)
+    rebuilt = fit_interval(comp.window._replace(drum=drum), comp.theta, has_frame, context, omega,
+                           m_mean, k_max, half, settings)
+    return rebuilt._replace(spectrum=fit.spectrum), k_max, "", own   # the ICMVs: impulse included
+
+
+def _resolved_spectrum(fit: IntervalFit, k_max: int) -> IntervalFit:
+    """The fit with the ICMV orders above the compensated harmonics k_max NaN."""
+    if k_max >= 3:
+        return fit
+    orders = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+    spec = Spectrum(*[a if o <= k_max else math.nan for o, a in zip(orders, fit.spectrum)])
+    return fit._replace(spectrum=spec)
 
 
 def _ended(status: int, reason: str, **values) -> IntervalResult:
@@ -190,8 +266,13 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     """Load the compiled kernels (numba on-disk cache; compiles on the very first run) by
     analysing a synthetic two-revolution window, once per process; returns the seconds spent
     (0 when already done). The estimator calls it at construction, so the first analysed
-    interval of a live stream does not pay the load."""
-    if _WARM:
+    interval of a live stream does not pay the load (with a declared drum filter also the
+    kernels of :mod:`.impact`, once per process)."""
+    model = chain_model((cfg or EstimatorConfig()).sensor_chain)
+    if model is not None and model.drum.filtered and "impact" not in _WARM:
+        warm_impact(model)
+        _WARM.append("impact")
+    if True in _WARM:
         return 0.0
     import time
 
@@ -206,7 +287,8 @@ def warm_up(cfg: EstimatorConfig | None = None, machine: MachineParams | None = 
     drum = -0.002 * (2.0 * math.pi * f) ** 2 * np.sin(th - 1.0)
     win = Window(drum, 0.1 * drum, np.mod(th, 2.0 * math.pi), np.full(n, f), np.full(n, 1.0),
                  np.ones(n, dtype=bool), np.zeros(n, dtype=bool))
-    analyse_interval(win, n // 2, fs, cfg or EstimatorConfig(), machine or DD138, IntervalPrior())
+    cfg = cfg or EstimatorConfig()
+    analyse_interval(win, n // 2, fs, cfg, machine or DD138, IntervalPrior())
     wrap_starts(th, math.nan)   # the front end's segmentation kernel
     _WARM.append(True)
     return time.perf_counter() - t0
