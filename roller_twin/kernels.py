@@ -18,7 +18,7 @@ from __future__ import annotations
 import sys
 import time
 
-__all__ = ["NOTICE", "announce_compilation", "compiled_in_process", "warm_up", "main"]
+__all__ = ["NOTICE", "announce_compilation", "stop_announcing", "compiled_in_process", "warm_up", "main"]
 
 NOTICE = "compiling numerical kernels (first run only, 1-2 minutes)"
 
@@ -54,8 +54,19 @@ def announce_compilation(prog: str = "", stream=None) -> bool:
     _state["prog"], _state["stream"] = prog, stream
     if _state["listener"] is None:
         _state["listener"] = _listener_class()()
+        _state["compiled"] = 0
         event.register("numba:compile", _state["listener"])
     return True
+
+
+def stop_announcing() -> None:
+    """The end of the command that called :func:`announce_compilation`: no more notice (a
+    command run in-process, as the tests run them, leaves no listener behind to print into
+    another command's output)."""
+    listener, _state["listener"] = _state["listener"], None
+    if listener is not None:
+        from numba.core import event
+        event.unregister("numba:compile", listener)
 
 
 def compiled_in_process() -> int:

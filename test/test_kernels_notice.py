@@ -72,3 +72,21 @@ raise SystemExit(run_main("estimator", ["estimator"], argparse.ArgumentParser(),
     assert node.stderr.splitlines() == [f"estimator: {NOTICE}"]
     demo = (REPO / "roller_twin" / "cli" / "demo.py").read_text()
     assert 'announce_compilation("demo")' in demo
+
+
+def test_a_finished_command_leaves_no_notice_behind():
+    """The notice belongs to the command that asked for it: a later compilation in the same
+    process (another command run in-process, as the suite runs them) prints nothing."""
+    code = '''
+import argparse, numba
+from roller_twin.nodes.common import run_main
+
+def body(args, context):
+    return 0
+
+assert run_main("estimator", ["estimator"], argparse.ArgumentParser(), body) == 0
+numba.njit(lambda x: x + 2)(1)   # compiles, after the command ended
+'''
+    r = _run(code)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stderr == ""

@@ -263,4 +263,7 @@ def run(args) -> int:
     finally:
         if live is not None:
             live.close()
+        if not args.quiet:
+            from ..kernels import stop_announcing
+            stop_announcing()
     return 0

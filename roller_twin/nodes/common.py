@@ -406,7 +406,7 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
     # SIGTERM like Ctrl-C (KeyboardInterrupt: exit 0, what is written gets closed). Installed
     # before rclpy.init, whose own SIGTERM handler shuts the context down and then calls the
     # previous handler: the default one would end the process by the signal (status 143).
-    from ..kernels import announce_compilation
+    from ..kernels import announce_compilation, stop_announcing
     from ..signals import install_sigterm_handler
     install_sigterm_handler()
     announce_compilation(prog)   # the first start after installing compiles (1-2 min)
@@ -415,6 +415,7 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         rclpy.init(args=full, context=context)
     except Exception as exc:  # malformed --ros-args (rclpy raises its own error types)
         print(f"{prog}: error: invalid ROS arguments: {_rcl_message(exc)}", file=sys.stderr)
+        stop_announcing()
         return 2
     code = 0
     try:
@@ -428,6 +429,7 @@ def run_main(prog: str, argv: Sequence[str] | None, parser: argparse.ArgumentPar
         print(f"{prog}: error: {msg}", file=sys.stderr)
         code = 2
     finally:
+        stop_announcing()
         try:
             if context.ok():
                 rclpy.shutdown(context=context)
