@@ -15,7 +15,7 @@ Filter: the analog prototype of ``scipy.signal.butter(order, 2 pi fc, analog=Tru
 acceleration (m/s^2); its frequency response is G(w) = H(i w) e^{-i w d}. A harmonic
 Re(X e^{i k theta}) of the true signal is measured, against the measured angle (itself
 ``angle.delay`` d_a late), as Re(X G_k e^{i k theta_m}) with G_k = H(i k Omega)
-e^{-i k Omega (d - d_a)} (:func:`harmonic_gains`, what the estimator divides by).
+e^{-i k Omega (d - d_a)} (what the estimator compensates: :mod:`roller_twin.estimation.compensation`).
 
 State space in modal form (what the simulator integrates): xi_i' = p_i xi_i + r_i u,
 y = sum_i Re xi_i (conjugate poles carry conjugate states: only Im p_i >= 0 is kept, weight 2
@@ -45,7 +45,7 @@ import numpy as np
 from ..params import param, record_from_params, record_params, record_values
 
 __all__ = ["FILTERS", "SENSOR_CHAIN_PREFIX", "SENSOR_CHAIN_PARAMS", "SensorChain", "ChannelChain",
-           "filter_modes", "harmonic_gains", "delay_split", "DelayLine"]
+           "filter_modes", "delay_split", "DelayLine"]
 
 FILTERS = ("none", "butterworth", "bessel")
 SENSOR_CHAIN_PREFIX = "sensor_chain."
@@ -176,13 +176,6 @@ def filter_modes(kind: str, order: int, cutoff: float) -> tuple[np.ndarray, np.n
     for a in (poles, res, weights):
         a.setflags(write=False)
     return poles, res, weights
-
-
-def harmonic_gains(channel: ChannelChain, angle_delay: float, omega) -> np.ndarray:
-    """G_k = H(i w_k) e^{-i w_k (d - d_a)} at the harmonics' angular frequencies ``omega``
-    (rad/s): the measured complex amplitude (against the measured angle) over the true one."""
-    w = np.asarray(omega, float)
-    return channel.response(w) * np.exp(-1j * w * (channel.delay - angle_delay))
 
 
 def delay_split(delay: float, dt: float) -> tuple[int, float]:
