@@ -222,6 +222,9 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *, pro
             with Client(cluster) as client:
                 yield client
         except KeyboardInterrupt:
+            # the command says "interrupted"; what Dask logs while its workers are stopped
+            # (a nanny's cancelled kill: "nanny error: (CancelledError)") says nothing more
+            logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
             _stop_workers_now(cluster)
             raise
         finally:
